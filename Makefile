@@ -1,0 +1,39 @@
+# impgen: `make demo` and `make test` do all the set-up on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+CC ?= cc
+CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
+
+.PHONY: all demo test generated clean
+
+all: test
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+# Compile the example spec, build a firmware-style program that links the generated C,
+# run it, and say where everything is.
+demo: $(BIN)/.installed
+	$(BIN)/impgen check specs/planar2.yaml
+	$(BIN)/impgen compile specs/planar2.yaml
+	mkdir -p build/demo
+	$(CC) $(CFLAGS_STRICT) -Igenerated/planar2 -o build/demo/demo_planar2 \
+	    examples/demo_planar2.c generated/planar2/planar2.c -lm
+	./build/demo/demo_planar2
+	@echo
+	@echo "Generated C, header, manifest and make fragment: generated/planar2/"
+	@echo "Demo program: examples/demo_planar2.c, built as build/demo/demo_planar2"
+
+test: $(BIN)/.installed
+	$(BIN)/python -m pytest
+
+# Regenerate the committed output for every spec in specs/.
+generated: $(BIN)/.installed
+	for s in specs/*.yaml; do $(BIN)/impgen compile $$s || exit 1; done
+
+clean:
+	rm -rf build generated/*/.build

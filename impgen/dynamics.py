@@ -1,0 +1,219 @@
+"""Rigid-body kinematics and dynamics of a :class:`~impgen.model.Model` in ``casadi.SX``.
+
+Recursive algorithms in link-local frames (vectors are 3×1 SX): forward kinematics, the
+tool Jacobian, G = J̇·qd, recursive Newton–Euler inverse dynamics (RNEA) and the composite
+rigid-body algorithm (CRBA) for I(q). Everything is a plain expression of the symbols it
+is given, so the laws in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
+``I(q)·qdd + C(q, qd) + V(qd) + S(q) = tau + J(q)ᵀ·f_int``.
+"""
+
+import casadi as cs
+import numpy as np
+
+__all__ = ["Arm", "skew", "crba", "rnea", "friction", "task_rows"]
+
+
+def skew(v):
+    """3×3 matrix [v×] such that [v×]·w = v × w."""
+    return cs.vertcat(cs.horzcat(0, -v[2], v[1]), cs.horzcat(v[2], 0, -v[0]),
+                      cs.horzcat(-v[1], v[0], 0))
+
+
+def _axis_rotation(axis, c, s):
+    """Rotation by the angle with cosine c and sine s about the constant unit ``axis``.
+
+    Written as aaᵀ + c·(1 − aaᵀ) + s·[a×] so that constant zeros and ones of a
+    coordinate axis stay structural (no ``c + (1 − c)`` left in the graph).
+    """
+    a = np.asarray(axis, dtype=float)
+    outer = np.outer(a, a)
+    ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    rows = []
+    for i in range(3):
+        rows.append(cs.horzcat(*[
+            outer[i, j] + c * (float(i == j) - outer[i, j]) + s * ax[i, j] for j in range(3)]))
+    return cs.vertcat(*rows)
+
+
+def _dm(a):
+    """A numpy constant as DM, with exact zeros kept structural."""
+    return cs.DM(np.asarray(a, dtype=float))
+
+
+class Arm:
+    """Kinematics of ``model`` at symbolic joint positions ``q`` (n×1 SX).
+
+    Attributes, per body i (0-based): ``E[i]`` rotation of link i in its parent link,
+    ``r[i]`` origin of link i in its parent (m), ``R[i]``/``p[i]`` the same in the base
+    frame; ``R_tool``/``p_tool`` the tool frame in the base; ``J`` the task Jacobian.
+    """
+
+    def __init__(self, model, q):
+        self.model, self.q = model, q
+        self.E, self.r, self.R, self.p = [], [], [], []
+        R_prev, p_prev = cs.SX.eye(3), cs.SX.zeros(3, 1)
+        for i, body in enumerate(model.bodies):
+            rot0, pos0 = _dm(body.origin[:3, :3]), _dm(body.origin[:3, 3])
+            if body.kind == "R":
+                E = cs.mtimes(rot0, _axis_rotation(body.axis, cs.cos(q[i]), cs.sin(q[i])))
+                r = pos0
+            else:
+                E = rot0
+                r = pos0 + cs.mtimes(rot0, _dm(body.axis)) * q[i]
+            self.E.append(E)
+            self.r.append(r)
+            p_prev = p_prev + cs.mtimes(R_prev, r)
+            R_prev = cs.mtimes(R_prev, E)
+            self.R.append(R_prev)
+            self.p.append(p_prev)
+        tool = model.tool
+        self.r_tool = _dm(tool[:3, 3])  # tool point in the last link frame
+        self.p_tool = self.p[-1] + cs.mtimes(self.R[-1], self.r_tool)
+        self.R_tool = cs.mtimes(self.R[-1], _dm(tool[:3, :3]))
+        self.J = task_rows(model.task, self.geometric_jacobian())
+
+    def geometric_jacobian(self):
+        """6×n base-frame Jacobian of the tool point: rows (v, ω)."""
+        cols = []
+        for i, body in enumerate(self.model.bodies):
+            z = cs.mtimes(self.R[i], _dm(body.axis))
+            if body.kind == "R":
+                cols.append(cs.vertcat(cs.cross(z, self.p_tool - self.p[i]), z))
+            else:
+                cols.append(cs.vertcat(z, cs.SX.zeros(3, 1)))
+        return cs.horzcat(*cols)
+
+    def tool_acceleration(self, qd, qdd=None):
+        """Tool-point (linear, angular) acceleration in the base frame, 6×1.
+
+        With ``qdd=None`` this is the velocity-product part G = J̇·qd (classical
+        acceleration at zero qdd, no gravity).
+        """
+        w, wd, a = _forward(self, qd, qdd, cs.SX.zeros(3, 1))
+        rt = self.r_tool
+        a_t = a[-1] + cs.cross(wd[-1], rt) + cs.cross(w[-1], cs.cross(w[-1], rt))
+        return cs.vertcat(cs.mtimes(self.R[-1], a_t), cs.mtimes(self.R[-1], wd[-1]))
+
+    def tool_velocity(self, qd):
+        """Tool-point (linear, angular) velocity in the base frame, 6×1 (= J_geo·qd)."""
+        return cs.mtimes(self.geometric_jacobian(), qd)
+
+
+def task_rows(task, six):
+    """Rows of a 6-row (v, ω) quantity that a task uses."""
+    return {"planar": six[0:2, :], "planar_pose": cs.vertcat(six[0:2, :], six[5, :]),
+            "position": six[0:3, :], "pose": six}[task]
+
+
+def _forward(arm, qd, qdd, a_base):
+    """Forward Newton–Euler pass: per-link ω, ω̇ and origin acceleration, link frames.
+
+    ``a_base`` is the base-origin acceleration (use −g to include gravity); ``qdd=None``
+    means zero joint acceleration.
+    """
+    w_p, wd_p, a_p = cs.SX.zeros(3, 1), cs.SX.zeros(3, 1), a_base
+    ws, wds, accs = [], [], []
+    for i, body in enumerate(arm.model.bodies):
+        E, r, ax = arm.E[i], arm.r[i], _dm(body.axis)
+        Et = E.T
+        a = cs.mtimes(Et, a_p + cs.cross(wd_p, r) + cs.cross(w_p, cs.cross(w_p, r)))
+        w_in = cs.mtimes(Et, w_p)
+        wd = cs.mtimes(Et, wd_p)
+        if body.kind == "R":
+            w = w_in + ax * qd[i]
+            wd = wd + cs.cross(w_in, ax * qd[i])
+            if qdd is not None:
+                wd = wd + ax * qdd[i]
+        else:
+            w = w_in
+            a = a + 2 * cs.cross(w, ax * qd[i])
+            if qdd is not None:
+                a = a + ax * qdd[i]
+        ws.append(w)
+        wds.append(wd)
+        accs.append(a)
+        w_p, wd_p, a_p = w, wd, a
+    return ws, wds, accs
+
+
+def _origin_inertia(body):
+    """(m, h = m·c, I about the link origin) of a body, link frame, numpy."""
+    c = np.asarray(body.com)
+    io = np.asarray(body.inertia) + body.mass * (c @ c * np.eye(3) - np.outer(c, c))
+    return body.mass, body.mass * c, io
+
+
+def rnea(arm, qd, qdd, gravity=True):
+    """Joint forces (n×1) for motion (q, qd, qdd): I·qdd + C + S (S only if ``gravity``).
+
+    Friction V(qd) is not included. Recursive Newton–Euler, link frames.
+    """
+    model = arm.model
+    g = _dm(model.gravity) if gravity else cs.DM.zeros(3, 1)
+    ws, wds, accs = _forward(arm, qd, qdd, -g)
+    n = model.n
+    tau = [None] * n
+    f_c, n_c = cs.SX.zeros(3, 1), cs.SX.zeros(3, 1)  # force/moment from child, child frame
+    for i in reversed(range(n)):
+        body = model.bodies[i]
+        mass, h, io = _origin_inertia(body)
+        w, wd, a = ws[i], wds[i], accs[i]
+        h, io = _dm(h), _dm(io)
+        f = mass * a + cs.cross(wd, h) + cs.cross(w, cs.cross(w, h))
+        nn = cs.mtimes(io, wd) + cs.cross(w, cs.mtimes(io, w)) + cs.cross(h, a)
+        if i + 1 < n:
+            Ef = cs.mtimes(arm.E[i + 1], f_c)
+            f = f + Ef
+            nn = nn + cs.mtimes(arm.E[i + 1], n_c) + cs.cross(arm.r[i + 1], Ef)
+        ax = _dm(body.axis)
+        tau[i] = cs.dot(ax, nn) if body.kind == "R" else cs.dot(ax, f)
+        f_c, n_c = f, nn
+    return cs.vertcat(*tau)
+
+
+def crba(arm):
+    """Joint-space inertia I(q) (n×n, symmetric) by the composite rigid-body algorithm."""
+    model = arm.model
+    n = model.n
+    comp = [None] * n  # composite (m, h, I_o) of the subtree at i, frame i
+    for i in reversed(range(n)):
+        mass, h, io = _origin_inertia(model.bodies[i])
+        mass, h, io = cs.SX(mass), _dm(h), _dm(io)
+        if i + 1 < n:
+            mc, hc, ic = comp[i + 1]
+            E, r = arm.E[i + 1], arm.r[i + 1]
+            he = cs.mtimes(E, hc)
+            sr, sh = skew(r), skew(he)
+            io = io + cs.mtimes(cs.mtimes(E, ic), E.T) - mc * cs.mtimes(sr, sr) \
+                - cs.mtimes(sr, sh) - cs.mtimes(sh, sr)
+            h = h + he + mc * r
+            mass = mass + mc
+        comp[i] = (mass, h, io)
+    out = cs.SX.zeros(n, n)
+    for i in range(n):
+        mass, h, io = comp[i]
+        ax = _dm(model.bodies[i].axis)
+        if model.bodies[i].kind == "R":
+            mom_l, mom_a = cs.cross(ax, h), cs.mtimes(io, ax)
+        else:
+            mom_l, mom_a = mass * ax, cs.cross(h, ax)
+        for j in range(i, -1, -1):
+            axj = _dm(model.bodies[j].axis)
+            val = cs.dot(axj, mom_a) if model.bodies[j].kind == "R" else cs.dot(axj, mom_l)
+            out[i, j] = val
+            out[j, i] = val
+            if j > 0:
+                mom_l = cs.mtimes(arm.E[j], mom_l)
+                mom_a = cs.mtimes(arm.E[j], mom_a) + cs.cross(arm.r[j], mom_l)
+    return out
+
+
+def friction(model, qd):
+    """V(qd) (n×1): viscous·qd + coulomb·tanh(qd/eps) per joint."""
+    terms = []
+    for i, body in enumerate(model.bodies):
+        term = body.viscous * qd[i]
+        if body.coulomb:
+            term = term + body.coulomb * cs.tanh(qd[i] / body.eps)
+        terms.append(term)
+    return cs.vertcat(*terms)

@@ -1,0 +1,310 @@
+"""Hogan's impedance-control laws as ``casadi.Function``s (DESIGN.md, "The laws").
+
+Each law has named inputs (``q``, ``qd``, ``x0``, ``v0``, ``f_int`` as it needs them, then
+run-time impedance parameters ``M``, ``B``, ``K``) and two outputs: ``tau`` (n, joint
+forces, N·m or N) and ``status`` (a number, one of :data:`STATUS`). The generated C adds
+the input and output finiteness checks (statuses 1 and 5) around it.
+"""
+
+from dataclasses import dataclass
+
+import casadi as cs
+import numpy as np
+
+from . import dynamics
+from .linalg import householder, ldl, ldl_solve, qr_solve_transposed
+
+__all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
+
+STATUS = {
+    0: ("OK", "success"),
+    1: ("NONFINITE_INPUT", "an input is NaN or infinite; tau is zero"),
+    2: ("BAD_QUATERNION", "the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero"),
+    3: ("ORIENTATION_FLIP", "the orientation error is within 1e-3 rad of 180 degrees, where "
+                            "its axis is undefined; tau is zero"),
+    4: ("SINGULAR", "the Jacobian is near singular (min|R_ii|/max|R_ii| of the QR of J' below "
+                    "the threshold); tau is the eq. (4)+(7) law plus gravity compensation"),
+    5: ("NONFINITE_OUTPUT", "the computed torque overflowed; tau is zero"),
+    6: ("BAD_IMPEDANCE", "the run-time M is not positive definite; tau is zero"),
+}
+QUAT_TOL = 1e-3
+FLIP_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class Arg:
+    """One argument of a generated function: name, shape, unit and meaning."""
+
+    name: str
+    shape: tuple
+    unit: str
+    doc: str
+
+    @property
+    def size(self):
+        return int(np.prod(self.shape))
+
+
+@dataclass(frozen=True)
+class Law:
+    """A generated function: its law, the CasADi Function and the documented arguments."""
+
+    name: str  # C symbol suffix, e.g. "impedance"
+    law: str
+    equation: str
+    function: cs.Function
+    inputs: tuple
+    outputs: tuple
+    statuses: tuple
+
+
+def _units(task):
+    """Units of (x, v, f, M, B, K) per task coordinate, as strings."""
+    lin = {"planar": 2, "planar_pose": 2, "position": 3, "pose": 3}[task]
+    ang = {"planar": 0, "planar_pose": 1, "position": 0, "pose": 3}[task]
+    def both(a, b):
+        return ", ".join([a] * lin + [b] * ang) if ang else a
+    return {
+        "x": "m, m, m, 1, 1, 1, 1" if task == "pose" else both("m", "rad"),
+        "v": both("m/s", "rad/s"), "f": both("N", "N*m"), "M": both("kg", "kg*m^2"),
+        "B": both("N*s/m", "N*m*s/rad"), "K": both("N/m", "N*m/rad"),
+    }
+
+
+def task_x(model, arm):
+    """Task coordinates X = L(q) (m×1, or 7×1 (p, quaternion) for ``pose``)."""
+    p, R = arm.p_tool, arm.R_tool
+    if model.task == "planar":
+        return p[0:2]
+    if model.task == "planar_pose":
+        return cs.vertcat(p[0:2], cs.atan2(R[1, 0], R[0, 0]))
+    if model.task == "position":
+        return p
+    return cs.vertcat(p, _quaternion(R))
+
+
+def _quaternion(R):
+    """Unit quaternion (w, x, y, z), w ≥ 0, of rotation matrix R (for tests and analysis)."""
+    w = 0.5 * cs.sqrt(cs.fmax(0, 1 + R[0, 0] + R[1, 1] + R[2, 2]))
+    x = 0.5 * cs.sqrt(cs.fmax(0, 1 + R[0, 0] - R[1, 1] - R[2, 2]))
+    y = 0.5 * cs.sqrt(cs.fmax(0, 1 - R[0, 0] + R[1, 1] - R[2, 2]))
+    z = 0.5 * cs.sqrt(cs.fmax(0, 1 - R[0, 0] - R[1, 1] + R[2, 2]))
+    x = cs.if_else(R[2, 1] - R[1, 2] >= 0, x, -x)
+    y = cs.if_else(R[0, 2] - R[2, 0] >= 0, y, -y)
+    z = cs.if_else(R[1, 0] - R[0, 1] >= 0, z, -z)
+    return cs.vertcat(w, x, y, z)
+
+
+def _rotation_of(u):
+    """Rotation matrix of the unit quaternion u = (w, x, y, z)."""
+    w, x, y, z = u[0], u[1], u[2], u[3]
+    return cs.vertcat(
+        cs.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        cs.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        cs.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def task_error(model, arm, x0):
+    """e = X0 ⊖ X (m×1) and a status (0, 2 or 3) for pose inputs (DESIGN.md)."""
+    p, R = arm.p_tool, arm.R_tool
+    task = model.task
+    if task in ("planar", "position"):
+        return x0 - p[0:model.m], cs.SX(0)
+    if task == "planar_pose":
+        c, s = R[0, 0], R[1, 0]
+        c0, s0 = cs.cos(x0[2]), cs.sin(x0[2])
+        dphi = cs.atan2(s0 * c - c0 * s, c0 * c + s0 * s)
+        return cs.vertcat(x0[0:2] - p[0:2], dphi), cs.SX(0)
+    quat = x0[3:7]
+    norm = cs.sqrt(cs.sumsqr(quat))
+    E = cs.mtimes(_rotation_of(quat / norm), R.T)  # R0·Rᵀ
+    vee = cs.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    s2 = cs.sqrt(cs.sumsqr(vee))  # 2·sin(angle)
+    c2 = E[0, 0] + E[1, 1] + E[2, 2] - 1  # 2·cos(angle)
+    angle = cs.atan2(s2, c2)
+    # rotation vector = angle/(2 sin angle)·vee; series near zero angle (exact to 1e-17)
+    factor = cs.if_else(s2 > 1e-6, angle / s2, 0.5 + s2 * s2 / 48)
+    status = cs.if_else(cs.fabs(norm - 1) > QUAT_TOL, 2,
+                        cs.if_else(angle > np.pi - FLIP_TOL, 3, 0))
+    return cs.vertcat(x0[0:3] - p, factor * vee), status
+
+
+def _gain(spec, key, sym):
+    """Compile-time matrix as DM, or the run-time m×m symbol (row-major input) as SX."""
+    value = getattr(spec.impedance, key)
+    if key in spec.impedance.runtime:
+        return sym[key]
+    return cs.DM(value)
+
+
+def _joint_units(model):
+    def per_joint(rev, pri):
+        units = [rev if b.kind == "R" else pri for b in model.bodies]
+        return units[0] if len(set(units)) == 1 else ", ".join(units)
+    return {"q": per_joint("rad", "m"), "qd": per_joint("rad/s", "m/s"),
+            "tau": per_joint("N*m", "N")}
+
+
+def build_laws(spec, model):
+    """The laws ``spec.laws`` asks for, as :class:`Law` objects, in spec order."""
+    n, m, task = model.n, model.m, model.task
+    units, junits = _units(task), _joint_units(model)
+    nx = 7 if task == "pose" else m
+    sym = {
+        "q": cs.SX.sym("q", n), "qd": cs.SX.sym("qd", n), "x0": cs.SX.sym("x0", nx),
+        "v0": cs.SX.sym("v0", m), "f_int": cs.SX.sym("f_int", m),
+    }
+    gain_in = {k: cs.SX.sym(k, m * m) for k in spec.impedance.runtime}
+    for k, v in gain_in.items():
+        sym[k] = cs.reshape(v, m, m).T  # row-major in C
+    frame = "base frame"
+    xdoc = {"planar": "desired tool point (x, y), " + frame,
+            "planar_pose": "desired tool point and angle about z (x, y, phi), " + frame,
+            "position": "desired tool point (x, y, z), " + frame,
+            "pose": "desired tool position (x, y, z) then orientation as a unit quaternion "
+                    "(w, x, y, z), " + frame}[task]
+    docs = {
+        "q": Arg("q", (n,), junits["q"], "joint positions, base to tip"),
+        "qd": Arg("qd", (n,), junits["qd"], "joint velocities, base to tip"),
+        "x0": Arg("x0", (nx,), units["x"], xdoc),
+        "v0": Arg("v0", (m,), units["v"], "desired end-point velocity"
+                  + (" (v, omega)" if task == "pose" else "") + ", " + frame),
+        "f_int": Arg("f_int", (m,), units["f"], "wrench exerted ON the end-point BY the "
+                     "environment, at the tool point, " + frame),
+        "M": Arg("M", (m, m), units["M"], "desired inertia, symmetric positive definite, "
+                 "row-major"),
+        "B": Arg("B", (m, m), units["B"], "desired damping, symmetric positive "
+                 "semidefinite, row-major"),
+        "K": Arg("K", (m, m), units["K"], "desired stiffness, symmetric, row-major"),
+        "tau": Arg("tau", (n,), junits["tau"], "actuator forces T_act, base to tip"),
+    }
+    arm = dynamics.Arm(model, sym["q"])
+    J = arm.J
+    V = cs.mtimes(J, sym["qd"])
+    e, x_status = task_error(model, arm, sym["x0"])
+    S = dynamics.rnea(arm, cs.SX.zeros(n, 1), None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
+    Kx, Bx = _gain(spec, "K", sym), _gain(spec, "B", sym)
+    comp = S if spec.gravity_compensation else 0
+    stiff = cs.mtimes(J.T, cs.mtimes(Kx, e))
+    damp = cs.mtimes(J.T, cs.mtimes(Bx, sym["v0"] - V))
+    zero = cs.SX.zeros(n, 1)
+
+    def select(status, tau):
+        # any status other than 0 and SINGULAR (4) gives a zero torque
+        return cs.if_else(cs.logic_or(status == 0, status == 4), tau, zero), status
+
+    bodies = {
+        "stiffness": (("q", "x0", "K"), "eq. (4)", *select(x_status, stiff + comp)),
+        "damping": (("q", "qd", "v0", "B"), "eq. (7)", damp, cs.SX(0)),
+        "stiffness_damping": (("q", "qd", "x0", "v0", "B", "K"), "eqs. (4) + (7)",
+                              *select(x_status, stiff + damp + comp)),
+    }
+    if "impedance" in spec.laws:
+        tau, status = _impedance(spec, model, arm, sym, e, V, S, stiff + damp + S)
+        status = cs.if_else(x_status != 0, x_status, status)
+        bodies["impedance"] = (("q", "qd", "x0", "v0", "f_int", "M", "B", "K"), "eq. (15)",
+                               *select(status, tau))
+    laws = []
+    for law in spec.laws:
+        names, equation, tau, status = bodies[law]
+        names = [k for k in names if k in sym and (k not in "MBK" or k in gain_in)]
+        ins = [gain_in[k] if k in gain_in else sym[k] for k in names]
+        fn = cs.Function(f"{spec.name}_{law}", ins, [cs.densify(tau), cs.densify(status)],
+                         names, ["tau", "status"], {"cse": True})
+        codes = sorted({0, 1, 5} | _possible_statuses(law, task, spec))
+        laws.append(Law(law, law, equation, fn, tuple(docs[k] for k in names),
+                        (docs["tau"],), tuple(codes)))
+    return laws
+
+
+def _possible_statuses(law, task, spec):
+    codes = set()
+    if task == "pose" and law != "damping":
+        codes |= {2, 3}
+    if law == "impedance":
+        codes.add(4)
+        if "M" in spec.impedance.runtime:
+            codes.add(6)
+    return codes
+
+
+def _impedance(spec, model, arm, sym, e, V, S, fallback):
+    """Eq. (15) torque and status (0, 4 or 6); ``fallback`` is used where J is singular."""
+    n, m = model.n, model.m
+    q, qd = sym["q"], sym["qd"]
+    J = arm.J
+    G = dynamics.task_rows(model.task, arm.tool_acceleration(qd))
+    force = cs.mtimes(_gain(spec, "K", sym), e) + cs.mtimes(_gain(spec, "B", sym), sym["v0"] - V) \
+        + sym["f_int"]
+    status = cs.SX(0)
+    if "M" in spec.impedance.runtime:
+        factor = ldl(sym["M"])
+        a_star = ldl_solve(factor, force)
+        ok = factor[1][0] > 0
+        for d in factor[1][1:]:
+            ok = cs.logic_and(ok, d > 0)
+        status = cs.if_else(ok, 0, 6)
+    else:
+        a_star = cs.mtimes(cs.DM(np.linalg.inv(spec.impedance.M)), force)
+    qr = householder(J.T)
+    diag = [cs.fabs(d) for d in qr[1]]
+    big = diag[0]
+    for d in diag[1:]:
+        big = cs.fmax(big, d)
+    regular = diag[0] >= spec.singular_threshold * big
+    for d in diag[1:]:
+        regular = cs.logic_and(regular, d >= spec.singular_threshold * big)
+    fric = dynamics.friction(model, qd)
+    jt_f = cs.mtimes(J.T, sym["f_int"])
+    if m == n:
+        qdd = qr_solve_transposed(qr, a_star - G, n)
+        tau = dynamics.rnea(arm, qd, qdd) + fric - jt_f
+    else:
+        Imat = dynamics.crba(arm)
+        h = dynamics.rnea(arm, qd, None) + fric
+        if spec.null_space is not None:
+            ns = spec.null_space
+            tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
+        else:
+            tau0 = cs.SX.zeros(n, 1)
+        Y_rhs = ldl_solve(ldl(Imat), cs.horzcat(J.T, tau0))  # [Y·Jᵀ, Y·tau0]
+        W = cs.mtimes(J, Y_rhs[:, :m])
+        lam_rhs = ldl_solve(ldl(W), a_star - G - cs.mtimes(J, Y_rhs[:, m]))
+        tau = cs.mtimes(J.T, lam_rhs) + h - jt_f + tau0
+    status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))
+    tau = cs.if_else(status == 4, fallback, tau)
+    return tau, status
+
+
+def quantities(model):
+    """CasADi Functions of the model's quantities, for tests and analysis.
+
+    ``fk(q) -> (p, R)`` tool frame in the base; ``x(q)`` task coordinates; ``J(q)``;
+    ``G(q, qd)`` = J̇·qd; ``I(q)``; ``C(q, qd)`` Coriolis/centrifugal torques; ``S(q)``
+    gravity torques; ``V(qd)`` friction; ``qdd(q, qd, tau, f_int)`` forward dynamics
+    (eq. 14).
+    """
+    n = model.n
+    q, qd = cs.SX.sym("q", n), cs.SX.sym("qd", n)
+    tau, f = cs.SX.sym("tau", n), cs.SX.sym("f_int", model.m)
+    arm = dynamics.Arm(model, q)
+    Imat = dynamics.crba(arm)
+    C = dynamics.rnea(arm, qd, None, gravity=False)
+    S = dynamics.rnea(arm, cs.SX.zeros(n, 1), None)
+    V = dynamics.friction(model, qd)
+    G = dynamics.task_rows(model.task, arm.tool_acceleration(qd))
+    rhs = tau + cs.mtimes(arm.J.T, f) - C - V - S
+    qdd = ldl_solve(ldl(Imat), rhs)
+    opts = {"cse": True}
+    return {
+        "fk": cs.Function("fk", [q], [arm.p_tool, arm.R_tool], ["q"], ["p", "R"], opts),
+        "x": cs.Function("x", [q], [task_x(model, arm)], ["q"], ["x"], opts),
+        "J": cs.Function("J", [q], [arm.J], ["q"], ["J"], opts),
+        "G": cs.Function("G", [q, qd], [G], ["q", "qd"], ["G"], opts),
+        "I": cs.Function("I", [q], [Imat], ["q"], ["I"], opts),
+        "C": cs.Function("C", [q, qd], [C], ["q", "qd"], ["C"], opts),
+        "S": cs.Function("S", [q], [S], ["q"], ["S"], opts),
+        "V": cs.Function("V", [qd], [V], ["qd"], ["V"], opts),
+        "qdd": cs.Function("qdd", [q, qd, tau, f], [qdd], ["q", "qd", "tau", "f_int"],
+                           ["qdd"], opts),
+    }

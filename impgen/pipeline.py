@@ -1,0 +1,56 @@
+"""spec → model → laws → generated files: the steps behind ``impgen check`` and ``compile``."""
+
+from pathlib import Path
+
+import casadi as cs
+import numpy as np
+
+from . import codegen, dynamics, model as model_mod, spec as spec_mod
+from .errors import SpecError
+from .law import build_laws
+
+__all__ = ["check", "compile_spec", "default_out_dir"]
+
+
+def _check_inertia_regular(spec, model, samples=8):
+    """Refuse an arm whose joint-space inertia I(q) is singular (a joint moves no mass)."""
+    q = cs.SX.sym("q", model.n)
+    inertia = cs.Function("I", [q], [dynamics.crba(dynamics.Arm(model, q))])
+    rng = np.random.default_rng(0)
+    for _ in range(samples):
+        Iq = np.array(inertia(rng.uniform(-np.pi, np.pi, model.n)))
+        eig, vec = np.linalg.eigh(Iq)
+        if not eig[0] > 1e-10 * max(eig[-1], 1e-300):
+            joint = int(np.argmax(np.abs(vec[:, 0])))
+            line = spec.lines["joints[]"][joint]
+            raise SpecError(
+                f"the joint-space inertia I(q) is singular (smallest eigenvalue {eig[0]:.3g}, "
+                f"largest {eig[-1]:.3g}): joint {spec.joints[joint].name!r} moves no mass or "
+                "inertia along its axis; give the links it carries mass or inertia",
+                spec.file, line, f"joints[{joint}]")
+
+
+def check(path):
+    """Validate the spec at ``path`` fully; returns (spec, model). Raises SpecError."""
+    spec = spec_mod.load(path)
+    model = model_mod.build(spec)
+    _check_inertia_regular(spec, model)
+    return spec, model
+
+
+def default_out_dir(spec):
+    """``generated/<name>`` next to the spec's ``specs/`` folder, else beside the spec."""
+    here = Path(spec.file).resolve().parent
+    root = here.parent if here.name == "specs" else here
+    return root / "generated" / spec.name
+
+
+def compile_spec(path, out_dir=None):
+    """Generate the C, header, manifest and make fragment for the spec at ``path``.
+
+    Returns the list of written files. ``out_dir`` defaults to :func:`default_out_dir`.
+    """
+    spec, model = check(path)
+    laws = build_laws(spec, model)
+    files = codegen.render(spec, model, laws)
+    return codegen.write(files, out_dir or default_out_dir(spec))

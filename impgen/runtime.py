@@ -1,0 +1,116 @@
+"""Load generated C through ctypes and call it with numpy arrays.
+
+``load(path)`` takes a generated folder (with its ``<name>.json`` manifest) or a spec file
+(compiled first, into a cache folder), builds the shared library if needed, and returns a
+:class:`Controller` with one method per generated function.
+"""
+
+import ctypes
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .build import compile_shared
+from .errors import ImpgenError, StatusError
+
+__all__ = ["Controller", "load"]
+
+
+class Function:
+    """One generated C function: checks shapes, calls the C, returns outputs."""
+
+    def __init__(self, lib, entry):
+        self.name = entry["name"]
+        self.law = entry["law"]
+        self.inputs = entry["inputs"]
+        self.outputs = entry["outputs"]
+        self.status_codes = {int(k): v for k, v in entry["status_codes"].items()}
+        self._c = getattr(lib, self.name)
+        self._c.argtypes = [ctypes.c_void_p] * (len(self.inputs) + len(self.outputs))
+        self._c.restype = ctypes.c_int
+        self._in_sizes = [int(np.prod(a["shape"])) for a in self.inputs]
+        self._out_shapes = [tuple(a["shape"]) for a in self.outputs]
+
+    def _prepare(self, args, kwargs):
+        names = [a["name"] for a in self.inputs]
+        if len(args) > len(names):
+            raise TypeError(f"{self.name} takes {len(names)} inputs ({', '.join(names)})")
+        values = dict(zip(names, args))
+        for key, val in kwargs.items():
+            if key not in names or key in values:
+                raise TypeError(f"{self.name}: unexpected or repeated argument {key!r}")
+            values[key] = val
+        missing = [k for k in names if k not in values]
+        if missing:
+            raise TypeError(f"{self.name}: missing {', '.join(missing)}")
+        arrays = []
+        for spec, size in zip(self.inputs, self._in_sizes):
+            arr = np.ascontiguousarray(values[spec["name"]], dtype=np.float64)
+            if arr.shape not in (tuple(spec["shape"]), (size,)):
+                raise ValueError(f"{self.name}: {spec['name']} must have shape "
+                                 f"{tuple(spec['shape'])}, got {arr.shape}")
+            arrays.append(arr)
+        return arrays
+
+    def call(self, *args, **kwargs):
+        """Evaluate; returns (outputs..., status) without raising on a non-zero status."""
+        arrays = self._prepare(args, kwargs)
+        outs = [np.zeros(shape) for shape in self._out_shapes]
+        status = self._c(*[a.ctypes.data for a in arrays], *[o.ctypes.data for o in outs])
+        return (*outs, int(status))
+
+    def __call__(self, *args, **kwargs):
+        """Evaluate; returns the output (or a tuple of them); raises StatusError if status != 0."""
+        *outs, status = self.call(*args, **kwargs)
+        if status != 0:
+            meaning = self.status_codes.get(status, {"meaning": "unknown status"})["meaning"]
+            err = StatusError(self.name, status, meaning)
+            err.outputs = outs
+            raise err
+        return outs[0] if len(outs) == 1 else tuple(outs)
+
+
+class Controller:
+    """A loaded generated folder: ``manifest`` and one :class:`Function` per law."""
+
+    def __init__(self, folder):
+        folder = Path(folder)
+        manifests = sorted(folder.glob("*.json"))
+        if len(manifests) != 1:
+            raise ImpgenError(f"{folder}: expected one <name>.json manifest, found {len(manifests)}")
+        self.folder = folder
+        self.manifest = json.loads(manifests[0].read_text())
+        name = self.manifest["name"]
+        self.library = compile_shared(folder / f"{name}.c")
+        self._lib = ctypes.CDLL(str(self.library))
+        self.functions = {}
+        for entry in self.manifest["functions"]:
+            fn = Function(self._lib, entry)
+            self.functions[fn.law] = fn
+            setattr(self, fn.law, fn)
+
+    @property
+    def name(self):
+        return self.manifest["name"]
+
+
+def _cache_dir():
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "impgen"
+
+
+def load(path, out_dir=None):
+    """A :class:`Controller` for a generated folder, or for a spec file (compiled first)."""
+    path = Path(path)
+    if path.is_dir():
+        return Controller(path)
+    from .pipeline import compile_spec
+    from .spec import load as load_spec
+
+    spec = load_spec(path)
+    out = Path(out_dir) if out_dir else _cache_dir() / f"{spec.name}-{spec.sha256[:16]}"
+    if not (out / f"{spec.name}.json").exists():
+        compile_spec(path, out)
+    return Controller(out)

@@ -1,0 +1,501 @@
+"""Arm spec: YAML in, a validated and frozen :class:`Spec` out.
+
+Every value is checked for type, range and physical validity; every error is a
+:class:`~impgen.errors.SpecError` naming the file, the line and the key. Units are SI
+throughout (m, rad, kg, kg·m², N, N·m, s). The schema is documented in ``docs/spec.md``.
+"""
+
+import hashlib
+import keyword
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SpecError
+from .yamlsrc import Map, Seq, load_yaml
+
+__all__ = [
+    "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
+    "NullSpace", "TASK_DIM", "LAWS", "load", "loads",
+]
+
+TASK_DIM = {"planar": 2, "planar_pose": 3, "position": 3, "pose": 6}
+LAWS = ("stiffness", "damping", "stiffness_damping", "impedance")
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto "
+    "if inline int long register restrict return short signed sizeof static struct switch "
+    "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split()
+)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """URDF-style joint placement: joint frame in the parent link frame at q = 0."""
+
+    xyz: tuple
+    rpy: tuple
+    axis: tuple  # unit vector, joint frame
+
+
+@dataclass(frozen=True)
+class DH:
+    """Denavit–Hartenberg parameters (m, rad); ``theta``/``d`` are the joint offsets."""
+
+    convention: str  # "classic" (distal) or "modified" (Craig, proximal)
+    a: float
+    alpha: float
+    d: float
+    theta: float
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """Link inertia: mass (kg), centre of mass (m) and inertia about it (kg·m²), link frame."""
+
+    mass: float
+    com: tuple
+    inertia: tuple  # 3×3 row tuples, about the centre of mass, link-frame axes
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Joint friction V(qd) = viscous·qd + coulomb·tanh(qd/eps)."""
+
+    viscous: float = 0.0
+    coulomb: float = 0.0
+    eps: float = 0.01
+
+
+@dataclass(frozen=True)
+class Limits:
+    lower: float = None
+    upper: float = None
+    velocity: float = None
+    effort: float = None
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    type: str  # "revolute" or "prismatic"
+    placement: object  # Placement or DH
+    inertial: Inertial
+    friction: Friction
+    limits: Limits
+
+
+@dataclass(frozen=True)
+class Impedance:
+    """Desired end-point impedance (eq. 11): m×m matrices, None where a run-time input."""
+
+    M: object
+    B: object
+    K: object
+    runtime: tuple  # names among ("M", "B", "K") passed to the C at run time
+
+
+@dataclass(frozen=True)
+class NullSpace:
+    """Posture impedance for redundant arms: tau0 = K·(q_rest − q) − B·qd, projected."""
+
+    K: object  # n×n
+    B: object  # n×n
+    q_rest: tuple
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    file: str
+    sha256: str
+    gravity: tuple  # base frame, m/s²
+    joints: tuple
+    tool: Placement  # tool frame in the last link frame (axis unused)
+    task: str
+    impedance: Impedance
+    laws: tuple
+    gravity_compensation: bool
+    null_space: object = None  # NullSpace or None
+    singular_threshold: float = 1e-3
+    lines: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def n(self):
+        """Number of joints."""
+        return len(self.joints)
+
+    @property
+    def m(self):
+        """Number of task coordinates (rows of J)."""
+        return TASK_DIM[self.task]
+
+
+class _At:
+    """Where a value sits: file, the container that holds it, its key and dotted path."""
+
+    def __init__(self, file, container, key, path):
+        self.file, self.container, self.key, self.path = file, container, key, path
+
+    @property
+    def line(self):
+        c = self.container
+        return c.line_of(self.key) if isinstance(c, (Map, Seq)) else None
+
+    def error(self, message):
+        return SpecError(message, self.file, self.line, self.path)
+
+    def child(self, container, key):
+        path = f"{self.path}[{key}]" if isinstance(key, int) else (
+            f"{self.path}.{key}" if self.path else str(key))
+        return _At(self.file, container, key, path)
+
+    def value(self):
+        return self.container[self.key]
+
+
+def _map(at, allowed, required=()):
+    """The mapping at ``at``, after refusing unknown and missing keys."""
+    value = at.value()
+    if not isinstance(value, Map):
+        raise at.error(f"expected a mapping, got {_kind(value)}")
+    for key in value:
+        if key not in allowed:
+            hint = _closest(str(key), allowed)
+            raise at.child(value, key).error(
+                f"unknown key {key!r}" + (f" (did you mean {hint!r}?)" if hint else "")
+                + f"; allowed: {', '.join(sorted(allowed))}")
+    for key in required:
+        if key not in value:
+            raise at.error(f"missing required key {key!r}")
+    return value
+
+
+def _closest(word, options):
+    import difflib
+
+    match = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return match[0] if match else None
+
+
+def _kind(value):
+    if isinstance(value, Map):
+        return "a mapping"
+    if isinstance(value, Seq):
+        return "a list"
+    if value is None:
+        return "nothing"
+    return f"{type(value).__name__} {value!r}"
+
+
+def _number(at, lo=None, hi=None, lo_open=False):
+    value = at.value()
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise at.error(f"expected a number, got {_kind(value)}")
+    value = float(value)
+    if not np.isfinite(value):
+        raise at.error(f"expected a finite number, got {value}")
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        raise at.error(f"must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
+    if hi is not None and value > hi:
+        raise at.error(f"must be <= {hi:g}, got {value:g}")
+    return value
+
+
+def _vector(at, size):
+    value = at.value()
+    if not isinstance(value, Seq) or len(value) != size:
+        raise at.error(f"expected a list of {size} numbers, got {_kind(value)}")
+    return tuple(_number(at.child(value, i)) for i in range(size))
+
+
+def _matrix(at, rows, cols):
+    value = at.value()
+    if not isinstance(value, Seq) or len(value) != rows:
+        raise at.error(f"expected a {rows}×{cols} matrix (a list of {rows} rows)")
+    return np.array([_vector(at.child(value, i), cols) for i in range(rows)])
+
+
+def _string(at, choices=None):
+    value = at.value()
+    if not isinstance(value, str):
+        raise at.error(f"expected a string, got {_kind(value)}")
+    if choices is not None and value not in choices:
+        raise at.error(f"must be one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def _identifier(at):
+    value = _string(at)
+    if not _IDENT.match(value) or value in _C_KEYWORDS or keyword.iskeyword(value):
+        raise at.error(f"{value!r} is not a valid C identifier "
+                       "(letters, digits and _, not starting with a digit, not a keyword)")
+    if len(value) > 40:
+        raise at.error(f"{value!r} is longer than 40 characters")
+    return value
+
+
+def _bool(at):
+    value = at.value()
+    if not isinstance(value, bool):
+        raise at.error(f"expected true or false, got {_kind(value)}")
+    return value
+
+
+def _frame(at):
+    """``{xyz, rpy}`` (both optional) as a Placement with axis z."""
+    value = _map(at, {"xyz", "rpy"})
+    xyz = _vector(at.child(value, "xyz"), 3) if "xyz" in value else (0.0, 0.0, 0.0)
+    rpy = _vector(at.child(value, "rpy"), 3) if "rpy" in value else (0.0, 0.0, 0.0)
+    return Placement(xyz, rpy, (0.0, 0.0, 1.0))
+
+
+def _unit(at):
+    axis = np.array(_vector(at, 3))
+    norm = np.linalg.norm(axis)
+    if norm < 1e-9:
+        raise at.error("axis must be a non-zero vector")
+    return tuple(axis / norm)
+
+
+def _inertia_tensor(at):
+    value = at.value()
+    if isinstance(value, Map):
+        keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+        value = _map(at, set(keys), required=("ixx", "iyy", "izz"))
+        get = {k: (_number(at.child(value, k)) if k in value else 0.0) for k in keys}
+        return np.array([[get["ixx"], get["ixy"], get["ixz"]],
+                         [get["ixy"], get["iyy"], get["iyz"]],
+                         [get["ixz"], get["iyz"], get["izz"]]])
+    return _matrix(at, 3, 3)
+
+
+def check_inertia(tensor, where):
+    """Refuse an inertia tensor that no rigid body has (raises ``where.error``)."""
+    tensor = np.asarray(tensor, dtype=float)
+    scale = max(np.abs(tensor).max(), 1e-300)
+    if np.abs(tensor - tensor.T).max() > 1e-9 * scale:
+        raise where.error("inertia tensor must be symmetric")
+    eig = np.linalg.eigvalsh(tensor)
+    if eig.min() < -1e-9 * scale:
+        raise where.error(f"inertia tensor must be positive semidefinite "
+                          f"(principal moments {', '.join(f'{e:.6g}' for e in eig)})")
+    a, b, c = eig
+    tol = 1e-9 * scale
+    if a + b < c - tol or a + c < b - tol or b + c < a - tol:
+        raise where.error(f"principal moments {a:.6g}, {b:.6g}, {c:.6g} violate the "
+                          "triangle inequality (no rigid body has them)")
+
+
+def _inertial(at):
+    value = _map(at, {"mass", "com", "inertia", "rpy"}, required=("mass",))
+    mass = _number(at.child(value, "mass"), lo=0.0)
+    com = _vector(at.child(value, "com"), 3) if "com" in value else (0.0, 0.0, 0.0)
+    if "inertia" in value:
+        tensor = _inertia_tensor(at.child(value, "inertia"))
+        check_inertia(tensor, at.child(value, "inertia"))
+    else:
+        tensor = np.zeros((3, 3))
+    if "rpy" in value:  # inertia given in a frame rotated by rpy from the link frame
+        rot = rpy_matrix(_vector(at.child(value, "rpy"), 3))
+        tensor = rot @ tensor @ rot.T
+    return Inertial(mass, com, tuple(map(tuple, 0.5 * (tensor + tensor.T))))
+
+
+def rpy_matrix(rpy):
+    """Rotation matrix of URDF roll-pitch-yaw (fixed axes x, y, z): Rz(y)·Ry(p)·Rx(r)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def _joint(at, index):
+    keys = {"name", "type", "origin", "axis", "dh", "limits", "friction", "link"}
+    value = _map(at, keys, required=("type",))
+    name = _identifier(at.child(value, "name")) if "name" in value else f"joint{index + 1}"
+    jtype = _string(at.child(value, "type"), ("revolute", "prismatic"))
+    if "dh" in value:
+        for clash in ("origin", "axis"):
+            if clash in value:
+                raise at.child(value, clash).error(
+                    f"give either 'dh' or 'origin'/'axis', not both")
+        dat = at.child(value, "dh")
+        dh = _map(dat, {"convention", "a", "alpha", "d", "theta"}, required=("convention",))
+        conv = _string(dat.child(dh, "convention"), ("classic", "modified"))
+        nums = {k: (_number(dat.child(dh, k)) if k in dh else 0.0)
+                for k in ("a", "alpha", "d", "theta")}
+        placement = DH(conv, **nums)
+    else:
+        origin = _frame(at.child(value, "origin")) if "origin" in value else _frame_default()
+        axis = _unit(at.child(value, "axis")) if "axis" in value else (0.0, 0.0, 1.0)
+        placement = Placement(origin.xyz, origin.rpy, axis)
+    limits = Limits()
+    if "limits" in value:
+        lat = at.child(value, "limits")
+        lim = _map(lat, {"lower", "upper", "velocity", "effort"})
+        got = {k: _number(lat.child(lim, k), lo=0.0 if k in ("velocity", "effort") else None)
+               for k in lim}
+        limits = Limits(**got)
+        if limits.lower is not None and limits.upper is not None and limits.lower >= limits.upper:
+            raise lat.child(lim, "upper").error("upper limit must be greater than lower")
+    friction = Friction()
+    if "friction" in value:
+        fat = at.child(value, "friction")
+        fr = _map(fat, {"viscous", "coulomb", "eps"})
+        friction = Friction(
+            viscous=_number(fat.child(fr, "viscous"), lo=0.0) if "viscous" in fr else 0.0,
+            coulomb=_number(fat.child(fr, "coulomb"), lo=0.0) if "coulomb" in fr else 0.0,
+            eps=_number(fat.child(fr, "eps"), lo=0.0, lo_open=True) if "eps" in fr else 0.01,
+        )
+    inertial = _inertial(at.child(value, "link")) if "link" in value else Inertial(
+        0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3)
+    return Joint(name, jtype, placement, inertial, friction, limits)
+
+
+def _frame_default():
+    return Placement((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def _spd_matrix(at, m, task, semidefinite=False):
+    """Scalar, diagonal list, full matrix or rigid-body ``{m, I}`` (eq. 8) as an m×m array."""
+    value = at.value()
+    if isinstance(value, Map):
+        body = _map(at, {"m", "I"}, required=("m", "I"))
+        if task not in ("pose", "planar_pose"):
+            raise at.error("the rigid-body form {m, I} needs task 'pose' or 'planar_pose'")
+        mass = _number(at.child(body, "m"))
+        inertia = _number(at.child(body, "I"))
+        mat = np.diag([mass] * (m - (3 if task == "pose" else 1))
+                      + [inertia] * (3 if task == "pose" else 1))
+    elif isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
+        mat = _matrix(at, m, m)
+    elif isinstance(value, Seq):
+        mat = np.diag(_vector(at, m))
+    else:
+        mat = _number(at) * np.eye(m)
+    scale = max(np.abs(mat).max(), 1e-300)
+    if np.abs(mat - mat.T).max() > 1e-12 * scale:
+        raise at.error("must be symmetric")
+    eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
+    if semidefinite and eig.min() < -1e-12 * scale:
+        raise at.error(f"must be positive semidefinite (eigenvalues {_fmt(eig)})")
+    if not semidefinite and eig.min() <= 1e-12 * scale:
+        raise at.error(f"must be positive definite (eigenvalues {_fmt(eig)})")
+    return 0.5 * (mat + mat.T)
+
+
+def _fmt(values):
+    return ", ".join(f"{v:.6g}" for v in values)
+
+
+def _impedance(at, m, task, need_m):
+    value = _map(at, {"M", "B", "K", "runtime"}, required=("B", "K"))
+    runtime = ()
+    if "runtime" in value:
+        rat = at.child(value, "runtime")
+        seq = rat.value()
+        if not isinstance(seq, Seq):
+            raise rat.error("expected a list of names among M, B, K")
+        runtime = tuple(_string(rat.child(seq, i), ("M", "B", "K")) for i in range(len(seq)))
+        if len(set(runtime)) != len(runtime):
+            raise rat.error("names in 'runtime' must not repeat")
+        runtime = tuple(k for k in ("M", "B", "K") if k in runtime)
+    mats = {}
+    for key in ("M", "B", "K"):
+        if key in value:
+            mats[key] = _spd_matrix(at.child(value, key), m, task, semidefinite=(key == "B"))
+        elif key == "M" and (need_m and "M" not in runtime):
+            raise at.error("missing key 'M' (the desired inertia, needed by law 'impedance')")
+        else:
+            mats[key] = None
+    for key in runtime:
+        mats[key] = None  # a run-time value replaces any compile-time one
+    return Impedance(mats["M"], mats["B"], mats["K"], runtime)
+
+
+def _null_space(at, n):
+    value = _map(at, {"K", "B", "q_rest"}, required=("K", "B", "q_rest"))
+    K = _spd_matrix(at.child(value, "K"), n, "joint", semidefinite=True)
+    B = _spd_matrix(at.child(value, "B"), n, "joint", semidefinite=True)
+    q_rest = _vector(at.child(value, "q_rest"), n)
+    return NullSpace(K, B, q_rest)
+
+
+_TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
+        "gravity_compensation", "null_space", "singular_threshold"}
+
+
+def loads(text, file="<spec>"):
+    """Validate spec ``text`` (YAML) read from ``file``; returns a :class:`Spec`."""
+    doc = load_yaml(text, file)
+    root = Map({"spec": doc})
+    root.line, root.lines = 1, {"spec": 1}
+    top = _At(file, root, "spec", "")
+    value = _map(top, _TOP, required=("name", "gravity", "joints", "task", "impedance"))
+    name = _identifier(top.child(value, "name"))
+    gravity = _vector(top.child(value, "gravity"), 3)
+    jat = top.child(value, "joints")
+    seq = jat.value()
+    if not isinstance(seq, Seq) or not seq:
+        raise jat.error("expected a non-empty list of joints")
+    joints = tuple(_joint(jat.child(seq, i), i) for i in range(len(seq)))
+    names = [j.name for j in joints]
+    for i, jname in enumerate(names):
+        if names.index(jname) != i:
+            raise jat.child(seq, i).error(f"joint name {jname!r} is used twice")
+    tool = _frame(top.child(value, "tool")) if "tool" in value else _frame_default()
+    task = _string(top.child(value, "task"), tuple(TASK_DIM))
+    m, n = TASK_DIM[task], len(joints)
+    if "laws" in value:
+        lat = top.child(value, "laws")
+        lseq = lat.value()
+        if not isinstance(lseq, Seq) or not lseq:
+            raise lat.error(f"expected a non-empty list among {', '.join(LAWS)}")
+        laws = tuple(_string(lat.child(lseq, i), LAWS) for i in range(len(lseq)))
+        if len(set(laws)) != len(laws):
+            raise lat.error("laws must not repeat")
+        if "impedance" in laws and m > n:
+            raise lat.child(lseq, laws.index("impedance")).error(
+                f"law 'impedance' needs at least as many joints as task coordinates "
+                f"({n} joints, task {task!r} has {m})")
+        laws = tuple(law for law in LAWS if law in laws)
+    else:
+        laws = LAWS if m <= n else LAWS[:3]
+    iat = top.child(value, "impedance")
+    impedance = _impedance(iat, m, task, need_m="impedance" in laws and "laws" in value)
+    if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
+        laws = tuple(law for law in laws if law != "impedance")
+    gcomp = _bool(top.child(value, "gravity_compensation")) if (
+        "gravity_compensation" in value) else True
+    null_space = None
+    if "null_space" in value:
+        nat = top.child(value, "null_space")
+        if m >= n:
+            raise nat.error(f"'null_space' needs a redundant arm (more joints than the "
+                            f"{m} task coordinates); this arm has {n}")
+        null_space = _null_space(nat, n)
+    threshold = 1e-3
+    if "singular_threshold" in value:
+        threshold = _number(top.child(value, "singular_threshold"), lo=0.0, hi=1.0,
+                            lo_open=True)
+    lines = {key: value.line_of(key) for key in value}
+    lines["joints[]"] = [seq.line_of(i) for i in range(len(seq))]
+    sha = hashlib.sha256(text.encode() if isinstance(text, str) else text).hexdigest()
+    return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
+                null_space, threshold, lines)
+
+
+def load(path):
+    """Read and validate the spec file at ``path``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"cannot read spec: {exc}", str(path)) from None
+    return loads(text, str(path))
