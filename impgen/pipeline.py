@@ -30,10 +30,30 @@ def _check_inertia_regular(spec, model, samples=8):
                 spec.file, line, f"joints[{joint}]")
 
 
+def _check_planar(spec, model, samples=8):
+    """Refuse a planar task on an arm whose tool can leave the base x–y plane."""
+    if spec.task not in ("planar", "planar_pose"):
+        return
+    q = cs.SX.sym("q", model.n)
+    jac = cs.Function("J", [q], [dynamics.Arm(model, q).geometric_jacobian()])
+    rng = np.random.default_rng(1)
+    for _ in range(samples):
+        J = np.array(jac(rng.uniform(-np.pi, np.pi, model.n)))
+        off_plane = np.abs(J[[2, 3, 4], :]).max(axis=0)  # vz, wx, wy per joint
+        scale = max(np.abs(J).max(), 1.0)
+        if off_plane.max() > 1e-9 * scale:
+            joint = int(np.argmax(off_plane))
+            raise SpecError(
+                f"task {spec.task!r} needs a planar arm (revolute axes along base z, "
+                f"prismatic axes in the x–y plane), but joint {spec.joints[joint].name!r} "
+                "moves the tool out of that plane", spec.file, spec.lines["task"], "task")
+
+
 def check(path):
     """Validate the spec at ``path`` fully; returns (spec, model). Raises SpecError."""
     spec = spec_mod.load(path)
     model = model_mod.build(spec)
+    _check_planar(spec, model)
     _check_inertia_regular(spec, model)
     return spec, model
 

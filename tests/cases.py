@@ -1,0 +1,63 @@
+"""The arms every equivalence test runs on: the example specs and random specs.
+
+Tolerance used throughout: 1e-9 relative, the norm of the reference quantity floored at
+one SI unit, so that an entry which is zero in exact arithmetic is judged against the
+rounding of its neighbours, not against itself. The two paths use different algorithms
+(recursive vs link-by-link and Christoffel), so they agree to rounding times modest
+condition numbers; 1e-9 leaves room for that and nothing else.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from arms import random_spec, write_spec
+from impgen import model as model_mod, reference, spec as spec_mod
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
+RTOL = 1e-9
+
+# (n joints, task, run-time gains, null-space posture impedance)
+RANDOM = [
+    (1, "planar", (), False), (2, "planar", ("K",), False), (3, "planar_pose", (), False),
+    (4, "planar", (), True), (2, "position", (), False), (3, "position", ("M", "B", "K"), False),
+    (4, "position", (), True), (5, "pose", (), False), (6, "pose", ("M",), False),
+    (6, "pose", (), False), (7, "pose", ("B", "K"), True), (8, "position", (), True),
+    (8, "pose", (), False),
+]
+RANDOM_IDS = [f"rand{n}_{task}{'_rt' if rt else ''}{'_ns' if ns else ''}"
+              for n, task, rt, ns in RANDOM]
+
+
+def random_case_spec(index, folder):
+    """Write random spec number ``index`` of RANDOM into ``folder``; returns its path."""
+    n, task, runtime, ns = RANDOM[index]
+    rng = np.random.default_rng(1000 + index)
+    null = {"K": 10.0, "B": 2.0, "q_rest": [0.1] * n} if ns else None
+    while True:  # redraw arms that are singular everywhere (e.g. parallel prismatic joints)
+        spec = random_spec(rng, n, task, name=f"rand{index}", runtime=runtime, null_space=null)
+        path = write_spec(Path(folder) / f"rand{index}.yaml", spec)
+        md = model_mod.build(spec_mod.load(path))
+        J = reference.jacobian(md, rng.uniform(-np.pi, np.pi, n))
+        sv = np.linalg.svd(J, compute_uv=False)
+        if sv[min(J.shape) - 1] > 1e-3 * sv[0]:
+            return path
+
+
+def close(a, b, rtol=RTOL):
+    a, b = np.array(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size != b.size:
+        return False
+    a = a.reshape(b.shape)  # CasADi returns column vectors
+    return np.linalg.norm(a - b) <= rtol * max(np.linalg.norm(b), 1.0)
+
+
+def states(rng, n, count=5):
+    """``count`` random (q, qd) pairs: q in [−π, π], qd in [−2, 2] (rad, rad/s or m, m/s)."""
+    return [(rng.uniform(-np.pi, np.pi, n), rng.uniform(-2, 2, n)) for _ in range(count)]
+
+
+def vec(value):
+    """A CasADi DM (or anything array-like) as a flat float array."""
+    return np.array(value, dtype=float).ravel()

@@ -1,0 +1,117 @@
+"""Generated files: committed output current, byte-identical, strict C99, no state."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from impgen import codegen, law, model, spec as spec_mod
+from impgen.build import CFLAGS
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = sorted((ROOT / "specs").glob("*.yaml"))
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+
+
+def _render(path):
+    spec = spec_mod.load(path)
+    md = model.build(spec)
+    return codegen.render(spec, md, law.build_laws(spec, md))
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+def test_committed_generated_is_current(path):
+    files = _render(path)
+    folder = ROOT / "generated" / spec_mod.load(path).name
+    for name, text in files.items():
+        committed = folder / name
+        assert committed.exists(), f"{committed} missing: run `make generated`"
+        assert committed.read_text(encoding="utf-8") == text, (
+            f"{committed} is stale: run `make generated` and commit the result")
+
+
+def test_byte_identical_across_processes(tmp_path):
+    """Two fresh interpreters (different hash seeds) write the same bytes."""
+    spec = ROOT / "specs" / "planar2.yaml"
+    outs = []
+    for seed in ("1", "2"):
+        out = tmp_path / seed
+        env = {"PYTHONHASHSEED": seed, "PATH": "/usr/bin:/bin"}
+        subprocess.run([sys.executable, "-m", "impgen", "compile", str(spec), "-o", str(out)],
+                       check=True, env=env, cwd=ROOT, capture_output=True)
+        outs.append({p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.is_file()})
+    assert outs[0] == outs[1] and len(outs[0]) == 4
+
+
+@needs_cc
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+def test_strict_c99_no_state_bounded_stack(path, tmp_path):
+    name = spec_mod.load(path).name
+    folder = ROOT / "generated" / name
+    obj = tmp_path / f"{name}.o"
+    proc = subprocess.run(["cc", *CFLAGS, "-fstack-usage", "-c", str(folder / f"{name}.c"),
+                           "-o", str(obj)], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    # C++ compilers accept the header too (extern "C")
+    if shutil.which("c++"):
+        src = tmp_path / "use.cpp"
+        src.write_text(f'#include "{name}.h"\nint main() {{ return {name.upper()}_N; }}\n')
+        subprocess.run(["c++", "-Wall", "-Wextra", "-pedantic", "-Werror", f"-I{folder}", "-c",
+                        str(src), "-o", str(tmp_path / "use.o")], check=True)
+    # no mutable global or static data: code (T/t), read-only constants (r) or libm (U)
+    nm = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+    kinds = {line.split()[-2] for line in nm.splitlines() if line.strip()}
+    assert kinds <= {"T", "t", "U", "r", "R"}, nm
+    source = (folder / f"{name}.c").read_text()
+    for banned in ("malloc", "calloc", "free(", "static double", "alloca"):
+        assert banned not in source
+    # stack: gcc's own measurement of each function stays within the manifest's figure
+    manifest = json.loads((folder / f"{name}.json").read_text())
+    usage = {}
+    for line in (tmp_path / f"{name}.su").read_text().splitlines():
+        where, size, kind = line.split("\t")
+        usage[where.rsplit(":", 1)[-1]] = (int(size), kind)
+    for fn in manifest["functions"]:
+        size, kind = usage[fn["name"]]
+        assert kind == "static"  # no variable-length arrays
+        assert size <= fn["work_bytes"] + 128, (fn["name"], size, fn["work_bytes"])
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+def test_manifest_and_header_document_every_argument(path):
+    files = _render(path)
+    spec = spec_mod.load(path)
+    manifest = json.loads(files[f"{spec.name}.json"])
+    for key in ("name", "spec_sha256", "generator", "functions"):
+        assert key in manifest
+    assert manifest["spec_sha256"] == spec.sha256 and manifest["generator"].startswith("impgen ")
+    header = files[f"{spec.name}.h"]
+    assert {f["law"] for f in manifest["functions"]} == set(spec.laws)
+    for fn in manifest["functions"]:
+        assert fn["outputs"][0]["name"] == "tau"
+        for arg in fn["inputs"] + fn["outputs"]:
+            assert set(arg) >= {"name", "shape", "layout", "unit"}
+            assert f"   {arg['name']} [" in header  # documented in the comment block
+        params = ", ".join([f"const double *{a['name']}" for a in fn["inputs"]]
+                           + [f"double *{a['name']}" for a in fn["outputs"]])
+        assert f"int {fn['name']}({params});" in header
+        assert {"0", "1", "5"} <= set(fn["status_codes"])
+        for code, info in fn["status_codes"].items():
+            assert f"#define {spec.name.upper()}_{info['name']} {code} " in header
+
+
+def test_makefile_fragment_builds_a_program(tmp_path):
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    folder = ROOT / "generated" / "planar2"
+    (tmp_path / "main.c").write_text(
+        '#include "planar2.h"\nint main(void) { double q[2] = {0.1, 0.2}, x0[2] = {0.5, 0.3},'
+        ' tau[2]; return planar2_stiffness(q, x0, tau); }\n')
+    (tmp_path / "Makefile").write_text(
+        f"include {folder}/planar2.mk\n"
+        "app: main.c $(PLANAR2_SRCS)\n\t$(CC) $(PLANAR2_CFLAGS) -o $@ $^ $(PLANAR2_LDLIBS)\n")
+    subprocess.run(["make", "-s", "app"], cwd=tmp_path, check=True, capture_output=True)
+    assert subprocess.run([str(tmp_path / "app")]).returncode == 0

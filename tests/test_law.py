@@ -1,0 +1,125 @@
+"""The laws: generated C == CasADi Function == numpy reference, the closed-loop identity
+of eq. (15), the static equilibrium of eq. (4), and the run-time status codes."""
+
+import shutil
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from arms import random_gains, random_x0
+from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, vec
+from impgen import load, model as model_mod, reference as ref, spec as spec_mod
+from impgen.law import build_laws
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+ARGS = ("q", "qd", "x0", "v0", "f_int")
+
+
+class Arm:
+    """A compiled spec: spec, model, CasADi laws, the loaded C and a reference-param maker."""
+
+    def __init__(self, path, out):
+        self.spec = spec_mod.load(path)
+        self.model = model_mod.build(self.spec)
+        self.laws = {law.law: law for law in build_laws(self.spec, self.model)}
+        self.c = load(path, out_dir=out)
+
+    def params(self, gains):
+        imp = self.spec.impedance
+        return SimpleNamespace(
+            M=gains.get("M", imp.M), B=gains.get("B", imp.B), K=gains.get("K", imp.K),
+            gravity_compensation=self.spec.gravity_compensation,
+            null_space=self.spec.null_space, singular_threshold=self.spec.singular_threshold)
+
+    def sample(self, rng, q, qd):
+        """Inputs of every law at (q, qd): x0 near X(q), v0, f_int, run-time gains."""
+        md = self.model
+        x0 = random_x0(rng, md.task, ref.task_x(md, q))
+        M, B, K = random_gains(rng, md.m)
+        gains = {k: v for k, v in zip("MBK", (M, B, K)) if k in self.spec.impedance.runtime}
+        return dict(q=q, qd=qd, x0=x0, v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m),
+                    **gains), gains
+
+    def call(self, law, inputs):
+        fn = self.c.functions[law]
+        args = {a["name"]: inputs[a["name"]] for a in fn.inputs}
+        return fn.call(**args)
+
+    def casadi(self, law, inputs):
+        fn = self.laws[law].function
+        args = {name: np.ravel(inputs[name]) for name in fn.name_in()}
+        out = fn.call(args)
+        return vec(out["tau"]), int(vec(out["status"])[0])
+
+
+@pytest.fixture(params=[("ex", p) for p in EXAMPLES] + [("rand", i) for i in range(len(RANDOM))],
+                ids=[p.stem for p in EXAMPLES] + RANDOM_IDS, scope="module")
+def arm(request, tmp_path_factory):
+    kind, what = request.param
+    folder = tmp_path_factory.mktemp("law")
+    path = what if kind == "ex" else random_case_spec(what, folder)
+    return Arm(path, folder / "gen")
+
+
+def test_c_equals_casadi_equals_reference(arm):
+    rng = np.random.default_rng(11)
+    for q, qd in states(rng, arm.model.n, count=6):
+        inputs, gains = arm.sample(rng, q, qd)
+        params = arm.params(gains)
+        for law in arm.spec.laws:
+            tau_c, status_c = arm.call(law, inputs)
+            tau_s, status_s = arm.casadi(law, inputs)
+            tau_r, status_r = getattr(ref, law)(arm.model, params, *(inputs[k] for k in ARGS))
+            assert status_c == status_s == status_r, (law, status_c, status_s, status_r)
+            # C and CasADi evaluate the same instruction list: equal to rounding
+            assert close(tau_c, tau_s, rtol=1e-13), law
+            assert close(tau_c, tau_r), (law, tau_c, tau_r)
+
+
+def test_closed_loop_identity(arm):
+    """tau from the C impedance law in eq. (14) gives J·qdd + G = a* (eq. 15's promise)."""
+    if "impedance" not in arm.spec.laws:
+        pytest.skip("arm admits no impedance law")
+    md = arm.model
+    rng = np.random.default_rng(12)
+    checked = 0
+    for q, qd in states(rng, md.n, count=8):
+        inputs, gains = arm.sample(rng, q, qd)
+        params = arm.params(gains)
+        tau, status = arm.call("impedance", inputs)
+        if status == 4:
+            continue  # near-singular: the documented fallback, checked elsewhere
+        assert status == 0
+        qdd = ref.forward_dynamics(md, q, qd, tau, inputs["f_int"])
+        J = ref.jacobian(md, q)
+        lhs = J @ qdd + ref.jdot_qd(md, q, qd)
+        force = (params.K @ ref.task_error(md, inputs["x0"], q)
+                 + params.B @ (inputs["v0"] - J @ qd) + inputs["f_int"])
+        assert close(lhs, np.linalg.solve(params.M, force)), (lhs,)
+        if md.m < md.n and arm.spec.null_space is not None:
+            # the posture torque alone (tau with and without it) moves no end-point
+            no_null = SimpleNamespace(**{**vars(params), "null_space": None})
+            tau0, _ = ref.impedance(md, no_null, *(inputs[k] for k in ARGS))
+            dqdd = np.linalg.solve(ref.mass_matrix(md, q), tau - tau0)
+            assert np.linalg.norm(J @ dqdd) <= 1e-9 * max(np.linalg.norm(dqdd), 1.0)
+            assert np.linalg.norm(dqdd) > 1e-6  # the posture term is really there
+        checked += 1
+    assert checked >= 4
+
+
+def test_stiffness_static_equilibrium(arm):
+    """Eq. (4) at X = X0, at rest: the torque balances gravity exactly, so qdd = 0."""
+    md = arm.model
+    rng = np.random.default_rng(13)
+    for q, _ in states(rng, md.n, count=4):
+        x0 = ref.task_x(md, q)
+        inputs, _ = arm.sample(rng, q, np.zeros(md.n))
+        inputs["x0"] = x0
+        tau, status = arm.call("stiffness", inputs)
+        assert status == 0
+        expected = ref.gravity_torque(md, q) if arm.spec.gravity_compensation else 0
+        assert close(tau, expected + np.zeros(md.n))
+        if not np.any(md.gravity) or arm.spec.gravity_compensation:
+            qdd = ref.forward_dynamics(md, q, np.zeros(md.n), tau, np.zeros(md.m))
+            assert np.linalg.norm(qdd) <= 1e-9 * max(1.0, np.linalg.norm(tau))
