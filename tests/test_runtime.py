@@ -1,0 +1,114 @@
+"""Run-time behaviour of the generated C through the ctypes runtime: shapes, statuses and
+the defined output that comes with each non-zero status."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impgen import StatusError, load, model as model_mod, reference as ref, spec as spec_mod
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+
+
+@pytest.fixture(scope="module")
+def planar2():
+    return load(ROOT / "generated" / "planar2")
+
+
+@pytest.fixture(scope="module")
+def puma():
+    return load(ROOT / "generated" / "puma560")
+
+
+def test_shapes_checked(planar2):
+    with pytest.raises(ValueError, match="q must have shape"):
+        planar2.stiffness(np.zeros(3), np.zeros(2))
+    with pytest.raises(TypeError, match="missing x0"):
+        planar2.stiffness(q=np.zeros(2))
+    tau = planar2.stiffness(q=[0.1, 0.2], x0=[0.5, 0.3])
+    assert tau.shape == (2,)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nonfinite_input_gives_status_and_zero(planar2, bad):
+    q, qd = np.array([0.3, 0.8]), np.zeros(2)
+    for law, args in [("stiffness", ([bad, 0.8], [0.5, 0.3])),
+                      ("damping", (q, [0.0, bad], [0, 0])),
+                      ("impedance", (q, qd, [0.5, 0.3], [0, 0], [bad, 0]))]:
+        tau, status = planar2.functions[law].call(*args)
+        assert status == 1 and np.all(tau == 0)
+    with pytest.raises(StatusError, match="NaN or infinite"):
+        planar2.impedance(q, qd, [0.5, 0.3], [0, 0], [np.nan, 0])
+
+
+def test_singular_jacobian_falls_back(planar2):
+    """Arm stretched out (q2 = 0): det J = 0; the law returns eq. (4)+(7) + S(q)."""
+    spec = spec_mod.load(ROOT / "specs" / "planar2.yaml")
+    md = model_mod.build(spec)
+    q, qd, x0, v0 = np.array([0.4, 0.0]), np.array([0.2, -0.1]), [0.7, 0.4], [0.1, 0.0]
+    tau, status = planar2.functions["impedance"].call(q, qd, x0, v0, [1.0, 2.0])
+    assert status == 4 and np.all(np.isfinite(tau))
+    J = ref.jacobian(md, q)
+    fallback = (J.T @ spec.impedance.K @ ref.task_error(md, np.array(x0), q)
+                + J.T @ spec.impedance.B @ (np.array(v0) - J @ qd) + ref.gravity_torque(md, q))
+    assert np.allclose(tau, fallback, rtol=1e-12, atol=1e-12)
+    # just above the threshold the full law is back, and bounded
+    tau2, status2 = planar2.functions["impedance"].call([0.4, 0.01], qd, x0, v0, [1.0, 2.0])
+    assert status2 == 0 and np.all(np.abs(tau2) < 1e6)
+
+
+def test_pose_statuses(puma):
+    q = np.array([0.1, 0.4, -0.3, 0.2, 0.5, -0.1])
+    fn = puma.functions["stiffness"]
+    x0 = np.r_[0.4, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0]  # quaternion of norm 2
+    tau, status = fn.call(q, x0)
+    assert status == 2 and np.all(tau == 0)
+    x0[3:] = [0.0, 0.0, 0.0, 0.0]
+    assert fn.call(q, x0)[1] == 2
+    x0[3:] = [1.0 + 5e-4, 0.0, 0.0, 0.0]  # close to unit: normalised, accepted
+    assert fn.call(q, x0)[1] == 0
+    # 180° orientation error: R0 = R·Rx(π)
+    md = model_mod.build(spec_mod.load(ROOT / "specs" / "puma560.yaml"))
+    R = ref.tool_frame(md, q)[:3, :3]
+    flipped = R @ np.diag([1.0, -1.0, -1.0])
+    w = np.sqrt(max(0.0, 1 + np.trace(flipped @ R.T))) / 2  # of the error R0·Rᵀ
+    quat = ref.task_x(md, q)[3:]  # quaternion of R; compose with x-axis half turn
+    qw, qx, qy, qz = quat
+    turned = np.array([-qx, qw, qz, -qy])  # quat ⊗ (0, 1, 0, 0)
+    x0 = np.r_[ref.task_x(md, q)[:3], turned]
+    tau, status = fn.call(q, x0)
+    assert status == 3 and np.all(tau == 0)
+    assert w < 1e-6  # the case really is a half turn
+    for law in ("stiffness_damping", "impedance"):
+        args = {"q": q, "qd": np.zeros(6), "x0": x0, "v0": np.zeros(6), "f_int": np.zeros(6)}
+        f = puma.functions[law]
+        assert f.call(**{a["name"]: args[a["name"]] for a in f.inputs})[1] == 3
+
+
+def test_runtime_impedance_not_positive_definite(tmp_path):
+    text = (ROOT / "specs" / "planar2.yaml").read_text().replace(
+        "K: 400.0   # N/m", "K: 400.0\n  runtime: [M]").replace("name: planar2", "name: rt")
+    path = tmp_path / "rt.yaml"
+    path.write_text(text)
+    ctl = load(path, out_dir=tmp_path / "gen")
+    args = ([0.3, 0.8], [0.0, 0.0], [0.5, 0.3], [0, 0], [0, 0])
+    tau, status = ctl.functions["impedance"].call(*args, M=np.diag([1.5, 1.5]))
+    assert status == 0
+    for bad in (np.diag([1.5, -1.0]), np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 1.0]])):
+        tau, status = ctl.functions["impedance"].call(*args, M=bad)
+        assert status == 6 and np.all(tau == 0)
+
+
+def test_reentrant_from_threads(planar2):
+    """Concurrent calls from several threads give the same answers as serial calls."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(3)
+    qs = rng.uniform(-1, 1, (200, 2)) + [0, 1.0]
+    serial = [planar2.stiffness_damping(q, [0.1, 0], [0.5, 0.3], [0, 0]) for q in qs]
+    with ThreadPoolExecutor(4) as pool:
+        par = list(pool.map(lambda q: planar2.stiffness_damping(q, [0.1, 0], [0.5, 0.3], [0, 0]), qs))
+    assert all(np.array_equal(a, b) for a, b in zip(serial, par))
