@@ -1,6 +1,9 @@
-"""``impgen`` command line: check, compile (more subcommands join as they are built)."""
+"""``impgen`` command line: check, compile, and the subcommands of the modules in
+:data:`_PLUGINS`, each of which defines ``add_cli(subparsers)`` registering a parser whose
+``func`` default is the handler ``func(args) -> int | None``."""
 
 import argparse
+import importlib
 import sys
 
 from . import __version__
@@ -19,7 +22,16 @@ def get_argument_parser():
     p = sub.add_parser("compile", help="generate C, header, manifest and make fragment")
     p.add_argument("spec")
     p.add_argument("-o", "--out", help="output folder (default: generated/<name>)")
+    for module in _PLUGINS:
+        try:
+            importlib.import_module(f"impgen.{module}").add_cli(sub)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"impgen.{module}":
+                raise
     return parser
+
+
+_PLUGINS = ("urdf", "simulate", "analysis")
 
 
 def _check(args):
@@ -40,16 +52,16 @@ def _compile(args):
 def main(argv=None):
     """Run the CLI; returns the exit status (0 ok, 2 bad spec or build failure)."""
     args = get_argument_parser().parse_args(argv)
-    handler = {"check": _check, "compile": _compile}[args.command]
+    handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
     try:
-        handler(args)
+        status = handler(args)
     except SpecError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except ImpgenError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    return 0
+    return int(status or 0)
 
 
 if __name__ == "__main__":
