@@ -141,7 +141,10 @@ def _law_title(law):
     return {"stiffness": "T = J'.K.(X0 - L(q))" ,
             "damping": "T = J'.B.(V0 - J.qd)",
             "stiffness_damping": "T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd))",
-            "impedance": "full impedance with inertia shaping and force feedback"}[law]
+            "impedance": "full impedance with inertia shaping and force feedback",
+            "mobility": "end-point mobility W = J.I^-1.J' and effective masses 1/W_ii",
+            "forward_dynamics": "the arm's own dynamics, qdd from the applied tau and f_int",
+            }[law]
 
 
 def _law_notes(spec, law):
@@ -193,23 +196,24 @@ def _source(spec, model, laws):
     for law in laws:
         fn = law.function
         in_names = [a.name for a in law.inputs]
-        body, work = c_function_body(fn, in_names, [law.outputs[0].name, "st"])
+        body, work = c_function_body(fn, in_names, [a.name for a in law.outputs] + ["st"])
         works[law.name] = work
-        tau = law.outputs[0]
         checks = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.inputs)
+        bad_out = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.outputs)
+        zero = [f"    {P}_zero({a.name}, {a.size});" for a in law.outputs]
         out += [
             "",
             _prototype(P, law) + " {",
             "  double st[1];",
             f"  if ({checks}) {{",
-            f"    {P}_zero({tau.name}, {tau.size});",
+            *zero,
             f"    return {_status_macro(P, 1)};",
             "  }",
             "  {",
             *["  " + line for line in body],
             "  }",
-            f"  if (!{P}_finite({tau.name}, {tau.size})) {{",
-            f"    {P}_zero({tau.name}, {tau.size});",
+            f"  if ({bad_out}) {{",
+            *zero,
             f"    return {_status_macro(P, 5)};",
             "  }",
             "  return (int)st[0];",

@@ -22,8 +22,10 @@ STATUS = {
     2: ("BAD_QUATERNION", "the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero"),
     3: ("ORIENTATION_FLIP", "the orientation error is within 1e-3 rad of 180 degrees, where "
                             "its axis is undefined; tau is zero"),
-    4: ("SINGULAR", "the Jacobian is near singular (min|R_ii|/max|R_ii| of the QR of J' below "
-                    "the threshold); tau is the eq. (4)+(7) law plus gravity compensation"),
+    4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| "
+                    "of the QR of J' is below the threshold and tau is the eq. (4)+(7) law "
+                    "plus gravity compensation; for mobility, some W_ii is 0 and that "
+                    "effective mass reads 0"),
     5: ("NONFINITE_OUTPUT", "the computed torque overflowed; tau is zero"),
     6: ("BAD_IMPEDANCE", "the run-time M is not positive definite; tau is zero"),
 }
@@ -209,12 +211,49 @@ def build_laws(spec, model):
         names, equation, tau, status = bodies[law]
         names = [k for k in names if k in sym and (k not in "MBK" or k in gain_in)]
         ins = [gain_in[k] if k in gain_in else sym[k] for k in names]
-        fn = cs.Function(f"{spec.name}_{law}", ins, [cs.densify(tau), cs.densify(status)],
-                         names, ["tau", "status"], {"cse": True})
         codes = sorted({0, 1, 5} | _possible_statuses(law, task, spec))
-        laws.append(Law(law, law, equation, fn, tuple(docs[k] for k in names),
-                        (docs["tau"],), tuple(codes)))
+        laws.append(_function(spec, law, equation, names, ins, [docs[k] for k in names],
+                              [tau], [docs["tau"]], status, codes))
+    laws += _plant_functions(spec, model, arm, sym, docs, units)
     return laws
+
+
+def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, codes):
+    fn = cs.Function(f"{spec.name}_{law}", ins, [cs.densify(o) for o in outs]
+                     + [cs.densify(status)], names, [a.name for a in out_docs] + ["status"],
+                     {"cse": True})
+    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes))
+
+
+def _plant_functions(spec, model, arm, sym, docs, units):
+    """``mobility`` (Appendix II) and ``forward_dynamics`` (eq. 14) of the arm itself."""
+    n, m = model.n, model.m
+    q, qd = sym["q"], sym["qd"]
+    J = arm.J
+    factor = ldl(dynamics.crba(arm))
+    W = cs.mtimes(J, ldl_solve(factor, J.T))  # J·Y·Jᵀ, Y = I⁻¹
+    diag = [W[i, i] for i in range(m)]
+    eff = cs.vertcat(*[cs.if_else(d > 0, 1 / d, 0) for d in diag])
+    ok = diag[0] > 0
+    for d in diag[1:]:
+        ok = cs.logic_and(ok, d > 0)
+    W_doc = Arg("W", (m, m), f"1/({units['M']})", "end-point mobility J.I^-1.J' (inverse "
+                "inertia), symmetric, row-major, " + "base frame")
+    eff_doc = Arg("effective_mass", (m,), units["M"], "mass felt along each task axis at "
+                  "rest, 1/W_ii; 0 marks an axis the arm cannot move along")
+    mobility = _function(spec, "mobility", "Appendix II", ["q"], [q], [docs["q"]],
+                         [W.T, eff], [W_doc, eff_doc], cs.if_else(ok, 0, 4), [0, 1, 4, 5])
+    tau, f = cs.SX.sym("tau", n), sym["f_int"]
+    h = dynamics.rnea(arm, qd, None) + dynamics.friction(model, qd)
+    qdd = ldl_solve(factor, tau + cs.mtimes(J.T, f) - h)
+    qdd_doc = Arg("qdd", (n,), docs["q"].unit.replace("rad", "rad/s^2").replace("m", "m/s^2")
+                  if docs["q"].unit in ("rad", "m") else "rad/s^2 or m/s^2 per joint",
+                  "joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int")
+    tau_doc = Arg("tau", (n,), docs["tau"].unit, "actuator forces applied, base to tip")
+    fd = _function(spec, "forward_dynamics", "eq. (14)", ["q", "qd", "tau", "f_int"],
+                   [q, qd, tau, f], [docs["q"], docs["qd"], tau_doc, docs["f_int"]], [qdd],
+                   [qdd_doc], cs.SX(0), [0, 1, 5])
+    return [mobility, fd]
 
 
 def _possible_statuses(law, task, spec):

@@ -5,7 +5,7 @@ different algorithms from recursive Newton–Euler / CRBA: geometric Jacobians b
 column, the joint-space inertia summed link by link from link Jacobians, its derivative taken
 analytically from the column formulas, and Coriolis torques from Christoffel symbols of the
 first kind. Nothing here uses finite differences, CasADi, ``impgen.dynamics`` or
-``impgen.law``; the only impgen import is :mod:`impgen.model` (for the types).
+``impgen.law``; functions take an :class:`impgen.model.Model` and import nothing from impgen.
 
 Conventions (see DESIGN.md): everything is in the base frame unless said; joint ``j``'s axis
 ``z_j`` and origin ``o_j`` are fixed in link ``j − 1`` (the base for ``j = 0``); the plant
@@ -14,8 +14,6 @@ environment on the end-point.
 """
 
 import numpy as np
-
-from .model import Model  # noqa: F401  (the type every function takes)
 
 __all__ = [
     "link_frames", "tool_frame", "task_x", "jacobian", "jdot_qd", "mass_matrix",

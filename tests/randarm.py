@@ -9,6 +9,7 @@ so that the planar task coordinates are exact.
 
 import numpy as np
 
+from impgen import reference
 from impgen.model import Body, Model
 
 __all__ = ["random_model", "random_state", "random_rotation", "PLANAR_TASKS"]
@@ -110,8 +111,6 @@ def random_model(rng, n, task, gravity=True, friction=True, massless_some=False,
 
 
 def _positive_definite(model, rng):
-    from impgen import reference
-
     inertia = reference.mass_matrix(model, rng.uniform(-np.pi, np.pi, size=model.n))
     eig = np.linalg.eigvalsh(inertia)
     return eig[0] > 1e-6 * eig[-1]

@@ -89,9 +89,9 @@ def test_manifest_and_header_document_every_argument(path):
         assert key in manifest
     assert manifest["spec_sha256"] == spec.sha256 and manifest["generator"].startswith("impgen ")
     header = files[f"{spec.name}.h"]
-    assert {f["law"] for f in manifest["functions"]} == set(spec.laws)
+    laws = [f["law"] for f in manifest["functions"]]
+    assert laws == list(spec.laws) + ["mobility", "forward_dynamics"]
     for fn in manifest["functions"]:
-        assert fn["outputs"][0]["name"] == "tau"
         for arg in fn["inputs"] + fn["outputs"]:
             assert set(arg) >= {"name", "shape", "layout", "unit"}
             assert f"   {arg['name']} [" in header  # documented in the comment block

@@ -123,3 +123,17 @@ def test_stiffness_static_equilibrium(arm):
         if not np.any(md.gravity) or arm.spec.gravity_compensation:
             qdd = ref.forward_dynamics(md, q, np.zeros(md.n), tau, np.zeros(md.m))
             assert np.linalg.norm(qdd) <= 1e-9 * max(1.0, np.linalg.norm(tau))
+
+
+def test_mobility_and_forward_dynamics_in_c(arm):
+    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, and eq. (14)."""
+    md = arm.model
+    rng = np.random.default_rng(14)
+    for q, qd in states(rng, md.n, count=4):
+        W, eff, status = arm.c.functions["mobility"].call(q)
+        J, I = ref.jacobian(md, q), ref.mass_matrix(md, q)
+        W_ref = J @ np.linalg.solve(I, J.T)
+        assert status == 0 and close(W, W_ref) and close(eff, 1 / np.diag(W_ref))
+        tau, f = rng.normal(size=md.n), rng.normal(size=md.m)
+        qdd, status = arm.c.functions["forward_dynamics"].call(q, qd, tau, f)
+        assert status == 0 and close(qdd, ref.forward_dynamics(md, q, qd, tau, f))

@@ -18,6 +18,7 @@ import sympy as sp
 
 from impgen import reference as ref
 from impgen.model import Body, Model
+from impgen.spec import TASK_DIM
 
 try:
     from randarm import random_model, random_state
@@ -25,7 +26,6 @@ except ImportError:  # tests/ imported as a package
     from tests.randarm import random_model, random_state
 
 TASKS = ("planar", "planar_pose", "position", "pose")
-DIM = {"planar": 2, "planar_pose": 3, "position": 3, "pose": 6}
 ARMS = [(n, task) for task in TASKS for n in range(1, 9)]
 EXACT, SOLVED, FD = 1e-10, 1e-8, 1e-6
 
@@ -67,13 +67,15 @@ def random_target(rng, model, q, spread=0.2):
 # ---------------------------------------------------------------- third path: sympy
 
 def symbolic(model):
-    """Lambdified I(q), C·qd and S(q) by Euler–Lagrange on the energies, the tool frame, J
-    and G = J̇·qd (6 rows (v, ω)) of ``model``, all derived with sympy.
+    """Numeric evaluators of I(q), C·qd and S(q) by Euler–Lagrange on the energies, of the
+    tool frame, J and G = J̇·qd (6 rows (v, ω)) of ``model``, all derived with sympy.
 
     Quantities are polynomials in s_i = sin q_i, c_i = cos q_i (revolute), d_i = q_i
     (prismatic) and v_i = qd_i with exact rational coefficients (the model's floats
     converted exactly), kept reduced modulo s_i² + c_i² − 1 so they stay small; ∂/∂q_i is
-    c_i·∂/∂s_i − s_i·∂/∂c_i (revolute) or ∂/∂d_i, and d/dt = Σ_i v_i·∂/∂q_i.
+    c_i·∂/∂s_i − s_i·∂/∂c_i (revolute) or ∂/∂d_i, and d/dt = Σ_i v_i·∂/∂q_i. The results
+    are evaluated term by term with numpy: printing them for ``sympy.lambdify`` took longer
+    than deriving them.
     """
     n, rev = model.n, [b.kind == "R" for b in model.bodies]
     names = ([f"{'s' if r else 'd'}{i}" for i, r in enumerate(rev)]
@@ -89,8 +91,11 @@ def symbolic(model):
     def reduce(a):
         return each(lambda p: p.rem(ideal), a) if ideal else a
 
-    def const(a):  # exact: a float is a rational
-        return each(lambda c: ring(sp.QQ.from_sympy(sp.Rational(float(c)))), a)
+    def number(c):  # exact: a float is a rational
+        return ring(sp.QQ.from_sympy(sp.Rational(float(c))))
+
+    def const(a):
+        return each(number, a)
 
     def dq(p, i):
         if rev[i]:
@@ -117,7 +122,7 @@ def symbolic(model):
         rot = t[:3, :3]
         pc = reduce(rot @ const(body.com) + t[:3, 3])
         vc, w = dt(pc), omega(rot)
-        mass = ring(sp.QQ.from_sympy(sp.Rational(body.mass)))
+        mass = number(body.mass)
         kinetic += (mass * (vc @ vc) + w @ reduce(rot @ const(body.inertia) @ rot.T) @ w) / 2
         potential -= mass * (const(model.gravity) @ pc)
     kinetic = reduce(kinetic)
@@ -226,13 +231,13 @@ def _check_closed_loop(model, params, rng):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_impedance_square_follows_target(task):
-    model, rng = arm(DIM[task], task)
+    model, rng = arm(TASK_DIM[task], task)
     params = random_params(rng, model)
     for _ in range(3):
         _check_closed_loop(model, params, rng)
 
 
-@pytest.mark.parametrize("n, task", [(n, t) for n, t in ARMS if n > DIM[t]])
+@pytest.mark.parametrize("n, task", [(n, t) for n, t in ARMS if n > TASK_DIM[t]])
 def test_impedance_redundant_follows_target_and_null_space_is_silent(n, task):
     model, rng = arm(n, task)
     null = SimpleNamespace(K=spd(rng, n, 3.0), B=spd(rng, n, 0.5),

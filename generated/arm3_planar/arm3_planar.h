@@ -26,7 +26,7 @@ extern "C" {
 #define ARM3_PLANAR_NONFINITE_INPUT 1  /* an input is NaN or infinite; tau is zero */
 #define ARM3_PLANAR_BAD_QUATERNION 2  /* the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero */
 #define ARM3_PLANAR_ORIENTATION_FLIP 3  /* the orientation error is within 1e-3 rad of 180 degrees, where its axis is undefined; tau is zero */
-#define ARM3_PLANAR_SINGULAR 4  /* the Jacobian is near singular (min|R_ii|/max|R_ii| of the QR of J' below the threshold); tau is the eq. (4)+(7) law plus gravity compensation */
+#define ARM3_PLANAR_SINGULAR 4  /* the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| of the QR of J' is below the threshold and tau is the eq. (4)+(7) law plus gravity compensation; for mobility, some W_ii is 0 and that effective mass reads 0 */
 #define ARM3_PLANAR_NONFINITE_OUTPUT 5  /* the computed torque overflowed; tau is zero */
 #define ARM3_PLANAR_BAD_IMPEDANCE 6  /* the run-time M is not positive definite; tau is zero */
 
@@ -80,6 +80,26 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_SINGULAR, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
+
+/* arm3_planar_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   W [2x2] row-major, 1/(kg): end-point mobility J.I^-1.J' (inverse inertia), symmetric, row-major, base frame.
+ *   effective_mass [2] vector, kg: mass felt along each task axis at rest, 1/W_ii; 0 marks an axis the arm cannot move along.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_SINGULAR, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_mobility(const double *q, double *W, double *effective_mass);
+
+/* arm3_planar_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   qd [3] vector, rad/s: joint velocities, base to tip.
+ *   tau [3] vector, N*m: actuator forces applied, base to tip.
+ *   f_int [2] vector, N: wrench exerted ON the end-point BY the environment, at the tool point, base frame.
+ *   qdd [3] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
 
 #ifdef __cplusplus
 }

@@ -505,3 +505,210 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
   }
   return (int)st[0];
 }
+
+int planar2_mobility(const double *q, double *W, double *effective_mass) {
+  double st[1];
+  if (!planar2_finite(q, 2)) {
+    planar2_zero(W, 4);
+    planar2_zero(effective_mass, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
+  {
+    double w[15];
+    w[0] = 0.5;
+    w[1] = q[0];
+    w[2] = sin(w[1]);
+    w[3] = w[0]*w[2];
+    w[4] = 0.4;
+    w[5] = q[1];
+    w[6] = cos(w[5]);
+    w[7] = w[2]*w[6];
+    w[1] = cos(w[1]);
+    w[5] = sin(w[5]);
+    w[8] = w[1]*w[5];
+    w[7] = w[7]+w[8];
+    w[7] = w[4]*w[7];
+    w[3] = w[3]+w[7];
+    w[8] = 0.5306666666666666;
+    w[9] = 0.12;
+    w[9] = w[9]*w[6];
+    w[8] = w[8]+w[9];
+    w[10] = (-0.12);
+    w[10] = w[10]*w[6];
+    w[8] = w[8]-w[10];
+    w[10] = w[3]/w[8];
+    w[11] = 0.064;
+    w[9] = w[11]+w[9];
+    w[9] = w[9]/w[8];
+    w[12] = w[9]*w[3];
+    w[12] = w[12]-w[7];
+    w[13] = w[9]*w[9];
+    w[13] = w[13]*w[8];
+    w[11] = w[11]-w[13];
+    w[12] = w[12]/w[11];
+    w[13] = w[9]*w[12];
+    w[10] = w[10]+w[13];
+    w[13] = w[3]*w[10];
+    w[14] = w[7]*w[12];
+    w[13] = w[13]-w[14];
+    W[0] = w[13];
+    w[0] = w[0]*w[1];
+    w[1] = w[1]*w[6];
+    w[2] = w[2]*w[5];
+    w[1] = w[1]-w[2];
+    w[4] = w[4]*w[1];
+    w[0] = w[0]+w[4];
+    w[8] = w[0]/w[8];
+    w[1] = w[9]*w[0];
+    w[1] = w[4]-w[1];
+    w[1] = w[1]/w[11];
+    w[9] = w[9]*w[1];
+    w[8] = w[8]-w[9];
+    w[3] = w[3]*w[8];
+    w[7] = w[7]*w[1];
+    w[3] = w[3]+w[7];
+    w[3] = -w[3];
+    W[1] = w[3];
+    w[12] = w[4]*w[12];
+    w[10] = w[0]*w[10];
+    w[12] = w[12]-w[10];
+    W[2] = w[12];
+    w[0] = w[0]*w[8];
+    w[4] = w[4]*w[1];
+    w[0] = w[0]+w[4];
+    W[3] = w[0];
+    w[4] = 0.0;
+    w[1] = (w[4]<w[13]);
+    w[13] = 1./w[13];
+    w[13] = (w[1]?w[13]:0.);
+    effective_mass[0] = w[13];
+    w[4] = (w[4]<w[0]);
+    w[0] = 1./w[0];
+    w[0] = (w[4]?w[0]:0.);
+    effective_mass[1] = w[0];
+    w[1] = (w[1]&&w[4]);
+    w[1] = (!w[1]);
+    w[4] = 4.0;
+    w[1] = (w[1]?w[4]:0.);
+    st[0] = w[1];
+  }
+  if (!planar2_finite(W, 4) ||
+      !planar2_finite(effective_mass, 2)) {
+    planar2_zero(W, 4);
+    planar2_zero(effective_mass, 2);
+    return PLANAR2_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
+  double st[1];
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2) ||
+      !planar2_finite(tau, 2) ||
+      !planar2_finite(f_int, 2)) {
+    planar2_zero(qdd, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
+  {
+    double w[17];
+    w[0] = tau[0];
+    w[1] = 0.5;
+    w[2] = q[0];
+    w[3] = cos(w[2]);
+    w[4] = w[1]*w[3];
+    w[5] = 0.4;
+    w[6] = q[1];
+    w[7] = cos(w[6]);
+    w[8] = w[3]*w[7];
+    w[2] = sin(w[2]);
+    w[6] = sin(w[6]);
+    w[9] = w[2]*w[6];
+    w[8] = w[8]-w[9];
+    w[8] = w[5]*w[8];
+    w[4] = w[4]+w[8];
+    w[9] = f_int[1];
+    w[4] = w[4]*w[9];
+    w[10] = w[1]*w[2];
+    w[11] = w[2]*w[7];
+    w[12] = w[3]*w[6];
+    w[11] = w[11]+w[12];
+    w[5] = w[5]*w[11];
+    w[10] = w[10]+w[5];
+    w[11] = f_int[0];
+    w[10] = w[10]*w[11];
+    w[4] = w[4]-w[10];
+    w[0] = w[0]+w[4];
+    w[4] = 4.905;
+    w[4] = w[4]*w[3];
+    w[10] = 0.24;
+    w[12] = 9.81;
+    w[3] = w[12]*w[3];
+    w[13] = w[7]*w[3];
+    w[12] = w[12]*w[2];
+    w[2] = qd[0];
+    w[14] = w[1]*w[2];
+    w[14] = w[2]*w[14];
+    w[12] = w[12]-w[14];
+    w[14] = w[6]*w[12];
+    w[13] = w[13]-w[14];
+    w[14] = w[10]*w[13];
+    w[4] = w[4]+w[14];
+    w[15] = 1.2;
+    w[12] = w[7]*w[12];
+    w[3] = w[6]*w[3];
+    w[12] = w[12]+w[3];
+    w[12] = w[15]*w[12];
+    w[3] = qd[1];
+    w[16] = w[2]+w[3];
+    w[10] = w[10]*w[16];
+    w[16] = w[16]*w[10];
+    w[12] = w[12]-w[16];
+    w[6] = w[6]*w[12];
+    w[15] = w[15]*w[13];
+    w[15] = w[7]*w[15];
+    w[6] = w[6]+w[15];
+    w[1] = w[1]*w[6];
+    w[4] = w[4]+w[1];
+    w[1] = 0.1;
+    w[2] = w[1]*w[2];
+    w[4] = w[4]+w[2];
+    w[0] = w[0]-w[4];
+    w[4] = 0.5306666666666666;
+    w[2] = 0.12;
+    w[2] = w[2]*w[7];
+    w[4] = w[4]+w[2];
+    w[6] = (-0.12);
+    w[6] = w[6]*w[7];
+    w[4] = w[4]-w[6];
+    w[6] = w[0]/w[4];
+    w[7] = 0.064;
+    w[2] = w[7]+w[2];
+    w[2] = w[2]/w[4];
+    w[15] = tau[1];
+    w[8] = w[8]*w[9];
+    w[5] = w[5]*w[11];
+    w[8] = w[8]-w[5];
+    w[15] = w[15]+w[8];
+    w[1] = w[1]*w[3];
+    w[14] = w[14]+w[1];
+    w[15] = w[15]-w[14];
+    w[0] = w[2]*w[0];
+    w[15] = w[15]-w[0];
+    w[0] = w[2]*w[2];
+    w[0] = w[0]*w[4];
+    w[7] = w[7]-w[0];
+    w[15] = w[15]/w[7];
+    w[2] = w[2]*w[15];
+    w[6] = w[6]-w[2];
+    qdd[0] = w[6];
+    qdd[1] = w[15];
+    w[15] = 0.0;
+    st[0] = w[15];
+  }
+  if (!planar2_finite(qdd, 2)) {
+    planar2_zero(qdd, 2);
+    return PLANAR2_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}

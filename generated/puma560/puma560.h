@@ -26,7 +26,7 @@ extern "C" {
 #define PUMA560_NONFINITE_INPUT 1  /* an input is NaN or infinite; tau is zero */
 #define PUMA560_BAD_QUATERNION 2  /* the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero */
 #define PUMA560_ORIENTATION_FLIP 3  /* the orientation error is within 1e-3 rad of 180 degrees, where its axis is undefined; tau is zero */
-#define PUMA560_SINGULAR 4  /* the Jacobian is near singular (min|R_ii|/max|R_ii| of the QR of J' below the threshold); tau is the eq. (4)+(7) law plus gravity compensation */
+#define PUMA560_SINGULAR 4  /* the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| of the QR of J' is below the threshold and tau is the eq. (4)+(7) law plus gravity compensation; for mobility, some W_ii is 0 and that effective mass reads 0 */
 #define PUMA560_NONFINITE_OUTPUT 5  /* the computed torque overflowed; tau is zero */
 #define PUMA560_BAD_IMPEDANCE 6  /* the run-time M is not positive definite; tau is zero */
 
@@ -79,6 +79,28 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_BAD_QUATERNION, PUMA560_ORIENTATION_FLIP, PUMA560_SINGULAR, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
+
+/* puma560_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
+ * Orientation error: rotation vector of R0.R' (base frame).
+ *
+ *   q [6] vector, rad: joint positions, base to tip.
+ *   W [6x6] row-major, 1/(kg, kg, kg, kg*m^2, kg*m^2, kg*m^2): end-point mobility J.I^-1.J' (inverse inertia), symmetric, row-major, base frame.
+ *   effective_mass [6] vector, kg, kg, kg, kg*m^2, kg*m^2, kg*m^2: mass felt along each task axis at rest, 1/W_ii; 0 marks an axis the arm cannot move along.
+ * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_SINGULAR, PUMA560_NONFINITE_OUTPUT.
+ */
+int puma560_mobility(const double *q, double *W, double *effective_mass);
+
+/* puma560_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
+ * Orientation error: rotation vector of R0.R' (base frame).
+ *
+ *   q [6] vector, rad: joint positions, base to tip.
+ *   qd [6] vector, rad/s: joint velocities, base to tip.
+ *   tau [6] vector, N*m: actuator forces applied, base to tip.
+ *   f_int [6] vector, N, N, N, N*m, N*m, N*m: wrench exerted ON the end-point BY the environment, at the tool point, base frame.
+ *   qdd [6] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
+ * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_NONFINITE_OUTPUT.
+ */
+int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
 
 #ifdef __cplusplus
 }
