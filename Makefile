@@ -25,8 +25,13 @@ demo: $(BIN)/.installed
 	    examples/demo_planar2.c generated/planar2/planar2.c -lm
 	./build/demo/demo_planar2
 	@echo
+	$(CC) $(CFLAGS_STRICT) -Igenerated/planar2 -o build/demo/firmware_loop_planar2 \
+	    examples/firmware_loop_planar2.c generated/planar2/planar2.c -lm
+	./build/demo/firmware_loop_planar2
+	@echo
 	@echo "Generated C, header, manifest and make fragment: generated/planar2/"
-	@echo "Demo program: examples/demo_planar2.c, built as build/demo/demo_planar2"
+	@echo "Demo programs: examples/demo_planar2.c (scripted trajectory, time per call) and"
+	@echo "examples/firmware_loop_planar2.c (closed loop on a simulated plant), in build/demo/"
 
 test: $(BIN)/.installed
 	$(BIN)/python -m pytest

@@ -144,6 +144,7 @@ def _law_title(law):
             "impedance": "full impedance with inertia shaping and force feedback",
             "mobility": "end-point mobility W = J.I^-1.J' and effective masses 1/W_ii",
             "forward_dynamics": "the arm's own dynamics, qdd from the applied tau and f_int",
+            "endpoint": "end-point task coordinates and velocity",
             }[law]
 
 

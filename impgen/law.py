@@ -253,7 +253,13 @@ def _plant_functions(spec, model, arm, sym, docs, units):
     fd = _function(spec, "forward_dynamics", "eq. (14)", ["q", "qd", "tau", "f_int"],
                    [q, qd, tau, f], [docs["q"], docs["qd"], tau_doc, docs["f_int"]], [qdd],
                    [qdd_doc], cs.SX(0), [0, 1, 5])
-    return [mobility, fd]
+    x_doc = Arg("x", docs["x0"].shape, docs["x0"].unit,
+                docs["x0"].doc.replace("desired ", "").replace("(w, x, y, z)", "(w, x, y, z), w >= 0"))
+    v_doc = Arg("v", (m,), docs["v0"].unit, docs["v0"].doc.replace("desired ", ""))
+    endpoint = _function(spec, "endpoint", "X = L(q), V = J.qd", ["q", "qd"], [q, qd],
+                         [docs["q"], docs["qd"]], [task_x(model, arm), cs.mtimes(J, qd)],
+                         [x_doc, v_doc], cs.SX(0), [0, 1, 5])
+    return [mobility, fd, endpoint]
 
 
 def _possible_statuses(law, task, spec):

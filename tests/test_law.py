@@ -126,7 +126,7 @@ def test_stiffness_static_equilibrium(arm):
 
 
 def test_mobility_and_forward_dynamics_in_c(arm):
-    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, and eq. (14)."""
+    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, eq. (14), X and V."""
     md = arm.model
     rng = np.random.default_rng(14)
     for q, qd in states(rng, md.n, count=4):
@@ -137,3 +137,6 @@ def test_mobility_and_forward_dynamics_in_c(arm):
         tau, f = rng.normal(size=md.n), rng.normal(size=md.m)
         qdd, status = arm.c.functions["forward_dynamics"].call(q, qd, tau, f)
         assert status == 0 and close(qdd, ref.forward_dynamics(md, q, qd, tau, f))
+        x, v, status = arm.c.functions["endpoint"].call(q, qd)
+        assert status == 0 and close(x, ref.task_x(md, q))
+        assert close(v, ref.jacobian(md, q) @ qd)

@@ -1022,3 +1022,76 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
   }
   return (int)st[0];
 }
+
+int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v) {
+  double st[1];
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3)) {
+    arm3_planar_zero(x, 2);
+    arm3_planar_zero(v, 2);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  {
+    double w[11];
+    w[0] = 3.0;
+    w[1] = q[0];
+    w[2] = cos(w[1]);
+    w[3] = w[0]*w[2];
+    w[4] = q[1];
+    w[5] = cos(w[4]);
+    w[6] = w[2]*w[5];
+    w[1] = sin(w[1]);
+    w[4] = sin(w[4]);
+    w[7] = w[1]*w[4];
+    w[6] = w[6]-w[7];
+    w[7] = w[6]+w[6];
+    w[7] = w[3]+w[7];
+    w[8] = q[2];
+    w[9] = cos(w[8]);
+    w[10] = w[6]*w[9];
+    w[2] = w[2]*w[4];
+    w[5] = w[1]*w[5];
+    w[4] = w[2]+w[5];
+    w[8] = sin(w[8]);
+    w[4] = w[4]*w[8];
+    w[10] = w[10]-w[4];
+    w[7] = w[7]+w[10];
+    x[0] = w[7];
+    w[0] = w[0]*w[1];
+    w[5] = w[5]+w[2];
+    w[2] = w[5]+w[5];
+    w[2] = w[0]+w[2];
+    w[5] = w[5]*w[9];
+    w[6] = w[6]*w[8];
+    w[5] = w[5]+w[6];
+    w[2] = w[2]+w[5];
+    x[1] = w[2];
+    w[6] = qd[0];
+    w[8] = w[2]*w[6];
+    w[2] = w[2]-w[0];
+    w[0] = qd[1];
+    w[2] = w[2]*w[0];
+    w[8] = w[8]+w[2];
+    w[2] = qd[2];
+    w[5] = w[5]*w[2];
+    w[8] = w[8]+w[5];
+    w[8] = -w[8];
+    v[0] = w[8];
+    w[6] = w[7]*w[6];
+    w[7] = w[7]-w[3];
+    w[7] = w[7]*w[0];
+    w[6] = w[6]+w[7];
+    w[10] = w[10]*w[2];
+    w[6] = w[6]+w[10];
+    v[1] = w[6];
+    w[6] = 0.0;
+    st[0] = w[6];
+  }
+  if (!arm3_planar_finite(x, 2) ||
+      !arm3_planar_finite(v, 2)) {
+    arm3_planar_zero(x, 2);
+    arm3_planar_zero(v, 2);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}

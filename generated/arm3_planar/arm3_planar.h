@@ -101,6 +101,16 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass);
  */
 int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
 
+/* arm3_planar_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   qd [3] vector, rad/s: joint velocities, base to tip.
+ *   x [2] vector, m: tool point (x, y), base frame.
+ *   v [2] vector, m/s: end-point velocity, base frame.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v);
+
 #ifdef __cplusplus
 }
 #endif

@@ -712,3 +712,58 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
   }
   return (int)st[0];
 }
+
+int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
+  double st[1];
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2)) {
+    planar2_zero(x, 2);
+    planar2_zero(v, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
+  {
+    double w[9];
+    w[0] = 0.5;
+    w[1] = q[0];
+    w[2] = cos(w[1]);
+    w[3] = w[0]*w[2];
+    w[4] = 0.4;
+    w[5] = q[1];
+    w[6] = cos(w[5]);
+    w[7] = w[2]*w[6];
+    w[1] = sin(w[1]);
+    w[5] = sin(w[5]);
+    w[8] = w[1]*w[5];
+    w[7] = w[7]-w[8];
+    w[7] = w[4]*w[7];
+    w[3] = w[3]+w[7];
+    x[0] = w[3];
+    w[0] = w[0]*w[1];
+    w[1] = w[1]*w[6];
+    w[2] = w[2]*w[5];
+    w[1] = w[1]+w[2];
+    w[4] = w[4]*w[1];
+    w[0] = w[0]+w[4];
+    x[1] = w[0];
+    w[1] = qd[0];
+    w[0] = w[0]*w[1];
+    w[2] = qd[1];
+    w[4] = w[4]*w[2];
+    w[0] = w[0]+w[4];
+    w[0] = -w[0];
+    v[0] = w[0];
+    w[3] = w[3]*w[1];
+    w[7] = w[7]*w[2];
+    w[3] = w[3]+w[7];
+    v[1] = w[3];
+    w[3] = 0.0;
+    st[0] = w[3];
+  }
+  if (!planar2_finite(x, 2) ||
+      !planar2_finite(v, 2)) {
+    planar2_zero(x, 2);
+    planar2_zero(v, 2);
+    return PLANAR2_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}

@@ -97,6 +97,16 @@ int planar2_mobility(const double *q, double *W, double *effective_mass);
  */
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
 
+/* planar2_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
+ *
+ *   q [2] vector, rad: joint positions, base to tip.
+ *   qd [2] vector, rad/s: joint velocities, base to tip.
+ *   x [2] vector, m: tool point (x, y), base frame.
+ *   v [2] vector, m/s: end-point velocity, base frame.
+ * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
+ */
+int planar2_endpoint(const double *q, const double *qd, double *x, double *v);
+
 #ifdef __cplusplus
 }
 #endif

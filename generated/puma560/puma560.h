@@ -102,6 +102,17 @@ int puma560_mobility(const double *q, double *W, double *effective_mass);
  */
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
 
+/* puma560_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
+ * Orientation error: rotation vector of R0.R' (base frame).
+ *
+ *   q [6] vector, rad: joint positions, base to tip.
+ *   qd [6] vector, rad/s: joint velocities, base to tip.
+ *   x [7] vector, m, m, m, 1, 1, 1, 1: tool position (x, y, z) then orientation as a unit quaternion (w, x, y, z), w >= 0, base frame.
+ *   v [6] vector, m/s, m/s, m/s, rad/s, rad/s, rad/s: end-point velocity (v, omega), base frame.
+ * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_NONFINITE_OUTPUT.
+ */
+int puma560_endpoint(const double *q, const double *qd, double *x, double *v);
+
 #ifdef __cplusplus
 }
 #endif
