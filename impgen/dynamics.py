@@ -89,10 +89,20 @@ class Arm:
         With ``qdd=None`` this is the velocity-product part G = J̇·qd (classical
         acceleration at zero qdd, no gravity).
         """
-        w, wd, a = _forward(self, qd, qdd, cs.SX.zeros(3, 1))
+        if qdd is None:
+            w, wd, a = self.velocity_pass(qd)
+        else:
+            w, wd, a = _sum_passes(self.velocity_pass(qd), _forward_linear(self, qdd, None))
         rt = self.r_tool
         a_t = a[-1] + cs.cross(wd[-1], rt) + cs.cross(w[-1], cs.cross(w[-1], rt))
         return cs.vertcat(cs.mtimes(self.R[-1], a_t), cs.mtimes(self.R[-1], wd[-1]))
+
+    def velocity_pass(self, qd):
+        """Velocity-product forward pass (qdd = 0, no gravity), computed once per ``qd``."""
+        key = id(qd)
+        if getattr(self, "_vp_key", None) != key:
+            self._vp_key, self._vp = key, _forward(self, qd, None, cs.SX.zeros(3, 1))
+        return self._vp
 
     def tool_velocity(self, qd):
         """Tool-point (linear, angular) velocity in the base frame, 6×1 (= J_geo·qd)."""
@@ -136,6 +146,46 @@ def _forward(arm, qd, qdd, a_base):
     return ws, wds, accs
 
 
+def _forward_linear(arm, qdd, a_base):
+    """Forward pass of the terms linear in (qdd, a_base) alone: zero velocity.
+
+    Returns per-link (None, ω̇, a); added to the velocity-product pass it gives the full
+    pass, by linearity of the accelerations in (qdd, a_base) at fixed (q, qd).
+    """
+    wd_p, a_p = cs.SX.zeros(3, 1), (a_base if a_base is not None else cs.SX.zeros(3, 1))
+    wds, accs = [], []
+    for i, body in enumerate(arm.model.bodies):
+        E, r, ax = arm.E[i], arm.r[i], _dm(body.axis)
+        Et = E.T
+        a = cs.mtimes(Et, a_p + cs.cross(wd_p, r))
+        wd = cs.mtimes(Et, wd_p)
+        if qdd is not None:
+            if body.kind == "R":
+                wd = wd + ax * qdd[i]
+            else:
+                a = a + ax * qdd[i]
+        wds.append(wd)
+        accs.append(a)
+        wd_p, a_p = wd, a
+    return [None] * len(wds), wds, accs
+
+
+def _sum_passes(vp, lin):
+    return vp[0], [a + b for a, b in zip(vp[1], lin[1])], [a + b for a, b in zip(vp[2], lin[2])]
+
+
+def task_wrench(task, F):
+    """A task-space wrench (m×1, base frame) as base-frame force and moment, 3×1 each."""
+    zero = cs.SX.zeros(1, 1)
+    if task == "planar":
+        return cs.vertcat(F[0], F[1], zero), cs.SX.zeros(3, 1)
+    if task == "planar_pose":
+        return cs.vertcat(F[0], F[1], zero), cs.vertcat(zero, zero, F[2])
+    if task == "position":
+        return F, cs.SX.zeros(3, 1)
+    return F[0:3], F[3:6]
+
+
 def _origin_inertia(body):
     """(m, h = m·c, I about the link origin) of a body, link frame, numpy."""
     c = np.asarray(body.com)
@@ -143,14 +193,22 @@ def _origin_inertia(body):
     return body.mass, body.mass * c, io
 
 
-def rnea(arm, qd, qdd, gravity=True):
-    """Joint forces (n×1) for motion (q, qd, qdd): I·qdd + C + S (S only if ``gravity``).
+def rnea(arm, qd, qdd, gravity=True, wrench=None):
+    """Joint forces (n×1) for motion (q, qd, qdd): I·qdd + C + S − Jᵀ·wrench.
 
-    Friction V(qd) is not included. Recursive Newton–Euler, link frames.
+    S only if ``gravity``; ``wrench`` (m×1, base frame, at the tool point) is an external
+    wrench ON the end-point (None: none). ``qd=None`` means zero velocity. Friction V(qd)
+    is not included. Recursive Newton–Euler in link frames; the velocity-product pass is
+    shared with G = J̇·qd through :meth:`Arm.velocity_pass`.
     """
     model = arm.model
-    g = _dm(model.gravity) if gravity else cs.DM.zeros(3, 1)
-    ws, wds, accs = _forward(arm, qd, qdd, -g)
+    a_base = -_dm(model.gravity) if gravity and np.any(model.gravity) else None
+    lin = _forward_linear(arm, qdd, a_base)
+    if qd is None:
+        ws = [cs.SX.zeros(3, 1)] * model.n
+        _, wds, accs = lin
+    else:
+        ws, wds, accs = _sum_passes(arm.velocity_pass(qd), lin)
     n = model.n
     tau = [None] * n
     f_c, n_c = cs.SX.zeros(3, 1), cs.SX.zeros(3, 1)  # force/moment from child, child frame
@@ -165,6 +223,11 @@ def rnea(arm, qd, qdd, gravity=True):
             Ef = cs.mtimes(arm.E[i + 1], f_c)
             f = f + Ef
             nn = nn + cs.mtimes(arm.E[i + 1], n_c) + cs.cross(arm.r[i + 1], Ef)
+        elif wrench is not None:  # the environment's wrench on the tool, into frame n
+            f_b, m_b = task_wrench(model.task, wrench)
+            f_ext = cs.mtimes(arm.R[-1].T, f_b)
+            f = f - f_ext
+            nn = nn - cs.mtimes(arm.R[-1].T, m_b) - cs.cross(arm.r_tool, f_ext)
         ax = _dm(body.axis)
         tau[i] = cs.dot(ax, nn) if body.kind == "R" else cs.dot(ax, f)
         f_c, n_c = f, nn

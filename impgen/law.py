@@ -24,8 +24,8 @@ STATUS = {
                             "its axis is undefined; tau is zero"),
     4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| "
                     "of the QR of J' is below the threshold and tau is the eq. (4)+(7) law "
-                    "plus gravity compensation; for mobility, some W_ii is 0 and that "
-                    "effective mass reads 0"),
+                    "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
+                    "mobility, some W_ii is 0 and that effective mass reads 0"),
     5: ("NONFINITE_OUTPUT", "the computed torque overflowed; tau is zero"),
     6: ("BAD_IMPEDANCE", "the run-time M is not positive definite; tau is zero"),
 }
@@ -184,7 +184,7 @@ def build_laws(spec, model):
     J = arm.J
     V = cs.mtimes(J, sym["qd"])
     e, x_status = task_error(model, arm, sym["x0"])
-    S = dynamics.rnea(arm, cs.SX.zeros(n, 1), None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
+    S = dynamics.rnea(arm, None, None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
     Kx, Bx = _gain(spec, "K", sym), _gain(spec, "B", sym)
     comp = S if spec.gravity_compensation else 0
     stiff = cs.mtimes(J.T, cs.mtimes(Kx, e))
@@ -202,7 +202,7 @@ def build_laws(spec, model):
                               *select(x_status, stiff + damp + comp)),
     }
     if "impedance" in spec.laws:
-        tau, status = _impedance(spec, model, arm, sym, e, V, S, stiff + damp + S)
+        tau, status = _impedance(spec, model, arm, sym, e, V)
         status = cs.if_else(x_status != 0, x_status, status)
         bodies["impedance"] = (("q", "qd", "x0", "v0", "f_int", "M", "B", "K"), "eq. (15)",
                                *select(status, tau))
@@ -273,14 +273,15 @@ def _possible_statuses(law, task, spec):
     return codes
 
 
-def _impedance(spec, model, arm, sym, e, V, S, fallback):
-    """Eq. (15) torque and status (0, 4 or 6); ``fallback`` is used where J is singular."""
+def _impedance(spec, model, arm, sym, e, V):
+    """Eq. (15) torque and status (0, 4 or 6)."""
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
     J = arm.J
     G = dynamics.task_rows(model.task, arm.tool_acceleration(qd))
-    force = cs.mtimes(_gain(spec, "K", sym), e) + cs.mtimes(_gain(spec, "B", sym), sym["v0"] - V) \
-        + sym["f_int"]
+    spring_damper = cs.mtimes(_gain(spec, "K", sym), e) \
+        + cs.mtimes(_gain(spec, "B", sym), sym["v0"] - V)
+    force = spring_damper + sym["f_int"]
     status = cs.SX(0)
     if "M" in spec.impedance.runtime:
         factor = ldl(sym["M"])
@@ -300,13 +301,15 @@ def _impedance(spec, model, arm, sym, e, V, S, fallback):
     for d in diag[1:]:
         regular = cs.logic_and(regular, d >= spec.singular_threshold * big)
     fric = dynamics.friction(model, qd)
-    jt_f = cs.mtimes(J.T, sym["f_int"])
+    # Where J is singular the same Newton–Euler pass runs with zero commanded acceleration
+    # and the eq. (4)+(7) wrench in place of -f_int: tau = C + V + S + Jᵀ(K e + B(V0 − V)).
+    wrench = cs.if_else(regular, sym["f_int"], -spring_damper)
     if m == n:
         qdd = qr_solve_transposed(qr, a_star - G, n)
-        tau = dynamics.rnea(arm, qd, qdd) + fric - jt_f
+        qdd = cs.if_else(regular, qdd, cs.SX.zeros(n, 1))
+        tau = dynamics.rnea(arm, qd, qdd, wrench=wrench) + fric
     else:
         Imat = dynamics.crba(arm)
-        h = dynamics.rnea(arm, qd, None) + fric
         if spec.null_space is not None:
             ns = spec.null_space
             tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
@@ -315,9 +318,9 @@ def _impedance(spec, model, arm, sym, e, V, S, fallback):
         Y_rhs = ldl_solve(ldl(Imat), cs.horzcat(J.T, tau0))  # [Y·Jᵀ, Y·tau0]
         W = cs.mtimes(J, Y_rhs[:, :m])
         lam_rhs = ldl_solve(ldl(W), a_star - G - cs.mtimes(J, Y_rhs[:, m]))
-        tau = cs.mtimes(J.T, lam_rhs) + h - jt_f + tau0
+        task = cs.if_else(regular, cs.mtimes(J.T, lam_rhs) + tau0, cs.SX.zeros(n, 1))
+        tau = task + dynamics.rnea(arm, qd, None, wrench=wrench) + fric
     status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))
-    tau = cs.if_else(status == 4, fallback, tau)
     return tau, status
 
 
@@ -335,7 +338,7 @@ def quantities(model):
     arm = dynamics.Arm(model, q)
     Imat = dynamics.crba(arm)
     C = dynamics.rnea(arm, qd, None, gravity=False)
-    S = dynamics.rnea(arm, cs.SX.zeros(n, 1), None)
+    S = dynamics.rnea(arm, None, None)
     V = dynamics.friction(model, qd)
     G = dynamics.task_rows(model.task, arm.tool_acceleration(qd))
     rhs = tau + cs.mtimes(arm.J.T, f) - C - V - S

@@ -34,7 +34,7 @@ STATUS_MEANINGS = {
     STATUS_NONFINITE_INPUT: "an input is NaN or infinite; tau = 0",
     STATUS_BAD_QUATERNION: "desired quaternion norm differs from 1 by more than 1e-3; tau = 0",
     STATUS_ORIENTATION_FLIP: "orientation error within 1e-3 rad of 180 degrees; tau = 0",
-    STATUS_SINGULAR: "Jacobian near singular; tau = stiffness + damping + gravity torque",
+    STATUS_SINGULAR: "Jacobian near singular; tau = stiffness + damping + C + V + S",
     STATUS_NONFINITE_OUTPUT: "the torque came out NaN or infinite; tau = 0",
 }
 QUATERNION_TOLERANCE = 1e-3  # allowed | ‖quat‖ − 1 |
@@ -385,7 +385,7 @@ def _run(law, model, params, inputs):
     Checked in priority order: non-finite input (the law's inputs and its K/B/M, and the
     null-space parameters for impedance), bad quaternion and orientation flip (pose tasks,
     laws that read x0), singular Jacobian (impedance only: fall back to stiffness + damping
-    + S(q)), non-finite output. Any torque that would be returned non-finite becomes zeros
+    + C + V + S, the inverse dynamics at zero commanded acceleration), non-finite output. Any torque that would be returned non-finite becomes zeros
     with status 5, whatever else applies.
     """
     zeros = np.zeros(model.n)
@@ -410,7 +410,8 @@ def _run(law, model, params, inputs):
             if not _qr_ratio(jacobian(model, q)) >= threshold:
                 status = STATUS_SINGULAR
                 tau = (_stiffness_torque(model, params, q, x0)
-                       + _damping_torque(model, params, q, qd, v0) + gravity_torque(model, q))
+                       + _damping_torque(model, params, q, qd, v0) + gravity_torque(model, q)
+                       + bias(model, q, qd) + friction(model, qd))
             else:
                 tau = _impedance_torque(model, params, q, qd, x0, v0, inputs["f_int"])
         else:
@@ -462,7 +463,7 @@ def impedance(model, params, q, qd, x0, v0, f_int):
     tau = Jᵀ·Λ·(a* − G − J·Y·tau0) + C + V + S − Jᵀ·F_int + tau0, so that J·qdd + G = a*
     and tau0 adds no end-point acceleration. Gravity is always compensated.
     Returns (tau (n,), status code); status 4 (singular) returns the stiffness + damping +
-    S(q) torque instead.
+    C + V + S torque instead.
     """
     if model.m > model.n:
         raise ValueError(f"law 'impedance' needs m <= n (task {model.task!r}, n = {model.n})")

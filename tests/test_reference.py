@@ -386,7 +386,7 @@ def _two_link_planar():
                  np.array([0.0, -9.81, 0.0]), "planar")
 
 
-def test_singular_jacobian_falls_back_to_stiffness_damping_with_gravity():
+def test_singular_jacobian_falls_back_to_stiffness_damping_with_inverse_dynamics():
     model = _two_link_planar()
     rng = np.random.default_rng(1234)
     params = dict(random_params(rng, model), gravity_compensation=False,
@@ -399,7 +399,8 @@ def test_singular_jacobian_falls_back_to_stiffness_damping_with_gravity():
         assert status == expect
         if expect == ref.STATUS_SINGULAR:
             sd, _ = ref.stiffness_damping(model, params, q, qd, x0, v0, f_int)
-            close(tau, sd + ref.gravity_torque(model, q), EXACT)
+            rest = ref.gravity_torque(model, q) + ref.bias(model, q, qd) + ref.friction(model, qd)
+            close(tau, sd + rest, EXACT)
 
 
 def test_nonfinite_output_gives_zero_torque():

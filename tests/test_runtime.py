@@ -45,7 +45,7 @@ def test_nonfinite_input_gives_status_and_zero(planar2, bad):
 
 
 def test_singular_jacobian_falls_back(planar2):
-    """Arm stretched out (q2 = 0): det J = 0; the law returns eq. (4)+(7) + S(q)."""
+    """Arm stretched out (q2 = 0): det J = 0; the law returns eq. (4)+(7) + C + V + S."""
     spec = spec_mod.load(ROOT / "specs" / "planar2.yaml")
     md = model_mod.build(spec)
     q, qd, x0, v0 = np.array([0.4, 0.0]), np.array([0.2, -0.1]), [0.7, 0.4], [0.1, 0.0]
@@ -53,7 +53,8 @@ def test_singular_jacobian_falls_back(planar2):
     assert status == 4 and np.all(np.isfinite(tau))
     J = ref.jacobian(md, q)
     fallback = (J.T @ spec.impedance.K @ ref.task_error(md, np.array(x0), q)
-                + J.T @ spec.impedance.B @ (np.array(v0) - J @ qd) + ref.gravity_torque(md, q))
+                + J.T @ spec.impedance.B @ (np.array(v0) - J @ qd) + ref.gravity_torque(md, q)
+                + ref.bias(md, q, qd) + ref.friction(md, qd))
     assert np.allclose(tau, fallback, rtol=1e-12, atol=1e-12)
     # just above the threshold the full law is back, and bounded
     tau2, status2 = planar2.functions["impedance"].call([0.4, 0.01], qd, x0, v0, [1.0, 2.0])
