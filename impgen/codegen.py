@@ -165,7 +165,8 @@ def _law_notes(spec, law):
                 "posture torque tau0 = Kn.(q_rest - q) - Bn.qd, which adds no end-point",
                 "acceleration." if spec.null_space else "acceleration (tau0 = 0: no null_space in the spec).",
             ]
-        notes.append(f"Singular threshold {spec.singular_threshold:g} on min|R_ii|/max|R_ii| of J' = Q.R.")
+        notes.append(f"Singular threshold {spec.singular_threshold:g} on min|R_ii|/max|R_ii| of "
+                     + ("J = Q.R" if spec.m == spec.n else "J' = Q.R") + " (unpivoted Householder).")
     if spec.task == "pose" and law.law != "damping":
         notes.append("Orientation error: rotation vector of R0.R' (base frame).")
     return notes
@@ -213,6 +214,8 @@ def _source(spec, model, laws):
             "  {",
             *["  " + line for line in body],
             "  }",
+            *([f"  if (st[0] != {_status_macro(P, 0)} && st[0] != {_status_macro(P, 4)}) {{",
+               *zero, "    return (int)st[0];", "  }"] if set(law.statuses) - {0, 1, 4, 5} else []),
             f"  if ({bad_out}) {{",
             *zero,
             f"    return {_status_macro(P, 5)};",
@@ -251,6 +254,7 @@ def _manifest(spec, model, laws, works):
                    for b in model.bodies],
         "gravity_compensation": spec.gravity_compensation,
         "runtime_parameters": list(spec.impedance.runtime),
+        "snap_angles": spec.snap_angles,
         "functions": funcs,
     }
 

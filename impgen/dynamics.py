@@ -45,13 +45,20 @@ class Arm:
 
     Attributes, per body i (0-based): ``E[i]`` rotation of link i in its parent link,
     ``r[i]`` origin of link i in its parent (m), ``R[i]``/``p[i]`` the same in the base
-    frame; ``R_tool``/``p_tool`` the tool frame in the base; ``J`` the task Jacobian.
+    frame; ``R_tool``/``p_tool`` the tool frame in the base; ``J`` the task Jacobian in
+    the base frame.
+
+    ``frame`` (−1 for the base, else a link index k) is the frame in which ``J_frame``,
+    the task Jacobian used by the laws, is expressed: the same matrix rotated,
+    blkdiag(R_kᵀ, R_kᵀ)·J, but computed natively from link poses relative to link k,
+    which for many arms leaves far more structural zeros (and cheaper factorisations).
+    ``to_frame``/``from_frame`` rotate task vectors between the base and that frame.
     """
 
-    def __init__(self, model, q):
-        self.model, self.q = model, q
-        self.E, self.r, self.R, self.p = [], [], [], []
-        R_prev, p_prev = cs.SX.eye(3), cs.SX.zeros(3, 1)
+    def __init__(self, model, q, frame=-1):
+        self.model, self.q, self.frame = model, q, frame
+        n = model.n
+        self.E, self.r = [], []
         for i, body in enumerate(model.bodies):
             rot0, pos0 = _dm(body.origin[:3, :3]), _dm(body.origin[:3, 3])
             if body.kind == "R":
@@ -62,32 +69,82 @@ class Arm:
                 r = pos0 + cs.mtimes(rot0, _dm(body.axis)) * q[i]
             self.E.append(E)
             self.r.append(r)
-            p_prev = p_prev + cs.mtimes(R_prev, r)
-            R_prev = cs.mtimes(R_prev, E)
-            self.R.append(R_prev)
-            self.p.append(p_prev)
+        # link poses relative to frame k (the base for k = -1), then base poses through k
+        k = frame
+        Rk, pk = [None] * n, [None] * n
+        R_prev, p_prev = cs.SX.eye(3), cs.SX.zeros(3, 1)
+        if k >= 0:
+            Rk[k], pk[k] = R_prev, p_prev
+            for i in range(k - 1, -1, -1):
+                Rk[i] = cs.mtimes(Rk[i + 1], self.E[i + 1].T)
+                pk[i] = pk[i + 1] - cs.mtimes(Rk[i], self.r[i + 1])
+        for i in range(k + 1, n):
+            p_prev = p_prev + cs.mtimes(R_prev, self.r[i])
+            R_prev = cs.mtimes(R_prev, self.E[i])
+            Rk[i], pk[i] = R_prev, p_prev
+        self.R_rel, self.p_rel = Rk, pk
+        if k >= 0:  # base pose of link k, then of every link through it
+            Rb, pb = cs.SX.eye(3), cs.SX.zeros(3, 1)
+            for i in range(k + 1):
+                pb = pb + cs.mtimes(Rb, self.r[i])
+                Rb = cs.mtimes(Rb, self.E[i])
+            self.R_frame = Rb
+            self.R = [cs.mtimes(Rb, R) for R in Rk]
+            self.p = [pb + cs.mtimes(Rb, p) for p in pk]
+        else:
+            self.R_frame = None
+            self.R, self.p = Rk, pk
         tool = model.tool
         self.r_tool = _dm(tool[:3, 3])  # tool point in the last link frame
-        self.p_tool = self.p[-1] + cs.mtimes(self.R[-1], self.r_tool)
-        self.R_tool = cs.mtimes(self.R[-1], _dm(tool[:3, :3]))
-        self.J = task_rows(model.task, self.geometric_jacobian())
+        self.p_tool_rel = pk[-1] + cs.mtimes(Rk[-1], self.r_tool)
+        R_tool_rel = cs.mtimes(Rk[-1], _dm(tool[:3, :3]))
+        if k >= 0:
+            self.p_tool = self.p[k] + cs.mtimes(self.R_frame, self.p_tool_rel)
+            self.R_tool = cs.mtimes(self.R_frame, R_tool_rel)
+        else:
+            self.p_tool, self.R_tool = self.p_tool_rel, R_tool_rel
+        self.J_frame = task_rows(model.task, self._jacobian(Rk, pk, self.p_tool_rel))
+        self.J = self.J_frame if k < 0 else task_rows(model.task, self.geometric_jacobian())
 
-    def geometric_jacobian(self):
-        """6×n base-frame Jacobian of the tool point: rows (v, ω)."""
+    def _six(self, x):
+        """A task vector (m×1) as (linear, angular) 3×1 parts with structural zeros."""
+        return task_wrench(self.model.task, x)
+
+    def to_frame(self, x):
+        """Task vector from the base frame into the Jacobian's frame."""
+        if self.R_frame is None:
+            return x
+        lin, ang = self._six(x)
+        Rt = self.R_frame.T
+        return task_rows(self.model.task, cs.vertcat(cs.mtimes(Rt, lin), cs.mtimes(Rt, ang)))
+
+    def from_frame(self, x):
+        """Task vector from the Jacobian's frame into the base frame."""
+        if self.R_frame is None:
+            return x
+        lin, ang = self._six(x)
+        R = self.R_frame
+        return task_rows(self.model.task, cs.vertcat(cs.mtimes(R, lin), cs.mtimes(R, ang)))
+
+    def _jacobian(self, R, p, p_tool):
         cols = []
         for i, body in enumerate(self.model.bodies):
-            z = cs.mtimes(self.R[i], _dm(body.axis))
+            z = cs.mtimes(R[i], _dm(body.axis))
             if body.kind == "R":
-                cols.append(cs.vertcat(cs.cross(z, self.p_tool - self.p[i]), z))
+                cols.append(cs.vertcat(cs.cross(z, p_tool - p[i]), z))
             else:
                 cols.append(cs.vertcat(z, cs.SX.zeros(3, 1)))
         return cs.horzcat(*cols)
 
-    def tool_acceleration(self, qd, qdd=None):
+    def geometric_jacobian(self):
+        """6×n base-frame Jacobian of the tool point: rows (v, ω)."""
+        return self._jacobian(self.R, self.p, self.p_tool)
+
+    def tool_acceleration(self, qd, qdd=None, in_frame=False):
         """Tool-point (linear, angular) acceleration in the base frame, 6×1.
 
         With ``qdd=None`` this is the velocity-product part G = J̇·qd (classical
-        acceleration at zero qdd, no gravity).
+        acceleration at zero qdd, no gravity). ``in_frame``: in the Jacobian's frame.
         """
         if qdd is None:
             w, wd, a = self.velocity_pass(qd)
@@ -95,7 +152,8 @@ class Arm:
             w, wd, a = _sum_passes(self.velocity_pass(qd), _forward_linear(self, qdd, None))
         rt = self.r_tool
         a_t = a[-1] + cs.cross(wd[-1], rt) + cs.cross(w[-1], cs.cross(w[-1], rt))
-        return cs.vertcat(cs.mtimes(self.R[-1], a_t), cs.mtimes(self.R[-1], wd[-1]))
+        R = self.R_rel[-1] if in_frame else self.R[-1]
+        return cs.vertcat(cs.mtimes(R, a_t), cs.mtimes(R, wd[-1]))
 
     def velocity_pass(self, qd):
         """Velocity-product forward pass (qdd = 0, no gravity), computed once per ``qd``."""

@@ -12,7 +12,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics
-from .linalg import householder, ldl, ldl_solve, qr_solve_transposed
+from .linalg import householder, ldl, ldl_solve, qr_solve
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
 
@@ -23,7 +23,7 @@ STATUS = {
     3: ("ORIENTATION_FLIP", "the orientation error is within 1e-3 rad of 180 degrees, where "
                             "its axis is undefined; tau is zero"),
     4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| "
-                    "of the QR of J' is below the threshold and tau is the eq. (4)+(7) law "
+                    "of the QR of J (of J' for a redundant arm) is below the threshold and tau is the eq. (4)+(7) law "
                     "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
                     "mobility, some W_ii is 0 and that effective mass reads 0"),
     5: ("NONFINITE_OUTPUT", "the computed torque overflowed; tau is zero"),
@@ -180,32 +180,48 @@ def build_laws(spec, model):
         "K": Arg("K", (m, m), units["K"], "desired stiffness, symmetric, row-major"),
         "tau": Arg("tau", (n,), junits["tau"], "actuator forces T_act, base to tip"),
     }
-    arm = dynamics.Arm(model, sym["q"])
-    J = arm.J
-    V = cs.mtimes(J, sym["qd"])
+    best = {}
+    for frame in _candidate_frames(model):
+        arm = dynamics.Arm(model, sym["q"], frame)
+        for fn in _laws(spec, model, arm, sym, gain_in, docs, units):
+            if fn.law not in best or fn.function.n_instructions() < best[fn.law].function.n_instructions():
+                best[fn.law] = fn
+    return [best[law] for law in list(spec.laws) + ["mobility", "forward_dynamics", "endpoint"]]
+
+
+def _candidate_frames(model):
+    """Frames tried for the Jacobian: the base and the links around the chain's middle
+    (where link-relative poses leave the most structural zeros); the cheapest wins.
+    Frame 0 is among them: a base joint about z costs almost nothing to rotate through."""
+    if model.m < model.n:  # the redundant singularity measure is defined on the base-frame J
+        return [-1]
+    mid = (model.n - 1) / 2
+    return [-1] + [k for k in range(model.n) if k == 0 or abs(k - mid) <= 1]
+
+
+def _laws(spec, model, arm, sym, gain_in, docs, units):
+    """Every generated function, with the task Jacobian in ``arm``'s frame."""
+    n, task = model.n, model.task
+    Jk = arm.J_frame
+    V = arm.from_frame(cs.mtimes(Jk, sym["qd"]))
     e, x_status = task_error(model, arm, sym["x0"])
     S = dynamics.rnea(arm, None, None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
     Kx, Bx = _gain(spec, "K", sym), _gain(spec, "B", sym)
     comp = S if spec.gravity_compensation else 0
-    stiff = cs.mtimes(J.T, cs.mtimes(Kx, e))
-    damp = cs.mtimes(J.T, cs.mtimes(Bx, sym["v0"] - V))
-    zero = cs.SX.zeros(n, 1)
-
-    def select(status, tau):
-        # any status other than 0 and SINGULAR (4) gives a zero torque
-        return cs.if_else(cs.logic_or(status == 0, status == 4), tau, zero), status
-
+    stiff = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(Kx, e)))
+    damp = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(Bx, sym["v0"] - V)))
+    # statuses other than 0 and SINGULAR (4) zero the torque in the C wrapper
     bodies = {
-        "stiffness": (("q", "x0", "K"), "eq. (4)", *select(x_status, stiff + comp)),
+        "stiffness": (("q", "x0", "K"), "eq. (4)", stiff + comp, x_status),
         "damping": (("q", "qd", "v0", "B"), "eq. (7)", damp, cs.SX(0)),
         "stiffness_damping": (("q", "qd", "x0", "v0", "B", "K"), "eqs. (4) + (7)",
-                              *select(x_status, stiff + damp + comp)),
+                              stiff + damp + comp, x_status),
     }
     if "impedance" in spec.laws:
         tau, status = _impedance(spec, model, arm, sym, e, V)
         status = cs.if_else(x_status != 0, x_status, status)
         bodies["impedance"] = (("q", "qd", "x0", "v0", "f_int", "M", "B", "K"), "eq. (15)",
-                               *select(status, tau))
+                               tau, status)
     laws = []
     for law in spec.laws:
         names, equation, tau, status = bodies[law]
@@ -214,8 +230,7 @@ def build_laws(spec, model):
         codes = sorted({0, 1, 5} | _possible_statuses(law, task, spec))
         laws.append(_function(spec, law, equation, names, ins, [docs[k] for k in names],
                               [tau], [docs["tau"]], status, codes))
-    laws += _plant_functions(spec, model, arm, sym, docs, units)
-    return laws
+    return laws + _plant_functions(spec, model, arm, sym, docs, units, V)
 
 
 def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, codes):
@@ -225,11 +240,11 @@ def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, 
     return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes))
 
 
-def _plant_functions(spec, model, arm, sym, docs, units):
-    """``mobility`` (Appendix II) and ``forward_dynamics`` (eq. 14) of the arm itself."""
+def _plant_functions(spec, model, arm, sym, docs, units, V):
+    """``mobility`` (Appendix II), ``forward_dynamics`` (eq. 14) and ``endpoint``."""
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
-    J = arm.J
+    J = arm.J  # base frame: W and the effective masses are base-frame quantities
     factor = ldl(dynamics.crba(arm))
     W = cs.mtimes(J, ldl_solve(factor, J.T))  # J·Y·Jᵀ, Y = I⁻¹
     diag = [W[i, i] for i in range(m)]
@@ -245,7 +260,7 @@ def _plant_functions(spec, model, arm, sym, docs, units):
                          [W.T, eff], [W_doc, eff_doc], cs.if_else(ok, 0, 4), [0, 1, 4, 5])
     tau, f = cs.SX.sym("tau", n), sym["f_int"]
     h = dynamics.rnea(arm, qd, None) + dynamics.friction(model, qd)
-    qdd = ldl_solve(factor, tau + cs.mtimes(J.T, f) - h)
+    qdd = ldl_solve(factor, tau + cs.mtimes(arm.J_frame.T, arm.to_frame(f)) - h)
     qdd_doc = Arg("qdd", (n,), docs["q"].unit.replace("rad", "rad/s^2").replace("m", "m/s^2")
                   if docs["q"].unit in ("rad", "m") else "rad/s^2 or m/s^2 per joint",
                   "joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int")
@@ -257,7 +272,7 @@ def _plant_functions(spec, model, arm, sym, docs, units):
                 docs["x0"].doc.replace("desired ", "").replace("(w, x, y, z)", "(w, x, y, z), w >= 0"))
     v_doc = Arg("v", (m,), docs["v0"].unit, docs["v0"].doc.replace("desired ", ""))
     endpoint = _function(spec, "endpoint", "X = L(q), V = J.qd", ["q", "qd"], [q, qd],
-                         [docs["q"], docs["qd"]], [task_x(model, arm), cs.mtimes(J, qd)],
+                         [docs["q"], docs["qd"]], [task_x(model, arm), V],
                          [x_doc, v_doc], cs.SX(0), [0, 1, 5])
     return [mobility, fd, endpoint]
 
@@ -274,11 +289,11 @@ def _possible_statuses(law, task, spec):
 
 
 def _impedance(spec, model, arm, sym, e, V):
-    """Eq. (15) torque and status (0, 4 or 6)."""
+    """Eq. (15) torque and status (0, 4 or 6), the task Jacobian in ``arm``'s frame."""
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
-    J = arm.J
-    G = dynamics.task_rows(model.task, arm.tool_acceleration(qd))
+    J = arm.J_frame
+    G = dynamics.task_rows(model.task, arm.tool_acceleration(qd, in_frame=True))
     spring_damper = cs.mtimes(_gain(spec, "K", sym), e) \
         + cs.mtimes(_gain(spec, "B", sym), sym["v0"] - V)
     force = spring_damper + sym["f_int"]
@@ -292,21 +307,24 @@ def _impedance(spec, model, arm, sym, e, V):
         status = cs.if_else(ok, 0, 6)
     else:
         a_star = cs.mtimes(cs.DM(np.linalg.inv(spec.impedance.M)), force)
-    qr = householder(J.T)
+    rhs = arm.to_frame(a_star) - G  # J·qdd* = a* − G, in the Jacobian's frame
+    # singularity measure: min|R_ii|/max|R_ii| of the unpivoted QR of J (square: the
+    # factorisation the solve uses, unchanged by the frame) or of Jᵀ (redundant)
+    qr = householder(J if m == n else J.T)
     diag = [cs.fabs(d) for d in qr[1]]
     big = diag[0]
     for d in diag[1:]:
         big = cs.fmax(big, d)
-    regular = diag[0] >= spec.singular_threshold * big
+    limit = spec.singular_threshold * big
+    regular = diag[0] >= limit
     for d in diag[1:]:
-        regular = cs.logic_and(regular, d >= spec.singular_threshold * big)
+        regular = cs.logic_and(regular, d >= limit)
     fric = dynamics.friction(model, qd)
     # Where J is singular the same Newton–Euler pass runs with zero commanded acceleration
     # and the eq. (4)+(7) wrench in place of -f_int: tau = C + V + S + Jᵀ(K e + B(V0 − V)).
     wrench = cs.if_else(regular, sym["f_int"], -spring_damper)
     if m == n:
-        qdd = qr_solve_transposed(qr, a_star - G, n)
-        qdd = cs.if_else(regular, qdd, cs.SX.zeros(n, 1))
+        qdd = cs.if_else(regular, qr_solve(qr, rhs), cs.SX.zeros(n, 1))
         tau = dynamics.rnea(arm, qd, qdd, wrench=wrench) + fric
     else:
         Imat = dynamics.crba(arm)
@@ -317,7 +335,7 @@ def _impedance(spec, model, arm, sym, e, V):
             tau0 = cs.SX.zeros(n, 1)
         Y_rhs = ldl_solve(ldl(Imat), cs.horzcat(J.T, tau0))  # [Y·Jᵀ, Y·tau0]
         W = cs.mtimes(J, Y_rhs[:, :m])
-        lam_rhs = ldl_solve(ldl(W), a_star - G - cs.mtimes(J, Y_rhs[:, m]))
+        lam_rhs = ldl_solve(ldl(W), rhs - cs.mtimes(J, Y_rhs[:, m]))
         task = cs.if_else(regular, cs.mtimes(J.T, lam_rhs) + tau0, cs.SX.zeros(n, 1))
         tau = task + dynamics.rnea(arm, qd, None, wrench=wrench) + fric
     status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))

@@ -8,7 +8,7 @@ Jacobian (backward stable without pivoting, whatever the conditioning).
 
 import casadi as cs
 
-__all__ = ["ldl", "ldl_solve", "householder", "qr_solve_transposed", "spd_solve"]
+__all__ = ["ldl", "ldl_solve", "householder", "qr_solve", "spd_solve"]
 
 
 def ldl(A):
@@ -57,47 +57,49 @@ def spd_solve(A, b):
 
 
 def householder(A):
-    """Householder QR of the k×c SX ``A`` (k ≥ c): returns (reflectors, R diagonal, R).
+    """Householder QR of the k×c SX ``A`` without pivoting: returns (reflectors, diag, R).
 
-    Each reflector is (k0, v, beta) with H = 1 − beta·v·vᵀ acting on rows k0…; the sign
-    of each diagonal entry is chosen against cancellation (a cheap branch on data).
+    A = Q·R with R upper triangular (trapezoidal if c > k); ``diag`` holds R_jj for
+    j < min(k, c). Each reflector is (j, v, beta) with H = 1 − beta·v·vᵀ acting on rows
+    j…k−1. The sign of each R_jj is chosen against cancellation with ``copysign`` (no
+    branch). For a square A, |R_jj| do not change when A is rotated from the left.
     """
     k, c = A.shape
     rows = [[A[i, j] for j in range(c)] for i in range(k)]
     reflectors, diag = [], []
-    for j in range(c):
+    for j in range(min(k, c)):
         x = [rows[i][j] for i in range(j, k)]
-        norm = cs.sqrt(sum(xi * xi for xi in x[1:]) + x[0] * x[0]) if len(x) > 1 else cs.fabs(x[0])
-        alpha = cs.if_else(x[0] >= 0, -norm, norm)
+        if len(x) == 1:  # last row: nothing to eliminate
+            diag.append(x[0])
+            continue
+        norm = cs.sqrt(sum(xi * xi for xi in x[1:]) + x[0] * x[0])
+        alpha = -cs.copysign(norm, x[0])
         v = [x[0] - alpha] + x[1:]
         beta = 1 / (norm * (norm + cs.fabs(x[0])))  # 2 / vᵀv
         reflectors.append((j, v, beta))
         diag.append(alpha)
         for jj in range(j + 1, c):
-            dot = sum(v[t] * rows[j + t][jj] for t in range(len(v)))
-            scale = beta * dot
+            scale = beta * sum(v[t] * rows[j + t][jj] for t in range(len(v)))
             for t in range(len(v)):
                 rows[j + t][jj] = rows[j + t][jj] - scale * v[t]
     R = [[(diag[i] if i == j else (rows[i][j] if j > i else 0)) for j in range(c)]
-         for i in range(c)]
+         for i in range(min(k, c))]
     return reflectors, diag, R
 
 
-def qr_solve_transposed(qr, b, k):
-    """With ``qr = householder(Jᵀ)`` for a k×c Jᵀ (so J is c×k, c ≤ k), the minimum-norm
-    solution x (k×1) of J·x = b (b c×1): x = Q·[R⁻ᵀ·b; 0]. Exact inverse when k = c."""
+def qr_solve(qr, b):
+    """x = A⁻¹·b for a square A with ``qr = householder(A)``: x = R⁻¹·Qᵀ·b."""
     reflectors, diag, R = qr
-    c = len(diag)
-    y = [None] * c
-    for i in range(c):  # Rᵀ·y = b, forward substitution
-        v = b[i]
-        for s in range(i):
-            v = v - R[s][i] * y[s]
-        y[i] = v / diag[i]
-    x = y + [cs.SX(0)] * (k - c)
-    for j0, v, beta in reversed(reflectors):
-        dot = sum(v[t] * x[j0 + t] for t in range(len(v)))
-        scale = beta * dot
+    y = [b[i] for i in range(b.shape[0])]
+    for j0, v, beta in reflectors:  # Qᵀ·b = H_last ⋯ H_0 · b
+        scale = beta * sum(v[t] * y[j0 + t] for t in range(len(v)))
         for t in range(len(v)):
-            x[j0 + t] = x[j0 + t] - scale * v[t]
+            y[j0 + t] = y[j0 + t] - scale * v[t]
+    c = len(diag)
+    x = [None] * c
+    for i in reversed(range(c)):  # R·x = y, back substitution
+        val = y[i]
+        for s in range(i + 1, c):
+            val = val - R[i][s] * x[s]
+        x[i] = val / diag[i]
     return cs.vertcat(*x)

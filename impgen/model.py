@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .spec import DH, TASK_DIM, rpy_matrix
+from .spec import DH, TASK_DIM, cos_sin, rpy_matrix
 
 __all__ = ["Body", "Model", "build", "transform", "rot_x", "rot_z"]
 
@@ -66,13 +66,13 @@ def transform(rot=None, xyz=(0.0, 0.0, 0.0)):
     return t
 
 
-def rot_x(angle):
-    c, s = np.cos(angle), np.sin(angle)
+def rot_x(angle, snap=0.0):
+    c, s = cos_sin(angle, snap)
     return transform(np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]]))
 
 
-def rot_z(angle):
-    c, s = np.cos(angle), np.sin(angle)
+def rot_z(angle, snap=0.0):
+    c, s = cos_sin(angle, snap)
     return transform(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]))
 
 
@@ -80,29 +80,30 @@ def trans(x=0.0, y=0.0, z=0.0):
     return transform(xyz=(x, y, z))
 
 
-def _placement_transform(p):
-    return transform(rpy_matrix(p.rpy), p.xyz)
+def _placement_transform(p, snap):
+    return transform(rpy_matrix(p.rpy, snap), p.xyz)
 
 
 def build(spec):
     """The :class:`Model` of ``spec``; DH joints become origin + z-axis placements."""
     bodies = []
+    snap = spec.snap_angles
     carry = np.eye(4)  # fixed transform from the last link frame to the next joint's parent
     for joint in spec.joints:
         p = joint.placement
         post = np.eye(4)
         if isinstance(p, DH) and p.convention == "modified":
             # Craig: T = Rx(alpha)·Tx(a)·Rz(theta)·Tz(d); the joint moves theta or d.
-            origin = carry @ rot_x(p.alpha) @ trans(x=p.a) @ rot_z(p.theta) @ trans(z=p.d)
+            origin = carry @ rot_x(p.alpha, snap) @ trans(x=p.a) @ rot_z(p.theta, snap) @ trans(z=p.d)
             axis = np.array([0.0, 0.0, 1.0])
         elif isinstance(p, DH):
             # classic: T = Rz(theta)·Tz(d)·Tx(a)·Rx(alpha); motion about/along z comes first
             # (Rz and Tz commute), the rest is a fixed transform into DH frame i.
             origin = carry
             axis = np.array([0.0, 0.0, 1.0])
-            post = rot_z(p.theta) @ trans(z=p.d) @ trans(x=p.a) @ rot_x(p.alpha)
+            post = rot_z(p.theta, snap) @ trans(z=p.d) @ trans(x=p.a) @ rot_x(p.alpha, snap)
         else:
-            origin = carry @ _placement_transform(p)
+            origin = carry @ _placement_transform(p, snap)
             axis = np.array(p.axis)
         ine = joint.inertial
         rot = post[:3, :3]
@@ -113,5 +114,5 @@ def build(spec):
             _frozen(axis), ine.mass, _frozen(com), _frozen(0.5 * (inertia + inertia.T)),
             joint.friction.viscous, joint.friction.coulomb, joint.friction.eps))
         carry = post
-    tool = carry @ _placement_transform(spec.tool)
+    tool = carry @ _placement_transform(spec.tool, snap)
     return Model(spec.name, tuple(bodies), _frozen(tool), _frozen(spec.gravity), spec.task)

@@ -366,8 +366,10 @@ def _impedance_torque(model, params, q, qd, x0, v0, f_int):
 
 
 def _qr_ratio(jac):
-    """min |R_ii| / max |R_ii| of the QR factorisation Jᵀ = Q·R (NaN if J = 0)."""
-    diag = np.abs(np.diag(np.linalg.qr(jac.T, mode="r")))
+    """min |R_ii| / max |R_ii| of the unpivoted QR factorisation J = Q·R for a square J,
+    Jᵀ = Q·R for a wide (redundant) one (NaN if J = 0)."""
+    square = jac.shape[0] == jac.shape[1]
+    diag = np.abs(np.diag(np.linalg.qr(jac if square else jac.T, mode="r")))
     return diag.min() / diag.max()
 
 

@@ -3,6 +3,15 @@
 Every value is checked for type, range and physical validity; every error is a
 :class:`~impgen.errors.SpecError` naming the file, the line and the key. Units are SI
 throughout (m, rad, kg, kg·m², N, N·m, s). The schema is documented in ``docs/spec.md``.
+
+Instead of ``joints``, a spec may name a URDF (``docs/urdf.md``): ``urdf`` (a path relative
+to the spec file's folder, or absolute, or ``pkg://DIST/PATH`` for file PATH of the
+installed Python distribution DIST, found with importlib.metadata in its
+``cmeel.prefix/share/DIST/`` data folder, else relative to where DIST is installed),
+``base`` and ``tip`` (link names), and ``tool`` then being an extra offset from the tip
+link's frame. :mod:`impgen.urdf` turns that chain into the same joints; ``Spec.sha256``
+then hashes the spec's bytes followed by the URDF's, so a changed URDF makes generated
+code stale. ``joints`` and ``urdf`` are mutually exclusive.
 """
 
 import hashlib
@@ -120,6 +129,7 @@ class Spec:
     gravity_compensation: bool
     null_space: object = None  # NullSpace or None
     singular_threshold: float = 1e-3
+    snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
     lines: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -304,10 +314,22 @@ def _inertial(at):
     return Inertial(mass, com, tuple(map(tuple, 0.5 * (tensor + tensor.T))))
 
 
-def rpy_matrix(rpy):
+def cos_sin(angle, snap=0.0):
+    """(cos, sin) of ``angle`` (rad), exact at multiples of π/2.
+
+    An angle within ``snap`` rad (and always within rounding, 1e-15 relative) of k·π/2 is
+    taken as exactly k·π/2, so that axis-aligned frames keep exact zeros and ones (URDFs
+    write 1.570796325 or 1.57079632679 for π/2).
+    """
+    k = round(angle / (np.pi / 2))
+    if abs(angle - k * np.pi / 2) <= max(snap, 1e-15 * max(1.0, abs(angle))):
+        return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[k % 4]
+    return float(np.cos(angle)), float(np.sin(angle))
+
+
+def rpy_matrix(rpy, snap=0.0):
     """Rotation matrix of URDF roll-pitch-yaw (fixed axes x, y, z): Rz(y)·Ry(p)·Rx(r)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    (cr, sr), (cp, sp), (cy, sy) = (cos_sin(a, snap) for a in rpy)
     return np.array([
         [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
@@ -428,7 +450,41 @@ def _null_space(at, n):
 
 
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
-        "gravity_compensation", "null_space", "singular_threshold"}
+        "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
+        "tip"}
+
+
+def _urdf_chain(top, value, tool, file):
+    """Joints and tool frame from the URDF the spec names (``urdf``, ``base``, ``tip``).
+
+    ``urdf`` is a path relative to the spec file's folder (or absolute), or
+    ``pkg://DIST/PATH``, a file of an installed Python distribution (see
+    :func:`impgen.urdf.resolve`). Returns (joints, tool Placement, the URDF's bytes).
+    """
+    from . import urdf  # imported here: impgen.urdf builds on this module's dataclasses
+
+    for key in ("joints",):
+        if key in value:
+            raise top.child(value, key).error("give either 'joints' or 'urdf', not both")
+    for key in ("base", "tip"):
+        if key not in value:
+            raise top.error(f"missing required key {key!r} (the URDF link "
+                            + ("the arm is mounted on)" if key == "base"
+                               else "whose frame, with 'tool', is the tool frame)"))
+    uat = top.child(value, "urdf")
+    try:
+        path = urdf.resolve(_string(uat), Path(file).parent)
+    except ValueError as exc:
+        raise uat.error(str(exc)) from None
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise uat.error(f"cannot read URDF {str(path)!r}: {exc.strerror or exc}") from None
+    base = _string(top.child(value, "base"))
+    tip = _string(top.child(value, "tip"))
+    chain = urdf.chain(urdf.parse(data, str(path)), base, tip, tool,
+                       name_error=lambda key, message: top.child(value, key).error(message))
+    return chain.joints, chain.tool, data
 
 
 def loads(text, file="<spec>"):
@@ -437,19 +493,31 @@ def loads(text, file="<spec>"):
     root = Map({"spec": doc})
     root.line, root.lines = 1, {"spec": 1}
     top = _At(file, root, "spec", "")
-    value = _map(top, _TOP, required=("name", "gravity", "joints", "task", "impedance"))
+    value = _map(top, _TOP, required=("name", "gravity", "task", "impedance"))
     name = _identifier(top.child(value, "name"))
     gravity = _vector(top.child(value, "gravity"), 3)
-    jat = top.child(value, "joints")
-    seq = jat.value()
-    if not isinstance(seq, Seq) or not seq:
-        raise jat.error("expected a non-empty list of joints")
-    joints = tuple(_joint(jat.child(seq, i), i) for i in range(len(seq)))
-    names = [j.name for j in joints]
-    for i, jname in enumerate(names):
-        if names.index(jname) != i:
-            raise jat.child(seq, i).error(f"joint name {jname!r} is used twice")
-    tool = _frame(top.child(value, "tool")) if "tool" in value else _frame_default()
+    extra = b""
+    if "urdf" in value:
+        tool = _frame(top.child(value, "tool")) if "tool" in value else None
+        joints, tool, extra = _urdf_chain(top, value, tool, file)
+        joint_lines = [value.line_of("urdf")] * len(joints)
+    else:
+        for key in ("base", "tip"):
+            if key in value:
+                raise top.child(value, key).error(f"{key!r} needs 'urdf' (the URDF file)")
+        if "joints" not in value:
+            raise top.error("missing required key 'joints' (or 'urdf', 'base' and 'tip')")
+        jat = top.child(value, "joints")
+        seq = jat.value()
+        if not isinstance(seq, Seq) or not seq:
+            raise jat.error("expected a non-empty list of joints")
+        joints = tuple(_joint(jat.child(seq, i), i) for i in range(len(seq)))
+        names = [j.name for j in joints]
+        for i, jname in enumerate(names):
+            if names.index(jname) != i:
+                raise jat.child(seq, i).error(f"joint name {jname!r} is used twice")
+        joint_lines = [seq.line_of(i) for i in range(len(seq))]
+        tool = _frame(top.child(value, "tool")) if "tool" in value else _frame_default()
     task = _string(top.child(value, "task"), tuple(TASK_DIM))
     m, n = TASK_DIM[task], len(joints)
     if "laws" in value:
@@ -484,11 +552,15 @@ def loads(text, file="<spec>"):
     if "singular_threshold" in value:
         threshold = _number(top.child(value, "singular_threshold"), lo=0.0, hi=1.0,
                             lo_open=True)
+    snap = 0.0
+    if "snap_angles" in value:
+        snap = _number(top.child(value, "snap_angles"), lo=0.0, hi=1e-3)
     lines = {key: value.line_of(key) for key in value}
-    lines["joints[]"] = [seq.line_of(i) for i in range(len(seq))]
-    sha = hashlib.sha256(text.encode() if isinstance(text, str) else text).hexdigest()
+    lines["joints[]"] = joint_lines
+    # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
+    sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
-                null_space, threshold, lines)
+                null_space, threshold, snap, lines)
 
 
 def load(path):
