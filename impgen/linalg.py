@@ -8,7 +8,17 @@ Jacobian (backward stable without pivoting, whatever the conditioning).
 
 import casadi as cs
 
-__all__ = ["ldl", "ldl_solve", "householder", "qr_solve", "spd_solve"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "householder", "qr_solve", "spd_solve"]
+
+
+def tree_sum(terms):
+    """Sum of SX ``terms`` added pairwise: depth log2(k) instead of k, so that the
+    latency-bound chains of a factorisation stay short (same operation count)."""
+    terms = list(terms)
+    while len(terms) > 1:
+        terms = [terms[i] + terms[i + 1] if i + 1 < len(terms) else terms[i]
+                 for i in range(0, len(terms), 2)]
+    return terms[0]
 
 
 def ldl(A):
@@ -61,7 +71,7 @@ def householder(A):
 
     A = Q·R with R upper triangular (trapezoidal if c > k); ``diag`` holds R_jj for
     j < min(k, c). Each reflector is (j, v, beta) with H = 1 − beta·v·vᵀ acting on rows
-    j…k−1. The sign of each R_jj is chosen against cancellation with ``copysign`` (no
+    j…k−1 (stored as (j, v, 2·beta, v/2)). The sign of each R_jj is chosen against cancellation with ``copysign`` (no
     branch). For a square A, |R_jj| do not change when A is rotated from the left.
     """
     k, c = A.shape
@@ -72,16 +82,20 @@ def householder(A):
         if len(x) == 1:  # last row: nothing to eliminate
             diag.append(x[0])
             continue
-        norm = cs.sqrt(sum(xi * xi for xi in x[1:]) + x[0] * x[0])
+        norm = cs.sqrt(tree_sum(xi * xi for xi in x))
         alpha = -cs.copysign(norm, x[0])
         v = [x[0] - alpha] + x[1:]
-        beta = 1 / (norm * (norm + cs.fabs(x[0])))  # 2 / vᵀv
-        reflectors.append((j, v, beta))
+        # H = 1 − beta·v·vᵀ with beta = 2/vᵀv = 1/(norm·(norm + |x0|)). Kept as
+        # beta2 = 2·beta and v/2: CasADi rewrites x·(1/d) into x/d, which would put a
+        # division after every dot product on the latency-critical chain.
+        beta2 = 2 / (norm * (norm + cs.fabs(x[0])))
+        half = [0.5 * vt for vt in v]
+        reflectors.append((j, v, beta2, half))
         diag.append(alpha)
         for jj in range(j + 1, c):
-            scale = beta * sum(v[t] * rows[j + t][jj] for t in range(len(v)))
+            scale = beta2 * tree_sum(v[t] * rows[j + t][jj] for t in range(len(v)))
             for t in range(len(v)):
-                rows[j + t][jj] = rows[j + t][jj] - scale * v[t]
+                rows[j + t][jj] = rows[j + t][jj] - scale * half[t]
     R = [[(diag[i] if i == j else (rows[i][j] if j > i else 0)) for j in range(c)]
          for i in range(min(k, c))]
     return reflectors, diag, R
@@ -91,15 +105,15 @@ def qr_solve(qr, b):
     """x = A⁻¹·b for a square A with ``qr = householder(A)``: x = R⁻¹·Qᵀ·b."""
     reflectors, diag, R = qr
     y = [b[i] for i in range(b.shape[0])]
-    for j0, v, beta in reflectors:  # Qᵀ·b = H_last ⋯ H_0 · b
-        scale = beta * sum(v[t] * y[j0 + t] for t in range(len(v)))
+    for j0, v, beta2, half in reflectors:  # Qᵀ·b = H_last ⋯ H_0 · b
+        scale = beta2 * tree_sum(v[t] * y[j0 + t] for t in range(len(v)))
         for t in range(len(v)):
-            y[j0 + t] = y[j0 + t] - scale * v[t]
+            y[j0 + t] = y[j0 + t] - scale * half[t]
     c = len(diag)
+    # 2/R_ii are independent of each other, off the critical path; the 0.5 keeps CasADi
+    # from turning the multiplication back into a division
+    inv = [2 / d for d in diag]
     x = [None] * c
     for i in reversed(range(c)):  # R·x = y, back substitution
-        val = y[i]
-        for s in range(i + 1, c):
-            val = val - R[i][s] * x[s]
-        x[i] = val / diag[i]
+        x[i] = (y[i] - tree_sum([R[i][s] * x[s] for s in range(i + 1, c)] or [0])) * inv[i] * 0.5
     return cs.vertcat(*x)

@@ -463,9 +463,8 @@ def _urdf_chain(top, value, tool, file):
     """
     from . import urdf  # imported here: impgen.urdf builds on this module's dataclasses
 
-    for key in ("joints",):
-        if key in value:
-            raise top.child(value, key).error("give either 'joints' or 'urdf', not both")
+    if "joints" in value:
+        raise top.child(value, "joints").error("give either 'joints' or 'urdf', not both")
     for key in ("base", "tip"):
         if key not in value:
             raise top.error(f"missing required key {key!r} (the URDF link "

@@ -1,0 +1,625 @@
+"""URDF in: the base–tip chain of a robot description as the spec's own joints.
+
+A spec may say ``urdf: robot.urdf``, ``base: LINK``, ``tip: LINK`` instead of listing
+``joints`` (see ``docs/urdf.md``); :func:`chain` turns the URDF into the
+:class:`~impgen.spec.Joint` / :class:`~impgen.spec.Placement` / :class:`~impgen.spec.Inertial`
+/ :class:`~impgen.spec.Friction` / :class:`~impgen.spec.Limits` values a YAML spec gives, so
+``model.build`` works unchanged, and ``impgen import`` (:func:`add_cli`) writes them out as
+an editable YAML spec.
+
+Parser: the standard library's expat (``xml.parsers.expat``), driven directly. Every
+refusal must name the URDF file, the element and its line; expat reports the current line
+in each start-element callback, so a 30-line tree builder records it on every element.
+The URDF libraries on PyPI (urdf-parser-py, yourdfpy, urchin, urdfpy) all build on
+ElementTree or lxml object models and drop source lines, and they would add dependencies
+(lxml, trimesh, networkx) to load a handful of attributes; ElementTree's C parser does not
+expose expat's line either. Nothing in the file is evaluated, and the parser refuses any
+DTD entity declaration and never reads external entities, so entity expansion (billion
+laughs, external files) cannot happen.
+
+Conventions (URDF): a child link's frame is its joint's frame; ``<origin>`` places the joint
+frame in the parent link frame, roll-pitch-yaw about fixed x, y, z; ``<axis>`` (default
+x) is in the joint frame; ``<inertial><origin>`` places the centre of mass and the axes of
+``<inertia>``. Numbers are kept exactly as written (an angle written 1.570796325 stays
+that); only transforms that must be composed (fixed joints folded into the next joint or
+the tool) are multiplied out and converted back to xyz/rpy.
+
+What is done with the parts of a real URDF:
+
+* fixed joints: a link rigidly attached (through fixed joints only) to a moving link has
+  its inertial merged exactly into that link's (masses added, centres of mass combined,
+  inertias rotated into the moving link's axes and moved to the combined centre by the
+  parallel-axis theorem); fixed transforms on the base–tip path are folded into the next
+  joint's origin, or into the tool frame after the last joint;
+* continuous joints are revolute joints without position limits; prismatic joints and
+  arbitrary (normalised) axes are kept; ``<dynamics damping friction>`` become viscous and
+  Coulomb friction (Coulomb smoothing ``eps`` 0.01, as in a YAML spec);
+* links off the base–tip chain are ignored: those above or rigidly on the base (they do
+  not move), and those below a movable joint that is not on the chain (e.g. gripper
+  fingers), mass and all; :attr:`Chain.ignored` lists the latter;
+* meshes, visuals, collisions, transmissions and gazebo tags are ignored;
+* refused, as :class:`~impgen.errors.SpecError` with the URDF file, element and line:
+  floating, planar or mimic joints on the chain, a tip not below the base, unknown links,
+  closed chains (a link that is the child of two joints), malformed or non-finite numbers,
+  and masses or inertias no rigid body has.
+"""
+
+import importlib.metadata
+import keyword
+import math
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from xml.parsers import expat
+
+import numpy as np
+
+from .errors import SpecError
+from .spec import (_C_KEYWORDS, TASK_DIM, Friction, Inertial, Joint, Limits, Placement,
+                   check_inertia, loads, rpy_matrix)
+
+__all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials", "resolve",
+           "rpy_of", "spec_yaml", "add_cli"]
+
+_MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
+_KNOWN = set(_MOVABLE) | {"fixed", "floating", "planar"}
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
+
+
+# ---------------------------------------------------------------- XML with line numbers
+
+class Element:
+    """An XML element: ``tag``, ``attrib`` (dict), 1-based ``line``, ``children``, and
+    ``path``, an XPath naming it (``/robot/joint[@name="elbow"]/origin``)."""
+
+    __slots__ = ("tag", "attrib", "line", "path", "children", "file")
+
+    def __init__(self, tag, attrib, line, path, file):
+        self.tag, self.attrib, self.line, self.path, self.file = tag, attrib, line, path, file
+        self.children = []
+
+    def error(self, message, attr=None):
+        """A SpecError at this element (and attribute ``attr``)."""
+        key = self.path + (f"/@{attr}" if attr else "")
+        return SpecError(message, self.file, self.line, key)
+
+    def child(self, tag, required=False):
+        """The one child ``<tag>`` (None if absent and not ``required``); refuses two."""
+        found = [c for c in self.children if c.tag == tag]
+        if len(found) > 1:
+            raise found[1].error(f"<{self.tag}> has more than one <{tag}>")
+        if not found and required:
+            raise self.error(f"<{self.tag}> needs a <{tag}> element")
+        return found[0] if found else None
+
+    def name(self, attr="name"):
+        """The non-empty string attribute ``attr`` (refused if missing)."""
+        value = self.attrib.get(attr)
+        if not value:
+            raise self.error(f"<{self.tag}> needs a non-empty {attr!r} attribute", attr)
+        return value
+
+    def numbers(self, attr, count, default=None):
+        """Attribute ``attr`` as ``count`` finite floats; ``default`` if absent (or refused)."""
+        text = self.attrib.get(attr)
+        if text is None:
+            if default is None:
+                raise self.error(f"<{self.tag}> needs the attribute {attr!r}", attr)
+            return tuple(default)
+        parts = text.split()
+        if len(parts) != count:
+            raise self.error(f"{attr}=\"{text}\": expected {count} number"
+                             f"{'s' if count > 1 else ''}, got {len(parts)}", attr)
+        for part in parts:
+            if not _NUMBER.match(part):
+                raise self.error(f"{attr}=\"{text}\": malformed number {part!r}", attr)
+        values = tuple(float(p) for p in parts)
+        if not all(math.isfinite(v) for v in values):
+            raise self.error(f"{attr}=\"{text}\": number out of range", attr)
+        return values
+
+    def number(self, attr, default=None, lo=None):
+        value = self.numbers(attr, 1, None if default is None else (default,))[0]
+        if lo is not None and value < lo:
+            raise self.error(f"{attr}=\"{self.attrib[attr]}\": must be >= {lo:g}", attr)
+        return value
+
+
+def parse(data, file):
+    """The root :class:`Element` of the XML ``data`` (bytes) read from ``file``."""
+    parser = expat.ParserCreate()
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    stack, roots = [], []
+
+    def start(tag, attrib):
+        line = parser.CurrentLineNumber
+        parent = stack[-1] if stack else None
+        name = attrib.get("name")
+        step = f'{tag}[@name="{name}"]' if name and tag in ("link", "joint") else tag
+        el = Element(tag, attrib, line, (parent.path if parent else "") + "/" + step, file)
+        (parent.children if parent else roots).append(el)
+        stack.append(el)
+
+    def refuse_entity(name, *_):
+        raise SpecError(f"entity declarations are not allowed in a URDF (entity {name!r})",
+                        file, parser.CurrentLineNumber, "DOCTYPE")
+
+    def refuse_external(*_):
+        raise SpecError("external entities are not allowed in a URDF", file,
+                        parser.CurrentLineNumber, "DOCTYPE")
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda tag: stack.pop()
+    parser.EntityDeclHandler = refuse_entity
+    parser.ExternalEntityRefHandler = refuse_external
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as exc:
+        raise SpecError(f"malformed XML: {expat.ErrorString(exc.code)}", file,
+                        exc.lineno, None) from None
+    return roots[0]
+
+
+# ---------------------------------------------------------------- the chain
+
+@dataclass(frozen=True)
+class Chain:
+    """The base–tip chain of a URDF in the spec's terms.
+
+    ``joints`` (n :class:`~impgen.spec.Joint`, base to tip, names made C identifiers),
+    ``tool`` (:class:`~impgen.spec.Placement`, tool frame in the last moving link frame),
+    and for people: ``urdf_names`` (the joints' names in the file), ``lines`` (their
+    lines), ``links`` (the moving link of each joint, and the links merged into it),
+    ``ignored`` (notes on links below movable joints off the chain).
+    """
+
+    robot: str
+    file: str
+    base: str
+    tip: str
+    joints: tuple
+    tool: Placement
+    urdf_names: tuple
+    lines: tuple
+    links: tuple
+    ignored: tuple
+
+
+def _transform(xyz, rpy):
+    t = np.eye(4)
+    t[:3, :3] = rpy_matrix(rpy)
+    t[:3, 3] = xyz
+    return t
+
+
+def rpy_of(rot):
+    """URDF roll-pitch-yaw (rad) of rotation matrix ``rot``: the inverse of ``rpy_matrix``.
+
+    At pitch ±π/2 only roll ∓ yaw is defined; yaw is then 0.
+    """
+    rot = np.asarray(rot, dtype=float)
+    pitch = math.atan2(-rot[2, 0], math.hypot(rot[0, 0], rot[1, 0])) + 0.0  # no -0.0
+    if math.hypot(rot[0, 0], rot[1, 0]) > 1e-12:
+        return (math.atan2(rot[2, 1], rot[2, 2]), pitch, math.atan2(rot[1, 0], rot[0, 0]))
+    return (math.atan2(-rot[1, 2], rot[1, 1]), pitch, 0.0)
+
+
+def _origin(el):
+    """(xyz, rpy) of the ``<origin>`` child of ``el`` (zeros if absent)."""
+    origin = el.child("origin")
+    if origin is None:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    return origin.numbers("xyz", 3, (0.0,) * 3), origin.numbers("rpy", 3, (0.0,) * 3)
+
+
+def _placement(origins):
+    """xyz/rpy of the product of ``origins`` [(xyz, rpy), ...]: as written if only one."""
+    if not origins:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    if len(origins) == 1:
+        return origins[0]
+    t = np.eye(4)
+    for xyz, rpy in origins:
+        t = t @ _transform(xyz, rpy)
+    return tuple(float(v) for v in t[:3, 3]), tuple(float(v) for v in rpy_of(t[:3, :3]))
+
+
+class _Where:
+    """Adapter so spec.check_inertia's errors land on a URDF element."""
+
+    def __init__(self, el):
+        self.el = el
+
+    def error(self, message):
+        return self.el.error(message)
+
+
+def _link_inertial(link):
+    """(mass kg, com (3,) and inertia about it (3×3), link frame) of a ``<link>``."""
+    inertial = link.child("inertial")
+    if inertial is None:
+        return 0.0, np.zeros(3), np.zeros((3, 3))
+    xyz, rpy = _origin(inertial)
+    mass = inertial.child("mass", required=True).number("value", lo=0.0)
+    tensor = np.zeros((3, 3))
+    el = inertial.child("inertia")
+    if el is not None:
+        get = {k: el.number(k, 0.0) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+        tensor = np.array([[get["ixx"], get["ixy"], get["ixz"]],
+                           [get["ixy"], get["iyy"], get["iyz"]],
+                           [get["ixz"], get["iyz"], get["izz"]]])
+        check_inertia(tensor, _Where(el))
+    if any(rpy):
+        rot = rpy_matrix(rpy)
+        tensor = rot @ tensor @ rot.T
+    return mass, np.array(xyz, dtype=float), tensor
+
+
+def merge_inertials(parts):
+    """One rigid body from ``parts`` [(mass, com (3,), inertia about com (3×3))], all in one
+    frame: total mass, combined centre of mass, inertia about it (parallel-axis theorem)."""
+    mass = sum(m for m, _, _ in parts)
+    massive = [p for p in parts if p[0] > 0]
+    if len(massive) == 1:
+        com = massive[0][1]  # exactly as written
+    elif massive:
+        com = sum(m * c for m, c, _ in massive) / mass
+    else:
+        com = np.zeros(3)
+    tensor = np.zeros((3, 3))
+    for m, c, inertia in parts:
+        tensor = tensor + inertia
+        d = c - com
+        if m > 0 and np.any(d):
+            tensor = tensor + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+    return mass, com, tensor
+
+
+def _identifier(text, fallback):
+    """``text`` as a C identifier (non-identifier characters become ``_``)."""
+    ident = re.sub(r"[^A-Za-z0-9_]+", "_", text).strip("_") or fallback
+    if ident[0].isdigit():
+        ident = f"{fallback}_{ident}"
+    if ident in _C_KEYWORDS or keyword.iskeyword(ident):
+        ident += "_"
+    return ident[:40]
+
+
+def _robot(root):
+    if root.tag != "robot":
+        raise root.error(f"the root element must be <robot>, not <{root.tag}>")
+    links, joints, parent_joint, below = {}, {}, {}, {}
+    for el in root.children:
+        if el.tag == "link":
+            name = el.name()
+            if name in links:
+                raise el.error(f"link {name!r} is defined twice (first on line "
+                               f"{links[name].line})")
+            links[name] = el
+    for el in root.children:
+        if el.tag != "joint":
+            continue
+        name, jtype = el.name(), el.name("type")
+        if name in joints:
+            raise el.error(f"joint {name!r} is defined twice (first on line "
+                           f"{joints[name].line})")
+        if jtype not in _KNOWN:
+            raise el.error(f"unknown joint type {jtype!r}; URDF joint types are "
+                           f"{', '.join(sorted(_KNOWN))}", "type")
+        joints[name] = el
+        ends = {}
+        for end in ("parent", "child"):
+            ref = el.child(end, required=True)
+            ends[end] = ref.name("link")
+            if ends[end] not in links:
+                raise ref.error(f"joint {name!r} names an unknown {end} link "
+                                f"{ends[end]!r}", "link")
+        child = ends["child"]
+        if child in parent_joint:
+            first = parent_joint[child]
+            raise el.child("child").error(
+                f"link {child!r} is the child of two joints, {first.attrib['name']!r} "
+                f"(line {first.line}) and {name!r}: closed chains are not supported", "link")
+        parent_joint[child] = el
+        below.setdefault(ends["parent"], []).append((el, child))
+    return links, parent_joint, below
+
+
+def _ends(joint):
+    return joint.child("parent").attrib["link"], joint.child("child").attrib["link"]
+
+
+def chain(root, base, tip, tool=None, name_error=None):
+    """The :class:`Chain` from link ``base`` to link ``tip`` of the parsed URDF ``root``.
+
+    ``tool`` (a Placement, axis unused) is an extra offset from the tip link frame.
+    ``name_error(key, message)`` makes the exception for an unknown ``base`` or ``tip``
+    link (``key`` is "base" or "tip"); by default it points at the ``<robot>`` element.
+    """
+    links, parent_joint, below = _robot(root)
+    robot = root.attrib.get("name", "robot")
+    for key, link in (("base", base), ("tip", tip)):
+        if link not in links:
+            known = ", ".join(sorted(links))
+            message = f"no link {link!r} in {root.file} (its links: {known})"
+            raise name_error(key, message) if name_error else root.error(
+                f"no link {link!r} ({key}); its links: {known}")
+    path, link, seen = [], tip, set()
+    while link != base:
+        joint = parent_joint.get(link)
+        if joint is None or link in seen:
+            raise links[tip].error(
+                f"tip link {tip!r} is not below base link {base!r} "
+                f"(going up from {tip!r}: {' <- '.join([tip] + [_ends(j)[0] for j in path])})")
+        seen.add(link)
+        path.append(joint)
+        link = _ends(joint)[0]
+    path.reverse()
+    for joint in path:
+        jtype = joint.attrib["type"]
+        if jtype in ("floating", "planar"):
+            raise joint.error(f"{jtype} joint {joint.attrib['name']!r} on the chain from "
+                              f"{base!r} to {tip!r}: only revolute, continuous, prismatic "
+                              "and fixed joints are supported", "type")
+        mimic = joint.child("mimic")
+        if mimic is not None:
+            raise mimic.error(f"mimic joint {joint.attrib['name']!r} on the chain from "
+                              f"{base!r} to {tip!r}: impgen needs independent joints")
+    movable = [j for j in path if j.attrib["type"] != "fixed"]
+    if not movable:
+        raise links[tip].error(f"no movable joint between base {base!r} and tip {tip!r}")
+    on_path = {id(j) for j in path}
+
+    joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
+    used = set()
+    for joint in path:
+        origins.append(_origin(joint))
+        if joint.attrib["type"] == "fixed":
+            continue
+        xyz, rpy = _placement(origins)
+        origins = []
+        jtype = _MOVABLE[joint.attrib["type"]]
+        axis_el = joint.child("axis")
+        axis = np.array(axis_el.numbers("xyz", 3, (1.0, 0.0, 0.0)) if axis_el is not None
+                        else (1.0, 0.0, 0.0))
+        norm = float(np.linalg.norm(axis))
+        if norm < 1e-9:
+            raise axis_el.error("the joint axis must be a non-zero vector", "xyz")
+        limits = _limits(joint, joint.attrib["type"])
+        dyn = joint.child("dynamics")
+        friction = Friction() if dyn is None else Friction(
+            viscous=dyn.number("damping", 0.0, lo=0.0),
+            coulomb=dyn.number("friction", 0.0, lo=0.0))
+        mass, com, tensor, merged, skipped = _rigid_body(_ends(joint)[1], links, below, on_path)
+        ignored.extend(skipped)
+        tensor = 0.5 * (tensor + tensor.T)
+        inertial = Inertial(float(mass), tuple(float(c) for c in com),
+                            tuple(tuple(float(v) for v in row) for row in tensor))
+        name = _identifier(joint.attrib["name"], "joint")
+        while name in used:
+            name = _identifier(f"{name}_{len(used)}", "joint")
+        used.add(name)
+        placement = Placement(xyz, rpy, tuple(float(a) for a in axis / norm))
+        joints.append(Joint(name, jtype, placement, inertial, friction, limits))
+        names.append(joint.attrib["name"])
+        lines.append(joint.line)
+        groups.append(tuple(merged))
+    if tool is not None and (any(tool.xyz) or any(tool.rpy)):
+        origins.append((tuple(tool.xyz), tuple(tool.rpy)))
+    xyz, rpy = _placement(origins)
+    return Chain(robot, root.file, base, tip, tuple(joints),
+                 Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
+                 tuple(groups), tuple(ignored))
+
+
+def _limits(joint, urdf_type):
+    el = joint.child("limit")
+    if el is None:
+        return Limits()
+    got = {}
+    if urdf_type != "continuous":  # a continuous joint has no position limits
+        for key in ("lower", "upper"):
+            if key in el.attrib:
+                got[key] = el.number(key)
+    for key in ("velocity", "effort"):
+        if key in el.attrib:
+            got[key] = el.number(key, lo=0.0)
+    if "lower" in got and "upper" in got and got["lower"] >= got["upper"]:
+        raise el.error(f"upper limit {got['upper']:g} must be greater than lower limit "
+                       f"{got['lower']:g}", "upper")
+    return Limits(**got)
+
+
+def _rigid_body(link, links, below, on_path):
+    """The inertial of ``link`` with every link fixed to it merged in, in its frame.
+
+    Returns (mass, com, inertia, merged link names, notes on ignored subtrees).
+    """
+    parts, merged, skipped = [], [], []
+    todo = [(link, np.eye(4))]
+    while todo:
+        name, t = todo.pop(0)
+        mass, com, tensor = _link_inertial(links[name])
+        rot = t[:3, :3]
+        if np.array_equal(t, np.eye(4)):
+            parts.append((mass, com, tensor))  # no rounding for the link itself
+        else:
+            parts.append((mass, rot @ com + t[:3, 3], rot @ tensor @ rot.T))
+        merged.append(name)
+        for joint, child in below.get(name, ()):
+            if joint.attrib["type"] == "fixed":
+                todo.append((child, t @ _transform(*_origin(joint))))
+            elif id(joint) not in on_path:
+                sub = _subtree_mass(child, links, below)
+                skipped.append(f"{child} and below ({sub:g} kg), below movable joint "
+                               f"{joint.attrib['name']!r} off the chain")
+    mass, com, tensor = merge_inertials(parts)
+    return mass, com, tensor, merged, skipped
+
+
+def _subtree_mass(link, links, below):
+    total, todo = 0.0, [link]
+    while todo:
+        name = todo.pop()
+        inertial = links[name].child("inertial")
+        mass = inertial.child("mass") if inertial is not None else None
+        if mass is not None:
+            try:
+                total += mass.number("value")
+            except SpecError:
+                pass  # an ignored link's malformed mass is not an error
+        todo.extend(child for _, child in below.get(name, ()))
+    return total
+
+
+def load_chain(path, base, tip, tool=None, name_error=None):
+    """Read the URDF at ``path`` and return (its bytes, :func:`chain` of base → tip)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SpecError(f"cannot read URDF: {exc.strerror or exc}", str(path)) from None
+    return data, chain(parse(data, str(path)), base, tip, tool, name_error)
+
+
+def resolve(value, relative_to):
+    """The URDF file a spec's ``urdf:`` value names; raises ValueError with the reason.
+
+    A plain path (relative to the folder ``relative_to``, or absolute), or
+    ``pkg://DIST/PATH``: file PATH of the installed Python distribution DIST, looked up
+    with importlib.metadata in DIST's cmeel data folder ``<site>/cmeel.prefix/share/DIST/``
+    (how example-robot-data and the other robotpkg wheels install their files), then
+    relative to the folder the distribution is installed in (site-packages).
+    """
+    if value.startswith("pkg://"):
+        dist_name, _, rest = value[len("pkg://"):].partition("/")
+        if not dist_name or not rest:
+            raise ValueError(f"{value!r}: expected pkg://DISTRIBUTION/PATH")
+        try:
+            dist = importlib.metadata.distribution(dist_name)
+        except importlib.metadata.PackageNotFoundError:
+            raise ValueError(f"{value!r}: Python distribution {dist_name!r} is not installed "
+                             f"(pip install {dist_name})") from None
+        tried = []
+        for candidate in (f"cmeel.prefix/share/{dist_name}/{rest}", rest):
+            found = Path(dist.locate_file(candidate))
+            if found.is_file():
+                return found
+            tried.append(str(found))
+        raise ValueError(f"{value!r}: no such file in distribution {dist_name!r} "
+                         f"(looked for {' and '.join(tried)})")
+    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*://", value):
+        raise ValueError(f"{value!r}: only plain paths and pkg://DISTRIBUTION/PATH are "
+                         "understood (ROS package:// URLs need a ROS workspace)")
+    path = Path(value)
+    return path if path.is_absolute() else Path(relative_to) / path
+
+
+# ---------------------------------------------------------------- impgen import
+
+def _num(x):
+    """A float as YAML that reads back as the same float (PyYAML needs '1.0e-06')."""
+    text = repr(float(x))
+    mantissa, e, exponent = text.partition("e")
+    if e and "." not in mantissa:
+        text = f"{mantissa}.0e{exponent}"
+    return text
+
+
+def _vec(values):
+    return "[" + ", ".join(_num(v) for v in values) + "]"
+
+
+def _placeholder_impedance(task):
+    m = TASK_DIM[task]
+    lin = {"planar": 2, "planar_pose": 2, "position": 3, "pose": 3}[task]
+    return ([2.0] * lin + [0.05] * (m - lin), [40.0] * lin + [1.0] * (m - lin),
+            [400.0] * lin + [10.0] * (m - lin))
+
+
+def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
+    """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance."""
+    name = _identifier(ch.robot, "robot")
+    out = [
+        f"# Imported by `impgen import` from {urdf_label} (robot {ch.robot!r}), "
+        f"chain {ch.base} -> {ch.tip}.",
+        "# Joints, link inertials (with the links fixed to them merged in), friction, limits",
+        "# and the tool frame are copied from the URDF; this file no longer reads it, so edit",
+        "# here. Frames: each joint's origin is in the previous moving link's frame (the base",
+        f"# link {ch.base!r} for the first); link inertials are in the joint's own frame.",
+    ]
+    for note in ch.ignored:
+        out.append(f"# Not modelled: {note}.")
+    out += [
+        f"name: {name}",
+        f"description: {ch.robot} from {Path(urdf_label).name}, {ch.base} to {ch.tip}",
+        f"gravity: {_vec(gravity)}  # m/s^2, base frame",
+        "joints:",
+    ]
+    for joint, urdf_name, line, group in zip(ch.joints, ch.urdf_names, ch.lines, ch.links):
+        p, ine, fr, lim = joint.placement, joint.inertial, joint.friction, joint.limits
+        out.append(f"  - name: {joint.name}  # URDF joint {urdf_name!r}, line {line}")
+        out.append(f"    type: {joint.type}")
+        out.append(f"    origin: {{xyz: {_vec(p.xyz)}, rpy: {_vec(p.rpy)}}}")
+        out.append(f"    axis: {_vec(p.axis)}")
+        lims = {k: getattr(lim, k) for k in ("lower", "upper", "velocity", "effort")
+                if getattr(lim, k) is not None}
+        if lims:
+            out.append("    limits: {" + ", ".join(f"{k}: {_num(v)}" for k, v in lims.items())
+                       + "}")
+        out.append(f"    friction: {{viscous: {_num(fr.viscous)}, coulomb: {_num(fr.coulomb)}, "
+                   f"eps: {_num(fr.eps)}}}")
+        t = ine.inertia
+        out += [
+            f"    link:  # {' + '.join(group)}",
+            f"      mass: {_num(ine.mass)}",
+            f"      com: {_vec(ine.com)}",
+            f"      inertia: {{ixx: {_num(t[0][0])}, iyy: {_num(t[1][1])}, izz: {_num(t[2][2])}, "
+            f"ixy: {_num(t[0][1])}, ixz: {_num(t[0][2])}, iyz: {_num(t[1][2])}}}",
+        ]
+    M, B, K = _placeholder_impedance(task)
+    out += [
+        f"tool: {{xyz: {_vec(ch.tool.xyz)}, rpy: {_vec(ch.tool.rpy)}}}  # {ch.tip} in the last "
+        "moving link's frame",
+        f"task: {task}",
+        "# PLACEHOLDER impedance: valid values so that this file compiles as written, not a",
+        "# design. Replace M (desired inertia), B (damping) and K (stiffness) with your own:",
+        "# a scalar, a diagonal list, a full matrix, or {m, I}; add runtime: [K] to pass K in",
+        "# at run time. See docs/spec.md.",
+        "impedance:",
+        f"  M: {_vec(M)}  # kg x3, kg*m^2 x3   PLACEHOLDER",
+        f"  B: {_vec(B)}  # N*s/m x3, N*m*s/rad x3   PLACEHOLDER",
+        f"  K: {_vec(K)}  # N/m x3, N*m/rad x3   PLACEHOLDER",
+        "gravity_compensation: true",
+    ]
+    if len(ch.joints) > TASK_DIM[task]:
+        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {TASK_DIM[task]} task "
+                   "coordinates): consider a null_space posture impedance {K, B, q_rest}.")
+    return "\n".join(out) + "\n"
+
+
+def _import(args):
+    path = Path(args.urdf)
+    _, ch = load_chain(path, args.base, args.tip)
+    text = spec_yaml(ch, path.name)
+    loads(text, args.out or "<impgen import>")  # the promise: valid as written
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+        print(args.out)
+    else:
+        sys.stdout.write(text)
+
+
+def add_cli(subparsers):
+    """Register ``impgen import ROBOT.urdf --base LINK --tip LINK [-o spec.yaml]``."""
+    p = subparsers.add_parser(
+        "import", help="write an editable YAML spec from a URDF's base-tip chain",
+        description="Write a YAML spec with the URDF's chain from --base to --tip inlined "
+                    "(joints, merged link inertials, friction, tool frame), task pose, "
+                    "gravity (0, 0, -9.81) and a placeholder impedance to fill in.")
+    p.add_argument("urdf", help="the URDF file")
+    p.add_argument("--base", required=True, help="link the arm is mounted on (base frame)")
+    p.add_argument("--tip", required=True, help="link whose frame is the tool frame")
+    p.add_argument("-o", "--out", help="spec file to write (default: standard output)")
+    p.set_defaults(func=_import)
