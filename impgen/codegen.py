@@ -44,33 +44,102 @@ def _literal(value):
     return f"({text})" if text.startswith("-") else text
 
 
-def c_function_body(fn, in_names, out_names, indent="  "):
-    """Straight-line C statements evaluating CasADi SX Function ``fn``.
-
-    Inputs are read from the pointers named ``in_names`` (dense, CasADi order), outputs
-    written to ``out_names``. Returns (lines, work_size).
-    """
-    lines = [f"{indent}double w[{max(fn.sz_w(), 1)}];"]
+def _program(fn):
+    """``fn``'s instructions as (op, value, sources, extra), values named by instruction."""
+    producer, prog = {}, []
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
         ins, outs = fn.instruction_input(k), fn.instruction_output(k)
+        if op == cs.OP_OUTPUT:
+            prog.append((op, None, (producer[ins[0]],), tuple(outs[:2])))
+            continue
         if op == cs.OP_INPUT:
-            expr = f"{in_names[ins[0]]}[{ins[1]}]"
-            target = f"w[{outs[0]}]"
-        elif op == cs.OP_OUTPUT:
-            target = f"{out_names[outs[0]]}[{outs[1]}]"
-            expr = f"w[{ins[0]}]"
+            prog.append((op, k, (), tuple(ins[:2])))
         elif op == cs.OP_CONST:
-            target, expr = f"w[{outs[0]}]", _literal(fn.instruction_constant(k))
+            prog.append((op, k, (), fn.instruction_constant(k)))
         elif op in _BINARY:
-            target = f"w[{outs[0]}]"
-            expr = _BINARY[op].format(f"w[{ins[0]}]", f"w[{ins[1]}]")
+            prog.append((op, k, (producer[ins[0]], producer[ins[1]]), None))
         elif op in _UNARY:
-            target, expr = f"w[{outs[0]}]", _UNARY[op].format(f"w[{ins[0]}]")
+            prog.append((op, k, (producer[ins[0]],), None))
         else:
             raise NotImplementedError(f"CasADi operation {op} has no C form in impgen")
-        lines.append(f"{indent}{target} = {expr};")
-    return lines, max(fn.sz_w(), 1)
+        producer[outs[0]] = k
+    return prog
+
+
+def _split(prog, late_inputs):
+    """Order ``prog`` so that everything not depending on ``late_inputs`` comes first.
+
+    Returns (early, late) instruction lists; a kernel written in C runs between them,
+    reading outputs of the early part and providing the late inputs.
+    """
+    late_values, early, late = set(), [], []
+    for ins in prog:
+        op, value, srcs, extra = ins
+        tainted = (op == cs.OP_INPUT and extra[0] in late_inputs) or any(
+            v in late_values for v in srcs)
+        if tainted:
+            if value is not None:
+                late_values.add(value)
+            late.append(ins)
+        else:
+            early.append(ins)
+    return early, late
+
+
+def _allocate(order):
+    """Work-array slot of every value: linear scan, smallest free slot first."""
+    import heapq
+
+    last = {}
+    for pos, (_, _, srcs, _) in enumerate(order):
+        for v in srcs:
+            last[v] = pos
+    free, slot, size = [], {}, 0
+    for pos, (_, value, srcs, _) in enumerate(order):
+        for v in set(srcs):
+            if last[v] == pos:
+                heapq.heappush(free, slot[v])
+        if value is not None:
+            if free:
+                slot[value] = heapq.heappop(free)
+            else:
+                slot[value], size = size, size + 1
+    return slot, max(size, 1)
+
+
+def c_function_body(fn, in_names, out_names, indent="  ", kernel=None):
+    """Straight-line C statements evaluating CasADi SX Function ``fn``.
+
+    Inputs are read from the pointers named ``in_names`` (dense, CasADi order), outputs
+    written to ``out_names``. ``kernel`` = (late input indices, C lines) runs the C lines
+    after every instruction that does not depend on those inputs and before the rest
+    (see :class:`impgen.law.Kernel`). Returns (lines, work_size).
+    """
+    prog = _program(fn)
+    early, late = _split(prog, set(kernel[0])) if kernel else (prog, [])
+    order = early + late
+    slot, size = _allocate(order)
+    lines = [f"{indent}double w[{size}];"]
+    for pos, (op, value, srcs, extra) in enumerate(order):
+        if kernel and pos == len(early):
+            lines += [indent + line for line in kernel[1]]
+        w = [f"w[{slot[v]}]" for v in srcs]
+        if op == cs.OP_OUTPUT:
+            lines.append(f"{indent}{out_names[extra[0]]}[{extra[1]}] = {w[0]};")
+            continue
+        if op == cs.OP_INPUT:
+            expr = f"{in_names[extra[0]]}[{extra[1]}]"
+        elif op == cs.OP_CONST:
+            expr = _literal(extra)
+        elif op in _BINARY:
+            expr = _BINARY[op].format(*w)
+        else:
+            expr = _UNARY[op].format(*w)
+        lines.append(f"{indent}w[{slot[value]}] = {expr};")
+    if kernel and not late:
+        lines += [indent + line for line in kernel[1]]
+    return lines, size
 
 
 def _shape_text(arg):
@@ -165,8 +234,10 @@ def _law_notes(spec, law):
                 "posture torque tau0 = Kn.(q_rest - q) - Bn.qd, which adds no end-point",
                 "acceleration." if spec.null_space else "acceleration (tau0 = 0: no null_space in the spec).",
             ]
-        notes.append(f"Singular threshold {spec.singular_threshold:g} on min|R_ii|/max|R_ii| of "
-                     + ("J = Q.R" if spec.m == spec.n else "J' = Q.R") + " (unpivoted Householder).")
+        notes.append(f"Singular below {spec.singular_threshold:g}: "
+                     + ("the Hadamard ratio |det J| / prod_j ||J_j|| (J solved by LU with "
+                        "partial pivoting)." if spec.m == spec.n else
+                        "min|R_ii|/max|R_ii| of J' = Q.R (unpivoted Householder)."))
     if spec.task == "pose" and law.law != "damping":
         notes.append("Orientation error: rotation vector of R0.R' (base frame).")
     return notes
@@ -194,11 +265,25 @@ def _source(spec, model, laws):
         "  for (i = 0; i < n; ++i) x[i] = 0.;",
         "}",
     ]
+    kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
+    for kern in kernels:
+        out += ["", *_lu_kernel(P, kern)]
     works = {}
     for law in laws:
         fn = law.function
         in_names = [a.name for a in law.inputs]
-        body, work = c_function_body(fn, in_names, [a.name for a in law.outputs] + ["st"])
+        out_names = [a.name for a in law.outputs] + ["st"]
+        kernel, locals_ = None, []
+        if law.kernel:
+            n = law.kernel.n
+            in_names += ["lu_x", "lu_regular"]
+            out_names += ["lu_J", "lu_b"]
+            locals_ = [f"  double lu_J[{n * n}], lu_b[{n}], lu_x[{n}], lu_regular[1];"]
+            kernel = ([len(law.inputs), len(law.inputs) + 1],
+                      [f"lu_regular[0] = (double){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
+        body, work = c_function_body(fn, in_names, out_names, kernel=kernel)
+        if law.kernel:
+            work += 2 * n + n * n + n * n + 4  # the kernel's arrays and its own matrix copy
         works[law.name] = work
         checks = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.inputs)
         bad_out = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.outputs)
@@ -207,6 +292,7 @@ def _source(spec, model, laws):
             "",
             _prototype(P, law) + " {",
             "  double st[1];",
+            *locals_,
             f"  if ({checks}) {{",
             *zero,
             f"    return {_status_macro(P, 1)};",
@@ -225,6 +311,62 @@ def _source(spec, model, laws):
         ]
     out.append("")
     return "\n".join(out), works
+
+
+def _lu_kernel(P, kern):
+    """C of the J·x = b solve that runs between the halves of a law (law.Kernel)."""
+    n, thr = kern.n, kern.threshold
+    return [
+        f"/* Solves J.x = b for the {n}x{n} J (column-major) by Gaussian elimination with",
+        " * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=",
+        f" * {thr!r} (J regular), else 0 and x = 0. Fixed loops, fixed-size locals. */",
+        f"static int {P}_lu_solve{n}(const double *J, const double *b, double *x) {{",
+        f"  double a[{n}][{n}], y[{n}], inv[{n}], det = 1., colsq = 1., t;",
+        "  int i, j, k, p;",
+        f"  for (j = 0; j < {n}; ++j) {{",
+        "    double c = 0.;",
+        f"    for (i = 0; i < {n}; ++i) {{",
+        f"      a[i][j] = J[i + {n} * j];",
+        "      c += a[i][j] * a[i][j];",
+        "    }",
+        "    colsq *= c;",
+        "  }",
+        f"  for (i = 0; i < {n}; ++i) y[i] = b[i];",
+        f"  for (k = 0; k < {n}; ++k) {{",
+        "    p = k;",
+        f"    for (i = k + 1; i < {n}; ++i) {{",
+        "      if (fabs(a[i][k]) > fabs(a[p][k])) p = i;",
+        "    }",
+        "    if (p != k) {",
+        f"      for (j = k; j < {n}; ++j) {{",
+        "        t = a[k][j];",
+        "        a[k][j] = a[p][j];",
+        "        a[p][j] = t;",
+        "      }",
+        "      t = y[k];",
+        "      y[k] = y[p];",
+        "      y[p] = t;",
+        "    }",
+        "    det *= a[k][k];",
+        "    inv[k] = 1. / a[k][k];",
+        f"    for (i = k + 1; i < {n}; ++i) {{",
+        "      const double l = a[i][k] * inv[k];",
+        f"      for (j = k + 1; j < {n}; ++j) a[i][j] -= l * a[k][j];",
+        "      y[i] -= l * y[k];",
+        "    }",
+        "  }",
+        f"  if (!(det * det >= {thr * thr!r} * colsq)) {{",
+        f"    for (i = 0; i < {n}; ++i) x[i] = 0.;",
+        "    return 0;",
+        "  }",
+        f"  for (i = {n} - 1; i >= 0; --i) {{",
+        "    double v = y[i];",
+        f"    for (j = i + 1; j < {n}; ++j) v -= a[i][j] * x[j];",
+        "    x[i] = v * inv[i];",
+        "  }",
+        "  return 1;",
+        "}",
+    ]
 
 
 def _manifest(spec, model, laws, works):

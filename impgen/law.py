@@ -12,7 +12,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics
-from .linalg import householder, ldl, ldl_solve, qr_solve
+from .linalg import householder, ldl, ldl_solve
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
 
@@ -22,8 +22,9 @@ STATUS = {
     2: ("BAD_QUATERNION", "the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero"),
     3: ("ORIENTATION_FLIP", "the orientation error is within 1e-3 rad of 180 degrees, where "
                             "its axis is undefined; tau is zero"),
-    4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| "
-                    "of the QR of J (of J' for a redundant arm) is below the threshold and tau is the eq. (4)+(7) law "
+    4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, the Hadamard ratio "
+                    "|det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the "
+                    "QR of J') is below the threshold and tau is the eq. (4)+(7) law "
                     "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
                     "mobility, some W_ii is 0 and that effective mass reads 0"),
     5: ("NONFINITE_OUTPUT", "the computed torque overflowed; tau is zero"),
@@ -48,6 +49,21 @@ class Arg:
 
 
 @dataclass(frozen=True)
+class Kernel:
+    """A solve J·x = b done in C between two halves of a law's straight-line code.
+
+    Gaussian elimination with partial pivoting: its row choices are branches on data,
+    cheap in C and impossible in a CasADi graph. The law's Function then takes two more
+    inputs, ``x`` (n) and ``regular`` (1, 1 when the Hadamard ratio |det J| / Π‖J_j‖ is
+    at least ``threshold``, and then x = J⁻¹·b; else 0 and x = 0), and returns two more
+    outputs, J (n×n, column-major) and b (n), which do not depend on them.
+    """
+
+    n: int
+    threshold: float
+
+
+@dataclass(frozen=True)
 class Law:
     """A generated function: its law, the CasADi Function and the documented arguments."""
 
@@ -58,6 +74,33 @@ class Law:
     inputs: tuple
     outputs: tuple
     statuses: tuple
+    kernel: object = None  # Kernel or None
+
+    def evaluate(self, **values):
+        """Numeric outputs and status of the generated function, as the C computes them
+        (the kernel's solve by numpy), without the C's finiteness checks."""
+        args = [np.ravel(np.asarray(values[a.name], dtype=float)) for a in self.inputs]
+        n_out = len(self.outputs)
+        if self.kernel is None:
+            out = self.function(*args)
+            out = out if isinstance(out, tuple) else (out,)
+        else:
+            n = self.kernel.n
+            first = self.function(*args, np.zeros(n), 0.0)
+            J = np.array(first[n_out + 1], dtype=float).reshape(n, n)
+            b = np.array(first[n_out + 2], dtype=float).ravel()
+            regular = hadamard_ratio(J) >= self.kernel.threshold
+            x = np.linalg.solve(J, b) if regular else np.zeros(n)
+            out = self.function(*args, x, float(regular))
+        outs = [np.array(o, dtype=float).ravel() for o in out[:n_out]]
+        return (*outs, int(np.array(out[n_out], dtype=float).ravel()[0]))
+
+
+def hadamard_ratio(J):
+    """|det J| / Π_j ‖J_j‖ (columns), in [0, 1]: 0 exactly when J is singular, unchanged by
+    rotations of the task frame; the impedance law's singularity measure for square J."""
+    norms = np.prod(np.linalg.norm(J, axis=0))
+    return abs(np.linalg.det(J)) / norms if norms > 0 else 0.0
 
 
 def _units(task):
@@ -217,8 +260,9 @@ def _laws(spec, model, arm, sym, gain_in, docs, units):
         "stiffness_damping": (("q", "qd", "x0", "v0", "B", "K"), "eqs. (4) + (7)",
                               stiff + damp + comp, x_status),
     }
+    kernel = None
     if "impedance" in spec.laws:
-        tau, status = _impedance(spec, model, arm, sym, e, V)
+        tau, status, kernel = _impedance(spec, model, arm, sym, e, V)
         status = cs.if_else(x_status != 0, x_status, status)
         bodies["impedance"] = (("q", "qd", "x0", "v0", "f_int", "M", "B", "K"), "eq. (15)",
                                tau, status)
@@ -229,15 +273,24 @@ def _laws(spec, model, arm, sym, gain_in, docs, units):
         ins = [gain_in[k] if k in gain_in else sym[k] for k in names]
         codes = sorted({0, 1, 5} | _possible_statuses(law, task, spec))
         laws.append(_function(spec, law, equation, names, ins, [docs[k] for k in names],
-                              [tau], [docs["tau"]], status, codes))
+                              [tau], [docs["tau"]], status, codes,
+                              kernel if law == "impedance" else None))
     return laws + _plant_functions(spec, model, arm, sym, docs, units, V)
 
 
-def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, codes):
-    fn = cs.Function(f"{spec.name}_{law}", ins, [cs.densify(o) for o in outs]
-                     + [cs.densify(status)], names, [a.name for a in out_docs] + ["status"],
-                     {"cse": True})
-    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes))
+def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, codes,
+              kernel=None):
+    extra_in, extra_out, kern = [], [], None
+    if kernel is not None:  # (x, regular, J, b, threshold) of a C solve kernel
+        x, regular, J, b, threshold = kernel
+        extra_in, extra_out = [x, regular], [J, b]
+        names = list(names) + ["lu_x", "lu_regular"]
+        kern = Kernel(J.shape[0], threshold)
+    fn = cs.Function(f"{spec.name}_{law}", list(ins) + extra_in,
+                     [cs.densify(o) for o in list(outs) + [status] + extra_out],
+                     names, [a.name for a in out_docs] + ["status"]
+                     + (["lu_J", "lu_b"] if kern else []), {"cse": True})
+    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes), kern)
 
 
 def _plant_functions(spec, model, arm, sym, docs, units, V):
@@ -308,23 +361,28 @@ def _impedance(spec, model, arm, sym, e, V):
     else:
         a_star = cs.mtimes(cs.DM(np.linalg.inv(spec.impedance.M)), force)
     rhs = arm.to_frame(a_star) - G  # J·qdd* = a* − G, in the Jacobian's frame
-    # singularity measure: min|R_ii|/max|R_ii| of the unpivoted QR of J (square: the
-    # factorisation the solve uses, unchanged by the frame) or of Jᵀ (redundant)
-    qr = householder(J if m == n else J.T)
-    diag = [cs.fabs(d) for d in qr[1]]
-    big = diag[0]
-    for d in diag[1:]:
-        big = cs.fmax(big, d)
-    limit = spec.singular_threshold * big
-    regular = diag[0] >= limit
-    for d in diag[1:]:
-        regular = cs.logic_and(regular, d >= limit)
     fric = dynamics.friction(model, qd)
+    kernel = None
+    if m == n:
+        # J·qdd* = rhs is solved in C with partial pivoting (see Kernel), which also
+        # decides `regular` from the Hadamard ratio of J
+        qdd, regular = cs.SX.sym("lu_x", n), cs.SX.sym("lu_regular")
+        kernel = (qdd, regular, J, rhs, spec.singular_threshold)
+        regular = regular > 0.5
+    else:
+        # singularity measure: min|R_ii|/max|R_ii| of the unpivoted QR of Jᵀ
+        diag = [cs.fabs(d) for d in householder(J.T)[1]]
+        big = diag[0]
+        for d in diag[1:]:
+            big = cs.fmax(big, d)
+        limit = spec.singular_threshold * big
+        regular = diag[0] >= limit
+        for d in diag[1:]:
+            regular = cs.logic_and(regular, d >= limit)
     # Where J is singular the same Newton–Euler pass runs with zero commanded acceleration
     # and the eq. (4)+(7) wrench in place of -f_int: tau = C + V + S + Jᵀ(K e + B(V0 − V)).
     wrench = cs.if_else(regular, sym["f_int"], -spring_damper)
     if m == n:
-        qdd = cs.if_else(regular, qr_solve(qr, rhs), cs.SX.zeros(n, 1))
         tau = dynamics.rnea(arm, qd, qdd, wrench=wrench) + fric
     else:
         Imat = dynamics.crba(arm)
@@ -339,7 +397,7 @@ def _impedance(spec, model, arm, sym, e, V):
         task = cs.if_else(regular, cs.mtimes(J.T, lam_rhs) + tau0, cs.SX.zeros(n, 1))
         tau = task + dynamics.rnea(arm, qd, None, wrench=wrench) + fric
     status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))
-    return tau, status
+    return tau, status, kernel
 
 
 def quantities(model):

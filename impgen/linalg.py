@@ -8,7 +8,8 @@ Jacobian (backward stable without pivoting, whatever the conditioning).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "householder", "qr_solve", "spd_solve"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_inverse", "householder", "qr_solve",
+           "spd_solve"]
 
 
 def tree_sum(terms):
@@ -59,6 +60,30 @@ def ldl_solve(factor, b):
             x[i] = v
         cols.append(cs.vertcat(*x))
     return cs.horzcat(*cols)
+
+
+def ldl_inverse(factor):
+    """A⁻¹ (k×k SX, symmetric) from ``factor = ldl(A)``: L⁻ᵀ·D⁻¹·L⁻¹.
+
+    For a run-time matrix that does not depend on the state (the desired inertia M), the
+    inverse is computed beside the kinematics, off the critical path, and the solve on
+    the path becomes one matrix-vector product.
+    """
+    L, d = factor
+    k = len(d)
+    # X = L⁻¹ (unit lower triangular), column by column
+    X = [[1.0 if i == j else 0.0 for j in range(k)] for i in range(k)]
+    for j in range(k):
+        for i in range(j + 1, k):
+            X[i][j] = -tree_sum([L[i][s] * X[s][j] for s in range(j, i)])
+    inv_d = [2 / di for di in d]
+    out = cs.SX(k, k)
+    for i in range(k):
+        for j in range(i + 1):
+            val = tree_sum([X[s][i] * X[s][j] * inv_d[s] for s in range(i, k)]) * 0.5
+            out[i, j] = val
+            out[j, i] = val
+    return out
 
 
 def spd_solve(A, b):

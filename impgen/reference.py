@@ -365,11 +365,15 @@ def _impedance_torque(model, params, q, qd, x0, v0, f_int):
     return jac.T @ np.linalg.solve(mobility, accel) + rest + tau0
 
 
-def _qr_ratio(jac):
-    """min |R_ii| / max |R_ii| of the unpivoted QR factorisation J = Q·R for a square J,
-    Jᵀ = Q·R for a wide (redundant) one (NaN if J = 0)."""
-    square = jac.shape[0] == jac.shape[1]
-    diag = np.abs(np.diag(np.linalg.qr(jac if square else jac.T, mode="r")))
+def _singularity_measure(jac):
+    """The impedance law's measure of how regular J is, in [0, 1].
+
+    Square J: the Hadamard ratio |det J| / Π_j ‖J_j‖ over its columns. Wide (redundant) J:
+    min |R_ii| / max |R_ii| of the unpivoted QR factorisation Jᵀ = Q·R. NaN if J = 0.
+    """
+    if jac.shape[0] == jac.shape[1]:
+        return abs(np.linalg.det(jac)) / np.prod(np.linalg.norm(jac, axis=0))
+    diag = np.abs(np.diag(np.linalg.qr(jac.T, mode="r")))
     return diag.min() / diag.max()
 
 
@@ -408,8 +412,8 @@ def _run(law, model, params, inputs):
     status = STATUS_OK
     with np.errstate(all="ignore"):
         if law == "impedance":
-            threshold = float(_param(params, "singular_threshold", 1e-3))
-            if not _qr_ratio(jacobian(model, q)) >= threshold:
+            threshold = float(_param(params, "singular_threshold", 1e-4))
+            if not _singularity_measure(jacobian(model, q)) >= threshold:
                 status = STATUS_SINGULAR
                 tau = (_stiffness_torque(model, params, q, x0)
                        + _damping_torque(model, params, q, qd, v0) + gravity_torque(model, q)

@@ -128,7 +128,7 @@ class Spec:
     laws: tuple
     gravity_compensation: bool
     null_space: object = None  # NullSpace or None
-    singular_threshold: float = 1e-3
+    singular_threshold: float = 1e-4
     snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
     lines: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -547,7 +547,7 @@ def loads(text, file="<spec>"):
             raise nat.error(f"'null_space' needs a redundant arm (more joints than the "
                             f"{m} task coordinates); this arm has {n}")
         null_space = _null_space(nat, n)
-    threshold = 1e-3
+    threshold = 1e-4  # see docs/spec.md: flags cond(J) beyond about 1e3-1e4 on 6-joint arms
     if "singular_threshold" in value:
         threshold = _number(top.child(value, "singular_threshold"), lo=0.0, hi=1.0,
                             lo_open=True)

@@ -47,10 +47,8 @@ class Arm:
         return fn.call(**args)
 
     def casadi(self, law, inputs):
-        fn = self.laws[law].function
-        args = {name: np.ravel(inputs[name]) for name in fn.name_in()}
-        out = fn.call(args)
-        return vec(out["tau"]), int(vec(out["status"])[0])
+        tau, status = self.laws[law].evaluate(**inputs)
+        return tau, status
 
 
 @pytest.fixture(params=[("ex", p) for p in EXAMPLES] + [("rand", i) for i in range(len(RANDOM))],
@@ -72,8 +70,9 @@ def test_c_equals_casadi_equals_reference(arm):
             tau_s, status_s = arm.casadi(law, inputs)
             tau_r, status_r = getattr(ref, law)(arm.model, params, *(inputs[k] for k in ARGS))
             assert status_c == status_s == status_r, (law, status_c, status_s, status_r)
-            # C and CasADi evaluate the same instruction list: equal to rounding
-            assert close(tau_c, tau_s, rtol=1e-13), law
+            # C and CasADi evaluate the same instruction list (the impedance law's pivoted
+            # solve: C's own against LAPACK's): equal to rounding
+            assert close(tau_c, tau_s, rtol=1e-13 if law != "impedance" else 1e-11), law
             assert close(tau_c, tau_r), (law, tau_c, tau_r)
 
 

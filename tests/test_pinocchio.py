@@ -49,11 +49,13 @@ ERRORS = {}  # (arm, quantity) -> largest relative error seen
 PANDA_ELBOW_STRAIGHT = -(np.arctan2(0.0825, 0.316) + np.arctan2(0.0825, 0.384))
 SINGULAR = {  # label, joints (0-based) set, value: the rest of q is random
     "ur5": [("wrist q5=1e-4", [4], 1e-4), ("elbow stretched q3=1e-4", [2], 1e-4),
-            ("wrist q5=2e-2", [4], 2e-2), ("elbow and wrist q3=q5=1e-4", [2, 4], 1e-4)],
+            ("wrist q5=2e-2", [4], 2e-2), ("elbow and wrist q3=q5=1e-4", [2, 4], 1e-4),
+            ("elbow stretched exactly q3=0", [2], 0.0)],
     "panda": [("elbow straight q4=q4*+1e-4", [3], PANDA_ELBOW_STRAIGHT + 1e-4),
               ("elbow straight, wrist q6=1e-4", [3, 5], [PANDA_ELBOW_STRAIGHT + 1e-4, 1e-4]),
               ("stretched up q2=q4=q6=1e-4", [1, 3, 5], 1e-4),
-              ("stretched up q2=q4=q6=1e-2", [1, 3, 5], 1e-2)],
+              ("stretched up q2=q4=q6=1e-2", [1, 3, 5], 1e-2),
+              ("stretched up exactly q2=q4=q6=0", [1, 3, 5], 0.0)],
 }
 
 
@@ -244,7 +246,13 @@ def test_generated_laws_match_pinocchio(arm):
             statuses.add((law, status))
             err = arm.record(f"tau {law}" + (" (singular)" if status == 4 else ""),
                              tau, tau_pin)
-            assert err <= RTOL, (arm.name, label, law, err)
+            tol = RTOL
+            if law == "impedance" and status == 0:
+                # the solve with J amplifies rounding by cond(J): 1e-9 up to cond 1e4, then
+                # proportionally (near-singular states that the law still solves)
+                sv = np.linalg.svd(x["J"], compute_uv=False)
+                tol = RTOL * max(1.0, sv[0] / sv[-1] / 1e4)
+            assert err <= tol, (arm.name, label, law, err, tol)
         if "forward_dynamics" in arm.c.functions:
             tau = rng.normal(size=arm.spec.n) * 10
             qdd, status = arm.c.functions["forward_dynamics"].call(q, qd, tau, f_int)

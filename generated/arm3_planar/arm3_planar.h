@@ -26,7 +26,7 @@ extern "C" {
 #define ARM3_PLANAR_NONFINITE_INPUT 1  /* an input is NaN or infinite; tau is zero */
 #define ARM3_PLANAR_BAD_QUATERNION 2  /* the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero */
 #define ARM3_PLANAR_ORIENTATION_FLIP 3  /* the orientation error is within 1e-3 rad of 180 degrees, where its axis is undefined; tau is zero */
-#define ARM3_PLANAR_SINGULAR 4  /* the Jacobian is singular or nearly: for impedance, min|R_ii|/max|R_ii| of the QR of J (of J' for a redundant arm) is below the threshold and tau is the eq. (4)+(7) law plus C + V + S (inverse dynamics at zero commanded acceleration); for mobility, some W_ii is 0 and that effective mass reads 0 */
+#define ARM3_PLANAR_SINGULAR 4  /* the Jacobian is singular or nearly: for impedance, the Hadamard ratio |det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the QR of J') is below the threshold and tau is the eq. (4)+(7) law plus C + V + S (inverse dynamics at zero commanded acceleration); for mobility, some W_ii is 0 and that effective mass reads 0 */
 #define ARM3_PLANAR_NONFINITE_OUTPUT 5  /* the computed torque overflowed; tau is zero */
 #define ARM3_PLANAR_BAD_IMPEDANCE 6  /* the run-time M is not positive definite; tau is zero */
 
@@ -69,7 +69,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
  * with Y = I^-1, L = (J.Y.J')^-1 (dynamically consistent inverse) and the
  * posture torque tau0 = Kn.(q_rest - q) - Bn.qd, which adds no end-point
  * acceleration.
- * Singular threshold 0.001 on min|R_ii|/max|R_ii| of J' = Q.R (unpivoted Householder).
+ * Singular below 0.0001: min|R_ii|/max|R_ii| of J' = Q.R (unpivoted Householder).
  *
  *   q [3] vector, rad: joint positions, base to tip.
  *   qd [3] vector, rad/s: joint velocities, base to tip.
