@@ -36,6 +36,50 @@ _UNARY = {
 }
 
 
+# sin and cos for the generated code. x = k·π/2 + r with |r| ≤ π/4, π/2 in three parts
+# (the first two with 33 significant bits, so k·P1 and k·P2 are exact for |k| < 2^20);
+# then the Taylor polynomials of sin r to r^17 and cos r to r^16, whose truncation is
+# below 1e-18 relative on |r| ≤ π/4, and the quadrant from k. Coefficients are the
+# doubles nearest (-1)^j/(2j+1)! and (-1)^j/(2j)!; tests/test_codegen.py re-derives all of
+# them. Beyond |x| = 1e5 rad the C library is called. Inline, no table, no errno.
+_SIN = ("-0.16666666666666666", "0.008333333333333333", "-0.0001984126984126984",
+        "2.7557319223985893e-06", "-2.505210838544172e-08", "1.6059043836821613e-10",
+        "-7.647163731819816e-13", "2.8114572543455206e-15")
+_COS = ("0.041666666666666664", "-0.001388888888888889", "2.48015873015873e-05",
+        "-2.755731922398589e-07", "2.08767569878681e-09", "-1.1470745597729725e-11",
+        "4.779477332387385e-14")
+_HALF_PI = ("1.5707963267341256", "6.077100506303966e-11", "2.0222662487959506e-21")
+
+
+def _sincos_c(P):
+    def horner(coeffs, var):
+        text = coeffs[-1]
+        for c in reversed(coeffs[:-1]):
+            text = f"{c} + {var} * ({text})"
+        return text
+    return [
+        "/* sin and cos of x (rad) to within a few units in the last place: reduction by",
+        " * pi/2 in three parts, Taylor polynomials on |r| <= pi/4; libm beyond 1e5 rad. */",
+        f"static inline void {P}_sincos(double x, double *s, double *c) {{",
+        "  double k, r, r2, sr, cr;",
+        "  int quadrant;",
+        "  if (!(fabs(x) <= 1e5)) {",
+        "    *s = sin(x);",
+        "    *c = cos(x);",
+        "    return;",
+        "  }",
+        "  k = (x * 0.6366197723675814 + 6755399441055744.0) - 6755399441055744.0;",
+        f"  r = ((x - k * {_HALF_PI[0]}) - k * {_HALF_PI[1]}) - k * {_HALF_PI[2]};",
+        "  r2 = r * r;",
+        f"  sr = r + r * r2 * ({horner(_SIN, 'r2')});",
+        f"  cr = 1.0 - 0.5 * r2 + r2 * r2 * ({horner(_COS, 'r2')});",
+        "  quadrant = (int)k & 3;",
+        "  *s = quadrant == 0 ? sr : quadrant == 1 ? cr : quadrant == 2 ? -sr : -cr;",
+        "  *c = quadrant == 0 ? cr : quadrant == 1 ? -sr : quadrant == 2 ? -cr : sr;",
+        "}",
+    ]
+
+
 def _literal(value):
     value = float(value)
     if value != value or value in (float("inf"), float("-inf")):
@@ -67,23 +111,60 @@ def _program(fn):
     return prog
 
 
-def _split(prog, late_inputs):
-    """Order ``prog`` so that everything not depending on ``late_inputs`` comes first.
+def _pair_sincos(prog):
+    """Move each cos(v) right after the sin(v) of the same v (and vice versa), so that
+    the emitter computes both with one reduction."""
+    first = {}
+    for pos, (op, value, srcs, _) in enumerate(prog):
+        if op in (cs.OP_SIN, cs.OP_COS):
+            first.setdefault(srcs[0], []).append(pos)
+    moved, out = set(), []
+    for pos, ins in enumerate(prog):
+        if pos in moved:
+            continue
+        out.append(ins)
+        op, _, srcs, _ = ins
+        if op in (cs.OP_SIN, cs.OP_COS):
+            for other in first[srcs[0]]:
+                if other != pos and other not in moved and prog[other][0] != op:
+                    out.append(prog[other])
+                    moved.add(other)
+                    break
+    return out
 
-    Returns (early, late) instruction lists; a kernel written in C runs between them,
-    reading outputs of the early part and providing the late inputs.
+
+def _unpaired(prog):
+    """Whether some sin(v) has no cos(v) in ``prog`` (or the reverse)."""
+    ops = {}
+    for op, _, srcs, _ in prog:
+        if op in (cs.OP_SIN, cs.OP_COS):
+            ops.setdefault(srcs[0], set()).add(op)
+    return any(len(v) == 1 for v in ops.values())
+
+
+def _split(prog, late_inputs, kernel_outputs):
+    """Order ``prog`` around a C kernel: first exactly what the kernel reads (the
+    ``kernel_outputs``, which must not depend on ``late_inputs``), then everything else.
+
+    Work that neither feeds the kernel nor needs its result comes after the kernel in
+    program order, so the processor overlaps it with the kernel's latency.
     """
-    late_values, early, late = set(), [], []
+    producer = {ins[1]: ins for ins in prog if ins[1] is not None}
+    needed = set()
+    stack = [v for op, _, srcs, extra in prog
+             if op == cs.OP_OUTPUT and extra[0] in kernel_outputs for v in srcs]
+    while stack:
+        v = stack.pop()
+        if v not in needed:
+            needed.add(v)
+            stack.extend(producer[v][2])
+    early, late = [], []
     for ins in prog:
         op, value, srcs, extra = ins
-        tainted = (op == cs.OP_INPUT and extra[0] in late_inputs) or any(
-            v in late_values for v in srcs)
-        if tainted:
-            if value is not None:
-                late_values.add(value)
-            late.append(ins)
-        else:
-            early.append(ins)
+        feeds = value in needed or (op == cs.OP_OUTPUT and extra[0] in kernel_outputs)
+        if feeds and op == cs.OP_INPUT and extra[0] in late_inputs:
+            raise ValueError("a kernel input depends on the kernel's own result")
+        (early if feeds else late).append(ins)
     return early, late
 
 
@@ -108,23 +189,46 @@ def _allocate(order):
     return slot, max(size, 1)
 
 
-def c_function_body(fn, in_names, out_names, indent="  ", kernel=None):
+def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=None):
     """Straight-line C statements evaluating CasADi SX Function ``fn``.
 
     Inputs are read from the pointers named ``in_names`` (dense, CasADi order), outputs
-    written to ``out_names``. ``kernel`` = (late input indices, C lines) runs the C lines
-    after every instruction that does not depend on those inputs and before the rest
-    (see :class:`impgen.law.Kernel`). Returns (lines, work_size).
+    written to ``out_names``. ``kernel`` = (late input indices, kernel output indices,
+    C lines) runs the C lines after the instructions that compute those outputs and
+    before the rest (see :class:`impgen.law.Kernel`). Returns (lines, work_size).
     """
     prog = _program(fn)
-    early, late = _split(prog, set(kernel[0])) if kernel else (prog, [])
+    if prefix is not None:  # the file defines <prefix>_sincos
+        prog = _pair_sincos(prog)
+    early, late = _split(prog, set(kernel[0]), set(kernel[1])) if kernel else (prog, [])
     order = early + late
     slot, size = _allocate(order)
-    lines = [f"{indent}double w[{size}];"]
+    # scalar locals, not an array: the compiler keeps them in registers instead of
+    # routing every intermediate through memory (store-to-load latency on the chain)
+    names = [f"w{i}" for i in range(size)]
+    lines = [f"{indent}double " + ", ".join(names[i:i + 12]) + ";" for i in range(0, size, 12)]
+    if prefix is not None and any(
+            op in (cs.OP_SIN, cs.OP_COS) for op, _, _, _ in prog) and _unpaired(prog):
+        lines.append(f"{indent}double sincos_unused;")
+    skip = False
     for pos, (op, value, srcs, extra) in enumerate(order):
         if kernel and pos == len(early):
-            lines += [indent + line for line in kernel[1]]
-        w = [f"w[{slot[v]}]" for v in srcs]
+            lines += [indent + line for line in kernel[2]]
+        if skip:
+            skip = False
+            continue
+        w = [f"w{slot[v]}" for v in srcs]
+        if prefix is not None and op in (cs.OP_SIN, cs.OP_COS):
+            nxt = order[pos + 1] if pos + 1 < len(order) else None
+            paired = (nxt is not None and nxt[0] in (cs.OP_SIN, cs.OP_COS) and nxt[0] != op
+                      and nxt[2] == srcs and not (kernel and pos + 1 == len(early)))
+            out_s = slot[value] if op == cs.OP_SIN else (slot[nxt[1]] if paired else None)
+            out_c = slot[value] if op == cs.OP_COS else (slot[nxt[1]] if paired else None)
+            lines.append(f"{indent}{prefix}_sincos({w[0]}, "
+                         + (f"&w{out_s}" if out_s is not None else "&sincos_unused") + ", "
+                         + (f"&w{out_c}" if out_c is not None else "&sincos_unused") + ");")
+            skip = paired
+            continue
         if op == cs.OP_OUTPUT:
             lines.append(f"{indent}{out_names[extra[0]]}[{extra[1]}] = {w[0]};")
             continue
@@ -136,9 +240,9 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None):
             expr = _BINARY[op].format(*w)
         else:
             expr = _UNARY[op].format(*w)
-        lines.append(f"{indent}w[{slot[value]}] = {expr};")
+        lines.append(f"{indent}w{slot[value]} = {expr};")
     if kernel and not late:
-        lines += [indent + line for line in kernel[1]]
+        lines += [indent + line for line in kernel[2]]
     return lines, size
 
 
@@ -154,6 +258,27 @@ def _prototype(prefix, law):
     params = [f"const double *{a.name}" for a in law.inputs] + [f"double *{a.name}"
                                                                  for a in law.outputs]
     return f"int {prefix}_{law.name}({', '.join(params)})"
+
+
+def _batch_prototype(prefix, law):
+    params = (["int count"] + [f"const double *{a.name}" for a in law.inputs]
+              + [f"double *{a.name}" for a in law.outputs] + ["int *status"])
+    return f"int {prefix}_{law.name}_batch({', '.join(params)})"
+
+
+def _batch_body(prefix, law):
+    """``count`` calls of the law over arrays of states, each argument contiguous."""
+    args = [f"{a.name} + (long)k * {a.size}" for a in law.inputs + law.outputs]
+    return [
+        "", _batch_prototype(prefix, law) + " {",
+        "  int k, failed = 0;",
+        "  for (k = 0; k < count; ++k) {",
+        f"    status[k] = {prefix}_{law.name}({', '.join(args)});",
+        "    failed += status[k] != 0;",
+        "  }",
+        "  return failed;",
+        "}",
+    ]
 
 
 def _status_macro(prefix, code):
@@ -201,7 +326,10 @@ def _header(spec, model, laws):
             out.append(f" *   {a.name} {_shape_text(a)} {_layout(a)}, {a.unit}: {a.doc}.")
         out.append(" * Returns " + ", ".join(_status_macro(spec.name, c)
                                               for c in law.statuses) + ".")
-        out += [" */", _prototype(spec.name, law) + ";"]
+        out += [" */", _prototype(spec.name, law) + ";",
+                f"/* {spec.name}_{law.name}_batch: the same for count states; argument k of",
+                " * state i at arg + i*size; status[i] per state; returns how many were not OK. */",
+                _batch_prototype(spec.name, law) + ";"]
     out += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {P}_H */", ""]
     return "\n".join(out)
 
@@ -252,12 +380,13 @@ def _source(spec, model, laws):
         "",
         "#include <math.h>",
         "",
+        "/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one",
+        " * branch-free (vectorisable) sum tells. */",
         f"static int {P}_finite(const double *x, int n) {{",
+        "  double z = 0.;",
         "  int i;",
-        "  for (i = 0; i < n; ++i) {",
-        "    if (!isfinite(x[i])) return 0;",
-        "  }",
-        "  return 1;",
+        "  for (i = 0; i < n; ++i) z += x[i] * 0.;",
+        "  return z == 0.;",
         "}",
         "",
         f"static void {P}_zero(double *x, int n) {{",
@@ -265,6 +394,7 @@ def _source(spec, model, laws):
         "  for (i = 0; i < n; ++i) x[i] = 0.;",
         "}",
     ]
+    out += ["", *_sincos_c(P)]
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:
         out += ["", *_lu_kernel(P, kern)]
@@ -279,11 +409,12 @@ def _source(spec, model, laws):
             in_names += ["lu_x", "lu_regular"]
             out_names += ["lu_J", "lu_b"]
             locals_ = [f"  double lu_J[{n * n}], lu_b[{n}], lu_x[{n}], lu_regular[1];"]
-            kernel = ([len(law.inputs), len(law.inputs) + 1],
+            n_out = len(law.outputs)
+            kernel = ([len(law.inputs), len(law.inputs) + 1], [n_out + 1, n_out + 2],
                       [f"lu_regular[0] = (double){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
-        body, work = c_function_body(fn, in_names, out_names, kernel=kernel)
+        body, work = c_function_body(fn, in_names, out_names, kernel=kernel, prefix=P)
         if law.kernel:
-            work += 2 * n + n * n + n * n + 4  # the kernel's arrays and its own matrix copy
+            work += 2 * n + n * n + 2 * n + 4  # the kernel's arrays and locals
         works[law.name] = work
         checks = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.inputs)
         bad_out = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.outputs)
@@ -308,65 +439,64 @@ def _source(spec, model, laws):
             "  }",
             "  return (int)st[0];",
             "}",
+            *_batch_body(P, law),
         ]
     out.append("")
     return "\n".join(out), works
 
 
 def _lu_kernel(P, kern):
-    """C of the J·x = b solve that runs between the halves of a law (law.Kernel)."""
+    """C of the J·x = b solve that runs between the halves of a law (law.Kernel).
+
+    Gaussian elimination with partial pivoting, unrolled for the fixed n: rows are
+    reached through pointers, and the pivot choice and row exchange are conditional moves
+    of those pointers, so data-dependent pivots cost no branch mispredictions.
+    """
     n, thr = kern.n, kern.threshold
-    return [
+    out = [
         f"/* Solves J.x = b for the {n}x{n} J (column-major) by Gaussian elimination with",
         " * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=",
-        f" * {thr!r} (J regular), else 0 and x = 0. Fixed loops, fixed-size locals. */",
+        f" * {thr!r} (J regular), else 0 and x = 0. Straight-line code: the pivot",
+        " * choice moves row pointers; the only branch is the final test. */",
         f"static int {P}_lu_solve{n}(const double *J, const double *b, double *x) {{",
-        f"  double a[{n}][{n}], y[{n}], inv[{n}], det = 1., colsq = 1., t;",
-        "  int i, j, k, p;",
+        f"  double a[{n}][{n + 1}], inv[{n}], det = 1., colsq = 1., c, m, t;",
+        f"  double *r[{n}], *s;",
+        "  int i, j;",
+        f"  for (i = 0; i < {n}; ++i) {{",
+        f"    for (j = 0; j < {n}; ++j) a[i][j] = J[i + {n} * j];",
+        f"    a[i][{n}] = b[i];",
+        "    r[i] = a[i];",
+        "  }",
         f"  for (j = 0; j < {n}; ++j) {{",
-        "    double c = 0.;",
-        f"    for (i = 0; i < {n}; ++i) {{",
-        f"      a[i][j] = J[i + {n} * j];",
-        "      c += a[i][j] * a[i][j];",
-        "    }",
+        "    c = 0.;",
+        f"    for (i = 0; i < {n}; ++i) c += a[i][j] * a[i][j];",
         "    colsq *= c;",
         "  }",
-        f"  for (i = 0; i < {n}; ++i) y[i] = b[i];",
-        f"  for (k = 0; k < {n}; ++k) {{",
-        "    p = k;",
-        f"    for (i = k + 1; i < {n}; ++i) {{",
-        "      if (fabs(a[i][k]) > fabs(a[p][k])) p = i;",
-        "    }",
-        "    if (p != k) {",
-        f"      for (j = k; j < {n}; ++j) {{",
-        "        t = a[k][j];",
-        "        a[k][j] = a[p][j];",
-        "        a[p][j] = t;",
-        "      }",
-        "      t = y[k];",
-        "      y[k] = y[p];",
-        "      y[p] = t;",
-        "    }",
-        "    det *= a[k][k];",
-        "    inv[k] = 1. / a[k][k];",
-        f"    for (i = k + 1; i < {n}; ++i) {{",
-        "      const double l = a[i][k] * inv[k];",
-        f"      for (j = k + 1; j < {n}; ++j) a[i][j] -= l * a[k][j];",
-        "      y[i] -= l * y[k];",
-        "    }",
-        "  }",
-        f"  if (!(det * det >= {thr * thr!r} * colsq)) {{",
-        f"    for (i = 0; i < {n}; ++i) x[i] = 0.;",
-        "    return 0;",
-        "  }",
-        f"  for (i = {n} - 1; i >= 0; --i) {{",
-        "    double v = y[i];",
-        f"    for (j = i + 1; j < {n}; ++j) v -= a[i][j] * x[j];",
-        "    x[i] = v * inv[i];",
-        "  }",
-        "  return 1;",
-        "}",
     ]
+    for k in range(n):
+        out.append(f"  /* column {k} */")
+        out.append(f"  m = fabs(r[{k}][{k}]);")
+        for i in range(k + 1, n):
+            # swap pointer r[k] with r[i] when row i is larger: conditional moves only
+            out += [f"  t = fabs(r[{i}][{k}]);",
+                    f"  s = t > m ? r[{i}] : r[{k}];",
+                    f"  r[{i}] = t > m ? r[{k}] : r[{i}];",
+                    f"  r[{k}] = s;",
+                    "  m = t > m ? t : m;"]
+        out += [f"  det *= r[{k}][{k}];", f"  inv[{k}] = 1. / r[{k}][{k}];"]
+        for i in range(k + 1, n):
+            out.append(f"  t = r[{i}][{k}] * inv[{k}];")
+            for j in range(k + 1, n + 1):
+                out.append(f"  r[{i}][{j}] -= t * r[{k}][{j}];")
+    out += [f"  if (!(det * det >= {thr * thr!r} * colsq)) {{",
+            f"    for (i = 0; i < {n}; ++i) x[i] = 0.;",
+            "    return 0;",
+            "  }"]
+    for i in reversed(range(n)):
+        terms = "".join(f" - r[{i}][{j}] * x[{j}]" for j in range(i + 1, n))
+        out.append(f"  x[{i}] = (r[{i}][{n}]{terms}) * inv[{i}];")
+    out += ["  return 1;", "}"]
+    return out
 
 
 def _manifest(spec, model, laws, works):

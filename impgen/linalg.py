@@ -8,8 +8,7 @@ Jacobian (backward stable without pivoting, whatever the conditioning).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_inverse", "householder", "qr_solve",
-           "spd_solve"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_inverse", "householder", "spd_solve"]
 
 
 def tree_sum(terms):
@@ -124,21 +123,3 @@ def householder(A):
     R = [[(diag[i] if i == j else (rows[i][j] if j > i else 0)) for j in range(c)]
          for i in range(min(k, c))]
     return reflectors, diag, R
-
-
-def qr_solve(qr, b):
-    """x = A⁻¹·b for a square A with ``qr = householder(A)``: x = R⁻¹·Qᵀ·b."""
-    reflectors, diag, R = qr
-    y = [b[i] for i in range(b.shape[0])]
-    for j0, v, beta2, half in reflectors:  # Qᵀ·b = H_last ⋯ H_0 · b
-        scale = beta2 * tree_sum(v[t] * y[j0 + t] for t in range(len(v)))
-        for t in range(len(v)):
-            y[j0 + t] = y[j0 + t] - scale * half[t]
-    c = len(diag)
-    # 2/R_ii are independent of each other, off the critical path; the 0.5 keeps CasADi
-    # from turning the multiplication back into a division
-    inv = [2 / d for d in diag]
-    x = [None] * c
-    for i in reversed(range(c)):  # R·x = y, back substitution
-        x[i] = (y[i] - tree_sum([R[i][s] * x[s] for s in range(i + 1, c)] or [0])) * inv[i] * 0.5
-    return cs.vertcat(*x)

@@ -32,6 +32,10 @@ class Function:
         self._c.restype = ctypes.c_int
         self._in_sizes = [int(np.prod(a["shape"])) for a in self.inputs]
         self._out_shapes = [tuple(a["shape"]) for a in self.outputs]
+        self._batch = getattr(lib, self.name + "_batch")
+        self._batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * (
+            len(self.inputs) + len(self.outputs) + 1)
+        self._batch.restype = ctypes.c_int
 
     def _prepare(self, args, kwargs):
         names = [a["name"] for a in self.inputs]
@@ -60,6 +64,29 @@ class Function:
         outs = [np.zeros(shape) for shape in self._out_shapes]
         status = self._c(*[a.ctypes.data for a in arrays], *[o.ctypes.data for o in outs])
         return (*outs, int(status))
+
+    def batch(self, *args, **kwargs):
+        """Evaluate N states in one C call: each input an (N, size) array (or (N, m, m)).
+
+        Returns (outputs each (N, ...), statuses (N,) int32); never raises on a status.
+        """
+        names = [a["name"] for a in self.inputs]
+        values = dict(zip(names, args), **kwargs)
+        arrays = []
+        for spec, size in zip(self.inputs, self._in_sizes):
+            arr = np.ascontiguousarray(values[spec["name"]], dtype=np.float64)
+            arr = arr.reshape(arr.shape[0], -1) if arr.ndim > 1 else arr.reshape(1, -1)
+            if arr.shape[1] != size:
+                raise ValueError(f"{self.name}: {spec['name']} needs {size} numbers per state")
+            arrays.append(arr)
+        count = arrays[0].shape[0]
+        if any(a.shape[0] != count for a in arrays):
+            raise ValueError(f"{self.name}: every input needs the same number of states")
+        outs = [np.zeros((count, *shape)) for shape in self._out_shapes]
+        status = np.zeros(count, dtype=np.int32)
+        self._batch(count, *[a.ctypes.data for a in arrays], *[o.ctypes.data for o in outs],
+                    status.ctypes.data)
+        return (*outs, status)
 
     def __call__(self, *args, **kwargs):
         """Evaluate; returns the output (or a tuple of them); raises StatusError if status != 0."""

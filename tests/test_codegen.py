@@ -116,3 +116,53 @@ def test_makefile_fragment_builds_a_program(tmp_path):
         "app: main.c $(PLANAR2_SRCS)\n\t$(CC) $(PLANAR2_CFLAGS) -o $@ $^ $(PLANAR2_LDLIBS)\n")
     subprocess.run(["make", "-s", "app"], cwd=tmp_path, check=True, capture_output=True)
     assert subprocess.run([str(tmp_path / "app")]).returncode == 0
+
+
+def test_sincos_constants_are_derived():
+    """The inline sin/cos coefficients are the doubles nearest (-1)^j/(2j+1)!, (-1)^j/(2j)!,
+    and the three parts of π/2 sum to it (the first two exactly representable with 33
+    significant bits, so k·P1 and k·P2 are exact for |k| < 2^20)."""
+    import math
+    from fractions import Fraction
+
+    import mpmath
+
+    assert [float(s) for s in codegen._SIN] == [
+        float(Fraction((-1) ** j, math.factorial(2 * j + 1))) for j in range(1, 9)]
+    assert [float(c) for c in codegen._COS] == [
+        float(Fraction((-1) ** j, math.factorial(2 * j))) for j in range(2, 9)]
+    p1, p2, p3 = (mpmath.mpf(x) for x in codegen._HALF_PI)
+    with mpmath.workprec(200):
+        assert abs(p1 + p2 + p3 - mpmath.pi / 2) < mpmath.mpf(2) ** -120
+    for part in codegen._HALF_PI[:2]:
+        mantissa, _ = math.frexp(float(part))
+        assert (mantissa * 2 ** 33).is_integer()
+
+
+@needs_cc
+def test_sincos_accuracy(tmp_path):
+    """Within 2 ulp-ish (3e-16 absolute) of the C library over the range joints use."""
+    src = tmp_path / "sc.c"
+    src.write_text("#include <math.h>\n#include <stdio.h>\n" + "\n".join(codegen._sincos_c("t"))
+                   + r"""
+int main(void) {
+  double worst = 0., x, s, c;
+  long i;
+  for (i = -2000000; i <= 2000000; ++i) {
+    x = (i % 2 ? 1e-5 : 4.5e-5) * (double)i;  /* |x| up to 90 rad, and near 0 */
+    t_sincos(x, &s, &c);
+    worst = fmax(worst, fmax(fabs(s - sin(x)), fabs(c - cos(x))));
+  }
+  for (i = 0; i < 100000; ++i) {  /* the far end of the inline range */
+    x = 1e5 - 0.37 * (double)i;
+    t_sincos(x, &s, &c);
+    worst = fmax(worst, fmax(fabs(s - sin(x)), fabs(c - cos(x))));
+  }
+  printf("%.3e\n", worst);
+  return 0;
+}
+""")
+    exe = tmp_path / "sc"
+    subprocess.run(["cc", *CFLAGS, "-o", str(exe), str(src), "-lm"], check=True)
+    worst = float(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
+    assert worst <= 3.4e-16, worst

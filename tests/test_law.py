@@ -70,9 +70,10 @@ def test_c_equals_casadi_equals_reference(arm):
             tau_s, status_s = arm.casadi(law, inputs)
             tau_r, status_r = getattr(ref, law)(arm.model, params, *(inputs[k] for k in ARGS))
             assert status_c == status_s == status_r, (law, status_c, status_s, status_r)
-            # C and CasADi evaluate the same instruction list (the impedance law's pivoted
-            # solve: C's own against LAPACK's): equal to rounding
-            assert close(tau_c, tau_s, rtol=1e-13 if law != "impedance" else 1e-11), law
+            # C and CasADi evaluate the same instruction list, up to the C's own sin/cos
+            # (within 2 ulp of libm's) and, for impedance, its pivoted solve against
+            # LAPACK's: equal to rounding amplified by the arm's lever arms
+            assert close(tau_c, tau_s, rtol=1e-12 if law != "impedance" else 1e-11), law
             assert close(tau_c, tau_r), (law, tau_c, tau_r)
 
 

@@ -113,3 +113,17 @@ def test_reentrant_from_threads(planar2):
     with ThreadPoolExecutor(4) as pool:
         par = list(pool.map(lambda q: planar2.stiffness_damping(q, [0.1, 0], [0.5, 0.3], [0, 0]), qs))
     assert all(np.array_equal(a, b) for a, b in zip(serial, par))
+
+
+def test_batch_entry_point_matches_single_calls(puma):
+    rng = np.random.default_rng(5)
+    fn = puma.functions["stiffness_damping"]
+    N = 50
+    q, qd, v0 = rng.uniform(-1, 1, (N, 6)), rng.uniform(-1, 1, (N, 6)), rng.normal(size=(N, 6))
+    x0 = np.tile([0.4, 0.0, 0.4, 1.0, 0.0, 0.0, 0.0], (N, 1))
+    x0[7] = [0.4, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0]  # one bad quaternion: status 2, zero torque
+    tau, status = fn.batch(q, qd, x0, v0)
+    for k in range(N):
+        single, st = fn.call(q[k], qd[k], x0[k], v0[k])
+        assert st == status[k] and np.array_equal(single, tau[k])
+    assert status[7] == 2 and np.all(tau[7] == 0) and np.count_nonzero(status) == 1

@@ -39,6 +39,9 @@ extern "C" {
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau);
+/* arm3_planar_stiffness_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 
 /* arm3_planar_damping: eq. (7), T = J'.B.(V0 - J.qd).
  *
@@ -49,6 +52,9 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau);
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau);
+/* arm3_planar_damping_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 
 /* arm3_planar_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
@@ -61,6 +67,9 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
+/* arm3_planar_stiffness_damping_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 
 /* arm3_planar_impedance: eq. (15), full impedance with inertia shaping and force feedback.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
@@ -80,6 +89,9 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_SINGULAR, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
+/* arm3_planar_impedance_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 
 /* arm3_planar_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
  *
@@ -89,6 +101,9 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_SINGULAR, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_mobility(const double *q, double *W, double *effective_mass);
+/* arm3_planar_mobility_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 
 /* arm3_planar_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
  *
@@ -100,6 +115,9 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass);
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
+/* arm3_planar_forward_dynamics_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 
 /* arm3_planar_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
  *
@@ -110,6 +128,9 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
  */
 int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v);
+/* arm3_planar_endpoint_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 
 #ifdef __cplusplus
 }

@@ -4,12 +4,13 @@
 
 #include <math.h>
 
+/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one
+ * branch-free (vectorisable) sum tells. */
 static int planar2_finite(const double *x, int n) {
+  double z = 0.;
   int i;
-  for (i = 0; i < n; ++i) {
-    if (!isfinite(x[i])) return 0;
-  }
-  return 1;
+  for (i = 0; i < n; ++i) z += x[i] * 0.;
+  return z == 0.;
 }
 
 static void planar2_zero(double *x, int n) {
@@ -17,53 +18,66 @@ static void planar2_zero(double *x, int n) {
   for (i = 0; i < n; ++i) x[i] = 0.;
 }
 
+/* sin and cos of x (rad) to within a few units in the last place: reduction by
+ * pi/2 in three parts, Taylor polynomials on |r| <= pi/4; libm beyond 1e5 rad. */
+static inline void planar2_sincos(double x, double *s, double *c) {
+  double k, r, r2, sr, cr;
+  int quadrant;
+  if (!(fabs(x) <= 1e5)) {
+    *s = sin(x);
+    *c = cos(x);
+    return;
+  }
+  k = (x * 0.6366197723675814 + 6755399441055744.0) - 6755399441055744.0;
+  r = ((x - k * 1.5707963267341256) - k * 6.077100506303966e-11) - k * 2.0222662487959506e-21;
+  r2 = r * r;
+  sr = r + r * r2 * (-0.16666666666666666 + r2 * (0.008333333333333333 + r2 * (-0.0001984126984126984 + r2 * (2.7557319223985893e-06 + r2 * (-2.505210838544172e-08 + r2 * (1.6059043836821613e-10 + r2 * (-7.647163731819816e-13 + r2 * (2.8114572543455206e-15))))))));
+  cr = 1.0 - 0.5 * r2 + r2 * r2 * (0.041666666666666664 + r2 * (-0.001388888888888889 + r2 * (2.48015873015873e-05 + r2 * (-2.755731922398589e-07 + r2 * (2.08767569878681e-09 + r2 * (-1.1470745597729725e-11 + r2 * (4.779477332387385e-14)))))));
+  quadrant = (int)k & 3;
+  *s = quadrant == 0 ? sr : quadrant == 1 ? cr : quadrant == 2 ? -sr : -cr;
+  *c = quadrant == 0 ? cr : quadrant == 1 ? -sr : quadrant == 2 ? -cr : sr;
+}
+
 /* Solves J.x = b for the 2x2 J (column-major) by Gaussian elimination with
  * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=
- * 0.0001 (J regular), else 0 and x = 0. Fixed loops, fixed-size locals. */
+ * 0.0001 (J regular), else 0 and x = 0. Straight-line code: the pivot
+ * choice moves row pointers; the only branch is the final test. */
 static int planar2_lu_solve2(const double *J, const double *b, double *x) {
-  double a[2][2], y[2], inv[2], det = 1., colsq = 1., t;
-  int i, j, k, p;
+  double a[2][3], inv[2], det = 1., colsq = 1., c, m, t;
+  double *r[2], *s;
+  int i, j;
+  for (i = 0; i < 2; ++i) {
+    for (j = 0; j < 2; ++j) a[i][j] = J[i + 2 * j];
+    a[i][2] = b[i];
+    r[i] = a[i];
+  }
   for (j = 0; j < 2; ++j) {
-    double c = 0.;
-    for (i = 0; i < 2; ++i) {
-      a[i][j] = J[i + 2 * j];
-      c += a[i][j] * a[i][j];
-    }
+    c = 0.;
+    for (i = 0; i < 2; ++i) c += a[i][j] * a[i][j];
     colsq *= c;
   }
-  for (i = 0; i < 2; ++i) y[i] = b[i];
-  for (k = 0; k < 2; ++k) {
-    p = k;
-    for (i = k + 1; i < 2; ++i) {
-      if (fabs(a[i][k]) > fabs(a[p][k])) p = i;
-    }
-    if (p != k) {
-      for (j = k; j < 2; ++j) {
-        t = a[k][j];
-        a[k][j] = a[p][j];
-        a[p][j] = t;
-      }
-      t = y[k];
-      y[k] = y[p];
-      y[p] = t;
-    }
-    det *= a[k][k];
-    inv[k] = 1. / a[k][k];
-    for (i = k + 1; i < 2; ++i) {
-      const double l = a[i][k] * inv[k];
-      for (j = k + 1; j < 2; ++j) a[i][j] -= l * a[k][j];
-      y[i] -= l * y[k];
-    }
-  }
+  /* column 0 */
+  m = fabs(r[0][0]);
+  t = fabs(r[1][0]);
+  s = t > m ? r[1] : r[0];
+  r[1] = t > m ? r[0] : r[1];
+  r[0] = s;
+  m = t > m ? t : m;
+  det *= r[0][0];
+  inv[0] = 1. / r[0][0];
+  t = r[1][0] * inv[0];
+  r[1][1] -= t * r[0][1];
+  r[1][2] -= t * r[0][2];
+  /* column 1 */
+  m = fabs(r[1][1]);
+  det *= r[1][1];
+  inv[1] = 1. / r[1][1];
   if (!(det * det >= 1e-08 * colsq)) {
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;
   }
-  for (i = 2 - 1; i >= 0; --i) {
-    double v = y[i];
-    for (j = i + 1; j < 2; ++j) v -= a[i][j] * x[j];
-    x[i] = v * inv[i];
-  }
+  x[1] = (r[1][2]) * inv[1];
+  x[0] = (r[0][2] - r[0][1] * x[1]) * inv[0];
   return 1;
 }
 
@@ -75,74 +89,82 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[14];
-    w[0] = 0.5;
-    w[1] = q[0];
-    w[2] = cos(w[1]);
-    w[3] = w[0]*w[2];
-    w[4] = 0.4;
-    w[5] = q[1];
-    w[6] = cos(w[5]);
-    w[7] = w[2]*w[6];
-    w[1] = sin(w[1]);
-    w[5] = sin(w[5]);
-    w[8] = w[1]*w[5];
-    w[7] = w[7]-w[8];
-    w[7] = w[4]*w[7];
-    w[3] = w[3]+w[7];
-    w[8] = 400.0;
-    w[9] = x0[1];
-    w[10] = w[0]*w[1];
-    w[11] = w[1]*w[6];
-    w[12] = w[2]*w[5];
-    w[11] = w[11]+w[12];
-    w[4] = w[4]*w[11];
-    w[10] = w[10]+w[4];
-    w[9] = w[9]-w[10];
-    w[9] = w[8]*w[9];
-    w[11] = w[3]*w[9];
-    w[12] = x0[0];
-    w[3] = w[12]-w[3];
-    w[3] = w[8]*w[3];
-    w[8] = w[10]*w[3];
-    w[8] = w[11]-w[8];
-    w[10] = 4.905;
-    w[10] = w[10]*w[2];
-    w[11] = 0.24;
-    w[12] = 9.81;
-    w[2] = w[12]*w[2];
-    w[13] = w[6]*w[2];
-    w[1] = w[12]*w[1];
-    w[12] = w[5]*w[1];
-    w[12] = w[13]-w[12];
-    w[11] = w[11]*w[12];
-    w[10] = w[10]+w[11];
-    w[13] = 1.2;
-    w[1] = w[6]*w[1];
-    w[2] = w[5]*w[2];
-    w[1] = w[1]+w[2];
-    w[1] = w[13]*w[1];
-    w[1] = w[5]*w[1];
-    w[2] = w[13]*w[12];
-    w[2] = w[6]*w[2];
-    w[1] = w[1]+w[2];
-    w[0] = w[0]*w[1];
-    w[0] = w[10]+w[0];
-    w[0] = w[8]+w[0];
-    tau[0] = w[0];
-    w[0] = w[7]*w[9];
-    w[1] = w[4]*w[3];
-    w[0] = w[0]-w[1];
-    w[0] = w[0]+w[11];
-    tau[1] = w[0];
-    w[0] = 0.0;
-    st[0] = w[0];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13;
+    w0 = 0.5;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w3 = w0*w2;
+    w4 = 0.4;
+    w5 = q[1];
+    planar2_sincos(w5, &w5, &w6);
+    w7 = w2*w6;
+    w8 = w1*w5;
+    w7 = w7-w8;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    w8 = 400.0;
+    w9 = x0[1];
+    w10 = w0*w1;
+    w11 = w1*w6;
+    w12 = w2*w5;
+    w11 = w11+w12;
+    w4 = w4*w11;
+    w10 = w10+w4;
+    w9 = w9-w10;
+    w9 = w8*w9;
+    w11 = w3*w9;
+    w12 = x0[0];
+    w3 = w12-w3;
+    w3 = w8*w3;
+    w8 = w10*w3;
+    w8 = w11-w8;
+    w10 = 4.905;
+    w10 = w10*w2;
+    w11 = 0.24;
+    w12 = 9.81;
+    w2 = w12*w2;
+    w13 = w6*w2;
+    w1 = w12*w1;
+    w12 = w5*w1;
+    w12 = w13-w12;
+    w11 = w11*w12;
+    w10 = w10+w11;
+    w13 = 1.2;
+    w1 = w6*w1;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w1 = w13*w1;
+    w1 = w5*w1;
+    w2 = w13*w12;
+    w2 = w6*w2;
+    w1 = w1+w2;
+    w0 = w0*w1;
+    w0 = w10+w0;
+    w0 = w8+w0;
+    tau[0] = w0;
+    w0 = w7*w9;
+    w1 = w4*w3;
+    w0 = w0-w1;
+    w0 = w0+w11;
+    tau[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_stiffness(q + (long)k * 2, x0 + (long)k * 2, tau + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }
 
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau) {
@@ -154,58 +176,66 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[14];
-    w[0] = 0.5;
-    w[1] = q[0];
-    w[2] = cos(w[1]);
-    w[3] = w[0]*w[2];
-    w[4] = 0.4;
-    w[5] = q[1];
-    w[6] = cos(w[5]);
-    w[7] = w[2]*w[6];
-    w[1] = sin(w[1]);
-    w[5] = sin(w[5]);
-    w[8] = w[1]*w[5];
-    w[7] = w[7]-w[8];
-    w[7] = w[4]*w[7];
-    w[3] = w[3]+w[7];
-    w[8] = 20.0;
-    w[9] = v0[1];
-    w[10] = qd[0];
-    w[11] = w[3]*w[10];
-    w[12] = qd[1];
-    w[13] = w[7]*w[12];
-    w[11] = w[11]+w[13];
-    w[9] = w[9]-w[11];
-    w[9] = w[8]*w[9];
-    w[3] = w[3]*w[9];
-    w[0] = w[0]*w[1];
-    w[1] = w[1]*w[6];
-    w[2] = w[2]*w[5];
-    w[1] = w[1]+w[2];
-    w[1] = w[4]*w[1];
-    w[0] = w[0]+w[1];
-    w[2] = v0[0];
-    w[4] = w[0]*w[10];
-    w[5] = w[1]*w[12];
-    w[4] = w[4]+w[5];
-    w[2] = w[2]+w[4];
-    w[2] = w[8]*w[2];
-    w[0] = w[0]*w[2];
-    w[0] = w[3]-w[0];
-    tau[0] = w[0];
-    w[0] = w[7]*w[9];
-    w[1] = w[1]*w[2];
-    w[0] = w[0]-w[1];
-    tau[1] = w[0];
-    w[0] = 0.0;
-    st[0] = w[0];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13;
+    w0 = 0.5;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w3 = w0*w2;
+    w4 = 0.4;
+    w5 = q[1];
+    planar2_sincos(w5, &w5, &w6);
+    w7 = w2*w6;
+    w8 = w1*w5;
+    w7 = w7-w8;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    w8 = 20.0;
+    w9 = v0[1];
+    w10 = qd[0];
+    w11 = w3*w10;
+    w12 = qd[1];
+    w13 = w7*w12;
+    w11 = w11+w13;
+    w9 = w9-w11;
+    w9 = w8*w9;
+    w3 = w3*w9;
+    w0 = w0*w1;
+    w1 = w1*w6;
+    w2 = w2*w5;
+    w1 = w1+w2;
+    w1 = w4*w1;
+    w0 = w0+w1;
+    w2 = v0[0];
+    w4 = w0*w10;
+    w5 = w1*w12;
+    w4 = w4+w5;
+    w2 = w2+w4;
+    w2 = w8*w2;
+    w0 = w0*w2;
+    w0 = w3-w0;
+    tau[0] = w0;
+    w0 = w7*w9;
+    w1 = w1*w2;
+    w0 = w0-w1;
+    tau[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_damping(q + (long)k * 2, qd + (long)k * 2, v0 + (long)k * 2, tau + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }
 
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
@@ -218,97 +248,105 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[18];
-    w[0] = 0.5;
-    w[1] = q[0];
-    w[2] = cos(w[1]);
-    w[3] = w[0]*w[2];
-    w[4] = 0.4;
-    w[5] = q[1];
-    w[6] = cos(w[5]);
-    w[7] = w[2]*w[6];
-    w[1] = sin(w[1]);
-    w[5] = sin(w[5]);
-    w[8] = w[1]*w[5];
-    w[7] = w[7]-w[8];
-    w[7] = w[4]*w[7];
-    w[3] = w[3]+w[7];
-    w[8] = 400.0;
-    w[9] = x0[1];
-    w[10] = w[0]*w[1];
-    w[11] = w[1]*w[6];
-    w[12] = w[2]*w[5];
-    w[11] = w[11]+w[12];
-    w[4] = w[4]*w[11];
-    w[10] = w[10]+w[4];
-    w[9] = w[9]-w[10];
-    w[9] = w[8]*w[9];
-    w[11] = w[3]*w[9];
-    w[12] = x0[0];
-    w[12] = w[12]-w[3];
-    w[8] = w[8]*w[12];
-    w[12] = w[10]*w[8];
-    w[11] = w[11]-w[12];
-    w[12] = 20.0;
-    w[13] = v0[1];
-    w[14] = qd[0];
-    w[15] = w[3]*w[14];
-    w[16] = qd[1];
-    w[17] = w[7]*w[16];
-    w[15] = w[15]+w[17];
-    w[13] = w[13]-w[15];
-    w[13] = w[12]*w[13];
-    w[3] = w[3]*w[13];
-    w[15] = v0[0];
-    w[14] = w[10]*w[14];
-    w[16] = w[4]*w[16];
-    w[14] = w[14]+w[16];
-    w[14] = w[15]+w[14];
-    w[12] = w[12]*w[14];
-    w[10] = w[10]*w[12];
-    w[3] = w[3]-w[10];
-    w[3] = w[11]+w[3];
-    w[10] = 4.905;
-    w[10] = w[10]*w[2];
-    w[11] = 0.24;
-    w[14] = 9.81;
-    w[2] = w[14]*w[2];
-    w[15] = w[6]*w[2];
-    w[1] = w[14]*w[1];
-    w[14] = w[5]*w[1];
-    w[14] = w[15]-w[14];
-    w[11] = w[11]*w[14];
-    w[10] = w[10]+w[11];
-    w[15] = 1.2;
-    w[1] = w[6]*w[1];
-    w[2] = w[5]*w[2];
-    w[1] = w[1]+w[2];
-    w[1] = w[15]*w[1];
-    w[1] = w[5]*w[1];
-    w[2] = w[15]*w[14];
-    w[2] = w[6]*w[2];
-    w[1] = w[1]+w[2];
-    w[0] = w[0]*w[1];
-    w[0] = w[10]+w[0];
-    w[0] = w[3]+w[0];
-    tau[0] = w[0];
-    w[0] = w[7]*w[9];
-    w[1] = w[4]*w[8];
-    w[0] = w[0]-w[1];
-    w[1] = w[7]*w[13];
-    w[2] = w[4]*w[12];
-    w[1] = w[1]-w[2];
-    w[0] = w[0]+w[1];
-    w[0] = w[0]+w[11];
-    tau[1] = w[0];
-    w[0] = 0.0;
-    st[0] = w[0];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15, w16, w17;
+    w0 = 0.5;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w3 = w0*w2;
+    w4 = 0.4;
+    w5 = q[1];
+    planar2_sincos(w5, &w5, &w6);
+    w7 = w2*w6;
+    w8 = w1*w5;
+    w7 = w7-w8;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    w8 = 400.0;
+    w9 = x0[1];
+    w10 = w0*w1;
+    w11 = w1*w6;
+    w12 = w2*w5;
+    w11 = w11+w12;
+    w4 = w4*w11;
+    w10 = w10+w4;
+    w9 = w9-w10;
+    w9 = w8*w9;
+    w11 = w3*w9;
+    w12 = x0[0];
+    w12 = w12-w3;
+    w8 = w8*w12;
+    w12 = w10*w8;
+    w11 = w11-w12;
+    w12 = 20.0;
+    w13 = v0[1];
+    w14 = qd[0];
+    w15 = w3*w14;
+    w16 = qd[1];
+    w17 = w7*w16;
+    w15 = w15+w17;
+    w13 = w13-w15;
+    w13 = w12*w13;
+    w3 = w3*w13;
+    w15 = v0[0];
+    w14 = w10*w14;
+    w16 = w4*w16;
+    w14 = w14+w16;
+    w14 = w15+w14;
+    w12 = w12*w14;
+    w10 = w10*w12;
+    w3 = w3-w10;
+    w3 = w11+w3;
+    w10 = 4.905;
+    w10 = w10*w2;
+    w11 = 0.24;
+    w14 = 9.81;
+    w2 = w14*w2;
+    w15 = w6*w2;
+    w1 = w14*w1;
+    w14 = w5*w1;
+    w14 = w15-w14;
+    w11 = w11*w14;
+    w10 = w10+w11;
+    w15 = 1.2;
+    w1 = w6*w1;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w1 = w15*w1;
+    w1 = w5*w1;
+    w2 = w15*w14;
+    w2 = w6*w2;
+    w1 = w1+w2;
+    w0 = w0*w1;
+    w0 = w10+w0;
+    w0 = w3+w0;
+    tau[0] = w0;
+    w0 = w7*w9;
+    w1 = w4*w8;
+    w0 = w0-w1;
+    w1 = w7*w13;
+    w2 = w4*w12;
+    w1 = w1-w2;
+    w0 = w0+w1;
+    w0 = w0+w11;
+    tau[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_stiffness_damping(q + (long)k * 2, qd + (long)k * 2, x0 + (long)k * 2, v0 + (long)k * 2, tau + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }
 
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
@@ -323,161 +361,170 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[32];
-    w[0] = 0.16666666666666666;
-    w[1] = 4.905;
-    w[2] = q[0];
-    w[3] = cos(w[2]);
-    w[1] = w[1]*w[3];
-    w[4] = 0.064;
-    w[5] = 0.24;
-    w[6] = q[1];
-    w[7] = sin(w[6]);
-    w[8] = qd[0];
-    w[9] = 0.5;
-    w[10] = w[9]*w[8];
-    w[10] = w[8]*w[10];
-    w[11] = w[7]*w[10];
-    w[6] = cos(w[6]);
-    w[12] = 9.81;
-    w[13] = w[12]*w[3];
-    w[2] = sin(w[2]);
-    w[12] = w[12]*w[2];
-    w[14] = w[7]*w[12];
-    w[15] = 0.4;
-    w[16] = w[3]*w[6];
-    w[17] = w[2]*w[7];
-    w[16] = w[16]-w[17];
-    w[17] = f_int[1];
-    w[18] = 400.0;
-    w[19] = x0[1];
-    w[20] = w[9]*w[2];
-    w[2] = w[2]*w[6];
-    w[21] = w[3]*w[7];
-    w[22] = w[2]+w[21];
-    w[23] = w[15]*w[22];
-    w[20] = w[20]+w[23];
-    w[19] = w[19]-w[20];
-    w[19] = w[18]*w[19];
-    w[24] = 20.0;
-    w[25] = v0[1];
-    w[3] = w[9]*w[3];
-    w[26] = w[15]*w[16];
-    w[3] = w[3]+w[26];
-    w[27] = w[3]*w[8];
-    w[28] = qd[1];
-    w[29] = w[26]*w[28];
-    w[27] = w[27]+w[29];
-    w[25] = w[25]-w[27];
-    w[25] = w[24]*w[25];
-    w[19] = w[19]+w[25];
-    w[25] = -w[19];
-    w[2] = w[21]+w[2];
-    w[21] = f_int[0];
-    w[27] = x0[0];
-    w[27] = w[27]-w[3];
-    w[18] = w[18]*w[27];
-    w[27] = v0[0];
-    w[29] = w[20]*w[8];
-    w[30] = w[23]*w[28];
-    w[29] = w[29]+w[30];
-    w[27] = w[27]+w[29];
-    w[24] = w[24]*w[27];
-    w[18] = w[18]+w[24];
-    w[24] = -w[18];
-    w[27] = 1.2;
-    w[12] = w[6]*w[12];
-    w[10] = w[6]*w[10];
-    w[29] = w[8]+w[28];
-    w[30] = w[5]*w[29];
-    w[30] = w[29]*w[30];
-    w[31] = 0.1;
-    w[8] = w[31]*w[8];
-    w[28] = w[31]*w[28];
-    w[31] = 4.0;
-    w[20] = -w[20];
-    lu_J[0] = w[20];
-    lu_J[1] = w[3];
-    w[3] = -w[23];
-    lu_J[2] = w[3];
-    lu_J[3] = w[26];
-    w[3] = 0.6666666666666666;
-    w[18] = w[18]+w[21];
-    w[18] = w[3]*w[18];
-    w[20] = w[15]*w[29];
-    w[20] = w[29]*w[20];
-    w[20] = w[10]+w[20];
-    w[23] = w[16]*w[20];
-    w[26] = w[2]*w[11];
-    w[23] = w[23]+w[26];
-    w[18] = w[18]+w[23];
-    lu_b[0] = w[18];
-    w[18] = w[19]+w[17];
-    w[3] = w[3]*w[18];
-    w[18] = w[16]*w[11];
-    w[19] = w[22]*w[20];
-    w[18] = w[18]-w[19];
-    w[3] = w[3]-w[18];
-    lu_b[1] = w[3];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
+    double w24;
+    w0 = q[0];
+    planar2_sincos(w0, &w0, &w1);
+    w2 = q[1];
+    planar2_sincos(w2, &w3, &w2);
+    w4 = qd[0];
+    w5 = 0.5;
+    w6 = w5*w4;
+    w6 = w4*w6;
+    w7 = w3*w6;
+    w8 = 0.4;
+    w9 = w1*w2;
+    w10 = w0*w3;
+    w9 = w9-w10;
+    w10 = f_int[1];
+    w11 = 400.0;
+    w12 = x0[1];
+    w13 = w5*w0;
+    w14 = w0*w2;
+    w15 = w1*w3;
+    w16 = w14+w15;
+    w17 = w8*w16;
+    w13 = w13+w17;
+    w12 = w12-w13;
+    w12 = w11*w12;
+    w18 = 20.0;
+    w19 = v0[1];
+    w20 = w5*w1;
+    w21 = w8*w9;
+    w20 = w20+w21;
+    w22 = w20*w4;
+    w23 = qd[1];
+    w24 = w21*w23;
+    w22 = w22+w24;
+    w19 = w19-w22;
+    w19 = w18*w19;
+    w12 = w12+w19;
+    w14 = w15+w14;
+    w15 = f_int[0];
+    w19 = x0[0];
+    w19 = w19-w20;
+    w11 = w11*w19;
+    w19 = v0[0];
+    w22 = w13*w4;
+    w24 = w17*w23;
+    w22 = w22+w24;
+    w19 = w19+w22;
+    w18 = w18*w19;
+    w11 = w11+w18;
+    w6 = w2*w6;
+    w18 = w4+w23;
+    w13 = -w13;
+    lu_J[0] = w13;
+    lu_J[1] = w20;
+    w13 = -w17;
+    lu_J[2] = w13;
+    lu_J[3] = w21;
+    w13 = 0.6666666666666666;
+    w17 = w11+w15;
+    w17 = w13*w17;
+    w19 = w8*w18;
+    w19 = w18*w19;
+    w19 = w6+w19;
+    w20 = w9*w19;
+    w21 = w14*w7;
+    w20 = w20+w21;
+    w17 = w17+w20;
+    lu_b[0] = w17;
+    w17 = w12+w10;
+    w13 = w13*w17;
+    w17 = w9*w7;
+    w19 = w16*w19;
+    w17 = w17-w19;
+    w13 = w13-w17;
+    lu_b[1] = w13;
     lu_regular[0] = (double)planar2_lu_solve2(lu_J, lu_b, lu_x);
-    w[3] = lu_x[0];
-    w[0] = w[0]*w[3];
-    w[0] = w[0]+w[1];
-    w[1] = lu_x[1];
-    w[1] = w[3]+w[1];
-    w[4] = w[4]*w[1];
-    w[3] = w[9]*w[3];
-    w[3] = w[13]+w[3];
-    w[13] = w[6]*w[3];
-    w[13] = w[13]-w[14];
-    w[11] = w[11]+w[13];
-    w[13] = w[5]*w[11];
-    w[4] = w[4]+w[13];
-    w[13] = lu_regular[0];
-    w[13] = (w[9]<w[13]);
-    w[14] = (w[13]?w[17]:0.);
-    w[17] = (!w[13]);
-    w[18] = (w[17]?w[25]:0.);
-    w[14] = w[14]+w[18];
-    w[18] = w[16]*w[14];
-    w[13] = (w[13]?w[21]:0.);
-    w[19] = (w[17]?w[24]:0.);
-    w[13] = w[13]+w[19];
-    w[2] = w[2]*w[13];
-    w[2] = w[18]-w[2];
-    w[15] = w[15]*w[2];
-    w[4] = w[4]-w[15];
-    w[0] = w[0]+w[4];
-    w[3] = w[7]*w[3];
-    w[3] = w[12]+w[3];
-    w[3] = w[3]-w[10];
-    w[3] = w[27]*w[3];
-    w[3] = w[3]-w[30];
-    w[10] = w[16]*w[13];
-    w[12] = w[22]*w[14];
-    w[10] = w[10]+w[12];
-    w[3] = w[3]-w[10];
-    w[3] = w[7]*w[3];
-    w[7] = w[27]*w[11];
-    w[1] = w[5]*w[1];
-    w[1] = w[7]+w[1];
-    w[1] = w[1]-w[2];
-    w[1] = w[6]*w[1];
-    w[1] = w[3]+w[1];
-    w[1] = w[9]*w[1];
-    w[0] = w[0]+w[1];
-    w[0] = w[0]+w[8];
-    tau[0] = w[0];
-    w[0] = w[4]+w[28];
-    tau[1] = w[0];
-    w[0] = (w[17]?w[31]:0.);
-    st[0] = w[0];
+    w13 = 0.16666666666666666;
+    w17 = lu_x[0];
+    w13 = w13*w17;
+    w19 = 4.905;
+    w19 = w19*w1;
+    w13 = w13+w19;
+    w19 = 0.064;
+    w20 = lu_x[1];
+    w20 = w17+w20;
+    w19 = w19*w20;
+    w21 = 0.24;
+    w22 = 9.81;
+    w1 = w22*w1;
+    w17 = w5*w17;
+    w1 = w1+w17;
+    w17 = w2*w1;
+    w0 = w22*w0;
+    w22 = w3*w0;
+    w17 = w17-w22;
+    w7 = w7+w17;
+    w17 = w21*w7;
+    w17 = w19+w17;
+    w19 = lu_regular[0];
+    w19 = (w5<w19);
+    w10 = (w19?w10:0.);
+    w22 = (!w19);
+    w12 = -w12;
+    w12 = (w22?w12:0.);
+    w10 = w10+w12;
+    w12 = w9*w10;
+    w15 = (w19?w15:0.);
+    w11 = -w11;
+    w11 = (w22?w11:0.);
+    w11 = w15+w11;
+    w14 = w14*w11;
+    w12 = w12-w14;
+    w8 = w8*w12;
+    w8 = w17-w8;
+    w13 = w13+w8;
+    w14 = 1.2;
+    w0 = w2*w0;
+    w1 = w3*w1;
+    w0 = w0+w1;
+    w0 = w0-w6;
+    w0 = w14*w0;
+    w1 = w21*w18;
+    w1 = w18*w1;
+    w0 = w0-w1;
+    w1 = w9*w11;
+    w6 = w16*w10;
+    w1 = w1+w6;
+    w0 = w0-w1;
+    w0 = w3*w0;
+    w1 = w14*w7;
+    w3 = w21*w20;
+    w1 = w1+w3;
+    w1 = w1-w12;
+    w1 = w2*w1;
+    w0 = w0+w1;
+    w0 = w5*w0;
+    w0 = w13+w0;
+    w1 = 0.1;
+    w2 = w1*w4;
+    w0 = w0+w2;
+    tau[0] = w0;
+    w0 = w1*w23;
+    w0 = w8+w0;
+    tau[1] = w0;
+    w0 = 4.0;
+    w0 = (w22?w0:0.);
+    st[0] = w0;
   }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_impedance(q + (long)k * 2, qd + (long)k * 2, x0 + (long)k * 2, v0 + (long)k * 2, f_int + (long)k * 2, tau + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }
 
 int planar2_mobility(const double *q, double *W, double *effective_mass) {
@@ -488,83 +535,82 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[15];
-    w[0] = 0.5;
-    w[1] = q[0];
-    w[2] = sin(w[1]);
-    w[3] = w[0]*w[2];
-    w[4] = 0.4;
-    w[5] = q[1];
-    w[6] = cos(w[5]);
-    w[7] = w[2]*w[6];
-    w[1] = cos(w[1]);
-    w[5] = sin(w[5]);
-    w[8] = w[1]*w[5];
-    w[7] = w[7]+w[8];
-    w[7] = w[4]*w[7];
-    w[3] = w[3]+w[7];
-    w[8] = 0.5306666666666666;
-    w[9] = 0.12;
-    w[9] = w[9]*w[6];
-    w[8] = w[8]+w[9];
-    w[10] = (-0.12);
-    w[10] = w[10]*w[6];
-    w[8] = w[8]-w[10];
-    w[10] = w[3]/w[8];
-    w[11] = 0.064;
-    w[9] = w[11]+w[9];
-    w[9] = w[9]/w[8];
-    w[12] = w[9]*w[3];
-    w[12] = w[12]-w[7];
-    w[13] = w[9]*w[9];
-    w[13] = w[13]*w[8];
-    w[11] = w[11]-w[13];
-    w[12] = w[12]/w[11];
-    w[13] = w[9]*w[12];
-    w[10] = w[10]+w[13];
-    w[13] = w[3]*w[10];
-    w[14] = w[7]*w[12];
-    w[13] = w[13]-w[14];
-    W[0] = w[13];
-    w[0] = w[0]*w[1];
-    w[1] = w[1]*w[6];
-    w[2] = w[2]*w[5];
-    w[1] = w[1]-w[2];
-    w[1] = w[4]*w[1];
-    w[0] = w[0]+w[1];
-    w[2] = w[0]/w[8];
-    w[4] = w[9]*w[0];
-    w[4] = w[1]-w[4];
-    w[4] = w[4]/w[11];
-    w[5] = w[9]*w[4];
-    w[2] = w[2]-w[5];
-    w[3] = w[3]*w[2];
-    w[5] = w[7]*w[4];
-    w[3] = w[3]+w[5];
-    w[3] = -w[3];
-    W[1] = w[3];
-    w[3] = w[1]*w[12];
-    w[5] = w[0]*w[10];
-    w[3] = w[3]-w[5];
-    W[2] = w[3];
-    w[0] = w[0]*w[2];
-    w[1] = w[1]*w[4];
-    w[0] = w[0]+w[1];
-    W[3] = w[0];
-    w[1] = 0.0;
-    w[2] = (w[1]<w[13]);
-    w[3] = 1./w[13];
-    w[3] = (w[2]?w[3]:0.);
-    effective_mass[0] = w[3];
-    w[1] = (w[1]<w[0]);
-    w[0] = 1./w[0];
-    w[0] = (w[1]?w[0]:0.);
-    effective_mass[1] = w[0];
-    w[0] = (w[2]&&w[1]);
-    w[0] = (!w[0]);
-    w[1] = 4.0;
-    w[0] = (w[0]?w[1]:0.);
-    st[0] = w[0];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14;
+    w0 = 0.5;
+    w1 = q[0];
+    planar2_sincos(w1, &w2, &w1);
+    w3 = w0*w2;
+    w4 = 0.4;
+    w5 = q[1];
+    planar2_sincos(w5, &w5, &w6);
+    w7 = w2*w6;
+    w8 = w1*w5;
+    w7 = w7+w8;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    w8 = 0.5306666666666666;
+    w9 = 0.12;
+    w9 = w9*w6;
+    w8 = w8+w9;
+    w10 = (-0.12);
+    w10 = w10*w6;
+    w8 = w8-w10;
+    w10 = w3/w8;
+    w11 = 0.064;
+    w9 = w11+w9;
+    w9 = w9/w8;
+    w12 = w9*w3;
+    w12 = w12-w7;
+    w13 = w9*w9;
+    w13 = w13*w8;
+    w11 = w11-w13;
+    w12 = w12/w11;
+    w13 = w9*w12;
+    w10 = w10+w13;
+    w13 = w3*w10;
+    w14 = w7*w12;
+    w13 = w13-w14;
+    W[0] = w13;
+    w0 = w0*w1;
+    w1 = w1*w6;
+    w2 = w2*w5;
+    w1 = w1-w2;
+    w1 = w4*w1;
+    w0 = w0+w1;
+    w2 = w0/w8;
+    w4 = w9*w0;
+    w4 = w1-w4;
+    w4 = w4/w11;
+    w5 = w9*w4;
+    w2 = w2-w5;
+    w3 = w3*w2;
+    w5 = w7*w4;
+    w3 = w3+w5;
+    w3 = -w3;
+    W[1] = w3;
+    w3 = w1*w12;
+    w5 = w0*w10;
+    w3 = w3-w5;
+    W[2] = w3;
+    w0 = w0*w2;
+    w1 = w1*w4;
+    w0 = w0+w1;
+    W[3] = w0;
+    w1 = 0.0;
+    w2 = (w1<w13);
+    w3 = 1./w13;
+    w3 = (w2?w3:0.);
+    effective_mass[0] = w3;
+    w1 = (w1<w0);
+    w0 = 1./w0;
+    w0 = (w1?w0:0.);
+    effective_mass[1] = w0;
+    w0 = (w2&&w1);
+    w0 = (!w0);
+    w1 = 4.0;
+    w0 = (w0?w1:0.);
+    st[0] = w0;
   }
   if (!planar2_finite(W, 4) ||
       !planar2_finite(effective_mass, 2)) {
@@ -573,6 +619,15 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_mobility(q + (long)k * 2, W + (long)k * 4, effective_mass + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }
 
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
@@ -585,105 +640,113 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[16];
-    w[0] = tau[0];
-    w[1] = 0.5;
-    w[2] = 0.4;
-    w[3] = q[1];
-    w[4] = cos(w[3]);
-    w[5] = w[2]*w[4];
-    w[6] = w[1]+w[5];
-    w[7] = q[0];
-    w[8] = cos(w[7]);
-    w[9] = f_int[1];
-    w[10] = w[8]*w[9];
-    w[7] = sin(w[7]);
-    w[11] = f_int[0];
-    w[12] = w[7]*w[11];
-    w[10] = w[10]-w[12];
-    w[6] = w[6]*w[10];
-    w[3] = sin(w[3]);
-    w[2] = w[2]*w[3];
-    w[11] = w[8]*w[11];
-    w[9] = w[7]*w[9];
-    w[9] = w[11]+w[9];
-    w[2] = w[2]*w[9];
-    w[6] = w[6]-w[2];
-    w[0] = w[0]+w[6];
-    w[6] = 4.905;
-    w[6] = w[6]*w[8];
-    w[9] = 0.24;
-    w[11] = qd[0];
-    w[12] = w[1]*w[11];
-    w[12] = w[11]*w[12];
-    w[13] = w[3]*w[12];
-    w[14] = 9.81;
-    w[8] = w[14]*w[8];
-    w[15] = w[4]*w[8];
-    w[7] = w[14]*w[7];
-    w[14] = w[3]*w[7];
-    w[14] = w[15]-w[14];
-    w[13] = w[13]+w[14];
-    w[14] = w[9]*w[13];
-    w[6] = w[6]+w[14];
-    w[15] = 1.2;
-    w[7] = w[4]*w[7];
-    w[8] = w[3]*w[8];
-    w[7] = w[7]+w[8];
-    w[8] = w[4]*w[12];
-    w[7] = w[7]-w[8];
-    w[7] = w[15]*w[7];
-    w[8] = qd[1];
-    w[12] = w[11]+w[8];
-    w[9] = w[9]*w[12];
-    w[9] = w[12]*w[9];
-    w[7] = w[7]-w[9];
-    w[3] = w[3]*w[7];
-    w[7] = w[15]*w[13];
-    w[7] = w[4]*w[7];
-    w[3] = w[3]+w[7];
-    w[1] = w[1]*w[3];
-    w[1] = w[6]+w[1];
-    w[3] = 0.1;
-    w[6] = w[3]*w[11];
-    w[1] = w[1]+w[6];
-    w[0] = w[0]-w[1];
-    w[1] = 0.5306666666666666;
-    w[6] = 0.12;
-    w[6] = w[6]*w[4];
-    w[1] = w[1]+w[6];
-    w[7] = (-0.12);
-    w[4] = w[7]*w[4];
-    w[1] = w[1]-w[4];
-    w[4] = w[0]/w[1];
-    w[7] = 0.064;
-    w[6] = w[7]+w[6];
-    w[6] = w[6]/w[1];
-    w[9] = tau[1];
-    w[5] = w[5]*w[10];
-    w[2] = w[5]-w[2];
-    w[2] = w[9]+w[2];
-    w[3] = w[3]*w[8];
-    w[3] = w[14]+w[3];
-    w[2] = w[2]-w[3];
-    w[0] = w[6]*w[0];
-    w[0] = w[2]-w[0];
-    w[2] = w[6]*w[6];
-    w[1] = w[2]*w[1];
-    w[1] = w[7]-w[1];
-    w[0] = w[0]/w[1];
-    w[1] = w[6]*w[0];
-    w[1] = w[4]-w[1];
-    qdd[0] = w[1];
-    qdd[1] = w[0];
-    w[0] = 0.0;
-    st[0] = w[0];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15;
+    w0 = tau[0];
+    w1 = 0.5;
+    w2 = 0.4;
+    w3 = q[1];
+    planar2_sincos(w3, &w3, &w4);
+    w5 = w2*w4;
+    w6 = w1+w5;
+    w7 = q[0];
+    planar2_sincos(w7, &w7, &w8);
+    w9 = f_int[1];
+    w10 = w8*w9;
+    w11 = f_int[0];
+    w12 = w7*w11;
+    w10 = w10-w12;
+    w6 = w6*w10;
+    w2 = w2*w3;
+    w11 = w8*w11;
+    w9 = w7*w9;
+    w9 = w11+w9;
+    w2 = w2*w9;
+    w6 = w6-w2;
+    w0 = w0+w6;
+    w6 = 4.905;
+    w6 = w6*w8;
+    w9 = 0.24;
+    w11 = qd[0];
+    w12 = w1*w11;
+    w12 = w11*w12;
+    w13 = w3*w12;
+    w14 = 9.81;
+    w8 = w14*w8;
+    w15 = w4*w8;
+    w7 = w14*w7;
+    w14 = w3*w7;
+    w14 = w15-w14;
+    w13 = w13+w14;
+    w14 = w9*w13;
+    w6 = w6+w14;
+    w15 = 1.2;
+    w7 = w4*w7;
+    w8 = w3*w8;
+    w7 = w7+w8;
+    w8 = w4*w12;
+    w7 = w7-w8;
+    w7 = w15*w7;
+    w8 = qd[1];
+    w12 = w11+w8;
+    w9 = w9*w12;
+    w9 = w12*w9;
+    w7 = w7-w9;
+    w3 = w3*w7;
+    w7 = w15*w13;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    w1 = w1*w3;
+    w1 = w6+w1;
+    w3 = 0.1;
+    w6 = w3*w11;
+    w1 = w1+w6;
+    w0 = w0-w1;
+    w1 = 0.5306666666666666;
+    w6 = 0.12;
+    w6 = w6*w4;
+    w1 = w1+w6;
+    w7 = (-0.12);
+    w4 = w7*w4;
+    w1 = w1-w4;
+    w4 = w0/w1;
+    w7 = 0.064;
+    w6 = w7+w6;
+    w6 = w6/w1;
+    w9 = tau[1];
+    w5 = w5*w10;
+    w2 = w5-w2;
+    w2 = w9+w2;
+    w3 = w3*w8;
+    w3 = w14+w3;
+    w2 = w2-w3;
+    w0 = w6*w0;
+    w0 = w2-w0;
+    w2 = w6*w6;
+    w1 = w2*w1;
+    w1 = w7-w1;
+    w0 = w0/w1;
+    w1 = w6*w0;
+    w1 = w4-w1;
+    qdd[0] = w1;
+    qdd[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   if (!planar2_finite(qdd, 2)) {
     planar2_zero(qdd, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_forward_dynamics(q + (long)k * 2, qd + (long)k * 2, tau + (long)k * 2, f_int + (long)k * 2, qdd + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }
 
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
@@ -695,42 +758,40 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     return PLANAR2_NONFINITE_INPUT;
   }
   {
-    double w[9];
-    w[0] = 0.5;
-    w[1] = q[0];
-    w[2] = cos(w[1]);
-    w[3] = w[0]*w[2];
-    w[4] = 0.4;
-    w[5] = q[1];
-    w[6] = cos(w[5]);
-    w[7] = w[2]*w[6];
-    w[1] = sin(w[1]);
-    w[5] = sin(w[5]);
-    w[8] = w[1]*w[5];
-    w[7] = w[7]-w[8];
-    w[7] = w[4]*w[7];
-    w[3] = w[3]+w[7];
-    x[0] = w[3];
-    w[0] = w[0]*w[1];
-    w[1] = w[1]*w[6];
-    w[2] = w[2]*w[5];
-    w[1] = w[1]+w[2];
-    w[1] = w[4]*w[1];
-    w[0] = w[0]+w[1];
-    x[1] = w[0];
-    w[2] = qd[0];
-    w[0] = w[0]*w[2];
-    w[4] = qd[1];
-    w[1] = w[1]*w[4];
-    w[0] = w[0]+w[1];
-    w[0] = -w[0];
-    v[0] = w[0];
-    w[0] = w[3]*w[2];
-    w[1] = w[7]*w[4];
-    w[0] = w[0]+w[1];
-    v[1] = w[0];
-    w[0] = 0.0;
-    st[0] = w[0];
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+    w0 = 0.5;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w3 = w0*w2;
+    w4 = 0.4;
+    w5 = q[1];
+    planar2_sincos(w5, &w5, &w6);
+    w7 = w2*w6;
+    w8 = w1*w5;
+    w7 = w7-w8;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    x[0] = w3;
+    w0 = w0*w1;
+    w1 = w1*w6;
+    w2 = w2*w5;
+    w1 = w1+w2;
+    w1 = w4*w1;
+    w0 = w0+w1;
+    x[1] = w0;
+    w2 = qd[0];
+    w0 = w0*w2;
+    w4 = qd[1];
+    w1 = w1*w4;
+    w0 = w0+w1;
+    w0 = -w0;
+    v[0] = w0;
+    w0 = w3*w2;
+    w1 = w7*w4;
+    w0 = w0+w1;
+    v[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   if (!planar2_finite(x, 2) ||
       !planar2_finite(v, 2)) {
@@ -739,4 +800,13 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     return PLANAR2_NONFINITE_OUTPUT;
   }
   return (int)st[0];
+}
+
+int planar2_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_endpoint(q + (long)k * 2, qd + (long)k * 2, x + (long)k * 2, v + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
 }

@@ -39,6 +39,9 @@ extern "C" {
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_stiffness(const double *q, const double *x0, double *tau);
+/* planar2_stiffness_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 
 /* planar2_damping: eq. (7), T = J'.B.(V0 - J.qd).
  *
@@ -49,6 +52,9 @@ int planar2_stiffness(const double *q, const double *x0, double *tau);
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau);
+/* planar2_damping_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 
 /* planar2_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
@@ -61,6 +67,9 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
+/* planar2_stiffness_damping_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 
 /* planar2_impedance: eq. (15), full impedance with inertia shaping and force feedback.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
@@ -76,6 +85,9 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_SINGULAR, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
+/* planar2_impedance_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 
 /* planar2_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
  *
@@ -85,6 +97,9 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_SINGULAR, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_mobility(const double *q, double *W, double *effective_mass);
+/* planar2_mobility_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 
 /* planar2_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
  *
@@ -96,6 +111,9 @@ int planar2_mobility(const double *q, double *W, double *effective_mass);
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
+/* planar2_forward_dynamics_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 
 /* planar2_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
  *
@@ -106,6 +124,9 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
  */
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v);
+/* planar2_endpoint_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int planar2_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 
 #ifdef __cplusplus
 }

@@ -40,6 +40,9 @@ extern "C" {
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_BAD_QUATERNION, PUMA560_ORIENTATION_FLIP, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_stiffness(const double *q, const double *x0, double *tau);
+/* puma560_stiffness_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 
 /* puma560_damping: eq. (7), T = J'.B.(V0 - J.qd).
  *
@@ -50,6 +53,9 @@ int puma560_stiffness(const double *q, const double *x0, double *tau);
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_damping(const double *q, const double *qd, const double *v0, double *tau);
+/* puma560_damping_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 
 /* puma560_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
@@ -63,6 +69,9 @@ int puma560_damping(const double *q, const double *qd, const double *v0, double 
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_BAD_QUATERNION, PUMA560_ORIENTATION_FLIP, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
+/* puma560_stiffness_damping_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 
 /* puma560_impedance: eq. (15), full impedance with inertia shaping and force feedback.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
@@ -79,6 +88,9 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_BAD_QUATERNION, PUMA560_ORIENTATION_FLIP, PUMA560_SINGULAR, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
+/* puma560_impedance_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 
 /* puma560_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
  * Orientation error: rotation vector of R0.R' (base frame).
@@ -89,6 +101,9 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_SINGULAR, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_mobility(const double *q, double *W, double *effective_mass);
+/* puma560_mobility_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 
 /* puma560_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
  * Orientation error: rotation vector of R0.R' (base frame).
@@ -101,6 +116,9 @@ int puma560_mobility(const double *q, double *W, double *effective_mass);
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
+/* puma560_forward_dynamics_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 
 /* puma560_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
  * Orientation error: rotation vector of R0.R' (base frame).
@@ -112,6 +130,9 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
  * Returns PUMA560_OK, PUMA560_NONFINITE_INPUT, PUMA560_NONFINITE_OUTPUT.
  */
 int puma560_endpoint(const double *q, const double *qd, double *x, double *v);
+/* puma560_endpoint_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int puma560_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 
 #ifdef __cplusplus
 }
