@@ -8,7 +8,7 @@ Jacobian (backward stable without pivoting, whatever the conditioning).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_inverse", "householder", "spd_solve"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "householder", "spd_solve"]
 
 
 def tree_sum(terms):
@@ -40,49 +40,26 @@ def ldl(A):
 
 
 def ldl_solve(factor, b):
-    """Solve A·x = b (b a k×c SX) with ``factor = ldl(A)``."""
+    """Solve A·x = b (b a k×c SX) with ``factor = ldl(A)``.
+
+    The divisions by D are multiplications by 2/D_i (computed once, with the factor, off
+    the chain that carries b) and a 0.5: CasADi would turn a plain x·(1/D_i) back into a
+    division on that chain.
+    """
     L, d = factor
     k = len(d)
+    inv2 = [2 / di for di in d]
     cols = []
     for c in range(b.shape[1]):
         y = [None] * k
         for i in range(k):
-            v = b[i, c]
-            for s in range(i):
-                v = v - L[i][s] * y[s]
-            y[i] = v
+            y[i] = b[i, c] - tree_sum([L[i][s] * y[s] for s in range(i)] or [0])
         x = [None] * k
         for i in reversed(range(k)):
-            v = y[i] / d[i]
-            for s in range(i + 1, k):
-                v = v - L[s][i] * x[s]
-            x[i] = v
+            x[i] = y[i] * inv2[i] * 0.5 - tree_sum([L[s][i] * x[s] for s in range(i + 1, k)]
+                                                    or [0])
         cols.append(cs.vertcat(*x))
     return cs.horzcat(*cols)
-
-
-def ldl_inverse(factor):
-    """A⁻¹ (k×k SX, symmetric) from ``factor = ldl(A)``: L⁻ᵀ·D⁻¹·L⁻¹.
-
-    For a run-time matrix that does not depend on the state (the desired inertia M), the
-    inverse is computed beside the kinematics, off the critical path, and the solve on
-    the path becomes one matrix-vector product.
-    """
-    L, d = factor
-    k = len(d)
-    # X = L⁻¹ (unit lower triangular), column by column
-    X = [[1.0 if i == j else 0.0 for j in range(k)] for i in range(k)]
-    for j in range(k):
-        for i in range(j + 1, k):
-            X[i][j] = -tree_sum([L[i][s] * X[s][j] for s in range(j, i)])
-    inv_d = [2 / di for di in d]
-    out = cs.SX(k, k)
-    for i in range(k):
-        for j in range(i + 1):
-            val = tree_sum([X[s][i] * X[s][j] * inv_d[s] for s in range(i, k)]) * 0.5
-            out[i, j] = val
-            out[j, i] = val
-    return out
 
 
 def spd_solve(A, b):

@@ -8,6 +8,7 @@
 import ctypes
 import json
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,8 @@ class Function:
         self._c.argtypes = [ctypes.c_void_p] * (len(self.inputs) + len(self.outputs))
         self._c.restype = ctypes.c_int
         self._in_sizes = [int(np.prod(a["shape"])) for a in self.inputs]
+        self._local = threading.local()
+        self._shapes = [(n,) for n in self._in_sizes]
         self._out_shapes = [tuple(a["shape"]) for a in self.outputs]
         self._batch = getattr(lib, self.name + "_batch")
         self._batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * (
@@ -58,8 +61,31 @@ class Function:
             arrays.append(arr)
         return arrays
 
+    def _buffers(self):
+        """Per-thread input and output buffers and their addresses (calls stay reentrant)."""
+        bufs = getattr(self._local, "bufs", None)
+        if bufs is None:
+            packed = np.zeros(sum(self._in_sizes))
+            outs = [np.zeros(shape) for shape in self._out_shapes]
+            offsets = np.cumsum([0] + self._in_sizes[:-1])
+            addrs = [packed.ctypes.data + 8 * int(o) for o in offsets]
+            addrs += [o.ctypes.data for o in outs]
+            bufs = self._local.bufs = (packed, outs, addrs)
+        return bufs
+
     def call(self, *args, **kwargs):
         """Evaluate; returns (outputs..., status) without raising on a non-zero status."""
+        try:  # fast path: numpy 1-D inputs of the right sizes, packed into one buffer
+            fast = not kwargs and [a.shape for a in args] == self._shapes
+        except AttributeError:
+            fast = False
+        if fast:
+            packed, outs, addrs = getattr(self._local, "bufs", None) or self._buffers()
+            np.concatenate(args, out=packed)
+            status = self._c(*addrs)
+            if len(outs) == 1:
+                return outs[0].copy(), status
+            return (*[o.copy() for o in outs], status)
         arrays = self._prepare(args, kwargs)
         outs = [np.zeros(shape) for shape in self._out_shapes]
         status = self._c(*[a.ctypes.data for a in arrays], *[o.ctypes.data for o in outs])
