@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test generated clean
+.PHONY: all demo test bench generated clean
 
 all: test
 
@@ -35,6 +35,15 @@ demo: $(BIN)/.installed
 
 test: $(BIN)/.installed
 	$(BIN)/python -m pytest
+
+# Benchmarks (not part of the tests): impgen against Pinocchio C++ and the straightforward
+# CasADi route, then a scaling run; the first run compiles Pinocchio (about 2 minutes).
+$(BIN)/.bench: $(BIN)/.installed
+	$(BIN)/pip install -q -e '.[test,bench]'
+	touch $@
+
+bench: $(BIN)/.bench
+	$(BIN)/python bench/run.py
 
 # Regenerate the committed output for every spec in specs/.
 generated: $(BIN)/.installed

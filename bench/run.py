@@ -1,29 +1,40 @@
 """``make bench``: impgen's generated impedance law side by side with its peers, one run.
 
 For ur5 and panda (pose task), with the spec's constant gains and with M, B, K as run-time
-6×6 inputs: impgen's C (-O3 -march=native, and impgen's own -O2 flags), the
-straightforward CasADi route (bench/straightforward.py, emitted and compiled the same
-way), Pinocchio C++ (bench/pinocchio_bench.cpp, header-only), and the per-call cost from
-Python through the runtime and through the batch entry point. Then a scaling run over
-synthetic chains of 2 to 12 joints. Writes build/bench/results.{md,json}.
+6×6 inputs, on the same random states:
+- impgen's C, compiled ``-O3 -march=native`` and with impgen's own flags (-O2);
+- the straightforward CasADi route (bench/straightforward.py: I(q), bias and
+  ``casadi.solve`` composed as eq. (15) reads), C from CasADi's own code generator,
+  compiled ``-O3 -march=native``;
+- Pinocchio C++ (bench/pinocchio_bench.cpp, header-only, ``-O3 -march=native``), whose
+  torques are checked against impgen's on every state before it is timed;
+- the cost per call from Python through impgen's runtime, and per state through the
+  batch entry point.
+Timings are medians over rounds that alternate the programs (the machine is shared and
+noisy), each round the median over batches of calls. Then a scaling run over synthetic
+serial chains of 2 to 12 joints. Writes build/bench/results.{md,json}.
 """
 
 import argparse
 import json
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
+import casadi as cs
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT / "tests"))
 
-from harness import compile_and_run, write_harness  # noqa: E402
+from harness import write_harness  # noqa: E402
 from straightforward import straightforward_law  # noqa: E402
 
-from impgen import codegen, law as law_mod, model as model_mod, reference as ref  # noqa: E402
+from impgen import codegen, law as law_mod, load, model as model_mod, reference as ref  # noqa: E402
 from impgen import spec as spec_mod  # noqa: E402
 from impgen.build import CFLAGS  # noqa: E402
 
@@ -32,53 +43,104 @@ OUT = ROOT / "build" / "bench"
 
 
 def variant_spec(arm, runtime):
-    """The spec text of ``arm`` with the gains as compile-time constants or run-time inputs."""
+    """The spec of ``arm`` with the gains as compile-time constants or run-time inputs."""
     text = (ROOT / "specs" / f"{arm}.yaml").read_text()
     name = f"{arm}_{'rt' if runtime else 'const'}"
     text = text.replace(f"name: {arm}\n", f"name: {name}\n", 1)
     if runtime:
         text = text.replace("impedance:", "impedance:\n  runtime: [M, B, K]", 1)
     path = OUT / f"{name}.yaml"
-    path.write_text(text.replace("urdf: pkg://", "urdf: pkg://"))
+    path.write_text(text)
     return path
 
 
 def states_for(spec, md, count, rng):
     """Random regular states: the law's inputs in manifest order, one record each."""
     recs = []
+    gains = {k: np.ravel(getattr(spec_mod.load(ROOT / "specs" / f"{spec.name.rsplit('_', 1)[0]}.yaml")
+                                 .impedance, k)) for k in "MBK"}
     while len(recs) < count:
         q = rng.uniform(-np.pi, np.pi, md.n)
         J = ref.jacobian(md, q)
-        R = np.linalg.qr(J.T, mode="r")
-        d = np.abs(np.diag(R))
-        if d.min() < 0.05 * d.max():
+        sv = np.linalg.svd(J, compute_uv=False)
+        if sv[-1] < 0.02 * sv[0]:
             continue
         x0 = ref.task_x(md, q) + np.r_[rng.normal(scale=0.02, size=3), np.zeros(4)]
         x0[3:] += rng.normal(scale=0.05, size=4)
         x0[3:] /= np.linalg.norm(x0[3:])
         rec = [q, rng.uniform(-1, 1, md.n), x0, rng.normal(scale=0.1, size=6),
-               rng.normal(size=6)]
-        for key in spec.impedance.runtime:
-            rec.append(np.ravel(np.diag({"M": [5, 5, 5, .5, .5, .5], "B": [80, 80, 80, 4, 4, 4],
-                                         "K": [800, 800, 800, 40, 40, 40]}[key])
-                                .astype(float)))
+               rng.normal(size=6)] + [gains[k] for k in spec.impedance.runtime]
         recs.append(np.concatenate(rec))
     return np.array(recs)
 
 
-def emit_single(fn, name, in_sizes, n, path):
-    """C source of a CasADi Function with impgen's emitter, as ``int name(ins..., tau)``."""
-    outs = ["tau"] + [f"out{i}" for i in range(1, fn.n_out())]
-    body, _ = codegen.c_function_body(fn, [f"in{i}" for i in range(len(in_sizes))], outs)
-    body = [f"double {o}[{fn.nnz_out(i)}];" for i, o in enumerate(outs) if i] + body
+def casadi_codegen(fn, name, in_sizes, n):
+    """C of ``fn`` from CasADi's own generator, behind ``int name(ins..., tau)``."""
+    cg = cs.CodeGenerator(f"{name}_cg.c", {"casadi_int": "int", "with_header": True,
+                                          "prefix": f"{name}_"})
+    cg.add(fn)
+    cg.generate(str(OUT) + "/")
     params = ", ".join([f"const double *in{i}" for i in range(len(in_sizes))] + ["double *tau"])
-    src = ["#include <math.h>", f"int {name}({params});", f"int {name}({params}) {{",
-           *["  " + line for line in body], "  return 0;", "}", ""]
-    Path(path).write_text("\n".join(src))
-    Path(path).with_suffix(".h").write_text(f"int {name}({params});\n")
+    ins = ", ".join(f"in{i}" for i in range(len(in_sizes)))
+    (OUT / f"{name}.h").write_text(f"int {name}({params});\n")
+    (OUT / f"{name}.c").write_text(
+        f'#include "{name}_cg.h"\n#include "{name}.h"\nint {name}({params}) {{\n'
+        f"  const double *arg[{len(in_sizes)}] = {{{ins}}};\n  double *res[1] = {{tau}};\n"
+        f"  int iw[{max(fn.sz_iw(), 1)}];\n  double w[{max(fn.sz_w(), 1)}];\n"
+        f"  return {fn.name()}(arg, res, iw, w, 0);\n}}\n")
+    return [OUT / f"{name}.c", OUT / f"{name}_cg.c"]
 
 
-def bench_arm(arm, runtime, rng, results, batches, reps):
+def build(exe, sources, flags, include_dirs=(OUT,), cc="cc"):
+    t0 = time.perf_counter()
+    subprocess.run([cc, *flags, *[f"-I{d}" for d in include_dirs], "-o", str(exe),
+                    *map(str, sources), "-lm"], check=True)
+    return time.perf_counter() - t0
+
+
+def timed_rounds(programs, states_file, rounds):
+    """{label: (median, min) ns per call}: rounds alternate the programs."""
+    got = {label: [] for label in programs}
+    for _ in range(rounds):
+        for label, exe in programs.items():
+            out = subprocess.run([str(exe), str(states_file), "11", "20"], check=True,
+                                 capture_output=True, text=True).stdout
+            res = json.loads(out)
+            assert res["status_sum"] == 0, (label, res)
+            got[label].append(res["median_ns"])
+    return {label: (statistics.median(v), min(v)) for label, v in got.items()}
+
+
+def python_costs(folder, data, in_sizes, repeats=20000):
+    """(µs per single call through the runtime, µs per state through the batch entry)."""
+    import timeit
+
+    fn = load(folder).impedance
+    cols = np.split(data, np.cumsum(in_sizes)[:-1], axis=1)
+    row = [np.ascontiguousarray(c[0]) for c in cols]
+    single = min(timeit.repeat(lambda: fn.call(*row), number=repeats, repeat=5)) / repeats
+    batch_args = [np.ascontiguousarray(np.tile(c, (16, 1))) for c in cols]  # 1024 states
+    per = min(timeit.repeat(lambda: fn.batch(*batch_args), number=20, repeat=5)) / 20 / len(
+        batch_args[0])
+    return 1e6 * single, 1e6 * per
+
+
+def pinocchio_exe(arm, spec, runtime):
+    from pin_model import build_pinocchio_bench
+
+    from impgen.urdf import resolve
+
+    doc = __import__("yaml").safe_load((ROOT / "specs" / f"{arm}.yaml").read_text())
+    base = spec_mod.load(ROOT / "specs" / f"{arm}.yaml")
+    gains = {k: getattr(base.impedance, k) for k in "MBK"}
+    if base.null_space is not None:
+        gains.update(K_n=base.null_space.K, B_n=base.null_space.B, q_rest=base.null_space.q_rest)
+    urdf = resolve(doc["urdf"], ROOT / "specs")
+    return build_pinocchio_bench(arm, str(urdf), doc["base"], doc["tip"], gains, runtime,
+                                 OUT / "pinocchio", gravity=tuple(base.gravity))
+
+
+def bench_arm(arm, runtime, rng, rounds, with_pin):
     path = variant_spec(arm, runtime)
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
@@ -95,40 +157,154 @@ def bench_arm(arm, runtime, rng, results, batches, reps):
     data.tofile(states_file)
     row = {"arm": arm, "gains": "run-time" if runtime else "constant", "n": md.n,
            "impgen_instructions": imp.function.n_instructions(),
-           "impgen_c_bytes": len(files[f"{spec.name}.c"]), "impgen_codegen_s": gen_s}
-    harness = write_harness(OUT / f"h_{spec.name}.c", f"{spec.name}.h", f"{spec.name}_impedance",
-                            in_sizes, md.n)
+           "impgen_c_bytes": len(files[f"{spec.name}.c"].encode()), "impgen_codegen_s": gen_s}
+    h = write_harness(OUT / f"h_{spec.name}.c", f"{spec.name}.h", f"{spec.name}_impedance",
+                      in_sizes, md.n)
+    programs = {}
     for label, flags in (("impgen", FAST), ("impgen_own_flags", list(CFLAGS))):
-        res, cs_ = compile_and_run([harness, folder / f"{spec.name}.c"], OUT / f"x_{spec.name}_{label}",
-                                   [folder], flags, states_file, batches, reps)
-        row[f"{label}_ns"], row[f"{label}_min_ns"] = res["median_ns"], res["min_ns"]
-        row[f"{label}_compile_s"] = cs_
-        assert res["status_sum"] == 0, (label, res)
-    fn = straightforward_law(spec, md)
-    sf = OUT / f"sf_{spec.name}.c"
-    emit_single(fn, f"sf_{spec.name}", in_sizes, md.n, sf)
-    row["straightforward_instructions"] = fn.n_instructions()
-    h2 = write_harness(OUT / f"hs_{spec.name}.c", f"sf_{spec.name}.h", f"sf_{spec.name}", in_sizes, md.n)
-    res, _ = compile_and_run([h2, sf], OUT / f"x_sf_{spec.name}", [OUT], FAST, states_file,
-                             batches, reps)
-    row["straightforward_ns"], row["straightforward_min_ns"] = res["median_ns"], res["min_ns"]
-    results.append(row)
-    print(json.dumps(row), flush=True)
+        exe = OUT / f"x_{spec.name}_{label}"
+        row[f"{label}_compile_s"] = build(exe, [h, folder / f"{spec.name}.c"], flags, [folder])
+        programs[label] = exe
+    sf_fn = straightforward_law(spec, md)
+    row["straightforward_instructions"] = sf_fn.n_instructions()
+    sf_src = casadi_codegen(sf_fn, f"sf_{spec.name}", in_sizes, md.n)
+    h2 = write_harness(OUT / f"hs_{spec.name}.c", f"sf_{spec.name}.h", f"sf_{spec.name}",
+                       in_sizes, md.n)
+    exe = OUT / f"x_sf_{spec.name}"
+    row["straightforward_compile_s"] = build(exe, [h2, *sf_src], FAST)
+    programs["straightforward"] = exe
+    if with_pin:
+        from pin_model import compile_seconds, run_check
+
+        pin = pinocchio_exe(arm, spec, runtime)
+        row["pinocchio_compile_s"] = compile_seconds(pin)
+        tau_pin = run_check(pin, states_file, md.n)
+        cols = np.split(data, np.cumsum(in_sizes)[:-1], axis=1)
+        tau_imp, status = load(folder).impedance.batch(*cols)
+        assert not status.any()
+        err = np.linalg.norm(tau_imp - tau_pin, axis=1) / np.maximum(
+            np.linalg.norm(tau_pin, axis=1), 1.0)
+        row["pinocchio_max_rel_diff"] = float(err.max())
+        assert err.max() < 1e-9, f"Pinocchio and impgen disagree: {err.max():.3g}"
+        programs["pinocchio"] = pin
+    for label, (med, low) in timed_rounds(programs, states_file, rounds).items():
+        row[f"{label}_ns"], row[f"{label}_min_ns"] = med, low
+    row["python_call_us"], row["python_batch_us_per_state"] = python_costs(folder, data, in_sizes)
+    return row
+
+
+def scaling(rng, rounds):
+    """Synthetic chains of 2..12 joints: instructions, ns per call, codegen/compile s."""
+    from arms import random_spec, write_spec
+
+    rows = []
+    for task in ("position", "pose"):
+        for n in range(2, 13):
+            law = "impedance" if n >= {"position": 3, "pose": 6}[task] else "stiffness_damping"
+            spec_dict = random_spec(rng, n, task, name=f"chain{n}_{task}", gravity=True)
+            spec_dict["laws"] = [law]
+            path = write_spec(OUT / f"chain{n}_{task}.yaml", spec_dict)
+            t0 = time.perf_counter()
+            spec = spec_mod.load(path)
+            md = model_mod.build(spec)
+            laws = law_mod.build_laws(spec, md)
+            files = codegen.render(spec, md, laws)
+            gen_s = time.perf_counter() - t0
+            folder = OUT / spec.name
+            codegen.write(files, folder)
+            fn = next(l for l in laws if l.law == law)
+            in_sizes = [a.size for a in fn.inputs]
+            recs = []
+            for _ in range(32):
+                q = rng.uniform(-np.pi, np.pi, n)
+                x0 = ref.task_x(md, q)
+                vals = {"q": q, "qd": rng.uniform(-1, 1, n), "x0": x0,
+                        "v0": np.zeros(md.m), "f_int": np.zeros(md.m)}
+                recs.append(np.concatenate([vals[a.name] for a in fn.inputs]))
+            states_file = OUT / f"{spec.name}.states"
+            np.array(recs).tofile(states_file)
+            h = write_harness(OUT / f"h_{spec.name}.c", f"{spec.name}.h", f"{spec.name}_{law}",
+                              in_sizes, n)
+            exe = OUT / f"x_{spec.name}"
+            cc_s = build(exe, [h, folder / f"{spec.name}.c"], list(CFLAGS), [folder])
+            got = []
+            for _ in range(rounds):
+                out = json.loads(subprocess.run([str(exe), str(states_file), "11", "20"],
+                                                check=True, capture_output=True, text=True).stdout)
+                got.append(out["median_ns"])
+            rows.append({"task": task, "n": n, "law": law,
+                         "instructions": fn.function.n_instructions(),
+                         "ns": statistics.median(got), "codegen_s": gen_s, "compile_s": cc_s})
+            print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def markdown(rows, scale):
+    out = ["# impgen benchmark", "",
+           f"Machine: {platform_line()}. Medians over alternating rounds; ns per call of the "
+           "impedance law (eq. 15, pose task) on 64 random regular states.", "",
+           "| arm | gains | route | median ns | min ns | × vs Pinocchio | × vs straightforward "
+           "| CasADi instructions |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        peers = [("impgen (-O3 -march=native)", "impgen", r["impgen_instructions"]),
+                 ("impgen (own flags -O2)", "impgen_own_flags", r["impgen_instructions"]),
+                 ("straightforward CasADi", "straightforward", r["straightforward_instructions"])]
+        if "pinocchio_ns" in r:
+            peers.append(("Pinocchio C++", "pinocchio", "—"))
+        for label, key, instr in peers:
+            pin = f"{r['pinocchio_ns'] / r[key + '_ns']:.2f}" if "pinocchio_ns" in r else "—"
+            sf = f"{r['straightforward_ns'] / r[key + '_ns']:.2f}"
+            out.append(f"| {r['arm']} | {r['gains']} | {label} | {r[key + '_ns']:.0f} | "
+                       f"{r[key + '_min_ns']:.0f} | {pin} | {sf} | {instr} |")
+    out += ["", "| arm | gains | Python call µs | batch µs/state | batch vs C harness | "
+                "C bytes | codegen s | compile s (-O2) | Pinocchio max rel diff |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ratio = r["python_batch_us_per_state"] * 1e3 / r["impgen_own_flags_ns"]
+        out.append(f"| {r['arm']} | {r['gains']} | {r['python_call_us']:.2f} | "
+                   f"{r['python_batch_us_per_state']:.3f} | {ratio:.2f} | {r['impgen_c_bytes']} | "
+                   f"{r['impgen_codegen_s']:.2f} | {r['impgen_own_flags_compile_s']:.2f} | "
+                   f"{r.get('pinocchio_max_rel_diff', float('nan')):.1e} |")
+    if scale:
+        out += ["", "Scaling, synthetic chains (impgen's own flags):", "",
+                "| task | n | law | instructions | ns | codegen s | compile s |",
+                "|---|---|---|---|---|---|---|"]
+        for s in scale:
+            out.append(f"| {s['task']} | {s['n']} | {s['law']} | {s['instructions']} | "
+                       f"{s['ns']:.0f} | {s['codegen_s']:.2f} | {s['compile_s']:.2f} |")
+    return "\n".join(out) + "\n"
+
+
+def platform_line():
+    import platform
+
+    cpu = next((line.split(":", 1)[1].strip() for line in
+                Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
+               platform.processor())
+    import os
+
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--arms", default="ur5,panda")
-    parser.add_argument("--batches", type=int, default=41)
-    parser.add_argument("--reps", type=int, default=50)
+    parser.add_argument("--rounds", type=int, default=9)
+    parser.add_argument("--no-pinocchio", action="store_true")
+    parser.add_argument("--no-scaling", action="store_true")
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(2026)
-    results = []
+    rows = []
     for arm in args.arms.split(","):
         for runtime in (False, True):
-            bench_arm(arm, runtime, rng, results, args.batches, args.reps)
-    (OUT / "results.json").write_text(json.dumps(results, indent=2))
+            rows.append(bench_arm(arm, runtime, rng, args.rounds, not args.no_pinocchio))
+            print(json.dumps(rows[-1]), flush=True)
+    scale = [] if args.no_scaling else scaling(rng, max(3, args.rounds // 3))
+    (OUT / "results.json").write_text(json.dumps({"arms": rows, "scaling": scale}, indent=2))
+    text = markdown(rows, scale)
+    (OUT / "results.md").write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":
