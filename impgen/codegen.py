@@ -281,6 +281,24 @@ def _batch_body(prefix, law):
     ]
 
 
+def _packed_prototype(prefix, law):
+    return f"int {prefix}_{law.name}_packed(const double *in, double *out)"
+
+
+def _packed_body(prefix, law):
+    """One call with every input in one array and every output in another (bindings)."""
+    args, off = [], 0
+    for a in law.inputs:
+        args.append(f"in + {off}")
+        off += a.size
+    off = 0
+    for a in law.outputs:
+        args.append(f"out + {off}")
+        off += a.size
+    return ["", _packed_prototype(prefix, law) + " {",
+            f"  return {prefix}_{law.name}({', '.join(args)});", "}"]
+
+
 def _status_macro(prefix, code):
     return f"{prefix.upper()}_{STATUS[code][0]}"
 
@@ -329,7 +347,10 @@ def _header(spec, model, laws):
         out += [" */", _prototype(spec.name, law) + ";",
                 f"/* {spec.name}_{law.name}_batch: the same for count states; argument k of",
                 " * state i at arg + i*size; status[i] per state; returns how many were not OK. */",
-                _batch_prototype(spec.name, law) + ";"]
+                _batch_prototype(spec.name, law) + ";",
+                f"/* {spec.name}_{law.name}_packed: the same with the inputs one after the other",
+                " * in `in` and the outputs in `out` (for language bindings). */",
+                _packed_prototype(spec.name, law) + ";"]
     out += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {P}_H */", ""]
     return "\n".join(out)
 
@@ -440,6 +461,7 @@ def _source(spec, model, laws):
             "  return (int)st[0];",
             "}",
             *_batch_body(P, law),
+            *_packed_body(P, law),
         ]
     out.append("")
     return "\n".join(out), works

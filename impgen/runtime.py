@@ -33,8 +33,11 @@ class Function:
         self._c.restype = ctypes.c_int
         self._in_sizes = [int(np.prod(a["shape"])) for a in self.inputs]
         self._local = threading.local()
-        self._shapes = [(n,) for n in self._in_sizes]
+        self._lens = tuple(self._in_sizes)
         self._out_shapes = [tuple(a["shape"]) for a in self.outputs]
+        self._packed = getattr(lib, self.name + "_packed")
+        self._packed.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        self._packed.restype = ctypes.c_int
         self._batch = getattr(lib, self.name + "_batch")
         self._batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * (
             len(self.inputs) + len(self.outputs) + 1)
@@ -66,23 +69,25 @@ class Function:
         bufs = getattr(self._local, "bufs", None)
         if bufs is None:
             packed = np.zeros(sum(self._in_sizes))
-            outs = [np.zeros(shape) for shape in self._out_shapes]
-            offsets = np.cumsum([0] + self._in_sizes[:-1])
-            addrs = [packed.ctypes.data + 8 * int(o) for o in offsets]
-            addrs += [o.ctypes.data for o in outs]
+            out = np.zeros(sum(int(np.prod(s)) for s in self._out_shapes))
+            ends = np.cumsum([int(np.prod(s)) for s in self._out_shapes])
+            outs = [out[e - int(np.prod(s)):e].reshape(s) for e, s in zip(ends, self._out_shapes)]
+            addrs = (ctypes.c_void_p(packed.ctypes.data), ctypes.c_void_p(out.ctypes.data))
             bufs = self._local.bufs = (packed, outs, addrs)
         return bufs
 
     def call(self, *args, **kwargs):
         """Evaluate; returns (outputs..., status) without raising on a non-zero status."""
-        try:  # fast path: numpy 1-D inputs of the right sizes, packed into one buffer
-            fast = not kwargs and [a.shape for a in args] == self._shapes
-        except AttributeError:
-            fast = False
-        if fast:
+        try:  # fast path: inputs of the right lengths, packed into one buffer (any
+            # mismatch of shape makes concatenate raise, and the checked path explains it)
+            if kwargs or tuple(map(len, args)) != self._lens:
+                raise TypeError
             packed, outs, addrs = getattr(self._local, "bufs", None) or self._buffers()
             np.concatenate(args, out=packed)
-            status = self._c(*addrs)
+        except (TypeError, ValueError):
+            pass
+        else:
+            status = self._packed(*addrs)
             if len(outs) == 1:
                 return outs[0].copy(), status
             return (*[o.copy() for o in outs], status)

@@ -28,8 +28,12 @@ def test_shapes_checked(planar2):
         planar2.stiffness(np.zeros(3), np.zeros(2))
     with pytest.raises(TypeError, match="missing x0"):
         planar2.stiffness(q=np.zeros(2))
+    with pytest.raises(ValueError, match="q must have shape"):  # right length, wrong shape
+        planar2.stiffness(np.zeros((2, 1)), np.zeros(2))
     tau = planar2.stiffness(q=[0.1, 0.2], x0=[0.5, 0.3])
     assert tau.shape == (2,)
+    fast, _ = planar2.stiffness.call(np.array([0.1, 0.2]), np.array([0.5, 0.3]))
+    assert np.array_equal(fast, tau)  # the packed fast path gives the same answer
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])

@@ -42,6 +42,9 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau);
 /* arm3_planar_stiffness_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
+/* arm3_planar_stiffness_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_stiffness_packed(const double *in, double *out);
 
 /* arm3_planar_damping: eq. (7), T = J'.B.(V0 - J.qd).
  *
@@ -55,6 +58,9 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
 /* arm3_planar_damping_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
+/* arm3_planar_damping_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_damping_packed(const double *in, double *out);
 
 /* arm3_planar_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
@@ -70,6 +76,9 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
 /* arm3_planar_stiffness_damping_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
+/* arm3_planar_stiffness_damping_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_stiffness_damping_packed(const double *in, double *out);
 
 /* arm3_planar_impedance: eq. (15), full impedance with inertia shaping and force feedback.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
@@ -92,6 +101,9 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
 /* arm3_planar_impedance_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
+/* arm3_planar_impedance_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_impedance_packed(const double *in, double *out);
 
 /* arm3_planar_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
  *
@@ -104,6 +116,9 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass);
 /* arm3_planar_mobility_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
+/* arm3_planar_mobility_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_mobility_packed(const double *in, double *out);
 
 /* arm3_planar_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
  *
@@ -118,6 +133,9 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
 /* arm3_planar_forward_dynamics_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
+/* arm3_planar_forward_dynamics_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_forward_dynamics_packed(const double *in, double *out);
 
 /* arm3_planar_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
  *
@@ -131,6 +149,9 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
 /* arm3_planar_endpoint_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
+/* arm3_planar_endpoint_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_endpoint_packed(const double *in, double *out);
 
 #ifdef __cplusplus
 }

@@ -167,6 +167,10 @@ int planar2_stiffness_batch(int count, const double *q, const double *x0, double
   return failed;
 }
 
+int planar2_stiffness_packed(const double *in, double *out) {
+  return planar2_stiffness(in + 0, in + 2, out + 0);
+}
+
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
   if (!planar2_finite(q, 2) ||
@@ -236,6 +240,10 @@ int planar2_damping_batch(int count, const double *q, const double *qd, const do
     failed += status[k] != 0;
   }
   return failed;
+}
+
+int planar2_damping_packed(const double *in, double *out) {
+  return planar2_damping(in + 0, in + 2, in + 4, out + 0);
 }
 
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
@@ -347,6 +355,10 @@ int planar2_stiffness_damping_batch(int count, const double *q, const double *qd
     failed += status[k] != 0;
   }
   return failed;
+}
+
+int planar2_stiffness_damping_packed(const double *in, double *out) {
+  return planar2_stiffness_damping(in + 0, in + 2, in + 4, in + 6, out + 0);
 }
 
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
@@ -527,6 +539,10 @@ int planar2_impedance_batch(int count, const double *q, const double *qd, const 
   return failed;
 }
 
+int planar2_impedance_packed(const double *in, double *out) {
+  return planar2_impedance(in + 0, in + 2, in + 4, in + 6, in + 8, out + 0);
+}
+
 int planar2_mobility(const double *q, double *W, double *effective_mass) {
   double st[1];
   if (!planar2_finite(q, 2)) {
@@ -536,7 +552,7 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
   }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14;
+    double w12, w13, w14, w15;
     w0 = 0.5;
     w1 = q[0];
     planar2_sincos(w1, &w2, &w1);
@@ -549,53 +565,60 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     w7 = w7+w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 0.5306666666666666;
-    w9 = 0.12;
-    w9 = w9*w6;
-    w8 = w8+w9;
-    w10 = (-0.12);
+    w8 = 2.0;
+    w9 = 0.5306666666666666;
+    w10 = 0.12;
     w10 = w10*w6;
-    w8 = w8-w10;
-    w10 = w3/w8;
-    w11 = 0.064;
-    w9 = w11+w9;
-    w9 = w9/w8;
-    w12 = w9*w3;
-    w12 = w12-w7;
-    w13 = w9*w9;
-    w13 = w13*w8;
-    w11 = w11-w13;
-    w12 = w12/w11;
-    w13 = w9*w12;
-    w10 = w10+w13;
-    w13 = w3*w10;
-    w14 = w7*w12;
+    w9 = w9+w10;
+    w11 = (-0.12);
+    w11 = w11*w6;
+    w9 = w9-w11;
+    w11 = w8/w9;
+    w12 = w3*w11;
+    w12 = w0*w12;
+    w13 = 0.064;
+    w10 = w13+w10;
+    w10 = w10/w9;
+    w14 = w10*w3;
+    w14 = w14-w7;
+    w15 = w10*w10;
+    w9 = w15*w9;
+    w9 = w13-w9;
+    w8 = w8/w9;
+    w9 = w14*w8;
+    w9 = w0*w9;
+    w13 = w10*w9;
+    w12 = w12+w13;
+    w13 = w3*w12;
+    w14 = w7*w9;
     w13 = w13-w14;
     W[0] = w13;
-    w0 = w0*w1;
+    w14 = w0*w1;
     w1 = w1*w6;
     w2 = w2*w5;
     w1 = w1-w2;
     w1 = w4*w1;
-    w0 = w0+w1;
-    w2 = w0/w8;
-    w4 = w9*w0;
-    w4 = w1-w4;
-    w4 = w4/w11;
-    w5 = w9*w4;
-    w2 = w2-w5;
-    w3 = w3*w2;
-    w5 = w7*w4;
+    w2 = w14+w1;
+    w4 = w2*w11;
+    w4 = w0*w4;
+    w5 = w10*w2;
+    w5 = w1-w5;
+    w5 = w5*w8;
+    w0 = w0*w5;
+    w5 = w10*w0;
+    w4 = w4-w5;
+    w3 = w3*w4;
+    w5 = w7*w0;
     w3 = w3+w5;
     w3 = -w3;
     W[1] = w3;
-    w3 = w1*w12;
-    w5 = w0*w10;
+    w3 = w1*w9;
+    w5 = w2*w12;
     w3 = w3-w5;
     W[2] = w3;
-    w0 = w0*w2;
-    w1 = w1*w4;
-    w0 = w0+w1;
+    w2 = w2*w4;
+    w0 = w1*w0;
+    w0 = w2+w0;
     W[3] = w0;
     w1 = 0.0;
     w2 = (w1<w13);
@@ -630,6 +653,10 @@ int planar2_mobility_batch(int count, const double *q, double *W, double *effect
   return failed;
 }
 
+int planar2_mobility_packed(const double *in, double *out) {
+  return planar2_mobility(in + 0, out + 0, out + 4);
+}
+
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
   double st[1];
   if (!planar2_finite(q, 2) ||
@@ -642,13 +669,13 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
-    w0 = tau[0];
-    w1 = 0.5;
+    w0 = 0.5;
+    w1 = tau[0];
     w2 = 0.4;
     w3 = q[1];
     planar2_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = w1+w5;
+    w6 = w0+w5;
     w7 = q[0];
     planar2_sincos(w7, &w7, &w8);
     w9 = f_int[1];
@@ -663,12 +690,12 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w9 = w11+w9;
     w2 = w2*w9;
     w6 = w6-w2;
-    w0 = w0+w6;
+    w1 = w1+w6;
     w6 = 4.905;
     w6 = w6*w8;
     w9 = 0.24;
     w11 = qd[0];
-    w12 = w1*w11;
+    w12 = w0*w11;
     w12 = w11*w12;
     w13 = w3*w12;
     w14 = 9.81;
@@ -696,38 +723,43 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w7 = w15*w13;
     w7 = w4*w7;
     w3 = w3+w7;
-    w1 = w1*w3;
-    w1 = w6+w1;
-    w3 = 0.1;
-    w6 = w3*w11;
-    w1 = w1+w6;
-    w0 = w0-w1;
-    w1 = 0.5306666666666666;
-    w6 = 0.12;
-    w6 = w6*w4;
-    w1 = w1+w6;
-    w7 = (-0.12);
-    w4 = w7*w4;
-    w1 = w1-w4;
-    w4 = w0/w1;
-    w7 = 0.064;
-    w6 = w7+w6;
-    w6 = w6/w1;
-    w9 = tau[1];
+    w3 = w0*w3;
+    w3 = w6+w3;
+    w6 = 0.1;
+    w7 = w6*w11;
+    w3 = w3+w7;
+    w1 = w1-w3;
+    w3 = 2.0;
+    w7 = 0.5306666666666666;
+    w9 = 0.12;
+    w9 = w9*w4;
+    w7 = w7+w9;
+    w11 = (-0.12);
+    w4 = w11*w4;
+    w4 = w7-w4;
+    w7 = w3/w4;
+    w7 = w1*w7;
+    w7 = w0*w7;
+    w11 = 0.064;
+    w9 = w11+w9;
+    w9 = w9/w4;
+    w12 = tau[1];
     w5 = w5*w10;
     w2 = w5-w2;
-    w2 = w9+w2;
-    w3 = w3*w8;
-    w3 = w14+w3;
-    w2 = w2-w3;
-    w0 = w6*w0;
-    w0 = w2-w0;
-    w2 = w6*w6;
-    w1 = w2*w1;
+    w2 = w12+w2;
+    w5 = w6*w8;
+    w5 = w14+w5;
+    w2 = w2-w5;
+    w1 = w9*w1;
+    w1 = w2-w1;
+    w2 = w9*w9;
+    w2 = w2*w4;
+    w2 = w11-w2;
+    w2 = w3/w2;
+    w1 = w1*w2;
+    w0 = w0*w1;
+    w1 = w9*w0;
     w1 = w7-w1;
-    w0 = w0/w1;
-    w1 = w6*w0;
-    w1 = w4-w1;
     qdd[0] = w1;
     qdd[1] = w0;
     w0 = 0.0;
@@ -747,6 +779,10 @@ int planar2_forward_dynamics_batch(int count, const double *q, const double *qd,
     failed += status[k] != 0;
   }
   return failed;
+}
+
+int planar2_forward_dynamics_packed(const double *in, double *out) {
+  return planar2_forward_dynamics(in + 0, in + 2, in + 4, in + 6, out + 0);
 }
 
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
@@ -809,4 +845,8 @@ int planar2_endpoint_batch(int count, const double *q, const double *qd, double 
     failed += status[k] != 0;
   }
   return failed;
+}
+
+int planar2_endpoint_packed(const double *in, double *out) {
+  return planar2_endpoint(in + 0, in + 2, out + 0, out + 2);
 }

@@ -42,6 +42,9 @@ int planar2_stiffness(const double *q, const double *x0, double *tau);
 /* planar2_stiffness_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
+/* planar2_stiffness_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_stiffness_packed(const double *in, double *out);
 
 /* planar2_damping: eq. (7), T = J'.B.(V0 - J.qd).
  *
@@ -55,6 +58,9 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
 /* planar2_damping_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
+/* planar2_damping_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_damping_packed(const double *in, double *out);
 
 /* planar2_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
@@ -70,6 +76,9 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
 /* planar2_stiffness_damping_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
+/* planar2_stiffness_damping_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_stiffness_damping_packed(const double *in, double *out);
 
 /* planar2_impedance: eq. (15), full impedance with inertia shaping and force feedback.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
@@ -88,6 +97,9 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
 /* planar2_impedance_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
+/* planar2_impedance_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_impedance_packed(const double *in, double *out);
 
 /* planar2_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
  *
@@ -100,6 +112,9 @@ int planar2_mobility(const double *q, double *W, double *effective_mass);
 /* planar2_mobility_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
+/* planar2_mobility_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_mobility_packed(const double *in, double *out);
 
 /* planar2_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
  *
@@ -114,6 +129,9 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
 /* planar2_forward_dynamics_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
+/* planar2_forward_dynamics_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_forward_dynamics_packed(const double *in, double *out);
 
 /* planar2_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
  *
@@ -127,6 +145,9 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v);
 /* planar2_endpoint_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int planar2_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
+/* planar2_endpoint_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int planar2_endpoint_packed(const double *in, double *out);
 
 #ifdef __cplusplus
 }

@@ -43,6 +43,9 @@ int ur5_stiffness(const double *q, const double *x0, double *tau);
 /* ur5_stiffness_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
+/* ur5_stiffness_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_stiffness_packed(const double *in, double *out);
 
 /* ur5_damping: eq. (7), T = J'.B.(V0 - J.qd).
  *
@@ -56,6 +59,9 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
 /* ur5_damping_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
+/* ur5_damping_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_damping_packed(const double *in, double *out);
 
 /* ur5_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
@@ -72,6 +78,9 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
 /* ur5_stiffness_damping_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
+/* ur5_stiffness_damping_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_stiffness_damping_packed(const double *in, double *out);
 
 /* ur5_impedance: eq. (15), full impedance with inertia shaping and force feedback.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
@@ -91,6 +100,9 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
 /* ur5_impedance_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
+/* ur5_impedance_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_impedance_packed(const double *in, double *out);
 
 /* ur5_mobility: Appendix II, end-point mobility W = J.I^-1.J' and effective masses 1/W_ii.
  * Orientation error: rotation vector of R0.R' (base frame).
@@ -104,6 +116,9 @@ int ur5_mobility(const double *q, double *W, double *effective_mass);
 /* ur5_mobility_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
+/* ur5_mobility_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_mobility_packed(const double *in, double *out);
 
 /* ur5_forward_dynamics: eq. (14), the arm's own dynamics, qdd from the applied tau and f_int.
  * Orientation error: rotation vector of R0.R' (base frame).
@@ -119,6 +134,9 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
 /* ur5_forward_dynamics_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
+/* ur5_forward_dynamics_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_forward_dynamics_packed(const double *in, double *out);
 
 /* ur5_endpoint: X = L(q), V = J.qd, end-point task coordinates and velocity.
  * Orientation error: rotation vector of R0.R' (base frame).
@@ -133,6 +151,9 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v);
 /* ur5_endpoint_batch: the same for count states; argument k of
  * state i at arg + i*size; status[i] per state; returns how many were not OK. */
 int ur5_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
+/* ur5_endpoint_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_endpoint_packed(const double *in, double *out);
 
 #ifdef __cplusplus
 }
