@@ -154,6 +154,16 @@ class Controller:
         return self.manifest["name"]
 
 
+def _generator_id():
+    """Hash of impgen's own sources: a cached compile from another generator is not reused."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 def _cache_dir():
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "impgen"
@@ -168,7 +178,8 @@ def load(path, out_dir=None):
     from .spec import load as load_spec
 
     spec = load_spec(path)
-    out = Path(out_dir) if out_dir else _cache_dir() / f"{spec.name}-{spec.sha256[:16]}"
+    out = Path(out_dir) if out_dir else (
+        _cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{_generator_id()}")
     if not (out / f"{spec.name}.json").exists():
         compile_spec(path, out)
     return Controller(out)
