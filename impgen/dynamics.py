@@ -157,14 +157,9 @@ class Arm:
 
     def velocity_pass(self, qd):
         """Velocity-product forward pass (qdd = 0, no gravity), computed once per ``qd``."""
-        key = id(qd)
-        if getattr(self, "_vp_key", None) != key:
-            self._vp_key, self._vp = key, _forward(self, qd, None, cs.SX.zeros(3, 1))
+        if getattr(self, "_vp_qd", None) is not qd:  # keeps qd alive: no id reuse
+            self._vp_qd, self._vp = qd, _forward(self, qd, None, cs.SX.zeros(3, 1))
         return self._vp
-
-    def tool_velocity(self, qd):
-        """Tool-point (linear, angular) velocity in the base frame, 6×1 (= J_geo·qd)."""
-        return cs.mtimes(self.geometric_jacobian(), qd)
 
 
 def task_rows(task, six):

@@ -2,13 +2,14 @@
 
 Symbolic ``inv`` or a generic ``solve`` would make the expressions grow fast; these stay
 O(k³) and are accurate for the matrices impgen meets: LDLᵀ for symmetric positive
-definite matrices (stable without pivoting, no square roots) and Householder QR for the
-Jacobian (backward stable without pivoting, whatever the conditioning).
+definite matrices (stable without pivoting, no square roots) and Householder QR, here
+for a redundant arm's singularity measure (backward stable without pivoting). The square
+Jacobian is solved by a pivoted LU in C instead (:class:`impgen.law.Kernel`).
 """
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "householder", "spd_solve"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "householder"]
 
 
 def tree_sum(terms):
@@ -60,11 +61,6 @@ def ldl_solve(factor, b):
                                                     or [0])
         cols.append(cs.vertcat(*x))
     return cs.horzcat(*cols)
-
-
-def spd_solve(A, b):
-    """x = A⁻¹·b for a symmetric positive definite A, via LDLᵀ."""
-    return ldl_solve(ldl(A), b)
 
 
 def householder(A):
