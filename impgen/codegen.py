@@ -470,53 +470,48 @@ def _source(spec, model, laws):
 def _lu_kernel(P, kern):
     """C of the J·x = b solve that runs between the halves of a law (law.Kernel).
 
-    Gaussian elimination with partial pivoting, unrolled for the fixed n: rows are
-    reached through pointers, and the pivot choice and row exchange are conditional moves
-    of those pointers, so data-dependent pivots cost no branch mispredictions.
+    Gaussian elimination with partial pivoting, unrolled for the fixed n over scalar
+    locals (registers): each candidate pivot row is exchanged with selects on one
+    floating-point comparison, which compilers turn into blends, so data-dependent pivots
+    cost no branch mispredictions and no trip through memory.
     """
     n, thr = kern.n, kern.threshold
+    a = [[f"a{i}_{j}" for j in range(n + 1)] for i in range(n)]  # column n holds b
     out = [
         f"/* Solves J.x = b for the {n}x{n} J (column-major) by Gaussian elimination with",
         " * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=",
-        f" * {thr!r} (J regular), else 0 and x = 0. Straight-line code: the pivot",
-        " * choice moves row pointers; the only branch is the final test. */",
+        f" * {thr!r} (J regular), else 0 and x = 0. Straight-line code over locals; row",
+        " * exchanges are selects on one comparison; the only branch is the final test. */",
         f"static int {P}_lu_solve{n}(const double *J, const double *b, double *x) {{",
-        f"  double a[{n}][{n + 1}], inv[{n}], det = 1., colsq = 1., c, m, t;",
-        f"  double *r[{n}], *s;",
-        "  int i, j;",
-        f"  for (i = 0; i < {n}; ++i) {{",
-        f"    for (j = 0; j < {n}; ++j) a[i][j] = J[i + {n} * j];",
-        f"    a[i][{n}] = b[i];",
-        "    r[i] = a[i];",
-        "  }",
-        f"  for (j = 0; j < {n}; ++j) {{",
-        "    c = 0.;",
-        f"    for (i = 0; i < {n}; ++i) c += a[i][j] * a[i][j];",
-        "    colsq *= c;",
-        "  }",
     ]
+    for i in range(n):
+        out.append("  double " + ", ".join(f"{a[i][j]} = J[{i + n * j}]" for j in range(n))
+                   + f", {a[i][n]} = b[{i}];")
+    out.append(f"  double det = 1., m, t, u, l, c, d, inv[{n}], colsq = 1.;")
+    for j in range(n):
+        out.append(f"  colsq *= {' + '.join(f'{a[i][j]} * {a[i][j]}' for i in range(n))};")
     for k in range(n):
-        out.append(f"  /* column {k} */")
-        out.append(f"  m = fabs(r[{k}][{k}]);")
+        out.append(f"  m = fabs({a[k][k]});")
         for i in range(k + 1, n):
-            # swap pointer r[k] with r[i] when row i is larger: conditional moves only
-            out += [f"  t = fabs(r[{i}][{k}]);",
-                    f"  s = t > m ? r[{i}] : r[{k}];",
-                    f"  r[{i}] = t > m ? r[{k}] : r[{i}];",
-                    f"  r[{k}] = s;",
-                    "  m = t > m ? t : m;"]
-        out += [f"  det *= r[{k}][{k}];", f"  inv[{k}] = 1. / r[{k}][{k}];"]
+            out += [f"  t = fabs({a[i][k]});", "  c = (double)(t > m);", "  d = 1. - c;"]
+            for j in range(k, n + 1):
+                out += [f"  u = {a[i][j]} * c + {a[k][j]} * d;",
+                        f"  {a[i][j]} = {a[k][j]} * c + {a[i][j]} * d;",
+                        f"  {a[k][j]} = u;"]
+            out.append("  m = fmax(t, m);")
+        out += [f"  det *= {a[k][k]};", f"  inv[{k}] = 1. / {a[k][k]};"]
         for i in range(k + 1, n):
-            out.append(f"  t = r[{i}][{k}] * inv[{k}];")
+            out.append(f"  l = {a[i][k]} * inv[{k}];")
             for j in range(k + 1, n + 1):
-                out.append(f"  r[{i}][{j}] -= t * r[{k}][{j}];")
+                out.append(f"  {a[i][j]} -= l * {a[k][j]};")
     out += [f"  if (!(det * det >= {thr * thr!r} * colsq)) {{",
+            "    int i;",
             f"    for (i = 0; i < {n}; ++i) x[i] = 0.;",
             "    return 0;",
             "  }"]
     for i in reversed(range(n)):
-        terms = "".join(f" - r[{i}][{j}] * x[{j}]" for j in range(i + 1, n))
-        out.append(f"  x[{i}] = (r[{i}][{n}]{terms}) * inv[{i}];")
+        terms = "".join(f" - {a[i][j]} * x[{j}]" for j in range(i + 1, n))
+        out.append(f"  x[{i}] = ({a[i][n]}{terms}) * inv[{i}];")
     out += ["  return 1;", "}"]
     return out
 

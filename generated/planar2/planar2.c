@@ -40,44 +40,43 @@ static inline void planar2_sincos(double x, double *s, double *c) {
 
 /* Solves J.x = b for the 2x2 J (column-major) by Gaussian elimination with
  * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=
- * 0.0001 (J regular), else 0 and x = 0. Straight-line code: the pivot
- * choice moves row pointers; the only branch is the final test. */
+ * 0.0001 (J regular), else 0 and x = 0. Straight-line code over locals; row
+ * exchanges are selects on one comparison; the only branch is the final test. */
 static int planar2_lu_solve2(const double *J, const double *b, double *x) {
-  double a[2][3], inv[2], det = 1., colsq = 1., c, m, t;
-  double *r[2], *s;
-  int i, j;
-  for (i = 0; i < 2; ++i) {
-    for (j = 0; j < 2; ++j) a[i][j] = J[i + 2 * j];
-    a[i][2] = b[i];
-    r[i] = a[i];
-  }
-  for (j = 0; j < 2; ++j) {
-    c = 0.;
-    for (i = 0; i < 2; ++i) c += a[i][j] * a[i][j];
-    colsq *= c;
-  }
-  /* column 0 */
-  m = fabs(r[0][0]);
-  t = fabs(r[1][0]);
-  s = t > m ? r[1] : r[0];
-  r[1] = t > m ? r[0] : r[1];
-  r[0] = s;
-  m = t > m ? t : m;
-  det *= r[0][0];
-  inv[0] = 1. / r[0][0];
-  t = r[1][0] * inv[0];
-  r[1][1] -= t * r[0][1];
-  r[1][2] -= t * r[0][2];
-  /* column 1 */
-  m = fabs(r[1][1]);
-  det *= r[1][1];
-  inv[1] = 1. / r[1][1];
+  double a0_0 = J[0], a0_1 = J[2], a0_2 = b[0];
+  double a1_0 = J[1], a1_1 = J[3], a1_2 = b[1];
+  double det = 1., m, t, u, l, c, d, inv[2], colsq = 1.;
+  colsq *= a0_0 * a0_0 + a1_0 * a1_0;
+  colsq *= a0_1 * a0_1 + a1_1 * a1_1;
+  m = fabs(a0_0);
+  t = fabs(a1_0);
+  c = (double)(t > m);
+  d = 1. - c;
+  u = a1_0 * c + a0_0 * d;
+  a1_0 = a0_0 * c + a1_0 * d;
+  a0_0 = u;
+  u = a1_1 * c + a0_1 * d;
+  a1_1 = a0_1 * c + a1_1 * d;
+  a0_1 = u;
+  u = a1_2 * c + a0_2 * d;
+  a1_2 = a0_2 * c + a1_2 * d;
+  a0_2 = u;
+  m = fmax(t, m);
+  det *= a0_0;
+  inv[0] = 1. / a0_0;
+  l = a1_0 * inv[0];
+  a1_1 -= l * a0_1;
+  a1_2 -= l * a0_2;
+  m = fabs(a1_1);
+  det *= a1_1;
+  inv[1] = 1. / a1_1;
   if (!(det * det >= 1e-08 * colsq)) {
+    int i;
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;
   }
-  x[1] = (r[1][2]) * inv[1];
-  x[0] = (r[0][2] - r[0][1] * x[1]) * inv[0];
+  x[1] = (a1_2) * inv[1];
+  x[0] = (a0_2 - a0_1 * x[1]) * inv[0];
   return 1;
 }
 
