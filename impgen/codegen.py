@@ -133,15 +133,6 @@ def _pair_sincos(prog):
     return out
 
 
-def _unpaired(prog):
-    """Whether some sin(v) has no cos(v) in ``prog`` (or the reverse)."""
-    ops = {}
-    for op, _, srcs, _ in prog:
-        if op in (cs.OP_SIN, cs.OP_COS):
-            ops.setdefault(srcs[0], set()).add(op)
-    return any(len(v) == 1 for v in ops.values())
-
-
 def _split(prog, late_inputs, kernel_outputs):
     """Order ``prog`` around a C kernel: first exactly what the kernel reads (the
     ``kernel_outputs``, which must not depend on ``late_inputs``), then everything else.
@@ -207,9 +198,6 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
     # routing every intermediate through memory (store-to-load latency on the chain)
     names = [f"w{i}" for i in range(size)]
     lines = [f"{indent}double " + ", ".join(names[i:i + 12]) + ";" for i in range(0, size, 12)]
-    if prefix is not None and any(
-            op in (cs.OP_SIN, cs.OP_COS) for op, _, _, _ in prog) and _unpaired(prog):
-        lines.append(f"{indent}double sincos_unused;")
     skip = False
     for pos, (op, value, srcs, extra) in enumerate(order):
         if kernel and pos == len(early):
@@ -224,9 +212,9 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
                       and nxt[2] == srcs and not (kernel and pos + 1 == len(early)))
             out_s = slot[value] if op == cs.OP_SIN else (slot[nxt[1]] if paired else None)
             out_c = slot[value] if op == cs.OP_COS else (slot[nxt[1]] if paired else None)
-            lines.append(f"{indent}{prefix}_sincos({w[0]}, "
-                         + (f"&w{out_s}" if out_s is not None else "&sincos_unused") + ", "
-                         + (f"&w{out_c}" if out_c is not None else "&sincos_unused") + ");")
+            call = (f"{prefix}_sincos({w[0]}, " + (f"&w{out_s}" if out_s is not None else "&other")
+                    + ", " + (f"&w{out_c}" if out_c is not None else "&other") + ");")
+            lines.append(f"{indent}{call}" if paired else f"{indent}{{ double other; {call} }}")
             skip = paired
             continue
         if op == cs.OP_OUTPUT:

@@ -27,7 +27,8 @@ STATUS = {
                     "QR of J') is below the threshold and tau is the eq. (4)+(7) law "
                     "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
                     "mobility, some W_ii is 0 and that effective mass reads 0"),
-    5: ("NONFINITE_OUTPUT", "the computed torque overflowed; tau is zero"),
+    5: ("NONFINITE_OUTPUT", "an output came out NaN or infinite (overflow); the outputs are "
+                            "zero"),
     6: ("BAD_IMPEDANCE", "the run-time M is not positive definite; tau is zero"),
 }
 QUAT_TOL = 1e-3
@@ -52,8 +53,8 @@ class Arg:
 class Kernel:
     """A solve J·x = b done in C between two halves of a law's straight-line code.
 
-    Gaussian elimination with partial pivoting: its row choices are branches on data,
-    cheap in C and impossible in a CasADi graph. The law's Function then takes two more
+    Gaussian elimination with partial pivoting: its row choices depend on the data, which
+    C does with exact arithmetic blends and a CasADi graph could only do with many selects. The law's Function then takes two more
     inputs, ``x`` (n) and ``regular`` (1, 1 when the Hadamard ratio |det J| / Π‖J_j‖ is
     at least ``threshold``, and then x = J⁻¹·b; else 0 and x = 0), and returns two more
     outputs, J (n×n, column-major) and b (n), which do not depend on them.

@@ -27,7 +27,7 @@ extern "C" {
 #define ARM3_PLANAR_BAD_QUATERNION 2  /* the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero */
 #define ARM3_PLANAR_ORIENTATION_FLIP 3  /* the orientation error is within 1e-3 rad of 180 degrees, where its axis is undefined; tau is zero */
 #define ARM3_PLANAR_SINGULAR 4  /* the Jacobian is singular or nearly: for impedance, the Hadamard ratio |det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the QR of J') is below the threshold and tau is the eq. (4)+(7) law plus C + V + S (inverse dynamics at zero commanded acceleration); for mobility, some W_ii is 0 and that effective mass reads 0 */
-#define ARM3_PLANAR_NONFINITE_OUTPUT 5  /* the computed torque overflowed; tau is zero */
+#define ARM3_PLANAR_NONFINITE_OUTPUT 5  /* an output came out NaN or infinite (overflow); the outputs are zero */
 #define ARM3_PLANAR_BAD_IMPEDANCE 6  /* the run-time M is not positive definite; tau is zero */
 
 /* arm3_planar_stiffness: eq. (4), T = J'.K.(X0 - L(q)).
