@@ -180,6 +180,7 @@ def load(path, out_dir=None):
     spec = load_spec(path)
     out = Path(out_dir) if out_dir else (
         _cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{_generator_id()}")
-    if not (out / f"{spec.name}.json").exists():
+    manifest = out / f"{spec.name}.json"
+    if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256:
         compile_spec(path, out)
     return Controller(out)

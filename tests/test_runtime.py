@@ -131,3 +131,14 @@ def test_batch_entry_point_matches_single_calls(puma):
         single, st = fn.call(q[k], qd[k], x0[k], v0[k])
         assert st == status[k] and np.array_equal(single, tau[k])
     assert status[7] == 2 and np.all(tau[7] == 0) and np.count_nonzero(status) == 1
+
+
+def test_load_recompiles_a_changed_spec(tmp_path):
+    text = (ROOT / "specs" / "planar2.yaml").read_text()
+    path = tmp_path / "arm.yaml"
+    path.write_text(text)
+    args = ([0.3, 0.8], [0.5, 0.3])
+    first = load(path, out_dir=tmp_path / "gen").stiffness(*args)
+    path.write_text(text.replace("K: 400.0", "K: 800.0"))
+    second = load(path, out_dir=tmp_path / "gen").stiffness(*args)
+    assert not np.allclose(first, second)
