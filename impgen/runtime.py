@@ -28,9 +28,6 @@ class Function:
         self.inputs = entry["inputs"]
         self.outputs = entry["outputs"]
         self.status_codes = {int(k): v for k, v in entry["status_codes"].items()}
-        self._c = getattr(lib, self.name)
-        self._c.argtypes = [ctypes.c_void_p] * (len(self.inputs) + len(self.outputs))
-        self._c.restype = ctypes.c_int
         self._in_sizes = [int(np.prod(a["shape"])) for a in self.inputs]
         self._local = threading.local()
         self._lens = tuple(self._in_sizes)
@@ -78,23 +75,18 @@ class Function:
 
     def call(self, *args, **kwargs):
         """Evaluate; returns (outputs..., status) without raising on a non-zero status."""
-        try:  # fast path: inputs of the right lengths, packed into one buffer (any
-            # mismatch of shape makes concatenate raise, and the checked path explains it)
+        packed, outs, addrs = getattr(self._local, "bufs", None) or self._buffers()
+        try:  # fast path: positional inputs of the right lengths (any other mismatch of
+            # shape makes concatenate raise, and the checked path below explains it)
             if kwargs or tuple(map(len, args)) != self._lens:
                 raise TypeError
-            packed, outs, addrs = getattr(self._local, "bufs", None) or self._buffers()
             np.concatenate(args, out=packed)
         except (TypeError, ValueError):
-            pass
-        else:
-            status = self._packed(*addrs)
-            if len(outs) == 1:
-                return outs[0].copy(), status
-            return (*[o.copy() for o in outs], status)
-        arrays = self._prepare(args, kwargs)
-        outs = [np.zeros(shape) for shape in self._out_shapes]
-        status = self._c(*[a.ctypes.data for a in arrays], *[o.ctypes.data for o in outs])
-        return (*outs, int(status))
+            np.concatenate([a.ravel() for a in self._prepare(args, kwargs)], out=packed)
+        status = self._packed(*addrs)
+        if len(outs) == 1:
+            return outs[0].copy(), status
+        return (*[o.copy() for o in outs], status)
 
     def batch(self, *args, **kwargs):
         """Evaluate N states in one C call: each input an (N, size) array (or (N, m, m)).
