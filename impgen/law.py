@@ -12,7 +12,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics
-from .linalg import householder, ldl, ldl_solve
+from .linalg import householder, ldl, ldl_half, ldl_solve
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
 
@@ -392,9 +392,11 @@ def _impedance(spec, model, arm, sym, e, V):
             tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
         else:
             tau0 = cs.SX.zeros(n, 1)
-        Y_rhs = ldl_solve(ldl(Imat), cs.horzcat(J.T, tau0))  # [Y·Jᵀ, Y·tau0]
-        W = cs.mtimes(J, Y_rhs[:, :m])
-        lam_rhs = ldl_solve(ldl(W), rhs - cs.mtimes(J, Y_rhs[:, m]))
+        # I = L·D·Lᵀ: with Z = L⁻¹·[Jᵀ, tau0], W = J·Y·Jᵀ = Zᵀ·D⁻¹·Z and J·Y·tau0 likewise
+        Z, d = ldl_half(ldl(Imat), cs.horzcat(J.T, tau0))
+        ZD = cs.horzcat(*[Z[i, :].T * (2 / d[i]) for i in range(n)]).T * 0.5  # D⁻¹·Z
+        W = cs.mtimes(Z[:, :m].T, ZD[:, :m])
+        lam_rhs = ldl_solve(ldl(W), rhs - cs.mtimes(Z[:, :m].T, ZD[:, m]))
         task = cs.if_else(regular, cs.mtimes(J.T, lam_rhs) + tau0, cs.SX.zeros(n, 1))
         tau = task + dynamics.rnea(arm, qd, None, wrench=wrench) + fric
     status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))

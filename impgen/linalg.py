@@ -9,7 +9,7 @@ Jacobian is solved by a pivoted LU in C instead (:class:`impgen.law.Kernel`).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "householder"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder"]
 
 
 def tree_sum(terms):
@@ -61,6 +61,20 @@ def ldl_solve(factor, b):
                                                     or [0])
         cols.append(cs.vertcat(*x))
     return cs.horzcat(*cols)
+
+
+def ldl_half(factor, B):
+    """(Z, d) with Z = L⁻¹·B for ``factor = ldl(A)``, so that Bᵀ·A⁻¹·C = Zᵀ·D⁻¹·(L⁻¹·C):
+    the products of the form J·I⁻¹·Jᵀ need forward substitution only."""
+    L, d = factor
+    k = len(d)
+    cols = []
+    for c in range(B.shape[1]):
+        z = [None] * k
+        for i in range(k):
+            z[i] = B[i, c] - tree_sum([L[i][s] * z[s] for s in range(i)] or [0])
+        cols.append(cs.vertcat(*z))
+    return cs.horzcat(*cols), d
 
 
 def householder(A):
