@@ -50,15 +50,13 @@ def ldl_solve(factor, b):
     L, d = factor
     k = len(d)
     inv2 = [2 / di for di in d]
+    Z, _ = ldl_half(factor, b)  # L⁻¹·b
     cols = []
     for c in range(b.shape[1]):
-        y = [None] * k
-        for i in range(k):
-            y[i] = b[i, c] - tree_sum([L[i][s] * y[s] for s in range(i)] or [0])
         x = [None] * k
         for i in reversed(range(k)):
-            x[i] = y[i] * inv2[i] * 0.5 - tree_sum([L[s][i] * x[s] for s in range(i + 1, k)]
-                                                    or [0])
+            x[i] = Z[i, c] * inv2[i] * 0.5 - tree_sum([L[s][i] * x[s] for s in range(i + 1, k)]
+                                                      or [0])
         cols.append(cs.vertcat(*x))
     return cs.horzcat(*cols)
 
