@@ -1,12 +1,11 @@
-"""C timing harness for one generated function: written, compiled and run from Python.
+"""C timing harness for one generated function, written from Python (bench/run.py builds
+and runs it).
 
 Every harness reads the same binary file of random states (doubles, one record per state,
 the function's inputs concatenated in manifest order), calls the function over all states
 for many batches, and prints JSON: median and minimum ns per call over the batches.
 """
 
-import json
-import subprocess
 from pathlib import Path
 
 TEMPLATE = r"""
@@ -74,18 +73,3 @@ def write_harness(path, header, symbol, in_sizes, out_size, extra_decl=""):
     }
     Path(path).write_text(src)
     return Path(path)
-
-
-def compile_and_run(sources, exe, include_dirs, flags, states_file, batches=41, reps=20,
-                    cc="cc", extra=()):
-    """Compile ``sources`` into ``exe`` with ``flags``; run; returns (result dict, seconds)."""
-    import time
-
-    cmd = [cc, *flags, *[f"-I{d}" for d in include_dirs], "-o", str(exe), *map(str, sources),
-           *extra, "-lm"]
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True)
-    compile_s = time.perf_counter() - t0
-    out = subprocess.run([str(exe), str(states_file), str(batches), str(reps)], check=True,
-                         capture_output=True, text=True).stdout
-    return json.loads(out), compile_s

@@ -2,7 +2,6 @@
 the bias vector and ``casadi.solve`` composed as the equation is written."""
 
 import casadi as cs
-import numpy as np
 
 from impgen import dynamics, law
 

@@ -106,25 +106,18 @@ class Arm:
         self.J_frame = task_rows(model.task, self._jacobian(Rk, pk, self.p_tool_rel))
         self.J = self.J_frame if k < 0 else task_rows(model.task, self.geometric_jacobian())
 
-    def _six(self, x):
-        """A task vector (m×1) as (linear, angular) 3×1 parts with structural zeros."""
-        return task_wrench(self.model.task, x)
+    def _rotated(self, x, R):
+        """Task vector ``x`` with its linear and angular parts rotated by R."""
+        lin, ang = task_wrench(self.model.task, x)
+        return task_rows(self.model.task, cs.vertcat(cs.mtimes(R, lin), cs.mtimes(R, ang)))
 
     def to_frame(self, x):
         """Task vector from the base frame into the Jacobian's frame."""
-        if self.R_frame is None:
-            return x
-        lin, ang = self._six(x)
-        Rt = self.R_frame.T
-        return task_rows(self.model.task, cs.vertcat(cs.mtimes(Rt, lin), cs.mtimes(Rt, ang)))
+        return x if self.R_frame is None else self._rotated(x, self.R_frame.T)
 
     def from_frame(self, x):
         """Task vector from the Jacobian's frame into the base frame."""
-        if self.R_frame is None:
-            return x
-        lin, ang = self._six(x)
-        R = self.R_frame
-        return task_rows(self.model.task, cs.vertcat(cs.mtimes(R, lin), cs.mtimes(R, ang)))
+        return x if self.R_frame is None else self._rotated(x, self.R_frame)
 
     def _jacobian(self, R, p, p_tool):
         cols = []

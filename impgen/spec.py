@@ -346,7 +346,7 @@ def _joint(at, index):
         for clash in ("origin", "axis"):
             if clash in value:
                 raise at.child(value, clash).error(
-                    f"give either 'dh' or 'origin'/'axis', not both")
+                    "give either 'dh' or 'origin'/'axis', not both")
         dat = at.child(value, "dh")
         dh = _map(dat, {"convention", "a", "alpha", "d", "theta"}, required=("convention",))
         conv = _string(dat.child(dh, "convention"), ("classic", "modified"))

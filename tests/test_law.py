@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from arms import random_gains, random_x0
-from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, vec
+from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states
 from impgen import load, model as model_mod, reference as ref, spec as spec_mod
 from impgen.law import build_laws
 
