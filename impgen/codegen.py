@@ -12,7 +12,7 @@ from pathlib import Path
 
 import casadi as cs
 
-from . import __version__
+from . import __version__, lu
 from .law import STATUS
 
 __all__ = ["render", "write", "c_function_body"]
@@ -406,7 +406,7 @@ def _source(spec, model, laws):
     out += ["", *_sincos_c(P)]
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:
-        out += ["", *_lu_kernel(P, kern)]
+        out += ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern)]
     works = {}
     for law in laws:
         fn = law.function
@@ -453,55 +453,6 @@ def _source(spec, model, laws):
         ]
     out.append("")
     return "\n".join(out), works
-
-
-def _lu_kernel(P, kern):
-    """C of the J·x = b solve that runs between the halves of a law (law.Kernel).
-
-    Gaussian elimination with partial pivoting, unrolled for the fixed n over scalar
-    locals (registers): each candidate pivot row is exchanged with selects on one
-    floating-point comparison, which compilers turn into blends, so data-dependent pivots
-    cost no branch mispredictions and no trip through memory.
-    """
-    n, thr = kern.n, kern.threshold
-    a = [[f"a{i}_{j}" for j in range(n + 1)] for i in range(n)]  # column n holds b
-    out = [
-        f"/* Solves J.x = b for the {n}x{n} J (column-major) by Gaussian elimination with",
-        " * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=",
-        f" * {thr!r} (J regular), else 0 and x = 0. Straight-line code over locals; row",
-        " * exchanges are selects on one comparison; the only branch is the final test. */",
-        f"static int {P}_lu_solve{n}(const double *J, const double *b, double *x) {{",
-    ]
-    for i in range(n):
-        out.append("  double " + ", ".join(f"{a[i][j]} = J[{i + n * j}]" for j in range(n))
-                   + f", {a[i][n]} = b[{i}];")
-    out.append(f"  double det = 1., m, t, u, l, c, d, inv[{n}], colsq = 1.;")
-    for j in range(n):
-        out.append(f"  colsq *= {' + '.join(f'{a[i][j]} * {a[i][j]}' for i in range(n))};")
-    for k in range(n):
-        out.append(f"  m = fabs({a[k][k]});")
-        for i in range(k + 1, n):
-            out += [f"  t = fabs({a[i][k]});", "  c = (double)(t > m);", "  d = 1. - c;"]
-            for j in range(k, n + 1):
-                out += [f"  u = {a[i][j]} * c + {a[k][j]} * d;",
-                        f"  {a[i][j]} = {a[k][j]} * c + {a[i][j]} * d;",
-                        f"  {a[k][j]} = u;"]
-            out.append("  m = fmax(t, m);")
-        out += [f"  det *= {a[k][k]};", f"  inv[{k}] = 1. / {a[k][k]};"]
-        for i in range(k + 1, n):
-            out.append(f"  l = {a[i][k]} * inv[{k}];")
-            for j in range(k + 1, n + 1):
-                out.append(f"  {a[i][j]} -= l * {a[k][j]};")
-    out += [f"  if (!(det * det >= {thr * thr!r} * colsq)) {{",
-            "    int i;",
-            f"    for (i = 0; i < {n}; ++i) x[i] = 0.;",
-            "    return 0;",
-            "  }"]
-    for i in reversed(range(n)):
-        terms = "".join(f" - {a[i][j]} * x[{j}]" for j in range(i + 1, n))
-        out.append(f"  x[{i}] = ({a[i][n]}{terms}) * inv[{i}];")
-    out += ["  return 1;", "}"]
-    return out
 
 
 def _manifest(spec, model, laws, works):

@@ -53,15 +53,18 @@ class Arg:
 class Kernel:
     """A solve J·x = b done in C between two halves of a law's straight-line code.
 
-    Gaussian elimination with partial pivoting: its row choices depend on the data, which
-    C does with exact arithmetic blends and a CasADi graph could only do with many selects. The law's Function then takes two more
-    inputs, ``x`` (n) and ``regular`` (1, 1 when the Hadamard ratio |det J| / Π‖J_j‖ is
-    at least ``threshold``, and then x = J⁻¹·b; else 0 and x = 0), and returns two more
-    outputs, J (n×n, column-major) and b (n), which do not depend on them.
+    Gaussian elimination with partial pivoting (impgen/lu.py): its row choices depend on
+    the data, which C does with exact arithmetic blends and a CasADi graph could only do
+    with many selects; ``pattern`` (J's entries that are constant for every q) lets it
+    skip what is exactly zero. The law's Function then takes two more inputs, ``x`` (n)
+    and ``regular`` (1, 1 when the Hadamard ratio |det J| / Π‖J_j‖ is at least
+    ``threshold``, and then x = J⁻¹·b; else 0 and x = 0), and returns two more outputs,
+    J (n×n, column-major) and b (n), which do not depend on them.
     """
 
     n: int
     threshold: float
+    pattern: tuple  # pattern[i][j]: None where J_ij varies with q, else its constant value
 
 
 @dataclass(frozen=True)
@@ -286,12 +289,18 @@ def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, 
         x, regular, J, b, threshold = kernel
         extra_in, extra_out = [x, regular], [J, b]
         names = list(names) + ["lu_x", "lu_regular"]
-        kern = Kernel(J.shape[0], threshold)
+        kern = Kernel(J.shape[0], threshold, _pattern(J))
     fn = cs.Function(f"{spec.name}_{law}", list(ins) + extra_in,
                      [cs.densify(o) for o in list(outs) + [status] + extra_out],
                      names, [a.name for a in out_docs] + ["status"]
                      + (["lu_J", "lu_b"] if kern else []), {"cse": True})
     return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes), kern)
+
+
+def _pattern(J):
+    """Structure of the SX matrix J: None where an entry varies, else its constant value."""
+    return tuple(tuple(float(cs.evalf(J[i, j])) if J[i, j].is_constant() else None
+                       for j in range(J.shape[1])) for i in range(J.shape[0]))
 
 
 def _plant_functions(spec, model, arm, sym, docs, units, V):

@@ -40,12 +40,14 @@ static inline void planar2_sincos(double x, double *s, double *c) {
 
 /* Solves J.x = b for the 2x2 J (column-major) by Gaussian elimination with
  * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=
- * 0.0001 (J regular), else 0 and x = 0. Straight-line code over locals; row
- * exchanges are selects on one comparison; the only branch is the final test. */
+ * 0.0001 (J regular), else 0 and x = 0. Straight-line code over locals,
+ * planned on the structure of J: entries that are zero for every q take no part,
+ * and the columns go in the order 0, 1. Row exchanges are
+ * exact arithmetic blends on one comparison; the only branch is the final test. */
 static int planar2_lu_solve2(const double *J, const double *b, double *x) {
+  double det = 1., colsq = 1., inv[2], m, t, u, l, c, d;
   double a0_0 = J[0], a0_1 = J[2], a0_2 = b[0];
   double a1_0 = J[1], a1_1 = J[3], a1_2 = b[1];
-  double det = 1., m, t, u, l, c, d, inv[2], colsq = 1.;
   colsq *= a0_0 * a0_0 + a1_0 * a1_0;
   colsq *= a0_1 * a0_1 + a1_1 * a1_1;
   m = fabs(a0_0);
@@ -67,10 +69,9 @@ static int planar2_lu_solve2(const double *J, const double *b, double *x) {
   l = a1_0 * inv[0];
   a1_1 -= l * a0_1;
   a1_2 -= l * a0_2;
-  m = fabs(a1_1);
   det *= a1_1;
   inv[1] = 1. / a1_1;
-  if (!(det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
     int i;
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;

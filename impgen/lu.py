@@ -1,0 +1,156 @@
+"""C of the J·x = b solve that runs between the two halves of a square impedance law.
+
+Gaussian elimination with partial pivoting, unrolled for the fixed n over scalar locals,
+planned at generation time on J's structure (which entries are exactly zero or constant
+whatever q): a row takes part in the pivot choice and the elimination of a column only
+where its entry can be nonzero, and the columns are eliminated in the order that needs
+the fewest operations. Row exchanges are exact arithmetic blends (x·1 + y·0) on one
+floating-point comparison, so there is no data-dependent branch and the run time does not
+depend on the data. Results equal those of dense partial pivoting on the same column
+order: a skipped operation is one whose operand is an exact zero.
+"""
+
+import itertools
+import re
+
+__all__ = ["plan", "c_kernel"]
+
+
+def _step_sets(masks, k, n):
+    """Rows (≥ k) that can be nonzero in column k, given row masks (bit j: column j)."""
+    return [i for i in range(k, n) if masks[i] >> k & 1]
+
+
+def _simulate(masks, n):
+    """Operation count of the elimination on row masks already in column order, or None
+    when some column is structurally zero (J is singular for every q)."""
+    masks = list(masks)
+    ops = 0
+    tail = (1 << (n + 1)) - 1
+    for k in range(n):
+        rows = _step_sets(masks, k, n)
+        if not rows:
+            return None
+        f = rows[0]
+        masks[k], masks[f] = masks[f], masks[k]
+        rows = [k] + rows[1:] if f != k else rows
+        upper = tail & ~((1 << k) - 1)
+        for i in rows[1:]:  # blends: 6 operations per exchanged entry
+            both = (masks[k] | masks[i]) & upper
+            ops += 6 * bin(both).count("1") + 3
+            masks[k] = masks[i] = both | (masks[k] & ~upper)
+        right = masks[k] & tail & ~((1 << (k + 1)) - 1)
+        for i in rows[1:]:  # elimination: one multiplier, one fma per entry
+            ops += 1 + 2 * bin(right).count("1")
+            masks[i] = (masks[i] | right) & ~(1 << k)
+    return ops
+
+
+def plan(pattern):
+    """Column order of J (a tuple of n column indices) for the kernel: the one whose
+    structured elimination needs the fewest operations (ties: the first in lexicographic
+    order, so the choice is deterministic). ``pattern[i][j]`` is None where J_ij varies,
+    else its constant value. n ≤ 6 (the task dimension), so every order is tried."""
+    n = len(pattern)
+    best = None
+    for cols in itertools.permutations(range(n)):
+        masks = [sum(1 << k for k, j in enumerate(cols) if pattern[i][j] != 0.0) | 1 << n
+                 for i in range(n)]
+        ops = _simulate(masks, n)
+        if ops is not None and (best is None or ops < best[0]):
+            best = (ops, cols)
+    if best is None:  # structurally singular: the dense order (every solve reports 0)
+        return tuple(range(n))
+    return best[1]
+
+
+def c_kernel(P, n, threshold, pattern):
+    """Lines of ``static int <P>_lu_solve<n>(const double *J, const double *b, double *x)``:
+    J column-major n×n, b (n); returns 1 and x = J⁻¹·b when the Hadamard ratio
+    |det J| / Π_j ‖J_j‖ is at least ``threshold``, else 0 and x = 0."""
+    cols = plan(pattern)
+    # cell (r, k): original row r, kernel column k (J column cols[k]); column n is b
+    def known(r, k):
+        return None if k == n else pattern[r][cols[k]]
+    value = {}  # (r, k) -> C expression of a cell that is not an exact zero
+    decl = []
+    for r in range(n):
+        row = []
+        for k in range(n + 1):
+            c = known(r, k)
+            if c == 0.0:
+                continue
+            value[(r, k)] = f"a{r}_{k}"
+            src = f"b[{r}]" if k == n else (f"J[{r + n * cols[k]}]" if c is None else repr(float(c)))
+            row.append(f"a{r}_{k} = {src}")
+        decl.append(", ".join(row))
+    out = [
+        f"/* Solves J.x = b for the {n}x{n} J (column-major) by Gaussian elimination with",
+        " * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=",
+        f" * {threshold!r} (J regular), else 0 and x = 0. Straight-line code over locals,",
+        " * planned on the structure of J: entries that are zero for every q take no part,",
+        f" * and the columns go in the order {', '.join(map(str, cols))}. Row exchanges are",
+        " * exact arithmetic blends on one comparison; the only branch is the final test. */",
+        f"static int {P}_lu_solve{n}(const double *J, const double *b, double *x) {{",
+    ]
+    head = len(out)
+    out += [f"  double {d};" for d in decl]
+    for k in range(n):
+        terms = [f"{value[(r, k)]} * {value[(r, k)]}" for r in range(n) if (r, k) in value]
+        out.append(f"  colsq *= {' + '.join(terms) if terms else '0.'};")
+    slot = list(range(n))  # slot -> original row whose cells it holds
+
+    def cell(s, k):
+        return value.get((slot[s], k))
+
+    def define(s, k):  # a cell that was an exact zero becomes a variable
+        key = (slot[s], k)
+        if key not in value:
+            value[key] = f"a{key[0]}_{key[1]}"
+            out.append(f"  double {value[key]} = 0.;")
+        return value[key]
+
+    def blend(p, q):  # p·c + q·d with exact zeros left out ("0." when both are)
+        terms = [f"{x} * {w}" for x, w in ((p, "c"), (q, "d")) if x is not None]
+        return " + ".join(terms) if terms else "0."
+
+    for k in range(n):
+        rows = [s for s in range(k, n) if cell(s, k) is not None]
+        if not rows:  # structurally singular: det stays 0, the final test returns 0
+            out.append("  det = 0.;")
+            break
+        f = rows[0]
+        slot[k], slot[f] = slot[f], slot[k]
+        rows = [s for s in range(k, n) if cell(s, k) is not None]
+        if len(rows) > 1:
+            out.append(f"  m = fabs({cell(k, k)});")
+        for s in rows[1:]:
+            out += [f"  t = fabs({cell(s, k)});", "  c = (double)(t > m);", "  d = 1. - c;"]
+            for j in range(k, n + 1):
+                a_k, a_s = cell(k, j), cell(s, j)
+                if a_k is None and a_s is None:
+                    continue
+                new_k, new_s = blend(a_s, a_k), blend(a_k, a_s)
+                out += [f"  u = {new_k};", f"  {define(s, j)} = {new_s};",
+                        f"  {define(k, j)} = u;"]
+            out.append("  m = fmax(t, m);")
+        out += [f"  det *= {cell(k, k)};", f"  inv[{k}] = 1. / {cell(k, k)};"]
+        right = [j for j in range(k + 1, n + 1) if cell(k, j) is not None]
+        for s in rows[1:]:
+            out.append(f"  l = {cell(s, k)} * inv[{k}];")
+            out += [f"  {define(s, j)} -= l * {cell(k, j)};" for j in right]
+    out += [f"  if (!(det != 0. && det * det >= {threshold * threshold!r} * colsq)) {{",
+            "    int i;",
+            f"    for (i = 0; i < {n}; ++i) x[i] = 0.;",
+            "    return 0;",
+            "  }"]
+    for k in reversed(range(n)):
+        terms = "".join(f" - {cell(k, j)} * x[{cols[j]}]" for j in range(k + 1, n)
+                        if cell(k, j) is not None)
+        rhs = cell(k, n) or "0."
+        out.append(f"  x[{cols[k]}] = ({rhs}{terms}) * inv[{k}];")
+    out += ["  return 1;", "}"]
+    body = "\n".join(out)
+    scratch = "".join(f", {v}" for v in "mtulcd" if re.search(rf"\b{v}\b", body))
+    out.insert(head, f"  double det = 1., colsq = 1., inv[{n}]{scratch};")
+    return out
