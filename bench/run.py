@@ -194,14 +194,18 @@ def bench_arm(arm, runtime, rng, rounds, with_pin):
 
 
 def scaling(rng, rounds):
-    """Synthetic chains of 2..12 joints: instructions, ns per call, codegen/compile s."""
+    """Synthetic chains of 2..12 joints: instructions, ns per call, codegen/compile s.
+
+    Per task, one random 12-joint arm; the n-joint chain is its first n joints (same
+    tool), so each step adds one joint and nothing else changes."""
     from arms import random_spec, write_spec
 
     rows = []
     for task in ("position", "pose"):
+        full = random_spec(rng, 12, task, gravity=True)
         for n in range(2, 13):
             law = "impedance" if n >= {"position": 3, "pose": 6}[task] else "stiffness_damping"
-            spec_dict = random_spec(rng, n, task, name=f"chain{n}_{task}", gravity=True)
+            spec_dict = dict(full, name=f"chain{n}_{task}", joints=full["joints"][:n])
             spec_dict["laws"] = [law]
             path = write_spec(OUT / f"chain{n}_{task}.yaml", spec_dict)
             t0 = time.perf_counter()
@@ -266,13 +270,40 @@ def markdown(rows, scale):
                    f"{r['impgen_codegen_s']:.2f} | {r['impgen_own_flags_compile_s']:.2f} | "
                    f"{r.get('pinocchio_max_rel_diff', float('nan')):.1e} |")
     if scale:
-        out += ["", "Scaling, synthetic chains (impgen's own flags):", "",
+        out += ["", "Scaling, synthetic chains (impgen's own flags; the n-joint chain is the "
+                "first n joints of one random 12-joint arm per task):", "",
                 "| task | n | law | instructions | ns | codegen s | compile s |",
                 "|---|---|---|---|---|---|---|"]
         for s in scale:
             out.append(f"| {s['task']} | {s['n']} | {s['law']} | {s['instructions']} | "
                        f"{s['ns']:.0f} | {s['codegen_s']:.2f} | {s['compile_s']:.2f} |")
+        out += ["", "Growth past the task dimension m (redundant chains, n = m+1..12): "
+                "least-squares exponent p of instructions ∝ n^p, and instructions added "
+                "per joint:", ""]
+        for task, g in growth(scale).items():
+            out.append(f"- {task} (m = {g['m']}): p = {g['exponent']:.2f}; per added joint "
+                       f"{g['step_min']}–{g['step_max']} (mean {g['step_mean']:.0f}); "
+                       f"12-joint generate + compile {g['gen_compile_12_s']:.1f} s")
     return "\n".join(out) + "\n"
+
+
+def growth(scale):
+    """Per task: fitted exponent and per-joint increments of the instruction count over
+    the redundant chains (n > m), and the 12-joint chain's generate + compile seconds."""
+    out = {}
+    for task, m in (("position", 3), ("pose", 6)):
+        rows = sorted((r for r in scale if r["task"] == task and r["n"] > m), key=lambda r: r["n"])
+        if len(rows) < 2:
+            continue
+        n = np.array([r["n"] for r in rows], float)
+        ops = np.array([r["instructions"] for r in rows], float)
+        steps = np.diff(ops).astype(int)
+        last = rows[-1]
+        out[task] = {"m": m, "exponent": float(np.polyfit(np.log(n), np.log(ops), 1)[0]),
+                     "step_min": int(steps.min()), "step_max": int(steps.max()),
+                     "step_mean": float(steps.mean()),
+                     "gen_compile_12_s": last["codegen_s"] + last["compile_s"]}
+    return out
 
 
 def platform_line():
@@ -301,7 +332,8 @@ def main(argv=None):
             rows.append(bench_arm(arm, runtime, rng, args.rounds, not args.no_pinocchio))
             print(json.dumps(rows[-1]), flush=True)
     scale = [] if args.no_scaling else scaling(rng, max(3, args.rounds // 3))
-    (OUT / "results.json").write_text(json.dumps({"arms": rows, "scaling": scale}, indent=2))
+    (OUT / "results.json").write_text(json.dumps({"arms": rows, "scaling": scale,
+                                                  "growth": growth(scale)}, indent=2))
     text = markdown(rows, scale)
     (OUT / "results.md").write_text(text)
     print(text)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import casadi as cs
 import numpy as np
 
-from . import dynamics
+from . import dynamics, lu
 from .linalg import householder, ldl, ldl_half, ldl_solve
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
@@ -79,6 +79,12 @@ class Law:
     outputs: tuple
     statuses: tuple
     kernel: object = None  # Kernel or None
+
+    @property
+    def cost(self):
+        """Operations per call: CasADi instructions plus the kernel's planned ones."""
+        extra = lu.cost(self.kernel.pattern) if self.kernel else 0
+        return self.function.n_instructions() + extra
 
     def evaluate(self, **values):
         """Numeric outputs and status of the generated function, as the C computes them
@@ -231,19 +237,18 @@ def build_laws(spec, model):
     for frame in _candidate_frames(model):
         arm = dynamics.Arm(model, sym["q"], frame)
         for fn in _laws(spec, model, arm, sym, gain_in, docs, units):
-            if fn.law not in best or fn.function.n_instructions() < best[fn.law].function.n_instructions():
+            if fn.law not in best or fn.cost < best[fn.law].cost:
                 best[fn.law] = fn
     return [best[law] for law in list(spec.laws) + ["mobility", "forward_dynamics", "endpoint"]]
 
 
 def _candidate_frames(model):
-    """Frames tried for the Jacobian: the base and the links around the chain's middle
-    (where link-relative poses leave the most structural zeros); the cheapest wins.
-    Frame 0 is among them: a base joint about z costs almost nothing to rotate through."""
+    """Frames tried for the Jacobian: the base and every link (n ≤ 6 here: the arm is
+    square); the cheapest law wins. Link-relative poses leave structural zeros in J, the
+    more so near the chain's middle, which both the law and the LU kernel skip."""
     if model.m < model.n:  # the redundant singularity measure is defined on the base-frame J
         return [-1]
-    mid = (model.n - 1) / 2
-    return [-1] + [k for k in range(model.n) if k == 0 or abs(k - mid) <= 1]
+    return [-1] + list(range(model.n))
 
 
 def _laws(spec, model, arm, sym, gain_in, docs, units):

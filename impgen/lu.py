@@ -13,7 +13,7 @@ order: a skipped operation is one whose operand is an exact zero.
 import itertools
 import re
 
-__all__ = ["plan", "c_kernel"]
+__all__ = ["plan", "cost", "c_kernel"]
 
 
 def _step_sets(masks, k, n):
@@ -46,6 +46,13 @@ def _simulate(masks, n):
     return ops
 
 
+def _ops(pattern, cols):
+    n = len(pattern)
+    masks = [sum(1 << k for k, j in enumerate(cols) if pattern[i][j] != 0.0) | 1 << n
+             for i in range(n)]
+    return _simulate(masks, n)
+
+
 def plan(pattern):
     """Column order of J (a tuple of n column indices) for the kernel: the one whose
     structured elimination needs the fewest operations (ties: the first in lexicographic
@@ -54,14 +61,18 @@ def plan(pattern):
     n = len(pattern)
     best = None
     for cols in itertools.permutations(range(n)):
-        masks = [sum(1 << k for k, j in enumerate(cols) if pattern[i][j] != 0.0) | 1 << n
-                 for i in range(n)]
-        ops = _simulate(masks, n)
+        ops = _ops(pattern, cols)
         if ops is not None and (best is None or ops < best[0]):
             best = (ops, cols)
     if best is None:  # structurally singular: the dense order (every solve reports 0)
         return tuple(range(n))
     return best[1]
+
+
+def cost(pattern):
+    """Arithmetic operations of the planned elimination (blends and updates), to compare
+    with a CasADi instruction count; 0 for a structurally singular J."""
+    return _ops(pattern, plan(pattern)) or 0
 
 
 def c_kernel(P, n, threshold, pattern):

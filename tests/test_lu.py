@@ -135,8 +135,5 @@ def test_plan_skips_structural_zeros():
     n = 6
     lower = tuple(tuple(None if j <= i else 0.0 for j in range(n)) for i in range(n))
     dense = tuple(tuple(None for _ in range(n)) for _ in range(n))
-    masks = lambda p, cols: [sum(1 << k for k, j in enumerate(cols) if p[i][j] != 0.0)
-                             | 1 << n for i in range(n)]
-    cost = lambda p: lu._simulate(masks(p, lu.plan(p)), n)
-    assert cost(lower) < cost(dense) / 3
+    assert lu.cost(lower) < lu.cost(dense) / 3
     assert lu.plan(dense) == tuple(range(n))
