@@ -281,10 +281,28 @@ def rnea(arm, qd, qdd, gravity=True, wrench=None):
 
 
 def crba(arm):
-    """Joint-space inertia I(q) (n×n, symmetric) by the composite rigid-body algorithm."""
+    """Joint-space inertia I(q) (n×n, symmetric) by the composite rigid-body algorithm.
+
+    Two ways to form the off-diagonal I_ij = s_jᵀ·IC_i·s_i: carrying the composite
+    body's momentum IC_i·s_i down the chain link by link (cheap where link rotations are
+    sparse, as in DH arms), or expressing it once in the base frame at the tool point
+    and taking its product with the columns of the geometric Jacobian (cheaper for long
+    chains with general joint axes). The one with fewer CasADi instructions is kept.
+    """
+    comp = _composites(arm)
+    candidates = [_crba_down_chain(arm, comp), _crba_at_tool(arm, comp)]
+    Jg = arm.geometric_jacobian()
+    count = [cs.Function("crba", [arm.q], [Jg, I], {"cse": True}).n_instructions()
+             for I in candidates]
+    return candidates[int(count[1] < count[0])]
+
+
+def _composites(arm):
+    """Per link i, the composite rigid body of links i..n: (m, h = m·c, I about the link
+    origin), link frame i."""
     model = arm.model
     n = model.n
-    comp = [None] * n  # composite (m, h, I_o) of the subtree at i, frame i
+    comp = [None] * n
     for i in reversed(range(n)):
         mass, h, io = _origin_inertia(model.bodies[i])
         mass, h, io = cs.SX(mass), _dm(h), _dm(io)
@@ -298,22 +316,51 @@ def crba(arm):
             h = h + he + mc * r
             mass = mass + mc
         comp[i] = (mass, h, io)
+    return comp
+
+
+def _momentum(body, composite):
+    """IC_i·s_i as (force, moment about the link origin), link frame, and I_ii."""
+    mass, h, io = composite
+    ax = _dm(body.axis)
+    if body.kind == "R":
+        mom_l, mom_a = cs.cross(ax, h), cs.mtimes(io, ax)
+        return mom_l, mom_a, cs.dot(ax, mom_a)
+    mom_l, mom_a = mass * ax, cs.cross(h, ax)
+    return mom_l, mom_a, cs.dot(ax, mom_l)
+
+
+def _crba_down_chain(arm, comp):
+    model = arm.model
+    n = model.n
     out = cs.SX.zeros(n, n)
     for i in range(n):
-        mass, h, io = comp[i]
-        ax = _dm(model.bodies[i].axis)
-        if model.bodies[i].kind == "R":
-            mom_l, mom_a = cs.cross(ax, h), cs.mtimes(io, ax)
-        else:
-            mom_l, mom_a = mass * ax, cs.cross(h, ax)
-        for j in range(i, -1, -1):
+        mom_l, mom_a, out[i, i] = _momentum(model.bodies[i], comp[i])
+        for j in range(i - 1, -1, -1):
+            mom_l = cs.mtimes(arm.E[j + 1], mom_l)
+            mom_a = cs.mtimes(arm.E[j + 1], mom_a) + cs.cross(arm.r[j + 1], mom_l)
             axj = _dm(model.bodies[j].axis)
             val = cs.dot(axj, mom_a) if model.bodies[j].kind == "R" else cs.dot(axj, mom_l)
             out[i, j] = val
             out[j, i] = val
-            if j > 0:
-                mom_l = cs.mtimes(arm.E[j], mom_l)
-                mom_a = cs.mtimes(arm.E[j], mom_a) + cs.cross(arm.r[j], mom_l)
+    return out
+
+
+def _crba_at_tool(arm, comp):
+    model = arm.model
+    n = model.n
+    Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
+    out = cs.SX.zeros(n, n)
+    for i in range(n):
+        mom_l, mom_a, out[i, i] = _momentum(model.bodies[i], comp[i])
+        if i == 0:
+            continue
+        f = cs.mtimes(arm.R[i], mom_l)
+        moment = cs.mtimes(arm.R[i], mom_a) + cs.cross(arm.p[i] - arm.p_tool, f)
+        for j in range(i):
+            val = cs.dot(Jg[0:3, j], f) + cs.dot(Jg[3:6, j], moment)
+            out[i, j] = val
+            out[j, i] = val
     return out
 
 

@@ -71,3 +71,20 @@ def test_energy_conserved_unforced(arm):
     for qv, qdv in states(rng, md.n):
         p, e = (float(v) for v in fn(qv, qdv))
         assert abs(p) <= 1e-9 * max(e, 1.0)
+
+
+def test_both_crba_forms_match_reference(arm):
+    """crba keeps the cheaper of its two off-diagonal forms; each must be right."""
+    from impgen import dynamics
+
+    md, _ = arm
+    q = cs.SX.sym("q", md.n)
+    a = dynamics.Arm(md, q)
+    comp = dynamics._composites(a)
+    forms = [cs.Function("I", [q], [f(a, comp)]) for f in
+             (dynamics._crba_down_chain, dynamics._crba_at_tool)]
+    rng = np.random.default_rng(11)
+    for qv, _ in states(rng, md.n):
+        expect = ref.mass_matrix(md, qv)
+        for form in forms:
+            assert close(form(qv), expect)
