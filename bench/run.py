@@ -17,6 +17,7 @@ serial chains of 2 to 12 joints. Writes build/bench/results.{md,json}.
 
 import argparse
 import json
+import shutil
 import statistics
 import subprocess
 import sys
@@ -98,16 +99,38 @@ def build(exe, sources, flags, include_dirs=(OUT,), cc="cc"):
     return time.perf_counter() - t0
 
 
-def timed_rounds(programs, states_file, rounds):
-    """{label: (median, min) ns per call}: rounds alternate the programs."""
+COPIES = 3
+
+
+def copies_of(exe, count=COPIES):
+    """``count`` byte-identical copies of an executable, each its own file. On this VM the
+    same binary can run 1.6–2.2× slower, consistently, in about one file in ten (where
+    its pages landed), so every program is timed as several copies, the fastest counting."""
+    paths = []
+    for i in range(count):
+        path = exe.with_name(f"{exe.name}.copy{i}")
+        shutil.copyfile(exe, path)
+        path.chmod(0o755)
+        paths.append(path)
+    return paths
+
+
+def timed_rounds(programs, states_file, rounds, regular=True):
+    """{label: (median, min) ns per call}: rounds alternate the programs; in each round a
+    program's figure is its fastest copy (see copies_of). ``regular``: every state must
+    return status 0."""
+    copies = {label: copies_of(Path(exe)) for label, exe in programs.items()}
     got = {label: [] for label in programs}
     for _ in range(rounds):
-        for label, exe in programs.items():
-            out = subprocess.run([str(exe), str(states_file), "11", "20"], check=True,
-                                 capture_output=True, text=True).stdout
-            res = json.loads(out)
-            assert res["status_sum"] == 0, (label, res)
-            got[label].append(res["median_ns"])
+        for label, paths in copies.items():
+            best = None
+            for path in paths:
+                out = subprocess.run([str(path), str(states_file), "11", "20"], check=True,
+                                     capture_output=True, text=True).stdout
+                res = json.loads(out)
+                assert res["status_sum"] == 0 or not regular, (label, res)
+                best = res["median_ns"] if best is None else min(best, res["median_ns"])
+            got[label].append(best)
     return {label: (statistics.median(v), min(v)) for label, v in got.items()}
 
 
@@ -231,14 +254,10 @@ def scaling(rng, rounds):
                               in_sizes, n)
             exe = OUT / f"x_{spec.name}"
             cc_s = build(exe, [h, folder / f"{spec.name}.c"], list(CFLAGS), [folder])
-            got = []
-            for _ in range(rounds):
-                out = json.loads(subprocess.run([str(exe), str(states_file), "11", "20"],
-                                                check=True, capture_output=True, text=True).stdout)
-                got.append(out["median_ns"])
+            ns = timed_rounds({"impgen": exe}, states_file, rounds, regular=False)["impgen"][0]
             rows.append({"task": task, "n": n, "law": law,
                          "instructions": fn.function.n_instructions(),
-                         "ns": statistics.median(got), "codegen_s": gen_s, "compile_s": cc_s})
+                         "ns": ns, "codegen_s": gen_s, "compile_s": cc_s})
             print(json.dumps(rows[-1]), flush=True)
     return rows
 
