@@ -135,17 +135,25 @@ def timed_rounds(programs, states_file, rounds, regular=True):
 
 
 def python_costs(folder, data, in_sizes, repeats=20000):
-    """(µs per single call through the runtime, µs per state through the batch entry)."""
+    """(µs per single call through the runtime, µs per state through the batch entry),
+    each the fastest of three copies of the generated folder (its shared library is a
+    file like the harnesses: see copies_of)."""
     import timeit
 
-    fn = load(folder).impedance
     cols = np.split(data, np.cumsum(in_sizes)[:-1], axis=1)
     row = [np.ascontiguousarray(c[0]) for c in cols]
-    single = min(timeit.repeat(lambda: fn.call(*row), number=repeats, repeat=5)) / repeats
     batch_args = [np.ascontiguousarray(np.tile(c, (16, 1))) for c in cols]  # 1024 states
-    per = min(timeit.repeat(lambda: fn.batch(*batch_args), number=20, repeat=5)) / 20 / len(
-        batch_args[0])
-    return 1e6 * single, 1e6 * per
+    single, per = [], []
+    for i in range(COPIES):
+        copy = folder.with_name(f"{folder.name}.copy{i}")
+        shutil.rmtree(copy, ignore_errors=True)
+        shutil.copytree(folder, copy)
+        fn = load(copy).impedance
+        single.append(min(timeit.repeat(lambda: fn.call(*row), number=repeats, repeat=5))
+                      / repeats)
+        per.append(min(timeit.repeat(lambda: fn.batch(*batch_args), number=20, repeat=5))
+                   / 20 / len(batch_args[0]))
+    return 1e6 * min(single), 1e6 * min(per)
 
 
 def pinocchio_exe(arm, spec, runtime):
