@@ -93,6 +93,37 @@ def test_pose_statuses(puma):
         assert f.call(**{a["name"]: args[a["name"]] for a in f.inputs})[1] == 3
 
 
+def test_every_nonfinite_input_element_is_caught(tmp_path):
+    """Each number of each input of each function, NaN or ±inf, gives status 1 and zero
+    outputs (the C checks inputs after computing; a missed element would leak NaNs or a
+    wrong status), on a pose arm with run-time M, B, K; the extreme finite doubles pass."""
+    text = (ROOT / "specs" / "ur5.yaml").read_text().replace(
+        "impedance:", "impedance:\n  runtime: [M, B, K]", 1).replace("name: ur5", "name: ur5rt", 1)
+    path = tmp_path / "ur5rt.yaml"
+    path.write_text(text)
+    ctl = load(path, out_dir=tmp_path / "gen")
+    rng = np.random.default_rng(3)
+    good = {"q": rng.uniform(-1, 1, 6), "qd": rng.uniform(-1, 1, 6),
+            "x0": np.r_[0.3, 0.2, 0.4, 1.0, 0.0, 0.0, 0.0], "v0": np.zeros(6),
+            "f_int": np.zeros(6), "M": np.eye(6).ravel(), "B": 10 * np.eye(6).ravel(),
+            "K": 100 * np.eye(6).ravel(), "tau": np.zeros(6)}
+    for fn in ctl.functions.values():
+        names = [a["name"] for a in fn.inputs]
+        base = [good[k].copy() for k in names]
+        for i, arr in enumerate(base):
+            for j in range(arr.size):
+                for bad in (np.nan, np.inf, -np.inf):
+                    args = [a.copy() for a in base]
+                    args[i][j] = bad
+                    *outs, status = fn.call(*args)
+                    assert status == 1, (fn.name, names[i], j, bad, status)
+                    assert all(np.all(o == 0) for o in outs)
+        for extreme in (np.finfo(float).max, -np.finfo(float).tiny, 5e-324, -0.0):
+            args = [a.copy() for a in base]
+            args[0][0] = extreme
+            assert fn.call(*args)[-1] != 1, (fn.name, extreme)
+
+
 def test_runtime_impedance_not_positive_definite(tmp_path):
     text = (ROOT / "specs" / "planar2.yaml").read_text().replace(
         "K: 400.0   # N/m", "K: 400.0\n  runtime: [M]").replace("name: planar2", "name: rt")

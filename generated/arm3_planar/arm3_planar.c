@@ -3,14 +3,27 @@
 #include "arm3_planar.h"
 
 #include <math.h>
+#include <string.h>
 
-/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one
- * branch-free (vectorisable) sum tells. */
+/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains; compilers vectorise the loop. */
 static int arm3_planar_finite(const double *x, int n) {
-  double z = 0.;
+  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+  unsigned long long b0 = 0, b1 = 0, u0, u1;
   int i;
-  for (i = 0; i < n; ++i) z += x[i] * 0.;
-  return z == 0.;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 63);
 }
 
 static void arm3_planar_zero(double *x, int n) {
@@ -40,11 +53,6 @@ static inline void arm3_planar_sincos(double x, double *s, double *c) {
 
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(x0, 2)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 3.0;
@@ -99,6 +107,14 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(x0, 2)) {
+    arm3_planar_zero(tau, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
   if (!arm3_planar_finite(tau, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
@@ -121,12 +137,6 @@ int arm3_planar_stiffness_packed(const double *in, double *out) {
 
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(v0, 2)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
@@ -195,6 +205,15 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3) ||
+      !arm3_planar_finite(v0, 2)) {
+    arm3_planar_zero(tau, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
   if (!arm3_planar_finite(tau, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
@@ -217,13 +236,6 @@ int arm3_planar_damping_packed(const double *in, double *out) {
 
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(x0, 2) ||
-      !arm3_planar_finite(v0, 2)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -311,6 +323,16 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3) ||
+      !arm3_planar_finite(x0, 2) ||
+      !arm3_planar_finite(v0, 2)) {
+    arm3_planar_zero(tau, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
   if (!arm3_planar_finite(tau, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
@@ -333,14 +355,6 @@ int arm3_planar_stiffness_damping_packed(const double *in, double *out) {
 
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(x0, 2) ||
-      !arm3_planar_finite(v0, 2) ||
-      !arm3_planar_finite(f_int, 2)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -686,6 +700,17 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w0 = (w24?w0:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3) ||
+      !arm3_planar_finite(x0, 2) ||
+      !arm3_planar_finite(v0, 2) ||
+      !arm3_planar_finite(f_int, 2)) {
+    arm3_planar_zero(tau, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
   if (!arm3_planar_finite(tau, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
@@ -708,11 +733,6 @@ int arm3_planar_impedance_packed(const double *in, double *out) {
 
 int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
   double st[1];
-  if (!arm3_planar_finite(q, 3)) {
-    arm3_planar_zero(W, 4);
-    arm3_planar_zero(effective_mass, 2);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -871,6 +891,14 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
     w0 = (w0?w1:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3)) {
+    arm3_planar_zero(W, 4);
+    arm3_planar_zero(effective_mass, 2);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
   if (!arm3_planar_finite(W, 4) ||
       !arm3_planar_finite(effective_mass, 2)) {
     arm3_planar_zero(W, 4);
@@ -895,13 +923,6 @@ int arm3_planar_mobility_packed(const double *in, double *out) {
 
 int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
   double st[1];
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(tau, 3) ||
-      !arm3_planar_finite(f_int, 2)) {
-    arm3_planar_zero(qdd, 3);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1069,6 +1090,16 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3) ||
+      !arm3_planar_finite(tau, 3) ||
+      !arm3_planar_finite(f_int, 2)) {
+    arm3_planar_zero(qdd, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
   if (!arm3_planar_finite(qdd, 3)) {
     arm3_planar_zero(qdd, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
@@ -1091,12 +1122,6 @@ int arm3_planar_forward_dynamics_packed(const double *in, double *out) {
 
 int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v) {
   double st[1];
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3)) {
-    arm3_planar_zero(x, 2);
-    arm3_planar_zero(v, 2);
-    return ARM3_PLANAR_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
     w0 = 3.0;
@@ -1149,6 +1174,15 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
     v[1] = w0;
     w0 = 0.0;
     st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3)) {
+    arm3_planar_zero(x, 2);
+    arm3_planar_zero(v, 2);
+    return ARM3_PLANAR_NONFINITE_INPUT;
   }
   if (!arm3_planar_finite(x, 2) ||
       !arm3_planar_finite(v, 2)) {

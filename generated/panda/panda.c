@@ -3,14 +3,27 @@
 #include "panda.h"
 
 #include <math.h>
+#include <string.h>
 
-/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one
- * branch-free (vectorisable) sum tells. */
+/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains; compilers vectorise the loop. */
 static int panda_finite(const double *x, int n) {
-  double z = 0.;
+  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+  unsigned long long b0 = 0, b1 = 0, u0, u1;
   int i;
-  for (i = 0; i < n; ++i) z += x[i] * 0.;
-  return z == 0.;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 63);
 }
 
 static void panda_zero(double *x, int n) {
@@ -40,11 +53,6 @@ static inline void panda_sincos(double x, double *s, double *c) {
 
 int panda_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  if (!panda_finite(q, 7) ||
-      !panda_finite(x0, 7)) {
-    panda_zero(tau, 7);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -741,6 +749,14 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w0 = w1+w0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7) ||
+      !panda_finite(x0, 7)) {
+    panda_zero(tau, 7);
+    return PANDA_NONFINITE_INPUT;
+  }
   if (st[0] != PANDA_OK && st[0] != PANDA_SINGULAR) {
     panda_zero(tau, 7);
     return (int)st[0];
@@ -767,12 +783,6 @@ int panda_stiffness_packed(const double *in, double *out) {
 
 int panda_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  if (!panda_finite(q, 7) ||
-      !panda_finite(qd, 7) ||
-      !panda_finite(v0, 6)) {
-    panda_zero(tau, 7);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1141,6 +1151,15 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7) ||
+      !panda_finite(qd, 7) ||
+      !panda_finite(v0, 6)) {
+    panda_zero(tau, 7);
+    return PANDA_NONFINITE_INPUT;
+  }
   if (!panda_finite(tau, 7)) {
     panda_zero(tau, 7);
     return PANDA_NONFINITE_OUTPUT;
@@ -1163,13 +1182,6 @@ int panda_damping_packed(const double *in, double *out) {
 
 int panda_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  if (!panda_finite(q, 7) ||
-      !panda_finite(qd, 7) ||
-      !panda_finite(x0, 7) ||
-      !panda_finite(v0, 6)) {
-    panda_zero(tau, 7);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -2038,6 +2050,16 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w0 = w1+w0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7) ||
+      !panda_finite(qd, 7) ||
+      !panda_finite(x0, 7) ||
+      !panda_finite(v0, 6)) {
+    panda_zero(tau, 7);
+    return PANDA_NONFINITE_INPUT;
+  }
   if (st[0] != PANDA_OK && st[0] != PANDA_SINGULAR) {
     panda_zero(tau, 7);
     return (int)st[0];
@@ -2064,14 +2086,6 @@ int panda_stiffness_damping_packed(const double *in, double *out) {
 
 int panda_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
-  if (!panda_finite(q, 7) ||
-      !panda_finite(qd, 7) ||
-      !panda_finite(x0, 7) ||
-      !panda_finite(v0, 6) ||
-      !panda_finite(f_int, 6)) {
-    panda_zero(tau, 7);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5775,6 +5789,17 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w0 = w0+w1;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7) ||
+      !panda_finite(qd, 7) ||
+      !panda_finite(x0, 7) ||
+      !panda_finite(v0, 6) ||
+      !panda_finite(f_int, 6)) {
+    panda_zero(tau, 7);
+    return PANDA_NONFINITE_INPUT;
+  }
   if (st[0] != PANDA_OK && st[0] != PANDA_SINGULAR) {
     panda_zero(tau, 7);
     return (int)st[0];
@@ -5801,11 +5826,6 @@ int panda_impedance_packed(const double *in, double *out) {
 
 int panda_mobility(const double *q, double *W, double *effective_mass) {
   double st[1];
-  if (!panda_finite(q, 7)) {
-    panda_zero(W, 36);
-    panda_zero(effective_mass, 6);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7834,6 +7854,14 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w0 = (w0?w1:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7)) {
+    panda_zero(W, 36);
+    panda_zero(effective_mass, 6);
+    return PANDA_NONFINITE_INPUT;
+  }
   if (!panda_finite(W, 36) ||
       !panda_finite(effective_mass, 6)) {
     panda_zero(W, 36);
@@ -7858,13 +7886,6 @@ int panda_mobility_packed(const double *in, double *out) {
 
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
   double st[1];
-  if (!panda_finite(q, 7) ||
-      !panda_finite(qd, 7) ||
-      !panda_finite(tau, 7) ||
-      !panda_finite(f_int, 6)) {
-    panda_zero(qdd, 7);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -9929,6 +9950,16 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7) ||
+      !panda_finite(qd, 7) ||
+      !panda_finite(tau, 7) ||
+      !panda_finite(f_int, 6)) {
+    panda_zero(qdd, 7);
+    return PANDA_NONFINITE_INPUT;
+  }
   if (!panda_finite(qdd, 7)) {
     panda_zero(qdd, 7);
     return PANDA_NONFINITE_OUTPUT;
@@ -9951,12 +9982,6 @@ int panda_forward_dynamics_packed(const double *in, double *out) {
 
 int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
   double st[1];
-  if (!panda_finite(q, 7) ||
-      !panda_finite(qd, 7)) {
-    panda_zero(x, 7);
-    panda_zero(v, 6);
-    return PANDA_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -10329,6 +10354,15 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     w0 = w0-w1;
     v[5] = w0;
     st[0] = w23;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!panda_finite(q, 7) ||
+      !panda_finite(qd, 7)) {
+    panda_zero(x, 7);
+    panda_zero(v, 6);
+    return PANDA_NONFINITE_INPUT;
   }
   if (!panda_finite(x, 7) ||
       !panda_finite(v, 6)) {

@@ -3,14 +3,27 @@
 #include "planar2.h"
 
 #include <math.h>
+#include <string.h>
 
-/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one
- * branch-free (vectorisable) sum tells. */
+/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains; compilers vectorise the loop. */
 static int planar2_finite(const double *x, int n) {
-  double z = 0.;
+  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+  unsigned long long b0 = 0, b1 = 0, u0, u1;
   int i;
-  for (i = 0; i < n; ++i) z += x[i] * 0.;
-  return z == 0.;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 63);
 }
 
 static void planar2_zero(double *x, int n) {
@@ -66,11 +79,6 @@ static int planar2_lu_solve2(const double *J, const double *b, double *x) {
 
 int planar2_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  if (!planar2_finite(q, 2) ||
-      !planar2_finite(x0, 2)) {
-    planar2_zero(tau, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -134,6 +142,14 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(x0, 2)) {
+    planar2_zero(tau, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
@@ -156,12 +172,6 @@ int planar2_stiffness_packed(const double *in, double *out) {
 
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  if (!planar2_finite(q, 2) ||
-      !planar2_finite(qd, 2) ||
-      !planar2_finite(v0, 2)) {
-    planar2_zero(tau, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -209,6 +219,15 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2) ||
+      !planar2_finite(v0, 2)) {
+    planar2_zero(tau, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
@@ -231,13 +250,6 @@ int planar2_damping_packed(const double *in, double *out) {
 
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  if (!planar2_finite(q, 2) ||
-      !planar2_finite(qd, 2) ||
-      !planar2_finite(x0, 2) ||
-      !planar2_finite(v0, 2)) {
-    planar2_zero(tau, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17;
@@ -324,6 +336,16 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2) ||
+      !planar2_finite(x0, 2) ||
+      !planar2_finite(v0, 2)) {
+    planar2_zero(tau, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
@@ -347,14 +369,6 @@ int planar2_stiffness_damping_packed(const double *in, double *out) {
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
   double lu_J[4], lu_b[2], lu_x[2], lu_regular[1];
-  if (!planar2_finite(q, 2) ||
-      !planar2_finite(qd, 2) ||
-      !planar2_finite(x0, 2) ||
-      !planar2_finite(v0, 2) ||
-      !planar2_finite(f_int, 2)) {
-    planar2_zero(tau, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -512,6 +526,17 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w0 = (w22?w0:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2) ||
+      !planar2_finite(x0, 2) ||
+      !planar2_finite(v0, 2) ||
+      !planar2_finite(f_int, 2)) {
+    planar2_zero(tau, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
   if (!planar2_finite(tau, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_OUTPUT;
@@ -534,11 +559,6 @@ int planar2_impedance_packed(const double *in, double *out) {
 
 int planar2_mobility(const double *q, double *W, double *effective_mass) {
   double st[1];
-  if (!planar2_finite(q, 2)) {
-    planar2_zero(W, 4);
-    planar2_zero(effective_mass, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -624,6 +644,14 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     w0 = (w0?w1:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2)) {
+    planar2_zero(W, 4);
+    planar2_zero(effective_mass, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
   if (!planar2_finite(W, 4) ||
       !planar2_finite(effective_mass, 2)) {
     planar2_zero(W, 4);
@@ -648,13 +676,6 @@ int planar2_mobility_packed(const double *in, double *out) {
 
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
   double st[1];
-  if (!planar2_finite(q, 2) ||
-      !planar2_finite(qd, 2) ||
-      !planar2_finite(tau, 2) ||
-      !planar2_finite(f_int, 2)) {
-    planar2_zero(qdd, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -754,6 +775,16 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2) ||
+      !planar2_finite(tau, 2) ||
+      !planar2_finite(f_int, 2)) {
+    planar2_zero(qdd, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
   if (!planar2_finite(qdd, 2)) {
     planar2_zero(qdd, 2);
     return PLANAR2_NONFINITE_OUTPUT;
@@ -776,12 +807,6 @@ int planar2_forward_dynamics_packed(const double *in, double *out) {
 
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
   double st[1];
-  if (!planar2_finite(q, 2) ||
-      !planar2_finite(qd, 2)) {
-    planar2_zero(x, 2);
-    planar2_zero(v, 2);
-    return PLANAR2_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 0.5;
@@ -817,6 +842,15 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     v[1] = w0;
     w0 = 0.0;
     st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2)) {
+    planar2_zero(x, 2);
+    planar2_zero(v, 2);
+    return PLANAR2_NONFINITE_INPUT;
   }
   if (!planar2_finite(x, 2) ||
       !planar2_finite(v, 2)) {

@@ -3,14 +3,27 @@
 #include "puma560.h"
 
 #include <math.h>
+#include <string.h>
 
-/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one
- * branch-free (vectorisable) sum tells. */
+/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains; compilers vectorise the loop. */
 static int puma560_finite(const double *x, int n) {
-  double z = 0.;
+  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+  unsigned long long b0 = 0, b1 = 0, u0, u1;
   int i;
-  for (i = 0; i < n; ++i) z += x[i] * 0.;
-  return z == 0.;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 63);
 }
 
 static void puma560_zero(double *x, int n) {
@@ -139,11 +152,6 @@ static int puma560_lu_solve6(const double *J, const double *b, double *x) {
 
 int puma560_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  if (!puma560_finite(q, 6) ||
-      !puma560_finite(x0, 7)) {
-    puma560_zero(tau, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -580,6 +588,14 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w0 = w1+w0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6) ||
+      !puma560_finite(x0, 7)) {
+    puma560_zero(tau, 6);
+    return PUMA560_NONFINITE_INPUT;
+  }
   if (st[0] != PUMA560_OK && st[0] != PUMA560_SINGULAR) {
     puma560_zero(tau, 6);
     return (int)st[0];
@@ -606,12 +622,6 @@ int puma560_stiffness_packed(const double *in, double *out) {
 
 int puma560_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  if (!puma560_finite(q, 6) ||
-      !puma560_finite(qd, 6) ||
-      !puma560_finite(v0, 6)) {
-    puma560_zero(tau, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -772,6 +782,15 @@ int puma560_damping(const double *q, const double *qd, const double *v0, double 
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6) ||
+      !puma560_finite(qd, 6) ||
+      !puma560_finite(v0, 6)) {
+    puma560_zero(tau, 6);
+    return PUMA560_NONFINITE_INPUT;
+  }
   if (!puma560_finite(tau, 6)) {
     puma560_zero(tau, 6);
     return PUMA560_NONFINITE_OUTPUT;
@@ -794,13 +813,6 @@ int puma560_damping_packed(const double *in, double *out) {
 
 int puma560_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  if (!puma560_finite(q, 6) ||
-      !puma560_finite(qd, 6) ||
-      !puma560_finite(x0, 7) ||
-      !puma560_finite(v0, 6)) {
-    puma560_zero(tau, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1344,6 +1356,16 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w0 = w1+w0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6) ||
+      !puma560_finite(qd, 6) ||
+      !puma560_finite(x0, 7) ||
+      !puma560_finite(v0, 6)) {
+    puma560_zero(tau, 6);
+    return PUMA560_NONFINITE_INPUT;
+  }
   if (st[0] != PUMA560_OK && st[0] != PUMA560_SINGULAR) {
     puma560_zero(tau, 6);
     return (int)st[0];
@@ -1371,14 +1393,6 @@ int puma560_stiffness_damping_packed(const double *in, double *out) {
 int puma560_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
   double lu_J[36], lu_b[6], lu_x[6], lu_regular[1];
-  if (!puma560_finite(q, 6) ||
-      !puma560_finite(qd, 6) ||
-      !puma560_finite(x0, 7) ||
-      !puma560_finite(v0, 6) ||
-      !puma560_finite(f_int, 6)) {
-    puma560_zero(tau, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -2515,6 +2529,17 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w0 = w0+w1;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6) ||
+      !puma560_finite(qd, 6) ||
+      !puma560_finite(x0, 7) ||
+      !puma560_finite(v0, 6) ||
+      !puma560_finite(f_int, 6)) {
+    puma560_zero(tau, 6);
+    return PUMA560_NONFINITE_INPUT;
+  }
   if (st[0] != PUMA560_OK && st[0] != PUMA560_SINGULAR) {
     puma560_zero(tau, 6);
     return (int)st[0];
@@ -2541,11 +2566,6 @@ int puma560_impedance_packed(const double *in, double *out) {
 
 int puma560_mobility(const double *q, double *W, double *effective_mass) {
   double st[1];
-  if (!puma560_finite(q, 6)) {
-    puma560_zero(W, 36);
-    puma560_zero(effective_mass, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -3779,6 +3799,14 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     w0 = (w0?w1:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6)) {
+    puma560_zero(W, 36);
+    puma560_zero(effective_mass, 6);
+    return PUMA560_NONFINITE_INPUT;
+  }
   if (!puma560_finite(W, 36) ||
       !puma560_finite(effective_mass, 6)) {
     puma560_zero(W, 36);
@@ -3803,13 +3831,6 @@ int puma560_mobility_packed(const double *in, double *out) {
 
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
   double st[1];
-  if (!puma560_finite(q, 6) ||
-      !puma560_finite(qd, 6) ||
-      !puma560_finite(tau, 6) ||
-      !puma560_finite(f_int, 6)) {
-    puma560_zero(qdd, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -4903,6 +4924,16 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6) ||
+      !puma560_finite(qd, 6) ||
+      !puma560_finite(tau, 6) ||
+      !puma560_finite(f_int, 6)) {
+    puma560_zero(qdd, 6);
+    return PUMA560_NONFINITE_INPUT;
+  }
   if (!puma560_finite(qdd, 6)) {
     puma560_zero(qdd, 6);
     return PUMA560_NONFINITE_OUTPUT;
@@ -4925,12 +4956,6 @@ int puma560_forward_dynamics_packed(const double *in, double *out) {
 
 int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
   double st[1];
-  if (!puma560_finite(q, 6) ||
-      !puma560_finite(qd, 6)) {
-    puma560_zero(x, 7);
-    puma560_zero(v, 6);
-    return PUMA560_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5139,6 +5164,15 @@ int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
     w0 = w0+w1;
     v[5] = w0;
     st[0] = w12;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!puma560_finite(q, 6) ||
+      !puma560_finite(qd, 6)) {
+    puma560_zero(x, 7);
+    puma560_zero(v, 6);
+    return PUMA560_NONFINITE_INPUT;
   }
   if (!puma560_finite(x, 7) ||
       !puma560_finite(v, 6)) {

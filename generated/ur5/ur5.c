@@ -3,14 +3,27 @@
 #include "ur5.h"
 
 #include <math.h>
+#include <string.h>
 
-/* 1 when every x[i] is finite: x*0 is 0 for finite x and NaN otherwise, so one
- * branch-free (vectorisable) sum tells. */
+/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains; compilers vectorise the loop. */
 static int ur5_finite(const double *x, int n) {
-  double z = 0.;
+  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+  unsigned long long b0 = 0, b1 = 0, u0, u1;
   int i;
-  for (i = 0; i < n; ++i) z += x[i] * 0.;
-  return z == 0.;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 63);
 }
 
 static void ur5_zero(double *x, int n) {
@@ -221,11 +234,6 @@ static int ur5_lu_solve6(const double *J, const double *b, double *x) {
 
 int ur5_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  if (!ur5_finite(q, 6) ||
-      !ur5_finite(x0, 7)) {
-    ur5_zero(tau, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -679,6 +687,14 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w0 = w1+w0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6) ||
+      !ur5_finite(x0, 7)) {
+    ur5_zero(tau, 6);
+    return UR5_NONFINITE_INPUT;
+  }
   if (st[0] != UR5_OK && st[0] != UR5_SINGULAR) {
     ur5_zero(tau, 6);
     return (int)st[0];
@@ -705,12 +721,6 @@ int ur5_stiffness_packed(const double *in, double *out) {
 
 int ur5_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  if (!ur5_finite(q, 6) ||
-      !ur5_finite(qd, 6) ||
-      !ur5_finite(v0, 6)) {
-    ur5_zero(tau, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -919,6 +929,15 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6) ||
+      !ur5_finite(qd, 6) ||
+      !ur5_finite(v0, 6)) {
+    ur5_zero(tau, 6);
+    return UR5_NONFINITE_INPUT;
+  }
   if (!ur5_finite(tau, 6)) {
     ur5_zero(tau, 6);
     return UR5_NONFINITE_OUTPUT;
@@ -941,13 +960,6 @@ int ur5_damping_packed(const double *in, double *out) {
 
 int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  if (!ur5_finite(q, 6) ||
-      !ur5_finite(qd, 6) ||
-      !ur5_finite(x0, 7) ||
-      !ur5_finite(v0, 6)) {
-    ur5_zero(tau, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1530,6 +1542,16 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w0 = w1+w0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6) ||
+      !ur5_finite(qd, 6) ||
+      !ur5_finite(x0, 7) ||
+      !ur5_finite(v0, 6)) {
+    ur5_zero(tau, 6);
+    return UR5_NONFINITE_INPUT;
+  }
   if (st[0] != UR5_OK && st[0] != UR5_SINGULAR) {
     ur5_zero(tau, 6);
     return (int)st[0];
@@ -1557,14 +1579,6 @@ int ur5_stiffness_damping_packed(const double *in, double *out) {
 int ur5_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
   double lu_J[36], lu_b[6], lu_x[6], lu_regular[1];
-  if (!ur5_finite(q, 6) ||
-      !ur5_finite(qd, 6) ||
-      !ur5_finite(x0, 7) ||
-      !ur5_finite(v0, 6) ||
-      !ur5_finite(f_int, 6)) {
-    ur5_zero(tau, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -2655,6 +2669,17 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w0 = w0+w1;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6) ||
+      !ur5_finite(qd, 6) ||
+      !ur5_finite(x0, 7) ||
+      !ur5_finite(v0, 6) ||
+      !ur5_finite(f_int, 6)) {
+    ur5_zero(tau, 6);
+    return UR5_NONFINITE_INPUT;
+  }
   if (st[0] != UR5_OK && st[0] != UR5_SINGULAR) {
     ur5_zero(tau, 6);
     return (int)st[0];
@@ -2681,11 +2706,6 @@ int ur5_impedance_packed(const double *in, double *out) {
 
 int ur5_mobility(const double *q, double *W, double *effective_mass) {
   double st[1];
-  if (!ur5_finite(q, 6)) {
-    ur5_zero(W, 36);
-    ur5_zero(effective_mass, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -4014,6 +4034,14 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w0 = (w0?w1:0.);
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6)) {
+    ur5_zero(W, 36);
+    ur5_zero(effective_mass, 6);
+    return UR5_NONFINITE_INPUT;
+  }
   if (!ur5_finite(W, 36) ||
       !ur5_finite(effective_mass, 6)) {
     ur5_zero(W, 36);
@@ -4038,13 +4066,6 @@ int ur5_mobility_packed(const double *in, double *out) {
 
 int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
   double st[1];
-  if (!ur5_finite(q, 6) ||
-      !ur5_finite(qd, 6) ||
-      !ur5_finite(tau, 6) ||
-      !ur5_finite(f_int, 6)) {
-    ur5_zero(qdd, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5108,6 +5129,16 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w0 = 0.0;
     st[0] = w0;
   }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6) ||
+      !ur5_finite(qd, 6) ||
+      !ur5_finite(tau, 6) ||
+      !ur5_finite(f_int, 6)) {
+    ur5_zero(qdd, 6);
+    return UR5_NONFINITE_INPUT;
+  }
   if (!ur5_finite(qdd, 6)) {
     ur5_zero(qdd, 6);
     return UR5_NONFINITE_OUTPUT;
@@ -5130,12 +5161,6 @@ int ur5_forward_dynamics_packed(const double *in, double *out) {
 
 int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
   double st[1];
-  if (!ur5_finite(q, 6) ||
-      !ur5_finite(qd, 6)) {
-    ur5_zero(x, 7);
-    ur5_zero(v, 6);
-    return UR5_NONFINITE_INPUT;
-  }
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5375,6 +5400,15 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     w0 = w0-w1;
     v[5] = w0;
     st[0] = w14;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!ur5_finite(q, 6) ||
+      !ur5_finite(qd, 6)) {
+    ur5_zero(x, 7);
+    ur5_zero(v, 6);
+    return UR5_NONFINITE_INPUT;
   }
   if (!ur5_finite(x, 7) ||
       !ur5_finite(v, 6)) {
