@@ -40,7 +40,7 @@ def _simulate(masks, n):
             ops += 6 * bin(both).count("1") + 3
             masks[k] = masks[i] = both | (masks[k] & ~upper)
         right = masks[k] & tail & ~((1 << (k + 1)) - 1)
-        for i in rows[1:]:  # elimination: one multiplier, one fma per entry
+        for i in rows[1:]:  # elimination: one multiplier, a multiply and a subtract per entry
             ops += 1 + 2 * bin(right).count("1")
             masks[i] = (masks[i] | right) & ~(1 << k)
     return ops
