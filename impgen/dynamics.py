@@ -290,8 +290,8 @@ def crba(arm):
     chains with general joint axes). The one with fewer CasADi instructions is kept.
     """
     comp = _composites(arm)
-    candidates = [_crba_down_chain(arm, comp), _crba_at_tool(arm, comp)]
-    Jg = arm.geometric_jacobian()
+    Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
+    candidates = [_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)]
     count = [cs.Function("crba", [arm.q], [Jg, I], {"cse": True}).n_instructions()
              for I in candidates]
     return candidates[int(count[1] < count[0])]
@@ -346,10 +346,9 @@ def _crba_down_chain(arm, comp):
     return out
 
 
-def _crba_at_tool(arm, comp):
+def _crba_at_tool(arm, comp, Jg):
     model = arm.model
     n = model.n
-    Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
     out = cs.SX.zeros(n, n)
     for i in range(n):
         mom_l, mom_a, out[i, i] = _momentum(model.bodies[i], comp[i])

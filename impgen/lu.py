@@ -10,6 +10,7 @@ depend on the data. Results equal those of dense partial pivoting on the same co
 order: a skipped operation is one whose operand is an exact zero.
 """
 
+import functools
 import itertools
 import re
 
@@ -53,11 +54,13 @@ def _ops(pattern, cols):
     return _simulate(masks, n)
 
 
+@functools.lru_cache(maxsize=None)
 def plan(pattern):
     """Column order of J (a tuple of n column indices) for the kernel: the one whose
     structured elimination needs the fewest operations (ties: the first in lexicographic
     order, so the choice is deterministic). ``pattern[i][j]`` is None where J_ij varies,
-    else its constant value. n ≤ 6 (the task dimension), so every order is tried."""
+    else its constant value. n ≤ 6 (the task dimension), so every order is tried; the
+    laws of every candidate frame ask again, hence the cache."""
     n = len(pattern)
     best = None
     for cols in itertools.permutations(range(n)):
@@ -132,7 +135,7 @@ def c_kernel(P, n, threshold, pattern):
             break
         f = rows[0]
         slot[k], slot[f] = slot[f], slot[k]
-        rows = [s for s in range(k, n) if cell(s, k) is not None]
+        rows = [k] + rows[1:]  # the slot left at f had a zero here
         if len(rows) > 1:
             out.append(f"  m = fabs({cell(k, k)});")
         for s in rows[1:]:

@@ -81,8 +81,8 @@ def test_both_crba_forms_match_reference(arm):
     q = cs.SX.sym("q", md.n)
     a = dynamics.Arm(md, q)
     comp = dynamics._composites(a)
-    forms = [cs.Function("I", [q], [f(a, comp)]) for f in
-             (dynamics._crba_down_chain, dynamics._crba_at_tool)]
+    forms = [cs.Function("I", [q], [dynamics._crba_down_chain(a, comp)]),
+             cs.Function("I", [q], [dynamics._crba_at_tool(a, comp, a.geometric_jacobian())])]
     rng = np.random.default_rng(11)
     for qv, _ in states(rng, md.n):
         expect = ref.mass_matrix(md, qv)
