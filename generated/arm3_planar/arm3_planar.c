@@ -8,7 +8,7 @@
 /* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
  * exponent bits are all ones; adding 1 to that field then carries into the top
  * bit. Integer operations only (no floating-point exception is raised), no
- * branch, two independent chains; compilers vectorise the loop. */
+ * branch, two independent chains (which compilers vectorise at -O3). */
 static int arm3_planar_finite(const double *x, int n) {
   const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
   unsigned long long b0 = 0, b1 = 0, u0, u1;
