@@ -10,7 +10,9 @@ is given, so the laws in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
 import casadi as cs
 import numpy as np
 
-__all__ = ["Arm", "skew", "crba", "rnea", "friction", "task_rows"]
+from .linalg import ldl, ldl_half
+
+__all__ = ["Arm", "skew", "crba", "mobility", "rnea", "friction", "task_rows"]
 
 
 def skew(v):
@@ -361,6 +363,117 @@ def _crba_at_tool(arm, comp, Jg):
             out[i, j] = val
             out[j, i] = val
     return out
+
+
+def mobility(arm, tau0=None, in_frame=True):
+    """(W, w0): the end-point mobility W = J·Y·Jᵀ (m×m, Appendix II) and J·Y·tau0 (m×1,
+    None without ``tau0``), Y = I(q)⁻¹, in the Jacobian's frame (``in_frame``) or the base;
+    of :func:`mobility_forms`, the one with fewer CasADi instructions."""
+    def count(form):
+        outs = [arm.J_frame if in_frame else arm.J] + [x for x in form if x is not None]
+        return cs.Function("W", cs.symvar(cs.veccat(*outs)), outs,
+                           {"cse": True}).n_instructions()
+
+    return min(mobility_forms(arm, tau0, in_frame), key=count)
+
+
+def mobility_forms(arm, tau0=None, in_frame=True):
+    """Two ways to (W, w0) of :func:`mobility`: the CRBA's I(q) factored as L·D·Lᵀ,
+    W = Zᵀ·D⁻¹·Z with Z = L⁻¹·Jᵀ (O(n³), cheap for short chains), and the articulated-body
+    recursion (O(n), cheaper for long ones; see :func:`_mobility_aba`)."""
+    if in_frame:
+        R, p, P = arm.R_rel, arm.p_rel, arm.p_tool_rel
+    else:
+        R, p, P = arm.R, arm.p, arm.p_tool
+    S = arm._jacobian(R, p, P)
+    return [_mobility_crba(arm, task_rows(arm.model.task, S), tau0),
+            _mobility_aba(arm, R, p, P, S, tau0)]
+
+
+def _mobility_crba(arm, J, tau0):
+    n, m = arm.model.n, J.shape[0]
+    B = J.T if tau0 is None else cs.horzcat(J.T, tau0)
+    Z, d = ldl_half(ldl(crba(arm)), B)
+    ZD = cs.horzcat(*[Z[i, :].T * (2 / d[i]) for i in range(n)]).T * 0.5  # D⁻¹·Z
+    W = cs.mtimes(Z[:, :m].T, ZD[:, :m])
+    return W, (None if tau0 is None else cs.mtimes(Z[:, :m].T, ZD[:, m]))
+
+
+def _mobility_aba(arm, R, p, P, S, tau0):
+    """W and J·Y·tau0 by the articulated-body recursion, every spatial quantity in one
+    frame (R, p: link poses in it) about the tool point P, so no inertia is transformed
+    link to link. Spatial vectors are (linear, angular), like the Jacobian's rows: s_i is
+    column i of S. From the tip: U_i = IA_i·s_i, D_i = s_iᵀ·U_i, IA_{i−1} = I_{i−1} + IA_i
+    − U_i·U_iᵀ/D_i; the tool's task directions Ψ (6×m) are carried down the same way,
+    Ψ ← Ψ − U_i·y_iᵀ/D_i with y_i = Ψᵀ·s_i, and W = Σ y_i·y_iᵀ/D_i. With tau0, the bias
+    force p ← p + U_i·u_i/D_i, u_i = tau0_i − s_iᵀ·p, gives J·Y·tau0 = Σ y_i·u_i/D_i.
+    """
+    model = arm.model
+    n = model.n
+    sel = np.array(task_rows(model.task, cs.DM.eye(6)))  # m×6
+    m = sel.shape[0]
+    psi = [[cs.SX(sel[c, r]) for c in range(m)] for r in range(6)]
+    W = [[cs.SX(0)] * m for _ in range(m)]
+    w0, bias = [cs.SX(0)] * m, [cs.SX(0)] * 6
+    IA = _rigid_at(model.bodies[-1], R[-1], p[-1], P)
+    for i in reversed(range(n)):
+        s = [S[r, i] for r in range(6)]
+        U = [_dot([IA[r][c] for c in range(6)], s) for r in range(6)]
+        inv = 1 / _dot(s, U)
+        y = [_dot([psi[r][c] for r in range(6)], s) for c in range(m)]
+        yd = [v * inv for v in y]
+        for a in range(m):
+            for b in range(a, m):
+                W[a][b] = W[a][b] + yd[a] * y[b]
+        if tau0 is not None:
+            u = tau0[i] - _dot(s, bias)
+            w0 = [w + v * u for w, v in zip(w0, yd)]
+        if i == 0:
+            break
+        Ud = [v * inv for v in U]
+        psi = [[psi[r][c] - Ud[r] * y[c] for c in range(m)] for r in range(6)]
+        if tau0 is not None:
+            bias = [b + v * u for b, v in zip(bias, Ud)]
+        rigid = _rigid_at(model.bodies[i - 1], R[i - 1], p[i - 1], P)
+        IA = _symmetric([[rigid[a][b] + IA[a][b] - Ud[a] * U[b] for b in range(6)]
+                         for a in range(6)])
+    Wm = cs.SX(m, m)
+    for a in range(m):
+        for b in range(a, m):
+            Wm[a, b] = Wm[b, a] = W[a][b]
+    return Wm, (None if tau0 is None else cs.vertcat(*w0))
+
+
+def _dot(a, b):
+    out = a[0] * b[0]
+    for x, y in zip(a[1:], b[1:]):
+        out = out + x * y
+    return out
+
+
+def _symmetric(A):
+    """The 6×6 nested list A with its lower triangle taken from the upper."""
+    return [[A[min(a, b)][max(a, b)] for b in range(6)] for a in range(6)]
+
+
+def _rigid_at(body, R, p, P):
+    """Spatial inertia (6×6 nested list, (linear, angular)) of ``body`` about the point P,
+    in the frame where the link has rotation R and origin p: [[m·1, −[h×]], [[h×],
+    Ī_c + m·(d·d·1 − d·dᵀ)]] with d = c − P and h = m·d."""
+    mass = body.mass
+    d = p + cs.mtimes(R, _dm(body.com)) - P
+    Ic = cs.mtimes(cs.mtimes(R, _dm(body.inertia)), R.T)
+    h = [mass * d[k] for k in range(3)]
+    hd = _dot(h, [d[k] for k in range(3)])
+    Sh = skew(cs.vertcat(*h))
+    A = [[cs.SX(0)] * 6 for _ in range(6)]
+    for a in range(3):
+        A[a][a] = cs.SX(mass)
+        for b in range(3):
+            A[a][3 + b], A[3 + b][a] = -Sh[a, b], Sh[b, a]
+        for b in range(a, 3):
+            A[3 + a][3 + b] = A[3 + b][3 + a] = Ic[a, b] - h[a] * d[b] + (hd if a == b else 0)
+    return A
 
 
 def friction(model, qd):

@@ -12,7 +12,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, lu
-from .linalg import householder, ldl, ldl_half, ldl_solve
+from .linalg import householder, ldl, ldl_solve
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
 
@@ -312,9 +312,8 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
     """``mobility`` (Appendix II), ``forward_dynamics`` (eq. 14) and ``endpoint``."""
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
-    J = arm.J  # base frame: W and the effective masses are base-frame quantities
-    factor = ldl(dynamics.crba(arm))
-    W = cs.mtimes(J, ldl_solve(factor, J.T))  # J·Y·Jᵀ, Y = I⁻¹
+    # base frame: W and the effective masses are base-frame quantities
+    W, _ = dynamics.mobility(arm, in_frame=False)  # J·Y·Jᵀ, Y = I⁻¹
     diag = [W[i, i] for i in range(m)]
     eff = cs.vertcat(*[cs.if_else(d > 0, 1 / d, 0) for d in diag])
     ok = diag[0] > 0
@@ -328,7 +327,7 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
                          [W.T, eff], [W_doc, eff_doc], cs.if_else(ok, 0, 4), [0, 1, 4, 5])
     tau, f = cs.SX.sym("tau", n), sym["f_int"]
     h = dynamics.rnea(arm, qd, None) + dynamics.friction(model, qd)
-    qdd = ldl_solve(factor, tau + cs.mtimes(arm.J_frame.T, arm.to_frame(f)) - h)
+    qdd = ldl_solve(ldl(dynamics.crba(arm)), tau + cs.mtimes(arm.J_frame.T, arm.to_frame(f)) - h)
     qdd_doc = Arg("qdd", (n,), docs["q"].unit.replace("rad", "rad/s^2").replace("m", "m/s^2")
                   if docs["q"].unit in ("rad", "m") else "rad/s^2 or m/s^2 per joint",
                   "joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int")
@@ -400,19 +399,23 @@ def _impedance(spec, model, arm, sym, e, V):
     if m == n:
         tau = dynamics.rnea(arm, qd, qdd, wrench=wrench) + fric
     else:
-        Imat = dynamics.crba(arm)
         if spec.null_space is not None:
             ns = spec.null_space
             tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
         else:
-            tau0 = cs.SX.zeros(n, 1)
-        # I = L·D·Lᵀ: with Z = L⁻¹·[Jᵀ, tau0], W = J·Y·Jᵀ = Zᵀ·D⁻¹·Z and J·Y·tau0 likewise
-        Z, d = ldl_half(ldl(Imat), cs.horzcat(J.T, tau0))
-        ZD = cs.horzcat(*[Z[i, :].T * (2 / d[i]) for i in range(n)]).T * 0.5  # D⁻¹·Z
-        W = cs.mtimes(Z[:, :m].T, ZD[:, :m])
-        lam_rhs = ldl_solve(ldl(W), rhs - cs.mtimes(Z[:, :m].T, ZD[:, m]))
-        task = cs.if_else(regular, cs.mtimes(J.T, lam_rhs) + tau0, cs.SX.zeros(n, 1))
-        tau = task + dynamics.rnea(arm, qd, None, wrench=wrench) + fric
+            tau0 = None
+        h = dynamics.rnea(arm, qd, None, wrench=wrench)
+        # of the two forms of W = J·Y·Jᵀ and w0 = J·Y·tau0, the one that makes the whole
+        # law cheaper (they share different parts of it)
+        best = None
+        for W, w0 in dynamics.mobility_forms(arm, tau0):
+            lam = ldl_solve(ldl(W), rhs if w0 is None else rhs - w0)
+            task = cs.mtimes(J.T, lam) + (0 if tau0 is None else tau0)
+            cand = cs.if_else(regular, task, cs.SX.zeros(n, 1)) + h + fric
+            count = cs.Function("tau", cs.symvar(cand), [cand], {"cse": True}).n_instructions()
+            if best is None or count < best[0]:
+                best = (count, cand)
+        tau = best[1]
     status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))
     return tau, status, kernel
 

@@ -88,3 +88,29 @@ def test_both_crba_forms_match_reference(arm):
         expect = ref.mass_matrix(md, qv)
         for form in forms:
             assert close(form(qv), expect)
+
+
+def test_both_mobility_forms_match_reference(arm):
+    """W = J·Y·Jᵀ and J·Y·tau0 by the factored CRBA and by the articulated-body recursion,
+    in the base frame and in a link frame, against the reference I(q) and J."""
+    from impgen import dynamics
+
+    md, _ = arm
+    q = cs.SX.sym("q", md.n)
+    tau0 = cs.sin(q) * cs.DM(np.linspace(0.5, 2.0, md.n))  # any q-dependent torque
+    k = md.n // 2
+    base, link = dynamics.Arm(md, q), dynamics.Arm(md, q, frame=k)
+    fns = []
+    for a, in_frame in ((base, False), (link, True)):
+        J = a.J_frame if in_frame else a.J
+        for W, w0 in dynamics.mobility_forms(a, tau0, in_frame):
+            fns.append(cs.Function("W", [q], [J, W, w0, tau0]))
+    rng = np.random.default_rng(12)
+    for qv, _ in states(rng, md.n):
+        I = ref.mass_matrix(md, qv)
+        for i, fn in enumerate(fns):
+            J, W, w0, t0 = (np.array(v, dtype=float) for v in fn(qv))
+            if i < 2:  # base frame: J itself from the reference
+                assert close(J, ref.jacobian(md, qv))
+            assert close(W, J @ np.linalg.solve(I, J.T)), i
+            assert close(w0, J @ np.linalg.solve(I, t0.ravel())), i

@@ -140,3 +140,35 @@ def test_mobility_and_forward_dynamics_in_c(arm):
         x, v, status = arm.c.functions["endpoint"].call(q, qd)
         assert status == 0 and close(x, ref.task_x(md, q))
         assert close(v, ref.jacobian(md, q) @ qd)
+
+
+def test_long_chain_both_mobility_forms(tmp_path, monkeypatch):
+    """A 12-joint redundant chain with a posture impedance, where the articulated-body
+    form of W = J·Y·Jᵀ makes the cheaper law: the impedance law built with either form
+    equals the reference, the one built is the cheaper, and its C equals the reference."""
+    from arms import random_spec, write_spec
+    from impgen import dynamics
+
+    spec = random_spec(np.random.default_rng(0), 12, "position", name="long12",
+                       runtime=("K",), null_space={"K": 10.0, "B": 2.0, "q_rest": [0.1] * 12})
+    path = write_spec(tmp_path / "long12.yaml", spec)
+    arm = Arm(path, tmp_path / "gen")
+    forms = dynamics.mobility_forms
+    laws = []
+    for pick in (0, 1):  # 0: CRBA + LDLᵀ, 1: articulated-body recursion
+        monkeypatch.setattr(dynamics, "mobility_forms", lambda *a, p=pick, **k: [forms(*a, **k)[p]])
+        laws.append(next(l for l in build_laws(arm.spec, arm.model) if l.law == "impedance"))
+    monkeypatch.undo()
+    counts = [law.function.n_instructions() for law in laws]
+    assert counts[1] < counts[0]
+    assert arm.laws["impedance"].function.n_instructions() == counts[1]
+    rng = np.random.default_rng(15)
+    for q, qd in states(rng, arm.model.n, count=4):
+        inputs, gains = arm.sample(rng, q, qd)
+        tau_r, status_r = ref.impedance(arm.model, arm.params(gains), *(inputs[k] for k in ARGS))
+        assert status_r == 0
+        for law in laws:
+            tau, status = law.evaluate(**inputs)
+            assert status == 0 and close(tau, tau_r)
+        tau_c, status_c = arm.call("impedance", inputs)
+        assert status_c == 0 and close(tau_c, tau_r)
