@@ -12,7 +12,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, lu
-from .linalg import householder, ldl, ldl_solve
+from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
 
@@ -385,7 +385,8 @@ def _impedance(spec, model, arm, sym, e, V):
         regular = regular > 0.5
     else:
         # singularity measure: min|R_ii|/max|R_ii| of the unpivoted QR of Jᵀ
-        diag = [cs.fabs(d) for d in householder(J.T)[1]]
+        qr = householder(J.T)
+        diag = [cs.fabs(d) for d in qr[1]]
         big = diag[0]
         for d in diag[1:]:
             big = cs.fmax(big, d)
@@ -405,19 +406,60 @@ def _impedance(spec, model, arm, sym, e, V):
         else:
             tau0 = None
         h = dynamics.rnea(arm, qd, None, wrench=wrench)
-        # of the two forms of W = J·Y·Jᵀ and w0 = J·Y·tau0, the one that makes the whole
-        # law cheaper (they share different parts of it)
-        best = None
+        zero = cs.SX.zeros(n, 1)
+        candidates = []
         for W, w0 in dynamics.mobility_forms(arm, tau0):
             lam = ldl_solve(ldl(W), rhs if w0 is None else rhs - w0)
             task = cs.mtimes(J.T, lam) + (0 if tau0 is None else tau0)
-            cand = cs.if_else(regular, task, cs.SX.zeros(n, 1)) + h + fric
-            count = cs.Function("tau", cs.symvar(cand), [cand], {"cse": True}).n_instructions()
-            if best is None or count < best[0]:
-                best = (count, cand)
-        tau = best[1]
+            candidates.append(cs.if_else(regular, task, zero) + h + fric)
+        qdd = _null_space_qdd(arm, qr, rhs, tau0)
+        candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), wrench=wrench)
+                          + fric)
+        # the same torque three ways (they share different parts of the law)
+        tau = _cheapest(candidates)
     status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))
     return tau, status, kernel
+
+
+def _cheapest(candidates):
+    """Of SX expressions equal in exact arithmetic, the one with the fewest CasADi
+    instructions (the first of equals)."""
+    return min(candidates, key=lambda t: cs.Function(
+        "c", cs.symvar(t), [t], {"cse": True}).n_instructions())
+
+
+def _null_space_qdd(arm, qr, rhs, tau0):
+    """The redundant law's joint acceleration by the null-space method, from the QR of Jᵀ.
+
+    qdd* = Y·(Jᵀ·λ + tau0) with J·qdd* = rhs is the minimiser of ½·qddᵀ·I·qdd − tau0ᵀ·qdd
+    on J·qdd = rhs. With Jᵀ = Q·R, the least-norm solution x = Q·[R⁻ᵀ·rhs; 0] and the
+    null-space basis N = Q·[0; 1] (n×r, r = n − m), qdd* = x + N·z where
+    (Nᵀ·I·N)·z = Nᵀ·(tau0 − I·x); I·x is never formed: Nᵀ·I·x = (I·N)ᵀ·x, and each
+    column of I·N is one Newton–Euler pass at zero velocity. O(n·r) passes, so this is the
+    cheap form when the redundancy r is small (a 7-joint arm on a pose task: one pass).
+    """
+    n = arm.model.n
+    reflectors, _, R = qr
+    m = len(R)
+    y = []
+    for i in range(m):  # Rᵀ·y = rhs, Rᵀ lower triangular
+        y.append((rhs[i] - tree_sum([R[s][i] * y[s] for s in range(i)] or [0])) / R[i][i])
+    x = householder_q(reflectors, y + [0] * (n - m))
+    N = [householder_q(reflectors, [0] * (m + k) + [1] + [0] * (n - m - k - 1))
+         for k in range(n - m)]
+    IN = [dynamics.rnea(arm, None, cs.vertcat(*col), gravity=False) for col in N]
+    r = len(N)
+    G = cs.SX(r, r)
+    for a in range(r):
+        for b in range(a, r):
+            G[a, b] = G[b, a] = tree_sum(N[a][t] * IN[b][t] for t in range(n))
+    b = [tree_sum(IN[k][t] * x[t] for t in range(n)) for k in range(r)]
+    if tau0 is not None:
+        b = [tree_sum(N[k][t] * tau0[t] for t in range(n)) - b[k] for k in range(r)]
+    else:
+        b = [-bk for bk in b]
+    z = ldl_solve(ldl(G), cs.vertcat(*b))
+    return cs.vertcat(*[x[t] + tree_sum(N[k][t] * z[k] for k in range(r)) for t in range(n)])
 
 
 def quantities(model):

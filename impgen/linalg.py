@@ -9,7 +9,7 @@ Jacobian is solved by a pivoted LU in C instead (:class:`impgen.law.Kernel`).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder", "householder_q"]
 
 
 def tree_sum(terms):
@@ -108,3 +108,13 @@ def householder(A):
     R = [[(diag[i] if i == j else (rows[i][j] if j > i else 0)) for j in range(c)]
          for i in range(min(k, c))]
     return reflectors, diag, R
+
+
+def householder_q(reflectors, x):
+    """Q·x for the ``reflectors`` of :func:`householder` (x a list of k SX): the
+    reflections applied last to first, since Q = H_0·H_1·…"""
+    x = list(x)
+    for j, v, beta2, half in reversed(reflectors):
+        scale = beta2 * tree_sum(v[t] * x[j + t] for t in range(len(v)))
+        x[j:] = [x[j + t] - scale * half[t] for t in range(len(v))]
+    return x

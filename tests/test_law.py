@@ -142,26 +142,31 @@ def test_mobility_and_forward_dynamics_in_c(arm):
         assert close(v, ref.jacobian(md, q) @ qd)
 
 
-def test_long_chain_both_mobility_forms(tmp_path, monkeypatch):
-    """A 12-joint redundant chain with a posture impedance, where the articulated-body
-    form of W = J·Y·Jᵀ makes the cheaper law: the impedance law built with either form
-    equals the reference, the one built is the cheaper, and its C equals the reference."""
+@pytest.mark.parametrize("n, task, posture, cheapest",
+                         [(12, "position", True, 1), (7, "pose", True, 2), (8, "pose", False, None)])
+def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheapest):
+    """The redundant impedance law three ways: J·Λ with W = J·Y·Jᵀ from the factored CRBA
+    or from the articulated-body recursion, and the null-space method. Each, built alone,
+    equals the reference; the law built is the cheapest, and its C equals the reference.
+    A 12-joint position chain (where the articulated-body form wins) and a 7-joint pose
+    arm (one null-space direction), both with a posture impedance, and an 8-joint pose
+    arm without one."""
     from arms import random_spec, write_spec
-    from impgen import dynamics
+    from impgen import law as law_mod
 
-    spec = random_spec(np.random.default_rng(0), 12, "position", name="long12",
-                       runtime=("K",), null_space={"K": 10.0, "B": 2.0, "q_rest": [0.1] * 12})
-    path = write_spec(tmp_path / "long12.yaml", spec)
+    null = {"K": 10.0, "B": 2.0, "q_rest": [0.1] * n} if posture else None
+    spec = random_spec(np.random.default_rng(0), n, task, name=f"long{n}", runtime=("K",),
+                       null_space=null)
+    path = write_spec(tmp_path / f"long{n}.yaml", spec)
     arm = Arm(path, tmp_path / "gen")
-    forms = dynamics.mobility_forms
     laws = []
-    for pick in (0, 1):  # 0: CRBA + LDLᵀ, 1: articulated-body recursion
-        monkeypatch.setattr(dynamics, "mobility_forms", lambda *a, p=pick, **k: [forms(*a, **k)[p]])
+    for pick in range(3):
+        monkeypatch.setattr(law_mod, "_cheapest", lambda c, p=pick: c[p])
         laws.append(next(l for l in build_laws(arm.spec, arm.model) if l.law == "impedance"))
     monkeypatch.undo()
     counts = [law.function.n_instructions() for law in laws]
-    assert counts[1] < counts[0]
-    assert arm.laws["impedance"].function.n_instructions() == counts[1]
+    assert arm.laws["impedance"].function.n_instructions() == min(counts)
+    assert cheapest is None or counts.index(min(counts)) == cheapest, counts
     rng = np.random.default_rng(15)
     for q, qd in states(rng, arm.model.n, count=4):
         inputs, gains = arm.sample(rng, q, qd)
