@@ -12,7 +12,7 @@ For ur5 and panda (pose task), with the spec's constant gains and with M, B, K a
   batch entry point.
 Timings are medians over rounds that alternate the programs (the machine is shared and
 noisy), each round the median over batches of calls. Then a scaling run over synthetic
-serial chains of 2 to 12 joints. Writes build/bench/results.{md,json}.
+serial chains of 2 to 12 joints, timed, and up to 24, counted. Writes build/bench/results.{md,json}.
 """
 
 import argparse
@@ -224,18 +224,40 @@ def bench_arm(arm, runtime, rng, rounds, with_pin):
     return row
 
 
-def scaling(rng, rounds):
-    """Synthetic chains of 2..12 joints: instructions, ns per call, codegen/compile s.
+FORMS = ("crba", "aba", "null_space")  # the redundant law's forms, in law._impedance's order
+TIMED_MAX, COUNTED_MAX = 12, 24
 
-    Per task, one random 12-joint arm; the n-joint chain is its first n joints (same
-    tool), so each step adds one joint and nothing else changes."""
+
+def form_counts(spec, md):
+    """Instructions of the impedance law built with each of the redundant law's forms
+    alone (factored CRBA, articulated-body recursion, null-space method), by the same
+    substitution of ``law._cheapest`` as tests/test_law.py."""
+    pick, counts = law_mod._cheapest, {}
+    try:
+        for i, form in enumerate(FORMS):
+            law_mod._cheapest = lambda cands, i=i: cands[i]
+            fn = next(l for l in law_mod.build_laws(spec, md) if l.law == "impedance")
+            counts[form] = fn.function.n_instructions()
+    finally:
+        law_mod._cheapest = pick
+    return counts
+
+
+def scaling(rng, rounds):
+    """Synthetic chains: instructions, ns per call, codegen/compile s against joint count.
+
+    Per task, one random 24-joint arm; the n-joint chain is its first n joints (same
+    tool), so each step adds one joint and nothing else changes. Chains of 2..12 joints
+    are compiled and timed; up to 24 only generated and counted. For redundant chains,
+    also the instructions of the law with each of its forms alone."""
     from arms import random_spec, write_spec
 
     rows = []
     for task in ("position", "pose"):
-        full = random_spec(rng, 12, task, gravity=True)
-        for n in range(2, 13):
-            law = "impedance" if n >= {"position": 3, "pose": 6}[task] else "stiffness_damping"
+        m = {"position": 3, "pose": 6}[task]
+        full = random_spec(rng, COUNTED_MAX, task, gravity=True)
+        for n in range(2, COUNTED_MAX + 1):
+            law = "impedance" if n >= m else "stiffness_damping"
             spec_dict = dict(full, name=f"chain{n}_{task}", joints=full["joints"][:n])
             spec_dict["laws"] = [law]
             path = write_spec(OUT / f"chain{n}_{task}.yaml", spec_dict)
@@ -245,29 +267,37 @@ def scaling(rng, rounds):
             laws = law_mod.build_laws(spec, md)
             files = codegen.render(spec, md, laws)
             gen_s = time.perf_counter() - t0
-            folder = OUT / spec.name
-            codegen.write(files, folder)
             fn = next(l for l in laws if l.law == law)
-            in_sizes = [a.size for a in fn.inputs]
-            recs = []
-            for _ in range(32):
-                q = rng.uniform(-np.pi, np.pi, n)
-                x0 = ref.task_x(md, q)
-                vals = {"q": q, "qd": rng.uniform(-1, 1, n), "x0": x0,
-                        "v0": np.zeros(md.m), "f_int": np.zeros(md.m)}
-                recs.append(np.concatenate([vals[a.name] for a in fn.inputs]))
-            states_file = OUT / f"{spec.name}.states"
-            np.array(recs).tofile(states_file)
-            h = write_harness(OUT / f"h_{spec.name}.c", f"{spec.name}.h", f"{spec.name}_{law}",
-                              in_sizes, n)
-            exe = OUT / f"x_{spec.name}"
-            cc_s = build(exe, [h, folder / f"{spec.name}.c"], list(CFLAGS), [folder])
-            ns = timed_rounds({"impgen": exe}, states_file, rounds, regular=False)["impgen"][0]
-            rows.append({"task": task, "n": n, "law": law,
-                         "instructions": fn.function.n_instructions(),
-                         "ns": ns, "codegen_s": gen_s, "compile_s": cc_s})
+            row = {"task": task, "n": n, "law": law,
+                   "instructions": fn.function.n_instructions(), "codegen_s": gen_s}
+            if n > m:
+                row["forms"] = form_counts(spec, md)
+            if n <= TIMED_MAX:
+                row.update(time_chain(spec, md, fn, files, rng, rounds))
+            rows.append(row)
             print(json.dumps(rows[-1]), flush=True)
     return rows
+
+
+def time_chain(spec, md, fn, files, rng, rounds):
+    """ns per call and -O2 compile seconds of one chain's law on 32 random states."""
+    folder = OUT / spec.name
+    codegen.write(files, folder)
+    in_sizes = [a.size for a in fn.inputs]
+    recs = []
+    for _ in range(32):
+        q = rng.uniform(-np.pi, np.pi, md.n)
+        vals = {"q": q, "qd": rng.uniform(-1, 1, md.n), "x0": ref.task_x(md, q),
+                "v0": np.zeros(md.m), "f_int": np.zeros(md.m)}
+        recs.append(np.concatenate([vals[a.name] for a in fn.inputs]))
+    states_file = OUT / f"{spec.name}.states"
+    np.array(recs).tofile(states_file)
+    h = write_harness(OUT / f"h_{spec.name}.c", f"{spec.name}.h", fn.function.name(),
+                      in_sizes, md.n)
+    exe = OUT / f"x_{spec.name}"
+    cc_s = build(exe, [h, folder / f"{spec.name}.c"], list(CFLAGS), [folder])
+    ns = timed_rounds({"impgen": exe}, states_file, rounds, regular=False)["impgen"][0]
+    return {"ns": ns, "compile_s": cc_s}
 
 
 def markdown(rows, scale):
@@ -298,38 +328,60 @@ def markdown(rows, scale):
                    f"{r.get('pinocchio_max_rel_diff', float('nan')):.1e} |")
     if scale:
         out += ["", "Scaling, synthetic chains (impgen's own flags; the n-joint chain is the "
-                "first n joints of one random 12-joint arm per task):", "",
-                "| task | n | law | instructions | ns | codegen s | compile s |",
-                "|---|---|---|---|---|---|---|"]
+                f"first n joints of one random {COUNTED_MAX}-joint arm per task; timed up to "
+                f"{TIMED_MAX} joints). For redundant chains, the instructions of the law built "
+                "with each of its forms alone: factored CRBA, articulated-body recursion "
+                "(O(n)), null-space method; the law keeps the cheapest:", "",
+                "| task | n | law | instructions | CRBA form | articulated-body form | "
+                "null-space form | ns | codegen s | compile s |",
+                "|---|---|---|---|---|---|---|---|---|---|"]
         for s in scale:
+            forms = s.get("forms", {})
+            cells = [str(forms.get(f, "—")) for f in FORMS]
+            timed = (f"{s['ns']:.0f} | {s['codegen_s']:.2f} | {s['compile_s']:.2f}" if "ns" in s
+                     else f"— | {s['codegen_s']:.2f} | —")
             out.append(f"| {s['task']} | {s['n']} | {s['law']} | {s['instructions']} | "
-                       f"{s['ns']:.0f} | {s['codegen_s']:.2f} | {s['compile_s']:.2f} |")
-        out += ["", "Growth past the task dimension m (redundant chains, n = m+1..12): "
-                "least-squares exponent p of instructions ∝ n^p, and instructions added "
-                "per joint:", ""]
+                       + " | ".join(cells) + f" | {timed} |")
+        out += ["", "Growth past the task dimension m (redundant chains): least-squares "
+                "exponent p of instructions ∝ n^p and the mean instructions added per joint, "
+                f"over n = m+1..{TIMED_MAX} and n = {TIMED_MAX}..{COUNTED_MAX}, for the law and "
+                "for each form alone:", ""]
         for task, g in growth(scale).items():
-            out.append(f"- {task} (m = {g['m']}): p = {g['exponent']:.2f}; per added joint "
-                       f"{g['step_min']}–{g['step_max']} (mean {g['step_mean']:.0f}); "
-                       f"12-joint generate + compile {g['gen_compile_12_s']:.1f} s")
+            parts = []
+            for key, label in (("law", "law"), ("crba", "CRBA form"),
+                               ("aba", "articulated-body form"), ("null_space", "null-space form")):
+                lo, hi = g[key]
+                parts.append(f"{label} p = {lo['exponent']:.2f} / {hi['exponent']:.2f}, "
+                             f"per joint {lo['step_mean']:.0f} / {hi['step_mean']:.0f}")
+            out.append(f"- {task} (m = {g['m']}): " + "; ".join(parts) + ". The law is at most "
+                       f"the articulated-body form at every n: {'yes' if g['law_le_aba'] else 'NO'}; "
+                       f"{TIMED_MAX}-joint generate + compile {g['gen_compile_12_s']:.1f} s.")
     return "\n".join(out) + "\n"
 
 
 def growth(scale):
-    """Per task: fitted exponent and per-joint increments of the instruction count over
-    the redundant chains (n > m), and the 12-joint chain's generate + compile seconds."""
+    """Per task, over the redundant chains (n > m): for the law and each form alone, the
+    fitted exponent and mean per-joint increment of the instruction count on n = m+1..12
+    and n = 12..24; whether the law never exceeds the articulated-body form; the 12-joint
+    chain's generate + compile seconds."""
+    def fit(rows, key):
+        n = np.array([r["n"] for r in rows], float)
+        ops = np.array([r["instructions"] if key == "law" else r["forms"][key] for r in rows],
+                       float)
+        return {"exponent": float(np.polyfit(np.log(n), np.log(ops), 1)[0]),
+                "step_mean": float(np.diff(ops).mean()), "from": int(n[0]), "to": int(n[-1])}
+
     out = {}
     for task, m in (("position", 3), ("pose", 6)):
         rows = sorted((r for r in scale if r["task"] == task and r["n"] > m), key=lambda r: r["n"])
-        if len(rows) < 2:
+        low = [r for r in rows if r["n"] <= TIMED_MAX]
+        high = [r for r in rows if r["n"] >= TIMED_MAX]
+        if len(low) < 2 or len(high) < 2:
             continue
-        n = np.array([r["n"] for r in rows], float)
-        ops = np.array([r["instructions"] for r in rows], float)
-        steps = np.diff(ops).astype(int)
-        last = rows[-1]
-        out[task] = {"m": m, "exponent": float(np.polyfit(np.log(n), np.log(ops), 1)[0]),
-                     "step_min": int(steps.min()), "step_max": int(steps.max()),
-                     "step_mean": float(steps.mean()),
-                     "gen_compile_12_s": last["codegen_s"] + last["compile_s"]}
+        twelve = next(r for r in rows if r["n"] == TIMED_MAX)
+        out[task] = {"m": m, **{key: (fit(low, key), fit(high, key)) for key in ("law",) + FORMS},
+                     "law_le_aba": all(r["instructions"] <= r["forms"]["aba"] for r in rows),
+                     "gen_compile_12_s": twelve["codegen_s"] + twelve["compile_s"]}
     return out
 
 

@@ -2,7 +2,8 @@
 
 Recursive algorithms in link-local frames (vectors are 3×1 SX): forward kinematics, the
 tool Jacobian, G = J̇·qd, recursive Newton–Euler inverse dynamics (RNEA) and the composite
-rigid-body algorithm (CRBA) for I(q). Everything is a plain expression of the symbols it
+rigid-body algorithm (CRBA) for I(q); the end-point mobility J·I⁻¹·Jᵀ also by the
+articulated-body recursion in one frame. Everything is a plain expression of the symbols it
 is given, so the laws in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
 ``I(q)·qdd + C(q, qd) + V(qd) + S(q) = tau + J(q)ᵀ·f_int``.
 """
