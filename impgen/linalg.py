@@ -3,7 +3,8 @@
 Symbolic ``inv`` or a generic ``solve`` would make the expressions grow fast; these stay
 O(k³) and are accurate for the matrices impgen meets: LDLᵀ for symmetric positive
 definite matrices (stable without pivoting, no square roots) and Householder QR, here
-for a redundant arm's singularity measure (backward stable without pivoting). The square
+for a redundant arm's singularity measure and its least-norm solution and null-space
+basis (backward stable without pivoting). The square
 Jacobian is solved by a pivoted LU in C instead (:class:`impgen.law.Kernel`).
 """
 
