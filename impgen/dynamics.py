@@ -11,7 +11,7 @@ is given, so the laws in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
 import casadi as cs
 import numpy as np
 
-from .linalg import ldl, ldl_half
+from .linalg import ldl, ldl_half, tree_sum
 
 __all__ = ["Arm", "skew", "crba", "mobility", "rnea", "friction", "task_rows"]
 
@@ -49,7 +49,7 @@ class Arm:
     Attributes, per body i (0-based): ``E[i]`` rotation of link i in its parent link,
     ``r[i]`` origin of link i in its parent (m), ``R[i]``/``p[i]`` the same in the base
     frame; ``R_tool``/``p_tool`` the tool frame in the base; ``J`` the task Jacobian in
-    the base frame.
+    the base frame; ``S_frame`` all six rows (v, ω) of ``J_frame``.
 
     ``frame`` (−1 for the base, else a link index k) is the frame in which ``J_frame``,
     the task Jacobian used by the laws, is expressed: the same matrix rotated,
@@ -106,7 +106,8 @@ class Arm:
             self.R_tool = cs.mtimes(self.R_frame, R_tool_rel)
         else:
             self.p_tool, self.R_tool = self.p_tool_rel, R_tool_rel
-        self.J_frame = task_rows(model.task, self._jacobian(Rk, pk, self.p_tool_rel))
+        self.S_frame = self._jacobian(Rk, pk, self.p_tool_rel)  # 6 rows (v, ω)
+        self.J_frame = task_rows(model.task, self.S_frame)
         self.J = self.J_frame if k < 0 else task_rows(model.task, self.geometric_jacobian())
 
     def _rotated(self, x, R):
@@ -290,14 +291,17 @@ def crba(arm):
     body's momentum IC_i·s_i down the chain link by link (cheap where link rotations are
     sparse, as in DH arms), or expressing it once in the base frame at the tool point
     and taking its product with the columns of the geometric Jacobian (cheaper for long
-    chains with general joint axes). The one with fewer CasADi instructions is kept.
+    chains with general joint axes). The one with fewer CasADi instructions is kept,
+    once per ``arm``: the laws, the mobility and the forward dynamics share it.
     """
-    comp = _composites(arm)
-    Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
-    candidates = [_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)]
-    count = [cs.Function("crba", [arm.q], [Jg, I], {"cse": True}).n_instructions()
-             for I in candidates]
-    return candidates[int(count[1] < count[0])]
+    if getattr(arm, "_inertia", None) is None:
+        comp = _composites(arm)
+        Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
+        candidates = [_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)]
+        count = [cs.Function("crba", [arm.q], [Jg, I], {"cse": True}).n_instructions()
+                 for I in candidates]
+        arm._inertia = candidates[int(count[1] < count[0])]
+    return arm._inertia
 
 
 def _composites(arm):
@@ -383,10 +387,9 @@ def mobility_forms(arm, tau0=None, in_frame=True):
     W = Zᵀ·D⁻¹·Z with Z = L⁻¹·Jᵀ (O(n³), cheap for short chains), and the articulated-body
     recursion (O(n), cheaper for long ones; see :func:`_mobility_aba`)."""
     if in_frame:
-        R, p, P = arm.R_rel, arm.p_rel, arm.p_tool_rel
+        R, p, P, S = arm.R_rel, arm.p_rel, arm.p_tool_rel, arm.S_frame
     else:
-        R, p, P = arm.R, arm.p, arm.p_tool
-    S = arm._jacobian(R, p, P)
+        R, p, P, S = arm.R, arm.p, arm.p_tool, arm.geometric_jacobian()
     return [_mobility_crba(arm, task_rows(arm.model.task, S), tau0),
             _mobility_aba(arm, R, p, P, S, tau0)]
 
@@ -446,10 +449,7 @@ def _mobility_aba(arm, R, p, P, S, tau0):
 
 
 def _dot(a, b):
-    out = a[0] * b[0]
-    for x, y in zip(a[1:], b[1:]):
-        out = out + x * y
-    return out
+    return tree_sum(x * y for x, y in zip(a, b))
 
 
 def _symmetric(A):
