@@ -11,6 +11,7 @@ is given, so the laws in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
 import casadi as cs
 import numpy as np
 
+from . import exact
 from .linalg import ldl, ldl_half, tree_sum
 
 __all__ = ["Arm", "skew", "crba", "mobility", "rnea", "friction", "task_rows"]
@@ -239,7 +240,7 @@ def task_wrench(task, F):
 def _origin_inertia(body):
     """(m, h = m·c, I about the link origin) of a body, link frame, numpy."""
     c = np.asarray(body.com)
-    io = np.asarray(body.inertia) + body.mass * (c @ c * np.eye(3) - np.outer(c, c))
+    io = np.asarray(body.inertia) + body.mass * (exact.dot(c, c) * np.eye(3) - np.outer(c, c))
     return body.mass, body.mass * c, io
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import casadi as cs
 import numpy as np
 
-from . import dynamics, lu
+from . import dynamics, exact, lu
 from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
 __all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
@@ -373,7 +373,7 @@ def _impedance(spec, model, arm, sym, e, V):
             ok = cs.logic_and(ok, d > 0)
         status = cs.if_else(ok, 0, 6)
     else:
-        a_star = cs.mtimes(cs.DM(np.linalg.inv(spec.impedance.M)), force)
+        a_star = cs.mtimes(cs.DM(exact.inv(spec.impedance.M)), force)
     rhs = arm.to_frame(a_star) - G  # J·qdd* = a* − G, in the Jacobian's frame
     fric = dynamics.friction(model, qd)
     kernel = None

@@ -4,14 +4,17 @@ Link i's frame is ``T_i = T_{i-1} · origin_i · motion(axis_i, q_i)`` with ``T_
 frame; ``motion`` rotates about (revolute) or translates along (prismatic) the unit
 ``axis_i``, given in link i's frame. Inertials and the tool frame are expressed in link
 frames. DH parameters (classic or modified) are turned into this form exactly, so the rest
-of impgen sees one kind of joint.
+of impgen sees one kind of joint. Constants are folded by :mod:`impgen.exact` (the same bits
+on every machine).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from .spec import DH, TASK_DIM, cos_sin, rpy_matrix
+from . import exact
+from .exact import cos_sin, rpy_matrix
+from .spec import DH, TASK_DIM
 
 __all__ = ["Body", "Model", "build", "transform", "rot_x", "rot_z"]
 
@@ -94,25 +97,27 @@ def build(spec):
         post = np.eye(4)
         if isinstance(p, DH) and p.convention == "modified":
             # Craig: T = Rx(alpha)·Tx(a)·Rz(theta)·Tz(d); the joint moves theta or d.
-            origin = carry @ rot_x(p.alpha, snap) @ trans(x=p.a) @ rot_z(p.theta, snap) @ trans(z=p.d)
+            origin = exact.matmul(carry, rot_x(p.alpha, snap), trans(x=p.a),
+                                  rot_z(p.theta, snap), trans(z=p.d))
             axis = np.array([0.0, 0.0, 1.0])
         elif isinstance(p, DH):
             # classic: T = Rz(theta)·Tz(d)·Tx(a)·Rx(alpha); motion about/along z comes first
             # (Rz and Tz commute), the rest is a fixed transform into DH frame i.
             origin = carry
             axis = np.array([0.0, 0.0, 1.0])
-            post = rot_z(p.theta, snap) @ trans(z=p.d) @ trans(x=p.a) @ rot_x(p.alpha, snap)
+            post = exact.matmul(rot_z(p.theta, snap), trans(z=p.d), trans(x=p.a),
+                                rot_x(p.alpha, snap))
         else:
-            origin = carry @ _placement_transform(p, snap)
+            origin = exact.matmul(carry, _placement_transform(p, snap))
             axis = np.array(p.axis)
         ine = joint.inertial
         rot = post[:3, :3]
-        com = post[:3, :3] @ np.array(ine.com) + post[:3, 3]
-        inertia = rot @ np.array(ine.inertia) @ rot.T
+        com = exact.matmul(rot, ine.com) + post[:3, 3]
+        inertia = exact.congruence(rot, ine.inertia)
         bodies.append(Body(
             joint.name, "R" if joint.type == "revolute" else "P", _frozen(origin),
-            _frozen(axis), ine.mass, _frozen(com), _frozen(0.5 * (inertia + inertia.T)),
+            _frozen(axis), ine.mass, _frozen(com), _frozen(inertia),
             joint.friction.viscous, joint.friction.coulomb, joint.friction.eps))
         carry = post
-    tool = carry @ _placement_transform(spec.tool, snap)
+    tool = exact.matmul(carry, _placement_transform(spec.tool, snap))
     return Model(spec.name, tuple(bodies), _frozen(tool), _frozen(spec.gravity), spec.task)

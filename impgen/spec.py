@@ -16,13 +16,16 @@ code stale. ``joints`` and ``urdf`` are mutually exclusive.
 
 import hashlib
 import keyword
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from . import exact
 from .errors import SpecError
+from .exact import rpy_matrix
 from .yamlsrc import Map, Seq, load_yaml
 
 __all__ = [
@@ -263,11 +266,10 @@ def _frame(at):
 
 
 def _unit(at):
-    axis = np.array(_vector(at, 3))
-    norm = np.linalg.norm(axis)
-    if norm < 1e-9:
+    axis = _vector(at, 3)
+    if math.hypot(*axis) < 1e-9:
         raise at.error("axis must be a non-zero vector")
-    return tuple(axis / norm)
+    return tuple(exact.unit(axis))
 
 
 def _inertia_tensor(at):
@@ -309,32 +311,8 @@ def _inertial(at):
     else:
         tensor = np.zeros((3, 3))
     if "rpy" in value:  # inertia given in a frame rotated by rpy from the link frame
-        rot = rpy_matrix(_vector(at.child(value, "rpy"), 3))
-        tensor = rot @ tensor @ rot.T
+        tensor = exact.congruence(rpy_matrix(_vector(at.child(value, "rpy"), 3)), tensor)
     return Inertial(mass, com, tuple(map(tuple, 0.5 * (tensor + tensor.T))))
-
-
-def cos_sin(angle, snap=0.0):
-    """(cos, sin) of ``angle`` (rad), exact at multiples of π/2.
-
-    An angle within ``snap`` rad (and always within rounding, 1e-15 relative) of k·π/2 is
-    taken as exactly k·π/2, so that axis-aligned frames keep exact zeros and ones (URDFs
-    write 1.570796325 or 1.57079632679 for π/2).
-    """
-    k = round(angle / (np.pi / 2))
-    if abs(angle - k * np.pi / 2) <= max(snap, 1e-15 * max(1.0, abs(angle))):
-        return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[k % 4]
-    return float(np.cos(angle)), float(np.sin(angle))
-
-
-def rpy_matrix(rpy, snap=0.0):
-    """Rotation matrix of URDF roll-pitch-yaw (fixed axes x, y, z): Rz(y)·Ry(p)·Rx(r)."""
-    (cr, sr), (cp, sp), (cy, sy) = (cos_sin(a, snap) for a in rpy)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
 
 
 def _joint(at, index):

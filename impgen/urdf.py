@@ -55,9 +55,11 @@ from xml.parsers import expat
 
 import numpy as np
 
+from . import exact
 from .errors import SpecError
+from .exact import rpy_matrix
 from .spec import (_C_KEYWORDS, TASK_DIM, Friction, Inertial, Joint, Limits, Placement,
-                   check_inertia, loads, rpy_matrix)
+                   check_inertia, loads)
 
 __all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials", "resolve",
            "rpy_of", "spec_yaml", "add_cli"]
@@ -199,10 +201,10 @@ def rpy_of(rot):
     At pitch ±π/2 only roll ∓ yaw is defined; yaw is then 0.
     """
     rot = np.asarray(rot, dtype=float)
-    pitch = math.atan2(-rot[2, 0], math.hypot(rot[0, 0], rot[1, 0])) + 0.0  # no -0.0
+    pitch = exact.atan2(-rot[2, 0], math.hypot(rot[0, 0], rot[1, 0]))
     if math.hypot(rot[0, 0], rot[1, 0]) > 1e-12:
-        return (math.atan2(rot[2, 1], rot[2, 2]), pitch, math.atan2(rot[1, 0], rot[0, 0]))
-    return (math.atan2(-rot[1, 2], rot[1, 1]), pitch, 0.0)
+        return (exact.atan2(rot[2, 1], rot[2, 2]), pitch, exact.atan2(rot[1, 0], rot[0, 0]))
+    return (exact.atan2(-rot[1, 2], rot[1, 1]), pitch, 0.0)
 
 
 def _origin(el):
@@ -219,9 +221,7 @@ def _placement(origins):
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     if len(origins) == 1:
         return origins[0]
-    t = np.eye(4)
-    for xyz, rpy in origins:
-        t = t @ _transform(xyz, rpy)
+    t = exact.matmul(*(_transform(xyz, rpy) for xyz, rpy in origins))
     return tuple(float(v) for v in t[:3, 3]), tuple(float(v) for v in rpy_of(t[:3, :3]))
 
 
@@ -251,8 +251,7 @@ def _link_inertial(link):
                            [get["ixz"], get["iyz"], get["izz"]]])
         check_inertia(tensor, _Where(el))
     if any(rpy):
-        rot = rpy_matrix(rpy)
-        tensor = rot @ tensor @ rot.T
+        tensor = exact.congruence(rpy_matrix(rpy), tensor)
     return mass, np.array(xyz, dtype=float), tensor
 
 
@@ -272,7 +271,7 @@ def merge_inertials(parts):
         tensor = tensor + inertia
         d = c - com
         if m > 0 and np.any(d):
-            tensor = tensor + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+            tensor = tensor + m * (exact.dot(d, d) * np.eye(3) - np.outer(d, d))
     return mass, com, tensor
 
 
@@ -383,8 +382,7 @@ def chain(root, base, tip, tool=None, name_error=None):
         axis_el = joint.child("axis")
         axis = np.array(axis_el.numbers("xyz", 3, (1.0, 0.0, 0.0)) if axis_el is not None
                         else (1.0, 0.0, 0.0))
-        norm = float(np.linalg.norm(axis))
-        if norm < 1e-9:
+        if math.hypot(*axis) < 1e-9:
             raise axis_el.error("the joint axis must be a non-zero vector", "xyz")
         limits = _limits(joint, joint.attrib["type"])
         dyn = joint.child("dynamics")
@@ -400,7 +398,7 @@ def chain(root, base, tip, tool=None, name_error=None):
         while name in used:
             name = _identifier(f"{name}_{len(used)}", "joint")
         used.add(name)
-        placement = Placement(xyz, rpy, tuple(float(a) for a in axis / norm))
+        placement = Placement(xyz, rpy, tuple(exact.unit(axis)))
         joints.append(Joint(name, jtype, placement, inertial, friction, limits))
         names.append(joint.attrib["name"])
         lines.append(joint.line)
@@ -445,11 +443,11 @@ def _rigid_body(link, links, below, on_path):
         if np.array_equal(t, np.eye(4)):
             parts.append((mass, com, tensor))  # no rounding for the link itself
         else:
-            parts.append((mass, rot @ com + t[:3, 3], rot @ tensor @ rot.T))
+            parts.append((mass, exact.matmul(rot, com) + t[:3, 3], exact.congruence(rot, tensor)))
         merged.append(name)
         for joint, child in below.get(name, ()):
             if joint.attrib["type"] == "fixed":
-                todo.append((child, t @ _transform(*_origin(joint))))
+                todo.append((child, exact.matmul(t, _transform(*_origin(joint)))))
             elif id(joint) not in on_path:
                 sub = _subtree_mass(child, links, below)
                 skipped.append(f"{child} and below ({sub:g} kg), below movable joint "
