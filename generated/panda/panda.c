@@ -3680,7 +3680,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w112 = w159*w107;
     w111 = w111+w112;
     w112 = w109*w111;
-    w113 = 0.00039139128168424797;
+    w113 = 0.000391391281684248;
     w114 = w158*w107;
     w115 = w159*w102;
     w114 = w114-w115;
@@ -3741,7 +3741,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w131 = w115*w111;
     w134 = w126*w114;
     w131 = w131+w134;
-    w134 = 0.006682651967360946;
+    w134 = 0.006682651967360947;
     w135 = w134*w116;
     w131 = w131+w135;
     w135 = w128*w122;
@@ -3884,7 +3884,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w57 = w57+w99;
     w99 = w10*w57;
     w103 = w59*w54;
-    w111 = 0.05287838199960611;
+    w111 = 0.052878381999606115;
     w119 = w111*w60;
     w103 = w103-w119;
     w119 = (-0.004377257121839584);
@@ -5060,7 +5060,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w37 = q[6];
     panda_sincos(w37, &w37, &w38);
     w39 = w36*w38;
-    w40 = 0.00039139128168424797;
+    w40 = 0.000391391281684248;
     w41 = w40*w37;
     w39 = w39-w41;
     w42 = w39*w38;
@@ -5092,7 +5092,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w45 = w45-w52;
     w45 = w45-w49;
     w49 = w24*w45;
-    w54 = 0.028599420468467893;
+    w54 = 0.028599420468467897;
     w55 = (-0.088);
     w56 = 0.002573605371338202;
     w57 = w56*w38;
@@ -5318,7 +5318,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w74 = w0*w64;
     w55 = w55+w74;
     w74 = w7*w55;
-    w75 = 0.05287838199960611;
+    w75 = 0.052878381999606115;
     w76 = 0.0775861490525396;
     w34 = w34*w20;
     w41 = w41*w21;
@@ -5830,7 +5830,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w85 = w22*w84;
     w81 = w81-w85;
     w85 = w24*w52;
-    w86 = (-0.006682651967360946);
+    w86 = (-0.006682651967360947);
     w87 = (-0.0020344399586617965);
     w37 = w87*w37;
     w37 = w37+w57;
@@ -5963,7 +5963,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w86 = w86+w87;
     w85 = w85+w86;
     w81 = w81-w85;
-    w85 = 0.006682651967360946;
+    w85 = 0.006682651967360947;
     w86 = w37*w37;
     w30 = w86*w30;
     w30 = w85-w30;
@@ -6970,7 +6970,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w69 = w69+w73;
     w73 = w61*w69;
     w74 = w65*w67;
-    w75 = 0.05287838199960611;
+    w75 = 0.052878381999606115;
     w76 = w75*w61;
     w74 = w74+w76;
     w76 = w70*w72;
@@ -7241,7 +7241,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w154 = w152*w153;
     w151 = w151+w154;
     w154 = w150*w151;
-    w155 = 0.00039139128168424797;
+    w155 = 0.000391391281684248;
     w156 = w145*w129;
     w157 = w149*w113;
     w156 = w156+w157;
@@ -7259,7 +7259,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w160 = (-0.001255536598272898);
     w161 = w160*w152;
     w159 = w159+w161;
-    w161 = 0.006682651967360946;
+    w161 = 0.006682651967360947;
     w162 = w153-w130;
     w163 = w161*w162;
     w159 = w159+w163;
@@ -7800,7 +7800,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w88 = w133-w87;
     w84 = w88-w84;
     w88 = w26*w84;
-    w90 = 0.028599420468467893;
+    w90 = 0.028599420468467897;
     w92 = (-0.088);
     w93 = w166*w149;
     w95 = w163*w145;
@@ -8620,7 +8620,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w19 = w7*w19;
     w19 = w0*w19;
     w32 = w26*w87;
-    w37 = (-0.006682651967360946);
+    w37 = (-0.006682651967360947);
     w38 = (-0.0020344399586617965);
     w59 = w38*w145;
     w59 = w59+w93;
