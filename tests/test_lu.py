@@ -7,6 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
+import sympy
 
 from impgen import lu
 from impgen.law import hadamard_ratio
@@ -88,7 +89,15 @@ def test_pivoting_is_needed_and_done(tmp_path):
     b = np.array([1.0, 2.0, 3.0])
     ok, x = solve(J, b)
     assert ok
-    np.testing.assert_allclose(x, np.linalg.solve(J, b), rtol=1e-15, atol=0)
+    # against the exact solution (rational arithmetic); x[1] is 0 in exact arithmetic, so
+    # the bound is normwise: partial pivoting is backward stable, |x - x*| <= c·u·cond(J)·|x*|
+    # with c a small multiple of n (8 here); without the exchanges x[0] is off by ~1
+    def rational(a):
+        return sympy.Matrix(len(a), a.size // len(a),
+                            [sympy.Rational(*float(v).as_integer_ratio()) for v in a.ravel()])
+    exact = np.array(rational(J).LUsolve(rational(b)).evalf(30).tolist(), dtype=float).ravel()
+    bound = 8 * np.finfo(float).eps * np.linalg.cond(J, np.inf) * np.abs(exact).max()
+    assert np.abs(x - exact).max() <= bound
 
 
 def test_every_permutation_matrix(tmp_path):
