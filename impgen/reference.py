@@ -7,7 +7,7 @@ analytically from the column formulas, and Coriolis torques from Christoffel sym
 first kind. Nothing here uses finite differences, CasADi, ``impgen.dynamics`` or
 ``impgen.law``; functions take an :class:`impgen.model.Model` and import nothing from impgen.
 
-Conventions (see DESIGN.md): everything is in the base frame unless said; joint ``j``'s axis
+Conventions (docs/conventions.md): everything is in the base frame unless said; joint ``j``'s axis
 ``z_j`` and origin ``o_j`` are fixed in link ``j − 1`` (the base for ``j = 0``); the plant
 is eq. (14) ``I·qdd + C + V + S = tau + Jᵀ·F_int`` with ``F_int`` the wrench of the
 environment on the end-point.
@@ -303,7 +303,7 @@ def _rotation_vector(r):
 
 
 def task_error(model, x0, q):
-    """Task error e = X0 ⊖ L(q) (m,), base frame (m, rad), as in DESIGN.md.
+    """Task error e = X0 ⊖ L(q) (m,), base frame (m, rad), as in docs/conventions.md.
 
     planar: X0 − X; planar_pose: (x0 − x, y0 − y, φ0 − φ wrapped by atan2(sin, cos));
     position: X0 − p; pose: x0 = (p0, quaternion w, x, y, z), normalised here, error

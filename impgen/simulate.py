@@ -137,7 +137,7 @@ def _coords(task, p, r):
 
 
 def _difference(task, p_a, r_a, p_b, r_b):
-    """A ⊖ B per task axis (DESIGN.md task error): linear p_a − p_b (m); planar angle
+    """A ⊖ B per task axis (task error, docs/conventions.md): linear p_a − p_b (m); planar angle
     wrapped (rad); pose rotation vector of R_a·R_bᵀ (rad, base frame)."""
     lin = p_a[:_LIN[task]] - p_b[:_LIN[task]]
     if task == "planar_pose":
