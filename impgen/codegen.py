@@ -6,14 +6,13 @@ unused parameters, and the same spec always gives the same bytes.
 """
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import casadi as cs
 
 from . import __version__, lu
 from .law import STATUS
+from .paths import replace_files
 
 __all__ = ["render", "write", "c_function_body"]
 
@@ -536,17 +535,31 @@ def render(spec, model, laws):
 
 
 def write(files, out_dir):
-    """Write ``files`` ({name: text}) into ``out_dir``, each atomically (temp + rename)."""
+    """Write ``files`` ({name: text}) into ``out_dir``, all or nothing.
+
+    Called once everything is rendered. ``out_dir`` and its missing parents are created
+    only now; every file is written to a temporary file in ``out_dir`` first and renamed
+    over the old one only when all are written (:func:`impgen.paths.replace_files`). On
+    failure the temporaries and the folders this call created are removed, so an earlier
+    output is left byte for byte as it was and no empty folder stays behind. Other files in
+    ``out_dir`` (a ``.build/``, the user's own) are never touched. Returns the written paths.
+    """
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for name, text in sorted(files.items()):
-        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, out_dir / name)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-    return [out_dir / name for name in sorted(files)]
+    missing = []
+    folder = out_dir
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    created = []
+    try:
+        for folder in reversed(missing):
+            folder.mkdir()
+            created.append(folder)
+        return replace_files({out_dir / name: files[name] for name in sorted(files)})
+    except BaseException:
+        for folder in reversed(created):
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
+        raise

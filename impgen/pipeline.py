@@ -5,7 +5,7 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from . import codegen, dynamics, model as model_mod, spec as spec_mod
+from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
 from .errors import SpecError
 from .law import build_laws
 
@@ -68,9 +68,17 @@ def default_out_dir(spec):
 def compile_spec(path, out_dir=None):
     """Generate the C, header, manifest and make fragment for the spec at ``path``.
 
-    Returns the list of written files. ``out_dir`` defaults to :func:`default_out_dir`.
+    Returns the list of written files. ``out_dir`` defaults to :func:`default_out_dir`; it
+    is checked before the long work starts, and written only once everything is rendered,
+    all or nothing (:func:`codegen.write`): a failed compile leaves no folder behind and an
+    earlier output unchanged.
     """
+    if out_dir is not None:
+        paths.check_output_dir(out_dir)
     spec, model = check(path)
+    if out_dir is None:
+        out_dir = default_out_dir(spec)
+        paths.check_output_dir(out_dir)
     laws = build_laws(spec, model)
     files = codegen.render(spec, model, laws)
-    return codegen.write(files, out_dir or default_out_dir(spec))
+    return codegen.write(files, out_dir)
