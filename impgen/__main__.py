@@ -1,33 +1,59 @@
 """``impgen`` command line: check, compile, and the subcommands of the modules in
 :data:`_PLUGINS`, each of which defines ``add_cli(subparsers)`` registering a parser whose
-``func`` default is the handler ``func(args) -> int | None``."""
+``func`` default is the handler ``func(args) -> int | None``.
+
+Exit status (:data:`EXIT_OK`, :data:`EXIT_INPUT`, :data:`EXIT_INTERNAL`): 0 success; 2 a
+problem with the input (spec, URDF, option, output path, file, C compiler), reported as
+one ``error: ...`` line; 3 an internal error of impgen, reported as one line asking for a
+report, with the traceback under ``--debug``. Output options are declared with
+``type=OutputFile`` or ``type=OutputDir`` (:mod:`impgen.paths`) and checked before any
+handler runs.
+"""
 
 import argparse
+import contextlib
 import importlib
 import sys
+import traceback
+import xml.parsers.expat
+from xml.etree.ElementTree import ParseError
+
+import numpy as np
+import yaml
 
 from . import __version__
-from .errors import ImpgenError, SpecError
+from .errors import ImpgenError
+from .paths import OutputDir, check_outputs
 
-__all__ = ["get_argument_parser", "main"]
+__all__ = ["EXIT_OK", "EXIT_INPUT", "EXIT_INTERNAL", "get_argument_parser", "main"]
+
+EXIT_OK, EXIT_INPUT, EXIT_INTERNAL = 0, 2, 3
+_DEBUG_HELP = "on an error, print the Python traceback too"
 
 
 def get_argument_parser():
     parser = argparse.ArgumentParser(
-        prog="impgen", description="Compile Hogan impedance-control laws to verified C99.")
+        prog="impgen", description="Compile Hogan impedance-control laws to verified C99.",
+        epilog="Exit status: 0 ok, 2 bad input (spec, option, file; one 'error:' line), "
+               "3 internal error (please report it; --debug shows the traceback).")
     parser.add_argument("--version", action="version", version=f"impgen {__version__}")
+    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a spec; exit 0, or print the error and exit 2")
     p.add_argument("spec")
     p = sub.add_parser("compile", help="generate C, header, manifest and make fragment")
     p.add_argument("spec")
-    p.add_argument("-o", "--out", help="output folder (default: generated/<name>)")
+    p.add_argument("-o", "--out", type=OutputDir,
+                   help="output folder (default: generated/<name>)")
     for module in _PLUGINS:
         try:
             importlib.import_module(f"impgen.{module}").add_cli(sub)
         except ModuleNotFoundError as exc:
             if exc.name != f"impgen.{module}":
                 raise
+    for p in sub.choices.values():  # --debug also after the command
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help=_DEBUG_HELP)
     return parser
 
 
@@ -49,19 +75,82 @@ def _compile(args):
         print(path)
 
 
+def _one_line(text):
+    return " ".join(str(text).split())
+
+
+def _raised_in(exc, package):
+    """True if the innermost frame of ``exc``'s traceback is in ``package``'s code."""
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    name = tb.tb_frame.f_globals.get("__name__", "") if tb is not None else ""
+    return name == package or name.startswith(package + ".")
+
+
+def _input_error(exc, args):
+    """The ``error:`` line for an exception that user input can cause, else None."""
+    if isinstance(exc, ImpgenError):
+        return str(exc)
+    source = getattr(args, "spec", None) or getattr(args, "urdf", None) or "impgen"
+    if isinstance(exc, OSError):
+        where = exc.filename if exc.filename is not None else source
+        return f"{where}: {_one_line(exc.strerror or exc)}"
+    if isinstance(exc, MemoryError):
+        return f"{source}: out of memory"
+    if isinstance(exc, RecursionError):
+        return f"{source}: nested too deeply ({_one_line(exc)})"
+    if isinstance(exc, (UnicodeError, OverflowError)):
+        return f"{source}: {_one_line(exc)}"
+    if isinstance(exc, yaml.YAMLError):
+        return f"{source}: YAML: {_one_line(exc)}"
+    if isinstance(exc, (ParseError, xml.parsers.expat.ExpatError)):
+        return f"{source}: XML: {_one_line(exc)}"
+    if isinstance(exc, np.linalg.LinAlgError):
+        return f"{source}: linear algebra failed: {_one_line(exc)}"
+    if isinstance(exc, RuntimeError) and _raised_in(exc, "casadi"):
+        return f"{source}: CasADi: {_one_line(exc)}"
+    return None
+
+
+@contextlib.contextmanager
+def _escaping_output():
+    """Let stdout and stderr print any text, a file name that is not valid in their encoding
+    (surrogates from a non-UTF-8 name in argv) included, as backslash escapes."""
+    saved = []
+    for stream in (sys.stdout, sys.stderr):
+        if hasattr(stream, "reconfigure"):
+            saved.append((stream, stream.errors))
+            stream.reconfigure(errors="backslashreplace")
+    try:
+        yield
+    finally:
+        for stream, errors in saved:
+            stream.reconfigure(errors=errors)
+
+
 def main(argv=None):
-    """Run the CLI; returns the exit status (0 ok, 2 bad spec or build failure)."""
+    """Run the CLI; returns the exit status (0 ok, 2 bad input, 3 internal error)."""
     args = get_argument_parser().parse_args(argv)
     handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
-    try:
-        status = handler(args)
-    except SpecError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except ImpgenError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return int(status or 0)
+    with _escaping_output():
+        try:
+            check_outputs(args)
+            return int(handler(args) or EXIT_OK)
+        except KeyboardInterrupt:
+            print("impgen: interrupted", file=sys.stderr)
+            return 130
+        except Exception as exc:  # noqa: BLE001: the one place that reports every error
+            if args.debug:
+                traceback.print_exc()
+            message = _input_error(exc, args)
+            if message is not None:
+                print(f"error: {message}", file=sys.stderr)
+                return EXIT_INPUT
+            print(f"impgen: internal error, please report: {type(exc).__name__}: "
+                  f"{_one_line(exc)[:300]} (run with --debug for the traceback)",
+                  file=sys.stderr)
+            return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ import numpy as np
 
 from . import dynamics
 from .errors import ImpgenError
+from .paths import OutputFile
 from .law import quantities
 
 __all__ = [
@@ -922,7 +923,7 @@ def add_cli(subparsers):
     p.add_argument("--deg", action="store_true",
                    help="--q (revolute joints) and --range in degrees")
     p.add_argument("--json", action="store_true", help="print JSON only")
-    p.add_argument("--plot", metavar="FILE.png", help="write a plot")
+    p.add_argument("--plot", metavar="FILE.png", type=OutputFile, help="write a plot")
     p.add_argument("--joint-stiffness", metavar="K",
                    help="joint stiffness K_o: scalar, diagonal 'a,b,...' or rows 'a,b;c,d'")
     p.add_argument("--x", metavar="X1,X2", help="fixed end-point for --redundancy (m)")

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import reference
 from .errors import ImpgenError
+from .paths import OutputFile
 
 __all__ = ["SCENARIOS", "Scenario", "Result", "simulate", "make_scenario", "default_q_init",
            "rk4_step", "write_csv", "plot", "add_cli"]
@@ -1153,8 +1154,8 @@ def add_cli(subparsers):
     p.add_argument("--gain", type=_gain_arg, action="append", default=[],
                    help="run-time gain, e.g. K=400 or B=20,20 (diagonal)")
     p.add_argument("--plant", default="impgen", choices=("impgen", "mujoco"))
-    p.add_argument("--plot", help="write a PNG figure")
-    p.add_argument("--csv", help="write the samples as CSV")
+    p.add_argument("--plot", type=OutputFile, help="write a PNG figure")
+    p.add_argument("--csv", type=OutputFile, help="write the samples as CSV")
     p.set_defaults(func=_cli)
 
 

@@ -600,12 +600,14 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
 
 
 def _import(args):
+    from .paths import replace_files
+
     path = Path(args.urdf)
     _, ch = load_chain(path, args.base, args.tip)
     text = spec_yaml(ch, path.name)
     loads(text, args.out or "<impgen import>")  # the promise: valid as written
     if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+        replace_files({args.out: text})
         print(args.out)
     else:
         sys.stdout.write(text)
@@ -613,6 +615,8 @@ def _import(args):
 
 def add_cli(subparsers):
     """Register ``impgen import ROBOT.urdf --base LINK --tip LINK [-o spec.yaml]``."""
+    from .paths import OutputFile
+
     p = subparsers.add_parser(
         "import", help="write an editable YAML spec from a URDF's base-tip chain",
         description="Write a YAML spec with the URDF's chain from --base to --tip inlined "
@@ -621,5 +625,6 @@ def add_cli(subparsers):
     p.add_argument("urdf", help="the URDF file")
     p.add_argument("--base", required=True, help="link the arm is mounted on (base frame)")
     p.add_argument("--tip", required=True, help="link whose frame is the tool frame")
-    p.add_argument("-o", "--out", help="spec file to write (default: standard output)")
+    p.add_argument("-o", "--out", type=OutputFile,
+                   help="spec file to write (default: standard output)")
     p.set_defaults(func=_import)
