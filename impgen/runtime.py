@@ -1,19 +1,19 @@
 """Load generated C through ctypes and call it with numpy arrays.
 
 ``load(path)`` takes a generated folder (with its ``<name>.json`` manifest) or a spec file
-(compiled first, into a cache folder), builds the shared library if needed, and returns a
+(compiled first, into a cache folder), builds the shared library if needed (into the cache,
+:func:`impgen.build.cache_dir`: a generated folder is only read), and returns a
 :class:`Controller` with one method per generated function.
 """
 
 import ctypes
 import json
-import os
 import threading
 from pathlib import Path
 
 import numpy as np
 
-from .build import compile_shared
+from .build import cache_dir, compile_shared
 from .errors import ImpgenError, StatusError
 
 __all__ = ["Controller", "load"]
@@ -156,11 +156,6 @@ def _generator_id():
     return digest.hexdigest()[:12]
 
 
-def _cache_dir():
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "impgen"
-
-
 def load(path, out_dir=None):
     """A :class:`Controller` for a generated folder, or for a spec file (compiled first)."""
     path = Path(path)
@@ -171,7 +166,7 @@ def load(path, out_dir=None):
 
     spec = load_spec(path)
     out = Path(out_dir) if out_dir else (
-        _cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{_generator_id()}")
+        cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{_generator_id()}")
     manifest = out / f"{spec.name}.json"
     if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256:
         compile_spec(path, out)
