@@ -131,9 +131,9 @@ def _escaping_output():
 
 def main(argv=None):
     """Run the CLI; returns the exit status (0 ok, 2 bad input, 3 internal error)."""
-    args = get_argument_parser().parse_args(argv)
-    handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
     with _escaping_output():
+        args = get_argument_parser().parse_args(argv)
+        handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
         try:
             check_outputs(args)
             return int(handler(args) or EXIT_OK)

@@ -217,6 +217,9 @@ def test_non_utf8_file_names(tmp_path):
     proc = _impgen("check", os.fsencode(tmp_path) + b"/missing\xfe.yaml")
     assert proc.returncode == 2 and proc.stderr.count(b"\n") == 1, proc.stderr
     assert proc.stderr.startswith(b"error: ") and b"missing\\udcfe.yaml" in proc.stderr
+    proc = _impgen("simulate", raw, "--scenario", b"dance\xfe")  # argparse's own message
+    assert proc.returncode == 2 and b"Traceback" not in proc.stderr, proc.stderr
+    assert b"invalid choice: 'dance\\udcfe'" in proc.stderr
 
 
 def test_cli_prints_any_text_in_an_ascii_terminal(tmp_path):
