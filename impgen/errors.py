@@ -1,6 +1,6 @@
 """Exceptions raised by impgen: one module, each class subclassing a builtin."""
 
-__all__ = ["ImpgenError", "SpecError", "BuildError", "StatusError"]
+__all__ = ["ImpgenError", "SpecError", "SpecWarning", "BuildError", "StatusError"]
 
 
 class ImpgenError(Exception):
@@ -24,6 +24,11 @@ class SpecError(ImpgenError, ValueError):
             where += f":{self.line}"
         key = f" [{self.key}]" if self.key else ""
         return f"{where}:{key} {self.message}"
+
+
+class SpecWarning(UserWarning):
+    """Something in a spec or URDF that is read in a documented, non-literal way (issued
+    with ``warnings.warn_explicit`` at the file and line it concerns)."""
 
 
 class BuildError(ImpgenError, RuntimeError):

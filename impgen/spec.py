@@ -16,7 +16,10 @@ code stale. ``joints`` and ``urdf`` are mutually exclusive.
 
 import hashlib
 import keyword
+import os
 import re
+import stat
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,7 +35,11 @@ __all__ = [
 
 TASK_DIM = {"planar": 2, "planar_pose": 3, "position": 3, "pose": 6}
 LAWS = ("stiffness", "damping", "stiffness_damping", "impedance")
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+# C identifiers that CasADi also accepts as (parts of) Function names: no leading, trailing
+# or double underscore (CasADi refuses "_a" and "a__b"; "a_" would make "a__stiffness")
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*")
+MAX_FILE_BYTES = 16 * 2**20  # spec and URDF files: read at most 16 MiB
+MAX_JOINTS = 32  # compile: 24 joints ~3 s, 32 ~13 s, 48 ~50 s and 300 MB (docs/spec.md)
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto "
     "if inline int long register restrict return short signed sizeof static struct switch "
@@ -200,13 +207,49 @@ def _kind(value):
     return f"{type(value).__name__} {value!r}"
 
 
-def _number(at, lo=None, hi=None, lo_open=False):
+# Magnitude bounds of spec numbers (docs/spec.md, "Ranges"), in the key's SI unit: far
+# beyond any real arm, and small enough that no product the generated functions form from
+# them at the nominal states can overflow a double (pipeline.check tests that too).
+LENGTH_MAX = 1e3  # m: origins, com, DH a and d, tool offset; rad: angles; q_rest
+MASS_MAX = 1e6  # kg, and kg·m² for inertia entries
+GRAVITY_MAX = 1e3  # m/s² per component (about 100 g)
+GAIN_MAX = 1e9  # impedance and null-space M, B, K entries; friction; joint limits unbounded
+_YAML11_FLOAT = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)[eE][+-]?\d+\s*\Z")
+
+
+def _yaml11(text):
+    """``text`` (a float YAML 1.1 reads as a string, e.g. 4e2) as YAML 1.1 reads it: 4.0e+2."""
+    mantissa, _, exponent = text.strip().lower().partition("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    if exponent[0] not in "+-":
+        exponent = "+" + exponent
+    return f"{mantissa}e{exponent}"
+
+
+def _number(at, lo=None, hi=None, lo_open=False, limit=None):
+    """The finite number at ``at``, within [lo, hi] and, with ``limit``, |value| <= limit.
+
+    Subnormal numbers (nonzero, below 2.2e-308 in magnitude) are refused: nothing in an arm
+    is that small, and they only make later arithmetic lose all precision or overflow.
+    """
     value = at.value()
+    if isinstance(value, str) and _YAML11_FLOAT.match(value):
+        raise at.error(f"expected a number, got string {value!r}: YAML 1.1 reads it as text "
+                       f"(a float needs a '.' and a signed exponent); write {_yaml11(value)}")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise at.error(f"expected a number, got {_kind(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise at.error(f"integer too large for a double ({len(str(abs(value)))} digits)") from None
     if not np.isfinite(value):
         raise at.error(f"expected a finite number, got {value}")
+    if limit is not None and abs(value) > limit:
+        raise at.error(f"magnitude must be at most {limit:g}, got {value:g}")
+    if value != 0.0 and abs(value) < sys.float_info.min:
+        raise at.error(f"{value:g} is subnormal (nonzero, below {sys.float_info.min:.3g} "
+                       "in magnitude): write 0")
     if lo is not None and (value < lo or (lo_open and value == lo)):
         raise at.error(f"must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
     if hi is not None and value > hi:
@@ -214,18 +257,18 @@ def _number(at, lo=None, hi=None, lo_open=False):
     return value
 
 
-def _vector(at, size):
+def _vector(at, size, limit=None):
     value = at.value()
     if not isinstance(value, Seq) or len(value) != size:
         raise at.error(f"expected a list of {size} numbers, got {_kind(value)}")
-    return tuple(_number(at.child(value, i)) for i in range(size))
+    return tuple(_number(at.child(value, i), limit=limit) for i in range(size))
 
 
-def _matrix(at, rows, cols):
+def _matrix(at, rows, cols, limit=None):
     value = at.value()
     if not isinstance(value, Seq) or len(value) != rows:
         raise at.error(f"expected a {rows}×{cols} matrix (a list of {rows} rows)")
-    return np.array([_vector(at.child(value, i), cols) for i in range(rows)])
+    return np.array([_vector(at.child(value, i), cols, limit) for i in range(rows)])
 
 
 def _string(at, choices=None):
@@ -239,9 +282,10 @@ def _string(at, choices=None):
 
 def _identifier(at):
     value = _string(at)
-    if not _IDENT.match(value) or value in _C_KEYWORDS or keyword.iskeyword(value):
-        raise at.error(f"{value!r} is not a valid C identifier "
-                       "(letters, digits and _, not starting with a digit, not a keyword)")
+    if not _IDENT.fullmatch(value) or value in _C_KEYWORDS or keyword.iskeyword(value):
+        raise at.error(f"{value!r} is not a valid C identifier here: letters and digits "
+                       "with single _ between them (CasADi refuses leading, trailing and "
+                       "double _), not starting with a digit, not a keyword")
     if len(value) > 40:
         raise at.error(f"{value!r} is longer than 40 characters")
     return value
@@ -257,13 +301,13 @@ def _bool(at):
 def _frame(at):
     """``{xyz, rpy}`` (both optional) as a Placement with axis z."""
     value = _map(at, {"xyz", "rpy"})
-    xyz = _vector(at.child(value, "xyz"), 3) if "xyz" in value else (0.0, 0.0, 0.0)
-    rpy = _vector(at.child(value, "rpy"), 3) if "rpy" in value else (0.0, 0.0, 0.0)
+    xyz = _vector(at.child(value, "xyz"), 3, LENGTH_MAX) if "xyz" in value else (0.0,) * 3
+    rpy = _vector(at.child(value, "rpy"), 3, LENGTH_MAX) if "rpy" in value else (0.0,) * 3
     return Placement(xyz, rpy, (0.0, 0.0, 1.0))
 
 
 def _unit(at):
-    axis = np.array(_vector(at, 3))
+    axis = np.array(_vector(at, 3, LENGTH_MAX))
     norm = np.linalg.norm(axis)
     if norm < 1e-9:
         raise at.error("axis must be a non-zero vector")
@@ -275,11 +319,12 @@ def _inertia_tensor(at):
     if isinstance(value, Map):
         keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
         value = _map(at, set(keys), required=("ixx", "iyy", "izz"))
-        get = {k: (_number(at.child(value, k)) if k in value else 0.0) for k in keys}
+        get = {k: (_number(at.child(value, k), limit=MASS_MAX) if k in value else 0.0)
+               for k in keys}
         return np.array([[get["ixx"], get["ixy"], get["ixz"]],
                          [get["ixy"], get["iyy"], get["iyz"]],
                          [get["ixz"], get["iyz"], get["izz"]]])
-    return _matrix(at, 3, 3)
+    return _matrix(at, 3, 3, MASS_MAX)
 
 
 def check_inertia(tensor, where):
@@ -301,15 +346,15 @@ def check_inertia(tensor, where):
 
 def _inertial(at):
     value = _map(at, {"mass", "com", "inertia", "rpy"}, required=("mass",))
-    mass = _number(at.child(value, "mass"), lo=0.0)
-    com = _vector(at.child(value, "com"), 3) if "com" in value else (0.0, 0.0, 0.0)
+    mass = _number(at.child(value, "mass"), lo=0.0, limit=MASS_MAX)
+    com = _vector(at.child(value, "com"), 3, LENGTH_MAX) if "com" in value else (0.0,) * 3
     if "inertia" in value:
         tensor = _inertia_tensor(at.child(value, "inertia"))
         check_inertia(tensor, at.child(value, "inertia"))
     else:
         tensor = np.zeros((3, 3))
     if "rpy" in value:  # inertia given in a frame rotated by rpy from the link frame
-        rot = rpy_matrix(_vector(at.child(value, "rpy"), 3))
+        rot = rpy_matrix(_vector(at.child(value, "rpy"), 3, LENGTH_MAX))
         tensor = rot @ tensor @ rot.T
     return Inertial(mass, com, tuple(map(tuple, 0.5 * (tensor + tensor.T))))
 
@@ -350,7 +395,7 @@ def _joint(at, index):
         dat = at.child(value, "dh")
         dh = _map(dat, {"convention", "a", "alpha", "d", "theta"}, required=("convention",))
         conv = _string(dat.child(dh, "convention"), ("classic", "modified"))
-        nums = {k: (_number(dat.child(dh, k)) if k in dh else 0.0)
+        nums = {k: (_number(dat.child(dh, k), limit=LENGTH_MAX) if k in dh else 0.0)
                 for k in ("a", "alpha", "d", "theta")}
         placement = DH(conv, **nums)
     else:
@@ -371,9 +416,12 @@ def _joint(at, index):
         fat = at.child(value, "friction")
         fr = _map(fat, {"viscous", "coulomb", "eps"})
         friction = Friction(
-            viscous=_number(fat.child(fr, "viscous"), lo=0.0) if "viscous" in fr else 0.0,
-            coulomb=_number(fat.child(fr, "coulomb"), lo=0.0) if "coulomb" in fr else 0.0,
-            eps=_number(fat.child(fr, "eps"), lo=0.0, lo_open=True) if "eps" in fr else 0.01,
+            viscous=(_number(fat.child(fr, "viscous"), lo=0.0, limit=GAIN_MAX)
+                     if "viscous" in fr else 0.0),
+            coulomb=(_number(fat.child(fr, "coulomb"), lo=0.0, limit=GAIN_MAX)
+                     if "coulomb" in fr else 0.0),
+            eps=(_number(fat.child(fr, "eps"), lo=0.0, lo_open=True, limit=LENGTH_MAX)
+                 if "eps" in fr else 0.01),
         )
     inertial = _inertial(at.child(value, "link")) if "link" in value else Inertial(
         0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3)
@@ -391,25 +439,31 @@ def _spd_matrix(at, m, task, semidefinite=False):
         body = _map(at, {"m", "I"}, required=("m", "I"))
         if task not in ("pose", "planar_pose"):
             raise at.error("the rigid-body form {m, I} needs task 'pose' or 'planar_pose'")
-        mass = _number(at.child(body, "m"))
-        inertia = _number(at.child(body, "I"))
+        mass = _number(at.child(body, "m"), limit=GAIN_MAX)
+        inertia = _number(at.child(body, "I"), limit=GAIN_MAX)
         mat = np.diag([mass] * (m - (3 if task == "pose" else 1))
                       + [inertia] * (3 if task == "pose" else 1))
     elif isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
-        mat = _matrix(at, m, m)
+        mat = _matrix(at, m, m, GAIN_MAX)
     elif isinstance(value, Seq):
-        mat = np.diag(_vector(at, m))
+        mat = np.diag(_vector(at, m, GAIN_MAX))
     else:
-        mat = _number(at) * np.eye(m)
-    scale = max(np.abs(mat).max(), 1e-300)
-    if np.abs(mat - mat.T).max() > 1e-12 * scale:
+        mat = _number(at, limit=GAIN_MAX) * np.eye(m)
+    # the checks work on mat / scale (entries in [-1, 1]) so that no intermediate overflows
+    scale = np.abs(mat).max()
+    unit = mat / scale if scale > 0 else mat
+    if np.abs(unit - unit.T).max() > 1e-12:
         raise at.error("must be symmetric")
-    eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
+    unit = 0.5 * unit + 0.5 * unit.T
+    try:
+        eig = np.linalg.eigvalsh(unit) * scale
+    except np.linalg.LinAlgError as exc:
+        raise at.error(f"its eigenvalues cannot be computed ({exc})") from None
     if semidefinite and eig.min() < -1e-12 * scale:
         raise at.error(f"must be positive semidefinite (eigenvalues {_fmt(eig)})")
-    if not semidefinite and eig.min() <= 1e-12 * scale:
+    if not semidefinite and (scale == 0 or eig.min() <= 1e-12 * scale):
         raise at.error(f"must be positive definite (eigenvalues {_fmt(eig)})")
-    return 0.5 * (mat + mat.T)
+    return 0.5 * mat + 0.5 * mat.T
 
 
 def _fmt(values):
@@ -445,7 +499,7 @@ def _null_space(at, n):
     value = _map(at, {"K", "B", "q_rest"}, required=("K", "B", "q_rest"))
     K = _spd_matrix(at.child(value, "K"), n, "joint", semidefinite=True)
     B = _spd_matrix(at.child(value, "B"), n, "joint", semidefinite=True)
-    q_rest = _vector(at.child(value, "q_rest"), n)
+    q_rest = _vector(at.child(value, "q_rest"), n, LENGTH_MAX)
     return NullSpace(K, B, q_rest)
 
 
@@ -471,14 +525,16 @@ def _urdf_chain(top, value, tool, file):
                             + ("the arm is mounted on)" if key == "base"
                                else "whose frame, with 'tool', is the tool frame)"))
     uat = top.child(value, "urdf")
+    where = _string(uat)  # outside the try: its SpecError is a ValueError too
     try:
-        path = urdf.resolve(_string(uat), Path(file).parent)
+        path = urdf.resolve(where, Path(file).parent)
     except ValueError as exc:
         raise uat.error(str(exc)) from None
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise uat.error(f"cannot read URDF {str(path)!r}: {exc.strerror or exc}") from None
+        data = read_source(path)
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise uat.error(f"cannot read URDF {str(path)!r}: {reason}") from None
     base = _string(top.child(value, "base"))
     tip = _string(top.child(value, "tip"))
     chain = urdf.chain(urdf.parse(data, str(path)), base, tip, tool,
@@ -487,14 +543,17 @@ def _urdf_chain(top, value, tool, file):
 
 
 def loads(text, file="<spec>"):
-    """Validate spec ``text`` (YAML) read from ``file``; returns a :class:`Spec`."""
-    doc = load_yaml(text, file)
+    """Validate spec ``text`` (YAML, str or UTF-8 bytes) read from ``file``; returns a
+    :class:`Spec`."""
+    doc = load_yaml(decode(text, file) if isinstance(text, bytes) else text, file)
     root = Map({"spec": doc})
     root.line, root.lines = 1, {"spec": 1}
     top = _At(file, root, "spec", "")
     value = _map(top, _TOP, required=("name", "gravity", "task", "impedance"))
     name = _identifier(top.child(value, "name"))
-    gravity = _vector(top.child(value, "gravity"), 3)
+    if "description" in value:
+        _string(top.child(value, "description"))
+    gravity = _vector(top.child(value, "gravity"), 3, GRAVITY_MAX)
     extra = b""
     if "urdf" in value:
         tool = _frame(top.child(value, "tool")) if "tool" in value else None
@@ -517,6 +576,11 @@ def loads(text, file="<spec>"):
                 raise jat.child(seq, i).error(f"joint name {jname!r} is used twice")
         joint_lines = [seq.line_of(i) for i in range(len(seq))]
         tool = _frame(top.child(value, "tool")) if "tool" in value else _frame_default()
+    if len(joints) > MAX_JOINTS:
+        key = "urdf" if "urdf" in value else "joints"
+        raise top.child(value, key).error(
+            f"{len(joints)} joints: impgen supports at most {MAX_JOINTS} (compile time and "
+            "memory grow fast with the joint count; docs/spec.md)")
     task = _string(top.child(value, "task"), tuple(TASK_DIM))
     m, n = TASK_DIM[task], len(joints)
     if "laws" in value:
@@ -562,11 +626,52 @@ def loads(text, file="<spec>"):
                 null_space, threshold, snap, lines)
 
 
+def read_source(path):
+    """The bytes of the regular file at ``path``, at most :data:`MAX_FILE_BYTES`.
+
+    Anything else (a directory, FIFO, device such as /dev/zero, or a larger file) raises
+    ValueError with the reason, without blocking: the file is opened non-blocking and only
+    after ``os.stat`` says it is a regular file. OSError as from ``open``.
+    """
+    def regular(info):
+        if not stat.S_ISREG(info.st_mode):
+            kind = next((k for k, test in (("a directory", stat.S_ISDIR),
+                                           ("a FIFO", stat.S_ISFIFO),
+                                           ("a device", stat.S_ISCHR), ("a device", stat.S_ISBLK),
+                                           ("a socket", stat.S_ISSOCK))
+                         if test(info.st_mode)), "not a regular file")
+            raise ValueError(f"{kind}, not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise ValueError(f"{info.st_size} bytes, more than the limit of 16 MiB")
+
+    regular(os.stat(path))
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    with os.fdopen(fd, "rb") as stream:
+        regular(os.fstat(fd))  # the same file as stat'ed (it may have been replaced)
+        data = stream.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise ValueError("more than the limit of 16 MiB")
+    return data
+
+
+def decode(data, file):
+    """``data`` (bytes) as UTF-8 text; a SpecError at the line of the first bad byte."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise SpecError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column {column}",
+                        file, line) from None
+
+
 def load(path):
-    """Read and validate the spec file at ``path``."""
+    """Read and validate the spec file at ``path`` (UTF-8, a regular file of <= 16 MiB)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        data = read_source(path)
+    except OSError as exc:
+        raise SpecError(f"cannot read spec: {exc.strerror or exc}", str(path)) from None
+    except ValueError as exc:
         raise SpecError(f"cannot read spec: {exc}", str(path)) from None
-    return loads(text, str(path))
+    return loads(decode(data, str(path)), str(path))

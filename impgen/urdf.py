@@ -45,19 +45,21 @@ What is done with the parts of a real URDF:
 """
 
 import importlib.metadata
+import json
 import keyword
 import math
 import re
 import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from xml.parsers import expat
 
 import numpy as np
 
-from .errors import SpecError
-from .spec import (_C_KEYWORDS, TASK_DIM, Friction, Inertial, Joint, Limits, Placement,
-                   check_inertia, loads, rpy_matrix)
+from .errors import SpecError, SpecWarning
+from .spec import (_C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, TASK_DIM, Friction, Inertial,
+                   Joint, Limits, Placement, check_inertia, loads, read_source, rpy_matrix)
 
 __all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials", "resolve",
            "rpy_of", "spec_yaml", "add_cli"]
@@ -65,19 +67,32 @@ __all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials"
 _MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 _KNOWN = set(_MOVABLE) | {"fixed", "floating", "planar"}
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
+MAX_DEPTH = 32  # elements nested deeper are refused: a URDF needs 4 (robot/link/inertial/mass)
 
 
 # ---------------------------------------------------------------- XML with line numbers
 
 class Element:
-    """An XML element: ``tag``, ``attrib`` (dict), 1-based ``line``, ``children``, and
-    ``path``, an XPath naming it (``/robot/joint[@name="elbow"]/origin``)."""
+    """An XML element: ``tag``, ``attrib`` (dict), 1-based ``line``, ``children``,
+    ``parent`` (None for the root), and ``path``, an XPath naming it
+    (``/robot/joint[@name="elbow"]/origin``), made on demand so that memory stays linear
+    in the number of elements."""
 
-    __slots__ = ("tag", "attrib", "line", "path", "children", "file")
+    __slots__ = ("tag", "attrib", "line", "parent", "children", "file")
 
-    def __init__(self, tag, attrib, line, path, file):
-        self.tag, self.attrib, self.line, self.path, self.file = tag, attrib, line, path, file
+    def __init__(self, tag, attrib, line, parent, file):
+        self.tag, self.attrib, self.line, self.parent, self.file = tag, attrib, line, parent, file
         self.children = []
+
+    @property
+    def path(self):
+        steps, el = [], self
+        while el is not None:
+            name = el.attrib.get("name")
+            steps.append(f'{el.tag}[@name="{name}"]' if name and el.tag in ("link", "joint")
+                         else el.tag)
+            el = el.parent
+        return "/" + "/".join(reversed(steps))
 
     def error(self, message, attr=None):
         """A SpecError at this element (and attribute ``attr``)."""
@@ -100,8 +115,9 @@ class Element:
             raise self.error(f"<{self.tag}> needs a non-empty {attr!r} attribute", attr)
         return value
 
-    def numbers(self, attr, count, default=None):
-        """Attribute ``attr`` as ``count`` finite floats; ``default`` if absent (or refused)."""
+    def numbers(self, attr, count, default=None, limit=None):
+        """Attribute ``attr`` as ``count`` finite floats, none subnormal and, with
+        ``limit``, none larger in magnitude; ``default`` if absent (or refused)."""
         text = self.attrib.get(attr)
         if text is None:
             if default is None:
@@ -117,10 +133,16 @@ class Element:
         values = tuple(float(p) for p in parts)
         if not all(math.isfinite(v) for v in values):
             raise self.error(f"{attr}=\"{text}\": number out of range", attr)
+        if limit is not None and any(abs(v) > limit for v in values):
+            raise self.error(f"{attr}=\"{text}\": magnitude must be at most {limit:g} "
+                             "(docs/spec.md, Ranges)", attr)
+        if any(v != 0.0 and abs(v) < sys.float_info.min for v in values):
+            raise self.error(f"{attr}=\"{text}\": subnormal number (nonzero, below "
+                             f"{sys.float_info.min:.3g} in magnitude): write 0", attr)
         return values
 
-    def number(self, attr, default=None, lo=None):
-        value = self.numbers(attr, 1, None if default is None else (default,))[0]
+    def number(self, attr, default=None, lo=None, limit=None):
+        value = self.numbers(attr, 1, None if default is None else (default,), limit)[0]
         if lo is not None and value < lo:
             raise self.error(f"{attr}=\"{self.attrib[attr]}\": must be >= {lo:g}", attr)
         return value
@@ -134,10 +156,11 @@ def parse(data, file):
 
     def start(tag, attrib):
         line = parser.CurrentLineNumber
+        if len(stack) >= MAX_DEPTH:
+            raise SpecError(f"<{tag}> is nested {len(stack) + 1} elements deep; a URDF needs "
+                            f"a few levels and at most {MAX_DEPTH} are read", file, line, None)
         parent = stack[-1] if stack else None
-        name = attrib.get("name")
-        step = f'{tag}[@name="{name}"]' if name and tag in ("link", "joint") else tag
-        el = Element(tag, attrib, line, (parent.path if parent else "") + "/" + step, file)
+        el = Element(tag, attrib, line, parent, file)
         (parent.children if parent else roots).append(el)
         stack.append(el)
 
@@ -210,7 +233,8 @@ def _origin(el):
     origin = el.child("origin")
     if origin is None:
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    return origin.numbers("xyz", 3, (0.0,) * 3), origin.numbers("rpy", 3, (0.0,) * 3)
+    return (origin.numbers("xyz", 3, (0.0,) * 3, LENGTH_MAX),
+            origin.numbers("rpy", 3, (0.0,) * 3, LENGTH_MAX))
 
 
 def _placement(origins):
@@ -241,11 +265,12 @@ def _link_inertial(link):
     if inertial is None:
         return 0.0, np.zeros(3), np.zeros((3, 3))
     xyz, rpy = _origin(inertial)
-    mass = inertial.child("mass", required=True).number("value", lo=0.0)
+    mass = inertial.child("mass", required=True).number("value", lo=0.0, limit=MASS_MAX)
     tensor = np.zeros((3, 3))
     el = inertial.child("inertia")
     if el is not None:
-        get = {k: el.number(k, 0.0) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+        get = {k: el.number(k, 0.0, limit=MASS_MAX)
+               for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
         tensor = np.array([[get["ixx"], get["ixy"], get["ixz"]],
                            [get["ixy"], get["iyy"], get["iyz"]],
                            [get["ixz"], get["iyz"], get["izz"]]])
@@ -277,13 +302,14 @@ def merge_inertials(parts):
 
 
 def _identifier(text, fallback):
-    """``text`` as a C identifier (non-identifier characters become ``_``)."""
-    ident = re.sub(r"[^A-Za-z0-9_]+", "_", text).strip("_") or fallback
+    """``text`` as a name a spec accepts (spec._IDENT: each run of other characters and
+    underscores becomes one ``_``, none at the ends), at most 40 characters."""
+    ident = re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_") or fallback
     if ident[0].isdigit():
         ident = f"{fallback}_{ident}"
     if ident in _C_KEYWORDS or keyword.iskeyword(ident):
-        ident += "_"
-    return ident[:40]
+        ident = f"{ident}_{fallback}"
+    return ident[:40].rstrip("_")
 
 
 def _robot(root):
@@ -381,7 +407,8 @@ def chain(root, base, tip, tool=None, name_error=None):
         origins = []
         jtype = _MOVABLE[joint.attrib["type"]]
         axis_el = joint.child("axis")
-        axis = np.array(axis_el.numbers("xyz", 3, (1.0, 0.0, 0.0)) if axis_el is not None
+        axis = np.array(axis_el.numbers("xyz", 3, (1.0, 0.0, 0.0), LENGTH_MAX)
+                        if axis_el is not None
                         else (1.0, 0.0, 0.0))
         norm = float(np.linalg.norm(axis))
         if norm < 1e-9:
@@ -389,8 +416,8 @@ def chain(root, base, tip, tool=None, name_error=None):
         limits = _limits(joint, joint.attrib["type"])
         dyn = joint.child("dynamics")
         friction = Friction() if dyn is None else Friction(
-            viscous=dyn.number("damping", 0.0, lo=0.0),
-            coulomb=dyn.number("friction", 0.0, lo=0.0))
+            viscous=dyn.number("damping", 0.0, lo=0.0, limit=GAIN_MAX),
+            coulomb=dyn.number("friction", 0.0, lo=0.0, limit=GAIN_MAX))
         mass, com, tensor, merged, skipped = _rigid_body(_ends(joint)[1], links, below, on_path)
         ignored.extend(skipped)
         tensor = 0.5 * (tensor + tensor.T)
@@ -425,7 +452,13 @@ def _limits(joint, urdf_type):
     for key in ("velocity", "effort"):
         if key in el.attrib:
             got[key] = el.number(key, lo=0.0)
-    if "lower" in got and "upper" in got and got["lower"] >= got["upper"]:
+    if "lower" in got and "upper" in got and got["lower"] == got["upper"]:
+        # SolidWorks' exporter writes lower = upper = 0 for "no limits"; Pinocchio loads it
+        warnings.warn_explicit(
+            f"joint {joint.attrib['name']!r}: lower = upper = {got['lower']:g} read as no "
+            "position limits", SpecWarning, el.file, el.line)
+        del got["lower"], got["upper"]
+    if "lower" in got and "upper" in got and got["lower"] > got["upper"]:
         raise el.error(f"upper limit {got['upper']:g} must be greater than lower limit "
                        f"{got['lower']:g}", "upper")
     return Limits(**got)
@@ -477,9 +510,11 @@ def load_chain(path, base, tip, tool=None, name_error=None):
     """Read the URDF at ``path`` and return (its bytes, :func:`chain` of base → tip)."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        data = read_source(path)
     except OSError as exc:
         raise SpecError(f"cannot read URDF: {exc.strerror or exc}", str(path)) from None
+    except ValueError as exc:
+        raise SpecError(f"cannot read URDF: {exc}", str(path)) from None
     return data, chain(parse(data, str(path)), base, tip, tool, name_error)
 
 
@@ -502,8 +537,12 @@ def resolve(value, relative_to):
             raise ValueError(f"{value!r}: Python distribution {dist_name!r} is not installed "
                              f"(pip install {dist_name})") from None
         tried = []
-        for candidate in (f"cmeel.prefix/share/{dist_name}/{rest}", rest):
-            found = Path(dist.locate_file(candidate))
+        for folder in (f"cmeel.prefix/share/{dist_name}", ""):
+            root = Path(dist.locate_file(folder))
+            found = root / rest
+            if not found.resolve().is_relative_to(root.resolve()):
+                raise ValueError(f"{value!r}: the path leaves the folder of distribution "
+                                 f"{dist_name!r} ({root})")
             if found.is_file():
                 return found
             tried.append(str(found))
@@ -538,22 +577,31 @@ def _placeholder_impedance(task):
             [400.0] * lin + [10.0] * (m - lin))
 
 
+def _safe(text):
+    """``text`` for a one-line YAML comment or string: as is if printable, else escaped."""
+    return text if text.isprintable() else ascii(text)
+
+
 def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
-    """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance."""
+    """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance.
+
+    Names from the URDF reach it only as C identifiers or escaped (:func:`_safe`, repr),
+    so that no name can end a comment line and add YAML of its own."""
     name = _identifier(ch.robot, "robot")
     out = [
-        f"# Imported by `impgen import` from {urdf_label} (robot {ch.robot!r}), "
-        f"chain {ch.base} -> {ch.tip}.",
+        f"# Imported by `impgen import` from {_safe(urdf_label)} (robot {ch.robot!r}), "
+        f"chain {_safe(ch.base)} -> {_safe(ch.tip)}.",
         "# Joints, link inertials (with the links fixed to them merged in), friction, limits",
         "# and the tool frame are copied from the URDF; this file no longer reads it, so edit",
         "# here. Frames: each joint's origin is in the previous moving link's frame (the base",
         f"# link {ch.base!r} for the first); link inertials are in the joint's own frame.",
     ]
     for note in ch.ignored:
-        out.append(f"# Not modelled: {note}.")
+        out.append(f"# Not modelled: {_safe(note)}.")
     out += [
         f"name: {name}",
-        f"description: {ch.robot} from {Path(urdf_label).name}, {ch.base} to {ch.tip}",
+        "description: " + json.dumps(f"{_safe(ch.robot)} from {_safe(Path(urdf_label).name)}, "
+                                     f"{_safe(ch.base)} to {_safe(ch.tip)}", ensure_ascii=False),
         f"gravity: {_vec(gravity)}  # m/s^2, base frame",
         "joints:",
     ]
@@ -572,7 +620,7 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
                    f"eps: {_num(fr.eps)}}}")
         t = ine.inertia
         out += [
-            f"    link:  # {' + '.join(group)}",
+            f"    link:  # {' + '.join(map(_safe, group))}",
             f"      mass: {_num(ine.mass)}",
             f"      com: {_vec(ine.com)}",
             f"      inertia: {{ixx: {_num(t[0][0])}, iyy: {_num(t[1][1])}, izz: {_num(t[2][2])}, "

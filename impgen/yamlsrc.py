@@ -70,10 +70,26 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _constr
 
 
 def load_yaml(text, filename):
-    """Parse YAML ``text`` (from ``filename``, for messages) into Map/Seq/scalars."""
-    loader = _Loader(text, filename)
+    """Parse YAML ``text`` (from ``filename``, for messages) into Map/Seq/scalars.
+
+    Every failure is a SpecError with a line: characters YAML refuses (control characters,
+    NUL), nesting too deep for the recursive composer, malformed YAML.
+    """
+    loader = None
     try:
+        loader = _Loader(text, filename)  # the reader checks every character here
         return loader.get_single_data()
+    except yaml.reader.ReaderError as exc:  # not a MarkedYAMLError: it has an offset only
+        line = None
+        if isinstance(text, str) and 0 <= exc.position <= len(text):
+            line = text.count("\n", 0, exc.position) + 1
+        what = (f"character U+{exc.character:04X}" if isinstance(exc.character, int)
+                else f"byte {exc.character!r}")
+        raise SpecError(f"invalid YAML: {what} is not allowed in YAML text (nor any control "
+                        "character other than tab and newline, NUL, U+FFFE, U+FFFF)", filename, line) from None
+    except RecursionError:
+        raise SpecError("invalid YAML: nested too deeply (a spec needs a few levels)",
+                        filename, loader.line + 1) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -81,4 +97,5 @@ def load_yaml(text, filename):
     except yaml.YAMLError as exc:
         raise SpecError(f"invalid YAML: {exc}", filename) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()

@@ -412,5 +412,6 @@ def test_import_sanitises_names(tmp_path):
     out = tmp_path / "x.yaml"
     assert main(["import", str(path), "--base", "base", "--tip", "tip", "-o", str(out)]) == 0
     spec = spec_mod.load(out)
-    assert spec.name == "double_" and spec.joints[0].name == "joint_1st_joint"
+    # a keyword gets a suffix, not a trailing "_" (CasADi refuses "double__stiffness")
+    assert spec.name == "double_robot" and spec.joints[0].name == "joint_1st_joint"
     assert spec.joints[1].placement.rpy == (1.570796325, 0.0, 0.0)
