@@ -86,10 +86,11 @@ def load_yaml(text, filename):
         what = (f"character U+{exc.character:04X}" if isinstance(exc.character, int)
                 else f"byte {exc.character!r}")
         raise SpecError(f"invalid YAML: {what} is not allowed in YAML text (nor any control "
-                        "character other than tab and newline, NUL, U+FFFE, U+FFFF)", filename, line) from None
-    except RecursionError:
+                        "character other than tab and newline, NUL, U+FFFE, U+FFFF)",
+                        filename, line) from None
+    except RecursionError:  # the composer recurses once per nesting level
         raise SpecError("invalid YAML: nested too deeply (a spec needs a few levels)",
-                        filename, loader.line + 1) from None
+                        filename, loader.line + 1 if loader else None) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
