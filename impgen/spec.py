@@ -131,6 +131,7 @@ class Spec:
     singular_threshold: float = 1e-4
     snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
     lines: dict = field(default_factory=dict, compare=False, repr=False)
+    hold_damping: tuple = None  # n numbers, N·m·s/rad or N·s/m; None: the computed default
 
     @property
     def n(self):
@@ -451,7 +452,7 @@ def _null_space(at, n):
 
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
-        "tip"}
+        "tip", "hold_damping"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -554,12 +555,23 @@ def loads(text, file="<spec>"):
     snap = 0.0
     if "snap_angles" in value:
         snap = _number(top.child(value, "snap_angles"), lo=0.0, hi=1e-3)
+    hold = None  # the safe hold's joint damping D; default computed by impgen.law
+    if "hold_damping" in value:
+        hat = top.child(value, "hold_damping")
+        seq = hat.value()
+        if isinstance(seq, Seq):
+            if len(seq) != n:
+                raise hat.error(f"expected a number or a list of {n} numbers (one per "
+                                f"joint), got a list of {len(seq)}")
+            hold = tuple(_number(hat.child(seq, i), lo=0.0) for i in range(n))
+        else:
+            hold = (_number(hat, lo=0.0),) * n
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
-                null_space, threshold, snap, lines)
+                null_space, threshold, snap, lines, hold_damping=hold)
 
 
 def load(path):
