@@ -8,6 +8,7 @@ unused parameters, and the same spec always gives the same bytes.
 import json
 import os
 import tempfile
+import textwrap
 from pathlib import Path
 
 import casadi as cs
@@ -323,6 +324,7 @@ def _header(spec, model, laws):
     ]
     for code, (name, meaning) in sorted(STATUS.items()):
         out.append(f"#define {P}_{name} {code}  /* {meaning} */")
+    out += ["", *_hold_comment(spec, model, laws)]
     for law in laws:
         out += ["", f"/* {spec.name}_{law.name}: {law.equation}, {_law_title(law.law)}."]
         for line in _law_notes(spec, law):
@@ -343,6 +345,31 @@ def _header(spec, model, laws):
     return "\n".join(out)
 
 
+def _hold_comment(spec, model, laws):
+    """The header's account of the safe hold: which status gives which torque, D, S."""
+    D = next((law.hold.damping for law in laws if law.hold and law.hold.damping), None)
+    lines = [
+        "Safe hold. On every status but OK and SINGULAR, a law (stiffness, damping,",
+        "stiffness_damping, impedance) returns in tau, instead of its torque, the safe",
+        "hold tau = S(q) - D.qd: gravity compensation S(q) where the law compensates",
+        "gravity (see each law below) and joint damping D = diag(hold_damping). It needs",
+        "q and qd only: with NaN or infinite q or qd no torque is defined and tau is zero,",
+        "and where the hold itself overflows tau is zero too. So: NONFINITE_INPUT in q or",
+        "qd: zero; NONFINITE_INPUT in another input, BAD_QUATERNION, ORIENTATION_FLIP,",
+        "BAD_IMPEDANCE, NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of",
+        "that status; OK: the law. The other functions (mobility, forward_dynamics,",
+        "endpoint) return zero outputs on any status but OK and SINGULAR.",
+    ]
+    if D is not None:
+        units = ["N*m*s/rad" if b.kind == "R" else "N*s/m" for b in model.bodies]
+        lines += textwrap.wrap(
+            "D (" + ("the spec's hold_damping" if spec.hold_damping is not None else
+                     "default: 10/s times I_jj(q), q at the middle of the joint limits or 0")
+            + "): " + ", ".join(f"{b.name} {d!r} {u}" for b, d, u in
+                                zip(model.bodies, D, units)) + ".", 84)
+    return ["/* " + lines[0], *[" * " + line for line in lines[1:]], " */"]
+
+
 def _law_title(law):
     return {"stiffness": "T = J'.K.(X0 - L(q))" ,
             "damping": "T = J'.B.(V0 - J.qd)",
@@ -359,6 +386,11 @@ def _law_notes(spec, law):
     notes = []
     if law.law in ("stiffness", "stiffness_damping"):
         notes.append("Gravity compensation S(q) is " + ("added." if gc else "not added."))
+    if law.hold:
+        g, d = law.hold.gravity, bool(law.hold.damping)
+        hold = {(True, True): "S(q) - D.qd", (True, False): "S(q)",
+                (False, True): "-D.qd", (False, False): "0"}[g, d]
+        notes.append(f"Safe hold: tau = {hold}" + ("." if d else " (no qd input: no damping)."))
     if law.law == "impedance":
         notes += [
             "Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under",
@@ -416,6 +448,17 @@ def _source(spec, model, laws):
         "  for (i = 0; i < n; ++i) x[i] = 0.;",
         "}",
     ]
+    if any(law.hold for law in laws):
+        out += [
+            "",
+            "/* The safe hold: tau = hold (S(q) - D.qd) where every hold[i] is finite, else",
+            " * zero (the hold overflowed); returns status. */",
+            f"static int {P}_hold(double *tau, const double *hold, int n, int status) {{",
+            f"  int i, ok = {P}_finite(hold, n);",
+            "  for (i = 0; i < n; ++i) tau[i] = ok ? hold[i] : 0.;",
+            "  return status;",
+            "}",
+        ]
     out += ["", *_sincos_c(P)]
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:
@@ -424,51 +467,68 @@ def _source(spec, model, laws):
     for law in laws:
         fn = law.function
         in_names = [a.name for a in law.inputs]
-        out_names = [a.name for a in law.outputs] + ["st"]
+        out_names = [a.name for a in law.outputs] + ["st"] + (["hold"] if law.hold else [])
         kernel, locals_ = None, []
+        if law.hold:
+            locals_ = [f"  double hold[{law.outputs[0].size}];"]
         if law.kernel:
             n = law.kernel.n
+            at = len(out_names)  # index of lu_J among the outputs
             in_names += ["lu_x", "lu_regular"]
             out_names += ["lu_J", "lu_b"]
-            locals_ = [f"  double lu_J[{n * n}], lu_b[{n}], lu_x[{n}], lu_regular[1];"]
-            n_out = len(law.outputs)
-            kernel = ([len(law.inputs), len(law.inputs) + 1], [n_out + 1, n_out + 2],
+            locals_ += [f"  double lu_J[{n * n}], lu_b[{n}], lu_x[{n}], lu_regular[1];"]
+            kernel = ([len(law.inputs), len(law.inputs) + 1], [at, at + 1],
                       [f"lu_regular[0] = (double){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
         body, work = c_function_body(fn, in_names, out_names, kernel=kernel, prefix=P)
+        if law.hold:
+            work += law.outputs[0].size
         if law.kernel:
             work += 2 * n + n * n + 2 * n + 4  # the kernel's arrays and locals
         works[law.name] = work
-        checks = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.inputs)
-        bad_out = " ||\n      ".join(f"!{P}_finite({a.name}, {a.size})" for a in law.outputs)
-        zero = [f"    {P}_zero({a.name}, {a.size});" for a in law.outputs]
-        out += [
-            "",
-            _prototype(P, law) + " {",
-            "  double st[1];",
-            *locals_,
-            "  {",
-            *["  " + line for line in body],
-            "  }",
-            "  /* inputs are checked after the computation, which is plain IEEE arithmetic",
-            "   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked",
-            "   * first, the check would hold back the whole law in the processor */",
-            f"  if ({checks}) {{",
-            *zero,
-            f"    return {_status_macro(P, 1)};",
-            "  }",
-            *([f"  if (st[0] != {_status_macro(P, 0)} && st[0] != {_status_macro(P, 4)}) {{",
-               *zero, "    return (int)st[0];", "  }"] if set(law.statuses) - {0, 1, 4, 5} else []),
-            f"  if ({bad_out}) {{",
-            *zero,
-            f"    return {_status_macro(P, 5)};",
-            "  }",
-            "  return (int)st[0];",
-            "}",
-            *_batch_body(P, law),
-            *_packed_body(P, law),
-        ]
+        out += ["", _prototype(P, law) + " {", "  double st[1];", *locals_, "  {",
+                *["  " + line for line in body], "  }",
+                "  /* inputs are checked after the computation, which is plain IEEE arithmetic",
+                "   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked",
+                "   * first, the check would hold back the whole law in the processor */",
+                *(_law_returns(P, law) if law.hold else _plain_returns(P, law)),
+                "}", *_batch_body(P, law), *_packed_body(P, law)]
     out.append("")
     return "\n".join(out), works
+
+
+def _any_not_finite(P, args, indent):
+    return (" ||\n" + indent).join(f"!{P}_finite({a.name}, {a.size})" for a in args)
+
+
+def _plain_returns(P, law):
+    """Status selection of a plant function: zero outputs on any non-OK status."""
+    zero = [f"    {P}_zero({a.name}, {a.size});" for a in law.outputs]
+    return [f"  if ({_any_not_finite(P, law.inputs, '      ')}) {{", *zero,
+            f"    return {_status_macro(P, 1)};", "  }",
+            f"  if ({_any_not_finite(P, law.outputs, '      ')}) {{", *zero,
+            f"    return {_status_macro(P, 5)};", "  }",
+            "  return (int)st[0];"]
+
+
+def _law_returns(P, law):
+    """Status selection of a law: tau, the safe hold, or zero (impgen.law.Hold)."""
+    tau = law.outputs[0]
+    state = [a for a in law.inputs if a.name in ("q", "qd")]
+    rest = [a for a in law.inputs if a.name not in ("q", "qd")]
+    def hold(code):
+        return f"    return {P}_hold({tau.name}, hold, {tau.size}, {code});"
+    lines = ["  /* NaN or infinite q or qd: no torque is defined, zero */",
+             f"  if ({_any_not_finite(P, state, '      ')}) {{",
+             f"    {P}_zero({tau.name}, {tau.size});",
+             f"    return {_status_macro(P, 1)};", "  }"]
+    if rest:
+        lines += [f"  if ({_any_not_finite(P, rest, '      ')}) {{",
+                  hold(_status_macro(P, 1)), "  }"]
+    if set(law.statuses) - {0, 1, 4, 5}:
+        lines += [f"  if (st[0] != {_status_macro(P, 0)} && st[0] != {_status_macro(P, 4)}) {{",
+                  hold("(int)st[0]"), "  }"]
+    return lines + [f"  if ({_any_not_finite(P, [tau], '      ')}) {{",
+                    hold(_status_macro(P, 5)), "  }", "  return (int)st[0];"]
 
 
 def _manifest(spec, model, laws, works):
@@ -484,6 +544,8 @@ def _manifest(spec, model, laws, works):
                              for c in law.statuses},
             "work_bytes": 8 * (works[law.name] + 1),
             "n_instructions": law.function.n_instructions(),
+            **({"safe_hold": {"gravity": law.hold.gravity,
+                              "damping": list(law.hold.damping)}} if law.hold else {}),
         })
     return {
         "name": spec.name,

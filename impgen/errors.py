@@ -31,7 +31,8 @@ class BuildError(ImpgenError, RuntimeError):
 
 
 class StatusError(ImpgenError, RuntimeError):
-    """A generated function returned a non-zero status; ``status`` holds it."""
+    """A generated function returned a non-zero status; ``status`` holds it and
+    ``outputs`` what the function returned with it (for a law: the safe hold, or zero)."""
 
     def __init__(self, function, status, meaning):
         self.function, self.status, self.meaning = function, status, meaning

@@ -1,9 +1,11 @@
 """Hogan's impedance-control laws as ``casadi.Function``s (DESIGN.md, "The laws").
 
 Each law has named inputs (``q``, ``qd``, ``x0``, ``v0``, ``f_int`` as it needs them, then
-run-time impedance parameters ``M``, ``B``, ``K``) and two outputs: ``tau`` (n, joint
-forces, N·m or N) and ``status`` (a number, one of :data:`STATUS`). The generated C adds
-the input and output finiteness checks (statuses 1 and 5) around it.
+run-time impedance parameters ``M``, ``B``, ``K``) and three outputs: ``tau`` (n, joint
+forces, N·m or N), ``status`` (a number, one of :data:`STATUS`) and ``hold`` (n, the safe
+hold S(q) − D·qd, see :class:`Hold`). The generated C adds the input and output
+finiteness checks (statuses 1 and 5) around it and returns the hold in place of tau on
+every status but OK and SINGULAR.
 """
 
 from dataclasses import dataclass
@@ -14,25 +16,39 @@ import numpy as np
 from . import dynamics, lu
 from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
-__all__ = ["STATUS", "Arg", "Law", "build_laws", "quantities", "task_error", "task_x"]
+__all__ = ["STATUS", "Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",
+           "task_error", "task_x"]
 
+_HOLD = "tau is the safe hold S(q) - D.qd"
 STATUS = {
     0: ("OK", "success"),
-    1: ("NONFINITE_INPUT", "an input is NaN or infinite; tau is zero"),
-    2: ("BAD_QUATERNION", "the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero"),
+    1: ("NONFINITE_INPUT", "an input is NaN or infinite; " + _HOLD + " if q and qd are finite, "
+                           "else zero (other functions: the outputs are zero)"),
+    2: ("BAD_QUATERNION", "the x0 quaternion norm differs from 1 by more than 1e-3; " + _HOLD),
     3: ("ORIENTATION_FLIP", "the orientation error is within 1e-3 rad of 180 degrees, where "
-                            "its axis is undefined; tau is zero"),
+                            "its axis is undefined; " + _HOLD),
     4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, the Hadamard ratio "
                     "|det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the "
                     "QR of J') is below the threshold and tau is the eq. (4)+(7) law "
                     "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
                     "mobility, some W_ii is 0 and that effective mass reads 0"),
-    5: ("NONFINITE_OUTPUT", "an output came out NaN or infinite (overflow); the outputs are "
-                            "zero"),
-    6: ("BAD_IMPEDANCE", "the run-time M is not positive definite; tau is zero"),
+    5: ("NONFINITE_OUTPUT", "an output came out NaN or infinite (overflow); " + _HOLD
+                            + " (other functions: the outputs are zero)"),
+    6: ("BAD_IMPEDANCE", "a run-time M, B or K is not symmetric (to 1e-5 relative), or M is "
+                         "not positive definite, or B or K not positive semidefinite; " + _HOLD),
 }
 QUAT_TOL = 1e-3
 FLIP_TOL = 1e-3
+# Run-time M, B, K: |A_ij - A_ji| <= GAIN_TOL·s and, for B and K, A + GAIN_TOL·s·1 positive
+# definite, s = max_i A_ii (which bounds every |A_ij| of a semidefinite A). A matrix built
+# in firmware from symmetric factors (R·diag·Rᵀ) is symmetric to rounding, a few 1e-16
+# relative in double and a few 1e-7 in float; 1e-5 accepts both with margin and refuses a
+# transposed, half-written or garbage matrix. What passes is used as given (B, K in full,
+# M factored from its lower triangle): a non-symmetric or indefinite part of 1e-5 relative
+# moves the commanded force by 1e-5 relative, far below what any actuator realises.
+GAIN_TOL = 1e-5
+# Default hold damping rate (1/s): D_jj = HOLD_RATE·I_jj(q_nominal), see hold_damping.
+HOLD_RATE = 10.0
 
 
 @dataclass(frozen=True)
@@ -68,6 +84,19 @@ class Kernel:
 
 
 @dataclass(frozen=True)
+class Hold:
+    """The safe hold a law returns on a non-OK status (DESIGN.md, "Safe hold").
+
+    tau_hold = S(q) − D·qd: gravity compensation S(q) when ``gravity``, joint damping
+    ``damping`` = diag(D) (n, N·m·s/rad or N·s/m per joint; empty for a law without a qd
+    input). It depends on q and qd only; the C returns zero where they are not finite.
+    """
+
+    damping: tuple
+    gravity: bool
+
+
+@dataclass(frozen=True)
 class Law:
     """A generated function: its law, the CasADi Function and the documented arguments."""
 
@@ -79,6 +108,7 @@ class Law:
     outputs: tuple
     statuses: tuple
     kernel: object = None  # Kernel or None
+    hold: object = None  # Hold (laws) or None (plant functions: zero outputs on a status)
 
     @property
     def cost(self):
@@ -88,22 +118,27 @@ class Law:
 
     def evaluate(self, **values):
         """Numeric outputs and status of the generated function, as the C computes them
-        (the kernel's solve by numpy), without the C's finiteness checks."""
+        (the kernel's solve by numpy; the hold in place of tau on statuses 2, 3 and 6),
+        without the C's finiteness checks."""
         args = [np.ravel(np.asarray(values[a.name], dtype=float)) for a in self.inputs]
         n_out = len(self.outputs)
+        lu = n_out + 1 + (self.hold is not None)  # index of lu_J
         if self.kernel is None:
             out = self.function(*args)
             out = out if isinstance(out, tuple) else (out,)
         else:
             n = self.kernel.n
             first = self.function(*args, np.zeros(n), 0.0)
-            J = np.array(first[n_out + 1], dtype=float).reshape(n, n)
-            b = np.array(first[n_out + 2], dtype=float).ravel()
+            J = np.array(first[lu], dtype=float).reshape(n, n)
+            b = np.array(first[lu + 1], dtype=float).ravel()
             regular = hadamard_ratio(J) >= self.kernel.threshold
             x = np.linalg.solve(J, b) if regular else np.zeros(n)
             out = self.function(*args, x, float(regular))
         outs = [np.array(o, dtype=float).ravel() for o in out[:n_out]]
-        return (*outs, int(np.array(out[n_out], dtype=float).ravel()[0]))
+        status = int(np.array(out[n_out], dtype=float).ravel()[0])
+        if self.hold is not None and status not in (0, 4):
+            outs[0] = np.array(out[n_out + 1], dtype=float).ravel()
+        return (*outs, status)
 
 
 def hadamard_ratio(J):
@@ -226,17 +261,19 @@ def build_laws(spec, model):
                   + (" (v, omega)" if task == "pose" else "") + ", " + frame),
         "f_int": Arg("f_int", (m,), units["f"], "wrench exerted ON the end-point BY the "
                      "environment, at the tool point, " + frame),
-        "M": Arg("M", (m, m), units["M"], "desired inertia, symmetric positive definite, "
-                 "row-major"),
-        "B": Arg("B", (m, m), units["B"], "desired damping, symmetric positive "
-                 "semidefinite, row-major"),
-        "K": Arg("K", (m, m), units["K"], "desired stiffness, symmetric, row-major"),
+        "M": Arg("M", (m, m), units["M"], "desired inertia, row-major, read in full: "
+                 "symmetric to 1e-5 relative and positive definite, else BAD_IMPEDANCE"),
+        "B": Arg("B", (m, m), units["B"], "desired damping, row-major, read in full: "
+                 "symmetric to 1e-5 relative and positive semidefinite, else BAD_IMPEDANCE"),
+        "K": Arg("K", (m, m), units["K"], "desired stiffness, row-major, read in full: "
+                 "symmetric to 1e-5 relative and positive semidefinite, else BAD_IMPEDANCE"),
         "tau": Arg("tau", (n,), junits["tau"], "actuator forces T_act, base to tip"),
     }
+    D = hold_damping(spec, model)
     best = {}
     for frame in _candidate_frames(model):
         arm = dynamics.Arm(model, sym["q"], frame)
-        for fn in _laws(spec, model, arm, sym, gain_in, docs, units):
+        for fn in _laws(spec, model, arm, sym, gain_in, docs, units, D):
             if fn.law not in best or fn.cost < best[fn.law].cost:
                 best[fn.law] = fn
     return [best[law] for law in list(spec.laws) + ["mobility", "forward_dynamics", "endpoint"]]
@@ -251,55 +288,111 @@ def _candidate_frames(model):
     return [-1] + list(range(model.n))
 
 
-def _laws(spec, model, arm, sym, gain_in, docs, units):
-    """Every generated function, with the task Jacobian in ``arm``'s frame."""
+def hold_damping(spec, model):
+    """D (n numbers, N·m·s/rad or N·s/m per joint) of the safe hold S(q) − D·qd.
+
+    The spec's ``hold_damping``, else D_jj = HOLD_RATE·I_jj(q_nom), rounded to three
+    significant digits, with q_nom the middle of each joint's limits (0 where the spec
+    does not give both): joint j moving alone under the hold then slows as
+    exp(−HOLD_RATE·t), a time constant of 0.1 s (docs/spec.md). I(q_nom) is evaluated
+    with CasADi's scalar arithmetic (no BLAS) and the rounding keeps the constants the
+    same on every machine.
+    """
+    if spec.hold_damping is not None:
+        return tuple(float(d) for d in spec.hold_damping)
+    q_nom = [0.5 * (j.limits.lower + j.limits.upper)
+             if j.limits.lower is not None and j.limits.upper is not None else 0.0
+             for j in spec.joints]
+    q = cs.SX.sym("q", model.n)
+    inertia = cs.Function("I", [q], [dynamics.crba(dynamics.Arm(model, q))])(q_nom)
+    return tuple(float(f"{HOLD_RATE * float(inertia[j, j]):.3g}") for j in range(model.n))
+
+
+def _gains_ok(sym, keys):
+    """SX true when every run-time matrix among ``keys`` passes the checks of GAIN_TOL:
+    symmetric, M positive definite, B and K positive semidefinite (None: no run-time one)."""
+    ok = None
+    for key in keys:
+        if key not in sym or key not in "MBK":
+            continue
+        A = sym[key]
+        k = A.shape[0]
+        scale = A[0, 0]
+        for i in range(1, k):
+            scale = cs.fmax(scale, A[i, i])
+        tol = GAIN_TOL * scale
+        conds = [cs.fabs(A[i, j] - A[j, i]) <= tol for i in range(k) for j in range(i + 1, k)]
+        # M: the same factor the law solves with; B, K: shifted by tol (a zero A passes,
+        # as 0 + 1e-300 > 0 and its factor is exact zeros)
+        shifted = A if key == "M" else A + (tol + 1e-300) * cs.SX.eye(k)
+        conds += [d > 0 for d in ldl(shifted)[1]]
+        for c in conds:
+            ok = c if ok is None else cs.logic_and(ok, c)
+    return ok
+
+
+def _laws(spec, model, arm, sym, gain_in, docs, units, D):
+    """Every generated function, with the task Jacobian in ``arm``'s frame; ``D`` the
+    hold damping (n numbers)."""
     n, task = model.n, model.task
     Jk = arm.J_frame
     V = arm.from_frame(cs.mtimes(Jk, sym["qd"]))
     e, x_status = task_error(model, arm, sym["x0"])
     S = dynamics.rnea(arm, None, None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
     Kx, Bx = _gain(spec, "K", sym), _gain(spec, "B", sym)
-    comp = S if spec.gravity_compensation else 0
+    gc = spec.gravity_compensation
+    comp = S if gc else 0
     stiff = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(Kx, e)))
     damp = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(Bx, sym["v0"] - V)))
-    # statuses other than 0 and SINGULAR (4) zero the torque in the C wrapper
+    brake = -cs.mtimes(cs.diag(cs.DM(D)), sym["qd"])  # −D·qd
+    # the C wrapper returns `hold` in place of tau on statuses other than 0 and SINGULAR (4)
     bodies = {
-        "stiffness": (("q", "x0", "K"), "eq. (4)", stiff + comp, x_status),
-        "damping": (("q", "qd", "v0", "B"), "eq. (7)", damp, cs.SX(0)),
+        "stiffness": (("q", "x0", "K"), "eq. (4)", stiff + comp, x_status,
+                      comp + cs.SX.zeros(n, 1), Hold((), gc)),
+        "damping": (("q", "qd", "v0", "B"), "eq. (7)", damp, cs.SX(0), brake, Hold(D, False)),
         "stiffness_damping": (("q", "qd", "x0", "v0", "B", "K"), "eqs. (4) + (7)",
-                              stiff + damp + comp, x_status),
+                              stiff + damp + comp, x_status, comp + brake, Hold(D, gc)),
     }
     kernel = None
     if "impedance" in spec.laws:
         tau, status, kernel = _impedance(spec, model, arm, sym, e, V)
-        status = cs.if_else(x_status != 0, x_status, status)
         bodies["impedance"] = (("q", "qd", "x0", "v0", "f_int", "M", "B", "K"), "eq. (15)",
-                               tau, status)
+                               tau, status, S + brake, Hold(D, True))
     laws = []
     for law in spec.laws:
-        names, equation, tau, status = bodies[law]
+        names, equation, tau, status, hold, about = bodies[law]
         names = [k for k in names if k in sym and (k not in "MBK" or k in gain_in)]
+        gains = _gains_ok(sym, [k for k in names if k in gain_in])
+        if gains is not None:  # BAD_IMPEDANCE ranks below the x0 statuses, above SINGULAR
+            status = cs.if_else(gains, status, 6)
+        if law != "damping":
+            status = cs.if_else(x_status != 0, x_status, status)
         ins = [gain_in[k] if k in gain_in else sym[k] for k in names]
         codes = sorted({0, 1, 5} | _possible_statuses(law, task, spec))
         laws.append(_function(spec, law, equation, names, ins, [docs[k] for k in names],
                               [tau], [docs["tau"]], status, codes,
-                              kernel if law == "impedance" else None))
+                              kernel if law == "impedance" else None, (hold, about)))
     return laws + _plant_functions(spec, model, arm, sym, docs, units, V)
 
 
 def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, codes,
-              kernel=None):
+              kernel=None, hold=None):
+    """A :class:`Law`: outputs ``outs``, ``status``, then the hold (``hold`` = (SX, Hold),
+    for a law) and the kernel's J and b."""
     extra_in, extra_out, kern = [], [], None
     if kernel is not None:  # (x, regular, J, b, threshold) of a C solve kernel
         x, regular, J, b, threshold = kernel
         extra_in, extra_out = [x, regular], [J, b]
         names = list(names) + ["lu_x", "lu_regular"]
         kern = Kernel(J.shape[0], threshold, _pattern(J))
+    held = [hold[0]] if hold else []
     fn = cs.Function(f"{spec.name}_{law}", list(ins) + extra_in,
-                     [cs.densify(o) for o in list(outs) + [status] + extra_out],
+                     [cs.densify(o) for o in list(outs) + [status] + held + extra_out],
                      names, [a.name for a in out_docs] + ["status"]
-                     + (["lu_J", "lu_b"] if kern else []), {"cse": True})
-    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes), kern)
+                     + (["hold"] if hold else []) + (["lu_J", "lu_b"] if kern else []),
+                     {"cse": True})
+    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes), kern,
+               hold[1] if hold else None)
 
 
 def _pattern(J):
@@ -350,13 +443,14 @@ def _possible_statuses(law, task, spec):
         codes |= {2, 3}
     if law == "impedance":
         codes.add(4)
-        if "M" in spec.impedance.runtime:
-            codes.add(6)
+    reads = {"stiffness": "K", "damping": "B", "stiffness_damping": "BK", "impedance": "MBK"}
+    if set(reads[law]) & set(spec.impedance.runtime):
+        codes.add(6)
     return codes
 
 
 def _impedance(spec, model, arm, sym, e, V):
-    """Eq. (15) torque and status (0, 4 or 6), the task Jacobian in ``arm``'s frame."""
+    """Eq. (15) torque and status (0 or 4), the task Jacobian in ``arm``'s frame."""
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
     J = arm.J_frame
@@ -364,14 +458,8 @@ def _impedance(spec, model, arm, sym, e, V):
     spring_damper = cs.mtimes(_gain(spec, "K", sym), e) \
         + cs.mtimes(_gain(spec, "B", sym), sym["v0"] - V)
     force = spring_damper + sym["f_int"]
-    status = cs.SX(0)
-    if "M" in spec.impedance.runtime:
-        factor = ldl(sym["M"])
-        a_star = ldl_solve(factor, force)
-        ok = factor[1][0] > 0
-        for d in factor[1][1:]:
-            ok = cs.logic_and(ok, d > 0)
-        status = cs.if_else(ok, 0, 6)
+    if "M" in spec.impedance.runtime:  # checked by _gains_ok (BAD_IMPEDANCE)
+        a_star = ldl_solve(ldl(sym["M"]), force)
     else:
         a_star = cs.mtimes(cs.DM(np.linalg.inv(spec.impedance.M)), force)
     rhs = arm.to_frame(a_star) - G  # J·qdd* = a* − G, in the Jacobian's frame
@@ -417,8 +505,7 @@ def _impedance(spec, model, arm, sym, e, V):
                           + fric)
         # the same torque three ways (they share different parts of the law)
         tau = _cheapest(candidates)
-    status = cs.if_else(status != 0, status, cs.if_else(regular, 0, 4))
-    return tau, status, kernel
+    return tau, cs.if_else(regular, 0, 4), kernel
 
 
 def _cheapest(candidates):

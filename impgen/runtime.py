@@ -74,7 +74,8 @@ class Function:
         return bufs
 
     def call(self, *args, **kwargs):
-        """Evaluate; returns (outputs..., status) without raising on a non-zero status."""
+        """Evaluate; returns (outputs..., status) without raising on a non-zero status (a
+        law's tau is then the safe hold S(q) − D·qd, or zero where q or qd is not finite)."""
         packed, outs, addrs = getattr(self._local, "bufs", None) or self._buffers()
         try:  # fast path: positional inputs of the right lengths (any other mismatch of
             # shape makes concatenate raise, and the checked path below explains it)
@@ -112,7 +113,8 @@ class Function:
         return (*outs, status)
 
     def __call__(self, *args, **kwargs):
-        """Evaluate; returns the output (or a tuple of them); raises StatusError if status != 0."""
+        """Evaluate; returns the output (or a tuple of them); raises StatusError if status != 0,
+        with the outputs the C returned (a law's safe hold) in its ``outputs``."""
         *outs, status = self.call(*args, **kwargs)
         if status != 0:
             meaning = self.status_codes.get(status, {"meaning": "unknown status"})["meaning"]

@@ -1,5 +1,6 @@
 """Run-time behaviour of the generated C through the ctypes runtime: shapes, statuses and
-the defined output that comes with each non-zero status."""
+the defined output that comes with each non-zero status (the safe hold, or zero where q or
+qd is not finite; tests/test_hold.py checks the hold on every status in full)."""
 
 import shutil
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import holdref
 from impgen import StatusError, load, model as model_mod, reference as ref, spec as spec_mod
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -37,13 +39,18 @@ def test_shapes_checked(planar2):
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
-def test_nonfinite_input_gives_status_and_zero(planar2, bad):
-    q, qd = np.array([0.3, 0.8]), np.zeros(2)
+def test_nonfinite_input_gives_status_and_hold_or_zero(planar2, bad):
+    """Non-finite q or qd: zero torque; non-finite other input: the safe hold."""
+    spec = spec_mod.load(ROOT / "specs" / "planar2.yaml")
+    md = model_mod.build(spec)
+    q, qd = np.array([0.3, 0.8]), np.array([0.4, -0.2])
     for law, args in [("stiffness", ([bad, 0.8], [0.5, 0.3])),
                       ("damping", (q, [0.0, bad], [0, 0])),
                       ("impedance", (q, qd, [0.5, 0.3], [0, 0], [bad, 0]))]:
         tau, status = planar2.functions[law].call(*args)
-        assert status == 1 and np.all(tau == 0)
+        want = holdref.reference_hold(law, spec, md, q, qd) if law == "impedance" else 0
+        assert status == 1 and np.all(tau != 0) == (law == "impedance")
+        assert holdref.close(tau, want), (law, tau, want)
     with pytest.raises(StatusError, match="NaN or infinite"):
         planar2.impedance(q, qd, [0.5, 0.3], [0, 0], [np.nan, 0])
 
@@ -68,15 +75,17 @@ def test_singular_jacobian_falls_back(planar2):
 def test_pose_statuses(puma):
     q = np.array([0.1, 0.4, -0.3, 0.2, 0.5, -0.1])
     fn = puma.functions["stiffness"]
+    spec = spec_mod.load(ROOT / "specs" / "puma560.yaml")
+    md = model_mod.build(spec)
+    hold = holdref.reference_hold("stiffness", spec, md, q, None)  # S(q): no qd
     x0 = np.r_[0.4, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0]  # quaternion of norm 2
     tau, status = fn.call(q, x0)
-    assert status == 2 and np.all(tau == 0)
+    assert status == 2 and holdref.close(tau, hold) and np.any(hold != 0)
     x0[3:] = [0.0, 0.0, 0.0, 0.0]
     assert fn.call(q, x0)[1] == 2
     x0[3:] = [1.0 + 5e-4, 0.0, 0.0, 0.0]  # close to unit: normalised, accepted
     assert fn.call(q, x0)[1] == 0
     # 180° orientation error: R0 = R·Rx(π)
-    md = model_mod.build(spec_mod.load(ROOT / "specs" / "puma560.yaml"))
     R = ref.tool_frame(md, q)[:3, :3]
     flipped = R @ np.diag([1.0, -1.0, -1.0])
     w = np.sqrt(max(0.0, 1 + np.trace(flipped @ R.T))) / 2  # of the error R0·Rᵀ
@@ -85,7 +94,7 @@ def test_pose_statuses(puma):
     turned = np.array([-qx, qw, qz, -qy])  # quat ⊗ (0, 1, 0, 0)
     x0 = np.r_[ref.task_x(md, q)[:3], turned]
     tau, status = fn.call(q, x0)
-    assert status == 3 and np.all(tau == 0)
+    assert status == 3 and holdref.close(tau, hold)
     assert w < 1e-6  # the case really is a half turn
     for law in ("stiffness_damping", "impedance"):
         args = {"q": q, "qd": np.zeros(6), "x0": x0, "v0": np.zeros(6), "f_int": np.zeros(6)}
@@ -94,14 +103,17 @@ def test_pose_statuses(puma):
 
 
 def test_every_nonfinite_input_element_is_caught(tmp_path):
-    """Each number of each input of each function, NaN or ±inf, gives status 1 and zero
-    outputs (the C checks inputs after computing; a missed element would leak NaNs or a
-    wrong status), on a pose arm with run-time M, B, K; the extreme finite doubles pass."""
+    """Each number of each input of each function, NaN or ±inf, gives status 1 (the C
+    checks inputs after computing; a missed element would leak NaNs or a wrong status),
+    on a pose arm with run-time M, B, K; the outputs are zero, except a law's torque,
+    which is the safe hold when q and qd are finite. The extreme finite doubles pass."""
     text = (ROOT / "specs" / "ur5.yaml").read_text().replace(
         "impedance:", "impedance:\n  runtime: [M, B, K]", 1).replace("name: ur5", "name: ur5rt", 1)
     path = tmp_path / "ur5rt.yaml"
     path.write_text(text)
     ctl = load(path, out_dir=tmp_path / "gen")
+    spec = spec_mod.load(path)
+    md = model_mod.build(spec)
     rng = np.random.default_rng(3)
     good = {"q": rng.uniform(-1, 1, 6), "qd": rng.uniform(-1, 1, 6),
             "x0": np.r_[0.3, 0.2, 0.4, 1.0, 0.0, 0.0, 0.0], "v0": np.zeros(6),
@@ -117,7 +129,11 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
                     args[i][j] = bad
                     *outs, status = fn.call(*args)
                     assert status == 1, (fn.name, names[i], j, bad, status)
-                    assert all(np.all(o == 0) for o in outs)
+                    if fn.law in spec_mod.LAWS and names[i] not in ("q", "qd"):
+                        want = holdref.reference_hold(fn.law, spec, md, good["q"], good["qd"])
+                        assert holdref.close(outs[0], want), (fn.name, names[i], j)
+                    else:
+                        assert all(np.all(o == 0) for o in outs)
         for extreme in (np.finfo(float).max, -np.finfo(float).tiny, 5e-324, -0.0):
             args = [a.copy() for a in base]
             args[0][0] = extreme
@@ -133,9 +149,12 @@ def test_runtime_impedance_not_positive_definite(tmp_path):
     args = ([0.3, 0.8], [0.0, 0.0], [0.5, 0.3], [0, 0], [0, 0])
     tau, status = ctl.functions["impedance"].call(*args, M=np.diag([1.5, 1.5]))
     assert status == 0
-    for bad in (np.diag([1.5, -1.0]), np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 1.0]])):
+    spec = spec_mod.load(path)
+    hold = holdref.reference_hold("impedance", spec, model_mod.build(spec), args[0], args[1])
+    for bad in (np.diag([1.5, -1.0]), np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 1.0]]),
+                np.array([[1.5, 0.1], [0.0, 1.5]])):  # the last: positive definite, not symmetric
         tau, status = ctl.functions["impedance"].call(*args, M=bad)
-        assert status == 6 and np.all(tau == 0)
+        assert status == 6 and holdref.close(tau, hold)
 
 
 def test_reentrant_from_threads(planar2):
@@ -156,12 +175,14 @@ def test_batch_entry_point_matches_single_calls(puma):
     N = 50
     q, qd, v0 = rng.uniform(-1, 1, (N, 6)), rng.uniform(-1, 1, (N, 6)), rng.normal(size=(N, 6))
     x0 = np.tile([0.4, 0.0, 0.4, 1.0, 0.0, 0.0, 0.0], (N, 1))
-    x0[7] = [0.4, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0]  # one bad quaternion: status 2, zero torque
+    x0[7] = [0.4, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0]  # one bad quaternion: status 2, the hold
     tau, status = fn.batch(q, qd, x0, v0)
     for k in range(N):
         single, st = fn.call(q[k], qd[k], x0[k], v0[k])
         assert st == status[k] and np.array_equal(single, tau[k])
-    assert status[7] == 2 and np.all(tau[7] == 0) and np.count_nonzero(status) == 1
+    spec = spec_mod.load(ROOT / "specs" / "puma560.yaml")
+    hold = holdref.reference_hold("stiffness_damping", spec, model_mod.build(spec), q[7], qd[7])
+    assert status[7] == 2 and holdref.close(tau[7], hold) and np.count_nonzero(status) == 1
 
 
 def test_load_recompiles_a_changed_spec(tmp_path):

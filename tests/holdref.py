@@ -1,0 +1,48 @@
+"""The safe hold S(q) − D·qd as the docs define it, from quantities computed outside
+impgen.law: D by the documented default rule on reference.mass_matrix, S passed in (the
+reference's gravity torque or Pinocchio's)."""
+
+import numpy as np
+
+from impgen import reference as ref
+
+# rounding of S(q) and D·qd only (each a short sum of products of O(1) terms): 1e-9
+# relative to the hold's size, floored at 1 N·m, as the other law tests judge torques
+RTOL = 1e-9
+
+
+def default_damping(spec, model):
+    """D (n,): 10/s · I_jj(q_nom), three significant digits, q_nom the middle of each
+    joint's limits (0 without both), as docs/spec.md states it."""
+    q_nom = np.array([0.5 * (j.limits.lower + j.limits.upper)
+                      if j.limits.lower is not None and j.limits.upper is not None else 0.0
+                      for j in spec.joints])
+    diag = np.diag(ref.mass_matrix(model, q_nom))
+    return np.array([float(f"{10.0 * d:.3g}") for d in diag])
+
+
+def damping(spec, model):
+    """The spec's hold_damping, else the default."""
+    if spec.hold_damping is not None:
+        return np.array(spec.hold_damping, dtype=float)
+    return default_damping(spec, model)
+
+
+def expected(law, spec, model, S, qd):
+    """The hold of ``law`` given S(q) (n,) and qd (n,; ignored by stiffness, which has no
+    qd input): S where the law compensates gravity, minus D·qd where it reads qd."""
+    gravity = law == "impedance" or (law != "damping" and spec.gravity_compensation)
+    tau = np.array(S, dtype=float) if gravity else np.zeros(model.n)
+    if law != "stiffness":
+        tau = tau - damping(spec, model) * np.asarray(qd, dtype=float)
+    return tau
+
+
+def close(tau, want):
+    """|tau − want| ≤ RTOL·max(|want|, 1) (norms)."""
+    return np.linalg.norm(tau - want) <= RTOL * max(np.linalg.norm(want), 1.0)
+
+
+def reference_hold(law, spec, model, q, qd):
+    """The hold with S from impgen.reference (an independent gravity torque)."""
+    return expected(law, spec, model, ref.gravity_torque(model, q), qd)
