@@ -31,6 +31,14 @@ static void arm3_planar_zero(double *x, int n) {
   for (i = 0; i < n; ++i) x[i] = 0.;
 }
 
+/* The safe hold: tau = hold (S(q) - D.qd) where every hold[i] is finite, else
+ * zero (the hold overflowed); returns status. */
+static int arm3_planar_hold(double *tau, const double *hold, int n, int status) {
+  int i, ok = arm3_planar_finite(hold, n);
+  for (i = 0; i < n; ++i) tau[i] = ok ? hold[i] : 0.;
+  return status;
+}
+
 /* sin and cos of x (rad) to within a few units in the last place: reduction by
  * pi/2 in three parts, Taylor polynomials on |r| <= pi/4; libm beyond 1e5 rad. */
 static inline void arm3_planar_sincos(double x, double *s, double *c) {
@@ -53,6 +61,7 @@ static inline void arm3_planar_sincos(double x, double *s, double *c) {
 
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
+  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 3.0;
@@ -106,18 +115,23 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     tau[2] = w0;
     w0 = 0.0;
     st[0] = w0;
+    hold[0] = w0;
+    hold[1] = w0;
+    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
-  if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(x0, 2)) {
+  /* NaN or infinite q or qd: no torque is defined, zero */
+  if (!arm3_planar_finite(q, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_INPUT;
   }
+  if (!arm3_planar_finite(x0, 2)) {
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+  }
   if (!arm3_planar_finite(tau, 3)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_OUTPUT;
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -137,6 +151,7 @@ int arm3_planar_stiffness_packed(const double *in, double *out) {
 
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
+  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
@@ -204,19 +219,33 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     tau[2] = w0;
     w0 = 0.0;
     st[0] = w0;
+    w0 = 720.0;
+    w0 = w0*w12;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 90.0;
+    w0 = w0*w14;
+    w0 = -w0;
+    hold[1] = w0;
+    w0 = 3.33;
+    w0 = w0*w15;
+    w0 = -w0;
+    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
+  /* NaN or infinite q or qd: no torque is defined, zero */
   if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(v0, 2)) {
+      !arm3_planar_finite(qd, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_INPUT;
   }
+  if (!arm3_planar_finite(v0, 2)) {
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+  }
   if (!arm3_planar_finite(tau, 3)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_OUTPUT;
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -236,9 +265,10 @@ int arm3_planar_damping_packed(const double *in, double *out) {
 
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
+  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15;
+    double w12, w13, w14, w15, w16;
     w0 = 3.0;
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
@@ -292,14 +322,14 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w10 = w9*w10;
     w7 = w7*w10;
     w12 = v0[0];
-    w11 = w2*w11;
+    w15 = w2*w11;
     w0 = w2-w0;
-    w13 = w0*w13;
-    w11 = w11+w13;
-    w13 = w1*w14;
-    w11 = w11+w13;
-    w11 = w12+w11;
-    w9 = w9*w11;
+    w16 = w0*w13;
+    w15 = w15+w16;
+    w16 = w1*w14;
+    w15 = w15+w16;
+    w12 = w12+w15;
+    w9 = w9*w12;
     w2 = w2*w9;
     w2 = w7-w2;
     w2 = w6+w2;
@@ -322,20 +352,34 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     tau[2] = w0;
     w0 = 0.0;
     st[0] = w0;
+    w0 = 720.0;
+    w0 = w0*w11;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 90.0;
+    w0 = w0*w13;
+    w0 = -w0;
+    hold[1] = w0;
+    w0 = 3.33;
+    w0 = w0*w14;
+    w0 = -w0;
+    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
+  /* NaN or infinite q or qd: no torque is defined, zero */
   if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(x0, 2) ||
-      !arm3_planar_finite(v0, 2)) {
+      !arm3_planar_finite(qd, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_INPUT;
   }
+  if (!arm3_planar_finite(x0, 2) ||
+      !arm3_planar_finite(v0, 2)) {
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+  }
   if (!arm3_planar_finite(tau, 3)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_OUTPUT;
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -355,6 +399,7 @@ int arm3_planar_stiffness_damping_packed(const double *in, double *out) {
 
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
+  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -586,53 +631,53 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w43 = w43-w21;
     w18 = w18*w43;
     w43 = v0[0];
-    w25 = w12*w25;
-    w27 = w5*w27;
-    w25 = w25+w27;
-    w27 = w16*w28;
-    w25 = w25+w27;
-    w25 = w43+w25;
-    w23 = w23*w25;
+    w46 = w12*w25;
+    w49 = w5*w27;
+    w46 = w46+w49;
+    w49 = w16*w28;
+    w46 = w46+w49;
+    w43 = w43+w46;
+    w23 = w23*w43;
     w18 = w18+w23;
     w23 = f_int[0];
-    w25 = w18+w23;
-    w25 = w19*w25;
-    w27 = w10*w35;
+    w43 = w18+w23;
+    w43 = w19*w43;
+    w35 = w10*w35;
     w9 = w9*w14;
     w9 = w17+w9;
     w17 = w9*w11;
-    w17 = w27-w17;
-    w17 = w25-w17;
-    w25 = w12*w48;
-    w27 = w39*w45;
-    w25 = w25+w27;
-    w27 = w36*w37;
-    w25 = w25-w27;
-    w17 = w17-w25;
-    w25 = w42*w17;
-    w25 = w26-w25;
-    w26 = w21*w47;
+    w17 = w35-w17;
+    w17 = w43-w17;
+    w35 = w12*w48;
+    w39 = w39*w45;
+    w35 = w35+w39;
+    w36 = w36*w37;
+    w35 = w35-w36;
+    w17 = w17-w35;
+    w35 = w42*w17;
+    w26 = w26-w35;
+    w35 = w21*w47;
+    w35 = w19*w35;
+    w35 = w21*w35;
+    w36 = w40*w44;
+    w36 = w19*w36;
+    w36 = w40*w36;
+    w35 = w35+w36;
+    w34 = w38*w34;
+    w34 = w19*w34;
+    w34 = w38*w34;
+    w34 = w35+w34;
+    w35 = w42*w42;
+    w35 = w35*w41;
+    w34 = w34-w35;
+    w34 = w22/w34;
+    w26 = w26*w34;
     w26 = w19*w26;
-    w26 = w21*w26;
-    w27 = w40*w44;
-    w27 = w19*w27;
-    w27 = w40*w27;
-    w26 = w26+w27;
-    w27 = w38*w34;
-    w27 = w19*w27;
-    w27 = w38*w27;
-    w26 = w26+w27;
-    w27 = w42*w42;
-    w27 = w27*w41;
-    w26 = w26-w27;
-    w26 = w22/w26;
-    w25 = w25*w26;
-    w25 = w19*w25;
-    w21 = w21*w25;
+    w21 = w21*w26;
     w22 = w22/w41;
     w17 = w17*w22;
     w17 = w19*w17;
-    w22 = w42*w25;
+    w22 = w42*w26;
     w17 = w17-w22;
     w12 = w12*w17;
     w12 = w21-w12;
@@ -682,14 +727,14 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w1 = w19+w1;
     w1 = w2+w1;
     tau[0] = w1;
-    w1 = w4*w25;
+    w1 = w4*w26;
     w2 = w5*w17;
     w1 = w1-w2;
     w1 = w1+w6;
     w1 = (w0?w1:0.);
     w1 = w1+w19;
     tau[1] = w1;
-    w1 = w10*w25;
+    w1 = w10*w26;
     w2 = w16*w17;
     w1 = w1-w2;
     w1 = w1+w13;
@@ -699,21 +744,35 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w0 = 4.0;
     w0 = (w24?w0:0.);
     st[0] = w0;
+    w0 = 720.0;
+    w0 = w0*w25;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 90.0;
+    w0 = w0*w27;
+    w0 = -w0;
+    hold[1] = w0;
+    w0 = 3.33;
+    w0 = w0*w28;
+    w0 = -w0;
+    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
+  /* NaN or infinite q or qd: no torque is defined, zero */
   if (!arm3_planar_finite(q, 3) ||
-      !arm3_planar_finite(qd, 3) ||
-      !arm3_planar_finite(x0, 2) ||
-      !arm3_planar_finite(v0, 2) ||
-      !arm3_planar_finite(f_int, 2)) {
+      !arm3_planar_finite(qd, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_INPUT;
   }
+  if (!arm3_planar_finite(x0, 2) ||
+      !arm3_planar_finite(v0, 2) ||
+      !arm3_planar_finite(f_int, 2)) {
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+  }
   if (!arm3_planar_finite(tau, 3)) {
-    arm3_planar_zero(tau, 3);
-    return ARM3_PLANAR_NONFINITE_OUTPUT;
+    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }

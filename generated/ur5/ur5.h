@@ -23,15 +23,32 @@ extern "C" {
 
 /* Status codes returned by every function (0 is success). */
 #define UR5_OK 0  /* success */
-#define UR5_NONFINITE_INPUT 1  /* an input is NaN or infinite; tau is zero */
-#define UR5_BAD_QUATERNION 2  /* the x0 quaternion norm differs from 1 by more than 1e-3; tau is zero */
-#define UR5_ORIENTATION_FLIP 3  /* the orientation error is within 1e-3 rad of 180 degrees, where its axis is undefined; tau is zero */
+#define UR5_NONFINITE_INPUT 1  /* an input is NaN or infinite; tau is the safe hold S(q) - D.qd if q and qd are finite, else zero (other functions: the outputs are zero) */
+#define UR5_BAD_QUATERNION 2  /* the x0 quaternion norm differs from 1 by more than 1e-3; tau is the safe hold S(q) - D.qd */
+#define UR5_ORIENTATION_FLIP 3  /* the orientation error is within 1e-3 rad of 180 degrees, where its axis is undefined; tau is the safe hold S(q) - D.qd */
 #define UR5_SINGULAR 4  /* the Jacobian is singular or nearly: for impedance, the Hadamard ratio |det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the QR of J') is below the threshold and tau is the eq. (4)+(7) law plus C + V + S (inverse dynamics at zero commanded acceleration); for mobility, some W_ii is 0 and that effective mass reads 0 */
-#define UR5_NONFINITE_OUTPUT 5  /* an output came out NaN or infinite (overflow); the outputs are zero */
-#define UR5_BAD_IMPEDANCE 6  /* the run-time M is not positive definite; tau is zero */
+#define UR5_NONFINITE_OUTPUT 5  /* an output came out NaN or infinite (overflow); tau is the safe hold S(q) - D.qd (other functions: the outputs are zero) */
+#define UR5_BAD_IMPEDANCE 6  /* a run-time M, B or K is not symmetric (to 1e-5 relative), or M is not positive definite, or B or K not positive semidefinite; tau is the safe hold S(q) - D.qd */
+
+/* Safe hold. On every status but OK and SINGULAR, a law (stiffness, damping,
+ * stiffness_damping, impedance) returns in tau, instead of its torque, the safe
+ * hold tau = S(q) - D.qd: gravity compensation S(q) where the law compensates
+ * gravity (see each law below) and joint damping D = diag(hold_damping). It needs
+ * q and qd only: with NaN or infinite q or qd no torque is defined and tau is zero,
+ * and where the hold itself overflows tau is zero too. So: NONFINITE_INPUT in q or
+ * qd: zero; NONFINITE_INPUT in another input, BAD_QUATERNION, ORIENTATION_FLIP,
+ * BAD_IMPEDANCE, NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of
+ * that status; OK: the law. The other functions (mobility, forward_dynamics,
+ * endpoint) return zero outputs on any status but OK and SINGULAR.
+ * D (default: 10/s times I_jj(q), q at the middle of the joint limits or 0):
+ * shoulder_pan_joint 43.8 N*m*s/rad, shoulder_lift_joint 39.7 N*m*s/rad, elbow_joint
+ * 8.37 N*m*s/rad, wrist_1_joint 2.41 N*m*s/rad, wrist_2_joint 2.53 N*m*s/rad,
+ * wrist_3_joint 0.171 N*m*s/rad.
+ */
 
 /* ur5_stiffness: eq. (4), T = J'.K.(X0 - L(q)).
  * Gravity compensation S(q) is added.
+ * Safe hold: tau = S(q) (no qd input: no damping).
  * Orientation error: rotation vector of R0.R' (base frame).
  *
  *   q [6] vector, rad: joint positions, base to tip.
@@ -48,6 +65,7 @@ int ur5_stiffness_batch(int count, const double *q, const double *x0, double *ta
 int ur5_stiffness_packed(const double *in, double *out);
 
 /* ur5_damping: eq. (7), T = J'.B.(V0 - J.qd).
+ * Safe hold: tau = -D.qd.
  *
  *   q [6] vector, rad: joint positions, base to tip.
  *   qd [6] vector, rad/s: joint velocities, base to tip.
@@ -65,6 +83,7 @@ int ur5_damping_packed(const double *in, double *out);
 
 /* ur5_stiffness_damping: eqs. (4) + (7), T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd)).
  * Gravity compensation S(q) is added.
+ * Safe hold: tau = S(q) - D.qd.
  * Orientation error: rotation vector of R0.R' (base frame).
  *
  *   q [6] vector, rad: joint positions, base to tip.
@@ -83,6 +102,7 @@ int ur5_stiffness_damping_batch(int count, const double *q, const double *qd, co
 int ur5_stiffness_damping_packed(const double *in, double *out);
 
 /* ur5_impedance: eq. (15), full impedance with inertia shaping and force feedback.
+ * Safe hold: tau = S(q) - D.qd.
  * Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under
  * which the plant I.qdd + C + V + S = T + J'.F_int obeys J.qdd + Jdot.qd = a*.
  * Singular below 0.0001: the Hadamard ratio |det J| / prod_j ||J_j|| (J solved by LU with partial pivoting).
