@@ -31,11 +31,11 @@ STATUS_SINGULAR = 4
 STATUS_NONFINITE_OUTPUT = 5
 STATUS_MEANINGS = {
     STATUS_OK: "ok",
-    STATUS_NONFINITE_INPUT: "an input is NaN or infinite; tau = 0",
-    STATUS_BAD_QUATERNION: "desired quaternion norm differs from 1 by more than 1e-3; tau = 0",
-    STATUS_ORIENTATION_FLIP: "orientation error within 1e-3 rad of 180 degrees; tau = 0",
+    STATUS_NONFINITE_INPUT: "an input is NaN or infinite; tau = hold (0 if q or qd is not)",
+    STATUS_BAD_QUATERNION: "desired quaternion norm differs from 1 by more than 1e-3; tau = hold",
+    STATUS_ORIENTATION_FLIP: "orientation error within 1e-3 rad of 180 degrees; tau = hold",
     STATUS_SINGULAR: "Jacobian near singular; tau = stiffness + damping + C + V + S",
-    STATUS_NONFINITE_OUTPUT: "the torque came out NaN or infinite; tau = 0",
+    STATUS_NONFINITE_OUTPUT: "the torque came out NaN or infinite; tau = hold (0 if not finite)",
 }
 QUATERNION_TOLERANCE = 1e-3  # allowed | ‖quat‖ − 1 |
 FLIP_MARGIN = 1e-3  # rad; orientation errors above π − FLIP_MARGIN are flagged
@@ -385,30 +385,51 @@ _PARAMS = {"stiffness": ("K",), "damping": ("B",), "stiffness_damping": ("K", "B
            "impedance": ("K", "B", "M")}
 
 
+def _hold(law, model, params, q, qd):
+    """The safe hold (n,): S(q) where ``law`` compensates gravity, minus D·qd where it
+    reads qd, D = ``params.hold_damping`` (n,; absent: no damping); zeros where q or that
+    qd is not finite or the hold is not (DESIGN.md, "Safe hold")."""
+    zeros = np.zeros(model.n)
+    q = np.asarray(q, dtype=float)
+    if not np.all(np.isfinite(q)):
+        return zeros
+    with np.errstate(all="ignore"):
+        gravity = law == "impedance" or (
+            law != "damping" and _param(params, "gravity_compensation", True))
+        hold = gravity_torque(model, q) if gravity else zeros
+        if "qd" in _INPUTS[law]:
+            qd = np.asarray(qd, dtype=float)
+            if not np.all(np.isfinite(qd)):
+                return zeros
+            hold = hold - np.asarray(_param(params, "hold_damping", zeros), dtype=float) * qd
+    return hold if np.all(np.isfinite(hold)) else zeros
+
+
 def _run(law, model, params, inputs):
     """Shared status logic of the laws; returns (tau (n,), status).
 
     Checked in priority order: non-finite input (the law's inputs and its K/B/M, and the
     null-space parameters for impedance), bad quaternion and orientation flip (pose tasks,
     laws that read x0), singular Jacobian (impedance only: fall back to stiffness + damping
-    + C + V + S, the inverse dynamics at zero commanded acceleration), non-finite output. Any torque that would be returned non-finite becomes zeros
-    with status 5, whatever else applies.
+    + C + V + S, the inverse dynamics at zero commanded acceleration), non-finite output.
+    Every status but OK and SINGULAR returns the safe hold (:func:`_hold`) instead of tau;
+    a torque that would be returned non-finite gives status 5, whatever else applies.
     """
-    zeros = np.zeros(model.n)
+    hold = _hold(law, model, params, inputs["q"], inputs["qd"])
     values = [np.asarray(inputs[k], dtype=float) for k in _INPUTS[law]]
     values += [_mat(params, k) for k in _PARAMS[law]]
     null = _param(params, "null_space")
     if law == "impedance" and null is not None and model.m < model.n:
         values += [np.asarray(_param(null, k), dtype=float) for k in ("K", "B", "q_rest")]
     if not all(np.all(np.isfinite(v)) for v in values):
-        return zeros, STATUS_NONFINITE_INPUT
+        return hold, STATUS_NONFINITE_INPUT
     q, qd, x0, v0 = (None if inputs[k] is None else np.asarray(inputs[k], dtype=float)
                      for k in ("q", "qd", "x0", "v0"))
     if model.task == "pose" and "x0" in _INPUTS[law]:
         if abs(np.linalg.norm(x0[3:7]) - 1.0) > QUATERNION_TOLERANCE:
-            return zeros, STATUS_BAD_QUATERNION
+            return hold, STATUS_BAD_QUATERNION
         if np.linalg.norm(task_error(model, x0, q)[3:]) > np.pi - FLIP_MARGIN:
-            return zeros, STATUS_ORIENTATION_FLIP
+            return hold, STATUS_ORIENTATION_FLIP
     status = STATUS_OK
     with np.errstate(all="ignore"):
         if law == "impedance":
@@ -429,7 +450,7 @@ def _run(law, model, params, inputs):
             if law != "damping" and _param(params, "gravity_compensation", True):
                 tau = tau + gravity_torque(model, q)
     if not np.all(np.isfinite(tau)):
-        return zeros, STATUS_NONFINITE_OUTPUT
+        return hold, STATUS_NONFINITE_OUTPUT
     return tau, status
 
 

@@ -28,14 +28,19 @@ def damping(spec, model):
     return default_damping(spec, model)
 
 
-def expected(law, spec, model, S, qd):
-    """The hold of ``law`` given S(q) (n,) and qd (n,; ignored by stiffness, which has no
-    qd input): S where the law compensates gravity, minus D·qd where it reads qd."""
-    gravity = law == "impedance" or (law != "damping" and spec.gravity_compensation)
-    tau = np.array(S, dtype=float) if gravity else np.zeros(model.n)
+def expected(law, gravity_compensation, D, S, qd):
+    """The hold of ``law`` given S(q) (n,), D (n,) and qd (n,; ignored by stiffness, which
+    has no qd input): S where the law compensates gravity, minus D·qd where it reads qd."""
+    gravity = law == "impedance" or (law != "damping" and gravity_compensation)
+    tau = np.array(S, dtype=float) if gravity else np.zeros(len(S))
     if law != "stiffness":
-        tau = tau - damping(spec, model) * np.asarray(qd, dtype=float)
+        tau = tau - np.asarray(D, dtype=float) * np.asarray(qd, dtype=float)
     return tau
+
+
+def of_spec(law, spec, model, S, qd):
+    """:func:`expected` with the spec's gravity compensation and hold damping."""
+    return expected(law, spec.gravity_compensation, damping(spec, model), S, qd)
 
 
 def close(tau, want):
@@ -45,4 +50,4 @@ def close(tau, want):
 
 def reference_hold(law, spec, model, q, qd):
     """The hold with S from impgen.reference (an independent gravity torque)."""
-    return expected(law, spec, model, ref.gravity_torque(model, q), qd)
+    return of_spec(law, spec, model, ref.gravity_torque(model, q), qd)

@@ -69,7 +69,7 @@ class Arm:
         return pinocchio.computeGeneralizedGravity(self.pin.model, self.pin.data, q).copy()
 
     def hold(self, law, q, qd):
-        return holdref.expected(law, self.spec, self.model, self.S(q), qd)
+        return holdref.of_spec(law, self.spec, self.model, self.S(q), qd)
 
     def inputs(self, rng):
         """A state and inputs at which every law returns OK."""

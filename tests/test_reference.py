@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import holdref
 from impgen import reference as ref
 from impgen.model import Body, Model
 from impgen.spec import TASK_DIM
@@ -327,9 +328,16 @@ def _all_laws():
     return (ref.stiffness, ref.damping, ref.stiffness_damping, ref.impedance)
 
 
-def test_nonfinite_input_gives_zero_torque():
+def _hold(law, model, params, q, qd):
+    """The safe hold as DESIGN.md states it (tests/holdref.py)."""
+    return holdref.expected(law.__name__, params["gravity_compensation"],
+                            params["hold_damping"], ref.gravity_torque(model, q), qd)
+
+
+def test_nonfinite_input_gives_the_hold_or_zero():
+    """A non-finite q or qd: zero torque; another non-finite input: the safe hold."""
     model, rng = arm(3, "position")
-    params = random_params(rng, model)
+    params = dict(random_params(rng, model), hold_damping=rng.uniform(0.5, 2.0, 3))
     q, qd, _ = random_state(rng, 3)
     good = [q, qd, random_target(rng, model, q), np.zeros(3), np.zeros(3)]
     for law in _all_laws():
@@ -340,12 +348,14 @@ def test_nonfinite_input_gives_zero_torque():
             if law is ref.stiffness and i in (1, 3):
                 continue  # stiffness reads neither qd nor v0
             tau, status = law(model, params, *bad)
-            assert status == ref.STATUS_NONFINITE_INPUT and not tau.any()
+            want = np.zeros(3) if i in (0, 1) else _hold(law, model, params, q, qd)
+            assert status == ref.STATUS_NONFINITE_INPUT and np.array_equal(tau, want)
+            assert (i in (0, 1)) != bool(np.all(want != 0))
 
 
 def test_pose_quaternion_and_flip_statuses():
     model, rng = arm(6, "pose")
-    params = random_params(rng, model)
+    params = dict(random_params(rng, model), hold_damping=rng.uniform(0.5, 2.0, 6))
     q, qd, _ = random_state(rng, 6)
     x0 = random_target(rng, model, q)
     args = (q, qd, x0, np.zeros(6), np.zeros(6))
@@ -358,7 +368,8 @@ def test_pose_quaternion_and_flip_statuses():
         for quat in (x0[3:] * 1.01, np.zeros(4)):
             bad = np.concatenate([x0[:3], quat])
             tau, status = law(model, params, q, qd, bad, args[3], args[4])
-            assert status == ref.STATUS_BAD_QUATERNION and not tau.any()
+            assert status == ref.STATUS_BAD_QUATERNION
+            assert np.array_equal(tau, _hold(law, model, params, q, qd))
     # damping does not read x0: a bad quaternion there is no concern of it
     assert ref.damping(model, params, q, qd, np.zeros(7), args[3], args[4])[1] == ref.STATUS_OK
     # desired orientation 180° − 1e-4 rad away about a random axis: flagged
@@ -370,7 +381,8 @@ def test_pose_quaternion_and_flip_statuses():
     flipped = np.concatenate([x0[:3], quat])
     for law in (ref.stiffness, ref.stiffness_damping, ref.impedance):
         tau, status = law(model, params, q, qd, flipped, args[3], args[4])
-        assert status == ref.STATUS_ORIENTATION_FLIP and not tau.any()
+        assert status == ref.STATUS_ORIENTATION_FLIP
+        assert np.array_equal(tau, _hold(law, model, params, q, qd))
 
 
 def _two_link_planar():
@@ -403,12 +415,21 @@ def test_singular_jacobian_falls_back_to_stiffness_damping_with_inverse_dynamics
             close(tau, sd + rest, EXACT)
 
 
-def test_nonfinite_output_gives_zero_torque():
+def test_nonfinite_output_gives_the_hold_or_zero():
+    """Overflow: the hold, or zero where the hold overflows too (qd = 1e308)."""
     model, rng = arm(3, "planar_pose")
     q, qd, _ = random_state(rng, 3)
-    params = dict(random_params(rng, model), K=1e308 * np.eye(3))
+    params = dict(random_params(rng, model), K=1e308 * np.eye(3),
+                  hold_damping=rng.uniform(2.0, 3.0, 3))
     x0 = ref.task_x(model, q) + 10.0
     tau, status = ref.stiffness(model, params, q, qd, x0, None, None)
+    want = _hold(ref.stiffness, model, params, q, qd)
+    assert status == ref.STATUS_NONFINITE_OUTPUT and np.array_equal(tau, want) and want.any()
+    tau, status = ref.stiffness_damping(model, params, q, qd, x0, np.zeros(3), None)
+    want = _hold(ref.stiffness_damping, model, params, q, qd)
+    assert status == ref.STATUS_NONFINITE_OUTPUT and np.array_equal(tau, want) and want.any()
+    tau, status = ref.stiffness_damping(model, params, q, np.full(3, 1e308), x0, np.zeros(3),
+                                        None)
     assert status == ref.STATUS_NONFINITE_OUTPUT and not tau.any()
 
 
