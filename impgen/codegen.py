@@ -517,7 +517,8 @@ def _law_returns(P, law):
     rest = [a for a in law.inputs if a.name not in ("q", "qd")]
     def hold(code):
         return f"    return {P}_hold({tau.name}, hold, {tau.size}, {code});"
-    lines = ["  /* NaN or infinite q or qd: no torque is defined, zero */",
+    lines = [f"  /* NaN or infinite {' or '.join(a.name for a in state)}: no torque is defined, "
+             "zero */",
              f"  if ({_any_not_finite(P, state, '      ')}) {{",
              f"    {P}_zero({tau.name}, {tau.size});",
              f"    return {_status_macro(P, 1)};", "  }"]
