@@ -122,7 +122,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
-  /* NaN or infinite q or qd: no torque is defined, zero */
+  /* NaN or infinite q: no torque is defined, zero */
   if (!arm3_planar_finite(q, 3)) {
     arm3_planar_zero(tau, 3);
     return ARM3_PLANAR_NONFINITE_INPUT;

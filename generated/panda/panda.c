@@ -775,7 +775,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
-  /* NaN or infinite q or qd: no torque is defined, zero */
+  /* NaN or infinite q: no torque is defined, zero */
   if (!panda_finite(q, 7)) {
     panda_zero(tau, 7);
     return PANDA_NONFINITE_INPUT;

@@ -156,7 +156,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
-  /* NaN or infinite q or qd: no torque is defined, zero */
+  /* NaN or infinite q: no torque is defined, zero */
   if (!planar2_finite(q, 2)) {
     planar2_zero(tau, 2);
     return PLANAR2_NONFINITE_INPUT;

@@ -613,7 +613,7 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
    * first, the check would hold back the whole law in the processor */
-  /* NaN or infinite q or qd: no torque is defined, zero */
+  /* NaN or infinite q: no torque is defined, zero */
   if (!puma560_finite(q, 6)) {
     puma560_zero(tau, 6);
     return PUMA560_NONFINITE_INPUT;
