@@ -5,11 +5,11 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from . import codegen, dynamics, model as model_mod, paths, reference, spec as spec_mod
+from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
 from .errors import SpecError
 from .law import build_laws
 
-__all__ = ["check", "compile_spec", "default_out_dir"]
+__all__ = ["check", "validate", "compile_spec", "default_out_dir", "nominal_states"]
 
 
 def _check_inertia_regular(spec, model, samples=8):
@@ -93,92 +93,56 @@ def nominal_states(spec):
     return unique
 
 
-def _law_torques(spec, gains, q, J, S, inertia, e, v0, f_int):
-    """Each of ``spec.laws``' torques (n,) at (q, qd = 0), where C = 0 and G = J̇·qd = 0,
-    from J(q), S(q), I(q), the task error e, v0 and f_int (the formulas of DESIGN.md)."""
-    n, m = J.shape[1], J.shape[0]
-    comp = S if spec.gravity_compensation else 0.0
-    stiff, damp = J.T @ (gains["K"] @ e), J.T @ (gains["B"] @ v0)
-    out = {"stiffness": stiff + comp, "damping": damp, "stiffness_damping": stiff + damp + comp}
-    if "impedance" in spec.laws:
-        if m == n:
-            norms = np.prod(np.linalg.norm(J, axis=0))
-            measure = abs(np.linalg.det(J)) / norms if norms > 0 else 0.0
-        else:
-            diag = np.abs(np.diag(np.linalg.qr(J.T, mode="r")))
-            measure = diag.min() / diag.max() if diag.max() > 0 else 0.0
-        if not measure >= spec.singular_threshold:
-            out["impedance"] = stiff + damp + S
-        else:
-            a_star = np.linalg.solve(gains["M"], gains["K"] @ e + gains["B"] @ v0 + f_int)
-            if m == n:
-                tau = inertia @ np.linalg.solve(J, a_star)
-            else:
-                ns, tau0 = spec.null_space, np.zeros(n)
-                if ns is not None:
-                    tau0 = ns.K @ (np.asarray(ns.q_rest) - q)
-                Y = np.linalg.solve(inertia, np.column_stack([J.T, tau0]))
-                tau = J.T @ np.linalg.solve(J @ Y[:, :-1], a_star - J @ Y[:, -1]) + tau0
-            out["impedance"] = tau + S - J.T @ f_int
-    return {law: out[law] for law in spec.laws}
-
-
-def _check_nominal(spec, model):
+def _check_nominal(spec, model, laws):
     """Refuse a spec any of whose generated functions would return NONFINITE_OUTPUT at the
-    nominal states, each at the key most likely responsible.
-
-    States: q from :func:`nominal_states`; qd = 0 (friction also at qd = 0.1); x0 = X(q),
-    and X(q) + 0.01; v0 = 0 and 0.01; f_int = 0 and 1; a run-time M, B or K is the
-    identity. Evaluated in numpy from :mod:`impgen.reference`'s quantities (milliseconds;
-    building the CasADi laws would take seconds and is left to compile)."""
+    nominal states: the laws as generated (:meth:`impgen.law.Law.evaluate`, the same graph
+    as the C) at q from :func:`nominal_states`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
+    v0 = 0 and 0.01, f_int = 0 and 1, tau = 0 and a run-time M, B or K the identity.
+    A law's torque points at ``impedance``, a plant function's output at the arm."""
     n, m = model.n, model.m
-    imp = spec.impedance
-    gains = {k: np.eye(m) if getattr(imp, k) is None else getattr(imp, k) for k in "MBK"}
-    arm, tool = _arm_key(spec), ("tool" if "tool" in spec.lines else _arm_key(spec))
-    V = reference.friction(model, np.full(n, 0.1))
-    if not np.all(np.isfinite(V)):
-        raise _nonfinite(spec, arm, "the friction torque V(qd)", np.zeros(n), np.full(n, 0.1))
+    eye = np.eye(m).ravel()
+    endpoint = next(law for law in laws if law.name == "endpoint")
     for q in nominal_states(spec):
-        try:
-            x, J = reference.task_x(model, q), reference.jacobian(model, q)
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(J))):
-                raise _nonfinite(spec, tool, "the tool pose X(q) or the Jacobian J(q) "
-                                 "(function endpoint)", q, None)
-            S = reference.gravity_torque(model, q)
-            if not np.all(np.isfinite(S)):
-                raise _nonfinite(spec, "gravity", "the gravity torque S(q)", q, None)
-            inertia = reference.mass_matrix(model, q)
-            if not np.all(np.isfinite(J @ np.linalg.solve(inertia, J.T))):
-                raise _nonfinite(spec, arm, "the mobility J·I⁻¹·Jᵀ (function mobility)", q,
-                                 None)
-            qdd = np.linalg.solve(inertia, J.T @ np.ones(m) - S)  # eq. (14), qd = tau = 0
-            if not np.all(np.isfinite(qdd)):
-                raise _nonfinite(spec, arm, "the plant's acceleration (function "
-                                 "forward_dynamics)", q, None)
-            for step in (0.0, 1.0):
-                x0 = x + 0.01 * step
-                if spec.task == "pose":
-                    x0[3:] /= np.linalg.norm(x0[3:])
-                e = reference.task_error(model, x0, q)
-                torques = _law_torques(spec, gains, q, J, S, inertia, e,
-                                       np.full(m, 0.01 * step), np.full(m, step))
-                for law, tau in torques.items():
-                    if not np.all(np.isfinite(tau)):
-                        raise _nonfinite(spec, "impedance", f"the torque of law {law!r}",
-                                         q, None)
-        except np.linalg.LinAlgError as exc:
-            raise _nonfinite(spec, arm, f"a linear solve ({exc})", q, None) from None
+        for step in (0.0, 1.0):
+            qd = np.full(n, 0.1 * step)
+            x = endpoint.evaluate(q=q, qd=qd)[0]
+            if not np.all(np.isfinite(x)):
+                raise _nonfinite(spec, "tool" if "tool" in spec.lines else _arm_key(spec),
+                                 f"the tool pose X(q) ({spec.name}_endpoint)", q, qd)
+            x0 = x + 0.01 * step
+            if spec.task == "pose":
+                x0[3:] /= np.linalg.norm(x0[3:])
+            values = {"q": q, "qd": qd, "x0": x0, "v0": np.full(m, 0.01 * step),
+                      "f_int": np.full(m, step), "tau": np.zeros(n), "M": eye, "B": eye,
+                      "K": eye}
+            for law in laws:
+                try:
+                    outs = law.evaluate(**values)[:-1]
+                    finite = all(np.all(np.isfinite(o)) for o in outs)
+                except np.linalg.LinAlgError:  # the kernel's solve of a non-finite J
+                    finite = False
+                if not finite and law.hold is not None:
+                    raise _nonfinite(spec, "impedance", f"law {law.name!r}", q, qd)
+                if not finite:
+                    raise _nonfinite(spec, _arm_key(spec), f"{spec.name}_{law.name}", q, qd)
 
 
-def check(path):
-    """Validate the spec at ``path`` fully; returns (spec, model). Raises SpecError."""
+def validate(path):
+    """Validate the spec at ``path`` fully and build its laws; returns (spec, model,
+    laws). Raises SpecError."""
     spec = spec_mod.load(path)
     model = model_mod.build(spec)
     _check_planar(spec, model)
     with np.errstate(all="ignore"):  # non-finite values are reported, not warned about
         _check_inertia_regular(spec, model)
-        _check_nominal(spec, model)
-    return spec, model
+        laws = build_laws(spec, model)
+        _check_nominal(spec, model, laws)
+    return spec, model, laws
+
+
+def check(path):
+    """Validate the spec at ``path`` fully; returns (spec, model). Raises SpecError."""
+    return validate(path)[:2]
 
 
 def default_out_dir(spec):
@@ -198,10 +162,9 @@ def compile_spec(path, out_dir=None):
     """
     if out_dir is not None:
         paths.check_output_dir(out_dir)
-    spec, model = check(path)
+    spec, model, laws = validate(path)
     if out_dir is None:
         out_dir = default_out_dir(spec)
         paths.check_output_dir(out_dir)
-    laws = build_laws(spec, model)
     files = codegen.render(spec, model, laws)
     return codegen.write(files, out_dir)
