@@ -1,4 +1,4 @@
-"""Hogan's impedance-control laws as ``casadi.Function``s (DESIGN.md, "The laws").
+"""Hogan's impedance-control laws as ``casadi.Function``s (docs/conventions.md, "The laws as computed").
 
 Each law has named inputs (``q``, ``qd``, ``x0``, ``v0``, ``f_int`` as it needs them, then
 run-time impedance parameters ``M``, ``B``, ``K``) and three outputs: ``tau`` (n, joint
@@ -85,7 +85,7 @@ class Kernel:
 
 @dataclass(frozen=True)
 class Hold:
-    """The safe hold a law returns on a non-OK status (DESIGN.md, "Safe hold").
+    """The safe hold a law returns on a non-OK status (docs/conventions.md, "Status codes").
 
     tau_hold = S(q) − D·qd: gravity compensation S(q) when ``gravity``, joint damping
     ``damping`` = diag(D) (n, N·m·s/rad or N·s/m per joint; empty for a law without a qd
@@ -195,7 +195,7 @@ def _rotation_of(u):
 
 
 def task_error(model, arm, x0):
-    """e = X0 ⊖ X (m×1) and a status (0, 2 or 3) for pose inputs (DESIGN.md)."""
+    """e = X0 ⊖ X (m×1) and a status (0, 2 or 3) for pose inputs (docs/conventions.md)."""
     p, R = arm.p_tool, arm.R_tool
     task = model.task
     if task in ("planar", "position"):

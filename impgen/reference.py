@@ -388,7 +388,7 @@ _PARAMS = {"stiffness": ("K",), "damping": ("B",), "stiffness_damping": ("K", "B
 def _hold(law, model, params, q, qd):
     """The safe hold (n,): S(q) where ``law`` compensates gravity, minus D·qd where it
     reads qd, D = ``params.hold_damping`` (n,; absent: no damping); zeros where q or that
-    qd is not finite or the hold is not (DESIGN.md, "Safe hold")."""
+    qd is not finite or the hold is not (docs/conventions.md, "Status codes")."""
     zeros = np.zeros(model.n)
     q = np.asarray(q, dtype=float)
     if not np.all(np.isfinite(q)):
