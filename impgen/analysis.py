@@ -24,6 +24,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics
+from .contracts import JointKind
 from .errors import ImpgenError
 from .paths import OutputFile
 from .law import quantities
@@ -262,7 +263,7 @@ def _angle(v):
 
 def _planar_geometry(model, ev, n):
     """Joint points, link lengths and angle offsets of an n-joint revolute planar arm."""
-    if model.task != "planar" or model.n != n or any(b.kind != "R" for b in model.bodies):
+    if model.task != "planar" or model.n != n or any(b.kind is not JointKind.REVOLUTE for b in model.bodies):
         raise ImpgenError(f"this sweep needs a planar arm (task 'planar') of {n} revolute "
                           f"joints; {model.name!r} has {model.n} joints, task {model.task!r}")
     zero = np.zeros(n)
@@ -1017,7 +1018,7 @@ def run(args):
         if len(q) != model.n:
             raise ImpgenError(f"--q: {model.name} has {model.n} joints, got {len(q)} values")
         if args.deg:
-            q = np.array([math.radians(v) if b.kind == "R" else v
+            q = np.array([math.radians(v) if b.kind is JointKind.REVOLUTE else v
                           for v, b in zip(q, model.bodies)])
         K_o = (parse_matrix(args.joint_stiffness, model.n, "--joint-stiffness")
                if args.joint_stiffness else None)

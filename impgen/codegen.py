@@ -12,7 +12,7 @@ from pathlib import Path
 import casadi as cs
 
 from . import __version__, lu
-from .law import STATUS
+from .contracts import JointKind, Status, Task
 from .paths import replace_files
 
 __all__ = ["render", "write", "c_function_body"]
@@ -288,7 +288,7 @@ def _packed_body(prefix, law):
 
 
 def _status_macro(prefix, code):
-    return f"{prefix.upper()}_{STATUS[code][0]}"
+    return f"{prefix.upper()}_{Status(code).name}"
 
 
 def _header(spec, model, laws):
@@ -304,7 +304,7 @@ def _header(spec, model, laws):
         " * sequence of operations. Link with -lm.",
         " *",
         f" * Joints ({model.n}, base to tip): "
-        + ", ".join(f"{b.name} ({'revolute' if b.kind == 'R' else 'prismatic'})"
+        + ", ".join(f"{b.name} ({b.kind})"
                     for b in model.bodies) + ".",
         f" * Task '{spec.task}', {model.m} coordinates.",
         " */",
@@ -317,11 +317,11 @@ def _header(spec, model, laws):
         "",
         f"#define {P}_N {model.n}  /* joints */",
         f"#define {P}_M {model.m}  /* task coordinates */",
-        f"#define {P}_NX0 {7 if spec.task == 'pose' else model.m}  /* numbers in x0 */",
+        f"#define {P}_NX0 {spec.task.nx}  /* numbers in x0 */",
         "",
         "/* Status codes returned by every function (0 is success). */",
     ]
-    for code, (name, meaning) in sorted(STATUS.items()):
+    for code, name, meaning in ((int(st), st.name, st.text) for st in Status):
         out.append(f"#define {P}_{name} {code}  /* {meaning} */")
     out += ["", *_hold_comment(spec, model, laws)]
     for law in laws:
@@ -360,7 +360,7 @@ def _hold_comment(spec, model, laws):
         "endpoint) return zero outputs on any status but OK and SINGULAR.",
     ]
     if D is not None:
-        units = ["N*m*s/rad" if b.kind == "R" else "N*s/m" for b in model.bodies]
+        units = [b.kind.units[4] for b in model.bodies]
         lines += textwrap.wrap(
             "D (" + ("the spec's hold_damping" if spec.hold_damping is not None else
                      "default: 10/s times I_jj(q), q at the middle of the joint limits or 0")
@@ -406,7 +406,7 @@ def _law_notes(spec, law):
                      + ("the Hadamard ratio |det J| / prod_j ||J_j|| (J solved by LU with "
                         "partial pivoting)." if spec.m == spec.n else
                         "min|R_ii|/max|R_ii| of J' = Q.R (unpivoted Householder)."))
-    if spec.task == "pose" and law.law != "damping":
+    if spec.task is Task.POSE and law.law != "damping":
         notes.append("Orientation error: rotation vector of R0.R' (base frame).")
     return notes
 
@@ -503,9 +503,9 @@ def _plain_returns(P, law):
     """Status selection of a plant function: zero outputs on any non-OK status."""
     zero = [f"    {P}_zero({a.name}, {a.size});" for a in law.outputs]
     return [f"  if ({_any_not_finite(P, law.inputs, '      ')}) {{", *zero,
-            f"    return {_status_macro(P, 1)};", "  }",
+            f"    return {_status_macro(P, Status.NONFINITE_INPUT)};", "  }",
             f"  if ({_any_not_finite(P, law.outputs, '      ')}) {{", *zero,
-            f"    return {_status_macro(P, 5)};", "  }",
+            f"    return {_status_macro(P, Status.NONFINITE_OUTPUT)};", "  }",
             "  return (int)st[0];"]
 
 
@@ -520,15 +520,17 @@ def _law_returns(P, law):
              "zero */",
              f"  if ({_any_not_finite(P, state, '      ')}) {{",
              f"    {P}_zero({tau.name}, {tau.size});",
-             f"    return {_status_macro(P, 1)};", "  }"]
+             f"    return {_status_macro(P, Status.NONFINITE_INPUT)};", "  }"]
     if rest:
         lines += [f"  if ({_any_not_finite(P, rest, '      ')}) {{",
-                  hold(_status_macro(P, 1)), "  }"]
-    if set(law.statuses) - {0, 1, 4, 5}:
-        lines += [f"  if (st[0] != {_status_macro(P, 0)} && st[0] != {_status_macro(P, 4)}) {{",
+                  hold(_status_macro(P, Status.NONFINITE_INPUT)), "  }"]
+    if set(law.statuses) - {Status.OK, Status.NONFINITE_INPUT, Status.SINGULAR,
+                            Status.NONFINITE_OUTPUT}:
+        lines += [f"  if (st[0] != {_status_macro(P, Status.OK)} && "
+                  f"st[0] != {_status_macro(P, Status.SINGULAR)}) {{",
                   hold("(int)st[0]"), "  }"]
     return lines + [f"  if ({_any_not_finite(P, [tau], '      ')}) {{",
-                    hold(_status_macro(P, 5)), "  }", "  return (int)st[0];"]
+                    hold(_status_macro(P, Status.NONFINITE_OUTPUT)), "  }", "  return (int)st[0];"]
 
 
 def _manifest(spec, model, laws, works):
@@ -540,7 +542,7 @@ def _manifest(spec, model, laws, works):
             "equation": law.equation,
             "inputs": [_arg_json(a) for a in law.inputs],
             "outputs": [_arg_json(a) for a in law.outputs],
-            "status_codes": {str(c): {"name": STATUS[c][0], "meaning": STATUS[c][1]}
+            "status_codes": {str(c): {"name": Status(c).name, "meaning": Status(c).text}
                              for c in law.statuses},
             "work_bytes": 8 * (works[law.name] + 1),
             "n_instructions": law.function.n_instructions(),
@@ -553,10 +555,10 @@ def _manifest(spec, model, laws, works):
         "spec_sha256": spec.sha256,
         "generator": f"impgen {__version__}",
         "casadi": cs.__version__,
-        "task": spec.task,
+        "task": spec.task.value,
         "n": model.n,
         "m": model.m,
-        "joints": [{"name": b.name, "type": "revolute" if b.kind == "R" else "prismatic"}
+        "joints": [{"name": b.name, "type": b.kind.value}
                    for b in model.bodies],
         "gravity_compensation": spec.gravity_compensation,
         "runtime_parameters": list(spec.impedance.runtime),

@@ -12,6 +12,7 @@ import casadi as cs
 import numpy as np
 
 from . import exact
+from .contracts import JointKind, Task
 from .linalg import ldl, ldl_half, tree_sum
 
 __all__ = ["Arm", "skew", "crba", "mobility", "rnea", "friction", "task_rows"]
@@ -65,7 +66,7 @@ class Arm:
         self.E, self.r = [], []
         for i, body in enumerate(model.bodies):
             rot0, pos0 = _dm(body.origin[:3, :3]), _dm(body.origin[:3, 3])
-            if body.kind == "R":
+            if body.kind is JointKind.REVOLUTE:
                 E = cs.mtimes(rot0, _axis_rotation(body.axis, cs.cos(q[i]), cs.sin(q[i])))
                 r = pos0
             else:
@@ -128,7 +129,7 @@ class Arm:
         cols = []
         for i, body in enumerate(self.model.bodies):
             z = cs.mtimes(R[i], _dm(body.axis))
-            if body.kind == "R":
+            if body.kind is JointKind.REVOLUTE:
                 cols.append(cs.vertcat(cs.cross(z, p_tool - p[i]), z))
             else:
                 cols.append(cs.vertcat(z, cs.SX.zeros(3, 1)))
@@ -161,9 +162,8 @@ class Arm:
 
 
 def task_rows(task, six):
-    """Rows of a 6-row (v, ω) quantity that a task uses."""
-    return {"planar": six[0:2, :], "planar_pose": cs.vertcat(six[0:2, :], six[5, :]),
-            "position": six[0:3, :], "pose": six}[task]
+    """Rows of a 6-row (v, ω) quantity that a :class:`~impgen.contracts.Task` uses."""
+    return six[list(Task(task).rows), :]
 
 
 def _forward(arm, qd, qdd, a_base):
@@ -180,7 +180,7 @@ def _forward(arm, qd, qdd, a_base):
         a = cs.mtimes(Et, a_p + cs.cross(wd_p, r) + cs.cross(w_p, cs.cross(w_p, r)))
         w_in = cs.mtimes(Et, w_p)
         wd = cs.mtimes(Et, wd_p)
-        if body.kind == "R":
+        if body.kind is JointKind.REVOLUTE:
             w = w_in + ax * qd[i]
             wd = wd + cs.cross(w_in, ax * qd[i])
             if qdd is not None:
@@ -211,7 +211,7 @@ def _forward_linear(arm, qdd, a_base):
         a = cs.mtimes(Et, a_p + cs.cross(wd_p, r))
         wd = cs.mtimes(Et, wd_p)
         if qdd is not None:
-            if body.kind == "R":
+            if body.kind is JointKind.REVOLUTE:
                 wd = wd + ax * qdd[i]
             else:
                 a = a + ax * qdd[i]
@@ -280,7 +280,7 @@ def rnea(arm, qd, qdd, gravity=True, wrench=None):
             f = f - f_ext
             nn = nn - cs.mtimes(arm.R[-1].T, m_b) - cs.cross(arm.r_tool, f_ext)
         ax = _dm(body.axis)
-        tau[i] = cs.dot(ax, nn) if body.kind == "R" else cs.dot(ax, f)
+        tau[i] = cs.dot(ax, nn) if body.kind is JointKind.REVOLUTE else cs.dot(ax, f)
         f_c, n_c = f, nn
     return cs.vertcat(*tau)
 
@@ -331,7 +331,7 @@ def _momentum(body, composite):
     """IC_i·s_i as (force, moment about the link origin), link frame, and I_ii."""
     mass, h, io = composite
     ax = _dm(body.axis)
-    if body.kind == "R":
+    if body.kind is JointKind.REVOLUTE:
         mom_l, mom_a = cs.cross(ax, h), cs.mtimes(io, ax)
         return mom_l, mom_a, cs.dot(ax, mom_a)
     mom_l, mom_a = mass * ax, cs.cross(h, ax)
@@ -348,7 +348,7 @@ def _crba_down_chain(arm, comp):
             mom_l = cs.mtimes(arm.E[j + 1], mom_l)
             mom_a = cs.mtimes(arm.E[j + 1], mom_a) + cs.cross(arm.r[j + 1], mom_l)
             axj = _dm(model.bodies[j].axis)
-            val = cs.dot(axj, mom_a) if model.bodies[j].kind == "R" else cs.dot(axj, mom_l)
+            val = cs.dot(axj, mom_a) if model.bodies[j].kind is JointKind.REVOLUTE else cs.dot(axj, mom_l)
             out[i, j] = val
             out[j, i] = val
     return out

@@ -1,8 +1,9 @@
-"""Hogan's impedance-control laws as ``casadi.Function``s (docs/conventions.md, "The laws as computed").
+"""Hogan's impedance-control laws as ``casadi.Function``s (docs/conventions.md, "The laws
+as computed").
 
 Each law has named inputs (``q``, ``qd``, ``x0``, ``v0``, ``f_int`` as it needs them, then
 run-time impedance parameters ``M``, ``B``, ``K``) and three outputs: ``tau`` (n, joint
-forces, N·m or N), ``status`` (a number, one of :data:`STATUS`) and ``hold`` (n, the safe
+forces, N·m or N), ``status`` (a :class:`~impgen.contracts.Status` code) and ``hold`` (n, the safe
 hold S(q) − D·qd, see :class:`Hold`). The generated C adds the input and output
 finiteness checks (statuses 1 and 5) around it and returns the hold in place of tau on
 every status but OK and SINGULAR.
@@ -14,29 +15,12 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, exact, lu
+from .contracts import Status, Task
 from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
-__all__ = ["STATUS", "Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",
+__all__ = ["Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",
            "task_error", "task_x"]
 
-_HOLD = "tau is the safe hold S(q) - D.qd"
-STATUS = {
-    0: ("OK", "success"),
-    1: ("NONFINITE_INPUT", "an input is NaN or infinite; " + _HOLD + " if q and qd are finite, "
-                           "else zero (other functions: the outputs are zero)"),
-    2: ("BAD_QUATERNION", "the x0 quaternion norm differs from 1 by more than 1e-3; " + _HOLD),
-    3: ("ORIENTATION_FLIP", "the orientation error is within 1e-3 rad of 180 degrees, where "
-                            "its axis is undefined; " + _HOLD),
-    4: ("SINGULAR", "the Jacobian is singular or nearly: for impedance, the Hadamard ratio "
-                    "|det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the "
-                    "QR of J') is below the threshold and tau is the eq. (4)+(7) law "
-                    "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
-                    "mobility, some W_ii is 0 and that effective mass reads 0"),
-    5: ("NONFINITE_OUTPUT", "an output came out NaN or infinite (overflow); " + _HOLD
-                            + " (other functions: the outputs are zero)"),
-    6: ("BAD_IMPEDANCE", "a run-time M, B or K is not symmetric (to 1e-5 relative), or M is "
-                         "not positive definite, or B or K not positive semidefinite; " + _HOLD),
-}
 QUAT_TOL = 1e-3
 FLIP_TOL = 1e-3
 # Run-time M, B, K: |A_ij - A_ji| <= GAIN_TOL·s and, for B and K, A + GAIN_TOL·s·1 positive
@@ -148,19 +132,6 @@ def hadamard_ratio(J):
     return abs(np.linalg.det(J)) / norms if norms > 0 else 0.0
 
 
-def _units(task):
-    """Units of (x, v, f, M, B, K) per task coordinate, as strings."""
-    lin = {"planar": 2, "planar_pose": 2, "position": 3, "pose": 3}[task]
-    ang = {"planar": 0, "planar_pose": 1, "position": 0, "pose": 3}[task]
-    def both(a, b):
-        return ", ".join([a] * lin + [b] * ang) if ang else a
-    return {
-        "x": "m, m, m, 1, 1, 1, 1" if task == "pose" else both("m", "rad"),
-        "v": both("m/s", "rad/s"), "f": both("N", "N*m"), "M": both("kg", "kg*m^2"),
-        "B": both("N*s/m", "N*m*s/rad"), "K": both("N/m", "N*m/rad"),
-    }
-
-
 def task_x(model, arm):
     """Task coordinates X = L(q) (m×1, or 7×1 (p, quaternion) for ``pose``)."""
     p, R = arm.p_tool, arm.R_tool
@@ -228,18 +199,17 @@ def _gain(spec, key, sym):
 
 
 def _joint_units(model):
-    def per_joint(rev, pri):
-        units = [rev if b.kind == "R" else pri for b in model.bodies]
+    def per_joint(i):
+        units = [b.kind.units[i] for b in model.bodies]
         return units[0] if len(set(units)) == 1 else ", ".join(units)
-    return {"q": per_joint("rad", "m"), "qd": per_joint("rad/s", "m/s"),
-            "tau": per_joint("N*m", "N")}
+    return {"q": per_joint(0), "qd": per_joint(1), "tau": per_joint(3)}
 
 
 def build_laws(spec, model):
     """The laws ``spec.laws`` asks for, as :class:`Law` objects, in spec order."""
     n, m, task = model.n, model.m, model.task
-    units, junits = _units(task), _joint_units(model)
-    nx = 7 if task == "pose" else m
+    units, junits = task.units(), _joint_units(model)
+    nx = task.nx
     sym = {
         "q": cs.SX.sym("q", n), "qd": cs.SX.sym("qd", n), "x0": cs.SX.sym("x0", nx),
         "v0": cs.SX.sym("v0", m), "f_int": cs.SX.sym("f_int", m),

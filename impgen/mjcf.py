@@ -23,6 +23,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from .contracts import JointKind
 from .errors import ImpgenError
 
 __all__ = ["MASS_FLOOR", "INERTIA_FLOOR", "realisable", "to_mjcf", "load_model",
@@ -90,7 +91,7 @@ def to_mjcf(model, timestep=1e-3):
         pad = "  " * depth
         out.append(f"{pad}<body name={quoteattr('link_' + b.name)} "
                    f'pos="{_num(b.origin[:3, 3])}" quat="{_num(_quat(b.origin[:3, :3]))}">')
-        kind = "hinge" if b.kind == "R" else "slide"
+        kind = "hinge" if b.kind is JointKind.REVOLUTE else "slide"
         out.append(f"{pad}  <joint name={quoteattr(b.name)} type=\"{kind}\" pos=\"0 0 0\" "
                    f'axis="{_num(b.axis)}" damping="{float(b.viscous)!r}" limited="false" '
                    'armature="0" frictionloss="0"/>')

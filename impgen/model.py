@@ -14,7 +14,8 @@ import numpy as np
 
 from . import exact
 from .exact import cos_sin, rpy_matrix
-from .spec import DH, TASK_DIM
+from .contracts import JointKind, Task
+from .spec import DH
 
 __all__ = ["Body", "Model", "build", "transform", "rot_x", "rot_z"]
 
@@ -24,7 +25,7 @@ class Body:
     """One joint and the link it moves; arrays are read-only float64."""
 
     name: str
-    kind: str  # "R" revolute or "P" prismatic
+    kind: JointKind
     origin: np.ndarray  # 4×4, joint frame in the parent link frame at q = 0
     axis: np.ndarray  # (3,), unit, link frame
     mass: float  # kg
@@ -33,6 +34,9 @@ class Body:
     viscous: float  # N·m·s/rad or N·s/m
     coulomb: float  # N·m or N
     eps: float  # rad/s or m/s, tanh smoothing of Coulomb friction
+
+    def __post_init__(self):
+        object.__setattr__(self, "kind", JointKind(self.kind))
 
 
 @dataclass(frozen=True)
@@ -43,7 +47,10 @@ class Model:
     bodies: tuple
     tool: np.ndarray  # 4×4, tool frame in the last link frame
     gravity: np.ndarray  # (3,), m/s², base frame
-    task: str
+    task: Task
+
+    def __post_init__(self):
+        object.__setattr__(self, "task", Task(self.task))
 
     @property
     def n(self):
@@ -51,7 +58,7 @@ class Model:
 
     @property
     def m(self):
-        return TASK_DIM[self.task]
+        return self.task.m
 
 
 def _frozen(a):
@@ -115,7 +122,7 @@ def build(spec):
         com = exact.matmul(rot, ine.com) + post[:3, 3]
         inertia = exact.congruence(rot, ine.inertia)
         bodies.append(Body(
-            joint.name, "R" if joint.type == "revolute" else "P", _frozen(origin),
+            joint.name, joint.type, _frozen(origin),
             _frozen(axis), ine.mass, _frozen(com), _frozen(inertia),
             joint.friction.viscous, joint.friction.coulomb, joint.friction.eps))
         carry = post

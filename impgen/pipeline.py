@@ -6,6 +6,7 @@ import casadi as cs
 import numpy as np
 
 from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
+from .contracts import Task
 from .errors import SpecError
 from .law import build_laws
 
@@ -39,7 +40,7 @@ def _check_inertia_regular(spec, model, samples=8):
 
 def _check_planar(spec, model, samples=8):
     """Refuse a planar task on an arm whose tool can leave the base x–y plane."""
-    if spec.task not in ("planar", "planar_pose"):
+    if not spec.task.planar:
         return
     q = cs.SX.sym("q", model.n)
     jac = cs.Function("J", [q], [dynamics.Arm(model, q).geometric_jacobian()])
@@ -110,7 +111,7 @@ def _check_nominal(spec, model, laws):
                 raise _nonfinite(spec, "tool" if "tool" in spec.lines else _arm_key(spec),
                                  f"the tool pose X(q) ({spec.name}_endpoint)", q, qd)
             x0 = x + 0.01 * step
-            if spec.task == "pose":
+            if spec.task is Task.POSE:
                 x0[3:] /= np.linalg.norm(x0[3:])
             values = {"q": q, "qd": qd, "x0": x0, "v0": np.full(m, 0.01 * step),
                       "f_int": np.full(m, step), "tau": np.zeros(n), "M": eye, "B": eye,

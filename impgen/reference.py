@@ -6,9 +6,11 @@ column, the joint-space inertia summed link by link from link Jacobians, its der
 analytically from the column formulas, and Coriolis torques from Christoffel symbols of the
 first kind. Nothing here uses finite differences, CasADi, ``impgen.dynamics`` or
 ``impgen.law``; functions take an :class:`impgen.model.Model` and import nothing from impgen.
+It keeps its own tables of task rows, joint kinds and status codes on purpose, rather than
+asking :mod:`impgen.contracts`: a shared table would be checked against itself.
 
-Conventions (docs/conventions.md): everything is in the base frame unless said; joint ``j``'s axis
-``z_j`` and origin ``o_j`` are fixed in link ``j − 1`` (the base for ``j = 0``); the plant
+Conventions (docs/conventions.md): everything is in the base frame unless said; joint
+``j``'s axis ``z_j`` and origin ``o_j`` are fixed in link ``j − 1`` (the base for ``j = 0``); the plant
 is eq. (14) ``I·qdd + C + V + S = tau + Jᵀ·F_int`` with ``F_int`` the wrench of the
 environment on the end-point.
 """
@@ -55,7 +57,7 @@ def _skew(v):
 def _motion(body, qi):
     """4×4 joint motion: Rodrigues rotation by ``qi`` rad about, or ``qi`` m along, the axis."""
     t = np.eye(4)
-    if body.kind == "R":
+    if body.kind == "revolute":
         k = _skew(body.axis)
         t[:3, :3] += np.sin(qi) * k + (1.0 - np.cos(qi)) * (k @ k)
     else:
@@ -90,7 +92,7 @@ def _axes(model, q):
 
 
 def _kinds(model):
-    return [body.kind for body in model.bodies]
+    return ["R" if body.kind == "revolute" else "P" for body in model.bodies]
 
 
 def _point_jacobian(kinds, z, o, p, link):

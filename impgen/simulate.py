@@ -25,6 +25,7 @@ import casadi as cs
 import numpy as np
 
 from . import reference
+from .contracts import JointKind
 from .errors import ImpgenError
 from .paths import OutputFile
 
@@ -350,7 +351,7 @@ def default_q_init(spec, model, samples=256):
     """
     lo, hi = [], []
     for joint, body in zip(spec.joints, model.bodies):
-        span = np.pi if body.kind == "R" else 0.2
+        span = np.pi if body.kind is JointKind.REVOLUTE else 0.2
         lim = joint.limits
         a = lim.lower if lim.lower is not None else -span
         b = lim.upper if lim.upper is not None else span

@@ -27,16 +27,16 @@ from pathlib import Path
 import numpy as np
 
 from . import exact
+from .contracts import JointKind, Task
 from .errors import SpecError
 from .exact import rpy_matrix
 from .yamlsrc import Map, Seq, load_yaml
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "TASK_DIM", "LAWS", "load", "loads",
+    "NullSpace", "LAWS", "load", "loads",
 ]
 
-TASK_DIM = {"planar": 2, "planar_pose": 3, "position": 3, "pose": 6}
 LAWS = ("stiffness", "damping", "stiffness_damping", "impedance")
 # C identifiers that CasADi also accepts as (parts of) Function names: no leading, trailing
 # or double underscore (CasADi refuses "_a" and "a__b"; "a_" would make "a__stiffness")
@@ -99,7 +99,7 @@ class Limits:
 @dataclass(frozen=True)
 class Joint:
     name: str
-    type: str  # "revolute" or "prismatic"
+    type: JointKind
     placement: object  # Placement or DH
     inertial: Inertial
     friction: Friction
@@ -133,7 +133,7 @@ class Spec:
     gravity: tuple  # base frame, m/s²
     joints: tuple
     tool: Placement  # tool frame in the last link frame (axis unused)
-    task: str
+    task: Task
     impedance: Impedance
     laws: tuple
     gravity_compensation: bool
@@ -151,7 +151,7 @@ class Spec:
     @property
     def m(self):
         """Number of task coordinates (rows of J)."""
-        return TASK_DIM[self.task]
+        return self.task.m
 
 
 class _At:
@@ -366,7 +366,7 @@ def _joint(at, index):
     keys = {"name", "type", "origin", "axis", "dh", "limits", "friction", "link"}
     value = _map(at, keys, required=("type",))
     name = _identifier(at.child(value, "name")) if "name" in value else f"joint{index + 1}"
-    jtype = _string(at.child(value, "type"), ("revolute", "prismatic"))
+    jtype = JointKind(_string(at.child(value, "type"), tuple(k.value for k in JointKind)))
     if "dh" in value:
         for clash in ("origin", "axis"):
             if clash in value:
@@ -417,12 +417,11 @@ def _spd_matrix(at, m, task, semidefinite=False):
     value = at.value()
     if isinstance(value, Map):
         body = _map(at, {"m", "I"}, required=("m", "I"))
-        if task not in ("pose", "planar_pose"):
+        if task not in (Task.POSE, Task.PLANAR_POSE):
             raise at.error("the rigid-body form {m, I} needs task 'pose' or 'planar_pose'")
         mass = _number(at.child(body, "m"), limit=GAIN_MAX)
         inertia = _number(at.child(body, "I"), limit=GAIN_MAX)
-        mat = np.diag([mass] * (m - (3 if task == "pose" else 1))
-                      + [inertia] * (3 if task == "pose" else 1))
+        mat = np.diag([mass] * task.linear + [inertia] * task.angular)
     elif isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
         mat = _matrix(at, m, m, GAIN_MAX)
     elif isinstance(value, Seq):
@@ -561,8 +560,8 @@ def loads(text, file="<spec>"):
         raise top.child(value, key).error(
             f"{len(joints)} joints: impgen supports at most {MAX_JOINTS} (compile time and "
             "memory grow fast with the joint count; docs/spec.md)")
-    task = _string(top.child(value, "task"), tuple(TASK_DIM))
-    m, n = TASK_DIM[task], len(joints)
+    task = Task(_string(top.child(value, "task"), tuple(t.value for t in Task)))
+    m, n = task.m, len(joints)
     if "laws" in value:
         lat = top.child(value, "laws")
         lseq = lat.value()

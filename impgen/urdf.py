@@ -60,13 +60,15 @@ import numpy as np
 from . import exact
 from .errors import SpecError, SpecWarning
 from .exact import rpy_matrix
-from .spec import (_C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, TASK_DIM, Friction, Inertial,
+from .contracts import JointKind, Task
+from .spec import (_C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, Friction, Inertial,
                    Joint, Limits, Placement, check_inertia, loads, read_source)
 
 __all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials", "resolve",
            "rpy_of", "spec_yaml", "add_cli"]
 
-_MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
+_MOVABLE = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.REVOLUTE,
+            "prismatic": JointKind.PRISMATIC}
 _KNOWN = set(_MOVABLE) | {"fixed", "floating", "planar"}
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 MAX_DEPTH = 32  # elements nested deeper are refused: a URDF needs 4 (robot/link/inertial/mass)
@@ -569,10 +571,10 @@ def _vec(values):
 
 
 def _placeholder_impedance(task):
-    m = TASK_DIM[task]
-    lin = {"planar": 2, "planar_pose": 2, "position": 3, "pose": 3}[task]
-    return ([2.0] * lin + [0.05] * (m - lin), [40.0] * lin + [1.0] * (m - lin),
-            [400.0] * lin + [10.0] * (m - lin))
+    """(M, B, K) diagonals for a new spec: 2 kg, 40 N·s/m, 400 N/m along the linear rows,
+    0.05 kg·m², 1 N·m·s/rad, 10 N·m/rad about the angular ones."""
+    lin, ang = Task(task).linear, Task(task).angular
+    return [2.0] * lin + [0.05] * ang, [40.0] * lin + [1.0] * ang, [400.0] * lin + [10.0] * ang
 
 
 def _safe(text):
@@ -639,8 +641,8 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
         f"  K: {_vec(K)}  # N/m x3, N*m/rad x3   PLACEHOLDER",
         "gravity_compensation: true",
     ]
-    if len(ch.joints) > TASK_DIM[task]:
-        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {TASK_DIM[task]} task "
+    if len(ch.joints) > Task(task).m:
+        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {Task(task).m} task "
                    "coordinates): consider a null_space posture impedance {K, B, q_rest}.")
     return "\n".join(out) + "\n"
 

@@ -96,7 +96,7 @@ def random_model(rng, n, task, gravity=True, friction=True, massless_some=False,
         viscous, coulomb, eps = (rng.uniform(0, 0.5), rng.uniform(0, 0.5),
                                  rng.uniform(0.01, 0.1)) if friction else (0.0, 0.0, 0.01)
         bodies.append(Body(
-            f"joint{i + 1}", kind, _frozen(_placement(rng, planar, 0.1, 0.6)),
+            f"joint{i + 1}", {"R": "revolute", "P": "prismatic"}[kind], _frozen(_placement(rng, planar, 0.1, 0.6)),
             _frozen(_axis(rng, kind, planar)), float(mass), _frozen(com),
             _frozen(inertia), float(viscous), float(coulomb), float(eps)))
     g = np.zeros(3)

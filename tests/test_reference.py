@@ -19,7 +19,7 @@ import sympy as sp
 import holdref
 from impgen import reference as ref
 from impgen.model import Body, Model
-from impgen.spec import TASK_DIM
+from impgen.contracts import Task
 
 try:
     from randarm import random_model, random_state
@@ -78,7 +78,7 @@ def symbolic(model):
     are evaluated term by term with numpy: printing them for ``sympy.lambdify`` took longer
     than deriving them.
     """
-    n, rev = model.n, [b.kind == "R" for b in model.bodies]
+    n, rev = model.n, [b.kind == "revolute" for b in model.bodies]
     names = ([f"{'s' if r else 'd'}{i}" for i, r in enumerate(rev)]
              + [f"c{i}" for i, r in enumerate(rev) if r] + [f"v{i}" for i in range(n)])
     ring, *gens = sp.ring(names, sp.QQ)
@@ -232,13 +232,13 @@ def _check_closed_loop(model, params, rng):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_impedance_square_follows_target(task):
-    model, rng = arm(TASK_DIM[task], task)
+    model, rng = arm(Task(task).m, task)
     params = random_params(rng, model)
     for _ in range(3):
         _check_closed_loop(model, params, rng)
 
 
-@pytest.mark.parametrize("n, task", [(n, t) for n, t in ARMS if n > TASK_DIM[t]])
+@pytest.mark.parametrize("n, task", [(n, t) for n, t in ARMS if n > Task(t).m])
 def test_impedance_redundant_follows_target_and_null_space_is_silent(n, task):
     model, rng = arm(n, task)
     null = SimpleNamespace(K=spd(rng, n, 3.0), B=spd(rng, n, 0.5),
@@ -390,7 +390,7 @@ def _two_link_planar():
     def body(name, x):
         origin = np.eye(4)
         origin[0, 3] = x
-        return Body(name, "R", origin, np.array([0.0, 0, 1]), 1.0, np.array([0.25, 0, 0]),
+        return Body(name, "revolute", origin, np.array([0.0, 0, 1]), 1.0, np.array([0.25, 0, 0]),
                     np.diag([0.01, 0.02, 0.02]), 0.0, 0.0, 0.01)
     tool = np.eye(4)
     tool[0, 3] = 0.5

@@ -1,0 +1,131 @@
+"""The concepts every module shares, each declared once: task kinds, joint kinds and the
+status codes of the generated functions (docs/conventions.md).
+
+``Task`` and ``JointKind`` are string enums (``Task.POSE == "pose"``), so specs, manifests
+and messages spell them as the YAML does; ``Status`` is an ``IntEnum`` whose values are the
+codes the C returns. :mod:`impgen.reference` keeps tables of its own on purpose: it checks
+this code and must not share it.
+"""
+
+from enum import Enum, IntEnum
+
+__all__ = ["Task", "JointKind", "Status", "HOLD_TEXT"]
+
+
+class Task(str, Enum):
+    """End-point task kind: which coordinates X, velocity rows V and wrench rows it has."""
+
+    PLANAR = "planar"  # (x, y) of the tool point in the base x–y plane
+    PLANAR_POSE = "planar_pose"  # (x, y, φ), φ the tool angle about base z
+    POSITION = "position"  # (x, y, z)
+    POSE = "pose"  # position and orientation; V = (v, ω)
+
+    def __str__(self):
+        return self.value
+
+    __repr__ = lambda self: repr(self.value)  # noqa: E731  (messages quote 'pose')
+
+    @property
+    def rows(self):
+        """Indices of the task's rows in a six-row (v, ω) quantity, base frame."""
+        return {"planar": (0, 1), "planar_pose": (0, 1, 5), "position": (0, 1, 2),
+                "pose": (0, 1, 2, 3, 4, 5)}[self.value]
+
+    @property
+    def m(self):
+        """Number of task coordinates: rows of J, entries of V, F_int and e."""
+        return len(self.rows)
+
+    @property
+    def linear(self):
+        """How many of the rows are linear (m, m/s, N); the rest are angular."""
+        return sum(r < 3 for r in self.rows)
+
+    @property
+    def angular(self):
+        return self.m - self.linear
+
+    @property
+    def nx(self):
+        """Numbers in X and x0: m, except 7 for a pose (position, quaternion w x y z)."""
+        return 7 if self is Task.POSE else self.m
+
+    @property
+    def planar(self):
+        """True for the tasks of an arm moving in the base x–y plane."""
+        return self in (Task.PLANAR, Task.PLANAR_POSE)
+
+    def units(self):
+        """Units of (x, v, f, M, B, K) per task coordinate, comma-separated."""
+        def rows(lin, ang):
+            return ", ".join([lin] * self.linear + [ang] * self.angular) if self.angular else lin
+        return {
+            "x": "m, m, m, 1, 1, 1, 1" if self is Task.POSE else rows("m", "rad"),
+            "v": rows("m/s", "rad/s"), "f": rows("N", "N*m"), "M": rows("kg", "kg*m^2"),
+            "B": rows("N*s/m", "N*m*s/rad"), "K": rows("N/m", "N*m/rad"),
+        }
+
+
+class JointKind(str, Enum):
+    """Joint kind, with the units of its position, velocity, acceleration and force."""
+
+    REVOLUTE = "revolute"
+    PRISMATIC = "prismatic"
+
+    def __str__(self):
+        return self.value
+
+    __repr__ = lambda self: repr(self.value)  # noqa: E731
+
+    @property
+    def units(self):
+        """(q, qd, qdd, tau, damping) units."""
+        if self is JointKind.REVOLUTE:
+            return ("rad", "rad/s", "rad/s^2", "N*m", "N*m*s/rad")
+        return ("m", "m/s", "m/s^2", "N", "N*s/m")
+
+
+HOLD_TEXT = "tau is the safe hold S(q) - D.qd"
+
+
+class Status(IntEnum):
+    """Status codes of every generated function (0 is success); ``text`` says when each is
+    returned and what the outputs are then (docs/conventions.md)."""
+
+    OK = 0
+    NONFINITE_INPUT = 1
+    BAD_QUATERNION = 2
+    ORIENTATION_FLIP = 3
+    SINGULAR = 4
+    NONFINITE_OUTPUT = 5
+    BAD_IMPEDANCE = 6
+
+    @property
+    def text(self):
+        return _TEXTS[self]
+
+    @property
+    def holds(self):
+        """True when a law returns the safe hold with this status (not OK, not SINGULAR)."""
+        return self not in (Status.OK, Status.SINGULAR)
+
+
+_TEXTS = {
+    Status.OK: "success",
+    Status.NONFINITE_INPUT: "an input is NaN or infinite; " + HOLD_TEXT + " if q and qd are "
+                            "finite, else zero (other functions: the outputs are zero)",
+    Status.BAD_QUATERNION: "the x0 quaternion norm differs from 1 by more than 1e-3; "
+                           + HOLD_TEXT,
+    Status.ORIENTATION_FLIP: "the orientation error is within 1e-3 rad of 180 degrees, where "
+                             "its axis is undefined; " + HOLD_TEXT,
+    Status.SINGULAR: "the Jacobian is singular or nearly: for impedance, the Hadamard ratio "
+                     "|det J|/prod_j ||J_j|| (for a redundant arm min|R_ii|/max|R_ii| of the "
+                     "QR of J') is below the threshold and tau is the eq. (4)+(7) law "
+                     "plus C + V + S (inverse dynamics at zero commanded acceleration); for "
+                     "mobility, some W_ii is 0 and that effective mass reads 0",
+    Status.NONFINITE_OUTPUT: "an output came out NaN or infinite (overflow); " + HOLD_TEXT
+                             + " (other functions: the outputs are zero)",
+    Status.BAD_IMPEDANCE: "a run-time M, B or K is not symmetric (to 1e-5 relative), or M is "
+                          "not positive definite, or B or K not positive semidefinite; "
+                          + HOLD_TEXT,
+}
