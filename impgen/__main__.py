@@ -21,9 +21,9 @@ from xml.etree.ElementTree import ParseError
 import numpy as np
 import yaml
 
-from . import __version__
 from .errors import ImpgenError
 from .paths import OutputDir, check_outputs
+from .version import __version__
 
 __all__ = ["EXIT_OK", "EXIT_INPUT", "EXIT_INTERNAL", "get_argument_parser", "main"]
 
@@ -57,7 +57,7 @@ def get_argument_parser():
     return parser
 
 
-_PLUGINS = ("urdf", "simulate", "analysis")
+_PLUGINS = ("importer", "simulate", "analysis")
 
 
 def _check(args):

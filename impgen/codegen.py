@@ -11,9 +11,10 @@ from pathlib import Path
 
 import casadi as cs
 
-from . import __version__, lu
-from .contracts import JointKind, Status, Task
+from . import lu
+from .contracts import Status, Task
 from .paths import replace_files
+from .version import __version__
 
 __all__ = ["render", "write", "c_function_body"]
 

@@ -15,7 +15,6 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, exact, lu
-from .contracts import Status, Task
 from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
 __all__ = ["Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",

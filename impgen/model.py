@@ -15,7 +15,7 @@ import numpy as np
 from . import exact
 from .exact import cos_sin, rpy_matrix
 from .contracts import JointKind, Task
-from .spec import DH
+from .description import DH
 
 __all__ = ["Body", "Model", "build", "transform", "rot_x", "rot_z"]
 

@@ -15,144 +15,27 @@ code stale. ``joints`` and ``urdf`` are mutually exclusive.
 """
 
 import hashlib
-import keyword
 import math
-import os
 import re
-import stat
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import exact
+from . import exact, urdf
 from .contracts import JointKind, Task
+from .description import (DH, GAIN_MAX, GRAVITY_MAX, LAWS, LENGTH_MAX, MASS_MAX, MAX_JOINTS,
+                          Friction, Impedance, Inertial, Joint, Limits, NullSpace, Placement,
+                          Spec, check_inertia, is_identifier)
 from .errors import SpecError
 from .exact import rpy_matrix
+from .sources import decode, read_source
 from .yamlsrc import Map, Seq, load_yaml
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
     "NullSpace", "LAWS", "load", "loads",
 ]
-
-LAWS = ("stiffness", "damping", "stiffness_damping", "impedance")
-# C identifiers that CasADi also accepts as (parts of) Function names: no leading, trailing
-# or double underscore (CasADi refuses "_a" and "a__b"; "a_" would make "a__stiffness")
-_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*")
-MAX_FILE_BYTES = 16 * 2**20  # spec and URDF files: read at most 16 MiB
-MAX_JOINTS = 32  # compile: 24 joints ~3 s, 32 ~13 s, 48 ~50 s and 300 MB (docs/spec.md)
-_C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto "
-    "if inline int long register restrict return short signed sizeof static struct switch "
-    "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split()
-)
-
-
-@dataclass(frozen=True)
-class Placement:
-    """URDF-style joint placement: joint frame in the parent link frame at q = 0."""
-
-    xyz: tuple
-    rpy: tuple
-    axis: tuple  # unit vector, joint frame
-
-
-@dataclass(frozen=True)
-class DH:
-    """Denavit–Hartenberg parameters (m, rad); ``theta``/``d`` are the joint offsets."""
-
-    convention: str  # "classic" (distal) or "modified" (Craig, proximal)
-    a: float
-    alpha: float
-    d: float
-    theta: float
-
-
-@dataclass(frozen=True)
-class Inertial:
-    """Link inertia: mass (kg), centre of mass (m) and inertia about it (kg·m²), link frame."""
-
-    mass: float
-    com: tuple
-    inertia: tuple  # 3×3 row tuples, about the centre of mass, link-frame axes
-
-
-@dataclass(frozen=True)
-class Friction:
-    """Joint friction V(qd) = viscous·qd + coulomb·tanh(qd/eps)."""
-
-    viscous: float = 0.0
-    coulomb: float = 0.0
-    eps: float = 0.01
-
-
-@dataclass(frozen=True)
-class Limits:
-    lower: float = None
-    upper: float = None
-    velocity: float = None
-    effort: float = None
-
-
-@dataclass(frozen=True)
-class Joint:
-    name: str
-    type: JointKind
-    placement: object  # Placement or DH
-    inertial: Inertial
-    friction: Friction
-    limits: Limits
-
-
-@dataclass(frozen=True)
-class Impedance:
-    """Desired end-point impedance (eq. 11): m×m matrices, None where a run-time input."""
-
-    M: object
-    B: object
-    K: object
-    runtime: tuple  # names among ("M", "B", "K") passed to the C at run time
-
-
-@dataclass(frozen=True)
-class NullSpace:
-    """Posture impedance for redundant arms: tau0 = K·(q_rest − q) − B·qd, projected."""
-
-    K: object  # n×n
-    B: object  # n×n
-    q_rest: tuple
-
-
-@dataclass(frozen=True)
-class Spec:
-    name: str
-    file: str
-    sha256: str
-    gravity: tuple  # base frame, m/s²
-    joints: tuple
-    tool: Placement  # tool frame in the last link frame (axis unused)
-    task: Task
-    impedance: Impedance
-    laws: tuple
-    gravity_compensation: bool
-    null_space: object = None  # NullSpace or None
-    singular_threshold: float = 1e-4
-    snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
-    lines: dict = field(default_factory=dict, compare=False, repr=False)
-    hold_damping: tuple = None  # n numbers, N·m·s/rad or N·s/m; None: the computed default
-
-    @property
-    def n(self):
-        """Number of joints."""
-        return len(self.joints)
-
-    @property
-    def m(self):
-        """Number of task coordinates (rows of J)."""
-        return self.task.m
-
 
 class _At:
     """Where a value sits: file, the container that holds it, its key and dotted path."""
@@ -211,13 +94,6 @@ def _kind(value):
     return f"{type(value).__name__} {value!r}"
 
 
-# Magnitude bounds of spec numbers (docs/spec.md, "Ranges"), in the key's SI unit: far
-# beyond any real arm, and small enough that no product the generated functions form from
-# them at the nominal states can overflow a double (pipeline.check tests that too).
-LENGTH_MAX = 1e3  # m: origins, com, DH a and d, tool offset; rad: angles; q_rest
-MASS_MAX = 1e6  # kg, and kg·m² for inertia entries
-GRAVITY_MAX = 1e3  # m/s² per component (about 100 g)
-GAIN_MAX = 1e9  # impedance and null-space M, B, K entries; friction; joint limits unbounded
 _YAML11_FLOAT = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)[eE][+-]?\d+\s*\Z")
 
 
@@ -286,7 +162,7 @@ def _string(at, choices=None):
 
 def _identifier(at):
     value = _string(at)
-    if not _IDENT.fullmatch(value) or value in _C_KEYWORDS or keyword.iskeyword(value):
+    if not is_identifier(value):
         raise at.error(f"{value!r} is not a valid C identifier here: letters and digits "
                        "with single _ between them (CasADi refuses leading, trailing and "
                        "double _), not starting with a digit, not a keyword")
@@ -328,23 +204,6 @@ def _inertia_tensor(at):
                          [get["ixy"], get["iyy"], get["iyz"]],
                          [get["ixz"], get["iyz"], get["izz"]]])
     return _matrix(at, 3, 3, MASS_MAX)
-
-
-def check_inertia(tensor, where):
-    """Refuse an inertia tensor that no rigid body has (raises ``where.error``)."""
-    tensor = np.asarray(tensor, dtype=float)
-    scale = max(np.abs(tensor).max(), 1e-300)
-    if np.abs(tensor - tensor.T).max() > 1e-9 * scale:
-        raise where.error("inertia tensor must be symmetric")
-    eig = np.linalg.eigvalsh(tensor)
-    if eig.min() < -1e-9 * scale:
-        raise where.error(f"inertia tensor must be positive semidefinite "
-                          f"(principal moments {', '.join(f'{e:.6g}' for e in eig)})")
-    a, b, c = eig
-    tol = 1e-9 * scale
-    if a + b < c - tol or a + c < b - tol or b + c < a - tol:
-        raise where.error(f"principal moments {a:.6g}, {b:.6g}, {c:.6g} violate the "
-                          "triangle inequality (no rigid body has them)")
 
 
 def _inertial(at):
@@ -494,8 +353,6 @@ def _urdf_chain(top, value, tool, file):
     ``pkg://DIST/PATH``, a file of an installed Python distribution (see
     :func:`impgen.urdf.resolve`). Returns (joints, tool Placement, the URDF's bytes).
     """
-    from . import urdf  # imported here: impgen.urdf builds on this module's dataclasses
-
     if "joints" in value:
         raise top.child(value, "joints").error("give either 'joints' or 'urdf', not both")
     for key in ("base", "tip"):
@@ -614,45 +471,6 @@ def loads(text, file="<spec>"):
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
                 null_space, threshold, snap, lines, hold_damping=hold)
-
-
-def read_source(path):
-    """The bytes of the regular file at ``path``, at most :data:`MAX_FILE_BYTES`.
-
-    Anything else (a directory, FIFO, device such as /dev/zero, or a larger file) raises
-    ValueError with the reason, without blocking: the file is opened non-blocking and only
-    after ``os.stat`` says it is a regular file. OSError as from ``open``.
-    """
-    def regular(info):
-        if not stat.S_ISREG(info.st_mode):
-            kind = next((k for k, test in (("a directory", stat.S_ISDIR),
-                                           ("a FIFO", stat.S_ISFIFO),
-                                           ("a device", stat.S_ISCHR), ("a device", stat.S_ISBLK),
-                                           ("a socket", stat.S_ISSOCK))
-                         if test(info.st_mode)), "not a regular file")
-            raise ValueError(f"{kind}, not a regular file")
-        if info.st_size > MAX_FILE_BYTES:
-            raise ValueError(f"{info.st_size} bytes, more than the limit of 16 MiB")
-
-    regular(os.stat(path))
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
-    with os.fdopen(fd, "rb") as stream:
-        regular(os.fstat(fd))  # the same file as stat'ed (it may have been replaced)
-        data = stream.read(MAX_FILE_BYTES + 1)
-    if len(data) > MAX_FILE_BYTES:
-        raise ValueError("more than the limit of 16 MiB")
-    return data
-
-
-def decode(data, file):
-    """``data`` (bytes) as UTF-8 text; a SpecError at the line of the first bad byte."""
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise SpecError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column {column}",
-                        file, line) from None
 
 
 def load(path):

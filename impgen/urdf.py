@@ -4,8 +4,8 @@ A spec may say ``urdf: robot.urdf``, ``base: LINK``, ``tip: LINK`` instead of li
 ``joints`` (see ``docs/urdf.md``); :func:`chain` turns the URDF into the
 :class:`~impgen.spec.Joint` / :class:`~impgen.spec.Placement` / :class:`~impgen.spec.Inertial`
 / :class:`~impgen.spec.Friction` / :class:`~impgen.spec.Limits` values a YAML spec gives, so
-``model.build`` works unchanged, and ``impgen import`` (:func:`add_cli`) writes them out as
-an editable YAML spec.
+``model.build`` works unchanged, and ``impgen import`` (:mod:`impgen.importer`) writes them
+out as an editable YAML spec.
 
 Parser: the standard library's expat (``xml.parsers.expat``), driven directly. Every
 refusal must name the URDF file, the element and its line; expat reports the current line
@@ -45,7 +45,6 @@ What is done with the parts of a real URDF:
 """
 
 import importlib.metadata
-import json
 import keyword
 import math
 import re
@@ -58,14 +57,15 @@ from xml.parsers import expat
 import numpy as np
 
 from . import exact
+from .contracts import JointKind
+from .description import (C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, Friction, Inertial,
+                          Joint, Limits, Placement, check_inertia)
 from .errors import SpecError, SpecWarning
 from .exact import rpy_matrix
-from .contracts import JointKind, Task
-from .spec import (_C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, Friction, Inertial,
-                   Joint, Limits, Placement, check_inertia, loads, read_source)
+from .sources import read_source
 
 __all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials", "resolve",
-           "rpy_of", "spec_yaml", "add_cli"]
+           "rpy_of", "identifier"]
 
 _MOVABLE = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.REVOLUTE,
             "prismatic": JointKind.PRISMATIC}
@@ -302,13 +302,13 @@ def merge_inertials(parts):
     return mass, com, tensor
 
 
-def _identifier(text, fallback):
+def identifier(text, fallback):
     """``text`` as a name a spec accepts (spec._IDENT: each run of other characters and
     underscores becomes one ``_``, none at the ends), at most 40 characters."""
     ident = re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_") or fallback
     if ident[0].isdigit():
         ident = f"{fallback}_{ident}"
-    if ident in _C_KEYWORDS or keyword.iskeyword(ident):
+    if ident in C_KEYWORDS or keyword.iskeyword(ident):
         ident = f"{ident}_{fallback}"
     return ident[:40].rstrip("_")
 
@@ -423,9 +423,9 @@ def chain(root, base, tip, tool=None, name_error=None):
         tensor = 0.5 * (tensor + tensor.T)
         inertial = Inertial(float(mass), tuple(float(c) for c in com),
                             tuple(tuple(float(v) for v in row) for row in tensor))
-        name = _identifier(joint.attrib["name"], "joint")
+        name = identifier(joint.attrib["name"], "joint")
         while name in used:
-            name = _identifier(f"{name}_{len(used)}", "joint")
+            name = identifier(f"{name}_{len(used)}", "joint")
         used.add(name)
         placement = Placement(xyz, rpy, tuple(exact.unit(axis)))
         joints.append(Joint(name, jtype, placement, inertial, friction, limits))
@@ -553,126 +553,3 @@ def resolve(value, relative_to):
                          "understood (ROS package:// URLs need a ROS workspace)")
     path = Path(value)
     return path if path.is_absolute() else Path(relative_to) / path
-
-
-# ---------------------------------------------------------------- impgen import
-
-def _num(x):
-    """A float as YAML that reads back as the same float (PyYAML needs '1.0e-06')."""
-    text = repr(float(x))
-    mantissa, e, exponent = text.partition("e")
-    if e and "." not in mantissa:
-        text = f"{mantissa}.0e{exponent}"
-    return text
-
-
-def _vec(values):
-    return "[" + ", ".join(_num(v) for v in values) + "]"
-
-
-def _placeholder_impedance(task):
-    """(M, B, K) diagonals for a new spec: 2 kg, 40 N·s/m, 400 N/m along the linear rows,
-    0.05 kg·m², 1 N·m·s/rad, 10 N·m/rad about the angular ones."""
-    lin, ang = Task(task).linear, Task(task).angular
-    return [2.0] * lin + [0.05] * ang, [40.0] * lin + [1.0] * ang, [400.0] * lin + [10.0] * ang
-
-
-def _safe(text):
-    """``text`` for a one-line YAML comment or string: as is if printable, else escaped."""
-    return text if text.isprintable() else ascii(text)
-
-
-def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
-    """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance.
-
-    Names from the URDF reach it only as C identifiers or escaped (:func:`_safe`, repr),
-    so that no name can end a comment line and add YAML of its own."""
-    name = _identifier(ch.robot, "robot")
-    out = [
-        f"# Imported by `impgen import` from {_safe(urdf_label)} (robot {ch.robot!r}), "
-        f"chain {_safe(ch.base)} -> {_safe(ch.tip)}.",
-        "# Joints, link inertials (with the links fixed to them merged in), friction, limits",
-        "# and the tool frame are copied from the URDF; this file no longer reads it, so edit",
-        "# here. Frames: each joint's origin is in the previous moving link's frame (the base",
-        f"# link {ch.base!r} for the first); link inertials are in the joint's own frame.",
-    ]
-    for note in ch.ignored:
-        out.append(f"# Not modelled: {_safe(note)}.")
-    out += [
-        f"name: {name}",
-        "description: " + json.dumps(f"{_safe(ch.robot)} from {_safe(Path(urdf_label).name)}, "
-                                     f"{_safe(ch.base)} to {_safe(ch.tip)}", ensure_ascii=False),
-        f"gravity: {_vec(gravity)}  # m/s^2, base frame",
-        "joints:",
-    ]
-    for joint, urdf_name, line, group in zip(ch.joints, ch.urdf_names, ch.lines, ch.links):
-        p, ine, fr, lim = joint.placement, joint.inertial, joint.friction, joint.limits
-        out.append(f"  - name: {joint.name}  # URDF joint {urdf_name!r}, line {line}")
-        out.append(f"    type: {joint.type}")
-        out.append(f"    origin: {{xyz: {_vec(p.xyz)}, rpy: {_vec(p.rpy)}}}")
-        out.append(f"    axis: {_vec(p.axis)}")
-        lims = {k: getattr(lim, k) for k in ("lower", "upper", "velocity", "effort")
-                if getattr(lim, k) is not None}
-        if lims:
-            out.append("    limits: {" + ", ".join(f"{k}: {_num(v)}" for k, v in lims.items())
-                       + "}")
-        out.append(f"    friction: {{viscous: {_num(fr.viscous)}, coulomb: {_num(fr.coulomb)}, "
-                   f"eps: {_num(fr.eps)}}}")
-        t = ine.inertia
-        out += [
-            f"    link:  # {' + '.join(map(_safe, group))}",
-            f"      mass: {_num(ine.mass)}",
-            f"      com: {_vec(ine.com)}",
-            f"      inertia: {{ixx: {_num(t[0][0])}, iyy: {_num(t[1][1])}, izz: {_num(t[2][2])}, "
-            f"ixy: {_num(t[0][1])}, ixz: {_num(t[0][2])}, iyz: {_num(t[1][2])}}}",
-        ]
-    M, B, K = _placeholder_impedance(task)
-    out += [
-        f"tool: {{xyz: {_vec(ch.tool.xyz)}, rpy: {_vec(ch.tool.rpy)}}}  # {ch.tip} in the last "
-        "moving link's frame",
-        f"task: {task}",
-        "# PLACEHOLDER impedance: valid values so that this file compiles as written, not a",
-        "# design. Replace M (desired inertia), B (damping) and K (stiffness) with your own:",
-        "# a scalar, a diagonal list, a full matrix, or {m, I}; add runtime: [K] to pass K in",
-        "# at run time. See docs/spec.md.",
-        "impedance:",
-        f"  M: {_vec(M)}  # kg x3, kg*m^2 x3   PLACEHOLDER",
-        f"  B: {_vec(B)}  # N*s/m x3, N*m*s/rad x3   PLACEHOLDER",
-        f"  K: {_vec(K)}  # N/m x3, N*m/rad x3   PLACEHOLDER",
-        "gravity_compensation: true",
-    ]
-    if len(ch.joints) > Task(task).m:
-        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {Task(task).m} task "
-                   "coordinates): consider a null_space posture impedance {K, B, q_rest}.")
-    return "\n".join(out) + "\n"
-
-
-def _import(args):
-    from .paths import replace_files
-
-    path = Path(args.urdf)
-    _, ch = load_chain(path, args.base, args.tip)
-    text = spec_yaml(ch, path.name)
-    loads(text, args.out or "<impgen import>")  # the promise: valid as written
-    if args.out:
-        replace_files({args.out: text})
-        print(args.out)
-    else:
-        sys.stdout.write(text)
-
-
-def add_cli(subparsers):
-    """Register ``impgen import ROBOT.urdf --base LINK --tip LINK [-o spec.yaml]``."""
-    from .paths import OutputFile
-
-    p = subparsers.add_parser(
-        "import", help="write an editable YAML spec from a URDF's base-tip chain",
-        description="Write a YAML spec with the URDF's chain from --base to --tip inlined "
-                    "(joints, merged link inertials, friction, tool frame), task pose, "
-                    "gravity (0, 0, -9.81) and a placeholder impedance to fill in.")
-    p.add_argument("urdf", help="the URDF file")
-    p.add_argument("--base", required=True, help="link the arm is mounted on (base frame)")
-    p.add_argument("--tip", required=True, help="link whose frame is the tool frame")
-    p.add_argument("-o", "--out", type=OutputFile,
-                   help="spec file to write (default: standard output)")
-    p.set_defaults(func=_import)

@@ -134,7 +134,7 @@ def _no_long_work(monkeypatch):
     monkeypatch.setattr(pipeline, "check", forbidden)
     monkeypatch.setattr(simulate, "simulate", forbidden)
     monkeypatch.setattr(analysis, "analyze", forbidden)
-    monkeypatch.setattr("impgen.urdf.load_chain", forbidden)
+    monkeypatch.setattr("impgen.importer.load_chain", forbidden)
 
 
 def _outputs(tmp):

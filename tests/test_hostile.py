@@ -14,7 +14,8 @@ from impgen import SpecError
 from impgen.__main__ import main
 from impgen.errors import SpecWarning
 from impgen.pipeline import check
-from impgen.spec import MAX_FILE_BYTES, loads
+from impgen.sources import MAX_FILE_BYTES
+from impgen.spec import loads
 from impgen.urdf import load_chain, resolve
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -11,7 +11,7 @@ import pytest
 from impgen import SpecError, codegen, law, model as model_mod, spec as spec_mod
 from impgen.__main__ import main
 from impgen.urdf import chain, load_chain, parse, resolve, rpy_of
-from impgen.spec import rpy_matrix
+from impgen.exact import rpy_matrix
 
 ROOT = Path(__file__).resolve().parent.parent
 

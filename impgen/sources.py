@@ -1,0 +1,50 @@
+"""Reading spec and URDF files: regular files only, bounded in size, never blocking, and
+UTF-8 decoding with the line of the first bad byte."""
+
+import os
+import stat
+
+from .errors import SpecError
+
+__all__ = ["MAX_FILE_BYTES", "read_source", "decode"]
+
+MAX_FILE_BYTES = 16 * 2**20  # spec and URDF files: read at most 16 MiB
+
+
+def read_source(path):
+    """The bytes of the regular file at ``path``, at most :data:`MAX_FILE_BYTES`.
+
+    Anything else (a directory, FIFO, device such as /dev/zero, or a larger file) raises
+    ValueError with the reason, without blocking: the file is opened non-blocking and only
+    after ``os.stat`` says it is a regular file. OSError as from ``open``.
+    """
+    def regular(info):
+        if not stat.S_ISREG(info.st_mode):
+            kind = next((k for k, test in (("a directory", stat.S_ISDIR),
+                                           ("a FIFO", stat.S_ISFIFO),
+                                           ("a device", stat.S_ISCHR), ("a device", stat.S_ISBLK),
+                                           ("a socket", stat.S_ISSOCK))
+                         if test(info.st_mode)), "not a regular file")
+            raise ValueError(f"{kind}, not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise ValueError(f"{info.st_size} bytes, more than the limit of 16 MiB")
+
+    regular(os.stat(path))
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    with os.fdopen(fd, "rb") as stream:
+        regular(os.fstat(fd))  # the same file as stat'ed (it may have been replaced)
+        data = stream.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise ValueError("more than the limit of 16 MiB")
+    return data
+
+
+def decode(data, file):
+    """``data`` (bytes) as UTF-8 text; a SpecError at the line of the first bad byte."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise SpecError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column {column}",
+                        file, line) from None
