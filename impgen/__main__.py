@@ -93,6 +93,8 @@ def _input_error(exc, args):
     if isinstance(exc, ImpgenError):
         return str(exc)
     source = getattr(args, "spec", None) or getattr(args, "urdf", None) or "impgen"
+    if isinstance(exc, ModuleNotFoundError) and (exc.name or "").startswith("matplotlib"):
+        return "plotting needs matplotlib: pip install 'impgen[plot]'"
     if isinstance(exc, OSError):
         where = exc.filename if exc.filename is not None else source
         return f"{where}: {_one_line(exc.strerror or exc)}"

@@ -56,6 +56,8 @@ INPUT_ERRORS = [
     ("expat", lambda: expat.ParserCreate().Parse("<robot", True)),
     ("linalg", lambda: np.linalg.cholesky(-np.eye(2))),
     ("casadi", _casadi_shape_error),
+    ("no-matplotlib", lambda: _raise(ModuleNotFoundError("No module named 'matplotlib'",
+                                                         name="matplotlib"))),
 ]
 
 # (id, what the handler does): impgen's own bugs -> exit 3, one "please report" line
@@ -104,6 +106,10 @@ def test_messages_name_the_file_and_the_problem(monkeypatch, capsys):
     assert out.err.startswith(f"error: {PLANAR2}: YAML: unacceptable character")
     _, out = _run(monkeypatch, capsys, lambda: 1 / 0)
     assert "ZeroDivisionError: division by zero" in out.err
+    _, out = _run(monkeypatch, capsys, lambda: _raise(ModuleNotFoundError(name="matplotlib.pyplot")))
+    assert out.err == "error: plotting needs matplotlib: pip install 'impgen[plot]'\n"
+    _, out = _run(monkeypatch, capsys, lambda: _raise(ModuleNotFoundError(name="scipy")))
+    assert out.err.startswith("impgen: internal error")  # a module impgen itself needs
 
 
 @pytest.mark.parametrize("where", ["before", "after"])
