@@ -6,7 +6,9 @@ unused parameters, and the same spec always gives the same bytes.
 """
 
 import json
+import string
 import textwrap
+from importlib import resources
 from pathlib import Path
 
 import casadi as cs
@@ -52,33 +54,22 @@ _COS = ("0.041666666666666664", "-0.001388888888888889", "2.48015873015873e-05",
 _HALF_PI = ("1.5707963267341256", "6.077100506303966e-11", "2.0222662487959506e-21")
 
 
+def _horner(coeffs, var):
+    text = coeffs[-1]
+    for c in reversed(coeffs[:-1]):
+        text = f"{c} + {var} * ({text})"
+    return text
+
+
+def _template(name, **values):
+    """The lines of C template ``impgen/templates/<name>`` with its ${...} filled in."""
+    text = resources.files("impgen").joinpath("templates", name).read_text(encoding="utf-8")
+    return string.Template(text).substitute(values).rstrip("\n").split("\n")
+
+
 def _sincos_c(P):
-    def horner(coeffs, var):
-        text = coeffs[-1]
-        for c in reversed(coeffs[:-1]):
-            text = f"{c} + {var} * ({text})"
-        return text
-    return [
-        "/* sin and cos of x (rad) to within a few units in the last place: reduction by",
-        " * pi/2 in three parts, Taylor polynomials on |r| <= pi/4; libm beyond 1e5 rad. */",
-        f"static inline void {P}_sincos(double x, double *s, double *c) {{",
-        "  double k, r, r2, sr, cr;",
-        "  int quadrant;",
-        "  if (!(fabs(x) <= 1e5)) {",
-        "    *s = sin(x);",
-        "    *c = cos(x);",
-        "    return;",
-        "  }",
-        "  k = (x * 0.6366197723675814 + 6755399441055744.0) - 6755399441055744.0;",
-        f"  r = ((x - k * {_HALF_PI[0]}) - k * {_HALF_PI[1]}) - k * {_HALF_PI[2]};",
-        "  r2 = r * r;",
-        f"  sr = r + r * r2 * ({horner(_SIN, 'r2')});",
-        f"  cr = 1.0 - 0.5 * r2 + r2 * r2 * ({horner(_COS, 'r2')});",
-        "  quadrant = (int)k & 3;",
-        "  *s = quadrant == 0 ? sr : quadrant == 1 ? cr : quadrant == 2 ? -sr : -cr;",
-        "  *c = quadrant == 0 ? cr : quadrant == 1 ? -sr : quadrant == 2 ? -cr : sr;",
-        "}",
-    ]
+    return _template("sincos.c", P=P, PI1=_HALF_PI[0], PI2=_HALF_PI[1], PI3=_HALF_PI[2],
+                     SIN=_horner(_SIN, "r2"), COS=_horner(_COS, "r2"))
 
 
 def _literal(value):
@@ -258,16 +249,8 @@ def _batch_prototype(prefix, law):
 def _batch_body(prefix, law):
     """``count`` calls of the law over arrays of states, each argument contiguous."""
     args = [f"{a.name} + (long)k * {a.size}" for a in law.inputs + law.outputs]
-    return [
-        "", _batch_prototype(prefix, law) + " {",
-        "  int k, failed = 0;",
-        "  for (k = 0; k < count; ++k) {",
-        f"    status[k] = {prefix}_{law.name}({', '.join(args)});",
-        "    failed += status[k] != 0;",
-        "  }",
-        "  return failed;",
-        "}",
-    ]
+    return _template("batch.c", PROTOTYPE=_batch_prototype(prefix, law),
+                     FUNCTION=f"{prefix}_{law.name}", ARGS=", ".join(args))
 
 
 def _packed_prototype(prefix, law):
@@ -284,8 +267,8 @@ def _packed_body(prefix, law):
     for a in law.outputs:
         args.append(f"out + {off}")
         off += a.size
-    return ["", _packed_prototype(prefix, law) + " {",
-            f"  return {prefix}_{law.name}({', '.join(args)});", "}"]
+    return _template("packed.c", PROTOTYPE=_packed_prototype(prefix, law),
+                     FUNCTION=f"{prefix}_{law.name}", ARGS=", ".join(args))
 
 
 def _status_macro(prefix, code):
@@ -431,43 +414,10 @@ def _source(spec, model, laws):
         "#include <math.h>",
         "#include <string.h>",
         "",
-        "/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11",
-        " * exponent bits are all ones; adding 1 to that field then carries into the top",
-        " * bit. Integer operations only (no floating-point exception is raised), no",
-        " * branch, two independent chains (which compilers vectorise at -O3). */",
-        f"static int {P}_finite(const double *x, int n) {{",
-        "  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;",
-        "  unsigned long long b0 = 0, b1 = 0, u0, u1;",
-        "  int i;",
-        "  for (i = 0; i + 1 < n; i += 2) {",
-        "    memcpy(&u0, &x[i], sizeof u0);",
-        "    memcpy(&u1, &x[i + 1], sizeof u1);",
-        "    b0 |= (u0 & e) + one;",
-        "    b1 |= (u1 & e) + one;",
-        "  }",
-        "  if (i < n) {",
-        "    memcpy(&u0, &x[i], sizeof u0);",
-        "    b0 |= (u0 & e) + one;",
-        "  }",
-        "  return !((b0 | b1) >> 63);",
-        "}",
-        "",
-        f"static void {P}_zero(double *x, int n) {{",
-        "  int i;",
-        "  for (i = 0; i < n; ++i) x[i] = 0.;",
-        "}",
+        *_template("helpers.c", P=P),
     ]
     if any(law.hold for law in laws):
-        out += [
-            "",
-            "/* The safe hold: tau = hold (S(q) - D.qd) where every hold[i] is finite, else",
-            " * zero (the hold overflowed); returns status. */",
-            f"static int {P}_hold(double *tau, const double *hold, int n, int status) {{",
-            f"  int i, ok = {P}_finite(hold, n);",
-            "  for (i = 0; i < n; ++i) tau[i] = ok ? hold[i] : 0.;",
-            "  return status;",
-            "}",
-        ]
+        out += _template("hold.c", P=P)
     out += ["", *_sincos_c(P)]
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:

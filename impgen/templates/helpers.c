@@ -1,0 +1,25 @@
+/* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains (which compilers vectorise at -O3). */
+static int ${P}_finite(const double *x, int n) {
+  const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+  unsigned long long b0 = 0, b1 = 0, u0, u1;
+  int i;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 63);
+}
+
+static void ${P}_zero(double *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) x[i] = 0.;
+}

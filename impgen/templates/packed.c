@@ -1,0 +1,4 @@
+
+${PROTOTYPE} {
+  return ${FUNCTION}(${ARGS});
+}
