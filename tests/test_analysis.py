@@ -18,6 +18,7 @@ import pytest
 
 from impgen import analysis, reference
 from impgen.__main__ import main
+from impgen.analysis.redundancy import wrap
 from impgen.errors import ImpgenError
 from impgen.model import rot_z, transform
 from impgen.pipeline import check
@@ -239,7 +240,7 @@ def test_radial_mass_changes_sixfold_over_ninety_degrees(arms):
     sweep = analysis.redundancy_sweep(model, [0.0, SQRT18], ev=ev)
     nr = sweep["ninety_degree_ratio"]
     assert 5.5 < nr["ratio"] < 6.5
-    assert abs(abs(analysis._wrap(nr["phi"][1] - nr["phi"][0])) - math.pi / 2) < 1e-9
+    assert abs(abs(wrap(nr["phi"][1] - nr["phi"][0])) - math.pi / 2) < 1e-9
     for b in sweep["branches"]:
         assert len(b["phi"]) > 200
 
@@ -256,7 +257,7 @@ def test_self_motion_keeps_the_end_point_on_random_planar_arms():
                 assert close(reference.task_x(model, q), x)
                 T = reference.link_frames(model, q)[1] @ model.bodies[2].origin
                 d = reference.tool_frame(model, q)[:2, 3] - T[:2, 3]
-                assert abs(analysis._wrap(math.atan2(d[1], d[0]) - ph)) < 1e-9
+                assert abs(wrap(math.atan2(d[1], d[0]) - ph)) < 1e-9
                 assert close(mass, analysis.effective_mass(ref_mobility(model, q),
                                                            sweep["radial"]))
                 count += 1
@@ -439,3 +440,46 @@ def test_cli_plots(capsys, tmp_path, spec, argv):
                          "--plot", str(path))
     assert status == 0 and f"plot: {path}" in out
     assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
+
+
+def test_task_axis_names_and_mass_units_follow_the_task():
+    """The text table's axis names and mass units per task (as the output always was)."""
+    from impgen.analysis.report import axis_names, mass_units
+    from impgen.contracts import Task
+
+    assert {t: axis_names(t) for t in Task} == {
+        Task.PLANAR: ("x", "y"), Task.PLANAR_POSE: ("x", "y", "phi"),
+        Task.POSITION: ("x", "y", "z"), Task.POSE: ("x", "y", "z", "rx", "ry", "rz")}
+    for t in Task:
+        assert mass_units(t) == ["kg"] * t.linear + ["kg*m^2"] * t.angular
+
+
+def test_package_modules_are_small_acyclic_and_share_no_private_names():
+    """impgen.analysis: no module over 400 lines, no import of a '_name' from a sibling,
+    and the sibling imports form no cycle."""
+    import ast
+
+    folder = ROOT / "impgen" / "analysis"
+    graph = {}
+    for path in folder.glob("*.py"):
+        text = path.read_text()
+        assert text.count("\n") <= 400, path.name
+        deps = set()
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                assert not any(a.name.startswith("_") for a in node.names), (path.name, node)
+                deps.add(node.module)
+        graph[path.stem] = deps
+    done, active = set(), []
+
+    def visit(name):
+        assert name not in active, f"import cycle: {' -> '.join(active + [name])}"
+        if name not in done:
+            active.append(name)
+            for dep in graph[name]:
+                visit(dep)
+            active.pop()
+            done.add(name)
+
+    for name in graph:
+        visit(name)

@@ -1,0 +1,43 @@
+"""End-point mobility, apparent mass and stiffness of an arm, and ``impgen analyze``.
+
+Hogan (1985), Part II: the end-point mobility W = J·I⁻¹·Jᵀ (eq. 19, Appendix II), the
+apparent mass 1/(uᵀ·W·u) it gives along a unit direction u at rest, the ellipsoid of
+gyration, the end-point stiffness seen through a joint stiffness, K_o = Jᵀ·K_x·J
+(Appendix III), and two sweeps: the self-motion of a three-joint planar arm with its
+end-point fixed (Fig. 2, Table 1), and where a two-joint planar arm can produce an
+end-point stiffness from mono- and biarticular actuator stiffnesses alone (Fig. 3,
+Appendix III).
+
+Modules, each importing only those above it:
+
+- :mod:`~impgen.analysis.matrices`: the quantities from plain numpy J and I
+  (:func:`mobility` ... :func:`condition_number`), so tests can feed
+  :mod:`impgen.reference` as well;
+- :mod:`~impgen.analysis.evaluate`: the symbolic path (:func:`impgen.law.quantities`)
+  evaluated numerically (:class:`Evaluator`) and :func:`analyze` at one configuration;
+- :mod:`~impgen.analysis.redundancy` (Fig. 2), :mod:`~impgen.analysis.roots` and
+  :mod:`~impgen.analysis.actuators` (Fig. 3, :func:`feasibility`): the sweeps;
+- :mod:`~impgen.analysis.report` (text, JSON), :mod:`~impgen.analysis.plot` (PNG) and
+  :mod:`~impgen.analysis.cli` (``impgen analyze``).
+
+Everything is SI and in the base frame; joint angles in rad. An infinite value (the
+apparent mass along a direction the end-point cannot be accelerated in, the condition
+number of a singular J) is ``math.inf`` in Python and ``null`` in JSON.
+"""
+
+from .cli import add_cli, parse_matrix, run
+from .evaluate import Evaluator, analyze
+from .actuators import actuator_split, actuator_stiffness, feasibility
+from .matrices import (SINGULAR_COND, ZERO_RTOL, analyze_matrices, condition_number,
+                       effective_mass, endpoint_stiffness, manipulability, mobility, principal)
+from .plot import plot_analysis, plot_feasibility, plot_redundancy
+from .redundancy import redundancy_sweep
+from .report import format_analysis, format_feasibility, format_redundancy
+
+__all__ = [
+    "mobility", "effective_mass", "principal", "endpoint_stiffness", "manipulability",
+    "condition_number", "analyze_matrices", "Evaluator", "analyze", "redundancy_sweep",
+    "actuator_stiffness", "actuator_split", "feasibility", "parse_matrix", "format_analysis",
+    "format_redundancy", "format_feasibility", "plot_analysis", "plot_redundancy",
+    "plot_feasibility", "add_cli", "run",
+]
