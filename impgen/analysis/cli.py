@@ -165,7 +165,7 @@ def _feasibility(args, spec, model, ev):
     data = {k: v for k, v in res.items() if k != "x"}
     _emit(args, data, format_feasibility(model, res), indent=None)
     if args.plot:
-        plot_feasibility(model, res, args.plot)
+        plot_feasibility(model, res, args.plot, ev)
 
 
 def run(args):
