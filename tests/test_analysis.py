@@ -442,33 +442,44 @@ def test_cli_plots(capsys, tmp_path, spec, argv):
     assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
 
 
+def _reach(ev):
+    return np.linalg.norm(np.diff(ev.points(np.zeros(ev.model.n)), axis=1), axis=0).sum()
+
+
 def _plots(arms, tmp_path):
-    """(name, Figure) of every plot kind on the example arms."""
+    """(name, Figure, the arm's reach in m) of every plot kind on the example arms."""
     out = []
-    for spec, q in (("planar2", [0.3, 1.2]), ("puma560", np.radians([0, 45, -135, 0, 45, 0]))):
+    for spec, q in (("planar2", [0.3, 1.2]), ("planar2", [0.3, 0.0]),  # regular, singular
+                    ("puma560", np.radians([0, 45, -135, 0, 45, 0]))):
         model, ev = arms[spec]
         res = analysis.analyze(model, q, ev=ev)
-        out.append((spec, analysis.plot_analysis(model, q, res, tmp_path / "a.png", ev)))
+        fig = analysis.plot_analysis(model, q, res, tmp_path / "a.png", ev)
+        out.append((spec, fig, _reach(ev)))
     model, ev = arms["arm3_planar"]
     sweep = analysis.redundancy_sweep(model, [0.0, SQRT18], np.radians(np.arange(-180, 180, 5.0)),
                                       ev=ev)
-    out.append(("redundancy", analysis.plot_redundancy(model, sweep, tmp_path / "r.png", ev)))
+    out.append(("redundancy", analysis.plot_redundancy(model, sweep, tmp_path / "r.png", ev),
+                _reach(ev)))
     model, ev = arms["planar2"]
     grid = np.linspace(-np.pi, np.pi, 19)
     res = analysis.feasibility(model, np.eye(2), grid, grid, ev=ev)
-    out.append(("feasibility", analysis.plot_feasibility(model, res, tmp_path / "f.png", ev)))
+    out.append(("feasibility", analysis.plot_feasibility(model, res, tmp_path / "f.png", ev),
+                _reach(ev)))
     return out
 
 
 def test_plots_label_units_and_keep_legends_off_the_data(arms, tmp_path):
-    """Every axis names its unit; every legend lies outside every axes' data area; the
-    caller's backend and pyplot figures are untouched (each plot has its own Figure)."""
+    """Every axis names its unit; every legend lies outside every axes' data area; the arm
+    fills the view (even at a singularity, where a mass is infinite); the caller's backend
+    and pyplot figures are untouched (each plot has its own Figure)."""
     import matplotlib
     import matplotlib.pyplot as plt
 
     backend, figures = matplotlib.get_backend(), plt.get_fignums()
-    for name, fig in _plots(arms, tmp_path):
+    for name, fig, reach in _plots(arms, tmp_path):
         for ax in fig.axes:
+            if ax.get_xlabel() == "base x (m)":  # the view is at most about the workspace
+                assert max(np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim())) < 2.5 * reach, name
             labels = [ax.get_xlabel(), ax.get_ylabel()]
             labels += [ax.get_zlabel()] if hasattr(ax, "get_zlabel") else []
             for label in labels:

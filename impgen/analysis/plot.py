@@ -38,7 +38,8 @@ def _masses_text(masses):
 
 def _draw_planar(ax, pts, W, scale, color="C0", label=None, ellipse_label=None):
     """Arm segments (points 2×k, m) and the ellipse of gyration of the 2×2 W at the tip,
-    semi-axes ``scale``·√(mass); a direction of infinite mass is drawn as a long line."""
+    semi-axes ``scale``·√(mass); where a mass is infinite (a singular arm), the axes alone,
+    the infinite one dashed at twice the finite one's length."""
     from matplotlib.patches import Ellipse
 
     ax.plot(pts[0], pts[1], "-o", color=color, lw=2, ms=4, label=label)
@@ -49,10 +50,13 @@ def _draw_planar(ax, pts, W, scale, color="C0", label=None, ellipse_label=None):
         ax.add_patch(Ellipse(tip, 2 * scale * gy[0], 2 * scale * gy[1], angle=ang,
                              fill=False, color=color, lw=1.5, label=ellipse_label))
     else:
-        for k, (g, d) in enumerate(zip(gy, dirs)):
-            half = scale * (g if math.isfinite(g) else 1e3)
+        longest = 2 * max(gy[np.isfinite(gy)], default=1.0)
+        infinite = "infinite mass along the dashed axis" if ellipse_label else None
+        for g, d in zip(gy, dirs):
+            finite = math.isfinite(g)
+            half = scale * (g if finite else longest)
             ax.plot(*np.array([tip - half * d, tip + half * d]).T, color=color, lw=1.5,
-                    label=ellipse_label if k == 0 else None)
+                    ls="-" if finite else "--", label=ellipse_label if finite else infinite)
 
 
 def _gyration_scale(reach, gys):
