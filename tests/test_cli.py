@@ -136,10 +136,10 @@ def _no_long_work(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("long work started before the output path was checked")
 
-    from impgen import analysis, pipeline
+    from impgen import pipeline
     monkeypatch.setattr(pipeline, "check", forbidden)
     monkeypatch.setattr(simulate, "simulate", forbidden)
-    monkeypatch.setattr(analysis, "analyze", forbidden)
+    monkeypatch.setattr("impgen.analysis.cli.analyze", forbidden)
     monkeypatch.setattr("impgen.importer.load_chain", forbidden)
 
 
