@@ -382,16 +382,22 @@ def mobility(arm, tau0=None, in_frame=True):
     return min(mobility_forms(arm, tau0, in_frame), key=count)
 
 
-def mobility_forms(arm, tau0=None, in_frame=True):
+def mobility_forms(arm, tau0=None, in_frame=True, rows=None):
     """Two ways to (W, w0) of :func:`mobility`: the CRBA's I(q) factored as L·D·Lᵀ,
     W = Zᵀ·D⁻¹·Z with Z = L⁻¹·Jᵀ (O(n³), cheap for short chains), and the articulated-body
-    recursion (O(n), cheaper for long ones; see :func:`_mobility_aba`)."""
+    recursion (O(n), cheaper for long ones; see :func:`_mobility_aba`).
+
+    ``rows`` (m×m SX, None for the identity): the forms are of P·J instead of J, that is
+    W = P·J·Y·Jᵀ·Pᵀ and w0 = P·J·Y·tau0. With P = R⁻ᵀ from the QR Jᵀ = Q·R, P·J = Qᵀ
+    has orthonormal rows and W the conditioning of Y alone (:func:`impgen.law._impedance`).
+    """
     if in_frame:
         R, p, P, S = arm.R_rel, arm.p_rel, arm.p_tool_rel, arm.S_frame
     else:
         R, p, P, S = arm.R, arm.p, arm.p_tool, arm.geometric_jacobian()
-    return [_mobility_crba(arm, task_rows(arm.model.task, S), tau0),
-            _mobility_aba(arm, R, p, P, S, tau0)]
+    J = task_rows(arm.model.task, S)
+    return [_mobility_crba(arm, J if rows is None else cs.mtimes(rows, J), tau0),
+            _mobility_aba(arm, R, p, P, S, tau0, rows)]
 
 
 def _mobility_crba(arm, J, tau0):
@@ -403,7 +409,7 @@ def _mobility_crba(arm, J, tau0):
     return W, (None if tau0 is None else cs.mtimes(Z[:, :m].T, ZD[:, m]))
 
 
-def _mobility_aba(arm, R, p, P, S, tau0):
+def _mobility_aba(arm, R, p, P, S, tau0, rows=None):
     """W and J·Y·tau0 by the articulated-body recursion, every spatial quantity in one
     frame (R, p: link poses in it) about the tool point P, so no inertia is transformed
     link to link. Spatial vectors are (linear, angular), like the Jacobian's rows: s_i is
@@ -411,12 +417,17 @@ def _mobility_aba(arm, R, p, P, S, tau0):
     − U_i·U_iᵀ/D_i; the tool's task directions Ψ (6×m) are carried down the same way,
     Ψ ← Ψ − U_i·y_iᵀ/D_i with y_i = Ψᵀ·s_i, and W = Σ y_i·y_iᵀ/D_i. With tau0, the bias
     force p ← p + U_i·u_i/D_i, u_i = tau0_i − s_iᵀ·p, gives J·Y·tau0 = Σ y_i·u_i/D_i.
+    ``rows`` P: the task directions start as selᵀ·Pᵀ, for the rows of P·J.
     """
     model = arm.model
     n = model.n
     sel = np.array(task_rows(model.task, cs.DM.eye(6)))  # m×6
     m = sel.shape[0]
-    psi = [[cs.SX(sel[c, r]) for c in range(m)] for r in range(6)]
+    if rows is None:
+        psi = [[cs.SX(sel[c, r]) for c in range(m)] for r in range(6)]
+    else:
+        psi = [[tree_sum([rows[c, k] for k in range(m) if sel[k, r]] or [cs.SX(0)])
+                for c in range(m)] for r in range(6)]
     W = [[cs.SX(0)] * m for _ in range(m)]
     w0, bias = [cs.SX(0)] * m, [cs.SX(0)] * 6
     IA = _rigid_at(model.bodies[-1], R[-1], p[-1], P)

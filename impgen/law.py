@@ -408,9 +408,17 @@ def _impedance(spec, model, arm, sym, e, V):
         h = dynamics.rnea(arm, qd, None, wrench=wrench)
         zero = cs.SX.zeros(n, 1)
         candidates = []
-        for W, w0 in dynamics.mobility_forms(arm, tau0):
-            lam = ldl_solve(ldl(W), rhs if w0 is None else rhs - w0)
-            task = cs.mtimes(J.T, lam) + (0 if tau0 is None else tau0)
+        # The two mobility forms run on the rows of P·J = Q₁ᵀ (P = R⁻ᵀ, Jᵀ = Q₁·R the QR
+        # above), so that W does not square J's conditioning (see _mobility_basis):
+        # Jᵀ·(J·Y·Jᵀ)⁻¹·r = (P·J)ᵀ·W⁻¹·(P·r), W = P·J·Y·(P·J)ᵀ. The CRBA form has P·J already (for L⁻¹·(P·J)ᵀ); the
+        # articulated-body form has not, and takes Jᵀ·(Pᵀ·λ), fewer operations.
+        P = _mobility_basis(qr[2])
+        PJ, Prhs = cs.mtimes(P, J), _forward_substitution(qr[2], rhs)
+        crba, aba = dynamics.mobility_forms(arm, tau0, rows=P)
+        for (W, w0), back in ((crba, lambda lam: cs.mtimes(PJ.T, lam)),
+                              (aba, lambda lam: cs.mtimes(J.T, cs.mtimes(P.T, lam)))):
+            lam = ldl_solve(ldl(W), Prhs if w0 is None else Prhs - w0)
+            task = back(lam) + (0 if tau0 is None else tau0)
             candidates.append(cs.if_else(regular, task, zero) + h + fric)
         qdd = _null_space_qdd(arm, qr, rhs, tau0)
         candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), wrench=wrench)
@@ -428,6 +436,40 @@ def _cheapest(candidates):
         "c", cs.symvar(t), [t], {"cse": True}).n_instructions())
 
 
+def _forward_substitution(R, b):
+    """y (m×1 SX) with Rᵀ·y = b, for R (m×m upper triangular, a list of rows), b (m×1)."""
+    y = []
+    for i in range(len(R)):
+        y.append((b[i] - tree_sum([R[s][i] * y[s] for s in range(i)] or [0])) / R[i][i])
+    return cs.vertcat(*y)
+
+
+def _mobility_basis(R):
+    """P = R⁻ᵀ (m×m SX, lower triangular, structural zeros above the diagonal) for the
+    R of the QR Jᵀ = Q₁·R: the rows of P·J = Q₁ᵀ are an orthonormal basis of J's.
+
+    Why: W = J·Y·Jᵀ (Y = I⁻¹) has a condition number up to κ(J)²·κ(I), and solving with
+    it loses that many rounding units; the law accepts a measure down to its threshold
+    (1e-4 by default, κ(J) near 1e4), where the torque of the CRBA and articulated-body
+    forms was off by up to 7e-7 of |tau|∞ against a 40-digit reference (the null-space
+    form, on the QR, by 1e-11). Jᵀ·W⁻¹·r equals Q₁·(Q₁ᵀ·Y·Q₁)⁻¹·R⁻ᵀ·r exactly, with
+    κ(Q₁ᵀ·Y·Q₁) ≤ κ(I) and R⁻ᵀ·r a triangular solve: κ(J) enters once, as in the
+    null-space form, and all three forms are within 2e-11 there
+    (tests/test_accuracy.py). It costs P, P·r and P·J or Pᵀ·λ: where a W form is the
+    cheapest, 0.3–2.1 % more instructions for the law on position chains and 1.1–6.6 %
+    on pose chains of up to 24 joints (docs/benchmarks.md); always taking the null-space
+    form instead would have cost up to 5.3× (24 joints).
+    """
+    m = len(R)
+    P = cs.SX(m, m)
+    for i in range(m):
+        inv = 1 / R[i][i]
+        P[i, i] = inv
+        for j in range(i):
+            P[i, j] = -tree_sum([R[s][i] * P[s, j] for s in range(j, i)]) * inv
+    return P
+
+
 def _null_space_qdd(arm, qr, rhs, tau0):
     """The redundant law's joint acceleration by the null-space method, from the QR of Jᵀ.
 
@@ -441,10 +483,8 @@ def _null_space_qdd(arm, qr, rhs, tau0):
     n = arm.model.n
     reflectors, _, R = qr
     m = len(R)
-    y = []
-    for i in range(m):  # Rᵀ·y = rhs, Rᵀ lower triangular
-        y.append((rhs[i] - tree_sum([R[s][i] * y[s] for s in range(i)] or [0])) / R[i][i])
-    x = householder_q(reflectors, y + [0] * (n - m))
+    y = _forward_substitution(R, rhs)  # Rᵀ·y = rhs
+    x = householder_q(reflectors, [y[i] for i in range(m)] + [0] * (n - m))
     N = [householder_q(reflectors, [0] * (m + k) + [1] + [0] * (n - m - k - 1))
          for k in range(n - m)]
     IN = [dynamics.rnea(arm, None, cs.vertcat(*col), gravity=False) for col in N]
