@@ -51,6 +51,15 @@ class Task(str, Enum):
         return 7 if self is Task.POSE else self.m
 
     @property
+    def coordinates(self):
+        """What X holds, for documentation."""
+        return {"planar": "tool point (x, y)",
+                "planar_pose": "tool point and angle about z (x, y, phi)",
+                "position": "tool point (x, y, z)",
+                "pose": "tool position (x, y, z) then orientation as a unit quaternion "
+                        "(w, x, y, z)"}[self.value]
+
+    @property
     def planar(self):
         """True for the tasks of an arm moving in the base x–y plane."""
         return self in (Task.PLANAR, Task.PLANAR_POSE)

@@ -227,14 +227,10 @@ def _sum_passes(vp, lin):
 
 def task_wrench(task, F):
     """A task-space wrench (m×1, base frame) as base-frame force and moment, 3×1 each."""
-    zero = cs.SX.zeros(1, 1)
-    if task == "planar":
-        return cs.vertcat(F[0], F[1], zero), cs.SX.zeros(3, 1)
-    if task == "planar_pose":
-        return cs.vertcat(F[0], F[1], zero), cs.vertcat(zero, zero, F[2])
-    if task == "position":
-        return F, cs.SX.zeros(3, 1)
-    return F[0:3], F[3:6]
+    six = [cs.SX.zeros(1, 1)] * 6
+    for k, row in enumerate(Task(task).rows):
+        six[row] = F[k]
+    return cs.vertcat(*six[:3]), cs.vertcat(*six[3:])
 
 
 def _origin_inertia(body):

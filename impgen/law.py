@@ -15,6 +15,7 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, exact, lu
+from .contracts import Task
 from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
 __all__ = ["Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",
@@ -133,13 +134,11 @@ def hadamard_ratio(J):
 
 def task_x(model, arm):
     """Task coordinates X = L(q) (m×1, or 7×1 (p, quaternion) for ``pose``)."""
-    p, R = arm.p_tool, arm.R_tool
-    if model.task == "planar":
-        return p[0:2]
-    if model.task == "planar_pose":
-        return cs.vertcat(p[0:2], cs.atan2(R[1, 0], R[0, 0]))
-    if model.task == "position":
-        return p
+    p, R, task = arm.p_tool, arm.R_tool, model.task
+    if task.angular == 0:
+        return p[0:task.linear]
+    if task.angular == 1:  # the angle about base z
+        return cs.vertcat(p[0:task.linear], cs.atan2(R[1, 0], R[0, 0]))
     return cs.vertcat(p, _quaternion(R))
 
 
@@ -168,9 +167,9 @@ def task_error(model, arm, x0):
     """e = X0 ⊖ X (m×1) and a status (0, 2 or 3) for pose inputs (docs/conventions.md)."""
     p, R = arm.p_tool, arm.R_tool
     task = model.task
-    if task in ("planar", "position"):
-        return x0 - p[0:model.m], cs.SX(0)
-    if task == "planar_pose":
+    if task.angular == 0:
+        return x0 - p[0:task.linear], cs.SX(0)
+    if task.angular == 1:  # planar angle, wrapped into (−π, π]
         c, s = R[0, 0], R[1, 0]
         c0, s0 = cs.cos(x0[2]), cs.sin(x0[2])
         dphi = cs.atan2(s0 * c - c0 * s, c0 * c + s0 * s)
@@ -217,17 +216,13 @@ def build_laws(spec, model):
     for k, v in gain_in.items():
         sym[k] = cs.reshape(v, m, m).T  # row-major in C
     frame = "base frame"
-    xdoc = {"planar": "desired tool point (x, y), " + frame,
-            "planar_pose": "desired tool point and angle about z (x, y, phi), " + frame,
-            "position": "desired tool point (x, y, z), " + frame,
-            "pose": "desired tool position (x, y, z) then orientation as a unit quaternion "
-                    "(w, x, y, z), " + frame}[task]
+    xdoc = f"desired {task.coordinates}, {frame}"
     docs = {
         "q": Arg("q", (n,), junits["q"], "joint positions, base to tip"),
         "qd": Arg("qd", (n,), junits["qd"], "joint velocities, base to tip"),
         "x0": Arg("x0", (nx,), units["x"], xdoc),
         "v0": Arg("v0", (m,), units["v"], "desired end-point velocity"
-                  + (" (v, omega)" if task == "pose" else "") + ", " + frame),
+                  + (" (v, omega)" if task is Task.POSE else "") + ", " + frame),
         "f_int": Arg("f_int", (m,), units["f"], "wrench exerted ON the end-point BY the "
                      "environment, at the tool point, " + frame),
         "M": Arg("M", (m, m), units["M"], "desired inertia, row-major, read in full: "
@@ -408,7 +403,7 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
 
 def _possible_statuses(law, task, spec):
     codes = set()
-    if task == "pose" and law != "damping":
+    if task is Task.POSE and law != "damping":
         codes |= {2, 3}
     if law == "impedance":
         codes.add(4)
