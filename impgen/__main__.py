@@ -57,7 +57,7 @@ def get_argument_parser():
     return parser
 
 
-_PLUGINS = ("urdf", "simulate", "analysis")
+_PLUGINS = ("urdf", "sim", "analysis")
 
 
 def _check(args):

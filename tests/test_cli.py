@@ -15,7 +15,8 @@ import pytest
 import yaml
 
 import impgen.__main__ as cli
-from impgen import BuildError, ImpgenError, SpecError, simulate
+from impgen import BuildError, ImpgenError, SpecError
+from impgen.sim import cli as simulate_cli
 from impgen.__main__ import EXIT_INPUT, EXIT_INTERNAL, main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -132,7 +133,7 @@ def _no_long_work(monkeypatch):
 
     from impgen import analysis, pipeline
     monkeypatch.setattr(pipeline, "check", forbidden)
-    monkeypatch.setattr(simulate, "simulate", forbidden)
+    monkeypatch.setattr(simulate_cli, "simulate", forbidden)
     monkeypatch.setattr(analysis, "analyze", forbidden)
     monkeypatch.setattr("impgen.urdf.load_chain", forbidden)
 

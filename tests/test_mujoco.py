@@ -1,4 +1,4 @@
-"""MuJoCo as an independent plant (impgen.mjcf): the MJCF writer, and the closed loop.
+"""MuJoCo as an independent plant (impgen.sim.mjcf): the MJCF writer, and the closed loop.
 
 The MJCF is built from the Model's data only, and MuJoCo's dynamics share no code with
 impgen's symbolic path or its reference, so agreement here rules out an error common to
@@ -21,8 +21,9 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from impgen import mjcf, pipeline, reference  # noqa: E402
-from impgen.simulate import _LIN, _lift, simulate  # noqa: E402
+from impgen import pipeline, reference  # noqa: E402
+from impgen.sim import mjcf, simulate  # noqa: E402
+from impgen.sim.taskspace import lift  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
@@ -71,7 +72,7 @@ def test_tool_pose_velocity_and_damping(arm):
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(mj, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
         twist = np.concatenate([vel[3:], vel[:3]])
-        assert close(_lift(model.task).T @ twist, reference.jacobian(model, q) @ qd)
+        assert close(lift(model.task).T @ twist, reference.jacobian(model, q) @ qd)
         assert close(d.qfrc_passive, -viscous * qd)
 
 
@@ -114,16 +115,16 @@ def test_closed_loop_mujoco(name, scenario, duration):
     kw = dict(scenario=scenario, duration=duration, rate=1000.0)
     mj = simulate(path, plant="mujoco", **kw)
     ours = simulate(path, plant="impgen", **kw)
-    assert mj.plant == "mujoco" and mj.step == ours.step
-    assert mj.status_counts.keys() == {0}
+    assert mj.setup.plant == "mujoco" and mj.setup.step == ours.setup.step
+    assert mj.arm.status_counts.keys() == {0}
     # MuJoCo and impgen's plant: the same closed loop
-    assert relative_gap(mj.p, ours.p, mj.excursion["position"]) < 1e-9
-    assert max(np.abs(a - b).max() for a, b in zip(mj.R, ours.R)) < 1e-9
+    assert relative_gap(mj.arm.p, ours.arm.p, mj.deviation.excursion["position"]) < 1e-9
+    assert max(np.abs(a - b).max() for a, b in zip(mj.arm.R, ours.arm.R)) < 1e-9
     # MuJoCo against the target model: the hold delay and nothing else
-    lin = _LIN[mj.task]
-    for sl in ([slice(0, lin)] + ([slice(lin, None)] if mj.task == "pose" else [])):
-        pred = np.max(np.linalg.norm(mj.predicted[:, sl], axis=1))
-        miss = np.max(np.linalg.norm((mj.deviation - mj.predicted)[:, sl], axis=1))
+    lin, dev = mj.setup.task.linear, mj.deviation
+    for sl in ([slice(0, lin)] + ([slice(lin, None)] if mj.setup.task.angular else [])):
+        pred = np.max(np.linalg.norm(dev.predicted[:, sl], axis=1))
+        miss = np.max(np.linalg.norm((dev.values - dev.predicted)[:, sl], axis=1))
         assert pred > 0 and miss <= 0.10 * pred
 
 
@@ -139,7 +140,7 @@ def test_closed_loop_coulomb_friction(tmp_path):
     kw = dict(scenario="push", duration=1.0, rate=1000.0, out_dir=tmp_path / "gen")
     mj = simulate(path, plant="mujoco", **kw)
     ours = simulate(path, plant="impgen", **kw)
-    assert relative_gap(mj.p, ours.p, mj.excursion["position"]) < 1e-9
+    assert relative_gap(mj.arm.p, ours.arm.p, mj.deviation.excursion["position"]) < 1e-9
     # the friction is there: with it cancelled only at the samples, the torque differs
     plain = simulate(ROOT / "specs" / "planar2.yaml", scenario="push", duration=1.0, rate=1000.0)
-    assert np.abs(mj.tau - plain.tau).max() > 0.1
+    assert np.abs(mj.arm.tau - plain.arm.tau).max() > 0.1

@@ -1,4 +1,4 @@
-"""Closed-loop simulation (impgen.simulate): the arm (eq. 14) under its generated C law
+"""Closed-loop simulation (impgen.sim): the arm (eq. 14) under its generated C law
 follows the target model (eq. 11).
 
 Measures and tolerances:
@@ -23,7 +23,7 @@ import pytest
 
 from impgen import ImpgenError, pipeline, reference
 from impgen.__main__ import main
-from impgen.simulate import _LIN, default_q_init, simulate
+from impgen.sim import default_q_init, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = [s for s in ("planar2", "puma560", "ur5", "panda")
@@ -38,9 +38,9 @@ def spec_path(name):
 
 
 def blocks(result):
-    lin = _LIN[result.task]
+    lin = result.setup.task.linear
     out = {"position": slice(0, lin)}
-    if result.deviation.shape[1] > lin:
+    if result.deviation.values.shape[1] > lin:
         out["orientation"] = slice(lin, None)
     return out
 
@@ -52,11 +52,11 @@ def worst(a, sl):
 def check_hold_prediction(result, share):
     """dev matches the first-order hold prediction to ``share`` of its size, per block."""
     for block, sl in blocks(result).items():
-        pred = worst(result.predicted, sl)
-        miss = worst(result.deviation - result.predicted, sl)
+        pred = worst(result.deviation.predicted, sl)
+        miss = worst(result.deviation.values - result.deviation.predicted, sl)
         assert pred > 0
         assert miss <= share * pred, (block, miss, pred)
-        assert worst(result.deviation, sl) <= (1 + share) * pred
+        assert worst(result.deviation.values, sl) <= (1 + share) * pred
 
 
 @pytest.fixture(scope="module")
@@ -76,11 +76,11 @@ def runs():
 @pytest.mark.parametrize("name", SPECS)
 def test_continuous_control_follows_target(runs, name):
     r = runs(name, "step")
-    assert r.law == "impedance" and r.status_counts.keys() == {0}
-    assert set(r.relative) == set(blocks(r))
-    for block, rel in r.relative.items():
+    assert r.setup.law == "impedance" and r.arm.status_counts.keys() == {0}
+    assert set(r.deviation.relative) == set(blocks(r))
+    for block, rel in r.deviation.relative.items():
         assert rel < CONTINUOUS_RTOL, (block, rel)
-    assert r.excursion["position"] > 0.03  # the step really moved the end-point
+    assert r.deviation.excursion["position"] > 0.03  # the step really moved the end-point
 
 
 @pytest.mark.parametrize("name,scenario", [("planar2", "trajectory"), ("planar2", "push"),
@@ -88,7 +88,7 @@ def test_continuous_control_follows_target(runs, name):
                                            ("puma560", "push")])
 def test_continuous_scenarios(runs, name, scenario):
     r = runs(name, scenario)
-    for block, rel in r.relative.items():
+    for block, rel in r.deviation.relative.items():
         assert rel < CONTINUOUS_RTOL, (block, rel)
 
 
@@ -98,22 +98,22 @@ def test_rk4_step_converged(runs):
     tolerance of the closed-loop tests."""
     coarse = runs("puma560", "step")
     fine = simulate(spec_path("puma560"), scenario="step", rate=0.0, duration=1.0,
-                    step=coarse.step / 2)
-    k = len(fine.t)
-    assert np.allclose(coarse.t[:(k + 1) // 2], fine.t[::2])
-    change = np.abs(coarse.p[:(k + 1) // 2] - fine.p[::2]).max()
-    rot = max(np.linalg.norm(coarse.R[i] - fine.R[2 * i]) for i in range((k + 1) // 2))
-    assert change < 1e-8 * coarse.excursion["position"]
-    assert rot < 1e-8 * coarse.excursion["orientation"]
+                    step=coarse.setup.step / 2)
+    k = len(fine.arm.t)
+    assert np.allclose(coarse.arm.t[:(k + 1) // 2], fine.arm.t[::2])
+    change = np.abs(coarse.arm.p[:(k + 1) // 2] - fine.arm.p[::2]).max()
+    rot = max(np.linalg.norm(coarse.arm.R[i] - fine.arm.R[2 * i]) for i in range((k + 1) // 2))
+    assert change < 1e-8 * coarse.deviation.excursion["position"]
+    assert rot < 1e-8 * coarse.deviation.excursion["orientation"]
 
 
 @pytest.mark.parametrize("name", SPECS)
 def test_1khz_deviation_is_the_hold_delay(runs, name):
     r = runs(name, "step", rate=1000.0)
-    assert r.rate == 1000.0 and len(r.t) == int(DURATION.get(name, 2.0) * 1000) + 1
+    assert r.setup.rate == 1000.0 and len(r.arm.t) == int(DURATION.get(name, 2.0) * 1000) + 1
     check_hold_prediction(r, 0.10)
     # and it is small: well under 1% of the excursion for a 1 ms hold
-    for block, rel in r.relative.items():
+    for block, rel in r.deviation.relative.items():
         assert 1e-5 < rel < 1e-2, (block, rel)
 
 
@@ -133,7 +133,7 @@ def test_wall_contact_force(runs):
         assert c["static"] == pytest.approx(400 * 5000 / 5400 * 0.03, rel=1e-9)
         assert c["final"] == pytest.approx(c["static"], rel=1e-3)
         assert c["peak"] == pytest.approx(c["target_peak"], rel=1e-2)
-        assert r.f_int[0].tolist() == [0.0, 0.0]  # free at the start
+        assert r.arm.f_int[0].tolist() == [0.0, 0.0]  # free at the start
 
 
 def test_q_init_default(runs):
@@ -146,7 +146,7 @@ def test_q_init_default(runs):
                 assert joint.limits.lower <= v <= joint.limits.upper
         sv = np.linalg.svd(reference.jacobian(model, q), compute_uv=False)
         assert sv[-1] > 0.05 * sv[0]
-    assert np.array_equal(runs("planar2").q_init, default_q_init(*pipeline.check(
+    assert np.array_equal(runs("planar2").setup.q_init, default_q_init(*pipeline.check(
         spec_path("planar2"))))
 
 
@@ -154,8 +154,8 @@ def test_other_law_reports_deviation():
     """Eqs. (4)+(7) do not impose M: the arm's own inertia shows in the deviation."""
     r = simulate(spec_path("planar2"), law="stiffness_damping", scenario="step", rate=1000.0,
                  duration=0.5)
-    assert r.law == "stiffness_damping" and r.predicted is None
-    assert r.relative["position"] > 0.05
+    assert r.setup.law == "stiffness_damping" and r.deviation.predicted is None
+    assert r.deviation.relative["position"] > 0.05
 
 
 def test_runtime_gains(tmp_path):
@@ -169,7 +169,7 @@ def test_runtime_gains(tmp_path):
     with pytest.raises(ImpgenError, match="compiled into the controller"):
         simulate(path, duration=0.1, gains={"K": 400.0, "B": 20.0}, out_dir=tmp_path / "gen")
     r = simulate(path, duration=0.5, rate=0.0, gains={"K": 400.0}, out_dir=tmp_path / "gen")
-    assert r.relative["position"] < CONTINUOUS_RTOL
+    assert r.deviation.relative["position"] < CONTINUOUS_RTOL
 
 
 def test_bad_arguments():

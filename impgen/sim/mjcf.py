@@ -1,6 +1,6 @@
-"""MuJoCo model (MJCF) of an impgen :class:`~impgen.model.Model`, and the closed loop with
-MuJoCo as the plant: an independent check of eq. (14) that shares no code with impgen's
-dynamics or its reference.
+"""MuJoCo model (MJCF) of an impgen :class:`~impgen.model.Model`, and MuJoCo as a plant of
+the closed loop (:mod:`impgen.sim.plant`): an independent check of eq. (14) that shares no
+code with impgen's dynamics or its reference.
 
 The MJCF is written from the Model's data only: one body per joint, placed by the joint
 origin (a transform from the parent link frame; the body frame is the link frame, after
@@ -23,11 +23,14 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .contracts import JointKind
-from .errors import ImpgenError
+from ..contracts import JointKind
+from ..errors import ImpgenError
+from .fast import Fast
+from .integrate import ROS_D, rk4, ros2
+from .taskspace import lift
 
 __all__ = ["MASS_FLOOR", "INERTIA_FLOOR", "realisable", "to_mjcf", "load_model",
-           "mass_matrix", "bias", "tool_pose", "run_closed_loop"]
+           "mass_matrix", "bias", "tool_pose", "MujocoPlant"]
 
 MASS_FLOOR = 1e-9  # × total mass, kg
 INERTIA_FLOOR = 1e-9  # × largest principal moment of any link, kg·m²
@@ -147,70 +150,88 @@ def tool_pose(mj, q):
     return d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy()
 
 
-def run_closed_loop(S, law, rec, progress=None):
-    """The closed loop with MuJoCo as the plant (called by :func:`impgen.simulate.simulate`).
+class MujocoPlant:
+    """MuJoCo's dynamics as the plant (the interface of :mod:`impgen.sim.plant`).
 
-    MuJoCo steps the arm with RK4 at ``S.h``; every control period (``S.substeps`` MuJoCo
-    steps) the generated C law gets ``qpos``, ``qvel`` and the environment wrench measured
-    at the MuJoCo tool site, and its torque is held in ``qfrc_applied``. The environment
-    wrench (through ``mj_applyFT`` at the site) and Coulomb friction are physics, so a
-    control callback re-evaluates them at every RK4 stage. Returns (rec, p (N, 3),
-    R (N, 3, 3)), the tool pose read from MuJoCo.
+    The state is (qpos, qvel). At every stage of the run's integrator (RK4, or the ros2
+    W-method with MuJoCo's own mass matrix) the held torque, the environment wrench (applied
+    at the tool site through ``mj_applyFT``) and Coulomb friction ``f_c·tanh(qd/ε)`` go into
+    ``qfrc_applied`` explicitly and ``mj_forward`` gives qacc; joint damping is MuJoCo's
+    passive force. No process-wide ``mjcb_control`` callback is installed: ``mj_step`` with
+    a fixed ``qfrc_applied`` would hold the environment and friction over a whole step,
+    while they must follow the state within it. For hinge and slide joints this is the
+    scheme of MuJoCo's own RK4 (``integrator="RK4"`` in the MJCF).
     """
-    mujoco = _mujoco()
-    from .simulate import _Fast, _lift
 
-    model, sc = S.model, S.scenario
-    mj = load_model(model, S.h)
-    d = mujoco.MjData(mj)
-    d.qpos[:], d.qvel[:] = sc.q_init, 0.0
-    site = mj.site("tool").id
-    body = int(mj.site_bodyid[site])
-    P = _lift(model.task)
-    force = _Fast(sc.force)
-    fc = np.array([b.coulomb for b in model.bodies])
-    eps = np.array([b.eps for b in model.bodies])
-    held = np.zeros(mj.nv)
-    vel = np.zeros(6)
-    errors = []
+    name = "mujoco"
 
-    def environment(m, data):
-        mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
+    def __init__(self, model, scenario, stepping, substeps):
+        self._mj = _mujoco()
+        self.model, self.n = model, model.n
+        self.stepping, self.substeps = stepping, substeps
+        self.mj = load_model(model, stepping.h)
+        self.data = self._mj.MjData(self.mj)
+        self.site = self.mj.site("tool").id
+        self.body = int(self.mj.site_bodyid[self.site])
+        self.P = lift(model.task)
+        self.force = Fast(scenario.force)
+        self.fc = np.array([b.coulomb for b in model.bodies])
+        self.eps = np.array([b.eps for b in model.bodies])
+        self.viscous = np.array([b.viscous for b in model.bodies])
+
+    def _at(self, t, x):
+        d = self.data
+        d.time, d.qpos[:], d.qvel[:] = t, x[:self.n], x[self.n:]
+        self._mj.mj_forward(self.mj, d)  # kinematics and velocities of this state
+        return d
+
+    def _wrench(self, d):
+        vel = np.zeros(6)
+        self._mj.mj_objectVelocity(self.mj, d, self._mj.mjtObj.mjOBJ_SITE, self.site, vel, 0)
         twist = np.concatenate([vel[3:], vel[:3]])  # MuJoCo gives (ω, v)
-        return force(data.time, data.site_xpos[site], twist)[0]
+        return self.force(d.time, d.site_xpos[self.site], twist)[0]
 
-    def callback(m, data):
-        try:
-            w = P @ environment(m, data)
-            qfrc = np.zeros(m.nv)
-            mujoco.mj_applyFT(m, data, w[:3].copy(), w[3:].copy(),
-                              data.site_xpos[site].copy(), body, qfrc)
-            data.qfrc_applied[:] = held + qfrc - fc * np.tanh(data.qvel / eps)
-        except Exception as exc:  # surfaced after the step; MuJoCo cannot propagate it
-            errors.append(exc)
+    def start(self, q_init):
+        return np.concatenate([q_init, np.zeros(self.n)])
 
-    N = len(rec.t)
-    p, R = np.zeros((N, 3)), np.zeros((N, 3, 3))
-    period = 1.0 / S.rate
-    mujoco.set_mjcb_control(callback)
-    try:
-        for k in range(N):
-            t = k * period
-            d.time = t
-            mujoco.mj_forward(mj, d)  # kinematics and velocities of the current state
-            f = environment(mj, d)
-            tau, status = law(d.qpos.copy(), d.qvel.copy(), sc.x0(t), sc.v0(t), f)
-            rec.seen(status)
-            rec.row(k, t, d.qpos, d.qvel, tau, status, f)
-            p[k], R[k] = d.site_xpos[site], d.site_xmat[site].reshape(3, 3)
-            held[:] = tau
-            if k < N - 1:
-                for _ in range(S.substeps):
-                    mujoco.mj_step(mj, d)
-            if errors:
-                raise errors[0]
-            if progress and k % 20 == 0:
-                progress(k / (N - 1))
-    finally:
-        mujoco.set_mjcb_control(None)
-    return rec, p, R
+    def sense(self, t, x):
+        return self._wrench(self._at(t, x))
+
+    def derivative(self, t, x, tau, f=None):
+        """(qvel, qacc) with ``tau`` held and the environment and friction at (t, x)."""
+        d = self._at(t, x)
+        w = self.P @ self._wrench(d)
+        qfrc = np.zeros(self.mj.nv)
+        self._mj.mj_applyFT(self.mj, d, w[:3].copy(), w[3:].copy(),
+                            d.site_xpos[self.site].copy(), self.body, qfrc)
+        d.qfrc_applied[:] = tau + qfrc - self.fc * np.tanh(d.qvel / self.eps)
+        self._mj.mj_forward(self.mj, d)
+        return np.concatenate([d.qvel, d.qacc])
+
+    def advance(self, t, x, tau):
+        h, n = self.stepping.h, self.n
+
+        def f(tt, y):
+            return self.derivative(tt, y, tau)
+
+        for i in range(self.substeps):
+            ti = t + i * h
+            if self.stepping.method == "rk4":
+                x = rk4(f, ti, x, h)
+            else:
+                hd = h * ROS_D
+                Iq = mass_matrix(self.mj, x[:n])
+                th = np.tanh(x[n:] / self.eps)
+                A = Iq + np.diag(hd * (self.viscous + self.fc / self.eps * (1 - th * th)))
+
+                def wsolve(r):
+                    kv = np.linalg.solve(A, Iq @ r[n:])
+                    return np.concatenate([r[:n] + hd * kv, kv])
+
+                x = ros2(f, wsolve, ti, x, h)
+        self.data.qfrc_applied[:] = 0.0
+        return x
+
+    def tool(self, x):
+        d = self._at(0.0, x)
+        return d.site_xpos[self.site].copy(), d.site_xmat[self.site].reshape(3, 3).copy()

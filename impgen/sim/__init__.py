@@ -1,0 +1,27 @@
+"""Closed-loop simulation: the arm under its generated controller, against the target model.
+
+The plant is the arm's own dynamics, eq. (14) ``I·qdd + C + V + S = tau + Jᵀ·F_int`` with
+the spec's friction and gravity (:class:`~impgen.sim.plant.ImpgenPlant`), or MuJoCo's
+(:mod:`impgen.sim.mjcf`). The controller is the generated C, loaded by :func:`impgen.load`;
+it is sampled at ``rate`` Hz with a zero-order hold, as firmware runs it, or, with
+``rate=0``, evaluated at every RK4 stage (continuous control, for verification). The same
+scenario is run on the target model alone, eq. (11) ``M·dV/dt = K[X0 − X] + B[V0 − V] +
+F_int`` in task space (:mod:`impgen.sim.target`), with the same environment, and the
+end-point deviation between the two is reported per task axis. The integrator and its step
+are chosen in :mod:`impgen.sim.integrate`. See docs/simulate.md.
+
+Modules: ``scenario`` (X0, V0, F_int, q_init), ``integrate`` (RK4, the ros2 W-method, the
+step), ``plant`` (the loop and impgen's plant), ``mjcf`` (MJCF and MuJoCo's plant),
+``target``, ``result``, ``plot``, ``cli``; ``taskspace`` and ``fast`` help them.
+"""
+
+from .integrate import Stepping, stepping
+from .plot import plot
+from .result import Deviation, Result, Samples, Setup, TargetSamples, write_csv
+from .run import BUDGET, simulate
+from .scenario import SCENARIOS, Scenario, default_q_init, make_scenario
+from .cli import add_cli
+
+__all__ = ["SCENARIOS", "Scenario", "Result", "Setup", "Samples", "TargetSamples",
+           "Deviation", "Stepping", "BUDGET", "simulate", "make_scenario", "default_q_init",
+           "stepping", "write_csv", "plot", "add_cli"]

@@ -1,0 +1,190 @@
+"""What a closed-loop run returns: its set-up, the arm's samples, the target model's, and the
+deviation between them; the printed summary and the CSV. Arrays have one row per recorded
+sample (every control period, or every RK4 step in continuous mode), base frame, SI."""
+
+import csv
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..contracts import Status
+from .integrate import Stepping
+from .taskspace import coords, difference, forces, is_angular
+
+__all__ = ["Setup", "Samples", "TargetSamples", "Deviation", "Result", "deviation_of",
+           "write_csv"]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """How the run was made: spec and law names, scenario, plant ("impgen" or "mujoco"),
+    controller rate (Hz, 0 = continuous), integration, duration (s), q_init (n,), the joint
+    names and the task axes of the deviation."""
+
+    spec: str
+    law: str
+    scenario: str
+    description: str
+    plant: str
+    task: object  # contracts.Task
+    rate: float
+    stepping: Stepping
+    duration: float
+    q_init: np.ndarray
+    joints: tuple
+    axes: tuple
+
+    @property
+    def step(self):
+        """The plant's integration step (s)."""
+        return self.stepping.h
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The arm: joint state q, qd (rad or m, per joint kind), torque tau (N·m or N), C status
+    per sample and counts of each, F_int (m,), task coordinates x (task.nx,), commanded X0
+    (task.nx,), tool position p (3,) and orientation R (3×3)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    status: np.ndarray
+    status_counts: dict
+    f_int: np.ndarray
+    x: np.ndarray
+    x0: np.ndarray
+    p: np.ndarray
+    R: np.ndarray
+
+
+@dataclass(frozen=True)
+class TargetSamples:
+    """The target model (eq. 11) on the same rows: x (task.nx,), p (3,), R (3×3), V (m,),
+    and the environment's F_int (m,) on it."""
+
+    x: np.ndarray
+    p: np.ndarray
+    R: np.ndarray
+    V: np.ndarray
+    f_int: np.ndarray
+
+
+@dataclass(frozen=True)
+class Deviation:
+    """Target ⊖ arm per task axis (``values``, rows × m): position in m, orientation in rad
+    (the planar angle difference, or the rotation vector of R_target·R_armᵀ).
+
+    ``stats[axis] = (max |dev|, rms)``; ``relative[block] = max_t ‖dev_block‖ /
+    excursion[block]`` for the blocks "position" and "orientation", the excursion being
+    ``max_t ‖X_target(t) ⊖ X_target(0)‖``. For sampled control of the impedance law,
+    ``predicted`` is the first-order hold-delay prediction of ``values``
+    (:func:`impgen.sim.target.hold_prediction`) and ``predicted_stats`` its stats.
+    """
+
+    values: np.ndarray
+    stats: dict
+    excursion: dict
+    relative: dict
+    predicted: np.ndarray = None
+    predicted_stats: dict = None
+
+
+@dataclass(frozen=True)
+class Result:
+    """One closed-loop run. ``target`` and ``deviation`` are None when the spec gives no M;
+    ``contact`` (N: arm and target peak and final normal force, static estimate) and
+    ``wall`` (its point, normal, k, b) only for the wall scenario."""
+
+    setup: Setup
+    arm: Samples
+    target: TargetSamples = None
+    deviation: Deviation = None
+    contact: dict = None
+    wall: dict = None
+    model: object = None
+
+    def summary(self):
+        """A printable report: set-up, the deviation table, statuses, contact forces."""
+        s, dev = self.setup, self.deviation
+        ctl = (f"{s.rate:g} Hz, zero-order hold" if s.rate > 0
+               else "continuous (every RK4 stage)")
+        lines = [f"{s.spec}: law {s.law}, scenario {s.scenario} ({s.description})",
+                 f"plant {s.plant}, {s.stepping.name} step {s.step * 1e3:.4g} ms, "
+                 f"controller {ctl}, {s.duration:g} s",
+                 "q_init = [" + ", ".join(f"{v:.4f}" for v in s.q_init) + "]"]
+        if dev is None:
+            lines.append("no target model: the spec gives no desired inertia M")
+        else:
+            head = f"{'axis':<6}{'unit':<6}{'max |dev|':>12}{'rms':>12}"
+            if dev.predicted_stats:
+                head += f"{'predicted':>12}"
+            lines += ["end-point deviation, target model minus arm:", head]
+            for axis in s.axes:
+                mx, rms = dev.stats[axis]
+                row = f"{axis:<6}{'rad' if is_angular(axis) else 'm':<6}{mx:>12.3e}{rms:>12.3e}"
+                if dev.predicted_stats:
+                    row += f"{dev.predicted_stats[axis][0]:>12.3e}"
+                lines.append(row)
+            for block, rel in dev.relative.items():
+                unit = "m" if block == "position" else "rad"
+                lines.append(f"relative {block} deviation {rel:.3e} "
+                             f"(excursion {dev.excursion[block]:.4g} {unit})")
+            if dev.predicted_stats:
+                lines.append("predicted: first-order effect of the hold (delay of half a "
+                             "period), see docs/simulate.md")
+        counts = self.arm.status_counts
+        bad = {k: v for k, v in counts.items() if k != 0}
+        lines.append(f"controller calls {sum(counts.values())}, " + (
+            "all status 0" if not bad else "non-zero statuses " + ", ".join(
+                f"{k} ({Status(k).name}): {v}" for k, v in sorted(bad.items()))))
+        if self.contact:
+            c = self.contact
+            lines.append(f"contact force along the wall normal: arm peak {c['peak']:.4g} N, "
+                         f"final {c['final']:.4g} N; target peak {c['target_peak']:.4g} N, "
+                         f"final {c['target_final']:.4g} N; static {c['static']:.4g} N")
+        return "\n".join(lines)
+
+
+def _stats(values, axes):
+    return {a: (float(np.max(np.abs(values[:, i]))), float(np.sqrt(np.mean(values[:, i] ** 2))))
+            for i, a in enumerate(axes)}
+
+
+def deviation_of(task, axes, arm, target, predicted=None):
+    """The :class:`Deviation` of ``arm`` (:class:`Samples`) from ``target``."""
+    pt, rt, lin = target.p, target.R, task.linear
+    rows = len(pt)
+    values = np.array([difference(task, pt[k], rt[k], arm.p[k], arm.R[k]) for k in range(rows)])
+    blocks = {"position": slice(0, lin)}
+    excursion = {"position": float(np.max(np.linalg.norm(pt[:, :lin] - pt[0, :lin], axis=1)))}
+    if task.angular:
+        blocks["orientation"] = slice(lin, None)
+        excursion["orientation"] = float(max(
+            np.linalg.norm(difference(task, pt[k], rt[k], pt[0], rt[0])[lin:])
+            for k in range(rows)))
+    relative = {}
+    for block, sl in blocks.items():
+        worst = float(np.max(np.linalg.norm(values[:, sl], axis=1)))
+        if excursion[block] > 0:
+            relative[block] = worst / excursion[block]
+    return Deviation(values, _stats(values, axes), excursion, relative, predicted,
+                     None if predicted is None else _stats(predicted, axes))
+
+
+def write_csv(result, path):
+    """Write t, q, qd, tau, X, X_target and F_int, one row per sample, with a header."""
+    joints, task, arm = result.setup.joints, result.setup.task, result.arm
+    names = coords(task)
+    header = (["t"] + [f"q_{j}" for j in joints] + [f"qd_{j}" for j in joints]
+              + [f"tau_{j}" for j in joints] + [f"x_{c}" for c in names]
+              + [f"x_target_{c}" for c in names] + [f"f_int_{c}" for c in forces(task)])
+    target = result.target.x if result.target is not None else np.full_like(arm.x, np.nan)
+    data = np.column_stack([arm.t, arm.q, arm.qd, arm.tau, arm.x, target, arm.f_int])
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in data:
+            w.writerow([repr(float(v)) for v in row])
+    return path

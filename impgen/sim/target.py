@@ -1,0 +1,143 @@
+"""The target model, eq. (11) ``M·dV/dt = K[X0 − X] + B[V0 − V] + F_int`` in task space, and
+what it predicts: the deviation the zero-order hold adds, and the wall's contact forces.
+Base frame, SI units; the orientation of a pose target lives on SO(3)."""
+
+import casadi as cs
+import numpy as np
+
+from .. import reference
+from ..contracts import Task
+from ..geometry import dexpinv, expm, planar_angle, rot_z, wrap
+from .fast import Fast
+from .integrate import rk4
+from .taskspace import difference, lift
+
+__all__ = ["run_target", "hold_prediction", "contact"]
+
+
+def run_target(model, target, scenario, t_rows, h, substeps):
+    """Eq. (11) alone, from the arm's initial end-point at rest, integrated by RK4 with step
+    ``h`` (``substeps`` per row): the position part directly, R on SO(3) for pose by
+    Runge–Kutta–Munthe-Kaas (RK4 on the local coordinate Θ, R(t + s) = exp(Θ(s))·R,
+    Θ̇ = dexp⁻¹_Θ(ω)); a planar angle unwrapped. Returns per row p (3,), R (3×3), V (m,),
+    F_int (m,)."""
+    M, B, K = target
+    task, m, sc = model.task, model.m, scenario
+    Minv, P, lin = np.linalg.inv(M), lift(task), task.linear
+    force = Fast(sc.force)
+    frame = reference.tool_frame(model, sc.q_init)
+    p_start, r_start = frame[:3, 3].copy(), frame[:3, :3].copy()
+
+    def accel(t, p_, r_, V_):
+        f = force(t, p_, P @ V_)[0]
+        p0, r0 = sc.move.pose(t)
+        e = difference(task, p0, r0, p_, r_)
+        if task.planar and task.angular:  # X0's angle unwrapped vs the target's: wrapped
+            e[2] = wrap(sc.x0(t)[2] - planar_angle(r_))
+        return Minv @ (K @ e + B @ (sc.v0(t) - V_) + f), f
+
+    # the state: y = (position rows, angle or Θ, V); planar tasks keep the tool's z
+    def unpack(y, r_base):
+        p_ = p_start.copy()
+        p_[:lin] = y[:lin]
+        if task is Task.POSE:
+            return p_, expm(y[3:6]) @ r_base, y[6:]
+        if task.angular:
+            return p_, rot_z(y[lin]), y[lin + 1:]
+        return p_, r_start, y[lin:]
+
+    def deriv(tt, y, r_base):
+        p_, r_, V_ = unpack(y, r_base)
+        a = accel(tt, p_, r_, V_)[0]
+        turn = dexpinv(y[3:6], V_[3:]) if task is Task.POSE else V_[lin:]
+        return np.concatenate([V_[:lin], turn, a])
+
+    if task is Task.POSE:
+        turned = np.zeros(3)  # Θ, relative to r
+    else:
+        turned = np.full(task.angular, planar_angle(r_start))  # φ, or nothing
+    y = np.concatenate([p_start[:lin], turned, np.zeros(m)])
+    r = r_start
+    rows = len(t_rows)
+    out_p, out_r = np.zeros((rows, 3)), np.zeros((rows, 3, 3))
+    out_v, out_f = np.zeros((rows, m)), np.zeros((rows, m))
+    for k in range(rows):
+        t = t_rows[k]
+        out_p[k], out_r[k], out_v[k] = unpack(y, r)
+        out_f[k] = force(t, out_p[k], P @ out_v[k])[0]
+        if k == rows - 1:
+            break
+        for i in range(substeps):
+            y = rk4(lambda tt, yy: deriv(tt, yy, r), t + i * h, y, h)
+            if task is Task.POSE:  # re-base R, restart Θ at 0
+                r = expm(y[3:6]) @ r
+                y[3:6] = 0.0
+    return out_p, out_r, out_v, out_f
+
+
+def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_target, v_target):
+    """First-order prediction of the deviation due to the zero-order hold, (rows, m).
+
+    Between samples the C's torque is held: tau_k − tau(t) ≈ −(t − t_k)·τ̇, which adds
+    δa = J·I⁻¹·(tau_k − tau(t)) to the end-point acceleration the continuous law would
+    impose exactly; its mean over a period is −(T/2)·J·I⁻¹·τ̇ (a delay of half a period).
+    The deviation e = X_arm − X_target then obeys the target's error dynamics,
+    M·ë + (B + B_env)·ė + (K + K_env)·e = M·δa, with K_env, B_env the environment's
+    stiffness and damping (−∂F_int/∂p, −∂F_int/∂V) along the target trajectory; integrated
+    by RK4 over the rows, the drive interpolated linearly between them (zero-mean ripple
+    of the hold neglected: O(T²)). Returns −e (target ⊖ arm, like the deviation).
+    """
+    M, B, K = target
+    task, m, n, T = model.task, model.m, model.n, 1.0 / rate
+    P, lin = lift(task), task.linear
+    J, I = Fast(quantities["J"]), Fast(quantities["I"])
+    taud = np.gradient(tau, t, axis=0)
+    drive = np.array([
+        M @ (J(qk)[0].reshape(m, n, order="F")
+             @ np.linalg.solve(I(qk)[0].reshape(n, n, order="F"), -0.5 * T * td))
+        for qk, td in zip(q, taud)])
+    ts, ps, tws = cs.SX.sym("t"), cs.SX.sym("p", 3), cs.SX.sym("tw", 6)
+    f = scenario.force(ts, ps, tws)
+    jac = Fast(cs.Function("dF", [ts, ps, tws], [cs.jacobian(f, ps), cs.jacobian(f, tws)]))
+    Kt, Bt = [], []
+    for k in range(len(t)):
+        dp, dtw = jac(t[k], p_target[k], P @ v_target[k])
+        Ke = np.zeros((m, m))
+        Ke[:, :lin] = -dp.reshape(m, 3, order="F")[:, :lin]
+        Kt.append(K + Ke)
+        Bt.append(B - dtw.reshape(m, 6, order="F") @ P)
+    Minv = np.linalg.inv(M)
+    y = np.zeros(2 * m)
+    out = np.zeros((len(t), m))
+    for k in range(len(t) - 1):
+        out[k] = y[:m]
+
+        def deriv(s, y_, k=k):  # s in {0, T/2, T} within row k
+            w = s / T
+            d = drive[k] + w * (drive[k + 1] - drive[k])
+            j = k + 1 if w == 1.0 else k
+            return np.concatenate([y_[m:], Minv @ (d - Bt[j] @ y_[m:] - Kt[j] @ y_[:m])])
+
+        y = rk4(deriv, 0.0, y, T)
+    out[-1] = y[:m]
+    return -out
+
+
+def contact(model, target, scenario, t_end, f_arm, f_target):
+    """Normal contact force (N) of the arm and of the target, and the static estimate:
+    the equilibrium of the linear part of K against the wall spring with X0 beyond it."""
+    wall, lin = scenario.wall, model.task.linear
+    P, n = lift(model.task), wall["normal"]
+
+    def normal_force(f):
+        return (f @ P.T)[:, :3] @ n
+
+    K = target[2][:lin, :lin]
+    nl = n[:lin]
+    x0 = scenario.move.pose(t_end)[0][:lin]
+    x_eq = np.linalg.solve(K + wall["k"] * np.outer(nl, nl),
+                           K @ x0 + wall["k"] * nl * (nl @ wall["point"][:lin]))
+    static = wall["k"] * nl @ (wall["point"][:lin] - x_eq)
+    fa, ft = normal_force(f_arm), normal_force(f_target)
+    return {"peak": float(fa.max()), "final": float(fa[-1]), "target_peak": float(ft.max()),
+            "target_final": float(ft[-1]), "static": float(static)}
