@@ -106,6 +106,7 @@ def relative_gap(a, b, excursion):
     return float(np.max(np.linalg.norm(a - b, axis=1))) / excursion
 
 
+@pytest.mark.slow
 @needs_cc
 @pytest.mark.parametrize("name,scenario,duration", [(n, "step", 2.0 if n == "planar2" else 1.0)
                                                     for n in LOOP]
@@ -128,6 +129,7 @@ def test_closed_loop_mujoco(name, scenario, duration):
         assert pred > 0 and miss <= 0.10 * pred
 
 
+@pytest.mark.slow
 @needs_cc
 def test_closed_loop_coulomb_friction(tmp_path):
     """Coulomb friction (tanh, through qfrc_applied in MuJoCo) in both plants."""

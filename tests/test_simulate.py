@@ -73,6 +73,7 @@ def runs():
     return get
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SPECS)
 def test_continuous_control_follows_target(runs, name):
     r = runs(name, "step")
@@ -83,6 +84,7 @@ def test_continuous_control_follows_target(runs, name):
     assert r.deviation.excursion["position"] > 0.03  # the step really moved the end-point
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,scenario", [("planar2", "trajectory"), ("planar2", "push"),
                                            ("planar2", "wall"), ("puma560", "trajectory"),
                                            ("puma560", "push")])
@@ -92,6 +94,7 @@ def test_continuous_scenarios(runs, name, scenario):
         assert rel < CONTINUOUS_RTOL, (block, rel)
 
 
+@pytest.mark.slow
 def test_rk4_step_converged(runs):
     """Halving the RK4 step moves the end-point by ~1e-9 of the excursion (the coarse run's
     own truncation error, by Richardson: 16/15 of the change), 100x under the 1e-6
@@ -107,6 +110,7 @@ def test_rk4_step_converged(runs):
     assert rot < 1e-8 * coarse.deviation.excursion["orientation"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SPECS)
 def test_1khz_deviation_is_the_hold_delay(runs, name):
     r = runs(name, "step", rate=1000.0)
@@ -117,6 +121,7 @@ def test_1khz_deviation_is_the_hold_delay(runs, name):
         assert 1e-5 < rel < 1e-2, (block, rel)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,scenario,share", [("planar2", "trajectory", 0.10),
                                                  ("planar2", "push", 0.10),
                                                  ("puma560", "push", 0.10),
@@ -125,6 +130,7 @@ def test_1khz_scenarios(runs, name, scenario, share):
     check_hold_prediction(runs(name, scenario, rate=1000.0), share)
 
 
+@pytest.mark.slow
 def test_wall_contact_force(runs):
     """Against a 5000 N/m wall, the 400 N/m impedance pushes with K·k/(K + k)·depth."""
     for rate in (0.0, 1000.0):
@@ -136,6 +142,7 @@ def test_wall_contact_force(runs):
         assert r.arm.f_int[0].tolist() == [0.0, 0.0]  # free at the start
 
 
+@pytest.mark.slow
 def test_q_init_default(runs):
     for name in SPECS:
         spec, model = pipeline.check(spec_path(name))
@@ -150,6 +157,7 @@ def test_q_init_default(runs):
         spec_path("planar2"))))
 
 
+@pytest.mark.slow
 def test_other_law_reports_deviation():
     """Eqs. (4)+(7) do not impose M: the arm's own inertia shows in the deviation."""
     r = simulate(spec_path("planar2"), law="stiffness_damping", scenario="step", rate=1000.0,
@@ -158,6 +166,7 @@ def test_other_law_reports_deviation():
     assert r.deviation.relative["position"] > 0.05
 
 
+@pytest.mark.slow
 def test_runtime_gains(tmp_path):
     text = spec_path("planar2").read_text().replace(
         "  K: 400.0   # N/m", "  K: 400.0   # N/m\n  runtime: [K]")
@@ -179,6 +188,7 @@ def test_bad_arguments():
         simulate(spec_path("planar2"), law="mobility", duration=0.1)
 
 
+@pytest.mark.slow
 def test_cli_plot_and_csv(tmp_path, capsys):
     png, table = tmp_path / "planar2_step.png", tmp_path / "planar2_step.csv"
     assert main(["simulate", str(spec_path("planar2")), "--duration", "0.3", "--rate", "1000",
@@ -195,6 +205,7 @@ def test_cli_plot_and_csv(tmp_path, capsys):
     assert float(rows[-1][0]) == pytest.approx(0.3)
 
 
+@pytest.mark.slow
 def test_cli_pose_plot(tmp_path, capsys):
     png = tmp_path / "puma_wall.png"
     assert main(["simulate", str(spec_path("puma560")), "--scenario", "wall", "--duration",

@@ -54,7 +54,7 @@ def _motion(ax, result, colors, angular):
         if x0 is not None:
             ax.plot(t, x0[:, i], ":", color=c, lw=1)
     what = "orientation change" if angular else "end-point displacement"
-    ax.set(title=f"{what} (thick: arm, thin: target" + ("" if angular else ", dotted: X0")
+    ax.set(title=f"{what}\n(thick: arm, thin: target" + ("" if angular else ", dotted: X0")
            + ")", xlabel="t [s]", ylabel="rad" if angular else "m")
     _legend(ax)
 
@@ -69,7 +69,7 @@ def _deviation(ax, result, colors, angular):
         if dev.predicted is not None:
             ax.plot(r.arm.t, dev.predicted[:, i], ":", color="k", lw=1, zorder=3)
     ax.axhline(0.0, color="0.6", lw=0.5)
-    ax.set(title="deviation, target minus arm" + (" (dotted: predicted)" if
+    ax.set(title="deviation, target minus arm" + ("\n(dotted: predicted)" if
                                                   dev.predicted is not None else ""),
            xlabel="t [s]", ylabel="rad" if angular else "m")
     _legend(ax, 6)
@@ -85,7 +85,7 @@ def _joints(ax, result, values, title, units):
     ylabel = " / ".join(units) + " (see legend)" if mixed else units[
         kinds[0] is JointKind.PRISMATIC]
     ax.set(title=title, xlabel="t [s]", ylabel=ylabel)
-    _legend(ax, 4)
+    _legend(ax, 2 if mixed else 4)
 
 
 def _wrench(ax, result, colors, angular):
@@ -99,7 +99,7 @@ def _wrench(ax, result, colors, angular):
         if r.target is not None:
             ax.plot(r.arm.t, r.target.f_int[:, i], color=c, label=f"{label[names[i]]} target",
                     **_TARGET)
-    ax.set(title="interface " + ("torque" if angular else "force") + " F_int (thick: arm, "
+    ax.set(title="interface " + ("torque" if angular else "force") + " F_int\n(thick: arm, "
            "thin: target)", xlabel="t [s]", ylabel="N*m" if angular else "N")
     _legend(ax)
 
