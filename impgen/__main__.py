@@ -57,7 +57,7 @@ def get_argument_parser():
     return parser
 
 
-_PLUGINS = ("importer", "simulate", "analysis")
+_PLUGINS = ("importer", "sim", "analysis")
 
 
 def _check(args):
