@@ -61,7 +61,7 @@ def _frames(model, q):
         z.append(joint[:3, :3] @ axis)
         o.append(joint[:3, 3])
         motion = _eye(4)
-        if body.kind == "R":
+        if body.kind == "revolute":
             k = _skew(axis)
             motion[:3, :3] = motion[:3, :3] + mp.sin(qi) * k + (1 - mp.cos(qi)) * (k @ k)
         else:
@@ -114,7 +114,7 @@ def _precise(fn):
 def _state(model, q):
     q = _mpf(q)
     frames, z, o = _frames(model, q)
-    return q, frames, z, o, [b.kind for b in model.bodies]
+    return q, frames, z, o, ["R" if b.kind == "revolute" else "P" for b in model.bodies]
 
 
 def _tool(model, frames):
