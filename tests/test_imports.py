@@ -1,0 +1,99 @@
+"""The package's import graph: no cycles, and reference.py imports nothing of impgen.
+
+Every ``import`` and ``from ... import`` in impgen's modules counts, those inside functions
+too (a deferred import still ties the two modules together)."""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "impgen"
+
+
+def _modules():
+    """{dotted module name: path} of every module of the package, subpackages included."""
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = path
+    return out
+
+
+def _imports(name, path, modules):
+    """The package modules that module ``name`` imports."""
+    is_package = path.name == "__init__.py"
+    here = name if is_package else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name in modules}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here
+                for _ in range(node.level - 1):
+                    base = base.rpartition(".")[0]
+                base = f"{base}.{node.module}" if node.module else base
+            else:
+                base = node.module or ""
+            if base not in modules:
+                continue
+            subs = {f"{base}.{a.name}" for a in node.names} & set(modules)
+            named = [a for a in node.names if f"{base}.{a.name}" not in modules]
+            found |= subs | ({base} if named else set())
+    found.discard(name)
+    return found
+
+
+def _cycles(graph):
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def _graph():
+    modules = _modules()
+    return {name: _imports(name, path, modules) for name, path in modules.items()}
+
+
+def test_no_import_cycles():
+    assert _cycles(_graph()) == []
+
+
+def test_the_cycle_finder_finds_cycles():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_reference_imports_nothing_of_impgen():
+    assert _graph()["impgen.reference"] == set()
+
+
+def test_graph_sees_deferred_and_package_imports():
+    graph = _graph()
+    assert "impgen.pipeline" in graph["impgen"]  # from .pipeline import check
+    assert "impgen.urdf" in graph["impgen.spec"]  # imported inside a function
