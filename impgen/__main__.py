@@ -15,13 +15,14 @@ import contextlib
 import importlib
 import sys
 import traceback
+import warnings
 import xml.parsers.expat
 from xml.etree.ElementTree import ParseError
 
 import numpy as np
 import yaml
 
-from .errors import ImpgenError
+from .errors import ImpgenError, SpecWarning
 from .paths import OutputDir, check_outputs
 from .version import __version__
 
@@ -131,9 +132,21 @@ def _escaping_output():
             stream.reconfigure(errors=errors)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A SpecWarning as ``warning: file:line: message``; others as Python shows them."""
+    if issubclass(category, SpecWarning):
+        print(f"warning: {filename}:{lineno}: {message}", file=file or sys.stderr)
+    else:
+        _PYTHON_SHOWWARNING(message, category, filename, lineno, file, line)
+
+
+_PYTHON_SHOWWARNING = warnings.showwarning
+
+
 def main(argv=None):
     """Run the CLI; returns the exit status (0 ok, 2 bad input, 3 internal error)."""
-    with _escaping_output():
+    with _escaping_output(), warnings.catch_warnings():
+        warnings.showwarning = _show_warning
         args = get_argument_parser().parse_args(argv)
         handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
         try:

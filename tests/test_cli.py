@@ -235,3 +235,17 @@ def test_cli_prints_any_text_in_an_ascii_terminal(tmp_path):
                           cwd=ROOT, env=env, capture_output=True)
     assert proc.returncode == 2 and b"Traceback" not in proc.stderr, proc.stderr
     assert b"nope\\u20131.yaml" in proc.stderr
+
+
+def test_spec_warning_is_one_line_with_file_and_line(monkeypatch, capsys):
+    import warnings
+
+    from impgen.errors import SpecWarning
+
+    def warn():
+        warnings.warn_explicit("joint 'j1': lower = upper = 0 read as no position limits",
+                               SpecWarning, "robot.urdf", 99)
+    status, out = _run(monkeypatch, capsys, warn)
+    assert status == 0
+    assert out.err == ("warning: robot.urdf:99: joint 'j1': lower = upper = 0 read as no "
+                       "position limits\n")
