@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from impgen.sim import simulate
-from impgen.urdf import load_chain, resolve, spec_yaml
+from impgen.importer import spec_yaml
+from impgen.urdf import load_chain, resolve
 
 ROBOTS = {  # name: (URDF under example-robot-data's robots/, base link, tip link)
     "talos_arm": ("talos_data/robots/talos_left_arm.urdf", "arm_left_1_link",
