@@ -15,13 +15,14 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, exact, lu
-from .contracts import Task
+from .contracts import Status, Task
 from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
 
 __all__ = ["Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",
            "task_error", "task_x"]
 
 QUAT_TOL = 1e-3
+_ALWAYS = {Status.OK, Status.NONFINITE_INPUT, Status.NONFINITE_OUTPUT}  # every function
 FLIP_TOL = 1e-3
 # Run-time M, B, K: |A_ij - A_ji| <= GAIN_TOL·s and, for B and K, A + GAIN_TOL·s·1 positive
 # definite, s = max_i A_ii (which bounds every |A_ij| of a semidefinite A). A matrix built
@@ -120,7 +121,7 @@ class Law:
             out = self.function(*args, x, float(regular))
         outs = [np.array(o, dtype=float).ravel() for o in out[:n_out]]
         status = int(np.array(out[n_out], dtype=float).ravel()[0])
-        if self.hold is not None and status not in (0, 4):
+        if self.hold is not None and status not in (Status.OK, Status.SINGULAR):
             outs[0] = np.array(out[n_out + 1], dtype=float).ravel()
         return (*outs, status)
 
@@ -183,8 +184,8 @@ def task_error(model, arm, x0):
     angle = cs.atan2(s2, c2)
     # rotation vector = angle/(2 sin angle)·vee; series near zero angle (exact to 1e-17)
     factor = cs.if_else(s2 > 1e-6, angle / s2, 0.5 + s2 * s2 / 48)
-    status = cs.if_else(cs.fabs(norm - 1) > QUAT_TOL, 2,
-                        cs.if_else(angle > np.pi - FLIP_TOL, 3, 0))
+    status = cs.if_else(cs.fabs(norm - 1) > QUAT_TOL, Status.BAD_QUATERNION,
+                        cs.if_else(angle > np.pi - FLIP_TOL, Status.ORIENTATION_FLIP, Status.OK))
     return cs.vertcat(x0[0:3] - p, factor * vee), status
 
 
@@ -328,11 +329,11 @@ def _laws(spec, model, arm, sym, gain_in, docs, units, D):
         names = [k for k in names if k in sym and (k not in "MBK" or k in gain_in)]
         gains = _gains_ok(sym, [k for k in names if k in gain_in])
         if gains is not None:  # BAD_IMPEDANCE ranks below the x0 statuses, above SINGULAR
-            status = cs.if_else(gains, status, 6)
+            status = cs.if_else(gains, status, Status.BAD_IMPEDANCE)
         if law != "damping":
             status = cs.if_else(x_status != 0, x_status, status)
         ins = [gain_in[k] if k in gain_in else sym[k] for k in names]
-        codes = sorted({0, 1, 5} | _possible_statuses(law, task, spec))
+        codes = sorted(_ALWAYS | _possible_statuses(law, task, spec))
         laws.append(_function(spec, law, equation, names, ins, [docs[k] for k in names],
                               [tau], [docs["tau"]], status, codes,
                               kernel if law == "impedance" else None, (hold, about)))
@@ -355,8 +356,8 @@ def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, 
                      names, [a.name for a in out_docs] + ["status"]
                      + (["hold"] if hold else []) + (["lu_J", "lu_b"] if kern else []),
                      {"cse": True})
-    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs), tuple(codes), kern,
-               hold[1] if hold else None)
+    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs),
+               tuple(int(c) for c in codes), kern, hold[1] if hold else None)
 
 
 def _pattern(J):
@@ -381,7 +382,8 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
     eff_doc = Arg("effective_mass", (m,), units["M"], "mass felt along each task axis at "
                   "rest, 1/W_ii; 0 marks an axis the arm cannot move along")
     mobility = _function(spec, "mobility", "Appendix II", ["q"], [q], [docs["q"]],
-                         [W.T, eff], [W_doc, eff_doc], cs.if_else(ok, 0, 4), [0, 1, 4, 5])
+                         [W.T, eff], [W_doc, eff_doc], cs.if_else(ok, Status.OK, Status.SINGULAR),
+                         sorted(_ALWAYS | {Status.SINGULAR}))
     tau, f = cs.SX.sym("tau", n), sym["f_int"]
     h = dynamics.rnea(arm, qd, None) + dynamics.friction(model, qd)
     qdd = ldl_solve(ldl(dynamics.crba(arm)), tau + cs.mtimes(arm.J_frame.T, arm.to_frame(f)) - h)
@@ -391,25 +393,25 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
     tau_doc = Arg("tau", (n,), docs["tau"].unit, "actuator forces applied, base to tip")
     fd = _function(spec, "forward_dynamics", "eq. (14)", ["q", "qd", "tau", "f_int"],
                    [q, qd, tau, f], [docs["q"], docs["qd"], tau_doc, docs["f_int"]], [qdd],
-                   [qdd_doc], cs.SX(0), [0, 1, 5])
+                   [qdd_doc], cs.SX(Status.OK), sorted(_ALWAYS))
     x_doc = Arg("x", docs["x0"].shape, docs["x0"].unit,
                 docs["x0"].doc.replace("desired ", "").replace("(w, x, y, z)", "(w, x, y, z), w >= 0"))
     v_doc = Arg("v", (m,), docs["v0"].unit, docs["v0"].doc.replace("desired ", ""))
     endpoint = _function(spec, "endpoint", "X = L(q), V = J.qd", ["q", "qd"], [q, qd],
                          [docs["q"], docs["qd"]], [task_x(model, arm), V],
-                         [x_doc, v_doc], cs.SX(0), [0, 1, 5])
+                         [x_doc, v_doc], cs.SX(Status.OK), sorted(_ALWAYS))
     return [mobility, fd, endpoint]
 
 
 def _possible_statuses(law, task, spec):
     codes = set()
     if task is Task.POSE and law != "damping":
-        codes |= {2, 3}
+        codes |= {Status.BAD_QUATERNION, Status.ORIENTATION_FLIP}
     if law == "impedance":
-        codes.add(4)
+        codes.add(Status.SINGULAR)
     reads = {"stiffness": "K", "damping": "B", "stiffness_damping": "BK", "impedance": "MBK"}
     if set(reads[law]) & set(spec.impedance.runtime):
-        codes.add(6)
+        codes.add(Status.BAD_IMPEDANCE)
     return codes
 
 
@@ -477,7 +479,7 @@ def _impedance(spec, model, arm, sym, e, V):
                           + fric)
         # the same torque three ways (they share different parts of the law)
         tau = _cheapest(candidates)
-    return tau, cs.if_else(regular, 0, 4), kernel
+    return tau, cs.if_else(regular, Status.OK, Status.SINGULAR), kernel
 
 
 def _cheapest(candidates):
