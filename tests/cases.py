@@ -10,6 +10,7 @@ condition numbers; 1e-9 leaves room for that and nothing else.
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from arms import random_spec, write_spec
 from impgen import model as model_mod, reference, spec as spec_mod
@@ -17,6 +18,13 @@ from impgen import model as model_mod, reference, spec as spec_mod
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 RTOL = 1e-9
+QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` tier
+
+
+def tiered(paths):
+    """``paths`` (spec files) as pytest params named by stem, the larger arms marked slow."""
+    return [pytest.param(p, id=p.stem, marks=() if p.stem in QUICK else pytest.mark.slow)
+            for p in paths]
 
 # (n joints, task, run-time gains, null-space posture impedance)
 RANDOM = [

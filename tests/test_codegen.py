@@ -11,6 +11,8 @@ import pytest
 from impgen import codegen, law, model, spec as spec_mod
 from impgen.build import CFLAGS
 
+from cases import tiered
+
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
@@ -22,7 +24,7 @@ def _render(path):
     return codegen.render(spec, md, law.build_laws(spec, md))
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+@pytest.mark.parametrize("path", tiered(SPECS))
 def test_committed_generated_is_current(path):
     files = _render(path)
     folder = ROOT / "generated" / spec_mod.load(path).name
@@ -47,7 +49,7 @@ def test_byte_identical_across_processes(tmp_path):
 
 
 @needs_cc
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+@pytest.mark.parametrize("path", tiered(SPECS))
 def test_strict_c99_no_state_bounded_stack(path, tmp_path):
     name = spec_mod.load(path).name
     folder = ROOT / "generated" / name
@@ -81,7 +83,7 @@ def test_strict_c99_no_state_bounded_stack(path, tmp_path):
         assert size <= 1.5 * fn["work_bytes"] + 256, (fn["name"], size, fn["work_bytes"])
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+@pytest.mark.parametrize("path", tiered(SPECS))
 def test_manifest_and_header_document_every_argument(path):
     files = _render(path)
     spec = spec_mod.load(path)

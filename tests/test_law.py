@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from arms import random_gains, random_x0
-from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states
+from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, tiered
 from impgen import load, model as model_mod, reference as ref, spec as spec_mod
 from impgen.law import build_laws
 
@@ -51,8 +51,11 @@ class Arm:
         return tau, status
 
 
-@pytest.fixture(params=[("ex", p) for p in EXAMPLES] + [("rand", i) for i in range(len(RANDOM))],
-                ids=[p.stem for p in EXAMPLES] + RANDOM_IDS, scope="module")
+@pytest.fixture(params=[pytest.param(("ex", p.values[0]), id=p.id, marks=p.marks)
+                        for p in tiered(EXAMPLES)]
+                + [pytest.param(("rand", i), id=RANDOM_IDS[i],
+                                marks=() if RANDOM[i][0] <= 3 else pytest.mark.slow)
+                   for i in range(len(RANDOM))], scope="module")
 def arm(request, tmp_path_factory):
     kind, what = request.param
     folder = tmp_path_factory.mktemp("law")
@@ -142,6 +145,7 @@ def test_mobility_and_forward_dynamics_in_c(arm):
         assert close(v, ref.jacobian(md, q) @ qd)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n, task, posture, cheapest",
                          [(12, "position", True, 1), (7, "pose", True, 2), (8, "pose", False, None)])
 def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheapest):

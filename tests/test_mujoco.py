@@ -21,7 +21,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from impgen import pipeline, reference  # noqa: E402
+from impgen import model as model_mod, pipeline, reference, spec as spec_mod  # noqa: E402
 from impgen.sim import mjcf, simulate  # noqa: E402
 from impgen.sim.taskspace import lift  # noqa: E402
 
@@ -45,7 +45,7 @@ def states(model, count=4, seed=0):
 
 @pytest.fixture(scope="module", params=SPECS)
 def arm(request):
-    spec, model = pipeline.check(ROOT / "specs" / f"{request.param}.yaml")
+    model = model_mod.build(spec_mod.load(ROOT / "specs" / f"{request.param}.yaml"))
     return model, mjcf.load_model(model, 1e-3)
 
 

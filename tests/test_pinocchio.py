@@ -31,6 +31,7 @@ import pytest
 import yaml
 
 pinocchio = pytest.importorskip("pinocchio")
+pytestmark = pytest.mark.slow  # building each Pinocchio and CasADi model takes seconds
 
 from cases import states, vec  # noqa: E402
 from impgen import load, model as model_mod, reference, spec as spec_mod  # noqa: E402

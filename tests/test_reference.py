@@ -31,6 +31,9 @@ ARMS = [(n, task) for task in TASKS for n in range(1, 9)]
 EXACT, SOLVED, FD = 1e-10, 1e-8, 1e-6
 
 
+SLOW = pytest.mark.slow  # three-joint sympy derivations take seconds each
+
+
 def close(actual, expected, rtol):
     """|actual − expected| <= rtol·max(1, |expected|) (Frobenius/2-norm)."""
     actual, expected = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
@@ -168,8 +171,9 @@ ROWS = {"planar": [0, 1], "planar_pose": [0, 1, 5], "position": [0, 1, 2], "pose
 
 
 @pytest.mark.parametrize("n, task, kinds", [
-    (1, "planar", "R"), (2, "planar_pose", "RP"), (3, "planar", "RRR"),
-    (1, "position", "P"), (3, "position", "RPR"), (2, "pose", "RR"), (3, "pose", "PRR"),
+    (1, "planar", "R"), (2, "planar_pose", "RP"), pytest.param(3, "planar", "RRR", marks=SLOW),
+    (1, "position", "P"), pytest.param(3, "position", "RPR", marks=SLOW), (2, "pose", "RR"),
+    pytest.param(3, "pose", "PRR", marks=SLOW),
 ])
 def test_against_sympy_euler_lagrange(n, task, kinds):
     model, rng = arm(n, task, kinds=kinds)

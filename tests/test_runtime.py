@@ -102,6 +102,7 @@ def test_pose_statuses(puma):
         assert f.call(**{a["name"]: args[a["name"]] for a in f.inputs})[1] == 3
 
 
+@pytest.mark.slow
 def test_every_nonfinite_input_element_is_caught(tmp_path):
     """Each number of each input of each function, NaN or ±inf, gives status 1 (the C
     checks inputs after computing; a missed element would leak NaNs or a wrong status),

@@ -118,6 +118,7 @@ def test_cli_check_missing_file(tmp_path, capsys):
     assert "cannot read spec" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_good_specs_pass(capsys):
     for path in sorted((ROOT / "specs").glob("*.yaml")):
         assert main(["check", str(path)]) == 0

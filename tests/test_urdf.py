@@ -364,6 +364,7 @@ def _strip_provenance(text):
                      if "sha256" not in line and ".yaml" not in line and "description" not in line)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
 def test_import_round_trip(name, tmp_path, capsys):
     """``impgen import`` writes a spec that compiles to the same model and C as ``urdf:``."""
