@@ -1,5 +1,5 @@
-"""Shared fixtures: paths, the example specs, a compiled-controller cache in a temporary
-folder, and a check that the suite leaves the working tree as it found it."""
+"""Session set-up: a compiled-controller cache in a temporary folder, and a check that the
+suite leaves the working tree as it found it. Shared paths and helpers are in cases.py."""
 
 import shutil
 import subprocess
@@ -8,8 +8,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SPECS = sorted((ROOT / "specs").glob("*.yaml"))
-SPEC_IDS = [p.stem for p in SPECS]
 
 
 def pytest_configure(config):
@@ -70,17 +68,6 @@ def temporary_cache(tmp_path_factory):
         mp.setenv("XDG_CACHE_HOME", str(cache))
         mp.setenv("MPLCONFIGDIR", str(tmp_path_factory.mktemp("matplotlib")))
         yield cache
-
-
-@pytest.fixture(scope="session")
-def root():
-    return ROOT
-
-
-@pytest.fixture(scope="session")
-def build_dir(tmp_path_factory):
-    """A session-wide scratch folder for generated code and libraries."""
-    return tmp_path_factory.mktemp("impgen")
 
 
 def needs_cc():

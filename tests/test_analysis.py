@@ -11,7 +11,6 @@ import dataclasses
 import itertools
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +23,7 @@ from impgen.model import rot_z, transform
 from impgen.pipeline import check
 from randarm import random_model
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 RTOL = 1e-9
 TASKS = ("planar", "planar_pose", "position", "pose")
 SQRT18 = 3 * math.sqrt(2)  # Fig. 2's end-point height above the shoulder (see below)

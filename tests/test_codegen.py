@@ -4,7 +4,6 @@ import json
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -13,7 +12,7 @@ from impgen.build import CFLAGS
 
 from cases import tiered
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 

@@ -4,13 +4,12 @@ the firmware-style loop follows the target impedance."""
 import re
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
 from impgen.build import compile_program
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 

@@ -13,7 +13,6 @@ Also: the run-time checks of M, B and K, the default hold damping, bad hold_damp
 
 import re
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +22,7 @@ from impgen import SpecError, StatusError, load
 from impgen import model as model_mod, reference as ref, spec as spec_mod
 from impgen.law import GAIN_TOL, build_laws, hold_damping
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 

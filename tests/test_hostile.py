@@ -18,7 +18,7 @@ from impgen.sources import MAX_FILE_BYTES
 from impgen.spec import loads
 from impgen.urdf import load_chain, resolve
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 ARM3 = (ROOT / "specs" / "arm3_planar.yaml").read_text()
 URDF_GOOD = (Path(__file__).parent / "test_urdf.py").read_text().split('GOOD = """', 1)[1]

@@ -14,7 +14,6 @@ both. Tolerances:
 
 import dataclasses
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,7 +24,7 @@ from impgen import model as model_mod, pipeline, reference, spec as spec_mod  # 
 from impgen.sim import mjcf, simulate  # noqa: E402
 from impgen.sim.taskspace import lift  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 SPECS = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
 LOOP = [s for s in ("planar2", "puma560", "ur5") if (ROOT / "specs" / f"{s}.yaml").exists()]
 RTOL = 1e-9

@@ -8,7 +8,7 @@ import pytest
 from impgen import ImpgenError, codegen, pipeline
 from impgen.paths import check_output_dir, check_output_file, replace_files
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 PLANAR2 = ROOT / "specs" / "planar2.yaml"
 
 

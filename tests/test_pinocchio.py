@@ -24,7 +24,6 @@ that and nothing else. The largest error per quantity and arm is printed at the 
 with ``-s``).
 """
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,7 +37,7 @@ from impgen import load, model as model_mod, reference, spec as spec_mod  # noqa
 from impgen.law import quantities  # noqa: E402
 from impgen.urdf import resolve  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 RTOL = 1e-9
 LWA = pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ERRORS = {}  # (arm, quantity) -> largest relative error seen

@@ -8,7 +8,6 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from fractions import Fraction
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ import sympy
 
 from impgen import exact
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 # OpenBLAS kernels with different dgemm/ddot code (SSE3, AVX2, AVX-512, Zen's AVX2 tuning)
 CORES = ("Prescott", "Haswell", "SkylakeX", "Zen")

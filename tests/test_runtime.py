@@ -3,7 +3,6 @@ the defined output that comes with each non-zero status (the safe hold, or zero 
 qd is not finite; tests/test_hold.py checks the hold on every status in full)."""
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ import pytest
 import holdref
 from impgen import StatusError, load, model as model_mod, reference as ref, spec as spec_mod
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 

@@ -16,7 +16,6 @@ Measures and tolerances:
 
 import csv
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,7 +24,7 @@ from impgen import ImpgenError, pipeline, reference
 from impgen.__main__ import main
 from impgen.sim import default_q_init, simulate
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 SPECS = [s for s in ("planar2", "puma560", "ur5", "panda")
          if (ROOT / "specs" / f"{s}.yaml").exists()]
 DURATION = {"panda": 1.0}  # 7 joints: a shorter run keeps the file under ~90 s

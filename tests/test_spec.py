@@ -1,7 +1,6 @@
 """Spec validation: every bad spec gets its own message, with the file and line."""
 
 import re
-from pathlib import Path
 
 import pytest
 
@@ -10,7 +9,7 @@ from impgen.__main__ import main
 from impgen.pipeline import check
 from impgen.spec import loads
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 GOOD = (ROOT / "specs" / "planar2.yaml").read_text()
 
 # (id, old text, new text, message regex, text that marks the expected line)

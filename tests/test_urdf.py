@@ -13,7 +13,7 @@ from impgen.__main__ import main
 from impgen.urdf import chain, load_chain, parse, resolve, rpy_of
 from impgen.exact import rpy_matrix
 
-ROOT = Path(__file__).resolve().parent.parent
+from cases import ROOT  # noqa: E402
 
 # Each element on its own line, so that a test can name the line of any of them.
 GOOD = """<?xml version="1.0"?>
