@@ -14,7 +14,7 @@ from pathlib import Path
 import casadi as cs
 
 from . import lu
-from .contracts import Status, Task
+from .contracts import REGISTRY, Status, Task
 from .paths import replace_files
 from .version import __version__
 
@@ -315,8 +315,8 @@ def _header(spec, model, laws):
         out.append(f"#define {P}_{name} {code}  /* {meaning} */")
     out += ["", *_hold_comment(spec, model, laws)]
     for law in laws:
-        out += ["", *_comment(f"{spec.name}_{law.name}: {law.equation}, {_law_title(law.law)}.",
-                              "/* ", " * ")]
+        title = f"{spec.name}_{law.name}: {law.equation}, {REGISTRY[law.name].title}."
+        out += ["", *_comment(title, "/* ", " * ")]
         for line in _law_notes(spec, law):
             out += _comment(line, " * ", " * ")
         out.append(" *")
@@ -361,28 +361,17 @@ def _hold_comment(spec, model, laws):
     return ["/* " + lines[0], *[" * " + line for line in lines[1:]], " */"]
 
 
-def _law_title(law):
-    return {"stiffness": "T = J'.K.(X0 - L(q))" ,
-            "damping": "T = J'.B.(V0 - J.qd)",
-            "stiffness_damping": "T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd))",
-            "impedance": "full impedance with inertia shaping and force feedback",
-            "mobility": "end-point mobility W = J.I^-1.J' and effective masses 1/W_ii",
-            "forward_dynamics": "the arm's own dynamics, qdd from the applied tau and f_int",
-            "endpoint": "end-point task coordinates and velocity",
-            }[law]
-
-
 def _law_notes(spec, law):
     gc = spec.gravity_compensation
     notes = []
-    if law.law in ("stiffness", "stiffness_damping"):
+    if law.name in ("stiffness", "stiffness_damping"):
         notes.append("Gravity compensation S(q) is " + ("added." if gc else "not added."))
     if law.hold:
         g, d = law.hold.gravity, bool(law.hold.damping)
         hold = {(True, True): "S(q) - D.qd", (True, False): "S(q)",
                 (False, True): "-D.qd", (False, False): "0"}[g, d]
         notes.append(f"Safe hold: tau = {hold}" + ("." if d else " (no qd input: no damping)."))
-    if law.law == "impedance":
+    if law.name == "impedance":
         notes += [
             "Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under",
             "which the plant I.qdd + C + V + S = T + J'.F_int obeys J.qdd + Jdot.qd = a*.",
@@ -498,7 +487,7 @@ def _manifest(spec, model, laws, works):
     for law in laws:
         funcs.append({
             "name": f"{spec.name}_{law.name}",
-            "law": law.law,
+            "law": law.name,
             "equation": law.equation,
             "inputs": [_arg_json(a) for a in law.inputs],
             "outputs": [_arg_json(a) for a in law.outputs],

@@ -9,7 +9,7 @@ this code and must not share it.
 
 from enum import Enum, IntEnum
 
-__all__ = ["Task", "JointKind", "Status", "HOLD_TEXT"]
+__all__ = ["Task", "JointKind", "Status", "HOLD_TEXT", "Function", "FUNCTIONS", "REGISTRY", "LAWS"]
 
 
 class Task(str, Enum):
@@ -138,3 +138,44 @@ _TEXTS = {
                           "not positive definite, or B or K not positive semidefinite; "
                           + HOLD_TEXT,
 }
+
+
+class Function:
+    """One generated function as the registry declares it: the C name suffix, the paper's
+    equation, the header title, its inputs (names of impgen.law's arguments; a run-time
+    M, B or K only where the spec asks for it), and which statuses it can return."""
+
+    def __init__(self, name, equation, title, inputs, law=False, orientation=False,
+                 singular=False):
+        self.name, self.equation, self.title, self.inputs = name, equation, title, inputs
+        self.law = law  # a control law (the spec's `laws:`), returning the safe hold
+        self.orientation = orientation  # reads x0: BAD_QUATERNION, ORIENTATION_FLIP (pose)
+        self.singular = singular  # may return SINGULAR
+        self.gains = "".join(k for k in inputs if k in "MBK")  # run-time gains it can read
+
+    def __repr__(self):
+        return f"Function({self.name!r})"
+
+
+# The registry: every generated function, in the order of the generated files. The laws
+# come first, in the order `laws:` is normalised to; the plant functions follow every law.
+FUNCTIONS = tuple(Function(*args, **kw) for args, kw in (
+    (("stiffness", "eq. (4)", "T = J'.K.(X0 - L(q))", ("q", "x0", "K")),
+     dict(law=True, orientation=True)),
+    (("damping", "eq. (7)", "T = J'.B.(V0 - J.qd)", ("q", "qd", "v0", "B")), dict(law=True)),
+    (("stiffness_damping", "eqs. (4) + (7)", "T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd))",
+      ("q", "qd", "x0", "v0", "B", "K")), dict(law=True, orientation=True)),
+    (("impedance", "eq. (15)", "full impedance with inertia shaping and force feedback",
+      ("q", "qd", "x0", "v0", "f_int", "M", "B", "K")),
+     dict(law=True, orientation=True, singular=True)),
+    (("mobility", "Appendix II",
+      "end-point mobility W = J.I^-1.J' and effective masses 1/W_ii", ("q",)),
+     dict(singular=True)),
+    (("forward_dynamics", "eq. (14)",
+      "the arm's own dynamics, qdd from the applied tau and f_int", ("q", "qd", "tau", "f_int")),
+     {}),
+    (("endpoint", "X = L(q), V = J.qd", "end-point task coordinates and velocity", ("q", "qd")),
+     {}),
+))
+REGISTRY = {f.name: f for f in FUNCTIONS}
+LAWS = tuple(f.name for f in FUNCTIONS if f.law)  # what a spec's `laws:` may list

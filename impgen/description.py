@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contracts import JointKind, Task
+from .contracts import LAWS, JointKind, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
@@ -17,7 +17,6 @@ __all__ = [
     "is_identifier", "check_inertia",
 ]
 
-LAWS = ("stiffness", "damping", "stiffness_damping", "impedance")
 # C identifiers that CasADi also accepts as (parts of) Function names: no leading, trailing
 # or double underscore (CasADi refuses "_a" and "a__b"; "a_" would make "a__stiffness")
 IDENT = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*")

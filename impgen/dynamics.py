@@ -13,7 +13,7 @@ import numpy as np
 
 from . import exact
 from .contracts import JointKind, Task
-from .linalg import ldl, ldl_half, tree_sum
+from .linalg import cheapest, ldl, ldl_half, tree_sum
 
 __all__ = ["Arm", "skew", "crba", "mobility", "rnea", "friction", "task_rows"]
 
@@ -294,10 +294,8 @@ def crba(arm):
     if getattr(arm, "_inertia", None) is None:
         comp = _composites(arm)
         Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
-        candidates = [_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)]
-        count = [cs.Function("crba", [arm.q], [Jg, I], {"cse": True}).n_instructions()
-                 for I in candidates]
-        arm._inertia = candidates[int(count[1] < count[0])]
+        arm._inertia = cheapest([_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)],
+                                also=[Jg])
     return arm._inertia
 
 
@@ -371,12 +369,8 @@ def mobility(arm, tau0=None, in_frame=True):
     """(W, w0): the end-point mobility W = J·Y·Jᵀ (m×m, Appendix II) and J·Y·tau0 (m×1,
     None without ``tau0``), Y = I(q)⁻¹, in the Jacobian's frame (``in_frame``) or the base;
     of :func:`mobility_forms`, the one with fewer CasADi instructions."""
-    def count(form):
-        outs = [arm.J_frame if in_frame else arm.J] + [x for x in form if x is not None]
-        return cs.Function("W", cs.symvar(cs.veccat(*outs)), outs,
-                           {"cse": True}).n_instructions()
-
-    return min(mobility_forms(arm, tau0, in_frame), key=count)
+    return cheapest(mobility_forms(arm, tau0, in_frame),
+                    also=[arm.J_frame if in_frame else arm.J])
 
 
 def mobility_forms(arm, tau0=None, in_frame=True, rows=None):

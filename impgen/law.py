@@ -15,8 +15,8 @@ import casadi as cs
 import numpy as np
 
 from . import dynamics, exact, lu
-from .contracts import Status, Task
-from .linalg import householder, householder_q, ldl, ldl_solve, tree_sum
+from .contracts import FUNCTIONS, REGISTRY, Status, Task
+from .linalg import cheapest, householder, householder_q, ldl, ldl_solve, tree_sum
 
 __all__ = ["Arg", "Hold", "Law", "build_laws", "hold_damping", "quantities",
            "task_error", "task_x"]
@@ -83,10 +83,10 @@ class Hold:
 
 @dataclass(frozen=True)
 class Law:
-    """A generated function: its law, the CasADi Function and the documented arguments."""
+    """A generated function: its registry name, the CasADi Function and the documented
+    arguments."""
 
-    name: str  # C symbol suffix, e.g. "impedance"
-    law: str
+    name: str  # C symbol suffix and impgen.contracts.REGISTRY key, e.g. "impedance"
     equation: str
     function: cs.Function
     inputs: tuple
@@ -239,9 +239,9 @@ def build_laws(spec, model):
     for frame in _candidate_frames(model):
         arm = dynamics.Arm(model, sym["q"], frame)
         for fn in _laws(spec, model, arm, sym, gain_in, docs, units, D):
-            if fn.law not in best or fn.cost < best[fn.law].cost:
-                best[fn.law] = fn
-    return [best[law] for law in list(spec.laws) + ["mobility", "forward_dynamics", "endpoint"]]
+            if fn.name not in best or fn.cost < best[fn.name].cost:
+                best[fn.name] = fn
+    return [best[law] for law in list(spec.laws) + [f.name for f in FUNCTIONS if not f.law]]
 
 
 def _candidate_frames(model):
@@ -299,7 +299,7 @@ def _gains_ok(sym, keys):
 def _laws(spec, model, arm, sym, gain_in, docs, units, D):
     """Every generated function, with the task Jacobian in ``arm``'s frame; ``D`` the
     hold damping (n numbers)."""
-    n, task = model.n, model.task
+    n = model.n
     Jk = arm.J_frame
     V = arm.from_frame(cs.mtimes(Jk, sym["qd"]))
     e, x_status = task_error(model, arm, sym["x0"])
@@ -310,40 +310,37 @@ def _laws(spec, model, arm, sym, gain_in, docs, units, D):
     stiff = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(Kx, e)))
     damp = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(Bx, sym["v0"] - V)))
     brake = -cs.mtimes(cs.diag(cs.DM(D)), sym["qd"])  # −D·qd
-    # the C wrapper returns `hold` in place of tau on statuses other than 0 and SINGULAR (4)
+    # (tau, status, hold, Hold) per law of the registry (impgen.contracts.FUNCTIONS); the C
+    # wrapper returns `hold` in place of tau on statuses other than 0 and SINGULAR (4)
     bodies = {
-        "stiffness": (("q", "x0", "K"), "eq. (4)", stiff + comp, x_status,
-                      comp + cs.SX.zeros(n, 1), Hold((), gc)),
-        "damping": (("q", "qd", "v0", "B"), "eq. (7)", damp, cs.SX(0), brake, Hold(D, False)),
-        "stiffness_damping": (("q", "qd", "x0", "v0", "B", "K"), "eqs. (4) + (7)",
-                              stiff + damp + comp, x_status, comp + brake, Hold(D, gc)),
+        "stiffness": (stiff + comp, x_status, comp + cs.SX.zeros(n, 1), Hold((), gc)),
+        "damping": (damp, cs.SX(0), brake, Hold(D, False)),
+        "stiffness_damping": (stiff + damp + comp, x_status, comp + brake, Hold(D, gc)),
     }
     kernel = None
     if "impedance" in spec.laws:
         tau, status, kernel = _impedance(spec, model, arm, sym, e, V)
-        bodies["impedance"] = (("q", "qd", "x0", "v0", "f_int", "M", "B", "K"), "eq. (15)",
-                               tau, status, S + brake, Hold(D, True))
+        bodies["impedance"] = (tau, status, S + brake, Hold(D, True))
     laws = []
     for law in spec.laws:
-        names, equation, tau, status, hold, about = bodies[law]
-        names = [k for k in names if k in sym and (k not in "MBK" or k in gain_in)]
+        tau, status, hold, about = bodies[law]
+        names = [k for k in REGISTRY[law].inputs if k not in "MBK" or k in gain_in]
         gains = _gains_ok(sym, [k for k in names if k in gain_in])
         if gains is not None:  # BAD_IMPEDANCE ranks below the x0 statuses, above SINGULAR
             status = cs.if_else(gains, status, Status.BAD_IMPEDANCE)
-        if law != "damping":
+        if REGISTRY[law].orientation:
             status = cs.if_else(x_status != 0, x_status, status)
         ins = [gain_in[k] if k in gain_in else sym[k] for k in names]
-        codes = sorted(_ALWAYS | _possible_statuses(law, task, spec))
-        laws.append(_function(spec, law, equation, names, ins, [docs[k] for k in names],
-                              [tau], [docs["tau"]], status, codes,
-                              kernel if law == "impedance" else None, (hold, about)))
+        laws.append(_function(spec, law, ins, [docs[k] for k in names], [tau], [docs["tau"]],
+                              status, kernel if law == "impedance" else None, (hold, about)))
     return laws + _plant_functions(spec, model, arm, sym, docs, units, V)
 
 
-def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, codes,
-              kernel=None, hold=None):
-    """A :class:`Law`: outputs ``outs``, ``status``, then the hold (``hold`` = (SX, Hold),
-    for a law) and the kernel's J and b."""
+def _function(spec, law, ins, in_docs, outs, out_docs, status, kernel=None, hold=None):
+    """A :class:`Law` for registry entry ``law``: inputs ``ins`` (documented by ``in_docs``),
+    outputs ``outs``, ``status``, then the hold (``hold`` = (SX, Hold), for a law) and the
+    kernel's J and b."""
+    names = [a.name for a in in_docs]
     extra_in, extra_out, kern = [], [], None
     if kernel is not None:  # (x, regular, J, b, threshold) of a C solve kernel
         x, regular, J, b, threshold = kernel
@@ -356,8 +353,8 @@ def _function(spec, law, equation, names, ins, in_docs, outs, out_docs, status, 
                      names, [a.name for a in out_docs] + ["status"]
                      + (["hold"] if hold else []) + (["lu_J", "lu_b"] if kern else []),
                      {"cse": True})
-    return Law(law, law, equation, fn, tuple(in_docs), tuple(out_docs),
-               tuple(int(c) for c in codes), kern, hold[1] if hold else None)
+    return Law(law, REGISTRY[law].equation, fn, tuple(in_docs), tuple(out_docs),
+               tuple(int(c) for c in _statuses(law, spec)), kern, hold[1] if hold else None)
 
 
 def _pattern(J):
@@ -381,9 +378,8 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
                 "inertia), symmetric, row-major, " + "base frame")
     eff_doc = Arg("effective_mass", (m,), units["M"], "mass felt along each task axis at "
                   "rest, 1/W_ii; 0 marks an axis the arm cannot move along")
-    mobility = _function(spec, "mobility", "Appendix II", ["q"], [q], [docs["q"]],
-                         [W.T, eff], [W_doc, eff_doc], cs.if_else(ok, Status.OK, Status.SINGULAR),
-                         sorted(_ALWAYS | {Status.SINGULAR}))
+    mobility = _function(spec, "mobility", [q], [docs["q"]], [W.T, eff], [W_doc, eff_doc],
+                         cs.if_else(ok, Status.OK, Status.SINGULAR))
     tau, f = cs.SX.sym("tau", n), sym["f_int"]
     h = dynamics.rnea(arm, qd, None) + dynamics.friction(model, qd)
     qdd = ldl_solve(ldl(dynamics.crba(arm)), tau + cs.mtimes(arm.J_frame.T, arm.to_frame(f)) - h)
@@ -391,28 +387,27 @@ def _plant_functions(spec, model, arm, sym, docs, units, V):
                   if docs["q"].unit in ("rad", "m") else "rad/s^2 or m/s^2 per joint",
                   "joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int")
     tau_doc = Arg("tau", (n,), docs["tau"].unit, "actuator forces applied, base to tip")
-    fd = _function(spec, "forward_dynamics", "eq. (14)", ["q", "qd", "tau", "f_int"],
-                   [q, qd, tau, f], [docs["q"], docs["qd"], tau_doc, docs["f_int"]], [qdd],
-                   [qdd_doc], cs.SX(Status.OK), sorted(_ALWAYS))
+    fd = _function(spec, "forward_dynamics", [q, qd, tau, f],
+                   [docs["q"], docs["qd"], tau_doc, docs["f_int"]], [qdd], [qdd_doc],
+                   cs.SX(Status.OK))
     x_doc = Arg("x", docs["x0"].shape, docs["x0"].unit,
                 docs["x0"].doc.replace("desired ", "").replace("(w, x, y, z)", "(w, x, y, z), w >= 0"))
     v_doc = Arg("v", (m,), docs["v0"].unit, docs["v0"].doc.replace("desired ", ""))
-    endpoint = _function(spec, "endpoint", "X = L(q), V = J.qd", ["q", "qd"], [q, qd],
-                         [docs["q"], docs["qd"]], [task_x(model, arm), V],
-                         [x_doc, v_doc], cs.SX(Status.OK), sorted(_ALWAYS))
+    endpoint = _function(spec, "endpoint", [q, qd], [docs["q"], docs["qd"]],
+                         [task_x(model, arm), V], [x_doc, v_doc], cs.SX(Status.OK))
     return [mobility, fd, endpoint]
 
 
-def _possible_statuses(law, task, spec):
-    codes = set()
-    if task is Task.POSE and law != "damping":
+def _statuses(name, spec):
+    """The codes generated function ``name`` can return, from its registry entry."""
+    f, codes = REGISTRY[name], set(_ALWAYS)
+    if f.orientation and spec.task is Task.POSE:
         codes |= {Status.BAD_QUATERNION, Status.ORIENTATION_FLIP}
-    if law == "impedance":
+    if f.singular:
         codes.add(Status.SINGULAR)
-    reads = {"stiffness": "K", "damping": "B", "stiffness_damping": "BK", "impedance": "MBK"}
-    if set(reads[law]) & set(spec.impedance.runtime):
+    if set(f.gains) & set(spec.impedance.runtime):
         codes.add(Status.BAD_IMPEDANCE)
-    return codes
+    return sorted(codes)
 
 
 def _impedance(spec, model, arm, sym, e, V):
@@ -478,15 +473,8 @@ def _impedance(spec, model, arm, sym, e, V):
         candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), wrench=wrench)
                           + fric)
         # the same torque three ways (they share different parts of the law)
-        tau = _cheapest(candidates)
+        tau = cheapest(candidates)
     return tau, cs.if_else(regular, Status.OK, Status.SINGULAR), kernel
-
-
-def _cheapest(candidates):
-    """Of SX expressions equal in exact arithmetic, the one with the fewest CasADi
-    instructions (the first of equals)."""
-    return min(candidates, key=lambda t: cs.Function(
-        "c", cs.symvar(t), [t], {"cse": True}).n_instructions())
 
 
 def _forward_substitution(R, b):

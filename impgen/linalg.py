@@ -10,7 +10,7 @@ Jacobian is solved by a pivoted LU in C instead (:class:`impgen.law.Kernel`).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder", "householder_q"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder", "householder_q", "cheapest"]
 
 
 def tree_sum(terms):
@@ -119,3 +119,16 @@ def householder_q(reflectors, x):
         scale = beta2 * tree_sum(v[t] * x[j + t] for t in range(len(v)))
         x[j:] = [x[j + t] - scale * half[t] for t in range(len(v))]
     return x
+
+
+def cheapest(candidates, also=()):
+    """Of candidates equal in exact arithmetic (SX expressions, or tuples of them with None
+    for absent parts), the one whose CasADi Function with ``also`` (expressions computed
+    anyway, their shared work counted once) has the fewest instructions; the first of
+    equals."""
+    def count(candidate):
+        parts = candidate if isinstance(candidate, tuple) else (candidate,)
+        outs = [*also, *(p for p in parts if p is not None)]
+        return cs.Function("c", cs.symvar(cs.veccat(*outs)), outs,
+                           {"cse": True}).n_instructions()
+    return min(candidates, key=count)

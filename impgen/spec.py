@@ -433,7 +433,7 @@ def loads(text, file="<spec>"):
                 f"({n} joints, task {task!r} has {m})")
         laws = tuple(law for law in LAWS if law in laws)
     else:
-        laws = LAWS if m <= n else LAWS[:3]
+        laws = LAWS if m <= n else tuple(law for law in LAWS if law != "impedance")
     iat = top.child(value, "impedance")
     impedance = _impedance(iat, m, task, need_m="impedance" in laws and "laws" in value)
     if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:

@@ -80,8 +80,8 @@ def forms(spec, md, monkeypatch):
     """The impedance law built with each of its forms alone (as tests/test_law.py)."""
     out = []
     for pick in range(len(FORMS)):
-        monkeypatch.setattr(law_mod, "_cheapest", lambda c, p=pick: c[p])
-        out.append(next(l for l in law_mod.build_laws(spec, md) if l.law == "impedance"))
+        monkeypatch.setattr(law_mod, "cheapest", lambda c, p=pick: c[p])
+        out.append(next(l for l in law_mod.build_laws(spec, md) if l.name == "impedance"))
     monkeypatch.undo()
     return out
 

@@ -181,7 +181,7 @@ def test_every_status_of_every_law_returns_the_hold(arm):
 def test_casadi_evaluate_returns_the_hold(arm):
     """Law.evaluate (the CasADi path tests compare against) selects the hold as the C does
     on the statuses it computes itself (2, 3, 6); the same instruction list: 1e-12."""
-    laws = {law.law: law for law in build_laws(arm.spec, arm.model)}
+    laws = {law.name: law for law in build_laws(arm.spec, arm.model)}
     base = arm.inputs(np.random.default_rng(42))
     for law in arm.spec.laws:
         for label, change, want_status, _ in _cases(arm, law, base):

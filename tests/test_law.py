@@ -22,7 +22,7 @@ class Arm:
     def __init__(self, path, out):
         self.spec = spec_mod.load(path)
         self.model = model_mod.build(self.spec)
-        self.laws = {law.law: law for law in build_laws(self.spec, self.model)}
+        self.laws = {law.name: law for law in build_laws(self.spec, self.model)}
         self.c = load(path, out_dir=out)
 
     def params(self, gains):
@@ -165,8 +165,8 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     arm = Arm(path, tmp_path / "gen")
     laws = []
     for pick in range(3):
-        monkeypatch.setattr(law_mod, "_cheapest", lambda c, p=pick: c[p])
-        laws.append(next(l for l in build_laws(arm.spec, arm.model) if l.law == "impedance"))
+        monkeypatch.setattr(law_mod, "cheapest", lambda c, p=pick: c[p])
+        laws.append(next(l for l in build_laws(arm.spec, arm.model) if l.name == "impedance"))
     monkeypatch.undo()
     counts = [law.function.n_instructions() for law in laws]
     assert arm.laws["impedance"].function.n_instructions() == min(counts)
