@@ -422,8 +422,8 @@ def _source(spec, model, laws):
         if law.kernel:
             n = law.kernel.n
             at = len(out_names)  # index of lu_J among the outputs
-            in_names += ["lu_x", "lu_regular"]
-            out_names += ["lu_J", "lu_b"]
+            in_names += list(law.kernel.INPUTS)
+            out_names += list(law.kernel.OUTPUTS)
             locals_ += [f"  double lu_J[{n * n}], lu_b[{n}], lu_x[{n}], lu_regular[1];"]
             kernel = ([len(law.inputs), len(law.inputs) + 1], [at, at + 1],
                       [f"lu_regular[0] = (double){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
@@ -431,7 +431,7 @@ def _source(spec, model, laws):
         if law.hold:
             work += law.outputs[0].size
         if law.kernel:
-            work += 2 * n + n * n + 2 * n + 4  # the kernel's arrays and locals
+            work += law.kernel.work
         works[law.name] = work
         out += ["", _prototype(P, law) + " {", "  double st[1];", *locals_, "  {",
                 *["  " + line for line in body], "  }",

@@ -66,6 +66,26 @@ class Kernel:
     n: int
     threshold: float
     pattern: tuple  # pattern[i][j]: None where J_ij varies with q, else its constant value
+    INPUTS = ("lu_x", "lu_regular")  # the Function's extra inputs and outputs, by name
+    OUTPUTS = ("lu_J", "lu_b")
+
+    @property
+    def work(self):
+        """Doubles of stack the kernel adds to its law: the arrays lu_J, lu_b, lu_x and
+        lu_regular, and the solve's own locals (impgen/lu.py)."""
+        return 2 * self.n + self.n * self.n + 2 * self.n + 4
+
+
+@dataclass(frozen=True)
+class _Solve:
+    """The SX side of a kernel: the symbols ``x`` (n) and ``regular`` (1) the C fills in,
+    and the J (n×n) and b (n) it reads; ``threshold`` on the Hadamard ratio."""
+
+    x: object
+    regular: object
+    J: object
+    b: object
+    threshold: float
 
 
 @dataclass(frozen=True)
@@ -342,16 +362,15 @@ def _function(spec, law, ins, in_docs, outs, out_docs, status, kernel=None, hold
     kernel's J and b."""
     names = [a.name for a in in_docs]
     extra_in, extra_out, kern = [], [], None
-    if kernel is not None:  # (x, regular, J, b, threshold) of a C solve kernel
-        x, regular, J, b, threshold = kernel
-        extra_in, extra_out = [x, regular], [J, b]
-        names = list(names) + ["lu_x", "lu_regular"]
-        kern = Kernel(J.shape[0], threshold, _pattern(J))
+    if kernel is not None:  # a _Solve: the C kernel between the two halves of the law
+        extra_in, extra_out = [kernel.x, kernel.regular], [kernel.J, kernel.b]
+        names = list(names) + list(Kernel.INPUTS)
+        kern = Kernel(kernel.J.shape[0], kernel.threshold, _pattern(kernel.J))
     held = [hold[0]] if hold else []
     fn = cs.Function(f"{spec.name}_{law}", list(ins) + extra_in,
                      [cs.densify(o) for o in list(outs) + [status] + held + extra_out],
                      names, [a.name for a in out_docs] + ["status"]
-                     + (["hold"] if hold else []) + (["lu_J", "lu_b"] if kern else []),
+                     + (["hold"] if hold else []) + (list(Kernel.OUTPUTS) if kern else []),
                      {"cse": True})
     return Law(law, REGISTRY[law].equation, fn, tuple(in_docs), tuple(out_docs),
                tuple(int(c) for c in _statuses(law, spec)), kern, hold[1] if hold else None)
@@ -429,8 +448,8 @@ def _impedance(spec, model, arm, sym, e, V):
     if m == n:
         # J·qdd* = rhs is solved in C with partial pivoting (see Kernel), which also
         # decides `regular` from the Hadamard ratio of J
-        qdd, regular = cs.SX.sym("lu_x", n), cs.SX.sym("lu_regular")
-        kernel = (qdd, regular, J, rhs, spec.singular_threshold)
+        qdd, regular = cs.SX.sym(Kernel.INPUTS[0], n), cs.SX.sym(Kernel.INPUTS[1])
+        kernel = _Solve(qdd, regular, J, rhs, spec.singular_threshold)
         regular = regular > 0.5
     else:
         # singularity measure: min|R_ii|/max|R_ii| of the unpivoted QR of Jᵀ
