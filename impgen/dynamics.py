@@ -15,7 +15,8 @@ from . import exact
 from .contracts import JointKind, Task
 from .linalg import cheapest, ldl, ldl_half, tree_sum
 
-__all__ = ["Arm", "skew", "crba", "mobility", "rnea", "friction", "task_rows"]
+__all__ = ["Arm", "skew", "crba", "mobility", "mobility_forms", "rnea", "friction",
+           "task_rows", "task_wrench"]
 
 
 def skew(v):
@@ -62,6 +63,8 @@ class Arm:
 
     def __init__(self, model, q, frame=-1):
         self.model, self.q, self.frame = model, q, frame
+        self.memo = {}  # quantities built once per Arm and shared by the laws ("I": crba)
+        self._vp_qd = self._vp = None  # the last velocity_pass and its qd
         n = model.n
         self.E, self.r = [], []
         for i, body in enumerate(model.bodies):
@@ -156,7 +159,7 @@ class Arm:
 
     def velocity_pass(self, qd):
         """Velocity-product forward pass (qdd = 0, no gravity), computed once per ``qd``."""
-        if getattr(self, "_vp_qd", None) is not qd:  # keeps qd alive: no id reuse
+        if self._vp_qd is not qd:  # keeps qd alive: no id reuse
             self._vp_qd, self._vp = qd, _forward(self, qd, None, cs.SX.zeros(3, 1))
         return self._vp
 
@@ -291,12 +294,12 @@ def crba(arm):
     chains with general joint axes). The one with fewer CasADi instructions is kept,
     once per ``arm``: the laws, the mobility and the forward dynamics share it.
     """
-    if getattr(arm, "_inertia", None) is None:
+    if "I" not in arm.memo:
         comp = _composites(arm)
         Jg = arm.geometric_jacobian()  # base frame, (v at the tool point, ω) per joint
-        arm._inertia = cheapest([_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)],
-                                also=[Jg])
-    return arm._inertia
+        arm.memo["I"] = cheapest([_crba_down_chain(arm, comp), _crba_at_tool(arm, comp, Jg)],
+                                 also=[Jg])
+    return arm.memo["I"]
 
 
 def _composites(arm):

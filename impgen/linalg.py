@@ -80,9 +80,10 @@ def householder(A):
     """Householder QR of the k×c SX ``A`` without pivoting: returns (reflectors, diag, R).
 
     A = Q·R with R upper triangular (trapezoidal if c > k); ``diag`` holds R_jj for
-    j < min(k, c). Each reflector is (j, v, beta) with H = 1 − beta·v·vᵀ acting on rows
-    j…k−1 (stored as (j, v, 2·beta, v/2)). The sign of each R_jj is chosen against cancellation with ``copysign`` (no
-    branch). For a square A, |R_jj| do not change when A is rotated from the left.
+    j < min(k, c). Reflector j is the tuple (j, v, beta2, half) for H_j = 1 − beta·v·vᵀ
+    acting on rows j…k−1, with beta2 = 2·beta and half = v/2 (so H_j = 1 − beta2·v·halfᵀ).
+    The sign of each R_jj is chosen against cancellation with ``copysign`` (no branch).
+    For a square A, |R_jj| do not change when A is rotated from the left.
     """
     k, c = A.shape
     rows = [[A[i, j] for j in range(c)] for i in range(k)]
