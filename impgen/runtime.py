@@ -149,12 +149,15 @@ class Controller:
 
 
 def _generator_id():
-    """Hash of impgen's own sources: a cached compile from another generator is not reused."""
+    """Hash of impgen's own sources (modules and subpackages, the C templates too): a cached
+    compile from another generator is not reused."""
     import hashlib
 
+    package = Path(__file__).parent
     digest = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(path.read_bytes())
+    for path in sorted(package.rglob("*")):
+        if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
+            digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:12]
 
 

@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from impgen import codegen, law, model, spec as spec_mod
+from impgen.codegen import text as ctext
 from impgen.build import CFLAGS
 
 from cases import tiered
@@ -128,14 +129,14 @@ def test_sincos_constants_are_derived():
 
     import mpmath
 
-    assert [float(s) for s in codegen._SIN] == [
+    assert [float(s) for s in ctext.SIN] == [
         float(Fraction((-1) ** j, math.factorial(2 * j + 1))) for j in range(1, 9)]
-    assert [float(c) for c in codegen._COS] == [
+    assert [float(c) for c in ctext.COS] == [
         float(Fraction((-1) ** j, math.factorial(2 * j))) for j in range(2, 9)]
-    p1, p2, p3 = (mpmath.mpf(x) for x in codegen._HALF_PI)
+    p1, p2, p3 = (mpmath.mpf(x) for x in ctext.HALF_PI)
     with mpmath.workprec(200):
         assert abs(p1 + p2 + p3 - mpmath.pi / 2) < mpmath.mpf(2) ** -120
-    for part in codegen._HALF_PI[:2]:
+    for part in ctext.HALF_PI[:2]:
         mantissa, _ = math.frexp(float(part))
         assert (mantissa * 2 ** 33).is_integer()
 
@@ -144,7 +145,7 @@ def test_sincos_constants_are_derived():
 def test_sincos_accuracy(tmp_path):
     """Within 2 ulp-ish (3e-16 absolute) of the C library over the range joints use."""
     src = tmp_path / "sc.c"
-    src.write_text("#include <math.h>\n#include <stdio.h>\n" + "\n".join(codegen._sincos_c("t"))
+    src.write_text("#include <math.h>\n#include <stdio.h>\n" + "\n".join(ctext.sincos_c("t"))
                    + r"""
 int main(void) {
   double worst = 0., x, s, c;

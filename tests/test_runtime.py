@@ -194,3 +194,26 @@ def test_load_recompiles_a_changed_spec(tmp_path):
     path.write_text(text.replace("K: 400.0", "K: 800.0"))
     second = load(path, out_dir=tmp_path / "gen").stiffness(*args)
     assert not np.allclose(first, second)
+
+
+def test_generator_id_covers_subpackages_and_templates(tmp_path):
+    """A cached compile is keyed by every source impgen generates from, not only the
+    top-level modules: a changed C template or subpackage module gives a new id."""
+    import shutil
+    import subprocess
+    import sys
+
+    shutil.copytree(ROOT / "impgen", tmp_path / "impgen",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    probe = "from impgen.runtime import _generator_id; print(_generator_id())"
+
+    def generator_id():
+        return subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, check=True,
+                              capture_output=True, text=True).stdout.strip()
+
+    ids = [generator_id()]
+    for changed in ("codegen/templates/hold.c", "codegen/emit.py", "sim/cli.py"):
+        with open(tmp_path / "impgen" / changed, "a", encoding="utf-8") as fh:
+            fh.write("\n")
+        ids.append(generator_id())
+    assert len(set(ids)) == len(ids), ids
