@@ -6,9 +6,8 @@ import numpy as np
 
 from impgen import reference as ref
 
-# rounding of S(q) and D·qd only (each a short sum of products of O(1) terms): 1e-9
-# relative to the hold's size, floored at 1 N·m, as the other law tests judge torques
-RTOL = 1e-9
+# The tests compare holds with cases.close (1e-9 relative, floored at 1 N·m): the rounding
+# of S(q) and D·qd only, each a short sum of products of O(1) terms.
 
 
 def default_damping(spec, model):
@@ -41,11 +40,6 @@ def expected(law, gravity_compensation, D, S, qd):
 def of_spec(law, spec, model, S, qd):
     """:func:`expected` with the spec's gravity compensation and hold damping."""
     return expected(law, spec.gravity_compensation, damping(spec, model), S, qd)
-
-
-def close(tau, want):
-    """|tau − want| ≤ RTOL·max(|want|, 1) (norms)."""
-    return np.linalg.norm(tau - want) <= RTOL * max(np.linalg.norm(want), 1.0)
 
 
 def reference_hold(law, spec, model, q, qd):

@@ -7,7 +7,7 @@ M, B, K (so that BAD_IMPEDANCE and overflowing gains can be reached), and the to
 compared with S(q) − D·qd built outside impgen.law: S from impgen.reference for planar2 and
 from Pinocchio's computeGeneralizedGravity for the URDF arms (loaded as in
 tests/test_pinocchio.py), D by the documented default rule on reference.mass_matrix.
-Tolerance: holdref.RTOL (1e-9 relative, floored at 1 N·m), the rounding of S and D·qd.
+Tolerance: cases.RTOL (1e-9 relative, floored at 1 N·m), the rounding of S and D·qd.
 Also: the run-time checks of M, B and K, the default hold damping, bad hold_damping specs.
 """
 
@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import holdref
+from cases import close
 from impgen import SpecError, StatusError, load
 from impgen import model as model_mod, reference as ref, spec as spec_mod
 from impgen.law import GAIN_TOL, build_laws, hold_damping
@@ -168,7 +169,7 @@ def test_every_status_of_every_law_returns_the_hold(arm):
                     assert np.all(tau == 0), (arm.name, law, label, tau)
                     continue
                 expect = arm.hold(law, values["q"], values["qd"])
-                assert holdref.close(tau, expect), (arm.name, law, label, tau, expect)
+                assert close(tau, expect), (arm.name, law, label, tau, expect)
                 assert np.any(expect != 0)
                 seen.add((law, want_status))
     for law in arm.spec.laws:  # every status a law can give was met with the hold
@@ -234,7 +235,7 @@ def test_hold_without_gravity_compensation_and_explicit_damping(tmp_path):
         names = {a["name"] for a in arm.c.functions[law].inputs}
         change = {"K": bad_K} if "K" in names else {"B": bad_K}
         tau, status = arm.call(law, dict(base, **change))
-        assert status == 6 and holdref.close(tau, want[law]), (law, tau, want[law])
+        assert status == 6 and close(tau, want[law]), (law, tau, want[law])
 
 
 def test_default_hold_damping_is_documented_rule():
@@ -312,9 +313,9 @@ def test_python_runtime_returns_the_hold(tmp_path):
     args = (q, qd, [0.5, 0.3], [0.0, 0.0], [np.nan, 0.0])
     want = holdref.reference_hold("impedance", spec, md, q, qd)
     tau, status = ctl.impedance.call(*args)
-    assert status == 1 and holdref.close(tau, want)
+    assert status == 1 and close(tau, want)
     with pytest.raises(StatusError, match="safe hold") as info:
         ctl.impedance(*args)
-    assert info.value.status == 1 and holdref.close(info.value.outputs[0], want)
+    assert info.value.status == 1 and close(info.value.outputs[0], want)
     taus, statuses = ctl.impedance.batch(*[np.tile(a, (3, 1)) for a in args])
-    assert all(holdref.close(t, want) for t in taus) and list(statuses) == [1, 1, 1]
+    assert all(close(t, want) for t in taus) and list(statuses) == [1, 1, 1]

@@ -24,16 +24,10 @@ from impgen import model as model_mod, pipeline, reference, spec as spec_mod  # 
 from impgen.sim import mjcf, simulate  # noqa: E402
 from impgen.sim.taskspace import lift  # noqa: E402
 
-from cases import ROOT  # noqa: E402
+from cases import ROOT, close  # noqa: E402
 SPECS = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
 LOOP = [s for s in ("planar2", "puma560", "ur5") if (ROOT / "specs" / f"{s}.yaml").exists()]
-RTOL = 1e-9
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
-
-
-def close(a, b, rtol=RTOL):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return np.linalg.norm(a - b) <= rtol * max(np.linalg.norm(b), 1.0)
 
 
 def states(model, count=4, seed=0):
