@@ -10,7 +10,7 @@ import pytest
 import holdref
 from impgen import StatusError, load, model as model_mod, reference as ref, spec as spec_mod
 
-from cases import ROOT  # noqa: E402
+from cases import ROOT, close  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
@@ -47,9 +47,9 @@ def test_nonfinite_input_gives_status_and_hold_or_zero(planar2, bad):
                       ("damping", (q, [0.0, bad], [0, 0])),
                       ("impedance", (q, qd, [0.5, 0.3], [0, 0], [bad, 0]))]:
         tau, status = planar2.functions[law].call(*args)
-        want = holdref.reference_hold(law, spec, md, q, qd) if law == "impedance" else 0
+        want = holdref.reference_hold(law, spec, md, q, qd) if law == "impedance" else [0, 0]
         assert status == 1 and np.all(tau != 0) == (law == "impedance")
-        assert holdref.close(tau, want), (law, tau, want)
+        assert close(tau, want), (law, tau, want)
     with pytest.raises(StatusError, match="NaN or infinite"):
         planar2.impedance(q, qd, [0.5, 0.3], [0, 0], [np.nan, 0])
 
@@ -79,7 +79,7 @@ def test_pose_statuses(puma):
     hold = holdref.reference_hold("stiffness", spec, md, q, None)  # S(q): no qd
     x0 = np.r_[0.4, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0]  # quaternion of norm 2
     tau, status = fn.call(q, x0)
-    assert status == 2 and holdref.close(tau, hold) and np.any(hold != 0)
+    assert status == 2 and close(tau, hold) and np.any(hold != 0)
     x0[3:] = [0.0, 0.0, 0.0, 0.0]
     assert fn.call(q, x0)[1] == 2
     x0[3:] = [1.0 + 5e-4, 0.0, 0.0, 0.0]  # close to unit: normalised, accepted
@@ -93,7 +93,7 @@ def test_pose_statuses(puma):
     turned = np.array([-qx, qw, qz, -qy])  # quat ⊗ (0, 1, 0, 0)
     x0 = np.r_[ref.task_x(md, q)[:3], turned]
     tau, status = fn.call(q, x0)
-    assert status == 3 and holdref.close(tau, hold)
+    assert status == 3 and close(tau, hold)
     assert w < 1e-6  # the case really is a half turn
     for law in ("stiffness_damping", "impedance"):
         args = {"q": q, "qd": np.zeros(6), "x0": x0, "v0": np.zeros(6), "f_int": np.zeros(6)}
@@ -131,7 +131,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
                     assert status == 1, (fn.name, names[i], j, bad, status)
                     if fn.law in spec_mod.LAWS and names[i] not in ("q", "qd"):
                         want = holdref.reference_hold(fn.law, spec, md, good["q"], good["qd"])
-                        assert holdref.close(outs[0], want), (fn.name, names[i], j)
+                        assert close(outs[0], want), (fn.name, names[i], j)
                     else:
                         assert all(np.all(o == 0) for o in outs)
         for extreme in (np.finfo(float).max, -np.finfo(float).tiny, 5e-324, -0.0):
@@ -154,7 +154,7 @@ def test_runtime_impedance_not_positive_definite(tmp_path):
     for bad in (np.diag([1.5, -1.0]), np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 1.0]]),
                 np.array([[1.5, 0.1], [0.0, 1.5]])):  # the last: positive definite, not symmetric
         tau, status = ctl.functions["impedance"].call(*args, M=bad)
-        assert status == 6 and holdref.close(tau, hold)
+        assert status == 6 and close(tau, hold)
 
 
 def test_reentrant_from_threads(planar2):
@@ -182,7 +182,7 @@ def test_batch_entry_point_matches_single_calls(puma):
         assert st == status[k] and np.array_equal(single, tau[k])
     spec = spec_mod.load(ROOT / "specs" / "puma560.yaml")
     hold = holdref.reference_hold("stiffness_damping", spec, model_mod.build(spec), q[7], qd[7])
-    assert status[7] == 2 and holdref.close(tau[7], hold) and np.count_nonzero(status) == 1
+    assert status[7] == 2 and close(tau[7], hold) and np.count_nonzero(status) == 1
 
 
 def test_load_recompiles_a_changed_spec(tmp_path):
