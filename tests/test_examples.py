@@ -10,7 +10,8 @@ import pytest
 from impgen.build import compile_program
 
 from cases import ROOT  # noqa: E402
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = [pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler"),
+              pytest.mark.slow]  # builds and runs the demo programs (make demo does too)
 
 
 def _build(name, tmp_path):

@@ -54,7 +54,7 @@ class Arm:
 @pytest.fixture(params=[pytest.param(("ex", p.values[0]), id=p.id, marks=p.marks)
                         for p in tiered(EXAMPLES)]
                 + [pytest.param(("rand", i), id=RANDOM_IDS[i],
-                                marks=() if RANDOM[i][0] <= 3 else pytest.mark.slow)
+                                marks=() if RANDOM[i][0] <= 2 else pytest.mark.slow)
                    for i in range(len(RANDOM))], scope="module")
 def arm(request, tmp_path_factory):
     kind, what = request.param
