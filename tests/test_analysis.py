@@ -502,34 +502,3 @@ def test_task_axis_names_and_mass_units_follow_the_task():
         Task.POSITION: ("x", "y", "z"), Task.POSE: ("x", "y", "z", "rx", "ry", "rz")}
     for t in Task:
         assert mass_units(t) == ["kg"] * t.linear + ["kg*m^2"] * t.angular
-
-
-def test_package_modules_are_small_acyclic_and_share_no_private_names():
-    """impgen.analysis: no module over 400 lines, no import of a '_name' from a sibling,
-    and the sibling imports form no cycle."""
-    import ast
-
-    folder = ROOT / "impgen" / "analysis"
-    graph = {}
-    for path in folder.glob("*.py"):
-        text = path.read_text()
-        assert text.count("\n") <= 400, path.name
-        deps = set()
-        for node in ast.walk(ast.parse(text)):
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                assert not any(a.name.startswith("_") for a in node.names), (path.name, node)
-                deps.add(node.module)
-        graph[path.stem] = deps
-    done, active = set(), []
-
-    def visit(name):
-        assert name not in active, f"import cycle: {' -> '.join(active + [name])}"
-        if name not in done:
-            active.append(name)
-            for dep in graph[name]:
-                visit(dep)
-            active.pop()
-            done.add(name)
-
-    for name in graph:
-        visit(name)

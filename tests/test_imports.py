@@ -1,4 +1,5 @@
-"""The package's import graph: no cycles, and reference.py imports nothing of impgen.
+"""The package's import graph: no cycles, no private name imported across modules, small
+subpackage modules, and reference.py imports nothing of impgen.
 
 Every ``import`` and ``from ... import`` in impgen's modules counts, those inside functions
 too (a deferred import still ties the two modules together)."""
@@ -97,3 +98,20 @@ def test_graph_sees_deferred_and_package_imports():
     graph = _graph()
     assert "impgen.pipeline" in graph["impgen"]  # from .pipeline import check
     assert "impgen.urdf" in graph["impgen.spec"]  # imported inside a function
+
+
+def test_no_private_name_is_imported_across_modules():
+    modules = _modules()
+    for name, path in modules.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.level or
+                                                     (node.module or "").startswith("impgen")):
+                private = [a.name for a in node.names
+                           if a.name.startswith("_") and not a.name.startswith("__")]
+                assert not private, (name, private)
+
+
+def test_subpackage_modules_fit_a_screenful_of_responsibilities():
+    for sub in ("analysis", "codegen", "sim"):
+        for path in sorted((PACKAGE / sub).glob("*.py")):
+            assert path.read_text(encoding="utf-8").count("\n") <= 400, path
