@@ -10,7 +10,7 @@ from .contracts import Task
 from .errors import SpecError
 from .law import build_laws
 
-__all__ = ["check", "validate", "compile_spec", "default_out_dir", "nominal_states"]
+__all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir", "nominal_states"]
 
 
 def _check_inertia_regular(spec, model, samples=8):
@@ -128,15 +128,24 @@ def _check_nominal(spec, model, laws):
                     raise _nonfinite(spec, _arm_key(spec), f"{spec.name}_{law.name}", q, qd)
 
 
-def validate(path):
-    """Validate the spec at ``path`` fully and build its laws; returns (spec, model,
-    laws). Raises SpecError."""
+def checked_model(path):
+    """The spec at ``path`` and its model, validated as far as the model goes (the planar
+    task, a regular I(q)) without building the laws: for tools that use only the model,
+    such as ``impgen analyze``. Raises SpecError."""
     spec = spec_mod.load(path)
     model = model_mod.build(spec)
     _check_planar(spec, model)
     with np.errstate(all="ignore"):  # non-finite values are reported, not warned about
         _check_inertia_regular(spec, model)
-        laws = build_laws(spec, model)
+    return spec, model
+
+
+def validate(path):
+    """Validate the spec at ``path`` fully and build its laws; returns (spec, model,
+    laws). Raises SpecError."""
+    spec, model = checked_model(path)
+    laws = build_laws(spec, model)
+    with np.errstate(all="ignore"):
         _check_nominal(spec, model, laws)
     return spec, model, laws
 

@@ -139,6 +139,7 @@ def _no_long_work(monkeypatch):
 
     from impgen import pipeline
     monkeypatch.setattr(pipeline, "check", forbidden)
+    monkeypatch.setattr(pipeline, "checked_model", forbidden)
     monkeypatch.setattr(simulate_cli, "simulate", forbidden)
     monkeypatch.setattr("impgen.analysis.cli.analyze", forbidden)
     monkeypatch.setattr("impgen.importer.load_chain", forbidden)

@@ -170,9 +170,9 @@ def _feasibility(args, spec, model, ev):
 
 def run(args):
     """Handler of ``impgen analyze``; returns the exit status."""
-    from ..pipeline import check
+    from ..pipeline import checked_model
 
-    spec, model = check(args.spec)
+    spec, model = checked_model(args.spec)
     ev = Evaluator(model)
     if (args.redundancy or args.feasibility) and (args.q or args.joint_stiffness):
         raise ImpgenError("--q and --joint-stiffness are for the single-configuration "

@@ -127,11 +127,13 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
 
     Returns a :class:`~impgen.sim.result.Result`.
     """
-    from .. import pipeline
+    from .. import model as model_mod, spec as spec_mod
     from ..law import quantities as build_quantities
     from ..runtime import load
 
-    spec, model = pipeline.check(spec_path)
+    # the spec alone first, for the argument checks; load() validates it fully when it
+    # compiles (a cached build was validated by the same generator)
+    spec = spec_mod.load(spec_path)
     if law is None:
         law = "impedance" if "impedance" in spec.laws else spec.laws[-1]
     if law not in spec.laws:
@@ -144,8 +146,9 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
     if plant != "impgen" and rate == 0:
         raise ImpgenError(f"the {plant} plant needs rate > 0: the controller runs between "
                           "its steps")
-    runtime_gains, target = _impedance(spec, model.m, gains)
+    runtime_gains, target = _impedance(spec, spec.m, gains)
     ctl = Law(load(spec_path, out_dir).functions[law], runtime_gains)
+    model = model_mod.build(spec)
     qs = build_quantities(model)
     if isinstance(scenario, Scenario):
         sc = scenario
