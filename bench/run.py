@@ -224,22 +224,22 @@ def bench_arm(arm, runtime, rng, rounds, with_pin):
     return row
 
 
-FORMS = ("crba", "aba", "null_space")  # the redundant law's forms, in law._impedance's order
+FORMS = ("crba", "aba", "null_space")  # the redundant law's forms, in impgen.law.impedance's order
 TIMED_MAX, COUNTED_MAX = 12, 24
 
 
 def form_counts(spec, md):
     """Instructions of the impedance law built with each of the redundant law's forms
     alone (factored CRBA, articulated-body recursion, null-space method), by the same
-    substitution of ``law._cheapest`` as tests/test_law.py."""
-    pick, counts = law_mod._cheapest, {}
+    substitution of ``impgen.law.impedance.cheapest`` as tests/test_law.py."""
+    pick, counts = law_mod.impedance.cheapest, {}
     try:
         for i, form in enumerate(FORMS):
-            law_mod._cheapest = lambda cands, i=i: cands[i]
-            fn = next(l for l in law_mod.build_laws(spec, md) if l.law == "impedance")
+            law_mod.impedance.cheapest = lambda cands, i=i: cands[i]
+            fn = next(l for l in law_mod.build_laws(spec, md) if l.name == "impedance")
             counts[form] = fn.function.n_instructions()
     finally:
-        law_mod._cheapest = pick
+        law_mod.impedance.cheapest = pick
     return counts
 
 

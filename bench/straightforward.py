@@ -4,6 +4,7 @@ the bias vector and ``casadi.solve`` composed as the equation is written."""
 import casadi as cs
 
 from impgen import dynamics, law
+from impgen.kinematics import Arm
 
 
 def straightforward_law(spec, model):
@@ -27,7 +28,7 @@ def straightforward_law(spec, model):
             gains[key] = cs.reshape(sym, m, m).T
         else:
             gains[key] = cs.SX(cs.DM(getattr(spec.impedance, key)))
-    arm = dynamics.Arm(model, q)
+    arm = Arm(model, q)
     J = arm.J
     I = dynamics.crba(arm)
     h = dynamics.rnea(arm, qd, None) + dynamics.friction(model, qd)

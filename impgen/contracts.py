@@ -9,7 +9,8 @@ this code and must not share it.
 
 from enum import Enum, IntEnum
 
-__all__ = ["Task", "JointKind", "Status", "HOLD_TEXT", "Function", "FUNCTIONS", "REGISTRY", "LAWS"]
+__all__ = ["Task", "JointKind", "Status", "HOLD_TEXT", "Function", "FUNCTIONS", "REGISTRY", "LAWS",
+           "builds"]
 
 
 class Task(str, Enum):
@@ -143,7 +144,12 @@ _TEXTS = {
 class Function:
     """One generated function as the registry declares it: the C name suffix, the paper's
     equation, the header title, its inputs (names of impgen.law's arguments; a run-time
-    M, B or K only where the spec asks for it), and which statuses it can return."""
+    M, B or K only where the spec asks for it), which statuses it can return, and
+    ``build``, how it is built: the function of :mod:`impgen.law` that registers itself
+    with :func:`builds` (it takes an ``impgen.law.setting.Setting`` and returns an
+    ``impgen.law.Law``, whose notes the header prints under the title)."""
+
+    build = None
 
     def __init__(self, name, equation, title, inputs, law=False, orientation=False,
                  singular=False):
@@ -179,3 +185,19 @@ FUNCTIONS = tuple(Function(*args, **kw) for args, kw in (
 ))
 REGISTRY = {f.name: f for f in FUNCTIONS}
 LAWS = tuple(f.name for f in FUNCTIONS if f.law)  # what a spec's `laws:` may list
+
+
+def builds(name):
+    """Decorator: the decorated function builds registry entry ``name`` (one builder per
+    entry; the registry stays the only list of functions)."""
+    def register(build):
+        entry = REGISTRY[name]
+        if entry.build is not None and _where(entry.build) != _where(build):  # not a reload
+            raise RuntimeError(f"two builders for {name!r}")
+        entry.build = build
+        return build
+    return register
+
+
+def _where(fn):
+    return fn.__module__, fn.__qualname__

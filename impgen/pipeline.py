@@ -6,6 +6,7 @@ import casadi as cs
 import numpy as np
 
 from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
+from .kinematics import Arm
 from .contracts import Task
 from .errors import SpecError
 from .law import build_laws
@@ -16,7 +17,7 @@ __all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_di
 def _check_inertia_regular(spec, model, samples=8):
     """Refuse an arm whose joint-space inertia I(q) is singular (a joint moves no mass)."""
     q = cs.SX.sym("q", model.n)
-    inertia = cs.Function("I", [q], [dynamics.crba(dynamics.Arm(model, q))])
+    inertia = cs.Function("I", [q], [dynamics.crba(Arm(model, q))])
     rng = np.random.default_rng(0)
     for _ in range(samples):
         q = rng.uniform(-np.pi, np.pi, model.n)
@@ -43,7 +44,7 @@ def _check_planar(spec, model, samples=8):
     if not spec.task.planar:
         return
     q = cs.SX.sym("q", model.n)
-    jac = cs.Function("J", [q], [dynamics.Arm(model, q).geometric_jacobian()])
+    jac = cs.Function("J", [q], [Arm(model, q).geometric_jacobian()])
     rng = np.random.default_rng(1)
     for _ in range(samples):
         J = np.array(jac(rng.uniform(-np.pi, np.pi, model.n)))

@@ -27,7 +27,7 @@ BAND = (1.2, 10.0)  # states with μ in BAND·threshold: regular, as close to si
 # (n joints, task, null-space posture impedance); seeds 3000 + index
 ARMS = [(4, "planar", False), (5, "position", True), (6, "planar", True), (7, "pose", True),
         (9, "pose", False), (10, "position", True)]
-FORMS = ("crba", "aba", "null_space")  # the order of law._impedance's candidates
+FORMS = ("crba", "aba", "null_space")  # the order of impgen.law.impedance's candidates
 
 
 def measure(md, q):
@@ -80,7 +80,7 @@ def forms(spec, md, monkeypatch):
     """The impedance law built with each of its forms alone (as tests/test_law.py)."""
     out = []
     for pick in range(len(FORMS)):
-        monkeypatch.setattr(law_mod, "cheapest", lambda c, p=pick: c[p])
+        monkeypatch.setattr(law_mod.impedance, "cheapest", lambda c, p=pick: c[p])
         out.append(next(l for l in law_mod.build_laws(spec, md) if l.name == "impedance"))
     monkeypatch.undo()
     return out

@@ -74,15 +74,15 @@ def test_energy_conserved_unforced(arm):
 
 
 def test_both_crba_forms_match_reference(arm):
-    """crba keeps the cheaper of its two off-diagonal forms; each must be right."""
+    """The laws keep the cheaper of crba's two off-diagonal forms; each must be right."""
     from impgen import dynamics
+    from impgen.kinematics import Arm
 
     md, _ = arm
     q = cs.SX.sym("q", md.n)
-    a = dynamics.Arm(md, q)
-    comp = dynamics._composites(a)
-    forms = [cs.Function("I", [q], [dynamics._crba_down_chain(a, comp)]),
-             cs.Function("I", [q], [dynamics._crba_at_tool(a, comp, a.geometric_jacobian())])]
+    a = Arm(md, q)
+    forms = [cs.Function("I", [q], [form])
+             for form in dynamics.crba_forms(a, a.geometric_jacobian())]
     rng = np.random.default_rng(11)
     for qv, _ in states(rng, md.n):
         expect = ref.mass_matrix(md, qv)
@@ -94,16 +94,17 @@ def test_both_mobility_forms_match_reference(arm):
     """W = J·Y·Jᵀ and J·Y·tau0 by the factored CRBA and by the articulated-body recursion,
     in the base frame and in a link frame, against the reference I(q) and J."""
     from impgen import dynamics
+    from impgen.kinematics import Arm
 
     md, _ = arm
     q = cs.SX.sym("q", md.n)
     tau0 = cs.sin(q) * cs.DM(np.linspace(0.5, 2.0, md.n))  # any q-dependent torque
     k = md.n // 2
-    base, link = dynamics.Arm(md, q), dynamics.Arm(md, q, frame=k)
+    base, link = Arm(md, q), Arm(md, q, frame=k)
     fns = []
     for a, in_frame in ((base, False), (link, True)):
         J = a.J_frame if in_frame else a.J
-        for W, w0 in dynamics.mobility_forms(a, tau0, in_frame):
+        for W, w0 in dynamics.mobility_forms(a, dynamics.crba(a), tau0, in_frame):
             fns.append(cs.Function("W", [q], [J, W, w0, tau0]))
     rng = np.random.default_rng(12)
     for qv, _ in states(rng, md.n):

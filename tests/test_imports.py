@@ -115,3 +115,15 @@ def test_subpackage_modules_fit_a_screenful_of_responsibilities():
     for sub in ("analysis", "codegen", "sim"):
         for path in sorted((PACKAGE / sub).glob("*.py")):
             assert path.read_text(encoding="utf-8").count("\n") <= 400, path
+
+
+def test_registry_lists_every_builder_once():
+    """Every generated function of the registry has its builder (registered by impgen.law)
+    and it builds the function of that name: the registry is the only list of them."""
+    import impgen.law  # noqa: F401  (registers the builders)
+    from impgen.contracts import FUNCTIONS
+
+    for entry in FUNCTIONS:
+        assert entry.build is not None, entry
+        assert entry.build.__module__.startswith("impgen.law."), entry
+        assert entry.build.__name__ == entry.name, entry

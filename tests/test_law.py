@@ -156,7 +156,7 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     arm (one null-space direction), both with a posture impedance, and an 8-joint pose
     arm without one."""
     from arms import random_spec, write_spec
-    from impgen import law as law_mod
+    from impgen.law import impedance as law_mod
 
     null = {"K": 10.0, "B": 2.0, "q_rest": [0.1] * n} if posture else None
     spec = random_spec(np.random.default_rng(0), n, task, name=f"long{n}", runtime=("K",),

@@ -9,7 +9,7 @@ import math
 import casadi as cs
 import numpy as np
 
-from .. import dynamics
+from ..kinematics import Arm
 from ..contracts import JointKind, Task
 from ..errors import ImpgenError
 from ..law import quantities
@@ -32,7 +32,7 @@ class Evaluator:
         fns = quantities(model)
         self._fn = {"J": fns["J"], "I": fns["I"], "x": fns["x"]}
         q = cs.SX.sym("q", model.n)
-        arm = dynamics.Arm(model, q)
+        arm = Arm(model, q)
         pts = cs.horzcat(cs.SX.zeros(3, 1), *arm.p, arm.p_tool)
         axes = cs.horzcat(*[cs.mtimes(arm.R[i], cs.DM(np.asarray(b.axis, dtype=float)))
                             for i, b in enumerate(model.bodies)])

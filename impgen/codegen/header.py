@@ -4,7 +4,7 @@ unit, frame, shape and layout, the status codes and the safe hold."""
 import textwrap
 from pathlib import Path
 
-from ..contracts import REGISTRY, Status, Task
+from ..contracts import REGISTRY, Status
 from ..version import __version__
 from .text import (batch_prototype, comment, layout, packed_prototype, prototype, shape_text,
                    status_macro)
@@ -48,7 +48,7 @@ def header(spec, model, laws):
     for law in laws:
         title = f"{spec.name}_{law.name}: {law.equation}, {REGISTRY[law.name].title}."
         out += ["", *comment(title, "/* ", " * ")]
-        for line in _law_notes(spec, law):
+        for line in law.notes:
             out += comment(line, " * ", " * ")
         out.append(" *")
         for a in law.inputs + law.outputs:
@@ -90,34 +90,3 @@ def _hold_comment(spec, model, laws):
             + "): " + ", ".join(f"{b.name} {d!r} {u}" for b, d, u in
                                 zip(model.bodies, D, units)) + ".", 84)
     return ["/* " + lines[0], *[" * " + line for line in lines[1:]], " */"]
-
-
-def _law_notes(spec, law):
-    gc = spec.gravity_compensation
-    notes = []
-    if law.name in ("stiffness", "stiffness_damping"):
-        notes.append("Gravity compensation S(q) is " + ("added." if gc else "not added."))
-    if law.hold:
-        g, d = law.hold.gravity, bool(law.hold.damping)
-        hold = {(True, True): "S(q) - D.qd", (True, False): "S(q)",
-                (False, True): "-D.qd", (False, False): "0"}[g, d]
-        notes.append(f"Safe hold: tau = {hold}" + ("." if d else " (no qd input: no damping)."))
-    if law.name == "impedance":
-        notes += [
-            "Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under",
-            "which the plant I.qdd + C + V + S = T + J'.F_int obeys J.qdd + Jdot.qd = a*.",
-        ]
-        if spec.m < spec.n:
-            notes += [
-                "Redundant arm: tau = J'.L.(a* - G - J.Y.tau0) + C + V + S - J'.F_int + tau0,",
-                "with Y = I^-1, L = (J.Y.J')^-1 (dynamically consistent inverse) and the",
-                "posture torque tau0 = Kn.(q_rest - q) - Bn.qd, which adds no end-point",
-                "acceleration." if spec.null_space else "acceleration (tau0 = 0: no null_space in the spec).",
-            ]
-        notes.append(f"Singular below {spec.singular_threshold:g}: "
-                     + ("the Hadamard ratio |det J| / prod_j ||J_j|| (J solved by LU with "
-                        "partial pivoting)." if spec.m == spec.n else
-                        "min|R_ii|/max|R_ii| of J' = Q.R (unpivoted Householder)."))
-    if spec.task is Task.POSE and any(a.name == "x0" for a in law.inputs):
-        notes.append("Orientation error: rotation vector of R0.R' (base frame).")
-    return notes
