@@ -23,15 +23,28 @@ def task_x(model, arm):
 
 
 def _quaternion(R):
-    """Unit quaternion (w, x, y, z), w ≥ 0, of rotation matrix R (for tests and analysis)."""
-    w = 0.5 * cs.sqrt(cs.fmax(0, 1 + R[0, 0] + R[1, 1] + R[2, 2]))
-    x = 0.5 * cs.sqrt(cs.fmax(0, 1 + R[0, 0] - R[1, 1] - R[2, 2]))
-    y = 0.5 * cs.sqrt(cs.fmax(0, 1 - R[0, 0] + R[1, 1] - R[2, 2]))
-    z = 0.5 * cs.sqrt(cs.fmax(0, 1 - R[0, 0] - R[1, 1] + R[2, 2]))
-    x = cs.if_else(R[2, 1] - R[1, 2] >= 0, x, -x)
-    y = cs.if_else(R[0, 2] - R[2, 0] >= 0, y, -y)
-    z = cs.if_else(R[1, 0] - R[0, 1] >= 0, z, -z)
-    return cs.vertcat(w, x, y, z)
+    """Unit quaternion (w, x, y, z), w ≥ 0, of rotation matrix R, by Shepperd's method.
+
+    4w² = 1 + tr R, 4x² = 1 + R00 − R11 − R22 and so on; the largest of the four (it is at
+    least 1, as they sum to 4) gives its component by one square root and the other three
+    from sums and differences of off-diagonal entries divided by it. Taking every
+    component from its own square root instead loses half the digits where it is small
+    (√ε: 3e-4 in single precision, 1e-8 in double). Branch-free: selects, one sqrt.
+    """
+    t = [1 + R[0, 0] + R[1, 1] + R[2, 2], 1 + R[0, 0] - R[1, 1] - R[2, 2],
+         1 - R[0, 0] + R[1, 1] - R[2, 2], 1 - R[0, 0] - R[1, 1] + R[2, 2]]
+    a, b, c = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    u, v, w = R[0, 1] + R[1, 0], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1]
+    rows = [(t[0], a, b, c), (a, t[1], u, v), (b, u, t[2], w), (c, v, w, t[3])]
+    # the row of the largest t_k: k = 0 unless some later t_k is larger than all before it
+    pick, best = list(rows[0]), t[0]
+    for k in (1, 2, 3):
+        larger = t[k] > best
+        pick = [cs.if_else(larger, new, old) for new, old in zip(rows[k], pick)]
+        best = cs.fmax(best, t[k])
+    scale = 0.5 / cs.sqrt(best)  # 1/(4·|q_k|), q_k = 0.5·√t_k
+    scale = cs.if_else(pick[0] < 0, -scale, scale)  # w ≥ 0
+    return cs.vertcat(*[e * scale for e in pick])
 
 
 def _rotation_of(u):
