@@ -22,6 +22,7 @@ from xml.etree.ElementTree import ParseError
 import numpy as np
 import yaml
 
+from .contracts import Precision
 from .errors import ImpgenError, SpecWarning
 from .paths import OutputDir, check_outputs
 from .version import __version__
@@ -46,6 +47,9 @@ def get_argument_parser():
     p.add_argument("spec")
     p.add_argument("-o", "--out", type=OutputDir,
                    help="output folder (default: generated/<name>)")
+    p.add_argument("--precision", choices=[p.value for p in Precision],
+                   help="floating-point type of the generated C (default: the spec's "
+                        "`precision:`, else double); single needs no math library")
     for module in _PLUGINS:
         try:
             importlib.import_module(f"impgen.{module}").add_cli(sub)
@@ -72,7 +76,7 @@ def _check(args):
 def _compile(args):
     from .pipeline import compile_spec
 
-    for path in compile_spec(args.spec, args.out):
+    for path in compile_spec(args.spec, args.out, precision=args.precision):
         print(path)
 
 

@@ -9,8 +9,8 @@ this code and must not share it.
 
 from enum import Enum, IntEnum
 
-__all__ = ["Task", "JointKind", "Status", "HOLD_TEXT", "Function", "FUNCTIONS", "REGISTRY", "LAWS",
-           "builds"]
+__all__ = ["Task", "JointKind", "Precision", "Status", "HOLD_TEXT", "Function", "FUNCTIONS",
+           "REGISTRY", "LAWS", "builds"]
 
 
 class Task(str, Enum):
@@ -93,6 +93,32 @@ class JointKind(str, Enum):
         if self is JointKind.REVOLUTE:
             return ("rad", "rad/s", "rad/s^2", "N*m", "N*m*s/rad")
         return ("m", "m/s", "m/s^2", "N", "N*s/m")
+
+
+class Precision(str, Enum):
+    """Floating-point type of a generated build: every argument, constant and intermediate."""
+
+    DOUBLE = "double"  # IEEE binary64
+    SINGLE = "single"  # IEEE binary32, for single-precision FPUs (Cortex-M4F)
+
+    def __str__(self):
+        return self.value
+
+    __repr__ = lambda self: repr(self.value)  # noqa: E731
+
+    @property
+    def c_type(self):
+        return "double" if self is Precision.DOUBLE else "float"
+
+    @property
+    def dtype(self):
+        """numpy dtype name of the arrays a build reads and writes."""
+        return "float64" if self is Precision.DOUBLE else "float32"
+
+    @property
+    def size(self):
+        """Bytes per number."""
+        return 8 if self is Precision.DOUBLE else 4
 
 
 HOLD_TEXT = "tau is the safe hold S(q) - D.qd"

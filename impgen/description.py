@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contracts import LAWS, JointKind, Task
+from .contracts import LAWS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
@@ -136,6 +136,7 @@ class Spec:
     snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
     lines: dict = field(default_factory=dict, compare=False, repr=False)
     hold_damping: tuple = None  # n numbers, N·m·s/rad or N·s/m; None: the computed default
+    precision: Precision = Precision.DOUBLE  # of the generated C
 
     @property
     def n(self):

@@ -1,14 +1,15 @@
 """spec → model → laws → generated files: the steps behind ``impgen check`` and ``compile``."""
 
+import dataclasses
 from pathlib import Path
 
 import casadi as cs
 import numpy as np
 
 from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
-from .kinematics import Arm
-from .contracts import Task
+from .contracts import Precision, Task
 from .errors import SpecError
+from .kinematics import Arm
 from .law import build_laws
 
 __all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir", "nominal_states"]
@@ -141,10 +142,13 @@ def checked_model(path):
     return spec, model
 
 
-def validate(path):
+def validate(path, precision=None):
     """Validate the spec at ``path`` fully and build its laws; returns (spec, model,
-    laws). Raises SpecError."""
+    laws). ``precision`` (a :class:`~impgen.contracts.Precision` or its name) overrides
+    the spec's. Raises SpecError."""
     spec, model = checked_model(path)
+    if precision is not None:
+        spec = dataclasses.replace(spec, precision=Precision(precision))
     laws = build_laws(spec, model)
     with np.errstate(all="ignore"):
         _check_nominal(spec, model, laws)
@@ -163,17 +167,17 @@ def default_out_dir(spec):
     return root / "generated" / spec.name
 
 
-def compile_spec(path, out_dir=None):
+def compile_spec(path, out_dir=None, precision=None):
     """Generate the C, header, manifest and make fragment for the spec at ``path``.
 
     Returns the list of written files. ``out_dir`` defaults to :func:`default_out_dir`; it
     is checked before the long work starts, and written only once everything is rendered,
     all or nothing (:func:`codegen.write`): a failed compile leaves no folder behind and an
-    earlier output unchanged.
+    earlier output unchanged. ``precision`` overrides the spec's ``precision:``.
     """
     if out_dir is not None:
         paths.check_output_dir(out_dir)
-    spec, model, laws = validate(path)
+    spec, model, laws = validate(path, precision)
     if out_dir is None:
         out_dir = default_out_dir(spec)
         paths.check_output_dir(out_dir)

@@ -14,15 +14,18 @@ from pathlib import Path
 import numpy as np
 
 from .build import cache_dir, compile_shared
+from .contracts import Precision
 from .errors import ImpgenError, StatusError
 
 __all__ = ["Controller", "load"]
 
 
 class Function:
-    """One generated C function: checks shapes, calls the C, returns outputs."""
+    """One generated C function: checks shapes, calls the C, returns outputs (float64
+    arrays for a double build, float32 for a single-precision one: ``dtype``)."""
 
-    def __init__(self, lib, entry):
+    def __init__(self, lib, entry, dtype=np.float64):
+        self.dtype = np.dtype(dtype)
         self.name = entry["name"]
         self.law = entry["law"]
         self.inputs = entry["inputs"]
@@ -54,7 +57,7 @@ class Function:
             raise TypeError(f"{self.name}: missing {', '.join(missing)}")
         arrays = []
         for spec, size in zip(self.inputs, self._in_sizes):
-            arr = np.ascontiguousarray(values[spec["name"]], dtype=np.float64)
+            arr = np.ascontiguousarray(values[spec["name"]], dtype=self.dtype)
             if arr.shape not in (tuple(spec["shape"]), (size,)):
                 raise ValueError(f"{self.name}: {spec['name']} must have shape "
                                  f"{tuple(spec['shape'])}, got {arr.shape}")
@@ -65,8 +68,8 @@ class Function:
         """Per-thread input and output buffers and their addresses (calls stay reentrant)."""
         bufs = getattr(self._local, "bufs", None)
         if bufs is None:
-            packed = np.zeros(sum(self._in_sizes))
-            out = np.zeros(sum(int(np.prod(s)) for s in self._out_shapes))
+            packed = np.zeros(sum(self._in_sizes), dtype=self.dtype)
+            out = np.zeros(sum(int(np.prod(s)) for s in self._out_shapes), dtype=self.dtype)
             ends = np.cumsum([int(np.prod(s)) for s in self._out_shapes])
             outs = [out[e - int(np.prod(s)):e].reshape(s) for e, s in zip(ends, self._out_shapes)]
             addrs = (ctypes.c_void_p(packed.ctypes.data), ctypes.c_void_p(out.ctypes.data))
@@ -98,7 +101,7 @@ class Function:
         values = dict(zip(names, args), **kwargs)
         arrays = []
         for spec, size in zip(self.inputs, self._in_sizes):
-            arr = np.ascontiguousarray(values[spec["name"]], dtype=np.float64)
+            arr = np.ascontiguousarray(values[spec["name"]], dtype=self.dtype)
             arr = arr.reshape(arr.shape[0], -1) if arr.ndim > 1 else arr.reshape(1, -1)
             if arr.shape[1] != size:
                 raise ValueError(f"{self.name}: {spec['name']} needs {size} numbers per state")
@@ -106,7 +109,7 @@ class Function:
         count = arrays[0].shape[0]
         if any(a.shape[0] != count for a in arrays):
             raise ValueError(f"{self.name}: every input needs the same number of states")
-        outs = [np.zeros((count, *shape)) for shape in self._out_shapes]
+        outs = [np.zeros((count, *shape), dtype=self.dtype) for shape in self._out_shapes]
         status = np.zeros(count, dtype=np.int32)
         self._batch(count, *[a.ctypes.data for a in arrays], *[o.ctypes.data for o in outs],
                     status.ctypes.data)
@@ -135,11 +138,14 @@ class Controller:
         self.folder = folder
         self.manifest = json.loads(manifests[0].read_text())
         name = self.manifest["name"]
-        self.library = compile_shared(folder / f"{name}.c")
+        self.precision = Precision(self.manifest.get("precision", "double"))
+        single = self.precision is Precision.SINGLE
+        self.library = compile_shared(folder / f"{name}.c",
+                                      extra_flags=("-fno-math-errno",) if single else ())
         self._lib = ctypes.CDLL(str(self.library))
         self.functions = {}
         for entry in self.manifest["functions"]:
-            fn = Function(self._lib, entry)
+            fn = Function(self._lib, entry, self.precision.dtype)
             self.functions[fn.law] = fn
             setattr(self, fn.law, fn)
 

@@ -10,6 +10,7 @@ import pytest
 import sympy
 
 from impgen import lu
+from impgen.codegen.real import REAL
 from impgen.law import hadamard_ratio
 
 THRESHOLD = 1e-4
@@ -18,7 +19,7 @@ THRESHOLD = 1e-4
 def build(tmp_path, pattern, tag="k"):
     n = len(pattern)
     src = tmp_path / f"{tag}.c"
-    src.write_text("\n".join(["#include <math.h>", *lu.c_kernel("t", n, THRESHOLD, pattern),
+    src.write_text("\n".join(["#include <math.h>", *lu.c_kernel("t", n, THRESHOLD, pattern, REAL["double"]),
                               "int solve(const double *J, const double *b, double *x) {",
                               f"  return t_lu_solve{n}(J, b, x);", "}", ""]))
     lib = tmp_path / f"{tag}.so"

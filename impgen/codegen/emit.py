@@ -2,36 +2,48 @@
 around a C kernel, and the allocation of scalar locals (no CasADi runtime, no globals)."""
 
 import heapq
+import re
 
 import casadi as cs
 
+from .real import REAL
+
 __all__ = ["c_function_body"]
 
+# C text per operation: {0}, {1} the operands, {z} and {one} the precision's 0 and 1, and
+# {name} the precision's C function for math operation `name` (codegen.real)
 _BINARY = {
     cs.OP_ADD: "{0}+{1}", cs.OP_SUB: "{0}-{1}", cs.OP_MUL: "{0}*{1}", cs.OP_DIV: "{0}/{1}",
-    cs.OP_ATAN2: "atan2({0},{1})", cs.OP_FMIN: "fmin({0},{1})", cs.OP_FMAX: "fmax({0},{1})",
-    cs.OP_COPYSIGN: "copysign({0},{1})", cs.OP_POW: "pow({0},{1})",
-    cs.OP_CONSTPOW: "pow({0},{1})", cs.OP_LT: "({0}<{1})", cs.OP_LE: "({0}<={1})",
-    cs.OP_EQ: "({0}=={1})", cs.OP_NE: "({0}!={1})", cs.OP_AND: "({0}&&{1})",
-    cs.OP_OR: "({0}||{1})", cs.OP_IF_ELSE_ZERO: "({0}?{1}:0.)",
+    cs.OP_ATAN2: "{atan2}({0},{1})", cs.OP_FMIN: "{fmin}({0},{1})",
+    cs.OP_FMAX: "{fmax}({0},{1})", cs.OP_COPYSIGN: "{copysign}({0},{1})",
+    cs.OP_POW: "{pow}({0},{1})", cs.OP_CONSTPOW: "{pow}({0},{1})", cs.OP_LT: "({0}<{1})",
+    cs.OP_LE: "({0}<={1})", cs.OP_EQ: "({0}=={1})", cs.OP_NE: "({0}!={1})",
+    cs.OP_AND: "({0}&&{1})", cs.OP_OR: "({0}||{1})", cs.OP_IF_ELSE_ZERO: "({0}?{1}:{z})",
 }
 _UNARY = {
     cs.OP_ASSIGN: "{0}", cs.OP_NEG: "-{0}", cs.OP_SQ: "{0}*{0}", cs.OP_TWICE: "{0}+{0}",
-    cs.OP_INV: "1./{0}", cs.OP_SQRT: "sqrt({0})", cs.OP_SIN: "sin({0})",
-    cs.OP_COS: "cos({0})", cs.OP_TAN: "tan({0})", cs.OP_TANH: "tanh({0})",
-    cs.OP_EXP: "exp({0})", cs.OP_LOG: "log({0})", cs.OP_FABS: "fabs({0})",
-    cs.OP_NOT: "(!{0})", cs.OP_ACOS: "acos({0})", cs.OP_ASIN: "asin({0})",
-    cs.OP_ATAN: "atan({0})", cs.OP_FLOOR: "floor({0})", cs.OP_CEIL: "ceil({0})",
-    cs.OP_SIGN: "(({0})>0.?1.:(({0})<0.?-1.:({0})))",
+    cs.OP_INV: "{one}/{0}", cs.OP_SQRT: "{sqrt}({0})", cs.OP_SIN: "{sin}({0})",
+    cs.OP_COS: "{cos}({0})", cs.OP_TAN: "{tan}({0})", cs.OP_TANH: "{tanh}({0})",
+    cs.OP_EXP: "{exp}({0})", cs.OP_LOG: "{log}({0})", cs.OP_FABS: "{fabs}({0})",
+    cs.OP_NOT: "(!{0})", cs.OP_ACOS: "{acos}({0})", cs.OP_ASIN: "{asin}({0})",
+    cs.OP_ATAN: "{atan}({0})", cs.OP_FLOOR: "{floor}({0})", cs.OP_CEIL: "{ceil}({0})",
+    cs.OP_SIGN: "(({0})>{z}?{one}:(({0})<{z}?-{one}:({0})))",
 }
+_NAMES = re.compile(r"\{([a-z0-9]+)\}")
 
 
-def _literal(value):
-    value = float(value)
-    if value != value or value in (float("inf"), float("-inf")):
-        raise ValueError(f"non-finite constant {value} in a generated function")
-    text = repr(value)
-    return f"({text})" if text.startswith("-") else text
+def _text(op, operands, real, prefix):
+    """C expression of operation ``op`` on the C ``operands`` in ``real``'s precision."""
+    text = _BINARY[op] if op in _BINARY else _UNARY[op]
+    values = {"z": real.zero, "one": real.one}
+    for name in _NAMES.findall(text):
+        if name not in values and not name.isdigit():
+            try:
+                values[name] = real.call(name, prefix)
+            except KeyError:
+                raise NotImplementedError(f"{name} has no {real.precision} C form in "
+                                          "impgen") from None
+    return text.format(*operands, **values)
 
 
 def _program(fn):
@@ -124,14 +136,19 @@ def _allocate(order):
     return slot, max(size, 1)
 
 
-def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=None):
-    """Straight-line C statements evaluating CasADi SX Function ``fn``.
+def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=None,
+                    precision="double"):
+    """Straight-line C statements evaluating CasADi SX Function ``fn`` in ``precision``.
 
     Inputs are read from the pointers named ``in_names`` (dense, CasADi order), outputs
     written to ``out_names``. ``kernel`` = (late input indices, kernel output indices,
     C lines) runs the C lines after the instructions that compute those outputs and
     before the rest (see :class:`impgen.law.Kernel`). Returns (lines, work_size).
+    ``prefix``: the file's name, whose <prefix>_sincos (double) or <prefix>_sincosf and
+    other float functions (single) the statements call.
     """
+    real = REAL[precision]
+    sincos = f"{prefix}_sincos{real.suffix}"
     prog = _program(fn)
     if prefix is not None:  # the file defines <prefix>_sincos
         prog = _pair_sincos(prog)
@@ -141,7 +158,8 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
     # scalar locals, not an array: the compiler keeps them in registers instead of
     # routing every intermediate through memory (store-to-load latency on the chain)
     names = [f"w{i}" for i in range(size)]
-    lines = [f"{indent}double " + ", ".join(names[i:i + 12]) + ";" for i in range(0, size, 12)]
+    lines = [f"{indent}{real.type} " + ", ".join(names[i:i + 12]) + ";"
+             for i in range(0, size, 12)]
     skip = False
     for pos, (op, value, srcs, extra) in enumerate(order):
         if kernel and pos == len(early):
@@ -156,9 +174,10 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
                       and nxt[2] == srcs and not (kernel and pos + 1 == len(early)))
             out_s = slot[value] if op == cs.OP_SIN else (slot[nxt[1]] if paired else None)
             out_c = slot[value] if op == cs.OP_COS else (slot[nxt[1]] if paired else None)
-            call = (f"{prefix}_sincos({w[0]}, " + (f"&w{out_s}" if out_s is not None else "&other")
+            call = (f"{sincos}({w[0]}, " + (f"&w{out_s}" if out_s is not None else "&other")
                     + ", " + (f"&w{out_c}" if out_c is not None else "&other") + ");")
-            lines.append(f"{indent}{call}" if paired else f"{indent}{{ double other; {call} }}")
+            lines.append(f"{indent}{call}" if paired
+                         else f"{indent}{{ {real.type} other; {call} }}")
             skip = paired
             continue
         if op == cs.OP_OUTPUT:
@@ -167,11 +186,9 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
         if op == cs.OP_INPUT:
             expr = f"{in_names[extra[0]]}[{extra[1]}]"
         elif op == cs.OP_CONST:
-            expr = _literal(extra)
-        elif op in _BINARY:
-            expr = _BINARY[op].format(*w)
+            expr = real.literal(extra)
         else:
-            expr = _UNARY[op].format(*w)
+            expr = _text(op, w, real, prefix)
         lines.append(f"{indent}w{slot[value]} = {expr};")
     if kernel and not late:
         lines += [indent + line for line in kernel[2]]

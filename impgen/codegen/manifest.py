@@ -5,7 +5,7 @@ from pathlib import Path
 
 import casadi as cs
 
-from ..contracts import Status
+from ..contracts import Precision, Status
 from ..version import __version__
 from .text import layout
 
@@ -13,17 +13,18 @@ __all__ = ["manifest", "makefile"]
 
 
 def manifest(spec, model, laws, works):
+    T = spec.precision.c_type
     funcs = []
     for law in laws:
         funcs.append({
             "name": f"{spec.name}_{law.name}",
             "law": law.name,
             "equation": law.equation,
-            "inputs": [_arg_json(a) for a in law.inputs],
-            "outputs": [_arg_json(a) for a in law.outputs],
+            "inputs": [_arg_json(a, f"const {T} *") for a in law.inputs],
+            "outputs": [_arg_json(a, f"{T} *") for a in law.outputs],
             "status_codes": {str(c): {"name": Status(c).name, "meaning": Status(c).text}
                              for c in law.statuses},
-            "work_bytes": 8 * (works[law.name] + 1),
+            "work_bytes": spec.precision.size * (works[law.name] + 1),
             "n_instructions": law.function.n_instructions(),
             **({"safe_hold": {"gravity": law.hold.gravity,
                               "damping": list(law.hold.damping)}} if law.hold else {}),
@@ -42,13 +43,14 @@ def manifest(spec, model, laws, works):
         "gravity_compensation": spec.gravity_compensation,
         "runtime_parameters": list(spec.impedance.runtime),
         "snap_angles": spec.snap_angles,
+        "precision": spec.precision.value,
         "functions": funcs,
     }
 
 
-def _arg_json(a):
-    return {"name": a.name, "shape": list(a.shape), "layout": layout(a), "unit": a.unit,
-            "doc": a.doc}
+def _arg_json(a, c_type):
+    return {"name": a.name, "c_type": c_type, "shape": list(a.shape), "layout": layout(a),
+            "unit": a.unit, "doc": a.doc}
 
 
 def makefile(spec):
@@ -60,7 +62,8 @@ def makefile(spec):
         f"{P}_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))",
         f"{P}_SRCS := $({P}_DIR)/{spec.name}.c",
         f"{P}_HDRS := $({P}_DIR)/{spec.name}.h",
-        f"{P}_CFLAGS := -I$({P}_DIR) -std=c99",
-        f"{P}_LDLIBS := -lm",
+        f"{P}_CFLAGS := -I$({P}_DIR) -std=c99"
+        + ("" if spec.precision is Precision.DOUBLE else " -fno-math-errno"),
+        f"{P}_LDLIBS :=" + (" -lm" if spec.precision is Precision.DOUBLE else ""),
         "",
     ])

@@ -53,20 +53,21 @@ def layout(arg):
     return "vector" if len(arg.shape) == 1 else "row-major"
 
 
-def prototype(prefix, law):
-    params = [f"const double *{a.name}" for a in law.inputs] + [f"double *{a.name}"
-                                                                 for a in law.outputs]
+def prototype(prefix, law, real="double"):
+    """``real``: the C type of the numbers (double or float)."""
+    params = [f"const {real} *{a.name}" for a in law.inputs] + [f"{real} *{a.name}"
+                                                                for a in law.outputs]
     return f"int {prefix}_{law.name}({', '.join(params)})"
 
 
-def batch_prototype(prefix, law):
-    params = (["int count"] + [f"const double *{a.name}" for a in law.inputs]
-              + [f"double *{a.name}" for a in law.outputs] + ["int *status"])
+def batch_prototype(prefix, law, real="double"):
+    params = (["int count"] + [f"const {real} *{a.name}" for a in law.inputs]
+              + [f"{real} *{a.name}" for a in law.outputs] + ["int *status"])
     return f"int {prefix}_{law.name}_batch({', '.join(params)})"
 
 
-def packed_prototype(prefix, law):
-    return f"int {prefix}_{law.name}_packed(const double *in, double *out)"
+def packed_prototype(prefix, law, real="double"):
+    return f"int {prefix}_{law.name}_packed(const {real} *in, {real} *out)"
 
 
 def status_macro(prefix, code):

@@ -1,0 +1,47 @@
+/* 1 when every x[i] is finite. A float is infinite or NaN exactly when its 8
+ * exponent bits are all ones; adding 1 to that field then carries into the top
+ * bit. Integer operations only (no floating-point exception is raised), no
+ * branch, two independent chains. */
+static int ${P}_finite(const float *x, int n) {
+  const uint32_t e = 0x7f800000UL, one = 0x00800000UL;
+  uint32_t b0 = 0, b1 = 0, u0, u1;
+  int i;
+  for (i = 0; i + 1 < n; i += 2) {
+    memcpy(&u0, &x[i], sizeof u0);
+    memcpy(&u1, &x[i + 1], sizeof u1);
+    b0 |= (u0 & e) + one;
+    b1 |= (u1 & e) + one;
+  }
+  if (i < n) {
+    memcpy(&u0, &x[i], sizeof u0);
+    b0 |= (u0 & e) + one;
+  }
+  return !((b0 | b1) >> 31);
+}
+
+static void ${P}_zero(float *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) x[i] = 0.f;
+}
+
+/* sqrt and |x| as one FPU instruction each: compiler builtins, which with
+ * -fno-math-errno (set by the .mk fragment) never call the C library. min and
+ * max as comparisons: every input was finite when these run on valid data;
+ * copysign on the bits. */
+#if defined(__GNUC__) || defined(__clang__)
+static inline float ${P}_sqrtf(float x) { return __builtin_sqrtf(x); }
+static inline float ${P}_fabsf(float x) { return __builtin_fabsf(x); }
+#else
+static inline float ${P}_sqrtf(float x) { return sqrtf(x); }
+static inline float ${P}_fabsf(float x) { return fabsf(x); }
+#endif
+static inline float ${P}_copysignf(float a, float b) {
+  uint32_t ua, ub;
+  memcpy(&ua, &a, sizeof ua);
+  memcpy(&ub, &b, sizeof ub);
+  ua = (ua & 0x7fffffffUL) | (ub & 0x80000000UL);
+  memcpy(&a, &ua, sizeof a);
+  return a;
+}
+static inline float ${P}_fminf(float a, float b) { return a < b ? a : b; }
+static inline float ${P}_fmaxf(float a, float b) { return a > b ? a : b; }
