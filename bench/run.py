@@ -159,7 +159,7 @@ def python_costs(folder, data, in_sizes, repeats=20000):
 def pinocchio_exe(arm, spec, runtime):
     from pin_model import build_pinocchio_bench
 
-    from impgen.urdf import resolve
+    from impgen.sources import resolve
 
     doc = __import__("yaml").safe_load((ROOT / "specs" / f"{arm}.yaml").read_text())
     base = spec_mod.load(ROOT / "specs" / f"{arm}.yaml")

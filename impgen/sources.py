@@ -1,12 +1,16 @@
-"""Reading spec and URDF files: regular files only, bounded in size, never blocking, and
-UTF-8 decoding with the line of the first bad byte."""
+"""Finding and reading spec and URDF files: a spec's ``urdf:`` value resolved to a file,
+regular files only, bounded in size, never blocking, and UTF-8 decoding with the line of
+the first bad byte."""
 
+import importlib.metadata
 import os
+import re
 import stat
+from pathlib import Path
 
 from .errors import SpecError
 
-__all__ = ["MAX_FILE_BYTES", "read_source", "decode"]
+__all__ = ["MAX_FILE_BYTES", "read_source", "decode", "resolve"]
 
 MAX_FILE_BYTES = 16 * 2**20  # spec and URDF files: read at most 16 MiB
 
@@ -48,3 +52,40 @@ def decode(data, file):
         column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         raise SpecError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column {column}",
                         file, line) from None
+
+
+def resolve(value, relative_to):
+    """The URDF file a spec's ``urdf:`` value names; raises ValueError with the reason.
+
+    A plain path (relative to the folder ``relative_to``, or absolute), or
+    ``pkg://DIST/PATH``: file PATH of the installed Python distribution DIST, looked up
+    with importlib.metadata in DIST's cmeel data folder ``<site>/cmeel.prefix/share/DIST/``
+    (how example-robot-data and the other robotpkg wheels install their files), then
+    relative to the folder the distribution is installed in (site-packages).
+    """
+    if value.startswith("pkg://"):
+        dist_name, _, rest = value[len("pkg://"):].partition("/")
+        if not dist_name or not rest:
+            raise ValueError(f"{value!r}: expected pkg://DISTRIBUTION/PATH")
+        try:
+            dist = importlib.metadata.distribution(dist_name)
+        except importlib.metadata.PackageNotFoundError:
+            raise ValueError(f"{value!r}: Python distribution {dist_name!r} is not installed "
+                             f"(pip install {dist_name})") from None
+        tried = []
+        for folder in (f"cmeel.prefix/share/{dist_name}", ""):
+            root = Path(dist.locate_file(folder))
+            found = root / rest
+            if not found.resolve().is_relative_to(root.resolve()):
+                raise ValueError(f"{value!r}: the path leaves the folder of distribution "
+                                 f"{dist_name!r} ({root})")
+            if found.is_file():
+                return found
+            tried.append(str(found))
+        raise ValueError(f"{value!r}: no such file in distribution {dist_name!r} "
+                         f"(looked for {' and '.join(tried)})")
+    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*://", value):
+        raise ValueError(f"{value!r}: only plain paths and pkg://DISTRIBUTION/PATH are "
+                         "understood (ROS package:// URLs need a ROS workspace)")
+    path = Path(value)
+    return path if path.is_absolute() else Path(relative_to) / path

@@ -29,7 +29,8 @@ from .description import (DH, GAIN_MAX, GRAVITY_MAX, LAWS, LENGTH_MAX, MASS_MAX,
                           Spec, check_inertia, is_identifier)
 from .errors import SpecError
 from .exact import rpy_matrix
-from .sources import decode, read_source
+from .sources import decode, read_source, resolve
+from .xmlsrc import parse
 from .yamlsrc import Map, Seq, load_yaml
 
 __all__ = [
@@ -351,7 +352,7 @@ def _urdf_chain(top, value, tool, file):
 
     ``urdf`` is a path relative to the spec file's folder (or absolute), or
     ``pkg://DIST/PATH``, a file of an installed Python distribution (see
-    :func:`impgen.urdf.resolve`). Returns (joints, tool Placement, the URDF's bytes).
+    :func:`impgen.sources.resolve`). Returns (joints, tool Placement, the URDF's bytes).
     """
     if "joints" in value:
         raise top.child(value, "joints").error("give either 'joints' or 'urdf', not both")
@@ -363,7 +364,7 @@ def _urdf_chain(top, value, tool, file):
     uat = top.child(value, "urdf")
     where = _string(uat)  # outside the try: its SpecError is a ValueError too
     try:
-        path = urdf.resolve(where, Path(file).parent)
+        path = resolve(where, Path(file).parent)
     except ValueError as exc:
         raise uat.error(str(exc)) from None
     try:
@@ -373,7 +374,7 @@ def _urdf_chain(top, value, tool, file):
         raise uat.error(f"cannot read URDF {str(path)!r}: {reason}") from None
     base = _string(top.child(value, "base"))
     tip = _string(top.child(value, "tip"))
-    chain = urdf.chain(urdf.parse(data, str(path)), base, tip, tool,
+    chain = urdf.chain(parse(data, str(path)), base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message))
     return chain.joints, chain.tool, data
 

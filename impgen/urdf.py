@@ -7,15 +7,7 @@ A spec may say ``urdf: robot.urdf``, ``base: LINK``, ``tip: LINK`` instead of li
 ``model.build`` works unchanged, and ``impgen import`` (:mod:`impgen.importer`) writes them
 out as an editable YAML spec.
 
-Parser: the standard library's expat (``xml.parsers.expat``), driven directly. Every
-refusal must name the URDF file, the element and its line; expat reports the current line
-in each start-element callback, so a 30-line tree builder records it on every element.
-The URDF libraries on PyPI (urdf-parser-py, yourdfpy, urchin, urdfpy) all build on
-ElementTree or lxml object models and drop source lines, and they would add dependencies
-(lxml, trimesh, networkx) to load a handful of attributes; ElementTree's C parser does not
-expose expat's line either. Nothing in the file is evaluated, and the parser refuses any
-DTD entity declaration and never reads external entities, so entity expansion (billion
-laughs, external files) cannot happen.
+The XML is read by :mod:`impgen.xmlsrc` (expat, every element with its line, no entities).
 
 Conventions (URDF): a child link's frame is its joint's frame; ``<origin>`` places the joint
 frame in the parent link frame, roll-pitch-yaw about fixed x, y, z; ``<axis>`` (default
@@ -44,15 +36,12 @@ What is done with the parts of a real URDF:
   and masses or inertias no rigid body has.
 """
 
-import importlib.metadata
 import keyword
 import math
 import re
-import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from xml.parsers import expat
 
 import numpy as np
 
@@ -63,132 +52,14 @@ from .description import (C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, Friction, 
 from .errors import SpecError, SpecWarning
 from .exact import rpy_matrix
 from .sources import read_source
+from .xmlsrc import parse
 
-__all__ = ["Chain", "Element", "parse", "chain", "load_chain", "merge_inertials", "resolve",
-           "rpy_of", "identifier"]
+__all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier"]
 
 _MOVABLE = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.REVOLUTE,
             "prismatic": JointKind.PRISMATIC}
 _KNOWN = set(_MOVABLE) | {"fixed", "floating", "planar"}
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
-MAX_DEPTH = 32  # elements nested deeper are refused: a URDF needs 4 (robot/link/inertial/mass)
 
-
-# ---------------------------------------------------------------- XML with line numbers
-
-class Element:
-    """An XML element: ``tag``, ``attrib`` (dict), 1-based ``line``, ``children``,
-    ``parent`` (None for the root), and ``path``, an XPath naming it
-    (``/robot/joint[@name="elbow"]/origin``), made on demand so that memory stays linear
-    in the number of elements."""
-
-    __slots__ = ("tag", "attrib", "line", "parent", "children", "file")
-
-    def __init__(self, tag, attrib, line, parent, file):
-        self.tag, self.attrib, self.line, self.parent, self.file = tag, attrib, line, parent, file
-        self.children = []
-
-    @property
-    def path(self):
-        steps, el = [], self
-        while el is not None:
-            name = el.attrib.get("name")
-            steps.append(f'{el.tag}[@name="{name}"]' if name and el.tag in ("link", "joint")
-                         else el.tag)
-            el = el.parent
-        return "/" + "/".join(reversed(steps))
-
-    def error(self, message, attr=None):
-        """A SpecError at this element (and attribute ``attr``)."""
-        key = self.path + (f"/@{attr}" if attr else "")
-        return SpecError(message, self.file, self.line, key)
-
-    def child(self, tag, required=False):
-        """The one child ``<tag>`` (None if absent and not ``required``); refuses two."""
-        found = [c for c in self.children if c.tag == tag]
-        if len(found) > 1:
-            raise found[1].error(f"<{self.tag}> has more than one <{tag}>")
-        if not found and required:
-            raise self.error(f"<{self.tag}> needs a <{tag}> element")
-        return found[0] if found else None
-
-    def name(self, attr="name"):
-        """The non-empty string attribute ``attr`` (refused if missing)."""
-        value = self.attrib.get(attr)
-        if not value:
-            raise self.error(f"<{self.tag}> needs a non-empty {attr!r} attribute", attr)
-        return value
-
-    def numbers(self, attr, count, default=None, limit=None):
-        """Attribute ``attr`` as ``count`` finite floats, none subnormal and, with
-        ``limit``, none larger in magnitude; ``default`` if absent (or refused)."""
-        text = self.attrib.get(attr)
-        if text is None:
-            if default is None:
-                raise self.error(f"<{self.tag}> needs the attribute {attr!r}", attr)
-            return tuple(default)
-        parts = text.split()
-        if len(parts) != count:
-            raise self.error(f"{attr}=\"{text}\": expected {count} number"
-                             f"{'s' if count > 1 else ''}, got {len(parts)}", attr)
-        for part in parts:
-            if not _NUMBER.match(part):
-                raise self.error(f"{attr}=\"{text}\": malformed number {part!r}", attr)
-        values = tuple(float(p) for p in parts)
-        if not all(math.isfinite(v) for v in values):
-            raise self.error(f"{attr}=\"{text}\": number out of range", attr)
-        if limit is not None and any(abs(v) > limit for v in values):
-            raise self.error(f"{attr}=\"{text}\": magnitude must be at most {limit:g} "
-                             "(docs/spec.md, Ranges)", attr)
-        if any(v != 0.0 and abs(v) < sys.float_info.min for v in values):
-            raise self.error(f"{attr}=\"{text}\": subnormal number (nonzero, below "
-                             f"{sys.float_info.min:.3g} in magnitude): write 0", attr)
-        return values
-
-    def number(self, attr, default=None, lo=None, limit=None):
-        value = self.numbers(attr, 1, None if default is None else (default,), limit)[0]
-        if lo is not None and value < lo:
-            raise self.error(f"{attr}=\"{self.attrib[attr]}\": must be >= {lo:g}", attr)
-        return value
-
-
-def parse(data, file):
-    """The root :class:`Element` of the XML ``data`` (bytes) read from ``file``."""
-    parser = expat.ParserCreate()
-    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
-    stack, roots = [], []
-
-    def start(tag, attrib):
-        line = parser.CurrentLineNumber
-        if len(stack) >= MAX_DEPTH:
-            raise SpecError(f"<{tag}> is nested {len(stack) + 1} elements deep; a URDF needs "
-                            f"a few levels and at most {MAX_DEPTH} are read", file, line, None)
-        parent = stack[-1] if stack else None
-        el = Element(tag, attrib, line, parent, file)
-        (parent.children if parent else roots).append(el)
-        stack.append(el)
-
-    def refuse_entity(name, *_):
-        raise SpecError(f"entity declarations are not allowed in a URDF (entity {name!r})",
-                        file, parser.CurrentLineNumber, "DOCTYPE")
-
-    def refuse_external(*_):
-        raise SpecError("external entities are not allowed in a URDF", file,
-                        parser.CurrentLineNumber, "DOCTYPE")
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = lambda tag: stack.pop()
-    parser.EntityDeclHandler = refuse_entity
-    parser.ExternalEntityRefHandler = refuse_external
-    try:
-        parser.Parse(data, True)
-    except expat.ExpatError as exc:
-        raise SpecError(f"malformed XML: {expat.ErrorString(exc.code)}", file,
-                        exc.lineno, None) from None
-    return roots[0]
-
-
-# ---------------------------------------------------------------- the chain
 
 @dataclass(frozen=True)
 class Chain:
@@ -251,16 +122,6 @@ def _placement(origins):
     return tuple(float(v) for v in t[:3, 3]), tuple(float(v) for v in rpy_of(t[:3, :3]))
 
 
-class _Where:
-    """Adapter so spec.check_inertia's errors land on a URDF element."""
-
-    def __init__(self, el):
-        self.el = el
-
-    def error(self, message):
-        return self.el.error(message)
-
-
 def _link_inertial(link):
     """(mass kg, com (3,) and inertia about it (3×3), link frame) of a ``<link>``."""
     inertial = link.child("inertial")
@@ -276,7 +137,7 @@ def _link_inertial(link):
         tensor = np.array([[get["ixx"], get["ixy"], get["ixz"]],
                            [get["ixy"], get["iyy"], get["iyz"]],
                            [get["ixz"], get["iyz"], get["izz"]]])
-        check_inertia(tensor, _Where(el))
+        check_inertia(tensor, el)
     if any(rpy):
         tensor = exact.congruence(rpy_matrix(rpy), tensor)
     return mass, np.array(xyz, dtype=float), tensor
@@ -303,7 +164,7 @@ def merge_inertials(parts):
 
 
 def identifier(text, fallback):
-    """``text`` as a name a spec accepts (spec._IDENT: each run of other characters and
+    """``text`` as a name a spec accepts (:func:`~impgen.description.is_identifier`: each run of other characters and
     underscores becomes one ``_``, none at the ends), at most 40 characters."""
     ident = re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_") or fallback
     if ident[0].isdigit():
@@ -517,39 +378,3 @@ def load_chain(path, base, tip, tool=None, name_error=None):
         raise SpecError(f"cannot read URDF: {exc}", str(path)) from None
     return data, chain(parse(data, str(path)), base, tip, tool, name_error)
 
-
-def resolve(value, relative_to):
-    """The URDF file a spec's ``urdf:`` value names; raises ValueError with the reason.
-
-    A plain path (relative to the folder ``relative_to``, or absolute), or
-    ``pkg://DIST/PATH``: file PATH of the installed Python distribution DIST, looked up
-    with importlib.metadata in DIST's cmeel data folder ``<site>/cmeel.prefix/share/DIST/``
-    (how example-robot-data and the other robotpkg wheels install their files), then
-    relative to the folder the distribution is installed in (site-packages).
-    """
-    if value.startswith("pkg://"):
-        dist_name, _, rest = value[len("pkg://"):].partition("/")
-        if not dist_name or not rest:
-            raise ValueError(f"{value!r}: expected pkg://DISTRIBUTION/PATH")
-        try:
-            dist = importlib.metadata.distribution(dist_name)
-        except importlib.metadata.PackageNotFoundError:
-            raise ValueError(f"{value!r}: Python distribution {dist_name!r} is not installed "
-                             f"(pip install {dist_name})") from None
-        tried = []
-        for folder in (f"cmeel.prefix/share/{dist_name}", ""):
-            root = Path(dist.locate_file(folder))
-            found = root / rest
-            if not found.resolve().is_relative_to(root.resolve()):
-                raise ValueError(f"{value!r}: the path leaves the folder of distribution "
-                                 f"{dist_name!r} ({root})")
-            if found.is_file():
-                return found
-            tried.append(str(found))
-        raise ValueError(f"{value!r}: no such file in distribution {dist_name!r} "
-                         f"(looked for {' and '.join(tried)})")
-    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*://", value):
-        raise ValueError(f"{value!r}: only plain paths and pkg://DISTRIBUTION/PATH are "
-                         "understood (ROS package:// URLs need a ROS workspace)")
-    path = Path(value)
-    return path if path.is_absolute() else Path(relative_to) / path

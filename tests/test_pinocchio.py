@@ -35,7 +35,7 @@ pytestmark = pytest.mark.slow  # building each Pinocchio and CasADi model takes 
 from cases import states, vec  # noqa: E402
 from impgen import load, model as model_mod, reference, spec as spec_mod  # noqa: E402
 from impgen.law import quantities  # noqa: E402
-from impgen.urdf import resolve  # noqa: E402
+from impgen.sources import resolve  # noqa: E402
 
 from cases import ROOT  # noqa: E402
 RTOL = 1e-9

@@ -18,7 +18,8 @@ import pytest
 
 from impgen.sim import simulate
 from impgen.importer import spec_yaml
-from impgen.urdf import load_chain, resolve
+from impgen.sources import resolve
+from impgen.urdf import load_chain
 
 ROBOTS = {  # name: (URDF under example-robot-data's robots/, base link, tip link)
     "talos_arm": ("talos_data/robots/talos_left_arm.urdf", "arm_left_1_link",

@@ -10,7 +10,9 @@ import pytest
 
 from impgen import SpecError, codegen, law, model as model_mod, spec as spec_mod
 from impgen.__main__ import main
-from impgen.urdf import chain, load_chain, parse, resolve, rpy_of
+from impgen.sources import resolve
+from impgen.urdf import chain, load_chain, rpy_of
+from impgen.xmlsrc import parse
 from impgen.exact import rpy_matrix
 
 from cases import ROOT  # noqa: E402
