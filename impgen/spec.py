@@ -12,12 +12,13 @@ installed Python distribution DIST, found with importlib.metadata in its
 link's frame. :mod:`impgen.urdf` turns that chain into the same joints; ``Spec.sha256``
 then hashes the spec's bytes followed by the URDF's, so a changed URDF makes generated
 code stale. ``joints`` and ``urdf`` are mutually exclusive.
+
+This module validates each section; reading a typed value at its file, line and key (and
+refusing it there) is :class:`impgen.yamlsrc.At`'s.
 """
 
 import hashlib
 import math
-import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,138 +32,16 @@ from .errors import SpecError
 from .exact import rpy_matrix
 from .sources import decode, read_source, resolve
 from .xmlsrc import parse
-from .yamlsrc import Map, Seq, load_yaml
+from .yamlsrc import At, Map, Seq, load_yaml
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
     "NullSpace", "LAWS", "load", "loads",
 ]
 
-class _At:
-    """Where a value sits: file, the container that holds it, its key and dotted path."""
-
-    def __init__(self, file, container, key, path):
-        self.file, self.container, self.key, self.path = file, container, key, path
-
-    @property
-    def line(self):
-        c = self.container
-        return c.line_of(self.key) if isinstance(c, (Map, Seq)) else None
-
-    def error(self, message):
-        return SpecError(message, self.file, self.line, self.path)
-
-    def child(self, container, key):
-        path = f"{self.path}[{key}]" if isinstance(key, int) else (
-            f"{self.path}.{key}" if self.path else str(key))
-        return _At(self.file, container, key, path)
-
-    def value(self):
-        return self.container[self.key]
-
-
-def _map(at, allowed, required=()):
-    """The mapping at ``at``, after refusing unknown and missing keys."""
-    value = at.value()
-    if not isinstance(value, Map):
-        raise at.error(f"expected a mapping, got {_kind(value)}")
-    for key in value:
-        if key not in allowed:
-            hint = _closest(str(key), allowed)
-            raise at.child(value, key).error(
-                f"unknown key {key!r}" + (f" (did you mean {hint!r}?)" if hint else "")
-                + f"; allowed: {', '.join(sorted(allowed))}")
-    for key in required:
-        if key not in value:
-            raise at.error(f"missing required key {key!r}")
-    return value
-
-
-def _closest(word, options):
-    import difflib
-
-    match = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    return match[0] if match else None
-
-
-def _kind(value):
-    if isinstance(value, Map):
-        return "a mapping"
-    if isinstance(value, Seq):
-        return "a list"
-    if value is None:
-        return "nothing"
-    return f"{type(value).__name__} {value!r}"
-
-
-_YAML11_FLOAT = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)[eE][+-]?\d+\s*\Z")
-
-
-def _yaml11(text):
-    """``text`` (a float YAML 1.1 reads as a string, e.g. 4e2) as YAML 1.1 reads it: 4.0e+2."""
-    mantissa, _, exponent = text.strip().lower().partition("e")
-    if "." not in mantissa:
-        mantissa += ".0"
-    if exponent[0] not in "+-":
-        exponent = "+" + exponent
-    return f"{mantissa}e{exponent}"
-
-
-def _number(at, lo=None, hi=None, lo_open=False, limit=None):
-    """The finite number at ``at``, within [lo, hi] and, with ``limit``, |value| <= limit.
-
-    Subnormal numbers (nonzero, below 2.2e-308 in magnitude) are refused: nothing in an arm
-    is that small, and they only make later arithmetic lose all precision or overflow.
-    """
-    value = at.value()
-    if isinstance(value, str) and _YAML11_FLOAT.match(value):
-        raise at.error(f"expected a number, got string {value!r}: YAML 1.1 reads it as text "
-                       f"(a float needs a '.' and a signed exponent); write {_yaml11(value)}")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise at.error(f"expected a number, got {_kind(value)}")
-    try:
-        value = float(value)
-    except OverflowError:
-        raise at.error(f"integer too large for a double ({len(str(abs(value)))} digits)") from None
-    if not np.isfinite(value):
-        raise at.error(f"expected a finite number, got {value}")
-    if limit is not None and abs(value) > limit:
-        raise at.error(f"magnitude must be at most {limit:g}, got {value:g}")
-    if value != 0.0 and abs(value) < sys.float_info.min:
-        raise at.error(f"{value:g} is subnormal (nonzero, below {sys.float_info.min:.3g} "
-                       "in magnitude): write 0")
-    if lo is not None and (value < lo or (lo_open and value == lo)):
-        raise at.error(f"must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
-    if hi is not None and value > hi:
-        raise at.error(f"must be <= {hi:g}, got {value:g}")
-    return value
-
-
-def _vector(at, size, limit=None):
-    value = at.value()
-    if not isinstance(value, Seq) or len(value) != size:
-        raise at.error(f"expected a list of {size} numbers, got {_kind(value)}")
-    return tuple(_number(at.child(value, i), limit=limit) for i in range(size))
-
-
-def _matrix(at, rows, cols, limit=None):
-    value = at.value()
-    if not isinstance(value, Seq) or len(value) != rows:
-        raise at.error(f"expected a {rows}×{cols} matrix (a list of {rows} rows)")
-    return np.array([_vector(at.child(value, i), cols, limit) for i in range(rows)])
-
-
-def _string(at, choices=None):
-    value = at.value()
-    if not isinstance(value, str):
-        raise at.error(f"expected a string, got {_kind(value)}")
-    if choices is not None and value not in choices:
-        raise at.error(f"must be one of {', '.join(choices)}; got {value!r}")
-    return value
-
 
 def _identifier(at):
-    value = _string(at)
+    value = at.string()
     if not is_identifier(value):
         raise at.error(f"{value!r} is not a valid C identifier here: letters and digits "
                        "with single _ between them (CasADi refuses leading, trailing and "
@@ -172,23 +51,16 @@ def _identifier(at):
     return value
 
 
-def _bool(at):
-    value = at.value()
-    if not isinstance(value, bool):
-        raise at.error(f"expected true or false, got {_kind(value)}")
-    return value
-
-
 def _frame(at):
     """``{xyz, rpy}`` (both optional) as a Placement with axis z."""
-    value = _map(at, {"xyz", "rpy"})
-    xyz = _vector(at.child(value, "xyz"), 3, LENGTH_MAX) if "xyz" in value else (0.0,) * 3
-    rpy = _vector(at.child(value, "rpy"), 3, LENGTH_MAX) if "rpy" in value else (0.0,) * 3
+    value = at.mapping({"xyz", "rpy"})
+    xyz = at.child(value, "xyz").vector(3, LENGTH_MAX) if "xyz" in value else (0.0,) * 3
+    rpy = at.child(value, "rpy").vector(3, LENGTH_MAX) if "rpy" in value else (0.0,) * 3
     return Placement(xyz, rpy, (0.0, 0.0, 1.0))
 
 
 def _unit(at):
-    axis = _vector(at, 3, LENGTH_MAX)
+    axis = at.vector(3, LENGTH_MAX)
     if math.hypot(*axis) < 1e-9:
         raise at.error("axis must be a non-zero vector")
     return tuple(exact.unit(axis))
@@ -198,44 +70,44 @@ def _inertia_tensor(at):
     value = at.value()
     if isinstance(value, Map):
         keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
-        value = _map(at, set(keys), required=("ixx", "iyy", "izz"))
-        get = {k: (_number(at.child(value, k), limit=MASS_MAX) if k in value else 0.0)
+        value = at.mapping(set(keys), required=("ixx", "iyy", "izz"))
+        get = {k: (at.child(value, k).number(limit=MASS_MAX) if k in value else 0.0)
                for k in keys}
         return np.array([[get["ixx"], get["ixy"], get["ixz"]],
                          [get["ixy"], get["iyy"], get["iyz"]],
                          [get["ixz"], get["iyz"], get["izz"]]])
-    return _matrix(at, 3, 3, MASS_MAX)
+    return at.matrix(3, 3, MASS_MAX)
 
 
 def _inertial(at):
-    value = _map(at, {"mass", "com", "inertia", "rpy"}, required=("mass",))
-    mass = _number(at.child(value, "mass"), lo=0.0, limit=MASS_MAX)
-    com = _vector(at.child(value, "com"), 3, LENGTH_MAX) if "com" in value else (0.0,) * 3
+    value = at.mapping({"mass", "com", "inertia", "rpy"}, required=("mass",))
+    mass = at.child(value, "mass").number(lo=0.0, limit=MASS_MAX)
+    com = at.child(value, "com").vector(3, LENGTH_MAX) if "com" in value else (0.0,) * 3
     if "inertia" in value:
         tensor = _inertia_tensor(at.child(value, "inertia"))
         check_inertia(tensor, at.child(value, "inertia"))
     else:
         tensor = np.zeros((3, 3))
     if "rpy" in value:  # inertia given in a frame rotated by rpy from the link frame
-        tensor = exact.congruence(rpy_matrix(_vector(at.child(value, "rpy"), 3, LENGTH_MAX)),
+        tensor = exact.congruence(rpy_matrix(at.child(value, "rpy").vector(3, LENGTH_MAX)),
                                   tensor)
     return Inertial(mass, com, tuple(map(tuple, 0.5 * (tensor + tensor.T))))
 
 
 def _joint(at, index):
     keys = {"name", "type", "origin", "axis", "dh", "limits", "friction", "link"}
-    value = _map(at, keys, required=("type",))
+    value = at.mapping(keys, required=("type",))
     name = _identifier(at.child(value, "name")) if "name" in value else f"joint{index + 1}"
-    jtype = JointKind(_string(at.child(value, "type"), tuple(k.value for k in JointKind)))
+    jtype = JointKind(at.child(value, "type").string(tuple(k.value for k in JointKind)))
     if "dh" in value:
         for clash in ("origin", "axis"):
             if clash in value:
                 raise at.child(value, clash).error(
                     "give either 'dh' or 'origin'/'axis', not both")
         dat = at.child(value, "dh")
-        dh = _map(dat, {"convention", "a", "alpha", "d", "theta"}, required=("convention",))
-        conv = _string(dat.child(dh, "convention"), ("classic", "modified"))
-        nums = {k: (_number(dat.child(dh, k), limit=LENGTH_MAX) if k in dh else 0.0)
+        dh = dat.mapping({"convention", "a", "alpha", "d", "theta"}, required=("convention",))
+        conv = dat.child(dh, "convention").string(("classic", "modified"))
+        nums = {k: (dat.child(dh, k).number(limit=LENGTH_MAX) if k in dh else 0.0)
                 for k in ("a", "alpha", "d", "theta")}
         placement = DH(conv, **nums)
     else:
@@ -245,8 +117,8 @@ def _joint(at, index):
     limits = Limits()
     if "limits" in value:
         lat = at.child(value, "limits")
-        lim = _map(lat, {"lower", "upper", "velocity", "effort"})
-        got = {k: _number(lat.child(lim, k), lo=0.0 if k in ("velocity", "effort") else None)
+        lim = lat.mapping({"lower", "upper", "velocity", "effort"})
+        got = {k: lat.child(lim, k).number(lo=0.0 if k in ("velocity", "effort") else None)
                for k in lim}
         limits = Limits(**got)
         if limits.lower is not None and limits.upper is not None and limits.lower >= limits.upper:
@@ -254,13 +126,13 @@ def _joint(at, index):
     friction = Friction()
     if "friction" in value:
         fat = at.child(value, "friction")
-        fr = _map(fat, {"viscous", "coulomb", "eps"})
+        fr = fat.mapping({"viscous", "coulomb", "eps"})
         friction = Friction(
-            viscous=(_number(fat.child(fr, "viscous"), lo=0.0, limit=GAIN_MAX)
+            viscous=(fat.child(fr, "viscous").number(lo=0.0, limit=GAIN_MAX)
                      if "viscous" in fr else 0.0),
-            coulomb=(_number(fat.child(fr, "coulomb"), lo=0.0, limit=GAIN_MAX)
+            coulomb=(fat.child(fr, "coulomb").number(lo=0.0, limit=GAIN_MAX)
                      if "coulomb" in fr else 0.0),
-            eps=(_number(fat.child(fr, "eps"), lo=0.0, lo_open=True, limit=LENGTH_MAX)
+            eps=(fat.child(fr, "eps").number(lo=0.0, lo_open=True, limit=LENGTH_MAX)
                  if "eps" in fr else 0.01),
         )
     inertial = _inertial(at.child(value, "link")) if "link" in value else Inertial(
@@ -272,22 +144,23 @@ def _frame_default():
     return Placement((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
-def _spd_matrix(at, m, task, semidefinite=False):
-    """Scalar, diagonal list, full matrix or rigid-body ``{m, I}`` (eq. 8) as an m×m array."""
+def _spd_matrix(at, m, task=None, semidefinite=False):
+    """Scalar, diagonal list, full matrix or rigid-body ``{m, I}`` (eq. 8) as an m×m array;
+    ``task`` None for a joint-space matrix (no rigid-body form)."""
     value = at.value()
     if isinstance(value, Map):
-        body = _map(at, {"m", "I"}, required=("m", "I"))
+        body = at.mapping({"m", "I"}, required=("m", "I"))
         if task not in (Task.POSE, Task.PLANAR_POSE):
             raise at.error("the rigid-body form {m, I} needs task 'pose' or 'planar_pose'")
-        mass = _number(at.child(body, "m"), limit=GAIN_MAX)
-        inertia = _number(at.child(body, "I"), limit=GAIN_MAX)
+        mass = at.child(body, "m").number(limit=GAIN_MAX)
+        inertia = at.child(body, "I").number(limit=GAIN_MAX)
         mat = np.diag([mass] * task.linear + [inertia] * task.angular)
     elif isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
-        mat = _matrix(at, m, m, GAIN_MAX)
+        mat = at.matrix(m, m, GAIN_MAX)
     elif isinstance(value, Seq):
-        mat = np.diag(_vector(at, m, GAIN_MAX))
+        mat = np.diag(at.vector(m, GAIN_MAX))
     else:
-        mat = _number(at, limit=GAIN_MAX) * np.eye(m)
+        mat = at.number(limit=GAIN_MAX) * np.eye(m)
     # the checks work on mat / scale (entries in [-1, 1]) so that no intermediate overflows
     scale = np.abs(mat).max()
     unit = mat / scale if scale > 0 else mat
@@ -310,14 +183,14 @@ def _fmt(values):
 
 
 def _impedance(at, m, task, need_m):
-    value = _map(at, {"M", "B", "K", "runtime"}, required=("B", "K"))
+    value = at.mapping({"M", "B", "K", "runtime"}, required=("B", "K"))
     runtime = ()
     if "runtime" in value:
         rat = at.child(value, "runtime")
         seq = rat.value()
         if not isinstance(seq, Seq):
             raise rat.error("expected a list of names among M, B, K")
-        runtime = tuple(_string(rat.child(seq, i), ("M", "B", "K")) for i in range(len(seq)))
+        runtime = tuple(rat.child(seq, i).string(("M", "B", "K")) for i in range(len(seq)))
         if len(set(runtime)) != len(runtime):
             raise rat.error("names in 'runtime' must not repeat")
         runtime = tuple(k for k in ("M", "B", "K") if k in runtime)
@@ -335,10 +208,10 @@ def _impedance(at, m, task, need_m):
 
 
 def _null_space(at, n):
-    value = _map(at, {"K", "B", "q_rest"}, required=("K", "B", "q_rest"))
-    K = _spd_matrix(at.child(value, "K"), n, "joint", semidefinite=True)
-    B = _spd_matrix(at.child(value, "B"), n, "joint", semidefinite=True)
-    q_rest = _vector(at.child(value, "q_rest"), n, LENGTH_MAX)
+    value = at.mapping({"K", "B", "q_rest"}, required=("K", "B", "q_rest"))
+    K = _spd_matrix(at.child(value, "K"), n, semidefinite=True)
+    B = _spd_matrix(at.child(value, "B"), n, semidefinite=True)
+    q_rest = at.child(value, "q_rest").vector(n, LENGTH_MAX)
     return NullSpace(K, B, q_rest)
 
 
@@ -362,7 +235,7 @@ def _urdf_chain(top, value, tool, file):
                             + ("the arm is mounted on)" if key == "base"
                                else "whose frame, with 'tool', is the tool frame)"))
     uat = top.child(value, "urdf")
-    where = _string(uat)  # outside the try: its SpecError is a ValueError too
+    where = uat.string()  # outside the try: its SpecError is a ValueError too
     try:
         path = resolve(where, Path(file).parent)
     except ValueError as exc:
@@ -372,8 +245,8 @@ def _urdf_chain(top, value, tool, file):
     except (OSError, ValueError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise uat.error(f"cannot read URDF {str(path)!r}: {reason}") from None
-    base = _string(top.child(value, "base"))
-    tip = _string(top.child(value, "tip"))
+    base = top.child(value, "base").string()
+    tip = top.child(value, "tip").string()
     chain = urdf.chain(parse(data, str(path)), base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message))
     return chain.joints, chain.tool, data
@@ -383,14 +256,12 @@ def loads(text, file="<spec>"):
     """Validate spec ``text`` (YAML, str or UTF-8 bytes) read from ``file``; returns a
     :class:`Spec`."""
     doc = load_yaml(decode(text, file) if isinstance(text, bytes) else text, file)
-    root = Map({"spec": doc})
-    root.line, root.lines = 1, {"spec": 1}
-    top = _At(file, root, "spec", "")
-    value = _map(top, _TOP, required=("name", "gravity", "task", "impedance"))
+    top = At.root(doc, file, "spec")
+    value = top.mapping(_TOP, required=("name", "gravity", "task", "impedance"))
     name = _identifier(top.child(value, "name"))
     if "description" in value:
-        _string(top.child(value, "description"))
-    gravity = _vector(top.child(value, "gravity"), 3, GRAVITY_MAX)
+        top.child(value, "description").string()
+    gravity = top.child(value, "gravity").vector(3, GRAVITY_MAX)
     extra = b""
     if "urdf" in value:
         tool = _frame(top.child(value, "tool")) if "tool" in value else None
@@ -418,14 +289,14 @@ def loads(text, file="<spec>"):
         raise top.child(value, key).error(
             f"{len(joints)} joints: impgen supports at most {MAX_JOINTS} (compile time and "
             "memory grow fast with the joint count; docs/spec.md)")
-    task = Task(_string(top.child(value, "task"), tuple(t.value for t in Task)))
+    task = Task(top.child(value, "task").string(tuple(t.value for t in Task)))
     m, n = task.m, len(joints)
     if "laws" in value:
         lat = top.child(value, "laws")
         lseq = lat.value()
         if not isinstance(lseq, Seq) or not lseq:
             raise lat.error(f"expected a non-empty list among {', '.join(LAWS)}")
-        laws = tuple(_string(lat.child(lseq, i), LAWS) for i in range(len(lseq)))
+        laws = tuple(lat.child(lseq, i).string(LAWS) for i in range(len(lseq)))
         if len(set(laws)) != len(laws):
             raise lat.error("laws must not repeat")
         if "impedance" in laws and m > n:
@@ -439,7 +310,7 @@ def loads(text, file="<spec>"):
     impedance = _impedance(iat, m, task, need_m="impedance" in laws and "laws" in value)
     if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
         laws = tuple(law for law in laws if law != "impedance")
-    gcomp = _bool(top.child(value, "gravity_compensation")) if (
+    gcomp = top.child(value, "gravity_compensation").boolean() if (
         "gravity_compensation" in value) else True
     null_space = None
     if "null_space" in value:
@@ -450,11 +321,10 @@ def loads(text, file="<spec>"):
         null_space = _null_space(nat, n)
     threshold = 1e-4  # see docs/spec.md: flags cond(J) beyond about 1e3-1e4 on 6-joint arms
     if "singular_threshold" in value:
-        threshold = _number(top.child(value, "singular_threshold"), lo=0.0, hi=1.0,
-                            lo_open=True)
+        threshold = top.child(value, "singular_threshold").number(lo=0.0, hi=1.0, lo_open=True)
     snap = 0.0
     if "snap_angles" in value:
-        snap = _number(top.child(value, "snap_angles"), lo=0.0, hi=1e-3)
+        snap = top.child(value, "snap_angles").number(lo=0.0, hi=1e-3)
     hold = None  # the safe hold's joint damping D; default computed by impgen.law
     if "hold_damping" in value:
         hat = top.child(value, "hold_damping")
@@ -463,9 +333,9 @@ def loads(text, file="<spec>"):
             if len(seq) != n:
                 raise hat.error(f"expected a number or a list of {n} numbers (one per "
                                 f"joint), got a list of {len(seq)}")
-            hold = tuple(_number(hat.child(seq, i), lo=0.0) for i in range(n))
+            hold = tuple(hat.child(seq, i).number(lo=0.0) for i in range(n))
         else:
-            hold = (_number(hat, lo=0.0),) * n
+            hold = (hat.number(lo=0.0),) * n
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
