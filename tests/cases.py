@@ -53,12 +53,37 @@ def random_case_spec(index, folder):
             return path
 
 
-def close(a, b, rtol=RTOL):
-    a, b = np.array(a, dtype=float), np.asarray(b, dtype=float)
-    if a.size != b.size:
-        return False
-    a = a.reshape(b.shape)  # CasADi returns column vectors
-    return np.linalg.norm(a - b) <= rtol * max(np.linalg.norm(b), 1.0)
+class Closeness:
+    """What :func:`close` found: truthy when within tolerance; its repr (which pytest prints
+    for a failed ``assert close(...)``) names the error, the tolerance and the worst element
+    with both values."""
+
+    def __init__(self, ok, text):
+        self.ok, self.text = ok, text
+
+    def __bool__(self):
+        return self.ok
+
+    def __repr__(self):
+        return self.text
+
+
+def close(actual, expected, rtol=RTOL):
+    """|actual − expected| <= rtol·max(|expected|, 1) in the 2-norm (Frobenius for matrices;
+    the floor of one SI unit as in the module docstring). The shapes must agree up to axes of
+    length 1 (CasADi returns column vectors); nothing is broadcast."""
+    a, b = np.array(actual, dtype=float), np.asarray(expected, dtype=float)
+    if a.shape != b.shape:
+        if np.squeeze(a).shape != np.squeeze(b).shape:
+            return Closeness(False, f"not close: shape {a.shape}, expected {b.shape}")
+        a = a.reshape(b.shape)
+    err, tol = np.linalg.norm(a - b), rtol * max(np.linalg.norm(b), 1.0)
+    if err <= tol:
+        return Closeness(True, f"close: |error| {err:.3g} <= {tol:.3g}")
+    worst = np.unravel_index(np.argmax(np.abs(a - b)), b.shape)
+    at = f"[{', '.join(map(str, worst))}]" if worst else ""
+    return Closeness(False, f"not close: |error| {err:.3g} > {tol:.3g} (rtol {rtol:g}); "
+                            f"worst element{at} {a[worst]:.17g} vs expected {b[worst]:.17g}")
 
 
 def states(rng, n, count=5):

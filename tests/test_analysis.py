@@ -23,8 +23,7 @@ from impgen.model import rot_z, transform
 from impgen.pipeline import check
 from randarm import random_model
 
-from cases import ROOT  # noqa: E402
-RTOL = 1e-9
+from cases import ROOT, close  # noqa: E402
 TASKS = ("planar", "planar_pose", "position", "pose")
 SQRT18 = 3 * math.sqrt(2)  # Fig. 2's end-point height above the shoulder (see below)
 
@@ -37,11 +36,6 @@ def arms():
         _, model = check(ROOT / "specs" / f"{name}.yaml")
         out[name] = (model, analysis.Evaluator(model))
     return out
-
-
-def close(a, b, rtol=RTOL):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return np.allclose(a, b, rtol=rtol, atol=rtol * max(np.abs(b).max(), 1e-300))
 
 
 def ref_mobility(model, q):
@@ -360,7 +354,7 @@ def test_paper_statements_for_equal_links(arms):
     assert len(without["points"]) == len(q1)
     for q in without["points"]:  # a touching zero is located to about √ε only
         assert np.linalg.norm(reference.task_x(equal, q)) < 1e-7
-    assert np.all(np.abs(without["Ks"]) < 1e-12) and close(without["Ke"], 0.25)
+    assert np.all(np.abs(without["Ks"]) < 1e-12) and close(without["Ke"], np.full(len(q1), 0.25))
 
 
 def test_actuator_split_inverts_actuator_stiffness():

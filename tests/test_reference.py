@@ -17,6 +17,7 @@ import pytest
 import sympy as sp
 
 import holdref
+from cases import close
 from impgen import reference as ref
 from impgen.model import Body, Model
 from impgen.contracts import Task
@@ -32,14 +33,6 @@ EXACT, SOLVED, FD = 1e-10, 1e-8, 1e-6
 
 
 SLOW = pytest.mark.slow  # three-joint sympy derivations take seconds each
-
-
-def close(actual, expected, rtol):
-    """|actual − expected| <= rtol·max(1, |expected|) (Frobenius/2-norm)."""
-    actual, expected = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
-    assert actual.shape == expected.shape
-    err = np.linalg.norm(actual - expected)
-    assert err <= rtol * max(1.0, np.linalg.norm(expected)), (err, actual, expected)
 
 
 def arm(n, task, seed=0, **kw):
@@ -181,12 +174,13 @@ def test_against_sympy_euler_lagrange(n, task, kinds):
     rows = list(ROWS[task])
     for _ in range(4):
         q, qd, _ = random_state(rng, n)
-        close(ref.mass_matrix(model, q), f["mass"](q), EXACT)
-        close(ref.bias(model, q, qd), np.ravel(f["bias"](q, qd)), EXACT)
-        close(ref.gravity_torque(model, q), np.ravel(f["gravity"](q)), EXACT)
-        close(ref.tool_frame(model, q), f["tool"](q), EXACT)
-        close(ref.jacobian(model, q), np.asarray(f["jacobian"](q), dtype=float)[rows], EXACT)
-        close(ref.jdot_qd(model, q, qd), np.ravel(f["jdot"](q, qd))[rows], EXACT)
+        assert close(ref.mass_matrix(model, q), f["mass"](q), EXACT)
+        assert close(ref.bias(model, q, qd), np.ravel(f["bias"](q, qd)), EXACT)
+        assert close(ref.gravity_torque(model, q), np.ravel(f["gravity"](q)), EXACT)
+        assert close(ref.tool_frame(model, q), f["tool"](q), EXACT)
+        assert close(ref.jacobian(model, q), np.asarray(f["jacobian"](q), dtype=float)[rows],
+                     EXACT)
+        assert close(ref.jdot_qd(model, q, qd), np.ravel(f["jdot"](q, qd))[rows], EXACT)
 
 
 # ---------------------------------------------------------------- identities
@@ -197,11 +191,11 @@ def test_inertia_spd_and_skew(n, task):
     for _ in range(3):
         q, qd, _ = random_state(rng, n)
         inertia = ref.mass_matrix(model, q)
-        close(inertia, inertia.T, EXACT)
+        assert close(inertia, inertia.T, EXACT)
         assert np.linalg.eigvalsh(inertia)[0] > 0
         idot = np.einsum("kij,k->ij", ref.mass_matrix_dq(model, q), qd)
         skew = idot - 2 * ref.coriolis_matrix(model, q, qd)
-        close(skew + skew.T, np.zeros((n, n)), EXACT * max(1.0, np.linalg.norm(idot)))
+        assert close(skew + skew.T, np.zeros((n, n)), EXACT * max(1.0, np.linalg.norm(idot)))
 
 
 @pytest.mark.parametrize("n, task", ARMS)
@@ -212,7 +206,7 @@ def test_forward_dynamics_satisfies_eq14(n, task):
     qdd = ref.forward_dynamics(model, q, qd, tau, f_int)
     lhs = (ref.mass_matrix(model, q) @ qdd + ref.bias(model, q, qd) + ref.friction(model, qd)
            + ref.gravity_torque(model, q))
-    close(lhs, tau + ref.jacobian(model, q).T @ f_int, SOLVED)
+    assert close(lhs, tau + ref.jacobian(model, q).T @ f_int, SOLVED)
 
 
 def _commanded(model, params, q, qd, x0, v0, f_int):
@@ -230,7 +224,7 @@ def _check_closed_loop(model, params, rng):
     assert status == ref.STATUS_OK
     qdd = ref.forward_dynamics(model, q, qd, tau, f_int)
     accel = ref.jacobian(model, q) @ qdd + ref.jdot_qd(model, q, qd)
-    close(accel, _commanded(model, params, q, qd, x0, v0, f_int), SOLVED)
+    assert close(accel, _commanded(model, params, q, qd, x0, v0, f_int), SOLVED)
     return q, qd, x0, v0, f_int, tau
 
 
@@ -256,7 +250,7 @@ def test_impedance_redundant_follows_target_and_null_space_is_silent(n, task):
         tau0_part = tau - plain
         assert np.linalg.norm(tau0_part) > 1e-6  # the posture torque does act in the joints
         accel = ref.jacobian(model, q) @ np.linalg.solve(ref.mass_matrix(model, q), tau0_part)
-        close(accel, np.zeros(model.m), SOLVED)
+        assert close(accel, np.zeros(model.m), SOLVED)
 
 
 @pytest.mark.parametrize("n, task", ARMS)
@@ -266,7 +260,7 @@ def test_stiffness_is_zero_at_target_without_gravity(n, task):
     q, qd, _ = random_state(rng, n)
     tau, status = ref.stiffness(model, params, q, qd, ref.task_x(model, q), None, None)
     assert status == ref.STATUS_OK
-    close(tau, np.zeros(n), EXACT)
+    assert close(tau, np.zeros(n), EXACT)
 
 
 @pytest.mark.parametrize("n, task", [(1, "pose"), (3, "planar"), (5, "position"),
@@ -278,14 +272,14 @@ def test_analytic_derivatives_match_central_differences(n, task):
     steps = np.eye(n) * h
     fd = np.array([(ref.mass_matrix(model, q + s) - ref.mass_matrix(model, q - s)) / (2 * h)
                    for s in steps])
-    close(ref.mass_matrix_dq(model, q), fd, FD)
+    assert close(ref.mass_matrix_dq(model, q), fd, FD)
     jdot = (ref.jacobian(model, q + h * qd) - ref.jacobian(model, q - h * qd)) / (2 * h)
-    close(ref.jdot_qd(model, q, qd), jdot @ qd, FD)
+    assert close(ref.jdot_qd(model, q, qd), jdot @ qd, FD)
     # J is the derivative of the task coordinates (rows with a coordinate: all but pose ω)
     rows = 3 if task == "pose" else model.m
     dx = np.array([(ref.task_x(model, q + s) - ref.task_x(model, q - s))[:rows] / (2 * h)
                    for s in steps]).T
-    close(ref.jacobian(model, q)[:rows], dx, FD)
+    assert close(ref.jacobian(model, q)[:rows], dx, FD)
 
 
 # ---------------------------------------------------------------- task error
@@ -307,13 +301,13 @@ def test_pose_error_is_rotation_vector_of_R0_Rt():
             x0[3:] = -x0[3:]  # q and −q are the same orientation
         e = ref.task_error(model, x0, q)
         tool = ref.tool_frame(model, q)
-        close(e[:3], x0[:3] - tool[:3, 3], EXACT)
+        assert close(e[:3], x0[:3] - tool[:3, 3], EXACT)
         assert np.linalg.norm(e[3:]) <= np.pi
         r0 = ref._rot_from_quat(x0[3:])
-        close(_rodrigues(e[3:]) @ tool[:3, :3], r0, 1e-9)
+        assert close(_rodrigues(e[3:]) @ tool[:3, :3], r0, 1e-9)
     x = ref.task_x(model, q)
     assert x[3] >= 0 and abs(np.linalg.norm(x[3:]) - 1) < 1e-14
-    close(ref._rot_from_quat(x[3:]), ref.tool_frame(model, q)[:3, :3], EXACT)
+    assert close(ref._rot_from_quat(x[3:]), ref.tool_frame(model, q)[:3, :3], EXACT)
 
 
 def test_planar_pose_angle_error_is_wrapped():
@@ -322,7 +316,7 @@ def test_planar_pose_angle_error_is_wrapped():
     x = ref.task_x(model, q)
     for delta in (0.3, -0.3, 3.0, -3.0):
         e = ref.task_error(model, x + np.array([0.1, -0.2, delta + 4 * np.pi]), q)
-        close(e, [0.1, -0.2, delta], 1e-12)
+        assert close(e, [0.1, -0.2, delta], 1e-12)
         assert -np.pi < e[2] <= np.pi
 
 
@@ -368,7 +362,7 @@ def test_pose_quaternion_and_flip_statuses():
     for law in (ref.stiffness, ref.stiffness_damping, ref.impedance):
         tau, status = law(model, params, *args)
         assert status == ref.STATUS_OK
-        close(law(model, params, q, qd, scaled, args[3], args[4])[0], tau, 1e-9)
+        assert close(law(model, params, q, qd, scaled, args[3], args[4])[0], tau, 1e-9)
         for quat in (x0[3:] * 1.01, np.zeros(4)):
             bad = np.concatenate([x0[:3], quat])
             tau, status = law(model, params, q, qd, bad, args[3], args[4])
@@ -416,7 +410,7 @@ def test_singular_jacobian_falls_back_to_stiffness_damping_with_inverse_dynamics
         if expect == ref.STATUS_SINGULAR:
             sd, _ = ref.stiffness_damping(model, params, q, qd, x0, v0, f_int)
             rest = ref.gravity_torque(model, q) + ref.bias(model, q, qd) + ref.friction(model, qd)
-            close(tau, sd + rest, EXACT)
+            assert close(tau, sd + rest, EXACT)
 
 
 def test_nonfinite_output_gives_the_hold_or_zero():
@@ -460,4 +454,4 @@ def test_params_as_object_or_dict_agree():
     args = (q, qd, random_target(rng, model, q), rng.normal(size=3), rng.normal(size=3))
     obj = _Params(params["K"], params["B"], params["M"])
     for law in _all_laws():
-        close(law(model, obj, *args)[0], law(model, params, *args)[0], 0)
+        assert close(law(model, obj, *args)[0], law(model, params, *args)[0], 0)
