@@ -72,5 +72,6 @@ def planar_angle(r):
 
 
 def wrap(a):
-    """Angle(s) ``a`` wrapped into (−π, π] (rad)."""
+    """Angle(s) ``a`` wrapped into (−π, π] (rad); the double nearest −π stays −π (its sine
+    rounds below zero)."""
     return np.arctan2(np.sin(a), np.cos(a))

@@ -17,8 +17,8 @@ import pytest
 
 from impgen import analysis, reference
 from impgen.__main__ import main
-from impgen.analysis.redundancy import wrap
 from impgen.errors import ImpgenError
+from impgen.geometry import wrap
 from impgen.model import rot_z, transform
 from impgen.pipeline import check
 from randarm import random_model

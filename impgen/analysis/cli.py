@@ -10,11 +10,12 @@ import numpy as np
 
 from ..contracts import JointKind
 from ..errors import ImpgenError
+from ..geometry import wrap
 from ..paths import OutputFile
 from .actuators import feasibility
 from .evaluate import Evaluator, analyze, planar_geometry
 from .plot import plot_analysis, plot_feasibility, plot_redundancy
-from .redundancy import redundancy_sweep, wrap
+from .redundancy import redundancy_sweep
 from .report import format_analysis, format_feasibility, format_redundancy, jsonable
 
 __all__ = ["parse_matrix", "add_cli", "run"]

@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
+from ..geometry import wrap
 from .evaluate import Evaluator
 from .matrices import mobility, principal
-from .redundancy import wrap
 from .report import number, vector
 
 __all__ = ["plot_analysis", "plot_redundancy", "plot_feasibility"]

@@ -9,15 +9,16 @@ import math
 import numpy as np
 
 from ..errors import ImpgenError
+from ..geometry import wrap
 from .evaluate import Evaluator, planar_geometry
 from .matrices import effective_mass, mobility, principal
 
-__all__ = ["wrap", "redundancy_sweep"]
+__all__ = ["redundancy_sweep"]
 
-
-def wrap(a):
-    """Angle(s) ``a`` (rad) wrapped to [−π, π): the sweep starts at φ = −π."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+# geometry.wrap's range is (−π, π]; which end an angle of exactly ±π lands on does not matter
+# here: joint angles and φ only enter through sin/cos and 2π shifts into the limits, and every
+# comparison is of |wrap(difference)| with a small threshold. The default grid's first angle
+# stays −π (the double nearest −π has sin < 0), so the sweep still starts at φ = −π.
 
 
 def _angle(v):
