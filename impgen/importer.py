@@ -29,7 +29,7 @@ def _vec(values):
 def _placeholder_impedance(task):
     """(M, B, K) diagonals for a new spec: 2 kg, 40 N·s/m, 400 N/m along the linear rows,
     0.05 kg·m², 1 N·m·s/rad, 10 N·m/rad about the angular ones."""
-    lin, ang = Task(task).linear, Task(task).angular
+    lin, ang = task.linear, task.angular
     return [2.0] * lin + [0.05] * ang, [40.0] * lin + [1.0] * ang, [400.0] * lin + [10.0] * ang
 
 
@@ -38,12 +38,12 @@ def _safe(text):
     return text if text.isprintable() else ascii(text)
 
 
-def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
+def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
     """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance.
 
     Names from the URDF reach it only as C identifiers or escaped (:func:`_safe`, repr),
     so that no name can end a comment line and add YAML of its own."""
-    name = identifier(ch.robot, "robot")
+    task, name = Task(task), identifier(ch.robot, "robot")
     out = [
         f"# Imported by `impgen import` from {_safe(urdf_label)} (robot {ch.robot!r}), "
         f"chain {_safe(ch.base)} -> {_safe(ch.tip)}.",
@@ -97,8 +97,8 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task="pose"):
         f"  K: {_vec(K)}  # N/m x3, N*m/rad x3   PLACEHOLDER",
         "gravity_compensation: true",
     ]
-    if len(ch.joints) > Task(task).m:
-        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {Task(task).m} task "
+    if len(ch.joints) > task.m:
+        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {task.m} task "
                    "coordinates): consider a null_space posture impedance {K, B, q_rest}.")
     return "\n".join(out) + "\n"
 

@@ -6,7 +6,7 @@ import casadi as cs
 import numpy as np
 
 from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
-from .contracts import Task
+from .contracts import Status, Task
 from .errors import SpecError
 from .law import build_laws
 
@@ -66,9 +66,10 @@ def _nonfinite(spec, key, what, q, qd):
     state = f"q = [{', '.join(f'{v:.4g}' for v in q)}]"
     if qd is not None:
         state += f", qd = [{', '.join(f'{v:.4g}' for v in qd)}]"
-    return SpecError(f"{what} would be NaN or infinite (status NONFINITE_OUTPUT) at the "
-                     f"nominal state {state}: a value here is too large or too small for the "
-                     "others (docs/spec.md, Ranges)", spec.file, spec.lines.get(key), key)
+    return SpecError(f"{what} would be NaN or infinite (status "
+                     f"{Status.NONFINITE_OUTPUT.name}) at the nominal state {state}: a value "
+                     "here is too large or too small for the others (docs/spec.md, Ranges)",
+                     spec.file, spec.lines.get(key), key)
 
 
 def nominal_states(spec):

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .build import cache_dir, compile_shared
+from .contracts import Status
 from .errors import ImpgenError, StatusError
 
 __all__ = ["Controller", "load"]
@@ -116,7 +117,7 @@ class Function:
         """Evaluate; returns the output (or a tuple of them); raises StatusError if status != 0,
         with the outputs the C returned (a law's safe hold) in its ``outputs``."""
         *outs, status = self.call(*args, **kwargs)
-        if status != 0:
+        if status != Status.OK:
             meaning = self.status_codes.get(status, {"meaning": "unknown status"})["meaning"]
             err = StatusError(self.name, status, meaning)
             err.outputs = outs

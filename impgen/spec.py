@@ -151,7 +151,8 @@ def _spd_matrix(at, m, task=None, semidefinite=False):
     if isinstance(value, Map):
         body = at.mapping({"m", "I"}, required=("m", "I"))
         if task not in (Task.POSE, Task.PLANAR_POSE):
-            raise at.error("the rigid-body form {m, I} needs task 'pose' or 'planar_pose'")
+            raise at.error("the rigid-body form {m, I} needs task "
+                           f"{Task.POSE!r} or {Task.PLANAR_POSE!r}")
         mass = at.child(body, "m").number(limit=GAIN_MAX)
         inertia = at.child(body, "I").number(limit=GAIN_MAX)
         mat = np.diag([mass] * task.linear + [inertia] * task.angular)

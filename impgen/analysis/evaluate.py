@@ -85,8 +85,9 @@ def planar_geometry(model, ev, n):
     """
     if (model.task is not Task.PLANAR or model.n != n
             or any(b.kind is not JointKind.REVOLUTE for b in model.bodies)):
-        raise ImpgenError(f"this sweep needs a planar arm (task 'planar') of {n} revolute "
-                          f"joints; {model.name!r} has {model.n} joints, task {model.task!r}")
+        raise ImpgenError(f"this sweep needs a planar arm (task {Task.PLANAR!r}) of {n} "
+                          f"revolute joints; {model.name!r} has {model.n} joints, "
+                          f"task {model.task!r}")
     zero = np.zeros(n)
     pts = ev.points(zero)[:2, 1:]  # joint origins, then the tool point
     signs = ev.axes(zero)[2]

@@ -56,7 +56,7 @@ class Recorder:
 
     def row(self, k, t, q, qd, tau, status, f):
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            bad = {Status(s).name: c for s, c in sorted(self.counts.items()) if s != 0}
+            bad = {Status(s).name: c for s, c in sorted(self.counts.items()) if s != Status.OK}
             raise ImpgenError(f"the simulation diverged at t = {t:.4g} s (non-finite joint "
                               f"state; controller statuses other than 0 so far: {bad or 'none'}"
                               "); try another q_init or a smaller scenario")

@@ -135,7 +135,7 @@ class Result:
                 lines.append("predicted: first-order effect of the hold (delay of half a "
                              "period), see docs/simulate.md")
         counts = self.arm.status_counts
-        bad = {k: v for k, v in counts.items() if k != 0}
+        bad = {k: v for k, v in counts.items() if k != Status.OK}
         lines.append(f"controller calls {sum(counts.values())}, " + (
             "all status 0" if not bad else "non-zero statuses " + ", ".join(
                 f"{k} ({Status(k).name}): {v}" for k, v in sorted(bad.items()))))

@@ -7,7 +7,7 @@ import casadi as cs
 import numpy as np
 
 from .. import reference
-from ..contracts import JointKind
+from ..contracts import JointKind, Task
 from ..errors import ImpgenError
 from ..geometry import expm, planar_angle
 from .taskspace import lift, task_x
@@ -22,8 +22,8 @@ OFFSET = (0.05, -0.04, 0.03)  # m, step / trajectory displacement of X0
 ANGLE = 0.2  # rad, step / trajectory rotation of X0 (about AXIS; about z for planar_pose)
 AXIS = (1.0, 2.0, -1.0)  # rotation axis for pose (normalised)
 MOVE_START, MOVE_TIME = 0.1, 1.0  # s, minimum-jerk trajectory
-PUSH = {"planar": (10.0, -6.0), "planar_pose": (10.0, -6.0, 0.5),  # N, N*m
-        "position": (10.0, -6.0, 8.0), "pose": (10.0, -6.0, 8.0, 0.3, -0.2, 0.25)}
+PUSH = {Task.PLANAR: (10.0, -6.0), Task.PLANAR_POSE: (10.0, -6.0, 0.5),  # N, N*m
+        Task.POSITION: (10.0, -6.0, 8.0), Task.POSE: (10.0, -6.0, 8.0, 0.3, -0.2, 0.25)}
 PUSH_START, PUSH_WIDTH = 0.2, 0.3  # s
 WALL = {"gap": 0.03, "depth": 0.03, "k": 5000.0, "b": 20.0, "start": 0.1, "time": 0.5}
 
@@ -148,7 +148,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
 
 def _push(model, q_init, move, push, t0, w, shape):
     m = model.m
-    peak = np.asarray(PUSH[model.task.value] if push is None else push, dtype=float)
+    peak = np.asarray(PUSH[model.task] if push is None else push, dtype=float)
     if peak.shape != (m,):
         raise ImpgenError(f"push: the wrench must have {m} components for task {model.task!r}")
     t0, w = float(t0), float(w)
