@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .errors import SpecError
 
-__all__ = ["MAX_FILE_BYTES", "read_source", "decode", "resolve"]
+__all__ = ["MAX_FILE_BYTES", "read_source", "read_input", "decode", "resolve"]
 
 MAX_FILE_BYTES = 16 * 2**20  # spec and URDF files: read at most 16 MiB
 
@@ -41,6 +41,17 @@ def read_source(path):
     if len(data) > MAX_FILE_BYTES:
         raise ValueError("more than the limit of 16 MiB")
     return data
+
+
+def read_input(path, what):
+    """:func:`read_source` of ``path``, any failure a SpecError "cannot read WHAT: reason"
+    naming the file."""
+    try:
+        return read_source(path)
+    except OSError as exc:
+        raise SpecError(f"cannot read {what}: {exc.strerror or exc}", str(path)) from None
+    except ValueError as exc:
+        raise SpecError(f"cannot read {what}: {exc}", str(path)) from None
 
 
 def decode(data, file):

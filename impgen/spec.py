@@ -28,9 +28,8 @@ from .contracts import JointKind, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, LAWS, LENGTH_MAX, MASS_MAX, MAX_JOINTS,
                           Friction, Impedance, Inertial, Joint, Limits, NullSpace, Placement,
                           Spec, check_inertia, is_identifier)
-from .errors import SpecError
 from .exact import rpy_matrix
-from .sources import decode, read_source, resolve
+from .sources import decode, read_input, read_source, resolve
 from .xmlsrc import parse
 from .yamlsrc import At, Map, Seq, load_yaml
 
@@ -348,10 +347,4 @@ def loads(text, file="<spec>"):
 def load(path):
     """Read and validate the spec file at ``path`` (UTF-8, a regular file of <= 16 MiB)."""
     path = Path(path)
-    try:
-        data = read_source(path)
-    except OSError as exc:
-        raise SpecError(f"cannot read spec: {exc.strerror or exc}", str(path)) from None
-    except ValueError as exc:
-        raise SpecError(f"cannot read spec: {exc}", str(path)) from None
-    return loads(decode(data, str(path)), str(path))
+    return loads(decode(read_input(path, "spec"), str(path)), str(path))

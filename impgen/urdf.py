@@ -41,7 +41,6 @@ import math
 import re
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -51,7 +50,7 @@ from .description import (C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, Friction, 
                           Joint, Limits, Placement, check_inertia)
 from .errors import SpecError, SpecWarning
 from .exact import rpy_matrix
-from .sources import read_source
+from .sources import read_input
 from .xmlsrc import parse
 
 __all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier"]
@@ -369,12 +368,6 @@ def _subtree_mass(link, links, below):
 
 def load_chain(path, base, tip, tool=None, name_error=None):
     """Read the URDF at ``path`` and return (its bytes, :func:`chain` of base → tip)."""
-    path = Path(path)
-    try:
-        data = read_source(path)
-    except OSError as exc:
-        raise SpecError(f"cannot read URDF: {exc.strerror or exc}", str(path)) from None
-    except ValueError as exc:
-        raise SpecError(f"cannot read URDF: {exc}", str(path)) from None
+    data = read_input(path, "URDF")
     return data, chain(parse(data, str(path)), base, tip, tool, name_error)
 
