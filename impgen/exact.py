@@ -19,7 +19,7 @@ from functools import reduce
 import mpmath
 import numpy as np
 
-__all__ = ["BITS", "cos_sin", "atan2", "rpy_matrix", "matmul", "dot", "inv", "unit",
+__all__ = ["BITS", "cos_sin", "atan2", "rpy_matrix", "pose", "matmul", "dot", "inv", "unit",
            "congruence"]
 
 BITS = 160  # working precision of mpmath: 107 bits past double, so rounding once to double
@@ -122,3 +122,12 @@ def rpy_matrix(rpy, snap=0.0):
     Ry = [[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]]
     Rx = [[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]]
     return matmul(Rz, Ry, Rx)
+
+
+def pose(xyz, rpy, snap=0.0):
+    """4×4 homogeneous transform of a frame at ``xyz`` (m) rotated by roll-pitch-yaw ``rpy``
+    (rad, :func:`rpy_matrix`)."""
+    t = np.eye(4)
+    t[:3, :3] = rpy_matrix(rpy, snap)
+    t[:3, 3] = xyz
+    return t

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import exact
-from .exact import cos_sin, rpy_matrix
+from .exact import cos_sin
 from .contracts import JointKind, Task
 from .description import DH
 
@@ -90,10 +90,6 @@ def trans(x=0.0, y=0.0, z=0.0):
     return transform(xyz=(x, y, z))
 
 
-def _placement_transform(p, snap):
-    return transform(rpy_matrix(p.rpy, snap), p.xyz)
-
-
 def build(spec):
     """The :class:`Model` of ``spec``; DH joints become origin + z-axis placements."""
     bodies = []
@@ -115,7 +111,7 @@ def build(spec):
             post = exact.matmul(rot_z(p.theta, snap), trans(z=p.d), trans(x=p.a),
                                 rot_x(p.alpha, snap))
         else:
-            origin = exact.matmul(carry, _placement_transform(p, snap))
+            origin = exact.matmul(carry, exact.pose(p.xyz, p.rpy, snap))
             axis = np.array(p.axis)
         ine = joint.inertial
         rot = post[:3, :3]
@@ -126,5 +122,5 @@ def build(spec):
             _frozen(axis), ine.mass, _frozen(com), _frozen(inertia),
             joint.friction.viscous, joint.friction.coulomb, joint.friction.eps))
         carry = post
-    tool = exact.matmul(carry, _placement_transform(spec.tool, snap))
+    tool = exact.matmul(carry, exact.pose(spec.tool.xyz, spec.tool.rpy, snap))
     return Model(spec.name, tuple(bodies), _frozen(tool), _frozen(spec.gravity), spec.task)

@@ -83,13 +83,6 @@ class Chain:
     ignored: tuple
 
 
-def _transform(xyz, rpy):
-    t = np.eye(4)
-    t[:3, :3] = rpy_matrix(rpy)
-    t[:3, 3] = xyz
-    return t
-
-
 def rpy_of(rot):
     """URDF roll-pitch-yaw (rad) of rotation matrix ``rot``: the inverse of ``rpy_matrix``.
 
@@ -117,7 +110,7 @@ def _placement(origins):
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     if len(origins) == 1:
         return origins[0]
-    t = exact.matmul(*(_transform(xyz, rpy) for xyz, rpy in origins))
+    t = exact.matmul(*(exact.pose(xyz, rpy) for xyz, rpy in origins))
     return tuple(float(v) for v in t[:3, 3]), tuple(float(v) for v in rpy_of(t[:3, :3]))
 
 
@@ -342,7 +335,7 @@ def _rigid_body(link, links, below, on_path):
         merged.append(name)
         for joint, child in below.get(name, ()):
             if joint.attrib["type"] == "fixed":
-                todo.append((child, exact.matmul(t, _transform(*_origin(joint)))))
+                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint)))))
             elif id(joint) not in on_path:
                 sub = _subtree_mass(child, links, below)
                 skipped.append(f"{child} and below ({sub:g} kg), below movable joint "
