@@ -14,7 +14,7 @@ from .contracts import LAWS, JointKind, Task
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
     "NullSpace", "LAWS", "MAX_JOINTS", "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
-    "is_identifier", "check_inertia",
+    "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
 
 # C identifiers that CasADi also accepts as (parts of) Function names: no leading, trailing
@@ -146,6 +146,14 @@ class Spec:
     def m(self):
         """Number of task coordinates (rows of J)."""
         return self.task.m
+
+
+INERTIA_KEYS = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")  # as URDF and spec files name them
+
+
+def inertia_matrix(ixx, iyy, izz, ixy=0.0, ixz=0.0, iyz=0.0):
+    """The symmetric 3×3 inertia tensor (kg·m²) of its six entries."""
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
 def check_inertia(tensor, where):

@@ -25,9 +25,9 @@ import numpy as np
 
 from . import exact, urdf
 from .contracts import JointKind, Task
-from .description import (DH, GAIN_MAX, GRAVITY_MAX, LAWS, LENGTH_MAX, MASS_MAX, MAX_JOINTS,
-                          Friction, Impedance, Inertial, Joint, Limits, NullSpace, Placement,
-                          Spec, check_inertia, is_identifier)
+from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
+                          MAX_JOINTS, Friction, Impedance, Inertial, Joint, Limits, NullSpace,
+                          Placement, Spec, check_inertia, inertia_matrix, is_identifier)
 from .exact import rpy_matrix
 from .sources import decode, read_input, read_source, resolve
 from .xmlsrc import parse
@@ -68,13 +68,9 @@ def _unit(at):
 def _inertia_tensor(at):
     value = at.value()
     if isinstance(value, Map):
-        keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
-        value = at.mapping(set(keys), required=("ixx", "iyy", "izz"))
-        get = {k: (at.child(value, k).number(limit=MASS_MAX) if k in value else 0.0)
-               for k in keys}
-        return np.array([[get["ixx"], get["ixy"], get["ixz"]],
-                         [get["ixy"], get["iyy"], get["iyz"]],
-                         [get["ixz"], get["iyz"], get["izz"]]])
+        value = at.mapping(set(INERTIA_KEYS), required=("ixx", "iyy", "izz"))
+        return inertia_matrix(**{k: at.child(value, k).number(limit=MASS_MAX)
+                                 for k in INERTIA_KEYS if k in value})
     return at.matrix(3, 3, MASS_MAX)
 
 

@@ -46,8 +46,8 @@ import numpy as np
 
 from . import exact
 from .contracts import JointKind
-from .description import (C_KEYWORDS, GAIN_MAX, LENGTH_MAX, MASS_MAX, Friction, Inertial,
-                          Joint, Limits, Placement, check_inertia)
+from .description import (C_KEYWORDS, GAIN_MAX, INERTIA_KEYS, LENGTH_MAX, MASS_MAX, Friction,
+                          Inertial, Joint, Limits, Placement, check_inertia, inertia_matrix)
 from .errors import SpecError, SpecWarning
 from .exact import rpy_matrix
 from .sources import read_input
@@ -124,11 +124,7 @@ def _link_inertial(link):
     tensor = np.zeros((3, 3))
     el = inertial.child("inertia")
     if el is not None:
-        get = {k: el.number(k, 0.0, limit=MASS_MAX)
-               for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
-        tensor = np.array([[get["ixx"], get["ixy"], get["ixz"]],
-                           [get["ixy"], get["iyy"], get["iyz"]],
-                           [get["ixz"], get["iyz"], get["izz"]]])
+        tensor = inertia_matrix(**{k: el.number(k, 0.0, limit=MASS_MAX) for k in INERTIA_KEYS})
         check_inertia(tensor, el)
     if any(rpy):
         tensor = exact.congruence(rpy_matrix(rpy), tensor)
