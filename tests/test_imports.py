@@ -97,7 +97,7 @@ def test_reference_imports_nothing_of_impgen():
 def test_graph_sees_deferred_and_package_imports():
     graph = _graph()
     assert "impgen.pipeline" in graph["impgen"]  # from .pipeline import check
-    assert "impgen.urdf" in graph["impgen.spec"]  # imported inside a function
+    assert "impgen.urdf" in graph["impgen.spec"]
 
 
 def test_no_private_name_is_imported_across_modules():
@@ -111,9 +111,14 @@ def test_no_private_name_is_imported_across_modules():
                 assert not private, (name, private)
 
 
-def test_subpackage_modules_fit_a_screenful_of_responsibilities():
-    for sub in ("analysis", "codegen", "sim"):
-        for path in sorted((PACKAGE / sub).glob("*.py")):
+# The one module allowed more: the independent reference is one implementation of every
+# quantity it checks, kept together so that nothing in it is shared with what it checks.
+LONG = {"impgen.reference"}
+
+
+def test_modules_fit_a_screenful_of_responsibilities():
+    for name, path in _modules().items():
+        if name not in LONG:
             assert path.read_text(encoding="utf-8").count("\n") <= 400, path
 
 
