@@ -1,6 +1,7 @@
 """Exceptions raised by impgen: one module, each class subclassing a builtin."""
 
-__all__ = ["ImpgenError", "SpecError", "SpecWarning", "BuildError", "StatusError"]
+__all__ = ["ImpgenError", "SpecError", "SpecWarning", "BuildError", "EmulatorError",
+           "StatusError"]
 
 
 class ImpgenError(Exception):
@@ -33,6 +34,10 @@ class SpecWarning(UserWarning):
 
 class BuildError(ImpgenError, RuntimeError):
     """The C compiler failed or is missing."""
+
+
+class EmulatorError(ImpgenError, RuntimeError):
+    """Firmware run on the emulated core faulted, did not return, or was called wrongly."""
 
 
 class StatusError(ImpgenError, RuntimeError):

@@ -1,6 +1,7 @@
 """Session set-up: a compiled-controller cache in a temporary folder, and a check that the
 suite leaves the working tree as it found it. Shared paths and helpers are in cases.py."""
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -62,9 +63,14 @@ def pytest_sessionfinish(session, exitstatus):
 def temporary_cache(tmp_path_factory):
     """Point XDG_CACHE_HOME (impgen's cache, :func:`impgen.build.cache_dir`) and MPLCONFIGDIR
     (matplotlib's font cache, imported only when a plot is drawn) at temporary folders for
-    the whole session, subprocesses included: the home directory stays untouched."""
+    the whole session, subprocesses included: the home directory stays untouched. zig's
+    cache (its compiler-rt for each Cortex-M core, several seconds to build; content
+    addressed, so safe to share) stays where zig keeps it."""
     cache = tmp_path_factory.mktemp("xdg-cache")
+    zig_cache = os.environ.get("ZIG_GLOBAL_CACHE_DIR") or str(
+        Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "zig")
     with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ZIG_GLOBAL_CACHE_DIR", zig_cache)
         mp.setenv("XDG_CACHE_HOME", str(cache))
         mp.setenv("MPLCONFIGDIR", str(tmp_path_factory.mktemp("matplotlib")))
         yield cache

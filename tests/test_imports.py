@@ -112,6 +112,6 @@ def test_no_private_name_is_imported_across_modules():
 
 
 def test_subpackage_modules_fit_a_screenful_of_responsibilities():
-    for sub in ("analysis", "codegen", "sim"):
+    for sub in ("analysis", "codegen", "firmware", "sim"):
         for path in sorted((PACKAGE / sub).glob("*.py")):
             assert path.read_text(encoding="utf-8").count("\n") <= 400, path
