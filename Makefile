@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench generated clean
+.PHONY: all demo test bench generated firmware-gcc clean
 
 all: test
 
@@ -44,6 +44,16 @@ $(BIN)/.bench: $(BIN)/.installed
 
 bench: $(BIN)/.bench
 	$(BIN)/python bench/run.py
+
+# The generated C through its make fragment with the compiler firmware engineers use, where
+# it is installed (Debian: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi);
+# make test cross-compiles with zig from pip instead (see docs/firmware.md).
+firmware-gcc:
+	@if command -v arm-none-eabi-gcc >/dev/null 2>&1; then \
+	    $(MAKE) --no-print-directory -f examples/firmware_gcc.mk SPEC=planar2; \
+	else \
+	    echo "arm-none-eabi-gcc is not on PATH: nothing built (make test does not need it)"; \
+	fi
 
 # Regenerate the committed output for every spec in specs/.
 generated: $(BIN)/.installed
