@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import ROOT, needs_cc
 from impgen.errors import BuildError, EmulatorError
 from impgen.firmware import CORES, Emulator, cross_compile
 from impgen.firmware.thumb import instruction_count, is_fpu, it_block
+from impgen.runtime import Controller
 
-FIXTURES = Path(__file__).resolve().parent / "firmware"
+FIXTURES = ROOT / "tests" / "firmware"
 EXACT = ["-ffp-contract=off"]
 
 
@@ -210,3 +212,32 @@ def test_thumb_decoding():
     assert it_block(bytes.fromhex("16bf"), bytes.fromhex("0122" "04fa05f2" "0023")) == [0, 2, 6]
     assert it_block(bytes.fromhex("58bf"), bytes.fromhex("0025")) == [0]  # it pl
     assert it_block(bytes.fromhex("00bf"), b"") == []  # nop: not an IT
+
+
+@needs_cc()
+@pytest.mark.parametrize("core", ["m4f", "m7"])
+def test_generated_double_c_on_the_core_matches_the_host(core, tmp_path):
+    """The committed planar2 C (double, libm allowed) on the emulated core against the
+    same C built for the host: every law on random states. The M4F's compiler-rt double
+    is IEEE and its sin/cos were bit-identical to glibc's on these states; the M7 fuses
+    multiply-adds (vfma.f64), a rounding per operation at most, hence 1e-13 relative
+    (floored at 1 unit of the output) and nothing more."""
+    folder = ROOT / "generated" / "planar2"
+    host = Controller(folder)
+    strict = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror"]
+    fw = cross_compile([folder / "planar2.c"], core, tmp_path, include_dirs=[folder],
+                       flags=strict, allow_libm=True)
+    assert fw.libm == {"sin", "cos"}
+    emu = Emulator(fw)
+    rng = np.random.default_rng(7)
+    for fn in host.functions.values():
+        sizes = [int(np.prod(a["shape"])) for a in fn.inputs]
+        n_out = sum(int(np.prod(a["shape"])) for a in fn.outputs)
+        for _ in range(10):
+            packed = rng.uniform(-1.5, 1.5, sum(sizes))
+            out = np.zeros(n_out)
+            status = emu.call(f"{fn.name}_packed", packed, out, result="int").value
+            *want, want_status = fn.call(*np.split(packed, np.cumsum(sizes)[:-1]))
+            want = np.concatenate([np.ravel(w) for w in want])
+            assert status == want_status
+            assert np.max(np.abs(out - want)) <= 1e-13 * max(1.0, np.max(np.abs(want)))
