@@ -16,7 +16,7 @@ import pytest
 
 from conftest import ROOT, needs_cc
 from impgen.errors import BuildError, EmulatorError
-from impgen.firmware import CORES, Emulator, cross_compile
+from impgen.firmware import CORES, Emulator, cross_compile, emulator
 from impgen.firmware.thumb import instruction_count, is_fpu, it_block
 from impgen.runtime import Controller
 
@@ -171,7 +171,8 @@ def test_arguments_per_aapcs_vfp(build):
             + 10 * a[7] + 11 * -3.5)
     assert got == pytest.approx(want, rel=1e-15)
     single = build("single.c", "m4f")
-    assert single.call("weighted_sum6", 1, 2, 3, -4, 5, 6, result="int").value == 1 + 4 + 9 - 16 + 25 + 36
+    got = single.call("weighted_sum6", 1, 2, 3, -4, 5, 6, result="int").value
+    assert got == 1 + 4 + 9 - 16 + 25 + 36
 
 
 def test_output_arrays_are_written_back_in_place(build):
@@ -190,6 +191,14 @@ def test_faults_are_reported(build):
     with pytest.raises(EmulatorError, match="no function 'nope'"):
         emu.call("nope")
     assert emu.call("recurse", 3, result="int").value == 6  # the emulator still works
+
+
+@pytest.mark.parametrize("mode", [{}, {"measure": True}, {"trace": True}])
+def test_a_call_that_does_not_return_is_stopped(build, monkeypatch, mode):
+    emu = build("single.c", "m4f")
+    monkeypatch.setattr(emulator, "_MAX_INSTRUCTIONS", 1000)
+    with pytest.raises(EmulatorError, match="hash_loop did not return within 1000"):
+        emu.call("hash_loop", 10_000, **mode)
 
 
 def test_thousand_measured_calls_take_well_under_seconds(build):

@@ -163,6 +163,7 @@ def cross_compile(sources, core, out_dir, include_dirs=(), flags=(), allow_libm=
     elf = out_dir / f"{name}.elf"
     tmp = elf.with_suffix(f".{os.getpid()}.tmp")
     keep = [f"-Wl,-u,{f}" for f in sorted(defined)]
-    _zig("cc", *common, "-T", DATA / "link.ld", "-Wl,-e,impgen_halt", *keep, *link_objects, "-o", tmp)
+    _zig("cc", *common, "-T", DATA / "link.ld", "-Wl,-e,impgen_halt", *keep, *link_objects,
+         "-o", tmp)
     os.replace(tmp, elf)
     return Firmware(elf, core, defined - {"impgen_halt"}, frozenset(needed - LIBM), libm)
