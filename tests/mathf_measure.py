@@ -28,15 +28,16 @@ class Result:
     first_bad: tuple
 
 
-def build(folder, cc="cc"):
-    """Compile the sweep against the rendered functions (prefix ``t``) in ``folder``."""
+def build(folder, cc="cc", extra=()):
+    """Compile the sweep against the rendered functions (prefix ``t``) in ``folder``, with
+    the flags ``extra`` added."""
     folder = Path(folder)
     fast = CONSTANTS["SC_FAST"][0]
     (folder / "mathf_t.h").write_text(
         "#include <stdint.h>\n" + f"#define T_SC_FAST {fast!r}f\n"
         + "\n".join(mathf_c("t")) + "\n", encoding="utf-8")
     exe = folder / "mathf_ulp"
-    subprocess.run([shutil.which(cc) or cc, *FLAGS, "-I", str(folder), "-o", str(exe),
+    subprocess.run([shutil.which(cc) or cc, *FLAGS, *extra, "-I", str(folder), "-o", str(exe),
                     str(HERE / "mathf_ulp.c"), "-lm"], check=True)
     return exe
 

@@ -108,6 +108,9 @@ static const float edges[] = {
   0.41421356f, 2.41421356f, 0.54930614f, 9.0f, 9.1f, 88.7228391f, 88.0f, 89.0f, 87.3365448f,
   103.972076f, 104.0f, 0.34657359f, 0.17157288f};
 
+/* the branch points of atan2: y/x = tan(pi/8), 1, tan(3pi/8) */
+static const float ratios[] = {0.41421356f, 1.0f, 2.41421356f};
+
 int main(int argc, char **argv) {
   unsigned long long step, grid, i, j, n;
   uint32_t u;
@@ -154,9 +157,9 @@ int main(int argc, char **argv) {
     two(nan, 1.0f);
     two(1.0f, nan);
     /* every float ratio near the region edges tan(pi/8), 1, tan(3pi/8) */
-    for (e = 27; e < 30; ++e)
+    for (e = 0; e < 3; ++e)
       for (d = -20000; d <= 20000; ++d) {
-        float r = e == 27 ? 0.41421356f : e == 28 ? 1.0f : 2.41421356f;
+        float r = ratios[e];
         uint32_t b;
         memcpy(&b, &r, sizeof b);
         two(from_bits(b + (uint32_t)d), 1.0f);

@@ -7,7 +7,6 @@ import re
 import shutil
 import struct
 import subprocess
-import sys
 from fractions import Fraction
 
 import pytest
@@ -23,10 +22,11 @@ needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler"
 # the largest error the exhaustive run found (make mathf-exhaustive), rounded up. The
 # sweep here (every 4099th float, the specials, the floats around every boundary, a
 # 2048 x 2048 net for atan2) must stay within them.
-THUMB_SIZE = {"sincosf": 207, "tanf": 189, "atanf": 56, "atan2f": 117, "tanhf": 97, "expf": 59,
-              "logf": 65}  # static instructions, Cortex-M4F, each function alone (see test below)
 BOUNDS = {"sin_fast": 2.0, "cos_fast": 2.0, "sin": 2.0, "cos": 2.0, "tan": 4.0,
           "atan": 2.0, "atan2": 2.5, "tanh": 1.5, "exp": 1.0, "log": 1.0}
+# Static instruction count of each function alone on the Cortex-M4F (docs/precision.md).
+THUMB_SIZE = {"sincosf": 207, "tanf": 189, "atanf": 56, "atan2f": 117, "tanhf": 97,
+              "expf": 59, "logf": 65}
 _HEX = re.compile(r"-?0x[0-9a-f]+(?:\.[0-9a-f]*)?p[-+]?\d+f", re.I)
 _DEC = re.compile(r"(?<![\w.])-?\d+\.\d*f\b")
 
@@ -115,6 +115,20 @@ def test_ulp_bounds(tmp_path):
         assert r.bad == 0, (name, r)
         assert r.worst <= BOUNDS[name], (name, r)
         assert r.count > 1_000_000, (name, r)
+
+
+@needs_cc
+def test_no_undefined_behaviour(tmp_path):
+    """A coarser sweep (the specials, the boundaries, the huge arguments of the integer
+    reduction included) under the undefined-behaviour sanitizer: no shift past the width,
+    no out-of-range float-to-int conversion, no index out of bounds."""
+    flags = ("-fsanitize=undefined,float-cast-overflow", "-fno-sanitize-recover=all")
+    try:
+        exe = build(tmp_path, extra=flags)
+    except subprocess.CalledProcessError:
+        pytest.skip("no undefined-behaviour sanitizer")
+    results = measure(exe, 65537, 256)
+    assert all(r.bad == 0 for r in results.values()), results
 
 
 @pytest.mark.parametrize("name", mathf.FUNCTIONS)
