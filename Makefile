@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench generated clean
+.PHONY: all demo test bench mathf-exhaustive generated clean
 
 all: test
 
@@ -44,6 +44,11 @@ $(BIN)/.bench: $(BIN)/.installed
 
 bench: $(BIN)/.bench
 	$(BIN)/python bench/run.py
+
+# The single-precision math functions over all 2^32 inputs each (docs/precision.md; about
+# half an hour of CPU, not part of make test, which runs a sweep of every 4099th float).
+mathf-exhaustive: $(BIN)/.installed
+	$(BIN)/python bench/mathf_exhaustive.py
 
 # Regenerate the committed output for every spec in specs/.
 generated: $(BIN)/.installed
