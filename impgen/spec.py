@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import exact, urdf
-from .contracts import JointKind, Task
+from .contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
                           MAX_JOINTS, Friction, Impedance, Inertial, Joint, Limits, NullSpace,
                           Placement, Spec, check_inertia, inertia_matrix, is_identifier)
@@ -213,7 +213,7 @@ def _null_space(at, n):
 
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
-        "tip", "hold_damping"}
+        "tip", "hold_damping", "precision"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -332,12 +332,16 @@ def loads(text, file="<spec>"):
             hold = tuple(hat.child(seq, i).number(lo=0.0) for i in range(n))
         else:
             hold = (hat.number(lo=0.0),) * n
+    precision = Precision.DOUBLE
+    if "precision" in value:  # impgen compile --precision overrides it
+        precision = Precision(top.child(value, "precision").string(tuple(p.value
+                                                                          for p in Precision)))
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
-                null_space, threshold, snap, lines, hold_damping=hold)
+                null_space, threshold, snap, lines, hold_damping=hold, precision=precision)
 
 
 def load(path):

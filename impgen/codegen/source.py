@@ -4,10 +4,13 @@ packed entry points."""
 
 from pathlib import Path
 
+import casadi as cs
+
 from .. import lu
 from ..contracts import Status
 from ..version import __version__
 from .emit import c_function_body
+from .mathf import FUNCTIONS as MATHF_FUNCTIONS, mathf_c
 from .real import REAL
 from .text import batch_prototype, packed_prototype, prototype, sincos_c, status_macro, template
 
@@ -35,9 +38,18 @@ def _packed_body(prefix, law, real):
                      FUNCTION=f"{prefix}_{law.name}", ARGS=", ".join(args))
 
 
-def _mathf(P):
-    from .mathf import mathf_c  # the float functions (templates/mathf.c)
-    return mathf_c(P)
+# the float functions of templates/mathf.c each CasADi operation calls
+_MATHF = {cs.OP_SIN: "sincosf", cs.OP_COS: "sincosf", cs.OP_TAN: "tanf", cs.OP_ATAN: "atanf",
+          cs.OP_ATAN2: "atan2f", cs.OP_TANH: "tanhf", cs.OP_EXP: "expf", cs.OP_LOG: "logf"}
+
+
+def _mathf(P, laws):
+    """The float math functions the laws call (only those: an unused static function is a
+    warning to clang), in the template's order, and the bit access every float build's
+    helpers use."""
+    used = {_MATHF[op] for law in laws for k in range(law.function.n_instructions())
+            if (op := law.function.instruction_id(k)) in _MATHF}
+    return mathf_c(P, ["fbits", "bitsf"] + [name for name in MATHF_FUNCTIONS if name in used])
 
 
 def source(spec, model, laws):
@@ -55,11 +67,13 @@ def source(spec, model, laws):
            "!defined(__clang__)", "#include <math.h> /* sqrtf, fabsf */", "#endif"]
           if single else ["#include <math.h>", "#include <string.h>"]),
         "",
+        *(_mathf(P, laws) + [""] if single else []),
         *template("helpers_single.c" if single else "helpers.c", P=P),
     ]
     if any(law.hold for law in laws):
         out += template("hold.c", P=P, REAL=T, ZERO=real.zero)
-    out += ["", *(_mathf(P) if single else sincos_c(P))]
+    if not single:
+        out += ["", *sincos_c(P)]
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:
         out += ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real)]

@@ -4,18 +4,13 @@
  * branch, two independent chains. */
 static int ${P}_finite(const float *x, int n) {
   const uint32_t e = 0x7f800000UL, one = 0x00800000UL;
-  uint32_t b0 = 0, b1 = 0, u0, u1;
+  uint32_t b0 = 0, b1 = 0;
   int i;
   for (i = 0; i + 1 < n; i += 2) {
-    memcpy(&u0, &x[i], sizeof u0);
-    memcpy(&u1, &x[i + 1], sizeof u1);
-    b0 |= (u0 & e) + one;
-    b1 |= (u1 & e) + one;
+    b0 |= (${P}_fbits(x[i]) & e) + one;
+    b1 |= (${P}_fbits(x[i + 1]) & e) + one;
   }
-  if (i < n) {
-    memcpy(&u0, &x[i], sizeof u0);
-    b0 |= (u0 & e) + one;
-  }
+  if (i < n) b0 |= (${P}_fbits(x[i]) & e) + one;
   return !((b0 | b1) >> 31);
 }
 
@@ -36,12 +31,7 @@ static inline float ${P}_sqrtf(float x) { return sqrtf(x); }
 static inline float ${P}_fabsf(float x) { return fabsf(x); }
 #endif
 static inline float ${P}_copysignf(float a, float b) {
-  uint32_t ua, ub;
-  memcpy(&ua, &a, sizeof ua);
-  memcpy(&ub, &b, sizeof ub);
-  ua = (ua & 0x7fffffffUL) | (ub & 0x80000000UL);
-  memcpy(&a, &ua, sizeof a);
-  return a;
+  return ${P}_bitsf((${P}_fbits(a) & 0x7fffffffUL) | (${P}_fbits(b) & 0x80000000UL));
 }
 static inline float ${P}_fminf(float a, float b) { return a < b ? a : b; }
 static inline float ${P}_fmaxf(float a, float b) { return a > b ? a : b; }

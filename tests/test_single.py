@@ -1,0 +1,208 @@
+"""The single-precision build (``impgen compile --precision single``): float C with no
+double and no math library, loaded with float32 arrays, and its error against the double
+build of the same spec on random regular states (docs/precision.md).
+
+Error measure, per function and output: |y_f − y_d|∞ / (|y_d|∞ + 1e-3) per state, y_f
+from the float C and y_d from the double C, both given the same inputs (float32 values, so
+that the measure is the float computation's error and not the rounding of the inputs).
+The states: q uniform within the joint limits (±π where a joint has none) with the
+smallest singular value of J at least 0.05, qd ±1, x0 the tool pose moved by up to 5 % of
+the arm's reach along each axis (5 cm for a 1 m arm) and 0.3 rad, v0 ±0.2, f_int ±10, tau ±10, and for run-time gains random symmetric
+positive definite M, B, K around the spec's. The bounds held: MEDIAN and MAX below.
+"""
+
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+
+from cases import ROOT, tiered
+from impgen import load, model as model_mod, reference, spec as spec_mod
+from impgen.contracts import Task
+from impgen.pipeline import compile_spec
+
+ARMS = [ROOT / "specs" / f"{name}.yaml"
+        for name in ("planar2", "arm3_planar", "puma560", "ur5", "panda")]
+STATES = 10_000
+SIGMA_MIN = 0.05
+MEDIAN, MAX = 1e-6, 1e-4  # the documented bound (docs/precision.md)
+STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror",
+          "-Wdouble-promotion", "-Wfloat-conversion", "-fno-math-errno"]
+
+
+def _r32(a):
+    return np.asarray(a, dtype=np.float32).astype(np.float64)
+
+
+def _rotate(quat, rotvec):
+    """Quaternion (w, x, y, z) of R(rotvec)·R(quat), rows of arrays."""
+    angle = np.linalg.norm(rotvec, axis=1, keepdims=True)
+    axis = rotvec / np.maximum(angle, 1e-300)
+    dq = np.hstack([np.cos(angle / 2), axis * np.sin(angle / 2)])
+    w1, v1 = dq[:, :1], dq[:, 1:]
+    w2, v2 = quat[:, :1], quat[:, 1:]
+    return np.hstack([w1 * w2 - np.sum(v1 * v2, axis=1, keepdims=True),
+                      w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+
+
+def _spd(rng, diag, count):
+    """``count`` random symmetric positive definite m×m matrices with eigenvalues within
+    a factor 2 of ``diag`` and random eigenvectors, row-major rows."""
+    m = len(diag)
+    out = np.empty((count, m * m))
+    for k in range(count):
+        Q, _ = np.linalg.qr(rng.normal(size=(m, m)))
+        out[k] = (Q @ np.diag(diag * rng.uniform(0.5, 2.0, m)) @ Q.T).ravel()
+    return out
+
+
+def states(spec, model, controller, rng, count=STATES):
+    """Inputs of every function for ``count`` random regular states (float32 values)."""
+    n, m = model.n, model.m
+    lo = np.array([j.limits.lower if j.limits.lower is not None else -np.pi
+                   for j in spec.joints])
+    hi = np.array([j.limits.upper if j.limits.upper is not None else np.pi
+                   for j in spec.joints])
+    qs = []
+    while len(qs) < count:
+        q = rng.uniform(lo, hi)
+        if np.linalg.svd(reference.jacobian(model, q), compute_uv=False)[-1] >= SIGMA_MIN:
+            qs.append(q)
+    q = _r32(qs)
+    qd = _r32(rng.uniform(-1, 1, (count, n)))
+    x, _, _ = controller.endpoint.batch(q, qd)
+    x0 = x.copy()
+    lin = spec.task.linear
+    reach = np.linalg.norm(x[:, :lin], axis=1).max()  # of the sampled states, m
+    x0[:, :lin] += rng.uniform(-0.05, 0.05, (count, lin)) * reach
+    if spec.task is Task.PLANAR_POSE:
+        x0[:, 2] += rng.uniform(-0.3, 0.3, count)
+    elif spec.task is Task.POSE:
+        x0[:, 3:] = _rotate(x0[:, 3:], rng.uniform(-0.3, 0.3, (count, 3)))
+    values = {"q": q, "qd": qd, "x0": _r32(x0), "v0": _r32(rng.uniform(-0.2, 0.2, (count, m))),
+              "f_int": _r32(rng.uniform(-10, 10, (count, m))),
+              "tau": _r32(rng.uniform(-10, 10, (count, n)))}
+    for key in spec.impedance.runtime:
+        diag = np.diag(np.asarray(getattr(spec.impedance, key), dtype=float))
+        values[key] = _r32(_spd(rng, diag, count))
+    return values
+
+
+def errors(double, single, values):
+    """{(function, output): per-state errors} and {function: status mismatches}."""
+    err, mismatched = {}, {}
+    for name, fd in double.functions.items():
+        fs = single.functions[name]
+        args = [values[a["name"]] for a in fd.inputs]
+        *outs_d, st_d = fd.batch(*args)
+        *outs_s, st_s = fs.batch(*args)
+        mismatched[name] = int(np.sum(st_d != st_s))
+        for spec_out, yd, ys in zip(fd.outputs, outs_d, outs_s):
+            assert ys.dtype == np.float32
+            yd = yd.reshape(len(yd), -1)
+            ys = ys.reshape(len(ys), -1).astype(np.float64)
+            err[(name, spec_out["name"])] = (np.abs(ys - yd).max(axis=1)
+                                             / (np.abs(yd).max(axis=1) + 1e-3))
+    return err, mismatched
+
+
+def _runtime_variant(path, folder):
+    """The spec at ``path`` with M, B and K read at run time, written into ``folder``."""
+    data = yaml.safe_load(path.read_text())
+    data["impedance"]["runtime"] = ["M", "B", "K"]
+    data["name"] = data["name"] + "_rt"
+    out = folder / f"{data['name']}.yaml"
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
+@pytest.fixture(scope="module", params=tiered(ARMS))
+def builds(request, tmp_path_factory):
+    """(spec, model, double Controller, single Controller) of one shipped arm."""
+    path = request.param
+    folder = tmp_path_factory.mktemp(path.stem)
+    compile_spec(path, folder / "double")
+    compile_spec(path, folder / "single", precision="single")
+    spec = spec_mod.load(path)
+    return spec, model_mod.build(spec), load(folder / "double"), load(folder / "single")
+
+
+def test_error_against_double(builds):
+    spec, model, double, single = builds
+    values = states(spec, model, double, np.random.default_rng(13))
+    err, mismatched = errors(double, single, values)
+    report = {k: (float(np.median(e)), float(e.max())) for k, e in err.items()}
+    assert not any(mismatched.values()), mismatched
+    for key, (median, worst) in report.items():
+        assert median <= MEDIAN and worst <= MAX, (key, median, worst, report)
+
+
+@pytest.mark.slow
+def test_error_with_runtime_gains(tmp_path):
+    """UR5 with M, B and K at run time: random SPD gains, the same bound."""
+    path = _runtime_variant(ROOT / "specs" / "ur5.yaml", tmp_path)
+    compile_spec(path, tmp_path / "double")
+    compile_spec(path, tmp_path / "single", precision="single")
+    spec = spec_mod.load(path)
+    double, single = load(tmp_path / "double"), load(tmp_path / "single")
+    values = states(spec, model_mod.build(spec), double, np.random.default_rng(14))
+    err, mismatched = errors(double, single, values)
+    assert not any(mismatched.values()), mismatched
+    for key, e in err.items():
+        assert np.median(e) <= MEDIAN and e.max() <= MAX, (key, np.median(e), e.max())
+
+
+def test_float_only_and_no_math_library(builds, tmp_path):
+    """No double in the C or the header; compiles with -Wdouble-promotion
+    -Wfloat-conversion -Werror; an executable calling every function links without -lm."""
+    spec, model, _, single = builds
+    folder = single.folder
+    c_text = (folder / f"{spec.name}.c").read_text()
+    h_text = (folder / f"{spec.name}.h").read_text()
+    assert "double" not in c_text.replace("-Wdouble", "")
+    assert "double" not in h_text.split("*/", 1)[1]  # the comment may say "the double build"
+    calls = []
+    for fn in single.functions.values():
+        args = [f"a{i}" for i in range(len(fn.inputs) + len(fn.outputs))]
+        decl = [f"  static float a{i}[{int(np.prod(a['shape']))}];"
+                for i, a in enumerate(fn.inputs + fn.outputs)]
+        calls += ["  {", *decl, f"    s += {fn.name}({', '.join(args)});", "  }"]
+    main = tmp_path / "main.c"
+    main.write_text("\n".join([f'#include "{spec.name}.h"', "int main(void) {", "  int s = 0;",
+                               *calls, "  return s < 0;", "}", ""]))
+    exe = tmp_path / "main"
+    subprocess.run(["cc", *STRICT, f"-I{folder}", "-o", str(exe), str(main),
+                    str(folder / f"{spec.name}.c")], check=True)  # no -lm
+    subprocess.run([str(exe)], check=True)
+
+
+def test_manifest_and_runtime_say_single(builds):
+    spec, model, double, single = builds
+    assert single.manifest["precision"] == "single"
+    assert double.manifest["precision"] == "double"
+    for fn in single.manifest["functions"]:
+        assert {a["c_type"] for a in fn["inputs"]} == {"const float *"}
+        assert {a["c_type"] for a in fn["outputs"]} == {"float *"}
+    for fd, fs in zip(double.manifest["functions"], single.manifest["functions"]):
+        assert fs["work_bytes"] * 2 == fd["work_bytes"]  # the same work, 4 bytes a number
+    q = np.full(model.n, 0.3)
+    x, v, status = single.endpoint.call(q, np.zeros(model.n))
+    assert x.dtype == np.float32 and status == 0
+    xd, _, _ = double.endpoint.call(q, np.zeros(model.n))
+    assert np.allclose(x, xd, rtol=1e-6, atol=1e-6)
+
+
+def test_spec_key_and_cli_flag(tmp_path):
+    """``precision: single`` in the spec gives the float build; ``--precision`` wins."""
+    from impgen.__main__ import main
+
+    spec = tmp_path / "planar2.yaml"
+    spec.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: single\n")
+    assert main(["compile", str(spec), "-o", str(tmp_path / "a")]) == 0
+    assert "float *q" in (tmp_path / "a" / "planar2.h").read_text()
+    assert main(["compile", str(spec), "-o", str(tmp_path / "b"), "--precision", "double"]) == 0
+    assert "double *q" in (tmp_path / "b" / "planar2.h").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: half\n")
+    assert main(["compile", str(bad), "-o", str(tmp_path / "c")]) == 2
