@@ -4,6 +4,7 @@ suite leaves the working tree as it found it. Shared paths and helpers are in ca
 import os
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -65,11 +66,12 @@ def temporary_cache(tmp_path_factory):
     (matplotlib's font cache, imported only when a plot is drawn) at temporary folders for
     the whole session, subprocesses included: the home directory stays untouched. zig's
     cache (its compiler-rt for each Cortex-M core, several seconds to build; content
-    addressed, so safe to share between runs) is the checkout's build/zig-cache (ignored
-    by git), unless ZIG_GLOBAL_CACHE_DIR says otherwise."""
+    addressed, so safe to share between runs) is impgen-zig-cache in the system's
+    temporary folder (neither the home directory nor the checkout), unless
+    ZIG_GLOBAL_CACHE_DIR says otherwise."""
     cache = tmp_path_factory.mktemp("xdg-cache")
     zig_cache = os.environ.get("ZIG_GLOBAL_CACHE_DIR") or str(
-        Path(__file__).resolve().parent.parent / "build" / "zig-cache")
+        Path(tempfile.gettempdir()) / "impgen-zig-cache")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ZIG_GLOBAL_CACHE_DIR", zig_cache)
         mp.setenv("XDG_CACHE_HOME", str(cache))

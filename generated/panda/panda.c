@@ -4,7 +4,14 @@
 #include "panda.h"
 
 #include <math.h>
-#include <string.h>
+
+/* The bits of a double, through a union (C99 6.5.2.3: the bytes reinterpreted; no
+ * memcpy, which a freestanding build would call instead of inlining). */
+static inline unsigned long long panda_dbits(double x) {
+  union { double d; unsigned long long u; } v;
+  v.d = x;
+  return v.u;
+}
 
 /* 1 when every x[i] is finite. A double is infinite or NaN exactly when its 11
  * exponent bits are all ones; adding 1 to that field then carries into the top
@@ -12,18 +19,13 @@
  * branch, two independent chains (which compilers vectorise at -O3). */
 static int panda_finite(const double *x, int n) {
   const unsigned long long e = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
-  unsigned long long b0 = 0, b1 = 0, u0, u1;
+  unsigned long long b0 = 0, b1 = 0;
   int i;
   for (i = 0; i + 1 < n; i += 2) {
-    memcpy(&u0, &x[i], sizeof u0);
-    memcpy(&u1, &x[i + 1], sizeof u1);
-    b0 |= (u0 & e) + one;
-    b1 |= (u1 & e) + one;
+    b0 |= (panda_dbits(x[i]) & e) + one;
+    b1 |= (panda_dbits(x[i + 1]) & e) + one;
   }
-  if (i < n) {
-    memcpy(&u0, &x[i], sizeof u0);
-    b0 |= (u0 & e) + one;
-  }
+  if (i < n) b0 |= (panda_dbits(x[i]) & e) + one;
   return !((b0 | b1) >> 63);
 }
 

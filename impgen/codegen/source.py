@@ -63,9 +63,8 @@ def source(spec, model, laws):
         f" * Do not edit. See {spec.name}.h for the interface. */",
         f'#include "{spec.name}.h"',
         "",
-        *(["#include <stdint.h>", "#include <string.h>", "#if !defined(__GNUC__) && "
-           "!defined(__clang__)", "#include <math.h> /* sqrtf, fabsf */", "#endif"]
-          if single else ["#include <math.h>", "#include <string.h>"]),
+        *(["#include <stdint.h>", "#if !defined(__GNUC__) && !defined(__clang__)",
+           "#include <math.h> /* sqrtf, fabsf */", "#endif"] if single else ["#include <math.h>"]),
         "",
         *(_mathf(P, laws) + [""] if single else []),
         *template("helpers_single.c" if single else "helpers.c", P=P),
