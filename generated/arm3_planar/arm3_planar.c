@@ -62,9 +62,22 @@ static inline void arm3_planar_sincos(double x, double *s, double *c) {
   *c = quadrant == 0 ? cr : quadrant == 1 ? -sr : quadrant == 2 ? -cr : sr;
 }
 
+/* The safe hold of arm3_planar_stiffness, computed only when that law returns it. */
+static int arm3_planar_stiffness_hold(const double *q, double *tau, int status) {
+  double hold[3];
+  (void)q;
+  {
+    double w0;
+    w0 = 0.0;
+    hold[0] = w0;
+    hold[1] = w0;
+    hold[2] = w0;
+  }
+  return arm3_planar_hold(tau, hold, 3, status);
+}
+
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 3.0;
@@ -118,9 +131,6 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     tau[2] = w0;
     w0 = 0.0;
     st[0] = w0;
-    hold[0] = w0;
-    hold[1] = w0;
-    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -131,10 +141,10 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     return ARM3_PLANAR_NONFINITE_INPUT;
   }
   if (!arm3_planar_finite(x0, 2)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+    return arm3_planar_stiffness_hold(q, tau, ARM3_PLANAR_NONFINITE_INPUT);
   }
   if (!arm3_planar_finite(tau, 3)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
+    return arm3_planar_stiffness_hold(q, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -152,9 +162,34 @@ int arm3_planar_stiffness_packed(const double *in, double *out) {
   return arm3_planar_stiffness(in + 0, in + 3, out + 0);
 }
 
+/* The safe hold of arm3_planar_damping, computed only when that law returns it. */
+static int arm3_planar_damping_hold(const double *q, const double *qd, double *tau, int status) {
+  double hold[3];
+  (void)q;
+  (void)qd;
+  {
+    double w0, w1;
+    w0 = 720.0;
+    w1 = qd[0];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 90.0;
+    w1 = qd[1];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[1] = w0;
+    w0 = 3.33;
+    w1 = qd[2];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[2] = w0;
+  }
+  return arm3_planar_hold(tau, hold, 3, status);
+}
+
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
@@ -222,18 +257,6 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     tau[2] = w0;
     w0 = 0.0;
     st[0] = w0;
-    w0 = 720.0;
-    w0 = w0*w12;
-    w0 = -w0;
-    hold[0] = w0;
-    w0 = 90.0;
-    w0 = w0*w14;
-    w0 = -w0;
-    hold[1] = w0;
-    w0 = 3.33;
-    w0 = w0*w15;
-    w0 = -w0;
-    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -245,10 +268,10 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     return ARM3_PLANAR_NONFINITE_INPUT;
   }
   if (!arm3_planar_finite(v0, 2)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+    return arm3_planar_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_INPUT);
   }
   if (!arm3_planar_finite(tau, 3)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
+    return arm3_planar_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -266,12 +289,37 @@ int arm3_planar_damping_packed(const double *in, double *out) {
   return arm3_planar_damping(in + 0, in + 3, in + 6, out + 0);
 }
 
+/* The safe hold of arm3_planar_stiffness_damping, computed only when that law returns it. */
+static int arm3_planar_stiffness_damping_hold(const double *q, const double *qd, double *tau, int status) {
+  double hold[3];
+  (void)q;
+  (void)qd;
+  {
+    double w0, w1;
+    w0 = 720.0;
+    w1 = qd[0];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 90.0;
+    w1 = qd[1];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[1] = w0;
+    w0 = 3.33;
+    w1 = qd[2];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[2] = w0;
+  }
+  return arm3_planar_hold(tau, hold, 3, status);
+}
+
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16;
+    double w12, w13, w14, w15;
     w0 = 3.0;
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
@@ -325,14 +373,14 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w10 = w9*w10;
     w7 = w7*w10;
     w12 = v0[0];
-    w15 = w2*w11;
+    w11 = w2*w11;
     w0 = w2-w0;
-    w16 = w0*w13;
-    w15 = w15+w16;
-    w16 = w1*w14;
-    w15 = w15+w16;
-    w12 = w12+w15;
-    w9 = w9*w12;
+    w13 = w0*w13;
+    w11 = w11+w13;
+    w13 = w1*w14;
+    w11 = w11+w13;
+    w11 = w12+w11;
+    w9 = w9*w11;
     w2 = w2*w9;
     w2 = w7-w2;
     w2 = w6+w2;
@@ -355,18 +403,6 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     tau[2] = w0;
     w0 = 0.0;
     st[0] = w0;
-    w0 = 720.0;
-    w0 = w0*w11;
-    w0 = -w0;
-    hold[0] = w0;
-    w0 = 90.0;
-    w0 = w0*w13;
-    w0 = -w0;
-    hold[1] = w0;
-    w0 = 3.33;
-    w0 = w0*w14;
-    w0 = -w0;
-    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -379,10 +415,10 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
   }
   if (!arm3_planar_finite(x0, 2) ||
       !arm3_planar_finite(v0, 2)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+    return arm3_planar_stiffness_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_INPUT);
   }
   if (!arm3_planar_finite(tau, 3)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
+    return arm3_planar_stiffness_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -400,9 +436,34 @@ int arm3_planar_stiffness_damping_packed(const double *in, double *out) {
   return arm3_planar_stiffness_damping(in + 0, in + 3, in + 6, in + 8, out + 0);
 }
 
+/* The safe hold of arm3_planar_impedance, computed only when that law returns it. */
+static int arm3_planar_impedance_hold(const double *q, const double *qd, double *tau, int status) {
+  double hold[3];
+  (void)q;
+  (void)qd;
+  {
+    double w0, w1;
+    w0 = 720.0;
+    w1 = qd[0];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 90.0;
+    w1 = qd[1];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[1] = w0;
+    w0 = 3.33;
+    w1 = qd[2];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[2] = w0;
+  }
+  return arm3_planar_hold(tau, hold, 3, status);
+}
+
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
-  double hold[3];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -614,28 +675,28 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w23 = w23+w31;
     w32 = 0.3333333333333333;
     w34 = w13+w5;
-    w37 = w32*w34;
+    w36 = w32*w34;
     w28 = w8*w28;
-    w45 = w15*w28;
+    w37 = w15*w28;
     w13 = w13+w13;
     w30 = w13-w30;
-    w46 = w14*w30;
-    w45 = w45+w46;
-    w46 = w25*w45;
-    w37 = w37+w46;
-    w23 = w23+w37;
+    w38 = w14*w30;
+    w37 = w37+w38;
+    w38 = w25*w37;
+    w36 = w36+w38;
+    w23 = w23+w36;
     w30 = w15*w30;
-    w46 = w14*w28;
-    w30 = w30-w46;
-    w46 = w15*w30;
+    w38 = w14*w28;
+    w30 = w30-w38;
+    w38 = w15*w30;
     w34 = w25*w34;
-    w34 = w45+w34;
-    w45 = w14*w34;
-    w45 = w46+w45;
-    w46 = w45+w45;
-    w23 = w23+w46;
-    w46 = w20*w18;
-    w46 = w23-w46;
+    w34 = w37+w34;
+    w37 = w14*w34;
+    w37 = w38+w37;
+    w38 = w37+w37;
+    w23 = w23+w38;
+    w38 = w20*w18;
+    w38 = w23-w38;
     w28 = -w28;
     w28 = w28+w28;
     w30 = w14*w30;
@@ -644,11 +705,11 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w28 = w28+w30;
     w28 = w8*w28;
     w13 = w31+w13;
-    w13 = w13+w45;
+    w13 = w13+w37;
     w13 = w7*w13;
     w13 = w28+w13;
     w13 = w1*w13;
-    w13 = w46+w13;
+    w13 = w38+w13;
     w28 = w13*w19;
     w26 = w27*w26;
     w11 = w11-w26;
@@ -656,13 +717,13 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w26 = w28+w26;
     w27 = w27*w29;
     w21 = w21-w27;
-    w27 = w37*w21;
+    w27 = w36*w21;
     w26 = w26+w27;
     w2 = w2-w26;
     w23 = w24*w23;
     w13 = w18*w13;
     w13 = w23-w13;
-    w23 = w5*w37;
+    w23 = w5*w36;
     w13 = w13+w23;
     w13 = w22/w13;
     w2 = w2*w13;
@@ -755,18 +816,6 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w0 = 4.0;
     w0 = (w21?w0:0.);
     st[0] = w0;
-    w0 = 720.0;
-    w0 = w0*w36;
-    w0 = -w0;
-    hold[0] = w0;
-    w0 = 90.0;
-    w0 = w0*w38;
-    w0 = -w0;
-    hold[1] = w0;
-    w0 = 3.33;
-    w0 = w0*w39;
-    w0 = -w0;
-    hold[2] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -780,10 +829,10 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
   if (!arm3_planar_finite(x0, 2) ||
       !arm3_planar_finite(v0, 2) ||
       !arm3_planar_finite(f_int, 2)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_INPUT);
+    return arm3_planar_impedance_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_INPUT);
   }
   if (!arm3_planar_finite(tau, 3)) {
-    return arm3_planar_hold(tau, hold, 3, ARM3_PLANAR_NONFINITE_OUTPUT);
+    return arm3_planar_impedance_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }

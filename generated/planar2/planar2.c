@@ -88,9 +88,47 @@ static int planar2_lu_solve2(const double *J, const double *b, double *x) {
   return 1;
 }
 
+/* The safe hold of planar2_stiffness, computed only when that law returns it. */
+static int planar2_stiffness_hold(const double *q, double *tau, int status) {
+  double hold[2];
+  (void)q;
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+    w0 = 4.905;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w0 = w0*w2;
+    w3 = 0.24;
+    w4 = q[1];
+    planar2_sincos(w4, &w4, &w5);
+    w6 = 9.81;
+    w2 = w6*w2;
+    w7 = w5*w2;
+    w1 = w6*w1;
+    w6 = w4*w1;
+    w6 = w7-w6;
+    w3 = w3*w6;
+    w0 = w0+w3;
+    w7 = 0.5;
+    w8 = 1.2;
+    w1 = w5*w1;
+    w2 = w4*w2;
+    w1 = w1+w2;
+    w1 = w8*w1;
+    w1 = w4*w1;
+    w2 = w8*w6;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w1 = w7*w1;
+    w0 = w0+w1;
+    hold[0] = w0;
+    hold[1] = w3;
+  }
+  return planar2_hold(tau, hold, 2, status);
+}
+
 int planar2_stiffness(const double *q, const double *x0, double *tau) {
   double st[1];
-  double hold[2];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -144,17 +182,15 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w1 = w1+w2;
     w0 = w0*w1;
     w0 = w10+w0;
-    w1 = w8+w0;
-    tau[0] = w1;
-    w1 = w7*w9;
-    w2 = w4*w3;
-    w1 = w1-w2;
-    w1 = w1+w11;
-    tau[1] = w1;
-    w1 = 0.0;
-    st[0] = w1;
-    hold[0] = w0;
-    hold[1] = w11;
+    w0 = w8+w0;
+    tau[0] = w0;
+    w0 = w7*w9;
+    w1 = w4*w3;
+    w0 = w0-w1;
+    w0 = w0+w11;
+    tau[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -165,10 +201,10 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     return PLANAR2_NONFINITE_INPUT;
   }
   if (!planar2_finite(x0, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_INPUT);
+    return planar2_stiffness_hold(q, tau, PLANAR2_NONFINITE_INPUT);
   }
   if (!planar2_finite(tau, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_OUTPUT);
+    return planar2_stiffness_hold(q, tau, PLANAR2_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -186,9 +222,29 @@ int planar2_stiffness_packed(const double *in, double *out) {
   return planar2_stiffness(in + 0, in + 2, out + 0);
 }
 
+/* The safe hold of planar2_damping, computed only when that law returns it. */
+static int planar2_damping_hold(const double *q, const double *qd, double *tau, int status) {
+  double hold[2];
+  (void)q;
+  (void)qd;
+  {
+    double w0, w1;
+    w0 = 7.71;
+    w1 = qd[0];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[0] = w0;
+    w0 = 0.64;
+    w1 = qd[1];
+    w0 = w0*w1;
+    w0 = -w0;
+    hold[1] = w0;
+  }
+  return planar2_hold(tau, hold, 2, status);
+}
+
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau) {
   double st[1];
-  double hold[2];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -235,14 +291,6 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     tau[1] = w0;
     w0 = 0.0;
     st[0] = w0;
-    w0 = 7.71;
-    w0 = w0*w10;
-    w0 = -w0;
-    hold[0] = w0;
-    w0 = 0.64;
-    w0 = w0*w12;
-    w0 = -w0;
-    hold[1] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -254,10 +302,10 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     return PLANAR2_NONFINITE_INPUT;
   }
   if (!planar2_finite(v0, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_INPUT);
+    return planar2_damping_hold(q, qd, tau, PLANAR2_NONFINITE_INPUT);
   }
   if (!planar2_finite(tau, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_OUTPUT);
+    return planar2_damping_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -275,12 +323,59 @@ int planar2_damping_packed(const double *in, double *out) {
   return planar2_damping(in + 0, in + 2, in + 4, out + 0);
 }
 
+/* The safe hold of planar2_stiffness_damping, computed only when that law returns it. */
+static int planar2_stiffness_damping_hold(const double *q, const double *qd, double *tau, int status) {
+  double hold[2];
+  (void)q;
+  (void)qd;
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+    w0 = 4.905;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w0 = w0*w2;
+    w3 = 0.24;
+    w4 = q[1];
+    planar2_sincos(w4, &w4, &w5);
+    w6 = 9.81;
+    w2 = w6*w2;
+    w7 = w5*w2;
+    w1 = w6*w1;
+    w6 = w4*w1;
+    w6 = w7-w6;
+    w3 = w3*w6;
+    w0 = w0+w3;
+    w7 = 0.5;
+    w8 = 1.2;
+    w1 = w5*w1;
+    w2 = w4*w2;
+    w1 = w1+w2;
+    w1 = w8*w1;
+    w1 = w4*w1;
+    w2 = w8*w6;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w1 = w7*w1;
+    w0 = w0+w1;
+    w1 = 7.71;
+    w2 = qd[0];
+    w1 = w1*w2;
+    w0 = w0-w1;
+    hold[0] = w0;
+    w0 = 0.64;
+    w1 = qd[1];
+    w0 = w0*w1;
+    w0 = w3-w0;
+    hold[1] = w0;
+  }
+  return planar2_hold(tau, hold, 2, status);
+}
+
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
   double st[1];
-  double hold[2];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18;
+    double w12, w13, w14, w15, w16, w17;
     w0 = 0.5;
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
@@ -320,57 +415,49 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w13 = w12*w13;
     w3 = w3*w13;
     w15 = v0[0];
-    w17 = w10*w14;
-    w18 = w4*w16;
-    w17 = w17+w18;
-    w15 = w15+w17;
-    w12 = w12*w15;
+    w14 = w10*w14;
+    w16 = w4*w16;
+    w14 = w14+w16;
+    w14 = w15+w14;
+    w12 = w12*w14;
     w10 = w10*w12;
     w3 = w3-w10;
     w3 = w11+w3;
     w10 = 4.905;
     w10 = w10*w2;
     w11 = 0.24;
-    w15 = 9.81;
-    w2 = w15*w2;
-    w17 = w6*w2;
-    w1 = w15*w1;
-    w15 = w5*w1;
-    w15 = w17-w15;
-    w11 = w11*w15;
+    w14 = 9.81;
+    w2 = w14*w2;
+    w15 = w6*w2;
+    w1 = w14*w1;
+    w14 = w5*w1;
+    w14 = w15-w14;
+    w11 = w11*w14;
     w10 = w10+w11;
-    w17 = 1.2;
+    w15 = 1.2;
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
-    w1 = w17*w1;
+    w1 = w15*w1;
     w1 = w5*w1;
-    w2 = w17*w15;
+    w2 = w15*w14;
     w2 = w6*w2;
     w1 = w1+w2;
     w0 = w0*w1;
     w0 = w10+w0;
-    w1 = w3+w0;
-    tau[0] = w1;
-    w1 = w7*w9;
-    w2 = w4*w8;
-    w1 = w1-w2;
-    w2 = w7*w13;
-    w3 = w4*w12;
-    w2 = w2-w3;
-    w1 = w1+w2;
-    w1 = w1+w11;
-    tau[1] = w1;
-    w1 = 0.0;
-    st[0] = w1;
-    w1 = 7.71;
-    w1 = w1*w14;
+    w0 = w3+w0;
+    tau[0] = w0;
+    w0 = w7*w9;
+    w1 = w4*w8;
     w0 = w0-w1;
-    hold[0] = w0;
-    w0 = 0.64;
-    w0 = w0*w16;
-    w0 = w11-w0;
-    hold[1] = w0;
+    w1 = w7*w13;
+    w2 = w4*w12;
+    w1 = w1-w2;
+    w0 = w0+w1;
+    w0 = w0+w11;
+    tau[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -383,10 +470,10 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
   }
   if (!planar2_finite(x0, 2) ||
       !planar2_finite(v0, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_INPUT);
+    return planar2_stiffness_damping_hold(q, qd, tau, PLANAR2_NONFINITE_INPUT);
   }
   if (!planar2_finite(tau, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_OUTPUT);
+    return planar2_stiffness_damping_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }
@@ -404,14 +491,61 @@ int planar2_stiffness_damping_packed(const double *in, double *out) {
   return planar2_stiffness_damping(in + 0, in + 2, in + 4, in + 6, out + 0);
 }
 
+/* The safe hold of planar2_impedance, computed only when that law returns it. */
+static int planar2_impedance_hold(const double *q, const double *qd, double *tau, int status) {
+  double hold[2];
+  (void)q;
+  (void)qd;
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+    w0 = 4.905;
+    w1 = q[0];
+    planar2_sincos(w1, &w1, &w2);
+    w0 = w0*w2;
+    w3 = 0.24;
+    w4 = q[1];
+    planar2_sincos(w4, &w4, &w5);
+    w6 = 9.81;
+    w2 = w6*w2;
+    w7 = w5*w2;
+    w1 = w6*w1;
+    w6 = w4*w1;
+    w6 = w7-w6;
+    w3 = w3*w6;
+    w0 = w0+w3;
+    w7 = 0.5;
+    w8 = 1.2;
+    w1 = w5*w1;
+    w2 = w4*w2;
+    w1 = w1+w2;
+    w1 = w8*w1;
+    w1 = w4*w1;
+    w2 = w8*w6;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w1 = w7*w1;
+    w0 = w0+w1;
+    w1 = 7.71;
+    w2 = qd[0];
+    w1 = w1*w2;
+    w0 = w0-w1;
+    hold[0] = w0;
+    w0 = 0.64;
+    w1 = qd[1];
+    w0 = w0*w1;
+    w0 = w3-w0;
+    hold[1] = w0;
+  }
+  return planar2_hold(tau, hold, 2, status);
+}
+
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
   double st[1];
-  double hold[2];
   double lu_J[4], lu_b[2], lu_x[2], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26;
+    double w24;
     w0 = q[0];
     planar2_sincos(w0, &w0, &w1);
     w2 = q[1];
@@ -499,92 +633,71 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w19 = 4.905;
     w19 = w19*w1;
     w17 = w17+w19;
-    w20 = 0.064;
-    w21 = lu_x[1];
-    w21 = w18+w21;
-    w20 = w20*w21;
-    w22 = 0.24;
-    w24 = 9.81;
-    w1 = w24*w1;
+    w19 = 0.064;
+    w20 = lu_x[1];
+    w20 = w18+w20;
+    w19 = w19*w20;
+    w21 = 0.24;
+    w22 = 9.81;
+    w1 = w22*w1;
     w18 = w5*w18;
-    w18 = w1+w18;
-    w25 = w2*w18;
-    w0 = w24*w0;
-    w24 = w3*w0;
-    w25 = w25-w24;
-    w7 = w7+w25;
-    w25 = w22*w7;
-    w20 = w20+w25;
-    w25 = lu_regular[0];
-    w25 = (w5<w25);
-    w10 = (w25?w10:0.);
-    w26 = (!w25);
+    w1 = w1+w18;
+    w18 = w2*w1;
+    w0 = w22*w0;
+    w22 = w3*w0;
+    w18 = w18-w22;
+    w7 = w7+w18;
+    w18 = w21*w7;
+    w18 = w19+w18;
+    w19 = lu_regular[0];
+    w19 = (w5<w19);
+    w10 = (w19?w10:0.);
+    w22 = (!w19);
     w12 = -w12;
-    w12 = (w26?w12:0.);
+    w12 = (w22?w12:0.);
     w10 = w10+w12;
     w12 = w9*w10;
-    w15 = (w25?w15:0.);
+    w15 = (w19?w15:0.);
     w11 = -w11;
-    w11 = (w26?w11:0.);
+    w11 = (w22?w11:0.);
     w11 = w15+w11;
     w14 = w14*w11;
     w12 = w12-w14;
     w8 = w8*w12;
-    w8 = w20-w8;
+    w8 = w18-w8;
     w14 = w17+w8;
     w15 = 1.2;
     w0 = w2*w0;
-    w17 = w3*w18;
-    w17 = w0+w17;
-    w6 = w17-w6;
-    w6 = w15*w6;
-    w17 = w22*w13;
-    w13 = w13*w17;
-    w6 = w6-w13;
-    w9 = w9*w11;
-    w10 = w16*w10;
-    w9 = w9+w10;
-    w6 = w6-w9;
-    w6 = w3*w6;
-    w7 = w15*w7;
-    w9 = w22*w21;
-    w7 = w7+w9;
-    w7 = w7-w12;
-    w7 = w2*w7;
-    w6 = w6+w7;
-    w6 = w5*w6;
-    w6 = w14+w6;
-    w7 = 0.1;
-    w9 = w7*w4;
-    w6 = w6+w9;
-    tau[0] = w6;
-    w6 = w7*w23;
-    w6 = w8+w6;
-    tau[1] = w6;
-    w6 = 4.0;
-    w6 = (w26?w6:0.);
-    st[0] = w6;
-    w6 = w2*w1;
-    w6 = w6-w24;
-    w7 = w22*w6;
-    w8 = w19+w7;
     w1 = w3*w1;
     w0 = w0+w1;
+    w0 = w0-w6;
     w0 = w15*w0;
+    w1 = w21*w13;
+    w1 = w13*w1;
+    w0 = w0-w1;
+    w1 = w9*w11;
+    w6 = w16*w10;
+    w1 = w1+w6;
+    w0 = w0-w1;
     w0 = w3*w0;
-    w1 = w15*w6;
+    w1 = w15*w7;
+    w3 = w21*w20;
+    w1 = w1+w3;
+    w1 = w1-w12;
     w1 = w2*w1;
     w0 = w0+w1;
     w0 = w5*w0;
+    w0 = w14+w0;
+    w1 = 0.1;
+    w2 = w1*w4;
+    w0 = w0+w2;
+    tau[0] = w0;
+    w0 = w1*w23;
     w0 = w8+w0;
-    w1 = 7.71;
-    w1 = w1*w4;
-    w0 = w0-w1;
-    hold[0] = w0;
-    w0 = 0.64;
-    w0 = w0*w23;
-    w0 = w7-w0;
-    hold[1] = w0;
+    tau[1] = w0;
+    w0 = 4.0;
+    w0 = (w22?w0:0.);
+    st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -598,10 +711,10 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
   if (!planar2_finite(x0, 2) ||
       !planar2_finite(v0, 2) ||
       !planar2_finite(f_int, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_INPUT);
+    return planar2_impedance_hold(q, qd, tau, PLANAR2_NONFINITE_INPUT);
   }
   if (!planar2_finite(tau, 2)) {
-    return planar2_hold(tau, hold, 2, PLANAR2_NONFINITE_OUTPUT);
+    return planar2_impedance_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
   return (int)st[0];
 }

@@ -80,10 +80,8 @@ def source(spec, model, laws):
     for law in laws:
         fn = law.function
         in_names = [a.name for a in law.inputs]
-        out_names = [a.name for a in law.outputs] + ["st"] + (["hold"] if law.hold else [])
+        out_names = [a.name for a in law.outputs] + ["st"]
         kernel, locals_ = None, []
-        if law.hold:
-            locals_ = [f"  {T} hold[{law.outputs[0].size}];"]
         if law.kernel:
             n = law.kernel.n
             at = len(out_names)  # index of lu_J among the outputs
@@ -94,10 +92,12 @@ def source(spec, model, laws):
                       [f"lu_regular[0] = ({T}){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
         body, work = c_function_body(fn, in_names, out_names, kernel=kernel, prefix=P,
                                      precision=spec.precision)
-        if law.hold:
-            work += law.outputs[0].size
         if law.kernel:
             work += law.kernel.work
+        if law.hold:  # counted on top of the law's: it may run in a frame of its own
+            hold_lines, hold_work = _hold_function(P, law, spec.precision)
+            out += ["", *hold_lines]
+            work += hold_work
         works[law.name] = work
         out += ["", prototype(P, law, T) + " {", f"  {T} st[1];", *locals_, "  {",
                 *["  " + line for line in body], "  }",
@@ -124,13 +124,29 @@ def _plain_returns(P, law):
             "  return (int)st[0];"]
 
 
+def _hold_function(P, law, precision):
+    """``static int <P>_<law>_hold(q[, qd], tau, status)``: the law's safe hold into tau
+    (zero where it is not finite), returning ``status``; the law calls it only on the
+    statuses that return the hold, so the OK path does not compute it. Returns (lines,
+    work in numbers: its locals and the hold array)."""
+    fn, T, n = law.hold_function, REAL[precision].type, law.outputs[0].size
+    state = fn.name_in()
+    body, work = c_function_body(fn, state, ["hold"], prefix=P, precision=precision)
+    params = [f"const {T} *{a}" for a in state] + [f"{T} *tau", "int status"]
+    return [f"/* The safe hold of {P}_{law.name}, computed only when that law returns it. */",
+            f"static int {P}_{law.name}_hold({', '.join(params)}) {{", f"  {T} hold[{n}];",
+            *[f"  (void){a};" for a in state], "  {", *["  " + line for line in body], "  }",
+            f"  return {P}_hold(tau, hold, {n}, status);", "}"], work + n
+
+
 def _law_returns(P, law):
     """Status selection of a law: tau, the safe hold, or zero (impgen.law.Hold)."""
     tau = law.outputs[0]
     state = [a for a in law.inputs if a.name in ("q", "qd")]
     rest = [a for a in law.inputs if a.name not in ("q", "qd")]
+    args = ", ".join([*law.hold_function.name_in(), tau.name])
     def hold(code):
-        return f"    return {P}_hold({tau.name}, hold, {tau.size}, {code});"
+        return f"    return {P}_{law.name}_hold({args}, {code});"
     lines = [f"  /* NaN or infinite {' or '.join(a.name for a in state)}: no torque is defined, "
              "zero */",
              f"  if ({_any_not_finite(P, state, '      ')}) {{",

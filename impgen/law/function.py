@@ -93,10 +93,13 @@ class Law:
     kernel: object = None  # Kernel or None
     hold: object = None  # Hold (laws) or None (plant functions: zero outputs on a status)
     notes: tuple = ()  # sentences for the header, after the title
+    # the safe hold as a Function of the law's q (and qd): computed only where returned
+    hold_function: object = None
 
     @property
     def cost(self):
-        """Operations per call: CasADi instructions plus the kernel's planned ones."""
+        """Operations per call that returns OK: CasADi instructions plus the kernel's
+        planned ones (the safe hold is computed only on the statuses that return it)."""
         extra = lu.cost(self.kernel.pattern) if self.kernel else 0
         return self.function.n_instructions() + extra
 
@@ -106,7 +109,7 @@ class Law:
         without the C's finiteness checks."""
         args = [np.ravel(np.asarray(values[a.name], dtype=float)) for a in self.inputs]
         n_out = len(self.outputs)
-        lu_at = n_out + 1 + (self.hold is not None)  # index of lu_J
+        lu_at = n_out + 1  # index of lu_J
         if self.kernel is None:
             out = self.function(*args)
             out = out if isinstance(out, tuple) else (out,)
@@ -121,7 +124,9 @@ class Law:
         outs = [np.array(o, dtype=float).ravel() for o in out[:n_out]]
         status = int(np.array(out[n_out], dtype=float).ravel()[0])
         if self.hold is not None and Status(status).holds:
-            outs[0] = np.array(out[n_out + 1], dtype=float).ravel()
+            state = [np.ravel(np.asarray(values[name], dtype=float))
+                     for name in self.hold_function.name_in()]
+            outs[0] = np.array(self.hold_function(*state), dtype=float).ravel()
         return (*outs, status)
 
 
@@ -142,26 +147,30 @@ def hold_note(hold):
 
 def make(spec, name, ins, in_docs, outs, out_docs, status, kernel=None, hold=None, notes=()):
     """The :class:`Law` for registry entry ``name``: inputs ``ins`` (documented by
-    ``in_docs``), outputs ``outs``, ``status``, then the hold (``hold`` = (SX, Hold), for a
-    law) and the kernel's J and b (``kernel``, a :class:`Solve`)."""
+    ``in_docs``), outputs ``outs``, ``status``, then the kernel's J and b (``kernel``, a
+    :class:`Solve`); ``hold`` = (SX of q and qd, Hold) for a law, its own Function."""
     names = [a.name for a in in_docs]
     extra_in, extra_out, kern = [], [], None
     if kernel is not None:  # the C kernel between the two halves of the law
         extra_in, extra_out = [kernel.x, kernel.regular], [kernel.J, kernel.b]
         names = list(names) + list(Kernel.INPUTS)
         kern = Kernel(kernel.J.shape[0], kernel.threshold, _pattern(kernel.J))
-    held = [hold[0]] if hold else []
     fn = cs.Function(f"{spec.name}_{name}", list(ins) + extra_in,
-                     [cs.densify(o) for o in list(outs) + [status] + held + extra_out],
+                     [cs.densify(o) for o in list(outs) + [status] + extra_out],
                      names, [a.name for a in out_docs] + ["status"]
-                     + (["hold"] if hold else []) + (list(Kernel.OUTPUTS) if kern else []),
-                     {"cse": True})
+                     + (list(Kernel.OUTPUTS) if kern else []), {"cse": True})
+    hold_fn = None
+    if hold:
+        state = [(x, a) for x, a in zip(ins, names) if a in ("q", "qd")]
+        hold_fn = cs.Function(f"{spec.name}_{name}_hold", [x for x, _ in state],
+                              [cs.densify(hold[0])], [a for _, a in state], ["hold"],
+                              {"cse": True})
     notes = list(notes)
     if spec.task is Task.POSE and "x0" in names:
         notes.append("Orientation error: rotation vector of R0.R' (base frame).")
     return Law(name, REGISTRY[name].equation, fn, tuple(in_docs), tuple(out_docs),
                tuple(int(c) for c in _statuses(name, spec)), kern, hold[1] if hold else None,
-               tuple(notes))
+               tuple(notes), hold_fn)
 
 
 def _pattern(J):
