@@ -3,6 +3,7 @@ ones as inputs with the checks that give BAD_IMPEDANCE."""
 
 import casadi as cs
 
+from ..contracts import Precision
 from ..linalg import ldl
 
 __all__ = ["GAIN_TOL", "gain", "gains_ok"]
@@ -25,7 +26,12 @@ def gain(spec, key, sym):
     return cs.DM(value)
 
 
-def gains_ok(sym, keys):
+# The shift that lets an all-zero B or K pass (below): a normal number of the build's
+# precision, far below any gain's rounding.
+_TINY = {Precision.DOUBLE: 1e-300, Precision.SINGLE: 1e-30}
+
+
+def gains_ok(sym, keys, precision=Precision.DOUBLE):
     """SX true when every run-time matrix among ``keys`` passes the checks of GAIN_TOL:
     symmetric, M positive definite, B and K positive semidefinite (None: no run-time one)."""
     ok = None
@@ -40,8 +46,8 @@ def gains_ok(sym, keys):
         tol = GAIN_TOL * scale
         conds = [cs.fabs(A[i, j] - A[j, i]) <= tol for i in range(k) for j in range(i + 1, k)]
         # M: the same factor the law solves with; B, K: shifted by tol (a zero A passes,
-        # as 0 + 1e-300 > 0 and its factor is exact zeros)
-        shifted = A if key == "M" else A + (tol + 1e-300) * cs.SX.eye(k)
+        # as 0 + tiny > 0 and its factor is exact zeros)
+        shifted = A if key == "M" else A + (tol + _TINY[precision]) * cs.SX.eye(k)
         conds += [d > 0 for d in ldl(shifted)[1]]
         for c in conds:
             ok = c if ok is None else cs.logic_and(ok, c)

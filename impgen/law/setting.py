@@ -81,7 +81,7 @@ class Setting:
         of tau on statuses other than OK and SINGULAR; BAD_IMPEDANCE (run-time gains) and
         the x0 statuses ranked above the law's own."""
         names = [k for k in REGISTRY[name].inputs if k not in "MBK" or k in self.gain_in]
-        ok = gains_ok(self.sym, [k for k in names if k in self.gain_in])
+        ok = gains_ok(self.sym, [k for k in names if k in self.gain_in], self.spec.precision)
         if ok is not None:  # BAD_IMPEDANCE ranks below the x0 statuses, above SINGULAR
             status = cs.if_else(ok, status, Status.BAD_IMPEDANCE)
         if REGISTRY[name].orientation:
