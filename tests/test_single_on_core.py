@@ -1,0 +1,53 @@
+"""The single-precision build cross-compiled for a Cortex-M4F and an M7 and run on the
+emulated core (impgen.firmware): every function against the host's double build of the
+same spec on random regular states, with the bound of tests/test_single.py, and the same
+statuses. The float code links with no math library (cross_compile refuses one) and
+uses the FPU (no software floating-point helper).
+
+The UR5 runs on both cores; the M4F's float arithmetic is IEEE binary32 like the host's,
+so the errors are those test_single measures on the host, here on the target's own
+instructions (its fused multiply-adds, its compiler)."""
+
+import numpy as np
+import pytest
+
+from cases import ROOT
+from impgen import load, model as model_mod, spec as spec_mod
+from impgen.firmware.oncore import OnCore
+from impgen.pipeline import compile_spec
+from test_single import MAX, MEDIAN, states
+
+COUNT = 40  # states per function and core: the emulator runs each call separately
+
+
+@pytest.fixture(scope="module")
+def ur5(tmp_path_factory):
+    path = ROOT / "specs" / "ur5.yaml"
+    folder = tmp_path_factory.mktemp("ur5")
+    compile_spec(path, folder / "single", precision="single")
+    spec = spec_mod.load(path)
+    return spec, model_mod.build(spec), folder
+
+
+@pytest.mark.parametrize("core", ["m4f", "m7"])
+def test_every_function_on_the_core_against_host_double(ur5, core, tmp_path):
+    spec, model, folder = ur5
+    target = OnCore(folder / "single", core, tmp_path)
+    fw = target.firmware
+    assert not fw.libm, fw.libm
+    assert not {h for h in fw.helpers if h.startswith("__aeabi_f")}, fw.helpers
+    double = load(ROOT / "generated" / "ur5")
+    values = states(spec, model, double, np.random.default_rng(21), count=COUNT)
+    for law, fn in double.functions.items():
+        args = [values[a["name"]] for a in fn.inputs]
+        *expected, st_d = fn.batch(*args)
+        errs = [[] for _ in expected]
+        for k in range(COUNT):
+            outs, status, _ = target.call(law, {key: v[k] for key, v in values.items()})
+            assert status == st_d[k], (law, k, status, st_d[k])
+            for j, (y, yd) in enumerate(zip(outs, expected)):
+                yd = yd[k].ravel()
+                errs[j].append(np.abs(y.astype(np.float64) - yd).max()
+                               / (np.abs(yd).max() + 1e-3))
+        for j, e in enumerate(errs):
+            assert np.median(e) <= MEDIAN and max(e) <= MAX, (law, j, np.median(e), max(e))
