@@ -48,9 +48,12 @@ bench: $(BIN)/.bench
 # The generated C through its make fragment with the compiler firmware engineers use, where
 # it is installed (Debian: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi);
 # make test cross-compiles with zig from pip instead (see docs/firmware.md).
-firmware-gcc:
+firmware-gcc: $(BIN)/.installed
 	@if command -v arm-none-eabi-gcc >/dev/null 2>&1; then \
-	    $(MAKE) --no-print-directory -f examples/firmware_gcc.mk SPEC=planar2; \
+	    $(MAKE) --no-print-directory -f examples/firmware_gcc.mk SPEC=planar2 && \
+	    $(BIN)/impgen compile specs/ur5.yaml --precision single -o build/ur5-single >/dev/null && \
+	    $(MAKE) --no-print-directory -f examples/firmware_gcc.mk SPEC=ur5 GEN=build/ur5-single \
+	        ARM_EXTRA="-Wdouble-promotion -Wfloat-conversion"; \
 	else \
 	    echo "arm-none-eabi-gcc is not on PATH: nothing built (make test does not need it)"; \
 	fi
