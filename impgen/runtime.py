@@ -167,8 +167,9 @@ def _generator_id():
     return digest.hexdigest()[:12]
 
 
-def load(path, out_dir=None):
-    """A :class:`Controller` for a generated folder, or for a spec file (compiled first)."""
+def load(path, out_dir=None, precision=None):
+    """A :class:`Controller` for a generated folder, or for a spec file (compiled first,
+    in ``precision`` if given, else the spec's)."""
     path = Path(path)
     if path.is_dir():
         return Controller(path)
@@ -176,9 +177,11 @@ def load(path, out_dir=None):
     from .spec import load as load_spec
 
     spec = load_spec(path)
+    precision = Precision(precision or spec.precision)
     out = Path(out_dir) if out_dir else (
-        cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{_generator_id()}")
+        cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{precision}-{_generator_id()}")
     manifest = out / f"{spec.name}.json"
-    if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256:
-        compile_spec(path, out)
+    if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256 \
+            or json.loads(manifest.read_text()).get("precision", "double") != precision.value:
+        compile_spec(path, out, precision=precision)
     return Controller(out)

@@ -218,3 +218,29 @@ def test_spec_key_and_cli_flag(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: half\n")
     assert main(["compile", str(bad), "-o", str(tmp_path / "c")]) == 2
+
+
+def test_precision_command(capsys):
+    """``impgen precision`` measures a spec's float build against its double build: one
+    row per function output, figures in the range test_error_against_double holds."""
+    from impgen.__main__ import main
+
+    assert main(["precision", str(ROOT / "specs" / "planar2.yaml"), "--states", "500"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()[2:-1]]
+    assert {(r[0], r[1]) for r in rows} >= {("impedance", "tau"), ("endpoint", "x"),
+                                           ("mobility", "W"), ("forward_dynamics", "qdd")}
+    for name, out, median, worst, differ in rows:
+        assert 0 < float(median) <= MEDIAN and float(worst) <= 10 * MAX, (name, out)
+        assert differ == "0"
+    with pytest.raises(SystemExit) as exc:  # argparse's exit: one usage line, status 2
+        main(["precision", str(ROOT / "specs" / "planar2.yaml"), "--states", "x"])
+    assert exc.value.code == 2
+
+
+def test_runtime_loads_a_spec_in_either_precision():
+    double = load(ROOT / "specs" / "planar2.yaml")
+    single = load(ROOT / "specs" / "planar2.yaml", precision="single")
+    assert double.folder != single.folder
+    assert double.precision.value == "double" and single.precision.value == "single"
+    x, _, _ = single.endpoint.call(np.array([0.3, 1.2]), np.zeros(2))
+    assert x.dtype == np.float32
