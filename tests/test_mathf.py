@@ -19,11 +19,13 @@ from mathf_measure import FLAGS, build, measure, thumb
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 # The documented bounds (docs/precision.md), ulp of the correctly rounded float result:
-# the largest error the exhaustive run found (make mathf-exhaustive), rounded up. The
-# sweep here (every 4099th float, the specials, the floats around every boundary, a
-# 2048 x 2048 net for atan2) must stay within them.
-BOUNDS = {"sin_fast": 2.0, "cos_fast": 2.0, "sin": 2.0, "cos": 2.0, "tan": 4.0,
-          "atan": 2.0, "atan2": 2.5, "tanh": 1.5, "exp": 1.0, "log": 1.0}
+# the largest error over all 2^32 inputs (make mathf-exhaustive: sin 1.58, cos 1.59, both
+# 1.55 on |x| <= 8192, tan 3.16, atan 2.15, tanh 1.46, exp 0.99, log 0.85; atan2 2.20 on a
+# 65536 x 65536 net of pairs, so its bound has a margin), rounded up. The sweep here
+# (every 4099th float, the specials, the floats around every boundary, a 2048 x 2048 net
+# for atan2) must stay within them.
+BOUNDS = {"sin_fast": 1.6, "cos_fast": 1.6, "sin": 1.6, "cos": 1.6, "tan": 3.2,
+          "atan": 2.2, "atan2": 2.5, "tanh": 1.5, "exp": 1.0, "log": 0.9}
 # Static instruction count of each function alone on the Cortex-M4F (docs/precision.md).
 THUMB_SIZE = {"sincosf": 207, "tanf": 189, "atanf": 56, "atan2f": 117, "tanhf": 97,
               "expf": 59, "logf": 65}
