@@ -36,13 +36,15 @@ class OnCore:
         self.emulator = Emulator(self.firmware)
         self.entries = {e["law"]: e for e in self.manifest["functions"]}
 
-    def call(self, law, values, measure=False):
+    def call(self, law, values, measure=False, trace=False):
         """Run generated function ``law`` once on ``values`` ({input name: array});
-        returns (outputs as flat arrays, status, :class:`~impgen.firmware.Call`)."""
+        returns (outputs as flat arrays, status, :class:`~impgen.firmware.Call`);
+        ``measure`` and ``trace`` as for :meth:`~impgen.firmware.Emulator.call`."""
         entry = self.entries[law]
         ins = [np.array(values[a["name"]], dtype=self.dtype).ravel() for a in entry["inputs"]]
         outs = [np.zeros(int(np.prod(a["shape"])), dtype=self.dtype) for a in entry["outputs"]]
-        call = self.emulator.call(entry["name"], *ins, *outs, result="int", measure=measure)
+        call = self.emulator.call(entry["name"], *ins, *outs, result="int", measure=measure,
+                                  trace=trace)
         return outs, call.value, call
 
     def text_bytes(self, law):
