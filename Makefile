@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test bench bench-embedded mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -37,13 +37,20 @@ test: $(BIN)/.installed
 	$(BIN)/python -m pytest
 
 # Benchmarks (not part of the tests): impgen against Pinocchio C++ and the straightforward
-# CasADi route, then a scaling run; the first run compiles Pinocchio (about 2 minutes).
+# CasADi route, then a scaling run; the first run compiles Pinocchio (about 2 minutes);
+# then the embedded table (bench-embedded).
 $(BIN)/.bench: $(BIN)/.installed
 	$(BIN)/pip install -q -e '.[test,bench]'
 	touch $@
 
 bench: $(BIN)/.bench
 	$(BIN)/python bench/run.py
+	$(BIN)/python bench/embedded.py
+
+# The generated functions on an emulated Cortex-M4F and M7 (instructions, stack, .text) and
+# the CasADi float peer on the M4F: build/bench/embedded.md (a few minutes).
+bench-embedded: $(BIN)/.installed
+	$(BIN)/python bench/embedded.py
 
 # The generated C through its make fragment with the compiler firmware engineers use, where
 # it is installed (Debian: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi);

@@ -113,11 +113,17 @@ def peer_build(fn, folder, mapped, libm, flags, literals=True):
 
 
 def peer_code(name, fn_name):
-    """True for a function of the peer's own code: the wrapper, CasADi's function (its
-    body inlined) and helpers (casadi_sq), not CasADi's metadata functions
-    (``straightforward_n_in``, ``..._casadi_version``) nor the math library."""
-    return not (name.startswith((f"{fn_name}_", "P_")) or "casadi_" in name
-                or name in ("sinf", "cosf", "tanf", "atanf", "atan2f", "tanhf", "expf", "logf"))
+    """True for a function of the peer's own code (locals included): the wrapper, CasADi's
+    function and its static helpers (``peer_cg_f0``, ``peer_cg_sq``), not CasADi's metadata
+    functions (``straightforward_n_in``, ``peer_cg_casadi_version``) nor the math library."""
+    return name in ("peer", fn_name) or (name.startswith("peer_cg_") and "casadi_" not in name)
+
+
+def math_cost(emu, values):
+    """{sinf, cosf: instructions of one call} on the peer's image, at q[0] of state 0."""
+    x = np.float32(values["q"][0][0])
+    return {f: emu.call(f, x, result="float32", measure=True).instructions
+            for f in ("sinf", "cosf") if f in emu.functions}
 
 
 def peer_call(emu, n, names, values, i, mode=None):
@@ -142,12 +148,12 @@ def peer_arm(arm, spec, md, values, count, double, single_oc, single_folder):
         emu, fw, calls, literals = peer_build(fn, folder, mapped, libm, flags)
         r = measure(lambda i, mode: peer_call(emu, md.n, names, values, i, mode)[:2], count)
         taus = np.array([peer_call(emu, md.n, names, values, i)[2] for i in range(n_acc)])
-        own = sum(emu.functions[f][1] for f in fw.functions if peer_code(f, fn.name()))
+        own = sum(size for f, (_, size) in emu.functions.items() if peer_code(f, fn.name()))
         r.update(text=own, calls=calls, literals=literals, libm_source=libm,
                  libm=sorted(fw.libm | ({f"{c}f" for c in calls} - {"sqrtf", "fabsf"}
                                         if libm == "impgen" else set())),
                  soft_double=sorted(h for h in fw.helpers if h.startswith("__aeabi_d")),
-                 error=spread(error(taus, ref)))
+                 error=spread(error(taus, ref)), math_call=math_cost(emu, values))
         if label == "peer":  # the same C with clang's own literal flag instead of the rewrite
             # (no -Werror=...: clang's warnings see the literals as double all the same)
             cl, _, _, _ = peer_build(fn, OUT / arm / "peer_cl_flag", True, libm,
@@ -197,6 +203,10 @@ def _n(x):
     return f"{x:,.0f}" if x == int(x) else f"{x:,.1f}"
 
 
+def _calls(peer):
+    return " / ".join(str(peer["math_call"].get(f, "—")) for f in ("sinf", "cosf"))
+
+
 def markdown(results, count, accuracy_states):
     out = [f"# On a Cortex-M core (emulated)", "",
            f"Executed instructions per call, exact (unicorn; condition-failed IT instructions "
@@ -217,11 +227,11 @@ def markdown(results, count, accuracy_states):
         met = "—" if target is None else f"≤ {target:,}: {'met' if i['max'] <= target else 'MISSED'}"
         out.append(
             f"| {arm} | {_n(i['median'])} / {_n(i['max'])} | {i['skipped']} / {i['fpu']} | "
-            f"{i['stack']} | {i['text']:,} | {met} | {_n(p['peer']['median'])} / "
+            f"{i['stack']:,} | {i['text']:,} | {met} | {_n(p['peer']['median'])} / "
             f"{_n(p['peer']['max'])} | {p['peer']['median'] / i['median']:.2f} | "
             f"{_n(p['peer_compiler_rt']['median'])} "
             f"({p['peer_compiler_rt']['median'] / i['median']:.1f}×) | "
-            f"{_n(p['casadi_as_written']['median'])} | {p['peer']['stack']} | "
+            f"{_n(p['casadi_as_written']['median'])} | {p['peer']['stack']:,} | "
             f"{p['peer']['text']:,} | {p['peer']['error']['median']:.1e} / "
             f"{p['peer']['error']['max']:.1e} | {p['impgen_single_error']['median']:.1e} / "
             f"{p['impgen_single_error']['max']:.1e} |")
@@ -239,7 +249,9 @@ def markdown(results, count, accuracy_states):
                        f"literals made float, libm {p['peer']['libm']}, software-double "
                        f"helpers {p['peer']['soft_double'] or 'none'}; clang's "
                        f"`-cl-single-precision-constant` instead of the literal rewrite gives "
-                       f"the same code: {p['peer']['cl_flag_same']}. impgen single on the M4F "
+                       f"the same code: {p['peer']['cl_flag_same']}. One sinf / cosf call: "
+                       f"{_calls(p['peer'])} with impgen's float math, "
+                       f"{_calls(p['peer_compiler_rt'])} with compiler-rt's. impgen single on the M4F "
                        f"against the host float build: {v['bit_identical']}/{v['states']} "
                        f"states bit-identical, at most {v['max_ulp']} ulp apart.")
     out += ["", "## Every function", "",
@@ -252,7 +264,7 @@ def markdown(results, count, accuracy_states):
             cells = []
             for precision, core in BUILDS:
                 m = r["impgen"][f"{precision}-{core}"][law]
-                cells.append(f"{_n(m['median'])} / {_n(m['max'])}, {m['stack']}, {m['text']:,}")
+                cells.append(f"{_n(m['median'])} / {_n(m['max'])}, {m['stack']:,}, {m['text']:,}")
             out.append(f"| {arm} | {law} | " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 
