@@ -4,14 +4,13 @@ instructions per call within 10 % of the budget recorded in tests/embedded_budge
 docs/benchmarks.md (UR5 impedance ≤ 3,000 instructions, Panda ≤ 6,000, stack ≤ 2 KiB),
 and the same results as the host's float build.
 
-Same results, bit for bit: every generated statement is one IEEE single operation rounded
-to nearest on both sides (x86-64 SSE on the host, FPv4-SP on the core), the float build's
-math functions are float arithmetic written out in C, and neither compiler fuses a
-multiply and an add here (the host's is not asked for FMA; clang contracts only within one
-expression, and the generated C has one operation a statement, its math functions' Horner
-forms aside, whose results came out identical on every state bench/embedded.py ran). A
-difference in the last bit would show a change in either (FMA contraction, a libm call,
-a double intermediate), so it is held exactly.
+Same results, bit for bit: every C operation is one IEEE single operation rounded to
+nearest on both sides (x86-64 SSE on the host, FPv4-SP on the core), the float build's
+math functions are float arithmetic written out in C, and neither side fuses a multiply
+and an add (the M4F images have no vfma/vmla: arm-none-eabi-objdump; the host is not
+asked for FMA). bench/embedded.py found 500 of 500 states bit-identical on every arm. A
+difference in the last bit would show a change in either (contraction, a libm call, a
+double intermediate), so equality is held exactly.
 """
 
 import json
