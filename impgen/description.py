@@ -101,8 +101,40 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class Command:
+    """One of the command set {c} (the paper's eq. 9-11): a named run-time scalar, an entry
+    of the C input ``c`` in spec order; ``low``/``high`` its allowed range (None: open)."""
+
+    name: str
+    default: float
+    low: float = None
+    high: float = None
+
+
+@dataclass(frozen=True)
+class Expression:
+    """One scalar expression of the impedance language (docs/spec.md), as written in the
+    spec, and the line it is on; :mod:`impgen.expr` reads it."""
+
+    text: str
+    line: int
+
+
+@dataclass(frozen=True)
+class Nonlinear:
+    """A stiffness K[·] or damping B[·] given by expressions (eqs. 9-11): ``kind`` is
+    "potential" (K: one P(e), F_K = dP/de), "dissipation" (B: one D(de), F_B = dD/dde),
+    "force" (m expressions F(e) or F(de)) or "matrix" (m×m expressions of the commands,
+    row-major); ``exprs`` the Expressions."""
+
+    kind: str
+    exprs: tuple
+
+
+@dataclass(frozen=True)
 class Impedance:
-    """Desired end-point impedance (eq. 11): m×m matrices, None where a run-time input."""
+    """Desired end-point impedance (eq. 11): m×m matrices, None where a run-time input;
+    K and B may be :class:`Nonlinear` instead."""
 
     M: object
     B: object
@@ -137,6 +169,7 @@ class Spec:
     lines: dict = field(default_factory=dict, compare=False, repr=False)
     hold_damping: tuple = None  # n numbers, N·m·s/rad or N·s/m; None: the computed default
     precision: Precision = Precision.DOUBLE  # of the generated C
+    commands: tuple = ()  # Command, in the order of the C input c
 
     @property
     def n(self):

@@ -13,6 +13,7 @@ positive definite M, B, K around the spec's. The bounds held: MEDIAN and MAX bel
 
 import re
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -187,6 +188,18 @@ def test_float_only_and_no_math_library(builds, tmp_path):
     subprocess.run(["cc", *STRICT, f"-I{folder}", "-o", str(exe), str(main),
                     str(folder / f"{spec.name}.c")], check=True)  # no -lm
     subprocess.run([str(exe)], check=True)
+
+
+def test_clang_strict_both_precisions(builds, tmp_path):
+    """clang (zig's) is stricter than gcc: a float used as a condition is a
+    -Wfloat-conversion warning, an unused static inline function a -Wunused-function one.
+    Both builds compile clean with them as errors."""
+    spec, _, double, single = builds
+    for build in (double, single):
+        src = build.folder / f"{spec.name}.c"
+        subprocess.run([sys.executable, "-m", "ziglang", "cc", "-target", "x86_64-linux-musl",
+                        *STRICT, "-Wunused-function", "-c", str(src), "-o",
+                        str(tmp_path / f"{build.precision}.o")], check=True)
 
 
 def test_manifest_and_runtime_say_single(builds):

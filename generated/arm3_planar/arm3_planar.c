@@ -538,7 +538,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w0 = w0*w33;
     w20 = (w0<=w20);
     w0 = (w0<=w32);
-    w0 = (w20&&w0);
+    w0 = (w20!=0.&&w0!=0.);
     w20 = 9.0;
     w32 = 300.0;
     w33 = x0[0];
@@ -731,15 +731,15 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w13 = w18*w2;
     w13 = w19-w13;
     w18 = w20*w13;
-    w18 = (w0?w18:0.);
+    w18 = (w0!=0.?w18:0.);
     w19 = w24*w2;
     w11 = w11+w19;
     w11 = w13+w11;
     w6 = w6*w11;
-    w6 = (w0?w6:0.);
+    w6 = (w0!=0.?w6:0.);
     w13 = w1*w13;
     w19 = w7*w13;
-    w20 = (w0?w19:0.);
+    w20 = (w0!=0.?w19:0.);
     w20 = w41+w20;
     w20 = w20+w20;
     w6 = w6+w20;
@@ -747,26 +747,26 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w2 = w21+w2;
     w2 = w11+w2;
     w5 = w32*w2;
-    w5 = (w0?w5:0.);
+    w5 = (w0!=0.?w5:0.);
     w11 = w11+w11;
     w19 = w19+w11;
     w21 = w14*w19;
     w13 = w8*w13;
     w22 = w15*w13;
     w21 = w21-w22;
-    w21 = (w0?w21:0.);
+    w21 = (w0!=0.?w21:0.);
     w17 = w17+w21;
     w21 = w25*w17;
     w5 = w5+w21;
-    w12 = (w0?w12:0.);
-    w21 = (!w0);
+    w12 = (w0!=0.?w12:0.);
+    w21 = (w0==0.);
     w4 = -w4;
-    w4 = (w21?w4:0.);
+    w4 = (w21!=0.?w4:0.);
     w4 = w12+w4;
     w3 = w3*w4;
-    w12 = (w0?w35:0.);
+    w12 = (w0!=0.?w35:0.);
     w22 = -w33;
-    w22 = (w21?w22:0.);
+    w22 = (w21!=0.?w22:0.);
     w12 = w12+w22;
     w9 = w9*w12;
     w3 = w3-w9;
@@ -775,7 +775,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w9 = w14*w13;
     w19 = w15*w19;
     w9 = w9+w19;
-    w9 = (w0?w9:0.);
+    w9 = (w0!=0.?w9:0.);
     w9 = w42+w9;
     w19 = w25*w43;
     w19 = w43*w19;
@@ -786,7 +786,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w4 = w9-w4;
     w9 = w15*w4;
     w2 = w25*w2;
-    w2 = (w0?w2:0.);
+    w2 = (w0!=0.?w2:0.);
     w2 = w17+w2;
     w2 = w2-w3;
     w3 = w14*w2;
@@ -794,7 +794,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w9 = w3+w3;
     w6 = w6+w9;
     w9 = w18+w6;
-    w10 = (w0?w13:0.);
+    w10 = (w0!=0.?w13:0.);
     w10 = w10-w40;
     w10 = w10+w10;
     w10 = w10-w44;
@@ -803,7 +803,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w2 = w4-w2;
     w2 = w10+w2;
     w2 = w8*w2;
-    w0 = (w0?w11:0.);
+    w0 = (w0!=0.?w11:0.);
     w0 = w20+w0;
     w0 = w0+w3;
     w0 = w7*w0;
@@ -814,7 +814,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     tau[1] = w6;
     tau[2] = w5;
     w0 = 4.0;
-    w0 = (w21?w0:0.);
+    w0 = (w21!=0.?w0:0.);
     st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
@@ -985,16 +985,16 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
     w1 = 0.0;
     w2 = (w1<w15);
     w3 = 1./w15;
-    w3 = (w2?w3:0.);
+    w3 = (w2!=0.?w3:0.);
     effective_mass[0] = w3;
     w1 = (w1<w0);
     w0 = 1./w0;
-    w0 = (w1?w0:0.);
+    w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2&&w1);
-    w0 = (!w0);
+    w0 = (w2!=0.&&w1!=0.);
+    w0 = (w0==0.);
     w1 = 4.0;
-    w0 = (w0?w1:0.);
+    w0 = (w0!=0.?w1:0.);
     st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic

@@ -651,15 +651,15 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w18 = w19+w18;
     w19 = lu_regular[0];
     w19 = (w5<w19);
-    w10 = (w19?w10:0.);
-    w22 = (!w19);
+    w10 = (w19!=0.?w10:0.);
+    w22 = (w19==0.);
     w12 = -w12;
-    w12 = (w22?w12:0.);
+    w12 = (w22!=0.?w12:0.);
     w10 = w10+w12;
     w12 = w9*w10;
-    w15 = (w19?w15:0.);
+    w15 = (w19!=0.?w15:0.);
     w11 = -w11;
-    w11 = (w22?w11:0.);
+    w11 = (w22!=0.?w11:0.);
     w11 = w15+w11;
     w14 = w14*w11;
     w12 = w12-w14;
@@ -696,7 +696,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w0 = w8+w0;
     tau[1] = w0;
     w0 = 4.0;
-    w0 = (w22?w0:0.);
+    w0 = (w22!=0.?w0:0.);
     st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
@@ -802,16 +802,16 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     w1 = 0.0;
     w2 = (w1<w13);
     w3 = 1./w13;
-    w3 = (w2?w3:0.);
+    w3 = (w2!=0.?w3:0.);
     effective_mass[0] = w3;
     w1 = (w1<w0);
     w0 = 1./w0;
-    w0 = (w1?w0:0.);
+    w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2&&w1);
-    w0 = (!w0);
+    w0 = (w2!=0.&&w1!=0.);
+    w0 = (w0==0.);
     w1 = 4.0;
-    w0 = (w0?w1:0.);
+    w0 = (w0!=0.?w1:0.);
     st[0] = w0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic

@@ -11,21 +11,23 @@ from .real import REAL
 __all__ = ["c_function_body"]
 
 # C text per operation: {0}, {1} the operands, {z} and {one} the precision's 0 and 1, and
-# {name} the precision's C function for math operation `name` (codegen.real)
+# {name} the precision's C function for math operation `name` (codegen.real). Truth values
+# are numbers (0 or 1), compared with zero rather than converted to _Bool.
 _BINARY = {
     cs.OP_ADD: "{0}+{1}", cs.OP_SUB: "{0}-{1}", cs.OP_MUL: "{0}*{1}", cs.OP_DIV: "{0}/{1}",
     cs.OP_ATAN2: "{atan2}({0},{1})", cs.OP_FMIN: "{fmin}({0},{1})",
     cs.OP_FMAX: "{fmax}({0},{1})", cs.OP_COPYSIGN: "{copysign}({0},{1})",
     cs.OP_POW: "{pow}({0},{1})", cs.OP_CONSTPOW: "{pow}({0},{1})", cs.OP_LT: "({0}<{1})",
     cs.OP_LE: "({0}<={1})", cs.OP_EQ: "({0}=={1})", cs.OP_NE: "({0}!={1})",
-    cs.OP_AND: "({0}&&{1})", cs.OP_OR: "({0}||{1})", cs.OP_IF_ELSE_ZERO: "({0}?{1}:{z})",
+    cs.OP_AND: "({0}!={z}&&{1}!={z})", cs.OP_OR: "({0}!={z}||{1}!={z})",
+    cs.OP_IF_ELSE_ZERO: "({0}!={z}?{1}:{z})",
 }
 _UNARY = {
     cs.OP_ASSIGN: "{0}", cs.OP_NEG: "-{0}", cs.OP_SQ: "{0}*{0}", cs.OP_TWICE: "{0}+{0}",
     cs.OP_INV: "{one}/{0}", cs.OP_SQRT: "{sqrt}({0})", cs.OP_SIN: "{sin}({0})",
     cs.OP_COS: "{cos}({0})", cs.OP_TAN: "{tan}({0})", cs.OP_TANH: "{tanh}({0})",
     cs.OP_EXP: "{exp}({0})", cs.OP_LOG: "{log}({0})", cs.OP_FABS: "{fabs}({0})",
-    cs.OP_NOT: "(!{0})", cs.OP_ACOS: "{acos}({0})", cs.OP_ASIN: "{asin}({0})",
+    cs.OP_NOT: "({0}=={z})", cs.OP_ACOS: "{acos}({0})", cs.OP_ASIN: "{asin}({0})",
     cs.OP_ATAN: "{atan}({0})", cs.OP_FLOOR: "{floor}({0})", cs.OP_CEIL: "{ceil}({0})",
     cs.OP_SIGN: "(({0})>{z}?{one}:(({0})<{z}?-{one}:({0})))",
 }

@@ -7,7 +7,7 @@ tests/test_mathf.py measures the errors that docs/precision.md states."""
 
 import struct
 
-from .text import template
+from .text import sections, template
 
 __all__ = ["FUNCTIONS", "CONSTANTS", "mathf_c", "literal"]
 
@@ -59,31 +59,10 @@ def _horner(coeffs, var):
     return text
 
 
-def _sections(lines):
-    """{name: (dependencies, lines)} of the template's ``//@ name: deps`` sections, in
-    order, and the lines before the first (the file's comment)."""
-    head, sections, current = [], {}, None
-    for line in lines:
-        if line.startswith("//@ "):
-            name, _, deps = line[4:].partition(":")
-            current = sections[name.strip()] = (deps.split(), [])
-        else:
-            (current[1] if current else head).append(line)
-    return head, sections
-
-
 def mathf_c(P, names=FUNCTIONS, constants=CONSTANTS):
     """The lines of C for the functions ``names`` (of :data:`FUNCTIONS`, as ``P_name``) and
     what they use, nothing else (an unused static function is a warning to clang)."""
-    head, sections = _sections(_render(P, constants))
-    needed, todo = set(), list(names)
-    while todo:
-        name = todo.pop()
-        if name not in needed:
-            needed.add(name)
-            todo += sections[name][0]
-    return head + [line for name, (_, body) in sections.items() if name in needed
-                   for line in body]
+    return sections(_render(P, constants), names)
 
 
 def _render(P, constants):

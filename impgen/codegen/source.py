@@ -4,7 +4,6 @@ packed entry points."""
 
 from pathlib import Path
 
-import casadi as cs
 
 from .. import lu
 from ..contracts import Status
@@ -12,7 +11,8 @@ from ..version import __version__
 from .emit import c_function_body
 from .mathf import FUNCTIONS as MATHF_FUNCTIONS, mathf_c
 from .real import REAL
-from .text import batch_prototype, packed_prototype, prototype, sincos_c, status_macro, template
+from .text import (batch_prototype, packed_prototype, prototype, sections, sincos_c,
+                   status_macro, template)
 
 __all__ = ["source"]
 
@@ -38,18 +38,22 @@ def _packed_body(prefix, law, real):
                      FUNCTION=f"{prefix}_{law.name}", ARGS=", ".join(args))
 
 
-# the float functions of templates/mathf.c each CasADi operation calls
-_MATHF = {cs.OP_SIN: "sincosf", cs.OP_COS: "sincosf", cs.OP_TAN: "tanf", cs.OP_ATAN: "atanf",
-          cs.OP_ATAN2: "atan2f", cs.OP_TANH: "tanhf", cs.OP_EXP: "expf", cs.OP_LOG: "logf"}
+# what a float build may call beside its own code: of templates/mathf.c, and of
+# templates/helpers_single.c
+_HELPERS = ("sqrtf", "fabsf", "copysignf", "fminf", "fmaxf")
 
 
-def _mathf(P, laws):
-    """The float math functions the laws call (only those: an unused static function is a
-    warning to clang), in the template's order, and the bit access every float build's
-    helpers use."""
-    used = {_MATHF[op] for law in laws for k in range(law.function.n_instructions())
-            if (op := law.function.instruction_id(k)) in _MATHF}
-    return mathf_c(P, ["fbits", "bitsf"] + [name for name in MATHF_FUNCTIONS if name in used])
+def _float_helpers(P, code):
+    """The float build's own math that ``code`` (the rest of the file) calls, only that
+    (an unused static function is a warning to clang): the functions of templates/mathf.c,
+    then the helpers of templates/helpers_single.c (finiteness check and zero always;
+    sqrt, |x|, copysign, min, max as called)."""
+    def called(name):
+        return f"{P}_{name}(" in code
+    helpers = [name for name in _HELPERS if called(name)]
+    return (mathf_c(P, ["fbits"] + (["bitsf"] if "copysignf" in helpers else [])
+                    + [name for name in MATHF_FUNCTIONS if called(name)]) + [""]
+            + sections(template("helpers_single.c", P=P), ["finite", *helpers]))
 
 
 def source(spec, model, laws):
@@ -66,16 +70,13 @@ def source(spec, model, laws):
         *(["#include <stdint.h>", "#if !defined(__GNUC__) && !defined(__clang__)",
            "#include <math.h> /* sqrtf, fabsf */", "#endif"] if single else ["#include <math.h>"]),
         "",
-        *(_mathf(P, laws) + [""] if single else []),
-        *template("helpers_single.c" if single else "helpers.c", P=P),
     ]
-    if any(law.hold for law in laws):
-        out += template("hold.c", P=P, REAL=T, ZERO=real.zero)
-    if not single:
-        out += ["", *sincos_c(P)]
+    hold = (template("hold.c", P=P, REAL=T, ZERO=real.zero) if any(law.hold for law in laws)
+            else [])
+    code = []  # the kernels and the functions; the helpers before them are what they call
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:
-        out += ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real)]
+        code += ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real)]
     works = {}
     for law in laws:
         fn = law.function
@@ -96,18 +97,24 @@ def source(spec, model, laws):
             work += law.kernel.work
         if law.hold:  # counted on top of the law's: it may run in a frame of its own
             hold_lines, hold_work = _hold_function(P, law, spec.precision)
-            out += ["", *hold_lines]
+            code += ["", *hold_lines]
             work += hold_work
         works[law.name] = work
-        out += ["", prototype(P, law, T) + " {", f"  {T} st[1];", *locals_, "  {",
+        code += ["", prototype(P, law, T) + " {", f"  {T} st[1];", *locals_, "  {",
                 *["  " + line for line in body], "  }",
                 "  /* inputs are checked after the computation, which is plain IEEE arithmetic",
                 "   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked",
                 "   * first, the check would hold back the whole law in the processor */",
                 *(_law_returns(P, law) if law.hold else _plain_returns(P, law)),
                 "}", *_batch_body(P, law, real), *_packed_body(P, law, real)]
-    out.append("")
-    return "\n".join(out), works
+    text = "\n".join(code)
+    if single:
+        out += _float_helpers(P, text) + hold
+    else:
+        out += template("helpers.c", P=P) + hold
+        if f"{P}_sincos(" in text:
+            out += ["", *sincos_c(P)]
+    return "\n".join([*out, *code, ""]), works
 
 
 def _any_not_finite(P, args, indent):

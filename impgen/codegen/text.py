@@ -8,7 +8,7 @@ from importlib import resources
 
 from ..contracts import Status
 
-__all__ = ["template", "sincos_c", "SIN", "COS", "HALF_PI", "shape_text", "layout",
+__all__ = ["template", "sections", "sincos_c", "SIN", "COS", "HALF_PI", "shape_text", "layout",
            "prototype", "batch_prototype", "packed_prototype", "status_macro", "comment"]
 
 
@@ -43,6 +43,28 @@ def template(name, **values):
 def sincos_c(P):
     return template("sincos.c", P=P, PI1=HALF_PI[0], PI2=HALF_PI[1], PI3=HALF_PI[2],
                      SIN=_horner(SIN, "r2"), COS=_horner(COS, "r2"))
+
+
+def sections(lines, names):
+    """The lines of a template made of ``//@ name: dependencies`` sections: the lines before
+    the first section (the file's comment), then, in the template's order, the sections
+    ``names`` and those they depend on, nothing else (an unused static function is a
+    warning to clang)."""
+    head, parts, current = [], {}, None
+    for line in lines:
+        if line.startswith("//@ "):
+            name, _, deps = line[4:].partition(":")
+            current = parts[name.strip()] = (deps.split(), [])
+        else:
+            (current[1] if current else head).append(line)
+    needed, todo = set(), list(names)
+    while todo:
+        name = todo.pop()
+        if name not in needed:
+            needed.add(name)
+            todo += parts[name][0]
+    return head + [line for name, (_, body) in parts.items() if name in needed
+                   for line in body]
 
 
 def shape_text(arg):
