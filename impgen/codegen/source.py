@@ -4,7 +4,6 @@ packed entry points."""
 
 from pathlib import Path
 
-
 from .. import lu
 from ..contracts import Status
 from ..version import __version__
