@@ -28,11 +28,13 @@ class ObjectInfo:
 @dataclass(frozen=True)
 class Image:
     """A linked firmware image: ``segments`` [(address, bytes, memory size)] to load,
-    ``functions`` {name: (address, size in bytes)} (address without the Thumb bit) and
-    ``symbols`` {name: address} of every named symbol, the linker script's included."""
+    ``functions`` {name: (address, size in bytes)} (address without the Thumb bit),
+    ``data`` {name: (address, size in bytes)} of its variables and ``symbols``
+    {name: address} of every named symbol, the linker script's included."""
 
     segments: tuple
     functions: dict
+    data: dict
     symbols: dict
 
 
@@ -72,7 +74,7 @@ def read_image(path):
         segments = tuple((seg["p_vaddr"], seg.data(), seg["p_memsz"])
                          for seg in elf.iter_segments()
                          if seg["p_type"] == "PT_LOAD" and seg["p_memsz"])
-        functions, symbols = {}, {}
+        functions, data, symbols = {}, {}, {}
         for sym in elf.get_section_by_name(".symtab").iter_symbols():
             if not sym.name or sym["st_shndx"] == "SHN_UNDEF":
                 continue
@@ -80,5 +82,7 @@ def read_image(path):
             if sym["st_info"]["type"] == "STT_FUNC":
                 address &= ~1
                 functions.setdefault(sym.name, (address, sym["st_size"]))
+            elif sym["st_info"]["type"] == "STT_OBJECT":
+                data.setdefault(sym.name, (address, sym["st_size"]))
             symbols.setdefault(sym.name, address)
-    return Image(segments, functions, symbols)
+    return Image(segments, functions, data, symbols)

@@ -58,6 +58,7 @@ class Emulator:
         self.firmware = firmware
         image = read_image(firmware.elf)
         self.functions = image.functions
+        self.data = image.data
         sym = image.symbols
         self._halt = self.functions["impgen_halt"][0]
         self._stack = (sym["__stack_bottom"], sym["__stack_top"])
@@ -85,6 +86,14 @@ class Emulator:
     def text_bytes(self, name):
         """Bytes of ``.text`` of function ``name`` (its symbol's size)."""
         return self.functions[name][1]
+
+    def read(self, name, dtype):
+        """The current value of variable ``name`` (a global or static of the image, by
+        its ELF symbol) as a flat numpy array of ``dtype``, copied out of RAM."""
+        if name not in self.data:
+            raise EmulatorError(f"{self.firmware.elf.name}: no variable {name!r}")
+        address, size = self.data[name]
+        return np.frombuffer(bytes(self._uc.mem_read(address, size)), dtype).copy()
 
     # --- hooks: a block hook counts exactly and fast; a code hook is the slow reference
     def _on_block(self, uc, address, size, _):
