@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test bench firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -44,6 +44,12 @@ $(BIN)/.bench: $(BIN)/.installed
 
 bench: $(BIN)/.bench
 	$(BIN)/python bench/run.py
+
+# The bare-metal UR5 loop (examples/firmware/ur5_m4f.c): 1 s at 1 kHz on an emulated
+# Cortex-M4F in single precision, against the same source on the host in double
+# (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
+firmware: $(BIN)/.installed
+	$(BIN)/python examples/firmware/run.py
 
 # The generated C through its make fragment with the compiler firmware engineers use, where
 # it is installed (Debian: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi);

@@ -11,6 +11,7 @@ the two end-point trajectories (loop_trace: the pose every 10 ticks).
 """
 
 import ctypes
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -82,7 +83,7 @@ def _cut(values, ticks):
                values["loop_plant_status"][:ticks])
 
 
-def _read(emulator):
+def read_loop(emulator):
     """{name: flat array} of the loop's arrays in the emulated core's RAM."""
     return {name: emulator.read(name, np.int32 if "status" in name else np.float32)
             for name in TRACE}
@@ -98,7 +99,7 @@ def on_core(emulator, ticks):
     law = emulator.call("ur5_impedance", plant[:6], plant[6:], emulator.read("loop_x0", np.float32),
                         zeros, zeros, zeros.copy(), result="int", measure=True)
     calls = [emulator.call("tick", measure=True) for _ in range(ticks)]
-    run = _cut(_read(emulator), ticks)
+    run = _cut(read_loop(emulator), ticks)
     run.instructions = np.array([c.instructions for c in calls])
     run.stack = max(c.stack for c in calls)
     run.law = law
@@ -148,20 +149,22 @@ def main(out_dir=ROOT / "build" / "firmware", ticks=1000):
     core = on_core(emulator, ticks)
     t2 = time.perf_counter()
     whole = emulator.call("run", result="int", measure=True)
-    same = np.array_equal(_cut(_read(emulator), ticks).trace, core.trace)
+    same = np.array_equal(_cut(read_loop(emulator), ticks).trace, core.trace)
     host = on_host(lib, ticks, lengths(emulator))
     dev_p, dev_r = pose_distance(core.trace, host.trace)
     err_p, err_r = pose_distance(core.trace, core.x0)
     bad = int(np.count_nonzero(core.law_status) + np.count_nonzero(core.plant_status))
     bad_host = int(np.count_nonzero(host.law_status) + np.count_nonzero(host.plant_status))
     n = core.instructions
-    print(f"{firmware.elf.name} ({firmware.elf.parent}): M4F, single precision, "
+    print(f"{firmware.elf.name} ({os.path.relpath(firmware.elf.parent)}): M4F, single precision, "
           f"libm calls: {sorted(firmware.libm) or 'none'}, "
           f"run-time helpers: {sorted(firmware.helpers) or 'none'}")
     print(f"{ticks} ticks at 1 kHz (simulated plant: RK4, 4 steps per tick), emulated in "
           f"{t2 - t1:.1f} s (builds {t1 - t0:.1f} s)")
-    print(f"instructions per tick: median {np.median(n):,.0f}, max {n.max():,}, stack {core.stack} B;"
-          f" ur5_impedance alone {core.law.instructions:,} (the rest is the simulated plant)")
+    print(f"instructions per tick: median {np.median(n):,.0f}, max {n.max():,}, "
+          f"stack {core.stack} B;"
+          f" ur5_impedance alone {core.law.instructions:,} and {core.law.stack} B "
+          f"(the rest is the simulated plant)")
     print(f"whole run(): {whole.instructions:,} instructions, {whole.stack} B of stack; "
           f"same trace as tick by tick: {same}")
     print(f"statuses not OK: {bad} on the core, {bad_host} on the host")
