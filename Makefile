@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench bench-embedded mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test bench bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -51,6 +51,12 @@ bench: $(BIN)/.bench
 # the CasADi float peer on the M4F: build/bench/embedded.md (a few minutes).
 bench-embedded: $(BIN)/.installed
 	$(BIN)/python bench/embedded.py
+
+# The bare-metal UR5 loop (examples/firmware/ur5_m4f.c): 1 s at 1 kHz on an emulated
+# Cortex-M4F in single precision, against the same source on the host in double
+# (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
+firmware: $(BIN)/.installed
+	$(BIN)/python examples/firmware/run.py
 
 # The generated C through its make fragment with the compiler firmware engineers use, where
 # it is installed (Debian: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi);
