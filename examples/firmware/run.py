@@ -28,11 +28,10 @@ SOURCE = ROOT / "examples" / "firmware" / "ur5_m4f.c"
 SPEC = ROOT / "specs" / "ur5.yaml"
 DOUBLE = ROOT / "generated" / "ur5"
 # The example and the generated C under the strict flags (the host's: impgen.build.CFLAGS
-# and these). On the core, clang (unlike gcc) flags the single build's unused static inline
-# helpers and its float-as-condition tests, hence -Wno-unused-function and no
-# -Wfloat-conversion there.
+# and these), on the core with zig's clang, which also flags unused static functions and
+# floats used as conditions.
 CROSS_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wdouble-promotion",
-               "-Wno-unused-function")
+               "-Wfloat-conversion", "-Wunused-function")
 HOST_FLAGS = ("-Wdouble-promotion", "-Wfloat-conversion", "-fno-math-errno", "-DLOOP_DOUBLE")
 TRACE_EVERY = 10  # ticks between trace entries, as in ur5_m4f.c
 TRACE = ("loop_trace", "loop_x0", "loop_law_status", "loop_plant_status")
