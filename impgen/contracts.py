@@ -135,6 +135,7 @@ class Status(IntEnum):
     SINGULAR = 4
     NONFINITE_OUTPUT = 5
     BAD_IMPEDANCE = 6
+    BAD_COMMAND = 7
 
     @property
     def text(self):
@@ -164,13 +165,15 @@ _TEXTS = {
     Status.BAD_IMPEDANCE: "a run-time M, B or K is not symmetric (to 1e-5 relative), or M is "
                           "not positive definite, or B or K not positive semidefinite; "
                           + HOLD_TEXT,
+    Status.BAD_COMMAND: "a command c is outside the range its spec declares; " + HOLD_TEXT,
 }
 
 
 class Function:
     """One generated function as the registry declares it: the C name suffix, the paper's
     equation, the header title, its inputs (names of impgen.law's arguments; a run-time
-    M, B or K only where the spec asks for it), which statuses it can return, and
+    M, B or K only where the spec asks for it, the commands c only where its K or B
+    reads them), which statuses it can return, and
     ``build``, how it is built: the function of :mod:`impgen.law` that registers itself
     with :func:`builds` (it takes an ``impgen.law.setting.Setting`` and returns an
     ``impgen.law.Law``, whose notes the header prints under the title)."""
@@ -192,13 +195,14 @@ class Function:
 # The registry: every generated function, in the order of the generated files. The laws
 # come first, in the order `laws:` is normalised to; the plant functions follow every law.
 FUNCTIONS = tuple(Function(*args, **kw) for args, kw in (
-    (("stiffness", "eq. (4)", "T = J'.K.(X0 - L(q))", ("q", "x0", "K")),
+    (("stiffness", "eq. (4)", "T = J'.K.(X0 - L(q))", ("q", "x0", "c", "K")),
      dict(law=True, orientation=True)),
-    (("damping", "eq. (7)", "T = J'.B.(V0 - J.qd)", ("q", "qd", "v0", "B")), dict(law=True)),
+    (("damping", "eq. (7)", "T = J'.B.(V0 - J.qd)", ("q", "qd", "v0", "c", "B")),
+     dict(law=True)),
     (("stiffness_damping", "eqs. (4) + (7)", "T = J'.(K.(X0 - L(q)) + B.(V0 - J.qd))",
-      ("q", "qd", "x0", "v0", "B", "K")), dict(law=True, orientation=True)),
+      ("q", "qd", "x0", "v0", "c", "B", "K")), dict(law=True, orientation=True)),
     (("impedance", "eq. (15)", "full impedance with inertia shaping and force feedback",
-      ("q", "qd", "x0", "v0", "f_int", "M", "B", "K")),
+      ("q", "qd", "x0", "v0", "f_int", "c", "M", "B", "K")),
      dict(law=True, orientation=True, singular=True)),
     (("mobility", "Appendix II",
       "end-point mobility W = J.I^-1.J' and effective masses 1/W_ii", ("q",)),

@@ -13,7 +13,7 @@ from .contracts import LAWS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "LAWS", "MAX_JOINTS", "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
+    "NullSpace", "Command", "Expression", "Nonlinear", "LAWS", "MAX_JOINTS", "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
 
@@ -118,6 +118,7 @@ class Expression:
 
     text: str
     line: int
+    key: str = None  # dotted path in the spec, for messages
 
 
 @dataclass(frozen=True)

@@ -24,18 +24,19 @@ from pathlib import Path
 import numpy as np
 
 from . import exact, urdf
+from . import behaviour
 from .contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
-                          MAX_JOINTS, Friction, Impedance, Inertial, Joint, Limits, NullSpace,
-                          Placement, Spec, check_inertia, inertia_matrix, is_identifier)
+                          MAX_JOINTS, Friction, Inertial, Joint, Limits, Placement, Spec,
+                          check_inertia, inertia_matrix, is_identifier)
 from .exact import rpy_matrix
 from .sources import decode, read_input, read_source, resolve
 from .xmlsrc import parse
 from .yamlsrc import At, Map, Seq, load_yaml
 
 __all__ = [
-    "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "LAWS", "load", "loads",
+    "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "LAWS", "load",
+    "loads",
 ]
 
 
@@ -139,81 +140,9 @@ def _frame_default():
     return Placement((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
-def _spd_matrix(at, m, task=None, semidefinite=False):
-    """Scalar, diagonal list, full matrix or rigid-body ``{m, I}`` (eq. 8) as an m×m array;
-    ``task`` None for a joint-space matrix (no rigid-body form)."""
-    value = at.value()
-    if isinstance(value, Map):
-        body = at.mapping({"m", "I"}, required=("m", "I"))
-        if task not in (Task.POSE, Task.PLANAR_POSE):
-            raise at.error("the rigid-body form {m, I} needs task "
-                           f"{Task.POSE!r} or {Task.PLANAR_POSE!r}")
-        mass = at.child(body, "m").number(limit=GAIN_MAX)
-        inertia = at.child(body, "I").number(limit=GAIN_MAX)
-        mat = np.diag([mass] * task.linear + [inertia] * task.angular)
-    elif isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
-        mat = at.matrix(m, m, GAIN_MAX)
-    elif isinstance(value, Seq):
-        mat = np.diag(at.vector(m, GAIN_MAX))
-    else:
-        mat = at.number(limit=GAIN_MAX) * np.eye(m)
-    # the checks work on mat / scale (entries in [-1, 1]) so that no intermediate overflows
-    scale = np.abs(mat).max()
-    unit = mat / scale if scale > 0 else mat
-    if np.abs(unit - unit.T).max() > 1e-12:
-        raise at.error("must be symmetric")
-    unit = 0.5 * unit + 0.5 * unit.T
-    try:
-        eig = np.linalg.eigvalsh(unit) * scale
-    except np.linalg.LinAlgError as exc:
-        raise at.error(f"its eigenvalues cannot be computed ({exc})") from None
-    if semidefinite and eig.min() < -1e-12 * scale:
-        raise at.error(f"must be positive semidefinite (eigenvalues {_fmt(eig)})")
-    if not semidefinite and (scale == 0 or eig.min() <= 1e-12 * scale):
-        raise at.error(f"must be positive definite (eigenvalues {_fmt(eig)})")
-    return 0.5 * mat + 0.5 * mat.T
-
-
-def _fmt(values):
-    return ", ".join(f"{v:.6g}" for v in values)
-
-
-def _impedance(at, m, task, need_m):
-    value = at.mapping({"M", "B", "K", "runtime"}, required=("B", "K"))
-    runtime = ()
-    if "runtime" in value:
-        rat = at.child(value, "runtime")
-        seq = rat.value()
-        if not isinstance(seq, Seq):
-            raise rat.error("expected a list of names among M, B, K")
-        runtime = tuple(rat.child(seq, i).string(("M", "B", "K")) for i in range(len(seq)))
-        if len(set(runtime)) != len(runtime):
-            raise rat.error("names in 'runtime' must not repeat")
-        runtime = tuple(k for k in ("M", "B", "K") if k in runtime)
-    mats = {}
-    for key in ("M", "B", "K"):
-        if key in value:
-            mats[key] = _spd_matrix(at.child(value, key), m, task, semidefinite=(key == "B"))
-        elif key == "M" and (need_m and "M" not in runtime):
-            raise at.error("missing key 'M' (the desired inertia, needed by law 'impedance')")
-        else:
-            mats[key] = None
-    for key in runtime:
-        mats[key] = None  # a run-time value replaces any compile-time one
-    return Impedance(mats["M"], mats["B"], mats["K"], runtime)
-
-
-def _null_space(at, n):
-    value = at.mapping({"K", "B", "q_rest"}, required=("K", "B", "q_rest"))
-    K = _spd_matrix(at.child(value, "K"), n, semidefinite=True)
-    B = _spd_matrix(at.child(value, "B"), n, semidefinite=True)
-    q_rest = at.child(value, "q_rest").vector(n, LENGTH_MAX)
-    return NullSpace(K, B, q_rest)
-
-
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
-        "tip", "hold_damping", "precision"}
+        "tip", "hold_damping", "precision", "commands"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -303,7 +232,7 @@ def loads(text, file="<spec>"):
     else:
         laws = LAWS if m <= n else tuple(law for law in LAWS if law != "impedance")
     iat = top.child(value, "impedance")
-    impedance = _impedance(iat, m, task, need_m="impedance" in laws and "laws" in value)
+    impedance = behaviour.impedance(iat, m, task, need_m="impedance" in laws and "laws" in value)
     if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
         laws = tuple(law for law in laws if law != "impedance")
     gcomp = top.child(value, "gravity_compensation").boolean() if (
@@ -314,7 +243,7 @@ def loads(text, file="<spec>"):
         if m >= n:
             raise nat.error(f"'null_space' needs a redundant arm (more joints than the "
                             f"{m} task coordinates); this arm has {n}")
-        null_space = _null_space(nat, n)
+        null_space = behaviour.null_space(nat, n)
     threshold = 1e-4  # see docs/spec.md: flags cond(J) beyond about 1e3-1e4 on 6-joint arms
     if "singular_threshold" in value:
         threshold = top.child(value, "singular_threshold").number(lo=0.0, hi=1.0, lo_open=True)
@@ -336,12 +265,14 @@ def loads(text, file="<spec>"):
     if "precision" in value:  # impgen compile --precision overrides it
         precision = Precision(top.child(value, "precision").string(tuple(p.value
                                                                           for p in Precision)))
+    commands = behaviour.commands(top.child(value, "commands")) if "commands" in value else ()
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
-                null_space, threshold, snap, lines, hold_damping=hold, precision=precision)
+                null_space, threshold, snap, lines, hold_damping=hold, precision=precision,
+                commands=commands)
 
 
 def load(path):

@@ -61,8 +61,10 @@ def header(spec, model, laws):
         "",
         "/* Status codes returned by every function (0 is success). */",
     ]
-    for code, name, meaning in ((int(st), st.name, st.text) for st in Status):
-        out.append(f"#define {P}_{name} {code}  /* {meaning} */")
+    returned = {code for law in laws for code in law.statuses}
+    for st in Status:  # BAD_COMMAND (7) only where a function can return it
+        if st <= Status.BAD_IMPEDANCE or st in returned:
+            out.append(f"#define {P}_{st.name} {int(st)}  /* {st.text} */")
     out += ["", *_hold_comment(spec, model, laws)]
     for law in laws:
         title = f"{spec.name}_{law.name}: {law.equation}, {REGISTRY[law.name].title}."

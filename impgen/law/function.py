@@ -169,7 +169,8 @@ def make(spec, name, ins, in_docs, outs, out_docs, status, kernel=None, hold=Non
     if spec.task is Task.POSE and "x0" in names:
         notes.append("Orientation error: rotation vector of R0.R' (base frame).")
     return Law(name, REGISTRY[name].equation, fn, tuple(in_docs), tuple(out_docs),
-               tuple(int(c) for c in _statuses(name, spec)), kern, hold[1] if hold else None,
+               tuple(int(c) for c in _statuses(name, spec, names)), kern,
+               hold[1] if hold else None,
                tuple(notes), hold_fn)
 
 
@@ -179,9 +180,12 @@ def _pattern(J):
                        for j in range(J.shape[1])) for i in range(J.shape[0]))
 
 
-def _statuses(name, spec):
-    """The codes generated function ``name`` can return, from its registry entry."""
+def _statuses(name, spec, names):
+    """The codes generated function ``name`` with inputs ``names`` can return, from its
+    registry entry."""
     f, codes = REGISTRY[name], set(_ALWAYS)
+    if "c" in names:
+        codes.add(Status.BAD_COMMAND)
     if f.orientation and spec.task is Task.POSE:
         codes |= {Status.BAD_QUATERNION, Status.ORIENTATION_FLIP}
     if f.singular:

@@ -50,7 +50,7 @@ def _torque(s):
     q, qd = sym["q"], sym["qd"]
     J = arm.J_frame
     G = task_rows(model.task, arm.tool_acceleration(qd, in_frame=True))
-    spring_damper = cs.mtimes(s.K, s.e) + cs.mtimes(s.B, sym["v0"] - s.V)
+    spring_damper = s.FK + s.FB  # F_K(e) + F_B(de), base frame
     force = spring_damper + sym["f_int"]
     if "M" in spec.impedance.runtime:  # checked by gains_ok (BAD_IMPEDANCE)
         a_star = ldl_solve(ldl(sym["M"]), force)

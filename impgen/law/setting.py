@@ -7,7 +7,8 @@ import numpy as np
 from .. import dynamics
 from ..contracts import REGISTRY, Status, Task
 from .function import Arg, make
-from .gains import gain, gains_ok
+from .forces import Forces
+from .gains import gains_ok
 from .task import task_error
 
 __all__ = ["arguments", "Setting"]
@@ -33,6 +34,8 @@ def arguments(spec, model):
     gain_in = {k: cs.SX.sym(k, m * m) for k in spec.impedance.runtime}
     for k, v in gain_in.items():
         sym[k] = cs.reshape(v, m, m).T  # row-major in C
+    if spec.commands:
+        sym["c"] = cs.SX.sym("c", len(spec.commands))
     frame = "base frame"
     check = "read in full: symmetric to 1e-5 relative and positive {}, else BAD_IMPEDANCE"
     docs = {
@@ -50,8 +53,17 @@ def arguments(spec, model):
         "K": Arg("K", (m, m), units["K"], "desired stiffness, row-major, "
                  + check.format("semidefinite")),
         "tau": Arg("tau", (n,), junits["tau"], "actuator forces T_act, base to tip"),
+        "c": Arg("c", (len(spec.commands),), "as declared", "the commands {c}: "
+                 + ", ".join(_command_doc(c) for c in spec.commands)
+                 + ", in this order; outside its range, BAD_COMMAND"),
     }
     return sym, gain_in, docs
+
+
+def _command_doc(command):
+    low = "-inf" if command.low is None else f"{command.low:g}"
+    high = "inf" if command.high is None else f"{command.high:g}"
+    return f"{command.name} in [{low}, {high}] (default {command.default:g})"
 
 
 class Setting:
@@ -69,10 +81,12 @@ class Setting:
         self.V = arm.from_frame(cs.mtimes(Jk, sym["qd"]))
         self.e, self.x_status = task_error(model, arm, sym["x0"])
         self.S = dynamics.rnea(arm, None, None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
-        self.K, self.B = gain(spec, "K", sym), gain(spec, "B", sym)
+        self.forces = Forces(spec, sym)
+        self.FK = self.forces.force("K", self.e)  # F_K(e), base frame
+        self.FB = self.forces.force("B", sym["v0"] - self.V)  # F_B(de)
         self.comp = self.S if spec.gravity_compensation else 0
-        self.stiff = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(self.K, self.e)))
-        self.damp = cs.mtimes(Jk.T, arm.to_frame(cs.mtimes(self.B, sym["v0"] - self.V)))
+        self.stiff = cs.mtimes(Jk.T, arm.to_frame(self.FK))
+        self.damp = cs.mtimes(Jk.T, arm.to_frame(self.FB))
         self.brake = -cs.mtimes(cs.diag(cs.DM(D)), sym["qd"])  # −D·qd
 
     def law(self, name, tau, status, hold, kernel=None, notes=()):
@@ -80,12 +94,28 @@ class Setting:
         ``hold`` = (SX, :class:`~impgen.law.function.Hold`), which the C returns in place
         of tau on statuses other than OK and SINGULAR; BAD_IMPEDANCE (run-time gains) and
         the x0 statuses ranked above the law's own."""
-        names = [k for k in REGISTRY[name].inputs if k not in "MBK" or k in self.gain_in]
+        inputs = REGISTRY[name].inputs
+        commands = any(self.forces.reads_commands(k) for k in "KB" if k in inputs)
+        names = [k for k in inputs if (k not in "MBKc" or k in self.gain_in
+                                       or (k == "c" and commands))]
         ok = gains_ok(self.sym, [k for k in names if k in self.gain_in], self.spec.precision)
-        if ok is not None:  # BAD_IMPEDANCE ranks below the x0 statuses, above SINGULAR
+        if ok is not None:  # BAD_IMPEDANCE ranks below BAD_COMMAND, above SINGULAR
             status = cs.if_else(ok, status, Status.BAD_IMPEDANCE)
+        if commands:  # BAD_COMMAND below the x0 statuses
+            status = cs.if_else(self._commands_ok(), status, Status.BAD_COMMAND)
         if REGISTRY[name].orientation:
             status = cs.if_else(self.x_status != 0, self.x_status, status)
         ins = [self.gain_in[k] if k in self.gain_in else self.sym[k] for k in names]
         return make(self.spec, name, ins, [self.docs[k] for k in names], [tau],
                     [self.docs["tau"]], status, kernel, hold, notes)
+
+    def _commands_ok(self):
+        """SX true when every command is within its declared [low, high] (a NaN is not;
+        the C reports it as NONFINITE_INPUT first)."""
+        ok = None
+        for i, command in enumerate(self.spec.commands):
+            c = self.sym["c"][i]
+            for cond in ([c >= command.low] if command.low is not None else []) + (
+                    [c <= command.high] if command.high is not None else []):
+                ok = cond if ok is None else cs.logic_and(ok, cond)
+        return cs.SX(1) if ok is None else ok
