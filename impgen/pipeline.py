@@ -10,7 +10,7 @@ from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
 from .contracts import Precision, Status, Task
 from .errors import SpecError
 from .kinematics import Arm
-from .law import build_laws
+from .law import build_laws, forces
 
 __all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir", "nominal_states"]
 
@@ -140,6 +140,7 @@ def checked_model(path):
     _check_planar(spec, model)
     with np.errstate(all="ignore"):  # non-finite values are reported, not warned about
         _check_inertia_regular(spec, model)
+    forces.check(spec)  # a nonlinear K or B: a spring and a damper at rest
     return spec, model
 
 

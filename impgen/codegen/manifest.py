@@ -44,6 +44,8 @@ def manifest(spec, model, laws, works):
         "runtime_parameters": list(spec.impedance.runtime),
         "snap_angles": spec.snap_angles,
         "precision": spec.precision.value,
+        **({"commands": [{"name": c.name, "default": c.default, "min": c.low, "max": c.high}
+                         for c in spec.commands]} if spec.commands else {}),
         "functions": funcs,
     }
 

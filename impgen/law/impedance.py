@@ -5,6 +5,7 @@ consistent inverse, three equivalent forms of which the cheapest is generated)."
 import casadi as cs
 
 from .. import dynamics, exact
+from ..description import Nonlinear
 from ..contracts import Status, builds
 from ..kinematics import task_rows
 from ..linalg import cheapest, householder, householder_q, ldl, ldl_solve, tree_sum
@@ -19,13 +20,15 @@ def impedance(s):
     tau, status, kernel = _torque(s)
     hold = Hold(s.D, True)
     return s.law("impedance", tau, status, (s.S + s.brake, hold), kernel,
-                 notes=[hold_note(hold), *_notes(s.spec)])
+                 notes=[hold_note(hold), *_notes(s.spec), *s.gain_notes("KB")])
 
 
 def _notes(spec):
     """The header's account of what the law computes."""
+    linear = not any(isinstance(getattr(spec.impedance, k), Nonlinear) for k in "KB")
     notes = [
-        "Commands a* = M^-1.(K.e + B.(V0 - V) + F_int) and returns the torque under",
+        "Commands a* = M^-1.(" + ("K.e + B.(V0 - V)" if linear else "F_K(e) + F_B(V0 - V)")
+        + " + F_int) and returns the torque under",
         "which the plant I.qdd + C + V + S = T + J'.F_int obeys J.qdd + Jdot.qd = a*.",
     ]
     if spec.m < spec.n:

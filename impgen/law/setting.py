@@ -7,7 +7,8 @@ import numpy as np
 from .. import dynamics
 from ..contracts import REGISTRY, Status, Task
 from .function import Arg, make
-from .forces import Forces
+from ..description import Nonlinear
+from .forces import ERROR, Forces
 from .gains import gains_ok
 from .task import task_error
 
@@ -108,6 +109,25 @@ class Setting:
         ins = [self.gain_in[k] if k in self.gain_in else self.sym[k] for k in names]
         return make(self.spec, name, ins, [self.docs[k] for k in names], [tau],
                     [self.docs["tau"]], status, kernel, hold, notes)
+
+    def gain_notes(self, keys):
+        """The header's account of a nonlinear K or B among ``keys`` (validated expression
+        text only: names, numbers, operators and brackets)."""
+        notes = []
+        for key in keys:
+            nonlinear = getattr(self.spec.impedance, key)
+            if not isinstance(nonlinear, Nonlinear):
+                continue
+            texts = [" ".join(e.text.split()).replace("*/", "* /") for e in nonlinear.exprs]
+            var = ERROR[key]
+            if nonlinear.kind in ("potential", "dissipation"):
+                notes.append(f"{key}[.]: F_{key} = d{'P' if key == 'K' else 'D'}/d{var} with "
+                             f"{'P' if key == 'K' else 'D'}({var}) = {texts[0]}.")
+            elif nonlinear.kind == "force":
+                notes.append(f"{key}[.]: F_{key}({var}) = ({', '.join(texts)}).")
+            else:
+                notes.append(f"{key}(c) row-major: ({', '.join(texts)}); F_{key} = {key}(c).{var}.")
+        return notes
 
     def _commands_ok(self):
         """SX true when every command is within its declared [low, high] (a NaN is not;

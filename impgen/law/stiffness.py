@@ -19,17 +19,19 @@ def stiffness(s):
     hold = Hold((), s.spec.gravity_compensation)
     return s.law("stiffness", s.stiff + s.comp, s.x_status,
                  (s.comp + cs.SX.zeros(s.model.n, 1), hold),
-                 notes=[_gravity_note(s.spec), hold_note(hold)])
+                 notes=[_gravity_note(s.spec), hold_note(hold), *s.gain_notes("K")])
 
 
 @builds("damping")
 def damping(s):
     hold = Hold(s.D, False)
-    return s.law("damping", s.damp, cs.SX(0), (s.brake, hold), notes=[hold_note(hold)])
+    return s.law("damping", s.damp, cs.SX(0), (s.brake, hold),
+                 notes=[hold_note(hold), *s.gain_notes("B")])
 
 
 @builds("stiffness_damping")
 def stiffness_damping(s):
     hold = Hold(s.D, s.spec.gravity_compensation)
     return s.law("stiffness_damping", s.stiff + s.damp + s.comp, s.x_status,
-                 (s.comp + s.brake, hold), notes=[_gravity_note(s.spec), hold_note(hold)])
+                 (s.comp + s.brake, hold),
+                 notes=[_gravity_note(s.spec), hold_note(hold), *s.gain_notes("KB")])
