@@ -13,6 +13,7 @@ C never calls ``pow`` (the single-precision build has no math library).
 import ast
 import functools
 import math
+import warnings
 from dataclasses import dataclass
 
 import casadi as cs
@@ -115,10 +116,12 @@ def parse(text, where, scope):
             raise where.error(f"character {ch!r} (U+{ord(ch):04X}) at {_position(text, k)} "
                               "is not allowed: expressions are printable ASCII")
     try:
-        tree = ast.parse(text, mode="eval").body
+        with warnings.catch_warnings():  # "1if": a SyntaxWarning, not a message on stderr
+            warnings.simplefilter("error")
+            tree = ast.parse(text, mode="eval").body
     except SyntaxError as exc:
         raise where.error(_syntax(text, exc)) from None
-    except (ValueError, RecursionError, MemoryError) as exc:  # not expected within limits
+    except (Warning, ValueError, RecursionError, MemoryError) as exc:  # not expected within limits
         raise where.error(f"invalid expression: {type(exc).__name__} {exc}") from None
     _measure(tree, text, where)
     symbols = {**{v: cs.SX.sym(v, m) for v, m in scope.vectors.items()},
@@ -254,9 +257,10 @@ class _Translator:
         """``e[i]`` or ``de[i]``: a vector in scope, ``i`` an integer literal in range."""
         vector = node.value.id if isinstance(node.value, ast.Name) else None
         if vector not in self.scope.vectors:
-            raise self.fail(node, "{token}: only " + (" and ".join(
-                f"{v}[i]" for v in self.scope.vectors) or "no subscript") + " is allowed "
-                            f"here (names: {self.scope.allowed()})")
+            only = " and ".join(f"{v}[i]" for v in self.scope.vectors)
+            raise self.fail(node, "{token}: " + (f"only {only} may be subscripted" if only
+                                                  else "no subscript is allowed here")
+                            + f" (names: {self.scope.allowed()})")
         m, index = self.scope.vectors[vector], node.slice
         if not (isinstance(index, ast.Constant) and type(index.value) is int
                 and 0 <= index.value < m):
