@@ -356,3 +356,24 @@ def test_random_text_is_accepted_or_refused_cleanly():
 def test_function_table_is_the_documented_one():
     assert set(FUNCTIONS) == {"sqrt", "exp", "log", "sin", "cos", "tan", "tanh", "atan",
                               "atan2", "abs", "min", "max"}
+
+
+def test_the_documented_examples_parse():
+    """Every quoted expression and the block scalar of docs/expressions.md's YAML examples
+    parses (a matrix form's entries with the commands only in scope)."""
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "expressions.md").read_text()
+    blocks = re.findall(r"```yaml\n(.*?)```", text, re.S)
+    found = 0
+    for line in "\n".join(blocks).splitlines():
+        vectors = {} if line.strip().startswith("K: [") else {"e": 2, "de": 2}
+        for expression in re.findall(r'"([^"]*)"', line):
+            parse(expression, Where, Scope(vectors, COMMANDS))
+            found += 1
+    block = next(b for b in blocks if "potential: |" in b)
+    parse(yaml.safe_load(block)["potential"], Where, Scope({"e": 2}, COMMANDS))
+    assert found == 7
