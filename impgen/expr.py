@@ -121,7 +121,7 @@ def parse(text, where, scope):
             tree = ast.parse(text, mode="eval").body
     except SyntaxError as exc:
         raise where.error(_syntax(text, exc)) from None
-    except (Warning, ValueError, RecursionError, MemoryError) as exc:  # not expected within limits
+    except (Warning, ValueError, RecursionError, MemoryError) as exc:  # not seen so far
         raise where.error(f"invalid expression: {type(exc).__name__} {exc}") from None
     _measure(tree, text, where)
     symbols = {**{v: cs.SX.sym(v, m) for v, m in scope.vectors.items()},

@@ -377,3 +377,13 @@ def test_the_documented_examples_parse():
     block = next(b for b in blocks if "potential: |" in b)
     parse(yaml.safe_load(block)["potential"], Where, Scope({"e": 2}, COMMANDS))
     assert found == 7
+
+
+def test_to_sx_refuses_values_that_do_not_fit():
+    """A caller's mistake (an e shorter than the scope parse checked against) is a
+    ValueError, not a wrong expression."""
+    parsed = parse("e[2] + k_scale", Where, Scope({"e": 3}, COMMANDS))
+    with pytest.raises(ValueError, match="'e\\[2\\]'"):
+        to_sx(parsed, {"e": cs.SX.sym("e", 2), "k_scale": cs.SX.sym("k")})
+    with pytest.raises(KeyError):
+        to_sx(parsed, {"e": cs.SX.sym("e", 3)})
