@@ -5,6 +5,7 @@ impedance, each checked where it sits (file, line, key)."""
 import numpy as np
 
 from .contracts import Task
+from .expr import RESERVED
 from .description import (GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance, Nonlinear,
                           NullSpace, is_identifier)
 from .yamlsrc import Map, Seq
@@ -52,8 +53,7 @@ def _fmt(values):
 
 
 # names a command may not take: the error vectors and the expression language's functions
-_RESERVED = {"e", "de", "sqrt", "exp", "log", "sin", "cos", "tan", "tanh", "atan", "atan2",
-             "abs", "min", "max", "c"}
+_RESERVED = RESERVED | {"c"}
 _FORMS = {"K": ("potential", "force"), "B": ("dissipation", "force")}
 
 

@@ -101,7 +101,8 @@ def _check_nominal(spec, model, laws):
     """Refuse a spec any of whose generated functions would return NONFINITE_OUTPUT at the
     nominal states: the laws as generated (:meth:`impgen.law.Law.evaluate`, the same graph
     as the C) at q from :func:`nominal_states`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
-    v0 = 0 and 0.01, f_int = 0 and 1, tau = 0 and a run-time M, B or K the identity.
+    v0 = 0 and 0.01, f_int = 0 and 1, tau = 0, a run-time M, B or K the identity and the
+    commands at their defaults.
     A law's torque points at ``impedance``, a plant function's output at the arm."""
     n, m = model.n, model.m
     eye = np.eye(m).ravel()
@@ -118,7 +119,7 @@ def _check_nominal(spec, model, laws):
                 x0[3:] /= np.linalg.norm(x0[3:])
             values = {"q": q, "qd": qd, "x0": x0, "v0": np.full(m, 0.01 * step),
                       "f_int": np.full(m, step), "tau": np.zeros(n), "M": eye, "B": eye,
-                      "K": eye}
+                      "K": eye, "c": np.array([c.default for c in spec.commands])}
             for law in laws:
                 try:
                     outs = law.evaluate(**values)[:-1]

@@ -48,8 +48,8 @@ def parse_all(spec):
             from .. import expr  # only a nonlinear spec needs the expression language
 
             vectors, scalars = _scope(spec, key)
-            out[key] = [expr.parse(e.text, _At(spec.file, e), vectors, scalars)
-                        for e in nonlinear.exprs]
+            scope = expr.Scope(vectors, scalars)
+            out[key] = [expr.parse(e.text, _At(spec.file, e), scope) for e in nonlinear.exprs]
     return out
 
 
