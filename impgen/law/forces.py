@@ -157,6 +157,7 @@ def check(spec):
         rng, warned = np.random.default_rng(1), False
         for i, values in enumerate(_command_samples(spec)):
             f0, j0 = (np.array(v, dtype=float) for v in fn(np.zeros(m), values))
+            f0 = f0.ravel()
             if not (np.all(np.isfinite(f0)) and np.all(np.isfinite(j0))):
                 raise where.error(f"{key} is not finite at {ERROR[key]} = 0 ({_at(spec, values)})")
             scale = max(np.abs(j0).max(), 1e-300)
