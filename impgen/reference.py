@@ -5,24 +5,53 @@ different algorithms from recursive Newton–Euler / CRBA: geometric Jacobians b
 column, the joint-space inertia summed link by link from link Jacobians, its derivative taken
 analytically from the column formulas, and Coriolis torques from Christoffel symbols of the
 first kind. Nothing here uses finite differences, CasADi, ``impgen.dynamics`` or
-``impgen.law``; functions take an :class:`impgen.model.Model` and import nothing from impgen.
-It keeps its own tables of task rows, joint kinds and status codes on purpose, rather than
+``impgen.law``; functions take an :class:`impgen.model.Model` and import nothing from impgen
+but :mod:`impgen.refexpr`, its own interpreter of the impedance expressions (nonlinear K[·],
+B[·] and command-dependent matrices, with exact forward-mode derivatives). It keeps its own tables of task rows, joint kinds and status codes on purpose, rather than
 asking :mod:`impgen.contracts`: a shared table would be checked against itself.
 
 Conventions (docs/conventions.md): everything is in the base frame unless said; joint
 ``j``'s axis ``z_j`` and origin ``o_j`` are fixed in link ``j − 1`` (the base for ``j = 0``); the plant
 is eq. (14) ``I·qdd + C + V + S = tau + Jᵀ·F_int`` with ``F_int`` the wrench of the
 environment on the end-point.
+
+The laws take ``(model, params, q, qd, x0, v0, f_int, c=None)``. ``params`` is a dict or an
+object (a SimpleNamespace, the spec's Impedance plus extras) with:
+
+- ``K``, ``B``, ``M``: an m×m array (compile-time or run-time), or for K and B an object with
+  ``kind`` and ``exprs`` (impgen.description.Nonlinear; each expression a string or has
+  ``.text``): "potential" P(e) (F_K = ∂P/∂e), "dissipation" D(de) (F_B = ∂D/∂de), "force"
+  (m expressions F_K(e) or F_B(de)) or "matrix" (m×m row-major expressions of the commands:
+  F_K = K(c)·e, F_B = B(c)·de). M may be a "matrix" form too.
+- ``commands``: the command set, objects with ``name``, ``default``, ``low``, ``high`` (None:
+  open side), in the order of ``c``; absent or () for a spec without commands.
+- ``runtime``: names among "M", "B", "K" passed at run time; those are checked as the C
+  checks them (status BAD_IMPEDANCE); absent: no check.
+- ``gravity_compensation``, ``null_space``, ``singular_threshold``, ``hold_damping``.
+
+``c`` (len(commands),) is the command vector; None means the commands' defaults. A law reads
+``c`` only when one of its K, B, M (stiffness: K; damping: B; the others all they use) names
+a command; then it checks every entry: NaN/inf gives NONFINITE_INPUT, one outside its
+[low, high] BAD_COMMAND. Statuses rank NONFINITE_INPUT, BAD_QUATERNION, ORIENTATION_FLIP,
+BAD_COMMAND, BAD_IMPEDANCE, SINGULAR (impedance only), then NONFINITE_OUTPUT.
+:func:`stiffness_force`, :func:`damping_force`, :func:`local_stiffness`,
+:func:`local_damping` and :func:`target_energy` evaluate the target impedance alone.
 """
 
+import math
+
 import numpy as np
+
+from . import refexpr
 
 __all__ = [
     "link_frames", "tool_frame", "task_x", "jacobian", "jdot_qd", "mass_matrix",
     "mass_matrix_dq", "coriolis_matrix", "bias", "gravity_torque", "friction",
     "forward_dynamics", "task_error", "stiffness", "damping", "stiffness_damping",
-    "impedance", "STATUS_OK", "STATUS_NONFINITE_INPUT", "STATUS_BAD_QUATERNION",
-    "STATUS_ORIENTATION_FLIP", "STATUS_SINGULAR", "STATUS_NONFINITE_OUTPUT", "STATUS_MEANINGS",
+    "impedance", "stiffness_force", "damping_force", "local_stiffness", "local_damping",
+    "target_energy", "STATUS_OK", "STATUS_NONFINITE_INPUT", "STATUS_BAD_QUATERNION",
+    "STATUS_ORIENTATION_FLIP", "STATUS_SINGULAR", "STATUS_NONFINITE_OUTPUT",
+    "STATUS_BAD_IMPEDANCE", "STATUS_BAD_COMMAND", "STATUS_MEANINGS",
 ]
 
 STATUS_OK = 0
@@ -31,6 +60,8 @@ STATUS_BAD_QUATERNION = 2
 STATUS_ORIENTATION_FLIP = 3
 STATUS_SINGULAR = 4
 STATUS_NONFINITE_OUTPUT = 5
+STATUS_BAD_IMPEDANCE = 6
+STATUS_BAD_COMMAND = 7
 STATUS_MEANINGS = {
     STATUS_OK: "ok",
     STATUS_NONFINITE_INPUT: "an input is NaN or infinite; tau = hold (0 if q or qd is not)",
@@ -38,9 +69,14 @@ STATUS_MEANINGS = {
     STATUS_ORIENTATION_FLIP: "orientation error within 1e-3 rad of 180 degrees; tau = hold",
     STATUS_SINGULAR: "Jacobian near singular; tau = stiffness + damping + C + V + S",
     STATUS_NONFINITE_OUTPUT: "the torque came out NaN or infinite; tau = hold (0 if not finite)",
+    STATUS_BAD_IMPEDANCE: "a run-time M, B or K is not symmetric to 1e-5 of its largest "
+                          "diagonal entry, M not positive definite or B, K not semidefinite; "
+                          "tau = hold",
+    STATUS_BAD_COMMAND: "a command is outside its [min, max]; tau = hold",
 }
 QUATERNION_TOLERANCE = 1e-3  # allowed | ‖quat‖ − 1 |
 FLIP_MARGIN = 1e-3  # rad; orientation errors above π − FLIP_MARGIN are flagged
+GAIN_TOLERANCE = 1e-5  # run-time M, B, K: asymmetry and indefiniteness allowed, × max A_ii
 
 # rows of the 6-row geometric Jacobian (v, ω) that each task keeps
 _ROWS = {"planar": [0, 1], "planar_pose": [0, 1, 5], "position": [0, 1, 2],
@@ -335,23 +371,149 @@ def _mat(params, key):
     return np.asarray(_param(params, key), dtype=float)
 
 
-def _stiffness_torque(model, params, q, x0):
-    """Eq. (4): Jᵀ·K·[X0 − L(q)]."""
-    return jacobian(model, q).T @ _mat(params, "K") @ task_error(model, x0, q)
+# ---------------------------------------------------------------- nonlinear impedance
+
+def _is_expr(gain):
+    """True for a K, B or M given by expressions (an object with ``kind`` and ``exprs``)."""
+    return hasattr(gain, "kind") and hasattr(gain, "exprs")
 
 
-def _damping_torque(model, params, q, qd, v0):
-    """Eq. (7): Jᵀ·B·[V0 − J·qd]."""
+def _texts(gain):
+    return [getattr(x, "text", x) for x in gain.exprs]
+
+
+def _command_env(params, c):
+    """{command name: value} at the command vector ``c`` (None: the defaults)."""
+    commands = tuple(_param(params, "commands", ()) or ())
+    if c is None:
+        return {cmd.name: float(cmd.default) for cmd in commands}
+    c = np.asarray(c, dtype=float).ravel()
+    if c.size != len(commands):
+        raise ValueError(f"c has {c.size} entries, the spec declares {len(commands)} commands")
+    return {cmd.name: float(v) for cmd, v in zip(commands, c)}
+
+
+def _gain(params, key, env):
+    """The m×m matrix M, B or K: constant, run-time, or a matrix form at the commands."""
+    gain = _param(params, key)
+    if not _is_expr(gain):
+        return np.asarray(gain, dtype=float)
+    if gain.kind != "matrix":
+        raise ValueError(f"{key} is a {gain.kind!r} form, not a matrix")
+    values = [refexpr.value(t, env) for t in _texts(gain)]
+    size = math.isqrt(len(values))
+    return np.array(values).reshape(size, size)
+
+
+_VARIABLE = {"K": "e", "B": "de"}  # what F_K and F_B are functions of
+
+
+def _force(params, key, x, env, order=1):
+    """F_K(e) (``key`` "K", ``x`` = e) or F_B(de) (``key`` "B", ``x`` = de), (m,), at the
+    commands ``env``; with ``order=2`` also its Jacobian ∂F/∂x (m×m), exact to rounding."""
+    gain, var = _param(params, key), _VARIABLE[key]
+    x = np.asarray(x, dtype=float)
+    if not _is_expr(gain) or gain.kind == "matrix":
+        mat = _gain(params, key, env)
+        return (mat @ x, mat) if order == 2 else mat @ x
+    env = dict(env, **{var: x})
+    if gain.kind in ("potential", "dissipation"):  # F = ∇P, ∂F/∂x = ∇²P
+        _, grad, hess = refexpr.hessian(_texts(gain)[0], env, var)
+        return (grad, hess) if order == 2 else grad
+    if gain.kind != "force":
+        raise ValueError(f"unknown kind {gain.kind!r} of {key}")
+    rows = [refexpr.gradient(t, env, var) for t in _texts(gain)]
+    force = np.array([v for v, _ in rows])
+    return (force, np.array([g for _, g in rows])) if order == 2 else force
+
+
+def stiffness_force(params, e, c=None):
+    """F_K(e, c) (m,; N or N·m per task row): K·e, K(c)·e, ∂P/∂e or the force form, at the
+    task error ``e`` = X0 ⊖ X (m,; rotation vector for pose) and commands ``c``."""
+    return _force(params, "K", e, _command_env(params, c))
+
+
+def damping_force(params, de, c=None):
+    """F_B(de, c) (m,): B·de, B(c)·de, ∂D/∂de or the force form, at ``de`` = V0 − V (m,)."""
+    return _force(params, "B", de, _command_env(params, c))
+
+
+def local_stiffness(params, e, c=None):
+    """The local stiffness ∂F_K/∂e (m×m) at ``e`` and ``c``: the Hessian of P for a
+    potential, the Jacobian of F_K for a force form, K(c) or K for a matrix."""
+    return _force(params, "K", e, _command_env(params, c), order=2)[1]
+
+
+def local_damping(params, de, c=None):
+    """The local damping ∂F_B/∂de (m×m) at ``de`` and ``c`` (Hessian of D, Jacobian, B)."""
+    return _force(params, "B", de, _command_env(params, c), order=2)[1]
+
+
+def target_energy(params, e, v, c=None):
+    """The target's energy P(e) + ½·vᵀ·M·v (J) at the task error ``e`` and the end-point
+    velocity ``v`` (m,; V − V0 for a moving target), with P = ½·eᵀ·K·e for a matrix K (K(c)
+    at the commands). A force-form K has no potential: ValueError."""
+    env, gain = _command_env(params, c), _param(params, "K")
+    e, v = np.asarray(e, dtype=float), np.asarray(v, dtype=float)
+    if _is_expr(gain) and gain.kind == "potential":
+        energy = refexpr.value(_texts(gain)[0], dict(env, e=e))
+    elif _is_expr(gain) and gain.kind != "matrix":
+        raise ValueError(f"a {gain.kind!r} stiffness has no potential energy")
+    else:
+        energy = 0.5 * e @ _gain(params, "K", env) @ e
+    return float(energy + 0.5 * v @ _gain(params, "M", env) @ v)
+
+
+def _reads_commands(law, params):
+    """True when one of the gains ``law`` reads is written with a command name."""
+    used = set()
+    for key in _PARAMS[law]:
+        gain = _param(params, key)
+        if _is_expr(gain):
+            used.update(*(refexpr.names(t) for t in _texts(gain)))
+    return bool(used)
+
+
+def _commands_ok(params, env):
+    """True when every command lies in its [low, high] (None: open side)."""
+    for cmd in tuple(_param(params, "commands", ()) or ()):
+        x = env[cmd.name]
+        if (cmd.low is not None and x < cmd.low) or (cmd.high is not None and x > cmd.high):
+            return False
+    return True
+
+
+def _runtime_gain_ok(key, a):
+    """A run-time M, B or K as the C accepts it (docs/spec.md): with s = max_i A_ii,
+    |A_ij − A_ji| <= 1e-5·s; M's lower triangle positive definite; B, K plus 1e-5·s·1
+    (plus 1e-300, so that zero passes) positive definite. By eigenvalues, not LDLᵀ."""
+    s = np.max(np.diag(a))
+    tol = GAIN_TOLERANCE * s
+    if not np.all(np.abs(a - a.T) <= tol):
+        return False
+    shift = 0.0 if key == "M" else tol + 1e-300
+    return bool(np.linalg.eigvalsh(a + shift * np.eye(len(a)), UPLO="L").min() > 0)
+
+
+# ---------------------------------------------------------------- the torques
+
+def _stiffness_torque(model, params, q, x0, env):
+    """Eq. (4): Jᵀ·F_K[X0 − L(q)]."""
+    return jacobian(model, q).T @ _force(params, "K", task_error(model, x0, q), env)
+
+
+def _damping_torque(model, params, q, qd, v0, env):
+    """Eq. (7): Jᵀ·F_B[V0 − J·qd]."""
     jac = jacobian(model, q)
-    return jac.T @ _mat(params, "B") @ (np.asarray(v0, dtype=float) - jac @ qd)
+    return jac.T @ _force(params, "B", np.asarray(v0, dtype=float) - jac @ qd, env)
 
 
-def _impedance_torque(model, params, q, qd, x0, v0, f_int):
+def _impedance_torque(model, params, q, qd, x0, v0, f_int, env):
     """Eq. (15) regrouped; for m < n the task-space form with a projected posture torque."""
     jac, f_int = jacobian(model, q), np.asarray(f_int, dtype=float)
-    force = (_mat(params, "K") @ task_error(model, x0, q)
-             + _mat(params, "B") @ (np.asarray(v0, dtype=float) - jac @ qd) + f_int)
-    accel = np.linalg.solve(_mat(params, "M"), force) - jdot_qd(model, q, qd)  # a* − G
+    force = (_force(params, "K", task_error(model, x0, q), env)
+             + _force(params, "B", np.asarray(v0, dtype=float) - jac @ qd, env) + f_int)
+    accel = np.linalg.solve(_gain(params, "M", env), force) - jdot_qd(model, q, qd)  # a* − G
     inertia = mass_matrix(model, q)
     rest = bias(model, q, qd) + friction(model, qd) + gravity_torque(model, q) - jac.T @ f_int
     if model.m == model.n:
@@ -410,16 +572,21 @@ def _hold(law, model, params, q, qd):
 def _run(law, model, params, inputs):
     """Shared status logic of the laws; returns (tau (n,), status).
 
-    Checked in priority order: non-finite input (the law's inputs and its K/B/M, and the
-    null-space parameters for impedance), bad quaternion and orientation flip (pose tasks,
-    laws that read x0), singular Jacobian (impedance only: fall back to stiffness + damping
-    + C + V + S, the inverse dynamics at zero commanded acceleration), non-finite output.
-    Every status but OK and SINGULAR returns the safe hold (:func:`_hold`) instead of tau;
-    a torque that would be returned non-finite gives status 5, whatever else applies.
+    Checked in priority order: non-finite input (the law's inputs, its K/B/M arrays, the
+    null-space parameters for impedance, and c where the law reads it), bad quaternion and
+    orientation flip (pose tasks, laws that read x0), a command out of range (laws that read
+    c), a run-time M, B or K refused (those in ``params.runtime`` the law reads), singular
+    Jacobian (impedance only: fall back to stiffness + damping + C + V + S, the inverse
+    dynamics at zero commanded acceleration), non-finite output. Every status but OK and
+    SINGULAR returns the safe hold (:func:`_hold`) instead of tau; a torque that would be
+    returned non-finite gives status 5, whatever else applies.
     """
     hold = _hold(law, model, params, inputs["q"], inputs["qd"])
+    reads_c = _reads_commands(law, params)
+    env = _command_env(params, inputs["c"]) if reads_c else {}
     values = [np.asarray(inputs[k], dtype=float) for k in _INPUTS[law]]
-    values += [_mat(params, k) for k in _PARAMS[law]]
+    values += [_mat(params, k) for k in _PARAMS[law] if not _is_expr(_param(params, k))]
+    values += [np.array(list(env.values()))]
     null = _param(params, "null_space")
     if law == "impedance" and null is not None and model.m < model.n:
         values += [np.asarray(_param(null, k), dtype=float) for k in ("K", "B", "q_rest")]
@@ -432,23 +599,28 @@ def _run(law, model, params, inputs):
             return hold, STATUS_BAD_QUATERNION
         if np.linalg.norm(task_error(model, x0, q)[3:]) > np.pi - FLIP_MARGIN:
             return hold, STATUS_ORIENTATION_FLIP
+    if not _commands_ok(params, env):
+        return hold, STATUS_BAD_COMMAND
+    runtime = tuple(_param(params, "runtime", ()) or ())
+    if not all(_runtime_gain_ok(k, _mat(params, k)) for k in _PARAMS[law] if k in runtime):
+        return hold, STATUS_BAD_IMPEDANCE
     status = STATUS_OK
     with np.errstate(all="ignore"):
         if law == "impedance":
             threshold = float(_param(params, "singular_threshold", 1e-4))
             if not _singularity_measure(jacobian(model, q)) >= threshold:
                 status = STATUS_SINGULAR
-                tau = (_stiffness_torque(model, params, q, x0)
-                       + _damping_torque(model, params, q, qd, v0) + gravity_torque(model, q)
-                       + bias(model, q, qd) + friction(model, qd))
+                tau = (_stiffness_torque(model, params, q, x0, env)
+                       + _damping_torque(model, params, q, qd, v0, env)
+                       + gravity_torque(model, q) + bias(model, q, qd) + friction(model, qd))
             else:
-                tau = _impedance_torque(model, params, q, qd, x0, v0, inputs["f_int"])
+                tau = _impedance_torque(model, params, q, qd, x0, v0, inputs["f_int"], env)
         else:
             tau = np.zeros(model.n)
             if "x0" in _INPUTS[law]:
-                tau = tau + _stiffness_torque(model, params, q, x0)
+                tau = tau + _stiffness_torque(model, params, q, x0, env)
             if "v0" in _INPUTS[law]:
-                tau = tau + _damping_torque(model, params, q, qd, v0)
+                tau = tau + _damping_torque(model, params, q, qd, v0, env)
             if law != "damping" and _param(params, "gravity_compensation", True):
                 tau = tau + gravity_torque(model, q)
     if not np.all(np.isfinite(tau)):
@@ -456,37 +628,39 @@ def _run(law, model, params, inputs):
     return tau, status
 
 
-def stiffness(model, params, q, qd, x0, v0, f_int):
-    """Eq. (4): tau = Jᵀ·K·[X0 − L(q)] (+ S(q) if ``params.gravity_compensation``).
+def stiffness(model, params, q, qd, x0, v0, f_int, c=None):
+    """Eq. (4): tau = Jᵀ·F_K[X0 − L(q)] (+ S(q) if ``params.gravity_compensation``), F_K = K·e
+    for a matrix K.
 
-    Reads q (n,), x0 (task coordinates; 7 numbers for pose) and K (m×m); qd, v0 and f_int are
-    unused (may be None). Returns (tau (n,), N·m or N; status code).
+    Reads q (n,), x0 (task coordinates; 7 numbers for pose), K and c (module docstring); qd,
+    v0 and f_int are unused (may be None). Returns (tau (n,), N·m or N; status code).
     """
-    return _run("stiffness", model, params, dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int))
+    return _run("stiffness", model, params,
+                dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int, c=c))
 
 
-def damping(model, params, q, qd, x0, v0, f_int):
-    """Eq. (7): tau = Jᵀ·B·[V0 − J·qd]; no gravity compensation.
+def damping(model, params, q, qd, x0, v0, f_int, c=None):
+    """Eq. (7): tau = Jᵀ·F_B[V0 − J·qd], F_B = B·de for a matrix B; no gravity compensation.
 
-    Reads q, qd (n,), v0 (m,, base frame) and B (m×m); x0 and f_int are unused.
+    Reads q, qd (n,), v0 (m,, base frame), B and c; x0 and f_int are unused.
     Returns (tau (n,), status code).
     """
-    return _run("damping", model, params, dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int))
+    return _run("damping", model, params, dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int, c=c))
 
 
-def stiffness_damping(model, params, q, qd, x0, v0, f_int):
-    """Eqs. (4) + (7): Jᵀ·(K·[X0 − L(q)] + B·[V0 − J·qd]) (+ S(q) if gravity compensation).
+def stiffness_damping(model, params, q, qd, x0, v0, f_int, c=None):
+    """Eqs. (4) + (7): Jᵀ·(F_K[X0 − L(q)] + F_B[V0 − J·qd]) (+ S(q) if gravity compensation).
 
     f_int is unused. Returns (tau (n,), status code).
     """
     return _run("stiffness_damping", model, params,
-                dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int))
+                dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int, c=c))
 
 
-def impedance(model, params, q, qd, x0, v0, f_int):
+def impedance(model, params, q, qd, x0, v0, f_int, c=None):
     """Eq. (15): the full impedance law, needs m <= n.
 
-    a* = M⁻¹·(K·e + B·(V0 − J·qd) + F_int). Square (m = n): qdd* = J⁻¹·(a* − G),
+    a* = M⁻¹·(F_K(e) + F_B(V0 − J·qd) + F_int). Square (m = n): qdd* = J⁻¹·(a* − G),
     tau = I·qdd* + C + V + S − Jᵀ·F_int. Redundant (m < n): with Y = I⁻¹, Λ = (J·Y·Jᵀ)⁻¹
     and tau0 = K_n·(q_rest − q) − B_n·qd (0 without ``params.null_space``),
     tau = Jᵀ·Λ·(a* − G − J·Y·tau0) + C + V + S − Jᵀ·F_int + tau0, so that J·qdd + G = a*
@@ -496,4 +670,5 @@ def impedance(model, params, q, qd, x0, v0, f_int):
     """
     if model.m > model.n:
         raise ValueError(f"law 'impedance' needs m <= n (task {model.task!r}, n = {model.n})")
-    return _run("impedance", model, params, dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int))
+    return _run("impedance", model, params,
+                dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f_int, c=c))

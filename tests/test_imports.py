@@ -1,5 +1,5 @@
 """The package's import graph: no cycles, no private name imported across modules, small
-subpackage modules, and reference.py imports nothing of impgen.
+subpackage modules, and reference.py imports nothing of impgen (but its own refexpr.py).
 
 Every ``import`` and ``from ... import`` in impgen's modules counts, those inside functions
 too (a deferred import still ties the two modules together)."""
@@ -91,7 +91,10 @@ def test_the_cycle_finder_finds_cycles():
 
 
 def test_reference_imports_nothing_of_impgen():
-    assert _graph()["impgen.reference"] == set()
+    """Only its own expression interpreter, which imports nothing of impgen either."""
+    graph = _graph()
+    assert graph["impgen.reference"] == {"impgen.refexpr"}
+    assert graph["impgen.refexpr"] == set()
 
 
 def test_graph_sees_deferred_and_package_imports():
