@@ -7,8 +7,9 @@ analytically from the column formulas, and Coriolis torques from Christoffel sym
 first kind. Nothing here uses finite differences, CasADi, ``impgen.dynamics`` or
 ``impgen.law``; functions take an :class:`impgen.model.Model` and import nothing from impgen
 but :mod:`impgen.refexpr`, its own interpreter of the impedance expressions (nonlinear K[·],
-B[·] and command-dependent matrices, with exact forward-mode derivatives). It keeps its own tables of task rows, joint kinds and status codes on purpose, rather than
-asking :mod:`impgen.contracts`: a shared table would be checked against itself.
+B[·] and command-dependent matrices, with exact forward-mode derivatives). It keeps its own
+tables of task rows, joint kinds and status codes on purpose, rather than asking
+:mod:`impgen.contracts`: a shared table would be checked against itself.
 
 Conventions (docs/conventions.md): everything is in the base frame unless said; joint
 ``j``'s axis ``z_j`` and origin ``o_j`` are fixed in link ``j − 1`` (the base for ``j = 0``); the plant
@@ -16,9 +17,18 @@ is eq. (14) ``I·qdd + C + V + S = tau + Jᵀ·F_int`` with ``F_int`` the wrench
 environment on the end-point.
 
 The laws take ``(model, params, q, qd, x0, v0, f_int, c=None)``. ``params`` is a dict or an
-object (a SimpleNamespace, the spec's Impedance plus extras) with:
+object with attributes, for a spec for example::
 
-- ``K``, ``B``, ``M``: an m×m array (compile-time or run-time), or for K and B an object with
+    params = SimpleNamespace(M=imp.M, B=imp.B, K=imp.K, runtime=imp.runtime,  # imp = spec.impedance
+                             commands=spec.commands, null_space=spec.null_space,
+                             gravity_compensation=spec.gravity_compensation,
+                             singular_threshold=spec.singular_threshold, hold_damping=D)
+    tau, status = reference.impedance(model, params, q, qd, x0, v0, f_int, c=c)
+
+(a run-time matrix in place of its None), where
+
+- ``K``, ``B``, ``M``: an m×m array (compile-time or run-time; m² numbers row-major, as the
+  C takes them, are read as m×m), or for K and B an object with
   ``kind`` and ``exprs`` (impgen.description.Nonlinear; each expression a string or has
   ``.text``): "potential" P(e) (F_K = ∂P/∂e), "dissipation" D(de) (F_B = ∂D/∂de), "force"
   (m expressions F_K(e) or F_B(de)) or "matrix" (m×m row-major expressions of the commands:
@@ -393,16 +403,23 @@ def _command_env(params, c):
     return {cmd.name: float(v) for cmd, v in zip(commands, c)}
 
 
+def _square(a):
+    """An m×m array as given; m² numbers (a row-major run-time matrix) as m×m."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 1:
+        size = math.isqrt(a.size)
+        return a.reshape(size, size)
+    return a
+
+
 def _gain(params, key, env):
     """The m×m matrix M, B or K: constant, run-time, or a matrix form at the commands."""
     gain = _param(params, key)
     if not _is_expr(gain):
-        return np.asarray(gain, dtype=float)
+        return _square(gain)
     if gain.kind != "matrix":
         raise ValueError(f"{key} is a {gain.kind!r} form, not a matrix")
-    values = [refexpr.value(t, env) for t in _texts(gain)]
-    size = math.isqrt(len(values))
-    return np.array(values).reshape(size, size)
+    return _square([refexpr.value(t, env) for t in _texts(gain)])
 
 
 _VARIABLE = {"K": "e", "B": "de"}  # what F_K and F_B are functions of
@@ -475,9 +492,9 @@ def _reads_commands(law, params):
 
 
 def _commands_ok(params, env):
-    """True when every command lies in its [low, high] (None: open side)."""
+    """True when every command in ``env`` lies in its [low, high] (None: open side)."""
     for cmd in tuple(_param(params, "commands", ()) or ()):
-        x = env[cmd.name]
+        x = env.get(cmd.name, cmd.default)
         if (cmd.low is not None and x < cmd.low) or (cmd.high is not None and x > cmd.high):
             return False
     return True
@@ -602,7 +619,7 @@ def _run(law, model, params, inputs):
     if not _commands_ok(params, env):
         return hold, STATUS_BAD_COMMAND
     runtime = tuple(_param(params, "runtime", ()) or ())
-    if not all(_runtime_gain_ok(k, _mat(params, k)) for k in _PARAMS[law] if k in runtime):
+    if not all(_runtime_gain_ok(k, _gain(params, k, env)) for k in _PARAMS[law] if k in runtime):
         return hold, STATUS_BAD_IMPEDANCE
     status = STATUS_OK
     with np.errstate(all="ignore"):
