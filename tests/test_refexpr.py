@@ -474,3 +474,30 @@ def test_open_command_range_and_defaults():
     assert default[1] == ref.STATUS_OK
     assert np.array_equal(default[0], ref.stiffness(md, params, q, None, x0, None, None,
                                                     c=[20.0])[0])
+
+
+def test_runtime_gain_check_boundaries():
+    """BAD_IMPEDANCE in the reference, at the documented 1e-5·max(A_ii) margins (by
+    eigenvalues here, by LDLᵀ in the C): asymmetry, indefiniteness of B, K, and M."""
+    spec = spec_mod.load(ROOT / "specs" / "planar2.yaml")
+    md = model_mod.build(spec)
+    q, qd = np.array([0.4, 0.9]), np.array([0.3, -0.2])
+    x0, v0, f_int = ref.task_x(md, q) + 0.01, np.zeros(2), np.zeros(2)
+
+    def status(**gains):
+        params = SimpleNamespace(**{"M": np.eye(2), "B": np.eye(2), "K": np.eye(2), **gains},
+                                 runtime=("M", "B", "K"), gravity_compensation=True)
+        return ref.impedance(md, params, q, qd, x0, v0, f_int)[1]
+
+    s = 100.0
+    for off, ok in ((0.9e-5 * s, True), (1.1e-5 * s, False)):
+        a = np.array([[s, 0.0], [off, 50.0]])
+        assert (status(K=a) == ref.STATUS_OK) == ok, off
+    for low, ok in ((-0.9e-5 * s, True), (-1.1e-5 * s, False)):
+        a = np.diag([s, low])
+        assert (status(K=a) == ref.STATUS_OK) == ok
+        assert (status(B=a.ravel()) == ref.STATUS_OK) == ok  # row-major, as the C takes it
+    assert status(K=np.zeros((2, 2))) == ref.STATUS_OK  # firmware may fade K out
+    assert status(M=np.zeros((2, 2))) == ref.STATUS_BAD_IMPEDANCE
+    assert status(M=np.diag([1.0, 1e-3])) == ref.STATUS_OK
+    assert status(M=np.diag([1.0, -1e-9])) == ref.STATUS_BAD_IMPEDANCE
