@@ -29,7 +29,7 @@ class Arm:
         imp = self.spec.impedance
         return SimpleNamespace(
             M=gains.get("M", imp.M), B=gains.get("B", imp.B), K=gains.get("K", imp.K),
-            gravity_compensation=self.spec.gravity_compensation,
+            gravity_compensation=self.spec.gravity_compensation, commands=self.spec.commands,
             null_space=self.spec.null_space, singular_threshold=self.spec.singular_threshold)
 
     def sample(self, rng, q, qd):
@@ -38,8 +38,13 @@ class Arm:
         x0 = random_x0(rng, md.task, ref.task_x(md, q))
         M, B, K = random_gains(rng, md.m)
         gains = {k: v for k, v in zip("MBK", (M, B, K)) if k in self.spec.impedance.runtime}
+        # commands uniform in their ranges (an open side: up to twice the default, or 1)
+        c = np.array([rng.uniform(cmd.low if cmd.low is not None else cmd.default - 1.0,
+                                  cmd.high if cmd.high is not None
+                                  else cmd.default + max(abs(cmd.default), 1.0))
+                      for cmd in self.spec.commands])
         return dict(q=q, qd=qd, x0=x0, v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m),
-                    **gains), gains
+                    c=c, **gains), gains
 
     def call(self, law, inputs):
         fn = self.c.functions[law]
@@ -71,7 +76,8 @@ def test_c_equals_casadi_equals_reference(arm):
         for law in arm.spec.laws:
             tau_c, status_c = arm.call(law, inputs)
             tau_s, status_s = arm.casadi(law, inputs)
-            tau_r, status_r = getattr(ref, law)(arm.model, params, *(inputs[k] for k in ARGS))
+            tau_r, status_r = getattr(ref, law)(arm.model, params, *(inputs[k] for k in ARGS),
+                                                c=inputs["c"])
             assert status_c == status_s == status_r, (law, status_c, status_s, status_r)
             # C and CasADi evaluate the same instruction list, up to the C's own sin/cos
             # (within 2 ulp of libm's) and, for impedance, its pivoted solve against
@@ -97,8 +103,9 @@ def test_closed_loop_identity(arm):
         qdd = ref.forward_dynamics(md, q, qd, tau, inputs["f_int"])
         J = ref.jacobian(md, q)
         lhs = J @ qdd + ref.jdot_qd(md, q, qd)
-        force = (params.K @ ref.task_error(md, inputs["x0"], q)
-                 + params.B @ (inputs["v0"] - J @ qd) + inputs["f_int"])
+        c = inputs["c"]  # F_K(e) + F_B(de): K·e + B·de for a linear spec
+        force = (ref.stiffness_force(params, ref.task_error(md, inputs["x0"], q), c)
+                 + ref.damping_force(params, inputs["v0"] - J @ qd, c) + inputs["f_int"])
         assert close(lhs, np.linalg.solve(params.M, force)), (lhs,)
         if md.m < md.n and arm.spec.null_space is not None:
             # the posture torque alone (tau with and without it) moves no end-point

@@ -165,3 +165,43 @@ def test_saturating_spring_in_the_law():
         assert status == 0
         assert np.allclose(force, f_max * np.tanh(400 * e / f_max), rtol=1e-10, atol=1e-10)
         assert np.all(np.abs(force) <= f_max * (1 + 1e-12))
+
+
+@pytest.mark.slow
+def test_redundant_panda_nonlinear_against_reference(tmp_path):
+    """The Panda (7 joints, pose task, posture impedance) with a potential K, a dissipation
+    B and a command: every law's C against the independent reference (impgen.refexpr's own
+    interpreter and derivatives), 1e-9 relative as every law test."""
+    from types import SimpleNamespace
+
+    from arms import random_x0
+    from cases import close, states
+
+    text = (ROOT / "specs" / "panda.yaml").read_text().replace("name: panda", "name: pandanl")
+    text = text.replace(
+        "  B: [80.0, 80.0, 80.0, 4.0, 4.0, 4.0]        # N·s/m x3, N·m·s/rad x3\n"
+        "  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]  # N/m x3, N·m/rad x3\n",
+        '  B: {dissipation: "40*(de[0]**2 + de[1]**2 + de[2]**2) + 2*(de[3]**2 + de[4]**2'
+        ' + de[5]**2) + 5*de[2]**4"}\n'
+        '  K: {potential: "k*(400*(e[0]**2 + e[1]**2) + 2000*e[2]**2 + 3000*e[0]**4)'
+        ' + 20*(e[3]**2 + e[4]**2 + e[5]**2)"}\n') + "commands:\n  k: {default: 1.0, min: 0.5, max: 2.0}\n"
+    path = tmp_path / "pandanl.yaml"
+    path.write_text(text)
+    spec = spec_mod.load(path)
+    md = model_mod.build(spec)
+    ctl = load(path, out_dir=tmp_path / "gen")
+    imp = spec.impedance
+    params = SimpleNamespace(M=imp.M, B=imp.B, K=imp.K, commands=spec.commands,
+                             gravity_compensation=True, null_space=spec.null_space,
+                             singular_threshold=spec.singular_threshold)
+    rng = np.random.default_rng(8)
+    for q, qd in states(rng, md.n, count=6):
+        x0 = random_x0(rng, md.task, ref.task_x(md, q))
+        v0, f, c = rng.normal(size=6), rng.normal(size=6), np.array([rng.uniform(0.5, 2.0)])
+        values = {"q": q, "qd": qd, "x0": x0, "v0": v0, "f_int": f, "c": c}
+        for law in spec.laws:
+            fn = ctl.functions[law]
+            tau, status = fn.call(**{a["name"]: values[a["name"]] for a in fn.inputs})
+            tau_r, status_r = getattr(ref, law)(md, params, q, qd, x0, v0, f, c=c)
+            assert status == status_r, (law, status, status_r)
+            assert close(tau, tau_r), (law, tau, tau_r)
