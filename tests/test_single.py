@@ -132,10 +132,11 @@ def builds(request, tmp_path_factory):
     """(spec, model, double Controller, single Controller) of one shipped arm."""
     path = request.param
     folder = tmp_path_factory.mktemp(path.stem)
-    compile_spec(path, folder / "double")
     compile_spec(path, folder / "single", precision="single")
     spec = spec_mod.load(path)
-    return spec, model_mod.build(spec), load(folder / "double"), load(folder / "single")
+    # the double build: the committed one (test_codegen holds it current)
+    double = load(ROOT / "generated" / path.stem)
+    return spec, model_mod.build(spec), double, load(folder / "single")
 
 
 def test_error_against_double(builds):
@@ -159,7 +160,7 @@ def test_error_with_runtime_gains(tmp_path):
     double, single = load(tmp_path / "double"), load(tmp_path / "single")
     around = spec_mod.load(ROOT / "specs" / "ur5.yaml").impedance
     values = states(spec, model_mod.build(spec), double, np.random.default_rng(14),
-                    around=around)
+                    count=2000, around=around)  # the 10^4 of the bound: the five arms above
     err, mismatched = errors(double, single, values)
     assert not any(mismatched.values()), mismatched
     for key, e in err.items():
