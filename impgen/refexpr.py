@@ -291,9 +291,10 @@ def value(text, env):
 
 
 def _leaves(text):
-    tree = _parse(text)
-    return [n for n in ast.walk(tree) if isinstance(n, ast.Name)
-            and not any(n is c.func for c in ast.walk(tree) if isinstance(c, ast.Call))]
+    """The Name nodes of ``text`` that are not function names."""
+    nodes = list(ast.walk(_parse(text)))
+    functions = {id(n.func) for n in nodes if isinstance(n, ast.Call)}
+    return [n for n in nodes if isinstance(n, ast.Name) and id(n) not in functions]
 
 
 def names(text):
