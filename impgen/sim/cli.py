@@ -44,6 +44,13 @@ def _gain_arg(text):
     return key, vals[0] if len(vals) == 1 else vals
 
 
+def _command_arg(text):
+    name, _, value = text.partition("=")
+    if not name or not value:
+        raise ValueError(text)
+    return name.strip(), float(value)
+
+
 def _log(text):
     print(text, file=sys.stderr, flush=True)
 
@@ -64,6 +71,9 @@ def add_cli(subparsers):
     p.add_argument("--q-init", type=_floats, help="starting joint positions, comma-separated")
     p.add_argument("--gain", type=_gain_arg, action="append", default=[],
                    help="run-time gain, e.g. K=400 or B=20,20 (diagonal)")
+    p.add_argument("--command", dest="commands", type=_command_arg, action="append", default=[],
+                   metavar="NAME=VALUE", help="value of one of the spec's commands {c}, "
+                   "e.g. f_max=10 (the others at their defaults)")
     p.add_argument("--plant", default="impgen", choices=PLANTS)
     p.add_argument("--budget", type=float, default=BUDGET,
                    help=f"s of computing allowed; a longer run is refused (default {BUDGET:g})")
@@ -75,7 +85,8 @@ def add_cli(subparsers):
 def _cli(args):
     result = simulate(args.spec, law=args.law, scenario=args.scenario, duration=args.duration,
                       rate=args.rate, q_init=args.q_init, step=args.step,
-                      gains=dict(args.gain), plant=args.plant, progress=_Progress(),
+                      gains=dict(args.gain), commands=dict(args.commands), plant=args.plant,
+                      progress=_Progress(),
                       budget=args.budget, log=_log)
     print(result.summary())
     if args.csv:

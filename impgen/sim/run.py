@@ -5,8 +5,10 @@ import time
 
 import numpy as np
 
+from .. import reference
 from ..errors import ImpgenError
 from . import target as target_model
+from .impedance import impedance
 from .integrate import companion_rate, stepping
 from .plant import ImpgenPlant, Law, Recorder, run_continuous, run_sampled
 from .result import Result, Samples, Setup, TargetSamples, deviation_of
@@ -19,54 +21,28 @@ BUDGET = 600.0  # s of computing a run may take before simulate() refuses it
 PLANTS = ("impgen", "mujoco")
 
 
-def _gain_matrix(value, m):
-    value = np.asarray(value, dtype=float)
-    if value.ndim == 0:
-        return value * np.eye(m)
-    if value.shape == (m,):
-        return np.diag(value)
-    if value.shape == (m, m):
-        return value
-    raise ImpgenError(f"a gain must be a number, {m} diagonal values or an {m}x{m} matrix")
-
-
-def _impedance(spec, m, gains):
-    """(run-time gains for the C, (M, B, K) of the target or None)."""
-    gains = dict(gains or {})
-    for key in gains:
-        if key not in spec.impedance.runtime:
-            raise ImpgenError(f"gain {key} is compiled into the controller; only run-time "
-                              f"gains ({', '.join(spec.impedance.runtime) or 'none'}) can be set")
-    runtime = {}
-    for key in spec.impedance.runtime:
-        if key not in gains:
-            raise ImpgenError(f"the spec declares {key} a run-time input: give its value "
-                              f"(simulate(..., gains={{'{key}': ...}}) or --gain {key}=...)")
-        runtime[key] = _gain_matrix(gains[key], m)
-    mats = {k: runtime.get(k, getattr(spec.impedance, k)) for k in ("M", "B", "K")}
-    target = None
-    if mats["M"] is not None:
-        target = tuple(np.asarray(mats[k], dtype=float) for k in ("M", "B", "K"))
-    return runtime, target
-
-
-def loop_rates(model, law, target, scenario, quantities, rate):
+def loop_rates(model, law, target, scenario, quantities, rate, errors=()):
     """(motion, friction) rates of the loop in rad/s, as :class:`~.integrate.Stepping`
-    defines them, at q_init."""
+    defines them, at q_init; ``errors`` the task errors e (m,) at which a nonlinear
+    target's local stiffness ∂F_K/∂e is taken (its damping at de = 0), the fastest kept."""
     q, m = scenario.q_init, model.m
     Iq = np.array(quantities["I"](q))
     rates = [scenario.rate_hint]
     if target is not None:
-        M, B, K = target
+        M, B = target.M, target.damping(np.zeros(m))
         Kw, Bw = np.zeros((m, m)), np.zeros((m, m))
         if scenario.wall is not None:
             nn = lift(model.task).T @ np.concatenate([scenario.wall["normal"], np.zeros(3)])
             Kw, Bw = scenario.wall["k"] * np.outer(nn, nn), scenario.wall["b"] * np.outer(nn, nn)
-        rates.append(companion_rate(M, B + Bw, K + Kw))
+        lam = None
         if law != "impedance":
             J = np.array(quantities["J"](q))
             lam = np.linalg.inv(J @ np.linalg.solve(Iq, J.T))
-            rates.append(companion_rate(lam, B + Bw, K + Kw))
+        for e in (errors if not target.linear else [np.zeros(m)]):
+            K = target.stiffness(e)
+            rates.append(companion_rate(M, B + Bw, K + Kw))
+            if lam is not None:
+                rates.append(companion_rate(lam, B + Bw, K + Kw))
     friction = 0.0
     if rate > 0:
         slopes = np.array([b.viscous + b.coulomb / b.eps for b in model.bodies])
@@ -104,7 +80,7 @@ def _estimate(plant, law, sc, continuous):
 
 
 def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_init=None,
-             step=None, gains=None, plant="impgen", out_dir=None, progress=None,
+             step=None, gains=None, commands=None, plant="impgen", out_dir=None, progress=None,
              budget=BUDGET, log=None, **scenario_options):
     """Run ``scenario`` on the arm of ``spec_path`` under its generated ``law``.
 
@@ -120,6 +96,9 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
     step : plant step in s (default :func:`~impgen.sim.integrate.stepping`; rounded to
         divide the period).
     gains : values of the spec's run-time M, B, K (a number, m diagonal values or m×m).
+    commands : values of the spec's commands {c} (name -> number; the others at their
+        defaults), checked against the declared ranges; every law call gets them as ``c``
+        and the target model's F_K, F_B are evaluated at them.
     plant : ``"impgen"`` (eq. 14 with CasADi) or ``"mujoco"`` (:mod:`impgen.sim.mjcf`).
     progress : optional callable(fraction in [0, 1]).
     budget : s; a run estimated (from a few timed periods) to take longer is refused.
@@ -146,8 +125,8 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
     if plant != "impgen" and rate == 0:
         raise ImpgenError(f"the {plant} plant needs rate > 0: the controller runs between "
                           "its steps")
-    runtime_gains, target = _impedance(spec, spec.m, gains)
-    ctl = Law(load(spec_path, out_dir).functions[law], runtime_gains)
+    inputs, target = impedance(spec, gains, commands)
+    ctl = Law(load(spec_path, out_dir).functions[law], inputs)
     model = model_mod.build(spec)
     qs = build_quantities(model)
     if isinstance(scenario, Scenario):
@@ -157,7 +136,11 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
         if q0.shape != (model.n,):
             raise ImpgenError(f"q_init must have {model.n} values")
         sc = make_scenario(scenario, model, q0, **scenario_options)
-    st = stepping(*loop_rates(model, law, target, sc, qs, rate), rate, step)
+    start = reference.tool_frame(model, sc.q_init)
+    errors = [np.zeros(model.m)] + [target_model.task_error(model.task, sc, t, start[:3, 3],
+                                                            start[:3, :3])
+                                    for t in (0.0, duration)]
+    st = stepping(*loop_rates(model, law, target, sc, qs, rate, errors), rate, step)
     if rate > 0:
         period = 1.0 / rate
         substeps = int(round(period / st.h))
@@ -202,7 +185,7 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
     predicted = None
     if rate > 0 and law == "impedance":
         predicted = target_model.hold_prediction(model, qs, target, sc, rate, rec.t, rec.q,
-                                                 rec.tau, pt, vt)
+                                                 rec.tau, pt, rt, vt)
     dev = deviation_of(task, setup.axes, samples, tgt, predicted)
     contact = (target_model.contact(model, target, sc, rec.t[-1], rec.f, ft)
                if sc.wall is not None else None)

@@ -1,5 +1,6 @@
 """The target model, eq. (11) ``M·dV/dt = K[X0 − X] + B[V0 − V] + F_int`` in task space, and
 what it predicts: the deviation the zero-order hold adds, and the wall's contact forces.
+K[·] and B[·] are a :class:`~impgen.sim.impedance.Target`'s forces (linear or not).
 Base frame, SI units; the orientation of a pose target lives on SO(3)."""
 
 import casadi as cs
@@ -12,7 +13,17 @@ from .fast import Fast
 from .integrate import rk4
 from .taskspace import difference, lift
 
-__all__ = ["run_target", "hold_prediction", "contact"]
+__all__ = ["task_error", "run_target", "hold_prediction", "contact"]
+
+
+def task_error(task, scenario, t, p, r):
+    """e = X0(t) ⊖ X (m,) of the end-point (p (3,), r (3×3)), as the laws compute it: a
+    planar angle from X0's unwrapped angle, wrapped; for pose the rotation vector of R0·Rᵀ."""
+    p0, r0 = scenario.move.pose(t)
+    e = difference(task, p0, r0, p, r)
+    if task.planar and task.angular:  # X0's angle unwrapped vs the target's: wrapped
+        e[2] = wrap(scenario.x0(t)[2] - planar_angle(r))
+    return e
 
 
 def run_target(model, target, scenario, t_rows, h, substeps):
@@ -21,20 +32,16 @@ def run_target(model, target, scenario, t_rows, h, substeps):
     Runge–Kutta–Munthe-Kaas (RK4 on the local coordinate Θ, R(t + s) = exp(Θ(s))·R,
     Θ̇ = dexp⁻¹_Θ(ω)); a planar angle unwrapped. Returns per row p (3,), R (3×3), V (m,),
     F_int (m,)."""
-    M, B, K = target
     task, m, sc = model.task, model.m, scenario
-    Minv, P, lin = np.linalg.inv(M), lift(task), task.linear
+    Minv, P, lin = np.linalg.inv(target.M), lift(task), task.linear
     force = Fast(sc.force)
     frame = reference.tool_frame(model, sc.q_init)
     p_start, r_start = frame[:3, 3].copy(), frame[:3, :3].copy()
 
     def accel(t, p_, r_, V_):
         f = force(t, p_, P @ V_)[0]
-        p0, r0 = sc.move.pose(t)
-        e = difference(task, p0, r0, p_, r_)
-        if task.planar and task.angular:  # X0's angle unwrapped vs the target's: wrapped
-            e[2] = wrap(sc.x0(t)[2] - planar_angle(r_))
-        return Minv @ (K @ e + B @ (sc.v0(t) - V_) + f), f
+        e = task_error(task, sc, t, p_, r_)
+        return Minv @ (target.force(e, sc.v0(t) - V_) + f), f
 
     # the state: y = (position rows, angle or Θ, V); planar tasks keep the tool's z
     def unpack(y, r_base):
@@ -75,7 +82,8 @@ def run_target(model, target, scenario, t_rows, h, substeps):
     return out_p, out_r, out_v, out_f
 
 
-def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_target, v_target):
+def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_target, r_target,
+                    v_target):
     """First-order prediction of the deviation due to the zero-order hold, (rows, m).
 
     Between samples the C's torque is held: tau_k − tau(t) ≈ −(t − t_k)·τ̇, which adds
@@ -83,12 +91,12 @@ def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_targ
     impose exactly; its mean over a period is −(T/2)·J·I⁻¹·τ̇ (a delay of half a period).
     The deviation e = X_arm − X_target then obeys the target's error dynamics,
     M·ë + (B + B_env)·ė + (K + K_env)·e = M·δa, with K_env, B_env the environment's
-    stiffness and damping (−∂F_int/∂p, −∂F_int/∂V) along the target trajectory; integrated
+    stiffness and damping (−∂F_int/∂p, −∂F_int/∂V) and K, B the target's local stiffness
+    and damping (∂F_K/∂e, ∂F_B/∂de: K and B when linear) along the target trajectory; integrated
     by RK4 over the rows, the drive interpolated linearly between them (zero-mean ripple
     of the hold neglected: O(T²)). Returns −e (target ⊖ arm, like the deviation).
     """
-    M, B, K = target
-    task, m, n, T = model.task, model.m, model.n, 1.0 / rate
+    M, task, m, n, T = target.M, model.task, model.m, model.n, 1.0 / rate
     P, lin = lift(task), task.linear
     J, I = Fast(quantities["J"]), Fast(quantities["I"])
     taud = np.gradient(tau, t, axis=0)
@@ -104,8 +112,10 @@ def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_targ
         dp, dtw = jac(t[k], p_target[k], P @ v_target[k])
         Ke = np.zeros((m, m))
         Ke[:, :lin] = -dp.reshape(m, 3, order="F")[:, :lin]
-        Kt.append(K + Ke)
-        Bt.append(B - dtw.reshape(m, 6, order="F") @ P)
+        e = task_error(task, scenario, t[k], p_target[k], r_target[k])
+        Kt.append(target.stiffness(e) + Ke)
+        Bt.append(target.damping(scenario.v0(t[k]) - v_target[k])
+                  - dtw.reshape(m, 6, order="F") @ P)
     Minv = np.linalg.inv(M)
     y = np.zeros(2 * m)
     out = np.zeros((len(t), m))
@@ -123,20 +133,57 @@ def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_targ
     return -out
 
 
+def _equilibrium(target, x0, wall, lin, m):
+    """The position x (lin,) where the target rests against the wall spring, its orientation
+    at X0's: F_K(e)[:lin] + k·n·(nᵀ(point − x)) = 0, e = (x0 − x, 0). Linear K in closed
+    form; otherwise Newton's method from the linear answer at K = ∂F_K/∂e(0), each step
+    halved until the residual shrinks (the wall's k·nnᵀ keeps its Jacobian regular)."""
+    k, nl, point = wall["k"], wall["normal"][:lin], wall["point"][:lin]
+
+    def solve(K, rhs):
+        return np.linalg.solve(K + k * np.outer(nl, nl), rhs)
+
+    K0 = target.stiffness(np.zeros(m))[:lin, :lin]
+    x = solve(K0, K0 @ x0 + k * nl * (nl @ point))
+    if target.linear:
+        return x
+
+    def error(x_):
+        return np.concatenate([x0 - x_, np.zeros(m - lin)])
+
+    def residual(x_):
+        d = nl @ (point - x_)
+        return target.force(error(x_), np.zeros(m))[:lin] + k * nl * max(d, 0.0)
+
+    r = residual(x)
+    for _ in range(100):
+        if np.linalg.norm(r) <= 1e-12 * (1.0 + k * np.linalg.norm(x0 - point)):
+            break
+        Kl = target.stiffness(error(x))[:lin, :lin]
+        wall_k = k * np.outer(nl, nl) if nl @ (point - x) > 0 else 0.0
+        dx = np.linalg.solve(Kl + wall_k, r)
+        for _ in range(60):
+            r_new = residual(x + dx)
+            if np.linalg.norm(r_new) < np.linalg.norm(r):
+                break
+            dx = 0.5 * dx
+        x, r = x + dx, r_new
+    return x
+
+
 def contact(model, target, scenario, t_end, f_arm, f_target):
     """Normal contact force (N) of the arm and of the target, and the static estimate:
-    the equilibrium of the linear part of K against the wall spring with X0 beyond it."""
+    the equilibrium of the position part of F_K against the wall spring with X0 beyond it
+    (:func:`_equilibrium`)."""
     wall, lin = scenario.wall, model.task.linear
     P, n = lift(model.task), wall["normal"]
 
     def normal_force(f):
         return (f @ P.T)[:, :3] @ n
 
-    K = target[2][:lin, :lin]
     nl = n[:lin]
     x0 = scenario.move.pose(t_end)[0][:lin]
-    x_eq = np.linalg.solve(K + wall["k"] * np.outer(nl, nl),
-                           K @ x0 + wall["k"] * nl * (nl @ wall["point"][:lin]))
+    x_eq = _equilibrium(target, x0, wall, lin, model.m)
     static = wall["k"] * nl @ (wall["point"][:lin] - x_eq)
     fa, ft = normal_force(f_arm), normal_force(f_target)
     return {"peak": float(fa.max()), "final": float(fa[-1]), "target_peak": float(ft.max()),

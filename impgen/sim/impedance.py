@@ -1,0 +1,128 @@
+"""The impedance of one closed-loop run: the values of the spec's run-time gains and commands
+{c}, checked, and the target model's M and forces F_K(e) + F_B(de) (eq. 11) at them, with
+their Jacobians (the local stiffness and damping). Base frame, SI units; e = X0 ⊖ X and
+de = V0 − V in the task's coordinates, as the laws define them (docs/conventions.md)."""
+
+import math
+
+import casadi as cs
+import numpy as np
+
+from ..description import Nonlinear
+from ..errors import ImpgenError
+from .fast import Fast
+
+__all__ = ["Target", "command_vector", "impedance"]
+
+
+def _gain_matrix(value, m):
+    value = np.asarray(value, dtype=float)
+    if value.ndim == 0:
+        return value * np.eye(m)
+    if value.shape == (m,):
+        return np.diag(value)
+    if value.shape == (m, m):
+        return value
+    raise ImpgenError(f"a gain must be a number, {m} diagonal values or an {m}x{m} matrix")
+
+
+def _range(command):
+    low = "-inf" if command.low is None else f"{command.low:g}"
+    high = "inf" if command.high is None else f"{command.high:g}"
+    return f"[{low}, {high}]"
+
+
+def command_vector(spec, commands=None):
+    """The C input c (k,): each declared command's value from ``commands`` (name -> number),
+    else its default; an undeclared name, a non-finite value or one outside the declared
+    range is an :class:`ImpgenError` of one line."""
+    commands = dict(commands or {})
+    declared = {c.name: c for c in spec.commands}
+    for name in commands:
+        if name not in declared:
+            raise ImpgenError(f"{spec.name} declares no command {name!r} (commands: "
+                              f"{', '.join(declared) or 'none'})")
+    out = []
+    for c in spec.commands:
+        try:
+            v = float(commands.get(c.name, c.default))
+        except (TypeError, ValueError):
+            raise ImpgenError(f"command {c.name} must be a number, not "
+                              f"{commands[c.name]!r}") from None
+        if not math.isfinite(v) or (c.low is not None and v < c.low) or (
+                c.high is not None and v > c.high):
+            raise ImpgenError(f"command {c.name} = {v:g} is outside its range {_range(c)}")
+        out.append(v)
+    return np.array(out, dtype=float)
+
+
+class Target:
+    """The target model's impedance at this run's commands: ``M`` (m×m); ``force(e, de)``
+    = F_K(e) + F_B(de) (m,); ``stiffness(e)`` = ∂F_K/∂e and ``damping(de)`` = ∂F_B/∂de
+    (m×m). A linear spec keeps its matrices ``K`` and ``B`` and computes K·e + B·de as
+    before; a nonlinear one evaluates :class:`impgen.law.forces.Forces`, the laws' own
+    expressions, through one CasADi Function built here."""
+
+    def __init__(self, spec, M, B, K, c):
+        self.M, self.B, self.K, self.c = M, B, K, np.asarray(c, dtype=float)
+        self.linear = not any(isinstance(v, Nonlinear) for v in (B, K))
+        if self.linear:
+            return
+        from ..law.forces import Forces
+
+        m = spec.m
+        sym = {"c": cs.SX.sym("c", len(spec.commands))}
+        for key, value in (("B", B), ("K", K)):
+            if key in spec.impedance.runtime:
+                sym[key] = cs.DM(value)
+        forces = Forces(spec, sym)
+        e, de = cs.SX.sym("e", m), cs.SX.sym("de", m)
+        FK, FB = forces.force("K", e), forces.force("B", de)
+        fn = cs.Function("target_forces", [e, de, sym["c"]],
+                         [FK + FB, cs.jacobian(FK, e), cs.jacobian(FB, de)])
+        self._fn, self.m = Fast(fn), m
+
+    def force(self, e, de):
+        """F_K(e) + F_B(de) (m,), N or N·m."""
+        if self.linear:
+            return self.K @ e + self.B @ de
+        return self._fn(e, de, self.c)[0]
+
+    def stiffness(self, e):
+        """∂F_K/∂e at e (m×m): K for a linear spec."""
+        if self.linear:
+            return self.K
+        return self._fn(e, np.zeros(self.m), self.c)[1].reshape(self.m, self.m, order="F")
+
+    def damping(self, de):
+        """∂F_B/∂de at de (m×m): B for a linear spec."""
+        if self.linear:
+            return self.B
+        return self._fn(np.zeros(self.m), de, self.c)[2].reshape(self.m, self.m, order="F")
+
+
+def impedance(spec, gains=None, commands=None):
+    """(inputs, target) of a run: ``inputs`` the C's fixed inputs besides the state (the
+    run-time gains M, B, K as m×m, and ``c``, the commands, when the spec declares any);
+    ``target`` a :class:`Target`, or None when the spec gives no M."""
+    m = spec.m
+    gains = dict(gains or {})
+    for key in gains:
+        if key not in spec.impedance.runtime:
+            raise ImpgenError(f"gain {key} is compiled into the controller; only run-time "
+                              f"gains ({', '.join(spec.impedance.runtime) or 'none'}) can be set")
+    inputs = {}
+    for key in spec.impedance.runtime:
+        if key not in gains:
+            raise ImpgenError(f"the spec declares {key} a run-time input: give its value "
+                              f"(simulate(..., gains={{'{key}': ...}}) or --gain {key}=...)")
+        inputs[key] = _gain_matrix(gains[key], m)
+    c = command_vector(spec, commands)
+    mats = {k: inputs.get(k, getattr(spec.impedance, k)) for k in ("M", "B", "K")}
+    if spec.commands:
+        inputs["c"] = c
+    if mats["M"] is None:
+        return inputs, None
+    mats = {k: v if isinstance(v, Nonlinear) else np.asarray(v, dtype=float)
+            for k, v in mats.items()}
+    return inputs, Target(spec, mats["M"], mats["B"], mats["K"], c)
