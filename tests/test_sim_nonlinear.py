@@ -25,7 +25,8 @@ import pytest
 from impgen import ImpgenError, model as model_mod, spec as spec_mod
 from impgen.__main__ import main
 from impgen.sim import make_scenario, simulate
-from impgen.sim.impedance import command_vector, impedance
+from impgen.commands import command_vector
+from impgen.sim.impedance import impedance
 from impgen.sim.target import run_target
 
 from cases import ROOT

@@ -3,6 +3,7 @@
 import sys
 import time
 
+from ..commands import parse_command
 from ..paths import OutputFile
 from .plot import plot
 from .result import write_csv
@@ -44,13 +45,6 @@ def _gain_arg(text):
     return key, vals[0] if len(vals) == 1 else vals
 
 
-def _command_arg(text):
-    name, _, value = text.partition("=")
-    if not name or not value:
-        raise ValueError(text)
-    return name.strip(), float(value)
-
-
 def _log(text):
     print(text, file=sys.stderr, flush=True)
 
@@ -71,7 +65,7 @@ def add_cli(subparsers):
     p.add_argument("--q-init", type=_floats, help="starting joint positions, comma-separated")
     p.add_argument("--gain", type=_gain_arg, action="append", default=[],
                    help="run-time gain, e.g. K=400 or B=20,20 (diagonal)")
-    p.add_argument("--command", dest="commands", type=_command_arg, action="append", default=[],
+    p.add_argument("--command", dest="commands", type=parse_command, action="append", default=[],
                    metavar="NAME=VALUE", help="value of one of the spec's commands {c}, "
                    "e.g. f_max=10 (the others at their defaults)")
     p.add_argument("--plant", default="impgen", choices=PLANTS)

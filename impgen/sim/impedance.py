@@ -3,16 +3,15 @@
 their Jacobians (the local stiffness and damping). Base frame, SI units; e = X0 ⊖ X and
 de = V0 − V in the task's coordinates, as the laws define them (docs/conventions.md)."""
 
-import math
-
 import casadi as cs
 import numpy as np
 
+from ..commands import command_vector
 from ..description import Nonlinear
 from ..errors import ImpgenError
 from .fast import Fast
 
-__all__ = ["Target", "command_vector", "impedance"]
+__all__ = ["Target", "impedance"]
 
 
 def _gain_matrix(value, m):
@@ -24,36 +23,6 @@ def _gain_matrix(value, m):
     if value.shape == (m, m):
         return value
     raise ImpgenError(f"a gain must be a number, {m} diagonal values or an {m}x{m} matrix")
-
-
-def _range(command):
-    low = "-inf" if command.low is None else f"{command.low:g}"
-    high = "inf" if command.high is None else f"{command.high:g}"
-    return f"[{low}, {high}]"
-
-
-def command_vector(spec, commands=None):
-    """The C input c (k,): each declared command's value from ``commands`` (name -> number),
-    else its default; an undeclared name, a non-finite value or one outside the declared
-    range is an :class:`ImpgenError` of one line."""
-    commands = dict(commands or {})
-    declared = {c.name: c for c in spec.commands}
-    for name in commands:
-        if name not in declared:
-            raise ImpgenError(f"{spec.name} declares no command {name!r} (commands: "
-                              f"{', '.join(declared) or 'none'})")
-    out = []
-    for c in spec.commands:
-        try:
-            v = float(commands.get(c.name, c.default))
-        except (TypeError, ValueError):
-            raise ImpgenError(f"command {c.name} must be a number, not "
-                              f"{commands[c.name]!r}") from None
-        if not math.isfinite(v) or (c.low is not None and v < c.low) or (
-                c.high is not None and v > c.high):
-            raise ImpgenError(f"command {c.name} = {v:g} is outside its range {_range(c)}")
-        out.append(v)
-    return np.array(out, dtype=float)
 
 
 class Target:
