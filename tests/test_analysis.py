@@ -496,3 +496,55 @@ def test_task_axis_names_and_mass_units_follow_the_task():
         Task.POSITION: ("x", "y", "z"), Task.POSE: ("x", "y", "z", "rx", "ry", "rz")}
     for t in Task:
         assert mass_units(t) == ["kg"] * t.linear + ["kg*m^2"] * t.angular
+
+
+# ---------------------------------------------------------------- local stiffness of a nonlinear K
+
+def test_local_stiffness_of_nonlinear_specs(capsys):
+    """∂F_K/∂e of planar2_nonlinear is 400·k_scale·sech²(400·k_scale·e/f_max) per axis (at
+    e = 0: 400·k_scale·1), of ur5_nonlinear k_scale·diag(200 + 240000·e_x², 200 +
+    240000·e_y², 2000, 40, 40, 40) (the Hessian of its P); X0 from reference.tool_frame.
+    1e-12 relative: the same few operations, rounding only."""
+    from impgen.geometry import quaternion
+
+    planar, ur5 = (str(ROOT / "specs" / f"{s}.yaml") for s in ("planar2_nonlinear",
+                                                                  "ur5_nonlinear"))
+    status, out, _ = run(capsys, planar, "--q", "0.3,1.2", "--json", "--command", "k_scale=2")
+    local = json.loads(out)["local_stiffness"]
+    assert status == 0 and local["form"] == "force" and local["symmetric"]
+    assert local["commands"] == {"k_scale": 2.0, "f_max": 20.0}
+    assert close(local["K"], 800 * np.eye(2), 1e-12) and local["e"] == [0.0, 0.0]
+    _, model = check(planar)
+    x = reference.tool_frame(model, np.array([0.3, 1.2]))[:3, 3]
+    x0 = f"{float(x[0]) + 0.05!r},{float(x[1]) - 0.01!r}"
+    status, out, _ = run(capsys, planar, "--q", "0.3,1.2", "--x0", x0, "--json",
+                         "--command", "f_max=10")
+    local = json.loads(out)["local_stiffness"]
+    e = np.array(local["e"])
+    assert close(e, [0.05, -0.01], 1e-9)
+    assert close(local["K"], np.diag(400 / np.cosh(40 * e) ** 2), 1e-12)
+    assert close(local["F_K"], 10 * np.tanh(40 * e), 1e-12)
+
+    status, out, _ = run(capsys, ur5, "--q", "0,-1,1.5,0,1,0", "--json")
+    local = json.loads(out)["local_stiffness"]
+    assert status == 0 and local["form"] == "potential"
+    assert close(local["K"], np.diag([200, 200, 2000, 40, 40, 40.0]), 1e-12)
+    assert local["principal_stiffnesses"][0] == pytest.approx(2000, rel=1e-12)
+    _, model = check(ur5)
+    frame = reference.tool_frame(model, np.array([0, -1, 1.5, 0, 1, 0.0]))
+    p = frame[:3, 3] + [0.02, -0.03, 0.01]
+    x0 = ",".join(repr(float(v)) for v in [*p, *quaternion(frame[:3, :3])])
+    status, out, _ = run(capsys, ur5, "--q", "0,-1,1.5,0,1,0", "--x0", x0, "--json",
+                         "--command", "k_scale=0.5")
+    local = json.loads(out)["local_stiffness"]
+    e = np.array(local["e"])
+    assert close(e[:3], [0.02, -0.03, 0.01], 1e-9) and np.abs(e[3:]).max() < 1e-12
+    want = 0.5 * np.diag([200 + 240000 * e[0] ** 2, 200 + 240000 * e[1] ** 2, 2000, 40, 40, 40])
+    assert close(local["K"], want, 1e-12)
+    status, out, _ = run(capsys, ur5, "--q", "0,-1,1.5,0,1,0", "--command", "k_scale=2")
+    assert status == 0 and "local stiffness dF_K/de (Hessian of P) at e = 0, k_scale = 2" in out
+    assert run(capsys, ur5, "--q", "0,-1,1.5,0,1,0", "--command", "k_scale=3")[0] == 2
+    assert run(capsys, ur5, "--q", "0,-1,1.5,0,1,0", "--x0", "1,2,3")[0] == 2
+    linear = str(ROOT / "specs" / "planar2.yaml")
+    status, _, err = run(capsys, linear, "--q", "0.3,1.2", "--command", "k_scale=2")
+    assert status == 2 and "K is a matrix" in err

@@ -1,4 +1,5 @@
-"""``impgen analyze``: the single-configuration analysis (``--q``), the redundancy sweep
+"""``impgen analyze``: the single-configuration analysis (``--q``, with the local stiffness
+of a nonlinear K at ``--x0`` and ``--command``), the redundancy sweep
 (``--redundancy``) and the stiffness feasibility sweep (``--feasibility``), as text, JSON
 (``--json``) and plots (``--plot``). docs/analysis.md describes the output.
 """
@@ -13,7 +14,9 @@ from ..errors import ImpgenError
 from ..geometry import wrap
 from ..paths import OutputFile
 from .actuators import feasibility
+from ..commands import parse_command
 from .evaluate import Evaluator, analyze, planar_geometry
+from .local import has_nonlinear_stiffness, local_stiffness
 from .plot import plot_analysis, plot_feasibility, plot_redundancy
 from .redundancy import redundancy_sweep
 from .report import format_analysis, format_feasibility, format_redundancy, jsonable
@@ -71,6 +74,13 @@ def add_cli(subparsers):
     p.add_argument("--plot", metavar="FILE.png", type=OutputFile, help="write a plot")
     p.add_argument("--joint-stiffness", metavar="K",
                    help="joint stiffness K_o: scalar, diagonal 'a,b,...' or rows 'a,b;c,d'")
+    p.add_argument("--x0", metavar="X1,X2,...",
+                   help="desired end-point X0 as the law takes it (pose: x,y,z,qw,qx,qy,qz) "
+                        "for the local stiffness of a nonlinear K at e = X0 - L(q) "
+                        "(default X0 = L(q), e = 0)")
+    p.add_argument("--command", dest="commands", type=parse_command, action="append",
+                   default=[], metavar="NAME=VALUE",
+                   help="a command {c} for the local stiffness (others at their defaults)")
     p.add_argument("--x", metavar="X1,X2", help="fixed end-point for --redundancy (m)")
     p.add_argument("--phi-step", type=float, default=None, metavar="DEG",
                    help="step of the distal link angle for --redundancy, deg (default 1)")
@@ -128,6 +138,12 @@ def _configuration(args, spec, model, ev):
     K_o = (parse_matrix(args.joint_stiffness, model.n, "--joint-stiffness")
            if args.joint_stiffness else None)
     result = analyze(model, q, K_o, ev)
+    if has_nonlinear_stiffness(spec):
+        x0 = _floats(args.x0, "--x0") if args.x0 else None
+        result["local_stiffness"] = local_stiffness(spec, model, q, x0, dict(args.commands))
+    elif args.x0 or args.commands:
+        raise ImpgenError(f"--x0 and --command are for a K given by expressions; "
+                          f"{spec.name}'s K is a matrix")
     _emit(args, result, format_analysis(model, q, result))
     if args.plot:
         plot_analysis(model, q, result, args.plot, ev)
@@ -175,9 +191,10 @@ def run(args):
 
     spec, model = checked_model(args.spec)
     ev = Evaluator(model)
-    if (args.redundancy or args.feasibility) and (args.q or args.joint_stiffness):
-        raise ImpgenError("--q and --joint-stiffness are for the single-configuration "
-                          "analysis, not the sweeps")
+    if (args.redundancy or args.feasibility) and (args.q or args.joint_stiffness or args.x0
+                                                   or args.commands):
+        raise ImpgenError("--q, --joint-stiffness, --x0 and --command are for the "
+                          "single-configuration analysis, not the sweeps")
     mode = (_redundancy if args.redundancy else _feasibility if args.feasibility
             else _configuration)
     mode(args, spec, model, ev)

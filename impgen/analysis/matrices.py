@@ -14,7 +14,8 @@ import numpy as np
 from ..errors import ImpgenError
 
 __all__ = ["ZERO_RTOL", "SINGULAR_COND", "mobility", "effective_mass", "principal",
-           "endpoint_stiffness", "manipulability", "condition_number", "analyze_matrices"]
+           "eig_desc", "endpoint_stiffness", "manipulability", "condition_number",
+           "analyze_matrices"]
 
 ZERO_RTOL = 1e-12  # an eigenvalue at or below ZERO_RTOL × the largest counts as zero
 SINGULAR_COND = 1e12  # a square J with a larger condition number counts as singular
@@ -72,7 +73,7 @@ def principal(W):
     return masses, directions, np.sqrt(masses)
 
 
-def _eig_desc(A, invert):
+def eig_desc(A, invert):
     """(values, directions as rows) of symmetric A, largest value first; with ``invert``,
     the values are 1/eigenvalue (``math.inf`` for a zero eigenvalue)."""
     lam, vec = np.linalg.eigh(0.5 * (A + A.T))
@@ -111,7 +112,7 @@ def endpoint_stiffness(J, K_joint):
     if m == n and np.linalg.cond(J) < SINGULAR_COND:
         K = np.linalg.solve(J.T, np.linalg.solve(J.T, K_o).T).T
         K = 0.5 * (K + K.T)
-        values, directions = _eig_desc(K, invert=False)
+        values, directions = eig_desc(K, invert=False)
         form = "K_x = J^-T K_o J^-1"
     else:
         if compliance is None:
@@ -119,7 +120,7 @@ def endpoint_stiffness(J, K_joint):
                               "regular: the compliance form J K_o^-1 J^T needs an "
                               "invertible joint stiffness")
         compliance = 0.5 * (compliance + compliance.T)
-        values, directions = _eig_desc(compliance, invert=True)
+        values, directions = eig_desc(compliance, invert=True)
         regular = np.all(np.isfinite(values)) and m <= n
         K = np.linalg.solve(compliance, np.eye(m)) if regular else None
         if K is not None:

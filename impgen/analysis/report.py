@@ -92,9 +92,31 @@ def format_analysis(model, q, result):
         out.append("  principal stiffnesses along unit directions:")
         for k, d in zip(st["principal_stiffnesses"], st["principal_directions"]):
             out.append(f"    {number(k):>12}  along {vector(d)}")
+    if "local_stiffness" in result:
+        out += _local_lines(result["local_stiffness"])
     out.append(f"manipulability sqrt(det(J J^T)): {number(result['manipulability'])}")
     out.append(f"condition number of J: {number(result['condition_number'])}")
     return "\n".join(out)
+
+
+_LOCAL = {"potential": "Hessian of P", "force": "Jacobian of F_K", "matrix": "K(c)"}
+
+
+def _local_lines(local):
+    """The local stiffness of a nonlinear K (:func:`~impgen.analysis.local.local_stiffness`)."""
+    cmds = ", ".join(f"{k} = {v:g}" for k, v in local["commands"].items()) or "no commands"
+    at = "e = 0" if not np.any(local["e"]) else f"e = {vector(local['e'])}"
+    out = [f"local stiffness dF_K/de ({_LOCAL[local['form']]}) at {at}, {cmds}:"]
+    out += _matrix_lines(local["K"])
+    if np.any(local["e"]):
+        out.append(f"  F_K(e) = {vector(local['F_K'])}")
+    if not local["symmetric"]:
+        out.append("  (not symmetric: F_K is not a potential's gradient here; principal "
+                   "values of its symmetric part)")
+    out.append("  principal stiffnesses along unit directions:")
+    for k, d in zip(local["principal_stiffnesses"], local["principal_directions"]):
+        out.append(f"    {number(k):>12}  along {vector(d)}")
+    return out
 
 
 def _sign(branch):
