@@ -6,13 +6,15 @@ the spec's friction and gravity (:class:`~impgen.sim.plant.ImpgenPlant`), or MuJ
 it is sampled at ``rate`` Hz with a zero-order hold, as firmware runs it, or, with
 ``rate=0``, evaluated at every RK4 stage (continuous control, for verification). The same
 scenario is run on the target model alone, eq. (11) ``M·dV/dt = K[X0 − X] + B[V0 − V] +
-F_int`` in task space (:mod:`impgen.sim.target`), with the same environment, and the
-end-point deviation between the two is reported per task axis. The integrator and its step
-are chosen in :mod:`impgen.sim.integrate`. See docs/simulate.md.
+F_int`` in task space (:mod:`impgen.sim.target`; K[·], B[·] linear or the nonlinear
+F_K, F_B at the run's commands {c}, :mod:`impgen.sim.impedance`), with the same
+environment, and the end-point deviation between the two is reported per task axis. The
+integrator and its step are chosen in :mod:`impgen.sim.integrate`. See docs/simulate.md.
 
 Modules: ``scenario`` (X0, V0, F_int, q_init), ``integrate`` (RK4, the ros2 W-method, the
 step), ``plant`` (the loop and impgen's plant), ``mjcf`` (MJCF and MuJoCo's plant),
-``target``, ``result``, ``plot``, ``cli``; ``taskspace`` and ``fast`` help them.
+``impedance`` (the run's gains and commands, the target's forces), ``target``, ``result``,
+``plot``, ``cli``; ``taskspace`` and ``fast`` help them.
 """
 
 from .integrate import Stepping, stepping
