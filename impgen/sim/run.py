@@ -1,5 +1,5 @@
-"""``simulate()``: set up a closed-loop run (spec, law, gains, scenario, plant, stepping),
-run it within a time budget, and collect its :class:`~impgen.sim.result.Result`."""
+"""``simulate()``: set up a closed-loop run (spec, law, gains and commands, scenario, plant,
+stepping), run it within a time budget, and collect its :class:`~impgen.sim.result.Result`."""
 
 import time
 
@@ -23,8 +23,8 @@ PLANTS = ("impgen", "mujoco")
 
 def loop_rates(model, law, target, scenario, quantities, rate, errors=()):
     """(motion, friction) rates of the loop in rad/s, as :class:`~.integrate.Stepping`
-    defines them, at q_init; ``errors`` the task errors e (m,) at which a nonlinear
-    target's local stiffness ∂F_K/∂e is taken (its damping at de = 0), the fastest kept."""
+    defines them, at q_init; a nonlinear target's local stiffness ∂F_K/∂e is taken at e = 0
+    and at the task ``errors`` (m,) given (its damping at de = 0), the fastest kept."""
     q, m = scenario.q_init, model.m
     Iq = np.array(quantities["I"](q))
     rates = [scenario.rate_hint]
@@ -38,7 +38,7 @@ def loop_rates(model, law, target, scenario, quantities, rate, errors=()):
         if law != "impedance":
             J = np.array(quantities["J"](q))
             lam = np.linalg.inv(J @ np.linalg.solve(Iq, J.T))
-        for e in (errors if not target.linear else [np.zeros(m)]):
+        for e in [np.zeros(m)] + ([] if target.linear else list(errors)):
             K = target.stiffness(e)
             rates.append(companion_rate(M, B + Bw, K + Kw))
             if lam is not None:
@@ -137,9 +137,8 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
             raise ImpgenError(f"q_init must have {model.n} values")
         sc = make_scenario(scenario, model, q0, **scenario_options)
     start = reference.tool_frame(model, sc.q_init)
-    errors = [np.zeros(model.m)] + [target_model.task_error(model.task, sc, t, start[:3, 3],
-                                                            start[:3, :3])
-                                    for t in (0.0, duration)]
+    errors = [target_model.task_error(model.task, sc, t, start[:3, 3], start[:3, :3])
+              for t in (0.0, duration)]  # X0 ⊖ the start, where the run begins and ends
     st = stepping(*loop_rates(model, law, target, sc, qs, rate, errors), rate, step)
     if rate > 0:
         period = 1.0 / rate
