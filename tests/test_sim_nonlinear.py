@@ -70,6 +70,28 @@ def test_target_forces_are_the_specs():
     assert np.allclose(tgt.stiffness(np.zeros(6)), 0.5 * np.diag(lin), rtol=RTOL, atol=0)
 
 
+def test_matrix_of_commands(tmp_path):
+    """K = diag(400·k_scale, 100) written as a matrix of expressions: the target's force is
+    K(c)·e + B·de, its stiffness K(c); analyze reports K(c) as the local stiffness."""
+    from impgen.analysis import local_stiffness
+
+    text = (ROOT / "specs" / "planar2.yaml").read_text()
+    text = text.replace("name: planar2", "name: planar2_matrix").replace(
+        "  K: 400.0   # N/m", '  K: ["400*k_scale", 100]').replace(
+        "impedance:", "commands:\n  k_scale: {default: 1.0, min: 0.5, max: 3.0}\nimpedance:")
+    path = tmp_path / "planar2_matrix.yaml"
+    path.write_text(text)
+    spec = spec_mod.load(path)
+    _, tgt = impedance(spec, commands={"k_scale": 2.0})
+    assert not tgt.linear
+    assert np.allclose(tgt.force(np.array([0.1, 0.2]), np.array([1.0, -1.0])),
+                       [800 * 0.1 + 20, 100 * 0.2 - 20], rtol=RTOL, atol=0)
+    assert np.array_equal(tgt.stiffness(np.array([0.3, -0.1])), np.diag([800.0, 100.0]))
+    local = local_stiffness(spec, model_mod.build(spec), np.array([0.3, 1.2]),
+                            commands={"k_scale": 3.0})
+    assert local["form"] == "matrix" and np.array_equal(local["K"], np.diag([1200.0, 100.0]))
+
+
 def test_commands_are_checked():
     spec = spec_mod.load(PLANAR)
     assert command_vector(spec).tolist() == [1.0, 20.0]
