@@ -33,8 +33,10 @@ demo: $(BIN)/.installed
 	@echo "Demo programs: examples/demo_planar2.c (scripted trajectory, time per call) and"
 	@echo "examples/firmware_loop_planar2.c (closed loop on a simulated plant), in build/demo/"
 
+# The suite on every core (pytest-xdist: about 1000 independent tests, each compiling its
+# own C; the session checks run in every worker).
 test: $(BIN)/.installed
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto
 
 # Benchmarks (not part of the tests): impgen against Pinocchio C++ and the straightforward
 # CasADi route, then a scaling run; the first run compiles Pinocchio (about 2 minutes);

@@ -500,6 +500,7 @@ def test_task_axis_names_and_mass_units_follow_the_task():
 
 # ---------------------------------------------------------------- local stiffness of a nonlinear K
 
+@pytest.mark.slow
 def test_local_stiffness_of_nonlinear_specs(capsys):
     """∂F_K/∂e of planar2_nonlinear is 400·k_scale·sech²(400·k_scale·e/f_max) per axis (at
     e = 0: 400·k_scale·1), of ur5_nonlinear k_scale·diag(200 + 240000·e_x², 200 +

@@ -33,8 +33,8 @@ COUNT = 20  # random regular states per function
 
 
 @pytest.fixture(scope="module", params=[
-    pytest.param(arm, id=arm, marks=pytest.mark.slow if arm == "panda" else ())
-    for arm in sorted(BUDGET["m4f"])])  # Panda's compile takes about 15 s
+    pytest.param(arm, id=arm, marks=pytest.mark.slow if arm != "planar2" else ())
+    for arm in sorted(BUDGET["m4f"])])  # the quick tier: planar2 (Panda's compile: 15 s)
 def on_m4f(request, tmp_path_factory):
     """(arm, OnCore of its single build on the M4F, host float Controller, states)."""
     arm = request.param

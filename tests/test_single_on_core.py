@@ -18,6 +18,7 @@ from impgen.pipeline import compile_spec
 from test_single import MAX, MEDIAN, states
 
 COUNT = 40  # states per function and core: the emulator runs each call separately
+pytestmark = pytest.mark.slow  # the quick tier runs planar2 on the M4F (test_embedded_budget)
 
 
 @pytest.fixture(scope="module")
