@@ -532,7 +532,8 @@ def _impedance_torque(model, params, q, qd, x0, v0, f_int, env):
              + _force(params, "B", np.asarray(v0, dtype=float) - jac @ qd, env) + f_int)
     accel = np.linalg.solve(_gain(params, "M", env), force) - jdot_qd(model, q, qd)  # a* − G
     inertia = mass_matrix(model, q)
-    rest = bias(model, q, qd) + friction(model, qd) + gravity_torque(model, q) - jac.T @ f_int
+    gravity = gravity_torque(model, q) if _param(params, "gravity_compensation", True) else 0.0
+    rest = bias(model, q, qd) + friction(model, qd) + gravity - jac.T @ f_int
     if model.m == model.n:
         return inertia @ np.linalg.solve(jac, accel) + rest
     null = _param(params, "null_space")
@@ -575,8 +576,7 @@ def _hold(law, model, params, q, qd):
     if not np.all(np.isfinite(q)):
         return zeros
     with np.errstate(all="ignore"):
-        gravity = law == "impedance" or (
-            law != "damping" and _param(params, "gravity_compensation", True))
+        gravity = law != "damping" and _param(params, "gravity_compensation", True)
         hold = gravity_torque(model, q) if gravity else zeros
         if "qd" in _INPUTS[law]:
             qd = np.asarray(qd, dtype=float)
@@ -629,7 +629,9 @@ def _run(law, model, params, inputs):
                 status = STATUS_SINGULAR
                 tau = (_stiffness_torque(model, params, q, x0, env)
                        + _damping_torque(model, params, q, qd, v0, env)
-                       + gravity_torque(model, q) + bias(model, q, qd) + friction(model, qd))
+                       + bias(model, q, qd) + friction(model, qd))
+                if _param(params, "gravity_compensation", True):
+                    tau = tau + gravity_torque(model, q)
             else:
                 tau = _impedance_torque(model, params, q, qd, x0, v0, inputs["f_int"], env)
         else:
@@ -681,7 +683,8 @@ def impedance(model, params, q, qd, x0, v0, f_int, c=None):
     tau = I·qdd* + C + V + S − Jᵀ·F_int. Redundant (m < n): with Y = I⁻¹, Λ = (J·Y·Jᵀ)⁻¹
     and tau0 = K_n·(q_rest − q) − B_n·qd (0 without ``params.null_space``),
     tau = Jᵀ·Λ·(a* − G − J·Y·tau0) + C + V + S − Jᵀ·F_int + tau0, so that J·qdd + G = a*
-    and tau0 adds no end-point acceleration. Gravity is always compensated.
+    and tau0 adds no end-point acceleration. S(q) is in the torque (and in the hold and
+    the singular fallback) unless ``params.gravity_compensation`` is false.
     Returns (tau (n,), status code); status 4 (singular) returns the stiffness + damping +
     C + V + S torque instead.
     """

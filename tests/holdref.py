@@ -30,7 +30,7 @@ def damping(spec, model):
 def expected(law, gravity_compensation, D, S, qd):
     """The hold of ``law`` given S(q) (n,), D (n,) and qd (n,; ignored by stiffness, which
     has no qd input): S where the law compensates gravity, minus D·qd where it reads qd."""
-    gravity = law == "impedance" or (law != "damping" and gravity_compensation)
+    gravity = law != "damping" and gravity_compensation
     tau = np.array(S, dtype=float) if gravity else np.zeros(len(S))
     if law != "stiffness":
         tau = tau - np.asarray(D, dtype=float) * np.asarray(qd, dtype=float)

@@ -220,17 +220,16 @@ def test_runtime_gain_checks_accept_what_they_should(tmp_path):
 
 @needs_cc
 def test_hold_without_gravity_compensation_and_explicit_damping(tmp_path):
-    """gravity_compensation false: stiffness and stiffness_damping hold without S, the
-    impedance law (which always compensates) with it; hold_damping given per joint."""
+    """gravity_compensation false: every law holds without S (the robot's own controller
+    holds the arm up); hold_damping given per joint."""
     arm = Arm("planar2", tmp_path, [("gravity_compensation: true", "gravity_compensation: "
                                      "false\nhold_damping: [3.0, 0.25]")])
     assert arm.spec.hold_damping == (3.0, 0.25) and not arm.spec.gravity_compensation
     base = arm.inputs(np.random.default_rng(44))
     bad_K = np.array([[400.0, 1.0], [0.0, 400.0]]).ravel()
-    S = ref.gravity_torque(arm.model, base["q"])
     D = np.array([3.0, 0.25])
     want = {"stiffness": np.zeros(2), "damping": -D * base["qd"],
-            "stiffness_damping": -D * base["qd"], "impedance": S - D * base["qd"]}
+            "stiffness_damping": -D * base["qd"], "impedance": -D * base["qd"]}
     for law in arm.spec.laws:
         names = {a["name"] for a in arm.c.functions[law].inputs}
         change = {"K": bad_K} if "K" in names else {"B": bad_K}
@@ -319,3 +318,39 @@ def test_python_runtime_returns_the_hold(tmp_path):
     assert info.value.status == 1 and close(info.value.outputs[0], want)
     taus, statuses = ctl.impedance.batch(*[np.tile(a, (3, 1)) for a in args])
     assert all(close(t, want) for t in taus) and list(statuses) == [1, 1, 1]
+
+
+def test_impedance_without_gravity_compensation(tmp_path):
+    """gravity_compensation: false removes S(q) from the impedance law too (issue 15: a
+    robot whose firmware compensates gravity must not get it twice): the torque is the
+    compensated law's minus S(q), on the OK path, in the singular fallback and in the
+    hold; the header says so."""
+    from types import SimpleNamespace
+
+    from impgen import load, reference as ref
+
+    text = (ROOT / "specs" / "planar2.yaml").read_text()
+    path = tmp_path / "nogc.yaml"
+    path.write_text(text.replace("name: planar2", "name: nogc").replace(
+        "gravity_compensation: true", "gravity_compensation: false"))
+    ctl, full = load(path, out_dir=tmp_path / "gen"), load(ROOT / "generated" / "planar2")
+    spec = spec_mod.load(path)
+    md = model_mod.build(spec)
+    params = SimpleNamespace(M=spec.impedance.M, B=spec.impedance.B, K=spec.impedance.K,
+                             gravity_compensation=False, null_space=None,
+                             singular_threshold=spec.singular_threshold)
+    rng = np.random.default_rng(4)
+    for q in (np.array([0.3, 1.2]), np.array([0.7, 0.0]), rng.uniform(-2, 2, 2)):
+        qd, v0, f = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
+        x0 = ref.task_x(md, q) + rng.uniform(-0.05, 0.05, 2)
+        tau, status = ctl.impedance.call(q, qd, x0, v0, f)
+        tau_full, status_full = full.impedance.call(q, qd, x0, v0, f)
+        tau_r, status_r = ref.impedance(md, params, q, qd, x0, v0, f)
+        assert status == status_full == status_r
+        S = ref.gravity_torque(md, q)
+        assert close(tau, tau_full - S) and close(tau, tau_r)
+        held, code = ctl.impedance.call(q, qd, x0, v0, np.array([np.nan, 0.0]))
+        assert code == 1 and close(held, -np.asarray(ctl.manifest["functions"][3]
+                                                      ["safe_hold"]["damping"]) * qd)
+    header = (tmp_path / "gen" / "nogc.h").read_text()
+    assert "S(q) is not added (gravity_compensation: false)" in header.replace("\n *", "")

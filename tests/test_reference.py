@@ -408,9 +408,14 @@ def test_singular_jacobian_falls_back_to_stiffness_damping_with_inverse_dynamics
         tau, status = ref.impedance(model, params, q, qd, x0, v0, f_int)
         assert status == expect
         if expect == ref.STATUS_SINGULAR:
+            # gravity_compensation false: neither the stiffness-damping torque nor the
+            # fallback of the impedance law adds S(q)
             sd, _ = ref.stiffness_damping(model, params, q, qd, x0, v0, f_int)
-            rest = ref.gravity_torque(model, q) + ref.bias(model, q, qd) + ref.friction(model, qd)
+            rest = ref.bias(model, q, qd) + ref.friction(model, qd)
             assert close(tau, sd + rest, EXACT)
+            with_s, _ = ref.impedance(model, dict(params, gravity_compensation=True), q, qd,
+                                      x0, v0, f_int)
+            assert close(with_s, tau + ref.gravity_torque(model, q), EXACT)
 
 
 def test_nonfinite_output_gives_the_hold_or_zero():

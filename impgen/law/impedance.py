@@ -18,9 +18,19 @@ __all__ = ["impedance"]
 @builds("impedance")
 def impedance(s):
     tau, status, kernel = _torque(s)
-    hold = Hold(s.D, True)
-    return s.law("impedance", tau, status, (s.S + s.brake, hold), kernel,
-                 notes=[hold_note(hold), *_notes(s.spec), *s.gain_notes("KB")])
+    hold = Hold(s.D, s.spec.gravity_compensation)
+    return s.law("impedance", tau, status, (s.comp + s.brake, hold), kernel,
+                 notes=[*_gravity(s.spec), hold_note(hold), *_notes(s.spec),
+                        *s.gain_notes("KB")])
+
+
+def _gravity(spec):
+    """Said only when the law leaves gravity out (a spec that compensates it, as every
+    spec did before gravity_compensation applied here, keeps its header)."""
+    if spec.gravity_compensation:
+        return []
+    return ["Gravity compensation S(q) is not added (gravity_compensation: false): the "
+            "robot's own controller adds it."]
 
 
 def _notes(spec):
@@ -51,6 +61,7 @@ def _torque(s):
     spec, model, arm, sym = s.spec, s.model, s.arm, s.sym
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
+    gc = spec.gravity_compensation  # false: the robot's own firmware adds S(q)
     J = arm.J_frame
     G = task_rows(model.task, arm.tool_acceleration(qd, in_frame=True))
     spring_damper = s.FK + s.FB  # F_K(e) + F_B(de), base frame
@@ -83,14 +94,14 @@ def _torque(s):
     # and the eq. (4)+(7) wrench in place of -f_int: tau = C + V + S + Jᵀ(K e + B(V0 − V)).
     wrench = cs.if_else(regular, sym["f_int"], -spring_damper)
     if m == n:
-        tau = dynamics.rnea(arm, qd, qdd, wrench=wrench) + fric
+        tau = dynamics.rnea(arm, qd, qdd, gravity=gc, wrench=wrench) + fric
     else:
         if spec.null_space is not None:
             ns = spec.null_space
             tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
         else:
             tau0 = None
-        h = dynamics.rnea(arm, qd, None, wrench=wrench)
+        h = dynamics.rnea(arm, qd, None, gravity=gc, wrench=wrench)
         zero = cs.SX.zeros(n, 1)
         candidates = []
         # The two mobility forms run on the rows of P·J = Q₁ᵀ (P = R⁻ᵀ, Jᵀ = Q₁·R the QR
@@ -106,7 +117,8 @@ def _torque(s):
             task = back(lam) + (0 if tau0 is None else tau0)
             candidates.append(cs.if_else(regular, task, zero) + h + fric)
         qdd = _null_space_qdd(arm, qr, rhs, tau0)
-        candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), wrench=wrench)
+        candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), gravity=gc,
+                                        wrench=wrench)
                           + fric)
         # the same torque three ways (they share different parts of the law)
         tau = cheapest(candidates)
