@@ -62,7 +62,7 @@ def get_argument_parser():
     return parser
 
 
-_PLUGINS = ("importer", "sim", "analysis", "precision")
+_PLUGINS = ("importer", "links", "sim", "analysis", "precision")
 
 
 def _check(args):

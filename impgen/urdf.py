@@ -53,7 +53,8 @@ from .exact import rpy_matrix
 from .sources import read_input
 from .xmlsrc import parse
 
-__all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier"]
+__all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier",
+           "robot_tree"]
 
 _MOVABLE = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.REVOLUTE,
             "prismatic": JointKind.PRISMATIC}
@@ -162,7 +163,10 @@ def identifier(text, fallback):
     return ident[:40].rstrip("_")
 
 
-def _robot(root):
+def robot_tree(root):
+    """({name: <link>}, {child link: its <joint>}, {parent link: [(<joint>, child link)]
+    in file order}) of the ``<robot>`` element ``root``; refuses duplicates, unknown joint
+    types or links, and a link that is the child of two joints."""
     if root.tag != "robot":
         raise root.error(f"the root element must be <robot>, not <{root.tag}>")
     links, joints, parent_joint, below = {}, {}, {}, {}
@@ -213,7 +217,7 @@ def chain(root, base, tip, tool=None, name_error=None):
     ``name_error(key, message)`` makes the exception for an unknown ``base`` or ``tip``
     link (``key`` is "base" or "tip"); by default it points at the ``<robot>`` element.
     """
-    links, parent_joint, below = _robot(root)
+    links, parent_joint, below = robot_tree(root)
     robot = root.attrib.get("name", "robot")
     for key, link in (("base", base), ("tip", tip)):
         if link not in links:
