@@ -13,6 +13,7 @@ handler runs.
 import argparse
 import contextlib
 import importlib
+import re
 import sys
 import traceback
 import warnings
@@ -147,10 +148,28 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 _PYTHON_SHOWWARNING = warnings.showwarning
 
 
+_NEGATIVE = re.compile(r"-\.?\d")  # a value such as -0.3,1.2 or -.5 (argparse: an option)
+
+
+def _glue_negative_values(argv):
+    """``--q-init -0.3,1.2`` as ``--q-init=-0.3,1.2``: argparse takes a token that starts
+    with '-' for an option unless it is one plain number, so a list of numbers that starts
+    negative would need the '='. No option of impgen takes a value that looks like that
+    and no positional argument is a negative number."""
+    out = []
+    for token in argv:
+        if out and _NEGATIVE.match(token) and out[-1].startswith("--") and "=" not in out[-1]:
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv=None):
     """Run the CLI; returns the exit status (0 ok, 2 bad input, 3 internal error)."""
     with _escaping_output(), warnings.catch_warnings():
         warnings.showwarning = _show_warning
+        argv = _glue_negative_values(sys.argv[1:] if argv is None else list(argv))
         args = get_argument_parser().parse_args(argv)
         handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
         try:

@@ -250,3 +250,18 @@ def test_spec_warning_is_one_line_with_file_and_line(monkeypatch, capsys):
     assert status == 0
     assert out.err == ("warning: robot.urdf:99: joint 'j1': lower = upper = 0 read as no "
                        "position limits\n")
+
+
+def test_a_list_may_start_negative(capsys):
+    """``--q-init -0.3,1.2`` and ``--q -0.5,1`` without '=' (issue 15, item 6): argparse
+    alone takes such a token for an option."""
+    from impgen.__main__ import _glue_negative_values, main
+
+    assert _glue_negative_values(["simulate", "a.yaml", "--q-init", "-0.3,1.2", "--rate",
+                                  "-1", "--x", "-.5"]) == [
+        "simulate", "a.yaml", "--q-init=-0.3,1.2", "--rate=-1", "--x=-.5"]
+    assert _glue_negative_values(["--q=-1,2", "-h"]) == ["--q=-1,2", "-h"]
+    spec = str(ROOT / "specs" / "planar2.yaml")
+    assert main(["analyze", spec, "--q", "-0.5,1"]) == 0
+    assert "q = (-0.5, 1)" in capsys.readouterr().out
+    assert main(["simulate", spec, "--duration", "0.02", "--q-init", "-0.3,1.2"]) == 0

@@ -217,3 +217,28 @@ def test_cli_error_exit(capsys):
     assert main(["simulate", str(spec_path("planar2")), "--duration", "0.1", "--gain",
                  "K=3"]) == 2
     assert "compiled into the controller" in capsys.readouterr().err
+
+
+def test_gain_errors_say_what_is_wrong(tmp_path, capsys):
+    """--gain messages (issue 15, item 7): an unreadable value, a wrong count in words,
+    every missing run-time gain named at once, and a gain that is no impedance refused."""
+    text = spec_path("planar2").read_text().replace(
+        "  K: 400.0   # N/m", "  K: 400.0   # N/m\n  runtime: [M, K]")
+    path = tmp_path / "rt2.yaml"
+    path.write_text(text.replace("name: planar2", "name: rt2"))
+    base = ["simulate", str(path), "--duration", "0.05"]
+    with pytest.raises(SystemExit) as exc:  # argparse: one usage line, status 2
+        main([*base, "--gain", "K=abc"])
+    assert exc.value.code == 2 and "invalid gain 'K=abc'" in capsys.readouterr().err
+    for extra, message in (
+            ([], "declares M and K run-time inputs: give their values (--gain M=... --gain K=..."),
+            (["--gain", "M=1.5"], "declares K a run-time input: give its value"),
+            (["--gain", "M=1.5", "--gain", "K=1,2,3"],
+             "expected a number, 2 diagonal values or the 4 values of a 2x2 matrix "
+             "(row-major); got 3 values"),
+            (["--gain", "M=1.5", "--gain", "K=-5"], "K must be positive semidefinite"),
+            (["--gain", "M=0", "--gain", "K=400"], "M must be positive definite"),
+            (["--gain", "M=1.5", "--gain", "K=400,1,2,400"], "K must be finite and symmetric")):
+        assert main([*base, *extra]) == 2, extra
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and message in err, (extra, err)

@@ -60,7 +60,7 @@ def add_cli(subparsers):
                     "manipulability. --redundancy: the self-motion of a 3-joint planar arm "
                     "at a fixed end-point. --feasibility: where a 2-joint planar arm makes "
                     "an end-point stiffness from mono- and biarticular actuator stiffnesses. "
-                    "Write negative values as --q=-0.5,1.")
+                    "A list may start negative: --q -0.5,1 (or --q=-0.5,1).")
     p.add_argument("spec")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--redundancy", action="store_true",

@@ -38,10 +38,18 @@ def _floats(text):
 
 
 def _gain_arg(text):
+    """``NAME=VALUE`` of --gain: (name, a number or a list of numbers)."""
+    import argparse
+
     key, _, value = text.partition("=")
-    if key not in ("M", "B", "K") or not value:
-        raise ValueError(text)
-    vals = _floats(value)
+    try:
+        if key not in ("M", "B", "K") or not value:
+            raise ValueError
+        vals = _floats(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid gain {text!r}: expected NAME=VALUE with NAME one of M, B, K and VALUE "
+            "a number, a diagonal (comma-separated) or a full matrix (row-major)") from None
     return key, vals[0] if len(vals) == 1 else vals
 
 

@@ -14,15 +14,31 @@ from .fast import Fast
 __all__ = ["Target", "impedance"]
 
 
-def _gain_matrix(value, m):
+def _gain_matrix(key, value, m):
+    """A run-time gain as m×m: a number, m diagonal values, m·m values row-major or an m×m
+    array; M must be symmetric positive definite, B and K positive semidefinite."""
     value = np.asarray(value, dtype=float)
     if value.ndim == 0:
-        return value * np.eye(m)
-    if value.shape == (m,):
-        return np.diag(value)
-    if value.shape == (m, m):
-        return value
-    raise ImpgenError(f"a gain must be a number, {m} diagonal values or an {m}x{m} matrix")
+        mat = value * np.eye(m)
+    elif value.shape == (m,):
+        mat = np.diag(value)
+    elif value.shape in ((m * m,), (m, m)):
+        mat = value.reshape(m, m)
+    else:
+        count = value.size
+        raise ImpgenError(f"gain {key}: expected a number, {m} diagonal values or the "
+                          f"{m * m} values of a {m}x{m} matrix (row-major); got {count} "
+                          f"value{'' if count == 1 else 's'}")
+    if not np.all(np.isfinite(mat)) or np.abs(mat - mat.T).max() > 1e-12 * max(
+            np.abs(mat).max(), 1e-300):
+        raise ImpgenError(f"gain {key} must be finite and symmetric")
+    eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
+    definite = key == "M"
+    if (definite and eig.min() <= 0) or eig.min() < -1e-12 * max(np.abs(eig).max(), 1e-300):
+        need = "definite" if definite else "semidefinite"
+        raise ImpgenError(f"gain {key} must be positive {need} "
+                          f"(eigenvalues {', '.join(f'{v:g}' for v in eig)})")
+    return mat
 
 
 class Target:
@@ -80,12 +96,15 @@ def impedance(spec, gains=None, commands=None):
         if key not in spec.impedance.runtime:
             raise ImpgenError(f"gain {key} is compiled into the controller; only run-time "
                               f"gains ({', '.join(spec.impedance.runtime) or 'none'}) can be set")
-    inputs = {}
-    for key in spec.impedance.runtime:
-        if key not in gains:
-            raise ImpgenError(f"the spec declares {key} a run-time input: give its value "
-                              f"(simulate(..., gains={{'{key}': ...}}) or --gain {key}=...)")
-        inputs[key] = _gain_matrix(gains[key], m)
+    missing = [key for key in spec.impedance.runtime if key not in gains]
+    if missing:
+        several = len(missing) > 1
+        what = " and ".join(missing) + (" run-time inputs" if several else " a run-time input")
+        raise ImpgenError(f"the spec declares {what}: "
+                          f"give {'their values' if several else 'its value'} ("
+                          + " ".join(f"--gain {k}=..." for k in missing) + ", or simulate(..., "
+                          f"gains={{{', '.join(repr(k) + ': ...' for k in missing)}}}))")
+    inputs = {key: _gain_matrix(key, gains[key], m) for key in spec.impedance.runtime}
     c = command_vector(spec, commands)
     mats = {k: inputs.get(k, getattr(spec.impedance, k)) for k in ("M", "B", "K")}
     if spec.commands:
