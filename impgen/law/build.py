@@ -8,6 +8,7 @@ import casadi as cs
 from ..contracts import FUNCTIONS, REGISTRY
 from ..kinematics import Arm
 from . import choice, impedance, plant, stiffness  # noqa: F401  (each registers its builders)
+from .forces import Forces
 from .setting import Setting, arguments
 
 __all__ = ["HOLD_RATE", "build_laws", "hold_damping"]
@@ -22,9 +23,11 @@ def build_laws(spec, model):
     sym, gain_in, docs = arguments(spec, model)
     D = hold_damping(spec, model)
     entries = [REGISTRY[law] for law in spec.laws] + [f for f in FUNCTIONS if not f.law]
+    forces = Forces(spec, sym)  # the expressions parsed once, for every frame
     best = {}
     for frame in _candidate_frames(model):
-        setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D)
+        setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
+                          forces)
         for entry in entries:
             fn = entry.build(setting)
             if entry.name not in best or fn.cost < best[entry.name].cost:

@@ -136,14 +136,10 @@ def check(spec):
 
     from ..errors import SpecWarning
 
-    parsed = parse_all(spec)
-    if not parsed:
-        return
-    m, k = spec.m, len(spec.commands)
-    c = cs.SX.sym("c", k)
-    sym = {"c": c}
-    forces = Forces(spec, sym)
-    for key, exprs in parsed.items():
+    m = spec.m
+    c = cs.SX.sym("c", len(spec.commands))
+    forces = Forces(spec, {"c": c})  # parses the expressions: SpecError at a bad one
+    for key in forces.parsed:
         nonlinear = getattr(spec.impedance, key)
         first = nonlinear.exprs[0]
         where = _At(spec.file, first)

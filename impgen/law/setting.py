@@ -8,7 +8,7 @@ from .. import dynamics
 from ..contracts import REGISTRY, Status, Task
 from .function import Arg, make
 from ..description import Nonlinear
-from .forces import ERROR, Forces
+from .forces import ERROR
 from .gains import gains_ok
 from .task import task_error
 
@@ -70,10 +70,11 @@ def _command_doc(command):
 class Setting:
     """The laws' shared expressions on ``arm`` (an :class:`~impgen.kinematics.Arm` whose
     J_frame is the Jacobian the laws use): V = J·qd (base frame), the task error e and its
-    status, gravity S(q), the eq. (4) and eq. (7) torques Jᵀ·K·e and Jᵀ·B·(V0 − V), the
-    compensation added to them, and the hold's −D·qd (``D``, n numbers)."""
+    status, gravity S(q), the eq. (4) and eq. (7) torques Jᵀ·F_K(e) and Jᵀ·F_B(V0 − V)
+    (``forces``, a :class:`~impgen.law.forces.Forces` on ``sym``), the compensation added
+    to them, and the hold's −D·qd (``D``, n numbers)."""
 
-    def __init__(self, spec, model, arm, sym, gain_in, docs, D):
+    def __init__(self, spec, model, arm, sym, gain_in, docs, D, forces):
         self.spec, self.model, self.arm = spec, model, arm
         self.sym, self.gain_in, self.docs, self.D = sym, gain_in, docs, D
         self.units = model.task.units()
@@ -82,7 +83,7 @@ class Setting:
         self.V = arm.from_frame(cs.mtimes(Jk, sym["qd"]))
         self.e, self.x_status = task_error(model, arm, sym["x0"])
         self.S = dynamics.rnea(arm, None, None) if np.any(model.gravity) else cs.SX.zeros(n, 1)
-        self.forces = Forces(spec, sym)
+        self.forces = forces
         self.FK = self.forces.force("K", self.e)  # F_K(e), base frame
         self.FB = self.forces.force("B", sym["v0"] - self.V)  # F_B(de)
         self.comp = self.S if spec.gravity_compensation else 0
