@@ -24,6 +24,13 @@ class Real:
         self.type = self.precision.c_type
         self.suffix = "f" if single else ""
         self.zero, self.one = ("0.f", "1.f") if single else ("0.", "1.")
+        # the finiteness check's view of a number's bits (templates/finite.c): the unsigned
+        # type, the exponent field and its lowest bit, the top bit, the exponent's width,
+        # and the file's function that reads the bits
+        self.finite = (dict(U="uint32_t", EXP="0x7f800000UL", ONE="0x00800000UL", TOP="31",
+                            NEXP="8", BITS="fbits") if single else
+                       dict(U="unsigned long long", EXP="0x7ff0000000000000ULL",
+                            ONE="0x0010000000000000ULL", TOP="63", NEXP="11", BITS="dbits"))
         # C calls per operation name; "{P}" is the spec's prefix
         self.calls = ({"sqrt": "{P}_sqrtf", "fabs": "{P}_fabsf", "fmin": "{P}_fminf",
                        "fmax": "{P}_fmaxf", "copysign": "{P}_copysignf", "atan2": "{P}_atan2f", "tanh": "{P}_tanhf",

@@ -42,17 +42,23 @@ def _packed_body(prefix, law, real):
 _HELPERS = ("sqrtf", "fabsf", "copysignf", "fminf", "fmaxf")
 
 
+def _finite(P, real):
+    """The finiteness check and the zeroing of arrays, for ``real``'s numbers."""
+    return template("finite.c", P=P, T=real.type, ZERO=real.zero, **real.finite)
+
+
 def _float_helpers(P, code):
     """The float build's own math that ``code`` (the rest of the file) calls, only that
     (an unused static function is a warning to clang): the functions of templates/mathf.c,
-    then the helpers of templates/helpers_single.c (finiteness check and zero always;
-    sqrt, |x|, copysign, min, max as called)."""
+    the finiteness check and zero, then the helpers of templates/helpers_single.c (sqrt,
+    |x|, copysign, min, max) as called."""
     def called(name):
         return f"{P}_{name}(" in code
     helpers = [name for name in _HELPERS if called(name)]
+    used = sections(template("helpers_single.c", P=P), helpers)
     return (mathf_c(P, ["fbits"] + (["bitsf"] if "copysignf" in helpers else [])
                     + [name for name in MATHF_FUNCTIONS if called(name)]) + [""]
-            + sections(template("helpers_single.c", P=P), ["finite", *helpers]))
+            + _finite(P, REAL["single"]) + ([""] + used if used else []))
 
 
 def source(spec, model, laws):
@@ -110,7 +116,7 @@ def source(spec, model, laws):
     if single:
         out += _float_helpers(P, text) + hold
     else:
-        out += template("helpers.c", P=P) + hold
+        out += template("helpers.c", P=P) + [""] + _finite(P, real) + hold
         if f"{P}_sincos(" in text:
             out += ["", *sincos_c(P)]
     return "\n".join([*out, *code, ""]), works
