@@ -121,7 +121,7 @@ def _positive(text):
     return value
 
 
-def _fraction(text):
+def _sigma(text):
     import argparse
 
     try:
@@ -129,7 +129,8 @@ def _fraction(text):
     except ValueError:
         value = -1.0
     if not 0.0 <= value < 1e3:
-        raise argparse.ArgumentTypeError(f"expected a number at least 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number from 0 up to (not including) "
+                                         f"1000, got {text!r}")
     return value
 
 
@@ -143,7 +144,7 @@ def add_cli(subparsers):
     p.add_argument("spec")
     p.add_argument("--states", type=_positive, default=10_000, help="number of states (10000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    p.add_argument("--sigma-min", type=_fraction, default=0.05,
+    p.add_argument("--sigma-min", type=_sigma, default=0.05,
                    help="smallest singular value of J a state must have (0.05)")
     p.add_argument("--gain", type=float, default=100.0,
                    help="scale of random run-time M, B, K, if the spec has any (100)")
