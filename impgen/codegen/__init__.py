@@ -24,7 +24,7 @@ def render(spec, model, laws):
     c_text, works = source(spec, model, laws)
     abi = json.dumps(manifest(spec, model, laws, works), indent=2, ensure_ascii=False)
     return {
-        f"{spec.name}.h": header(spec, model, laws),
+        f"{spec.name}.h": header(spec, model, laws, works),
         f"{spec.name}.c": c_text,
         f"{spec.name}.json": abi + "\n",
         f"{spec.name}.mk": makefile(spec),

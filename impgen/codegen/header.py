@@ -6,13 +6,15 @@ from pathlib import Path
 
 from ..contracts import REGISTRY, Precision, Status
 from ..version import __version__
+from .contract import CALLING_RULES, compiled_in_lines
 from .text import (batch_prototype, comment, layout, packed_prototype, prototype, shape_text,
-                   status_macro)
+                   status_macro, work_bytes)
 
 __all__ = ["header"]
 
 
-def header(spec, model, laws):
+def header(spec, model, laws, works):
+    """``works``: the work-array length of each function (codegen.source)."""
     P = spec.name.upper()
     T = spec.precision.c_type
     if spec.precision is Precision.DOUBLE:
@@ -47,6 +49,12 @@ def header(spec, model, laws):
         *comment(f"Joints ({model.n}, base to tip): "
                   + ", ".join(f"{b.name} ({b.kind})" for b in model.bodies) + "."),
         f" * Task '{spec.task}', {model.m} coordinates.",
+        " *",
+        " * Compiled in (change the spec and regenerate to change them):",
+        *[line for text in compiled_in_lines(spec, model)
+          for line in comment(text, " * ", " *   ")],
+        " *",
+        *comment(CALLING_RULES, " * ", " * "),
         " */",
         f"#ifndef {P}_H",
         f"#define {P}_H",
@@ -77,15 +85,27 @@ def header(spec, model, laws):
                             " *   ", " *     ")
         out += comment("Returns " + ", ".join(status_macro(spec.name, c)
                                                for c in law.statuses) + ".")
+        out += comment(f"Stack: at most {work_bytes(spec.precision, works[law.name])} bytes of "
+                       "intermediates (work_bytes).")
         out += [" */", prototype(spec.name, law, T) + ";",
-                f"/* {spec.name}_{law.name}_batch: the same for count states; argument k of",
-                " * state i at arg + i*size; status[i] per state; returns how many were not OK. */",
+                *_closed(comment(
+                    f"{spec.name}_{law.name}_batch: the same for count states stored one "
+                    "after another: each argument holds count arrays of its own size, so "
+                    "state i reads and writes " + ", ".join(
+                        f"{a.name} + i*{a.size}" for a in law.inputs + law.outputs)
+                    + "; status[i] is state i's status; returns how many states were not "
+                    "OK.", "/* ", " * ")),
                 batch_prototype(spec.name, law, T) + ";",
                 f"/* {spec.name}_{law.name}_packed: the same with the inputs one after the other",
                 " * in `in` and the outputs in `out` (for language bindings). */",
                 packed_prototype(spec.name, law, T) + ";"]
     out += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {P}_H */", ""]
     return "\n".join(out)
+
+
+def _closed(lines):
+    """Comment ``lines`` with the comment closed on the last."""
+    return lines[:-1] + [lines[-1] + " */"]
 
 
 def _hold_comment(spec, model, laws):

@@ -7,7 +7,8 @@ import casadi as cs
 
 from ..contracts import Precision, Status
 from ..version import __version__
-from .text import layout
+from .contract import compiled_in
+from .text import layout, work_bytes
 
 __all__ = ["manifest", "makefile"]
 
@@ -24,7 +25,7 @@ def manifest(spec, model, laws, works):
             "outputs": [_arg_json(a, f"{T} *") for a in law.outputs],
             "status_codes": {str(c): {"name": Status(c).name, "meaning": Status(c).text}
                              for c in law.statuses},
-            "work_bytes": spec.precision.size * (works[law.name] + 1),
+            "work_bytes": work_bytes(spec.precision, works[law.name]),
             "n_instructions": law.function.n_instructions(),
             **({"safe_hold": {"gravity": law.hold.gravity,
                               "damping": list(law.hold.damping)}} if law.hold else {}),
@@ -43,6 +44,7 @@ def manifest(spec, model, laws, works):
         "gravity_compensation": spec.gravity_compensation,
         "runtime_parameters": list(spec.impedance.runtime),
         "snap_angles": spec.snap_angles,
+        **compiled_in(spec, model),
         "precision": spec.precision.value,
         **({"commands": [{"name": c.name, "default": c.default, "min": c.low, "max": c.high}
                          for c in spec.commands]} if spec.commands else {}),

@@ -9,7 +9,8 @@ from importlib import resources
 from ..contracts import Status
 
 __all__ = ["template", "sections", "sincos_c", "SIN", "COS", "HALF_PI", "shape_text", "layout",
-           "prototype", "batch_prototype", "packed_prototype", "status_macro", "comment"]
+           "prototype", "batch_prototype", "work_bytes", "packed_prototype", "status_macro",
+           "comment"]
 
 
 # sin and cos for the generated code. x = k·π/2 + r with |r| ≤ π/4, π/2 in three parts
@@ -90,6 +91,11 @@ def batch_prototype(prefix, law, real="double"):
 
 def packed_prototype(prefix, law, real="double"):
     return f"int {prefix}_{law.name}_packed(const {real} *in, {real} *out)"
+
+
+def work_bytes(precision, work):
+    """Bytes of a function's local work array of ``work`` numbers (one more is the status)."""
+    return precision.size * (work + 1)
 
 
 def status_macro(prefix, code):
