@@ -10,6 +10,23 @@
  *
  * Joints (3, base to tip): shoulder (revolute), elbow (revolute), wrist (revolute).
  * Task 'planar', 2 coordinates.
+ *
+ * Compiled in (change the spec and regenerate to change them):
+ * Gravity (base frame): (0.0, 0.0, 0.0) m/s^2.
+ * Tool frame, in the moving frame of joint wrist (for a URDF, its child link's frame): origin
+ *   (1.0, 0.0, 0.0) m, rotation rows [1.0, 0.0, 0.0; 0.0, 1.0, 0.0; 0.0, 0.0, 1.0].
+ * Joint friction: none (every viscous and Coulomb coefficient is 0).
+ * End-point impedance: M = diag(2.0, 2.0) (kg); B = diag(30.0, 30.0) (N*s/m); K = diag(300.0,
+ *   300.0) (N/m).
+ * Posture impedance (null space): K = diag(20.0, 20.0, 20.0) (N*m/rad, N*m/rad, N*m/rad); B =
+ *   diag(5.0, 5.0, 5.0) (N*m*s/rad, N*m*s/rad, N*m*s/rad); q_rest = (0.0, 1.2, 0.8).
+ *
+ * Arrays: inputs are only read. No output may overlap an input or another output (a function
+ * writes its outputs before it has finished reading its inputs, which it checks last). Stack: each
+ * function's intermediates are local variables of at most the bytes given as 'Stack' below
+ * (work_bytes in the manifest), which the compiler keeps in registers or on the stack; impgen's
+ * tests hold gcc -O2's frame (-fstack-usage) to 1.5 times that plus 256 bytes. Nothing is
+ * allocated on the heap.
  */
 #ifndef ARM3_PLANAR_H
 #define ARM3_PLANAR_H
@@ -53,10 +70,12 @@ extern "C" {
  *   x0 [2] vector, m: desired tool point (x, y), base frame.
  *   tau [3] vector, N*m: actuator forces T_act, base to tip.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 136 bytes of intermediates (work_bytes).
  */
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau);
-/* arm3_planar_stiffness_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_stiffness_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*3, x0 + i*2, tau + i*3;
+ * status[i] is state i's status; returns how many states were not OK. */
 int arm3_planar_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 /* arm3_planar_stiffness_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -70,10 +89,12 @@ int arm3_planar_stiffness_packed(const double *in, double *out);
  *   v0 [2] vector, m/s: desired end-point velocity, base frame.
  *   tau [3] vector, N*m: actuator forces T_act, base to tip.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 184 bytes of intermediates (work_bytes).
  */
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau);
-/* arm3_planar_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_damping_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*3, qd + i*3, v0 + i*2, tau
+ * + i*3; status[i] is state i's status; returns how many states were not OK. */
 int arm3_planar_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 /* arm3_planar_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -89,10 +110,12 @@ int arm3_planar_damping_packed(const double *in, double *out);
  *   v0 [2] vector, m/s: desired end-point velocity, base frame.
  *   tau [3] vector, N*m: actuator forces T_act, base to tip.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 176 bytes of intermediates (work_bytes).
  */
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
-/* arm3_planar_stiffness_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_stiffness_damping_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*3, qd + i*3, x0 +
+ * i*2, v0 + i*2, tau + i*3; status[i] is state i's status; returns how many states were not OK. */
 int arm3_planar_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 /* arm3_planar_stiffness_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -117,10 +140,13 @@ int arm3_planar_stiffness_damping_packed(const double *in, double *out);
  *   tau [3] vector, N*m: actuator forces T_act, base to tip.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_SINGULAR,
  *   ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 432 bytes of intermediates (work_bytes).
  */
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
-/* arm3_planar_impedance_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_impedance_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*3, qd + i*3, x0 + i*2, v0
+ * + i*2, f_int + i*2, tau + i*3; status[i] is state i's status; returns how many states were not
+ * OK. */
 int arm3_planar_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 /* arm3_planar_impedance_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -135,10 +161,12 @@ int arm3_planar_impedance_packed(const double *in, double *out);
  *     the arm cannot move along.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_SINGULAR,
  *   ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 208 bytes of intermediates (work_bytes).
  */
 int arm3_planar_mobility(const double *q, double *W, double *effective_mass);
-/* arm3_planar_mobility_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_mobility_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*3, W + i*4, effective_mass
+ * + i*2; status[i] is state i's status; returns how many states were not OK. */
 int arm3_planar_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 /* arm3_planar_mobility_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -154,10 +182,13 @@ int arm3_planar_mobility_packed(const double *in, double *out);
  *     base frame.
  *   qdd [3] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 200 bytes of intermediates (work_bytes).
  */
 int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
-/* arm3_planar_forward_dynamics_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_forward_dynamics_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*3, qd + i*3, tau
+ * + i*3, f_int + i*2, qdd + i*3; status[i] is state i's status; returns how many states were not
+ * OK. */
 int arm3_planar_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 /* arm3_planar_forward_dynamics_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -170,10 +201,12 @@ int arm3_planar_forward_dynamics_packed(const double *in, double *out);
  *   x [2] vector, m: tool point (x, y), base frame.
  *   v [2] vector, m/s: end-point velocity, base frame.
  * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ * Stack: at most 96 bytes of intermediates (work_bytes).
  */
 int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v);
-/* arm3_planar_endpoint_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* arm3_planar_endpoint_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*3, qd + i*3, x + i*2, v +
+ * i*2; status[i] is state i's status; returns how many states were not OK. */
 int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 /* arm3_planar_endpoint_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */

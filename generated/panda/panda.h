@@ -12,6 +12,29 @@
  *   (revolute), panda_joint4 (revolute), panda_joint5 (revolute), panda_joint6 (revolute),
  *   panda_joint7 (revolute).
  * Task 'pose', 6 coordinates.
+ *
+ * Compiled in (change the spec and regenerate to change them):
+ * Gravity (base frame): (0.0, 0.0, -9.81) m/s^2.
+ * Tool frame, in the moving frame of joint panda_joint7 (for a URDF, its child link's frame):
+ *   origin (0.0, 0.0, 0.107) m, rotation rows [0.7071067811865476, 0.7071067811865475, 0.0;
+ *   -0.7071067811865475, 0.7071067811865476, 0.0; 0.0, 0.0, 1.0].
+ * Joint friction V(qd) = viscous.qd + coulomb.tanh(qd/eps): every joint viscous 0.003 N*m*s/rad,
+ *   coulomb 0.0 N*m, eps 0.01 rad/s.
+ * End-point impedance: M = diag(5.0, 5.0, 5.0, 0.5, 0.5, 0.5) (kg, kg, kg, kg*m^2, kg*m^2,
+ *   kg*m^2); B = diag(80.0, 80.0, 80.0, 4.0, 4.0, 4.0) (N*s/m, N*s/m, N*s/m, N*m*s/rad, N*m*s/rad,
+ *   N*m*s/rad); K = diag(800.0, 800.0, 800.0, 40.0, 40.0, 40.0) (N/m, N/m, N/m, N*m/rad, N*m/rad,
+ *   N*m/rad).
+ * Posture impedance (null space): K = diag(10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0) (N*m/rad,
+ *   N*m/rad, N*m/rad, N*m/rad, N*m/rad, N*m/rad, N*m/rad); B = diag(2.0, 2.0, 2.0, 2.0, 2.0, 2.0,
+ *   2.0) (N*m*s/rad, N*m*s/rad, N*m*s/rad, N*m*s/rad, N*m*s/rad, N*m*s/rad, N*m*s/rad); q_rest =
+ *   (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785).
+ *
+ * Arrays: inputs are only read. No output may overlap an input or another output (a function
+ * writes its outputs before it has finished reading its inputs, which it checks last). Stack: each
+ * function's intermediates are local variables of at most the bytes given as 'Stack' below
+ * (work_bytes in the manifest), which the compiler keeps in registers or on the stack; impgen's
+ * tests hold gcc -O2's frame (-fstack-usage) to 1.5 times that plus 256 bytes. Nothing is
+ * allocated on the heap.
  */
 #ifndef PANDA_H
 #define PANDA_H
@@ -60,10 +83,12 @@ extern "C" {
  *   tau [7] vector, N*m: actuator forces T_act, base to tip.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_BAD_QUATERNION, PANDA_ORIENTATION_FLIP,
  *   PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 1104 bytes of intermediates (work_bytes).
  */
 int panda_stiffness(const double *q, const double *x0, double *tau);
-/* panda_stiffness_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_stiffness_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*7, x0 + i*7, tau + i*7;
+ * status[i] is state i's status; returns how many states were not OK. */
 int panda_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 /* panda_stiffness_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -78,10 +103,12 @@ int panda_stiffness_packed(const double *in, double *out);
  *     frame.
  *   tau [7] vector, N*m: actuator forces T_act, base to tip.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 536 bytes of intermediates (work_bytes).
  */
 int panda_damping(const double *q, const double *qd, const double *v0, double *tau);
-/* panda_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_damping_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*7, qd + i*7, v0 + i*6, tau +
+ * i*7; status[i] is state i's status; returns how many states were not OK. */
 int panda_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 /* panda_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -101,10 +128,12 @@ int panda_damping_packed(const double *in, double *out);
  *   tau [7] vector, N*m: actuator forces T_act, base to tip.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_BAD_QUATERNION, PANDA_ORIENTATION_FLIP,
  *   PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 1256 bytes of intermediates (work_bytes).
  */
 int panda_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
-/* panda_stiffness_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_stiffness_damping_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*7, qd + i*7, x0 + i*7, v0
+ * + i*6, tau + i*7; status[i] is state i's status; returns how many states were not OK. */
 int panda_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 /* panda_stiffness_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -132,10 +161,12 @@ int panda_stiffness_damping_packed(const double *in, double *out);
  *   tau [7] vector, N*m: actuator forces T_act, base to tip.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_BAD_QUATERNION, PANDA_ORIENTATION_FLIP,
  *   PANDA_SINGULAR, PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 2280 bytes of intermediates (work_bytes).
  */
 int panda_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
-/* panda_impedance_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_impedance_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*7, qd + i*7, x0 + i*7, v0 + i*6,
+ * f_int + i*6, tau + i*7; status[i] is state i's status; returns how many states were not OK. */
 int panda_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 /* panda_impedance_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -149,10 +180,12 @@ int panda_impedance_packed(const double *in, double *out);
  *   effective_mass [6] vector, kg, kg, kg, kg*m^2, kg*m^2, kg*m^2: mass felt along each task axis
  *     at rest, 1/W_ii; 0 marks an axis the arm cannot move along.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_SINGULAR, PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 824 bytes of intermediates (work_bytes).
  */
 int panda_mobility(const double *q, double *W, double *effective_mass);
-/* panda_mobility_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_mobility_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*7, W + i*36, effective_mass +
+ * i*6; status[i] is state i's status; returns how many states were not OK. */
 int panda_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 /* panda_mobility_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -167,10 +200,12 @@ int panda_mobility_packed(const double *in, double *out);
  *     at the tool point, base frame.
  *   qdd [7] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 1400 bytes of intermediates (work_bytes).
  */
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
-/* panda_forward_dynamics_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_forward_dynamics_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*7, qd + i*7, tau + i*7,
+ * f_int + i*6, qdd + i*7; status[i] is state i's status; returns how many states were not OK. */
 int panda_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 /* panda_forward_dynamics_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -184,10 +219,12 @@ int panda_forward_dynamics_packed(const double *in, double *out);
  *     quaternion (w, x, y, z), w >= 0, base frame.
  *   v [6] vector, m/s, m/s, m/s, rad/s, rad/s, rad/s: end-point velocity (v, omega), base frame.
  * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 440 bytes of intermediates (work_bytes).
  */
 int panda_endpoint(const double *q, const double *qd, double *x, double *v);
-/* panda_endpoint_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* panda_endpoint_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*7, qd + i*7, x + i*7, v + i*6;
+ * status[i] is state i's status; returns how many states were not OK. */
 int panda_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 /* panda_endpoint_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */

@@ -10,6 +10,22 @@
  *
  * Joints (2, base to tip): shoulder (revolute), elbow (revolute).
  * Task 'planar', 2 coordinates.
+ *
+ * Compiled in (change the spec and regenerate to change them):
+ * Gravity (base frame): (0.0, -9.81, 0.0) m/s^2.
+ * Tool frame, in the moving frame of joint elbow (for a URDF, its child link's frame): origin
+ *   (0.4, 0.0, 0.0) m, rotation rows [1.0, 0.0, 0.0; 0.0, 1.0, 0.0; 0.0, 0.0, 1.0].
+ * Joint friction V(qd) = viscous.qd + coulomb.tanh(qd/eps): every joint viscous 0.1 N*m*s/rad,
+ *   coulomb 0.0 N*m, eps 0.01 rad/s.
+ * End-point impedance: M = diag(1.5, 1.5) (kg); B = diag(20.0, 20.0) (N*s/m); K = diag(400.0,
+ *   400.0) (N/m).
+ *
+ * Arrays: inputs are only read. No output may overlap an input or another output (a function
+ * writes its outputs before it has finished reading its inputs, which it checks last). Stack: each
+ * function's intermediates are local variables of at most the bytes given as 'Stack' below
+ * (work_bytes in the manifest), which the compiler keeps in registers or on the stack; impgen's
+ * tests hold gcc -O2's frame (-fstack-usage) to 1.5 times that plus 256 bytes. Nothing is
+ * allocated on the heap.
  */
 #ifndef PLANAR2_H
 #define PLANAR2_H
@@ -53,10 +69,12 @@ extern "C" {
  *   x0 [2] vector, m: desired tool point (x, y), base frame.
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 208 bytes of intermediates (work_bytes).
  */
 int planar2_stiffness(const double *q, const double *x0, double *tau);
-/* planar2_stiffness_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_stiffness_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*2, x0 + i*2, tau + i*2;
+ * status[i] is state i's status; returns how many states were not OK. */
 int planar2_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 /* planar2_stiffness_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -70,10 +88,12 @@ int planar2_stiffness_packed(const double *in, double *out);
  *   v0 [2] vector, m/s: desired end-point velocity, base frame.
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 152 bytes of intermediates (work_bytes).
  */
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau);
-/* planar2_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_damping_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, v0 + i*2, tau +
+ * i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 /* planar2_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -89,10 +109,12 @@ int planar2_damping_packed(const double *in, double *out);
  *   v0 [2] vector, m/s: desired end-point velocity, base frame.
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 240 bytes of intermediates (work_bytes).
  */
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
-/* planar2_stiffness_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_stiffness_damping_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, x0 +
+ * i*2, v0 + i*2, tau + i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 /* planar2_stiffness_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -113,10 +135,12 @@ int planar2_stiffness_damping_packed(const double *in, double *out);
  *     base frame.
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_SINGULAR, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 424 bytes of intermediates (work_bytes).
  */
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
-/* planar2_impedance_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_impedance_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, x0 + i*2, v0 + i*2,
+ * f_int + i*2, tau + i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 /* planar2_impedance_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -130,10 +154,12 @@ int planar2_impedance_packed(const double *in, double *out);
  *   effective_mass [2] vector, kg: mass felt along each task axis at rest, 1/W_ii; 0 marks an axis
  *     the arm cannot move along.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_SINGULAR, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 136 bytes of intermediates (work_bytes).
  */
 int planar2_mobility(const double *q, double *W, double *effective_mass);
-/* planar2_mobility_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_mobility_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*2, W + i*4, effective_mass +
+ * i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 /* planar2_mobility_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -148,10 +174,13 @@ int planar2_mobility_packed(const double *in, double *out);
  *     base frame.
  *   qdd [2] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 136 bytes of intermediates (work_bytes).
  */
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
-/* planar2_forward_dynamics_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_forward_dynamics_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, tau
+ * + i*2, f_int + i*2, qdd + i*2; status[i] is state i's status; returns how many states were not
+ * OK. */
 int planar2_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 /* planar2_forward_dynamics_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -164,10 +193,12 @@ int planar2_forward_dynamics_packed(const double *in, double *out);
  *   x [2] vector, m: tool point (x, y), base frame.
  *   v [2] vector, m/s: end-point velocity, base frame.
  * Returns PLANAR2_OK, PLANAR2_NONFINITE_INPUT, PLANAR2_NONFINITE_OUTPUT.
+ * Stack: at most 80 bytes of intermediates (work_bytes).
  */
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v);
-/* planar2_endpoint_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_endpoint_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, x + i*2, v + i*2;
+ * status[i] is state i's status; returns how many states were not OK. */
 int planar2_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 /* planar2_endpoint_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */

@@ -10,6 +10,22 @@
  *
  * Joints (2, base to tip): shoulder (revolute), elbow (revolute).
  * Task 'planar', 2 coordinates.
+ *
+ * Compiled in (change the spec and regenerate to change them):
+ * Gravity (base frame): (0.0, -9.81, 0.0) m/s^2.
+ * Tool frame, in the moving frame of joint elbow (for a URDF, its child link's frame): origin
+ *   (0.4, 0.0, 0.0) m, rotation rows [1.0, 0.0, 0.0; 0.0, 1.0, 0.0; 0.0, 0.0, 1.0].
+ * Joint friction V(qd) = viscous.qd + coulomb.tanh(qd/eps): every joint viscous 0.1 N*m*s/rad,
+ *   coulomb 0.0 N*m, eps 0.01 rad/s.
+ * End-point impedance: M = diag(1.5, 1.5) (kg); B = diag(20.0, 20.0) (N*s/m); K = nonlinear, force
+ *   f_max*tanh(400*k_scale*e[0]/f_max); f_max*tanh(400*k_scale*e[1]/f_max) (see the laws below).
+ *
+ * Arrays: inputs are only read. No output may overlap an input or another output (a function
+ * writes its outputs before it has finished reading its inputs, which it checks last). Stack: each
+ * function's intermediates are local variables of at most the bytes given as 'Stack' below
+ * (work_bytes in the manifest), which the compiler keeps in registers or on the stack; impgen's
+ * tests hold gcc -O2's frame (-fstack-usage) to 1.5 times that plus 256 bytes. Nothing is
+ * allocated on the heap.
  */
 #ifndef PLANAR2_NONLINEAR_H
 #define PLANAR2_NONLINEAR_H
@@ -58,10 +74,12 @@ extern "C" {
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT, PLANAR2_NONLINEAR_BAD_COMMAND.
+ * Stack: at most 224 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_stiffness(const double *q, const double *x0, const double *c, double *tau);
-/* planar2_nonlinear_stiffness_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_stiffness_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, x0 + i*2, c +
+ * i*2, tau + i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_nonlinear_stiffness_batch(int count, const double *q, const double *x0, const double *c, double *tau, int *status);
 /* planar2_nonlinear_stiffness_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -76,10 +94,12 @@ int planar2_nonlinear_stiffness_packed(const double *in, double *out);
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT.
+ * Stack: at most 152 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_damping(const double *q, const double *qd, const double *v0, double *tau);
-/* planar2_nonlinear_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_damping_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, v0 +
+ * i*2, tau + i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_nonlinear_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 /* planar2_nonlinear_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -99,10 +119,13 @@ int planar2_nonlinear_damping_packed(const double *in, double *out);
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT, PLANAR2_NONLINEAR_BAD_COMMAND.
+ * Stack: at most 256 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau);
-/* planar2_nonlinear_stiffness_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_stiffness_damping_batch: the same for count states stored one after another:
+ * each argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2,
+ * x0 + i*2, v0 + i*2, c + i*2, tau + i*2; status[i] is state i's status; returns how many states
+ * were not OK. */
 int planar2_nonlinear_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau, int *status);
 /* planar2_nonlinear_stiffness_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -127,10 +150,13 @@ int planar2_nonlinear_stiffness_damping_packed(const double *in, double *out);
  *   tau [2] vector, N*m: actuator forces T_act, base to tip.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT, PLANAR2_NONLINEAR_SINGULAR,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT, PLANAR2_NONLINEAR_BAD_COMMAND.
+ * Stack: at most 440 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau);
-/* planar2_nonlinear_impedance_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_impedance_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, x0 +
+ * i*2, v0 + i*2, f_int + i*2, c + i*2, tau + i*2; status[i] is state i's status; returns how many
+ * states were not OK. */
 int planar2_nonlinear_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau, int *status);
 /* planar2_nonlinear_impedance_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -146,10 +172,12 @@ int planar2_nonlinear_impedance_packed(const double *in, double *out);
  *     the arm cannot move along.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT, PLANAR2_NONLINEAR_SINGULAR,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT.
+ * Stack: at most 136 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mass);
-/* planar2_nonlinear_mobility_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_mobility_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, W + i*4,
+ * effective_mass + i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_nonlinear_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 /* planar2_nonlinear_mobility_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -166,10 +194,13 @@ int planar2_nonlinear_mobility_packed(const double *in, double *out);
  *   qdd [2] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT.
+ * Stack: at most 136 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
-/* planar2_nonlinear_forward_dynamics_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_forward_dynamics_batch: the same for count states stored one after another:
+ * each argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2,
+ * tau + i*2, f_int + i*2, qdd + i*2; status[i] is state i's status; returns how many states were
+ * not OK. */
 int planar2_nonlinear_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 /* planar2_nonlinear_forward_dynamics_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -183,10 +214,12 @@ int planar2_nonlinear_forward_dynamics_packed(const double *in, double *out);
  *   v [2] vector, m/s: end-point velocity, base frame.
  * Returns PLANAR2_NONLINEAR_OK, PLANAR2_NONLINEAR_NONFINITE_INPUT,
  *   PLANAR2_NONLINEAR_NONFINITE_OUTPUT.
+ * Stack: at most 80 bytes of intermediates (work_bytes).
  */
 int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, double *v);
-/* planar2_nonlinear_endpoint_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* planar2_nonlinear_endpoint_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*2, qd + i*2, x +
+ * i*2, v + i*2; status[i] is state i's status; returns how many states were not OK. */
 int planar2_nonlinear_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 /* planar2_nonlinear_endpoint_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */

@@ -12,6 +12,23 @@
  *   elbow_joint (revolute), wrist_1_joint (revolute), wrist_2_joint (revolute), wrist_3_joint
  *   (revolute).
  * Task 'pose', 6 coordinates.
+ *
+ * Compiled in (change the spec and regenerate to change them):
+ * Gravity (base frame): (0.0, 0.0, -9.81) m/s^2.
+ * Tool frame, in the moving frame of joint wrist_3_joint (for a URDF, its child link's frame):
+ *   origin (0.0, 0.0823, 0.0) m, rotation rows [1.0, 0.0, 0.0; 0.0, 0.0, 1.0; 0.0, -1.0, 0.0].
+ * Joint friction: none (every viscous and Coulomb coefficient is 0).
+ * End-point impedance: M = diag(5.0, 5.0, 5.0, 0.5, 0.5, 0.5) (kg, kg, kg, kg*m^2, kg*m^2,
+ *   kg*m^2); B = diag(80.0, 80.0, 80.0, 4.0, 4.0, 4.0) (N*s/m, N*s/m, N*s/m, N*m*s/rad, N*m*s/rad,
+ *   N*m*s/rad); K = diag(800.0, 800.0, 800.0, 40.0, 40.0, 40.0) (N/m, N/m, N/m, N*m/rad, N*m/rad,
+ *   N*m/rad).
+ *
+ * Arrays: inputs are only read. No output may overlap an input or another output (a function
+ * writes its outputs before it has finished reading its inputs, which it checks last). Stack: each
+ * function's intermediates are local variables of at most the bytes given as 'Stack' below
+ * (work_bytes in the manifest), which the compiler keeps in registers or on the stack; impgen's
+ * tests hold gcc -O2's frame (-fstack-usage) to 1.5 times that plus 256 bytes. Nothing is
+ * allocated on the heap.
  */
 #ifndef UR5_H
 #define UR5_H
@@ -60,10 +77,12 @@ extern "C" {
  *   tau [6] vector, N*m: actuator forces T_act, base to tip.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_BAD_QUATERNION, UR5_ORIENTATION_FLIP,
  *   UR5_NONFINITE_OUTPUT.
+ * Stack: at most 728 bytes of intermediates (work_bytes).
  */
 int ur5_stiffness(const double *q, const double *x0, double *tau);
-/* ur5_stiffness_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_stiffness_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*6, x0 + i*7, tau + i*6;
+ * status[i] is state i's status; returns how many states were not OK. */
 int ur5_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status);
 /* ur5_stiffness_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -78,10 +97,12 @@ int ur5_stiffness_packed(const double *in, double *out);
  *     frame.
  *   tau [6] vector, N*m: actuator forces T_act, base to tip.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_NONFINITE_OUTPUT.
+ * Stack: at most 336 bytes of intermediates (work_bytes).
  */
 int ur5_damping(const double *q, const double *qd, const double *v0, double *tau);
-/* ur5_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_damping_batch: the same for count states stored one after another: each argument holds count
+ * arrays of its own size, so state i reads and writes q + i*6, qd + i*6, v0 + i*6, tau + i*6;
+ * status[i] is state i's status; returns how many states were not OK. */
 int ur5_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status);
 /* ur5_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -101,10 +122,12 @@ int ur5_damping_packed(const double *in, double *out);
  *   tau [6] vector, N*m: actuator forces T_act, base to tip.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_BAD_QUATERNION, UR5_ORIENTATION_FLIP,
  *   UR5_NONFINITE_OUTPUT.
+ * Stack: at most 800 bytes of intermediates (work_bytes).
  */
 int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau);
-/* ur5_stiffness_damping_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_stiffness_damping_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*6, qd + i*6, x0 + i*7, v0
+ * + i*6, tau + i*6; status[i] is state i's status; returns how many states were not OK. */
 int ur5_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status);
 /* ur5_stiffness_damping_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -129,10 +152,12 @@ int ur5_stiffness_damping_packed(const double *in, double *out);
  *   tau [6] vector, N*m: actuator forces T_act, base to tip.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_BAD_QUATERNION, UR5_ORIENTATION_FLIP, UR5_SINGULAR,
  *   UR5_NONFINITE_OUTPUT.
+ * Stack: at most 1728 bytes of intermediates (work_bytes).
  */
 int ur5_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau);
-/* ur5_impedance_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_impedance_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*6, qd + i*6, x0 + i*7, v0 + i*6,
+ * f_int + i*6, tau + i*6; status[i] is state i's status; returns how many states were not OK. */
 int ur5_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status);
 /* ur5_impedance_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -146,10 +171,12 @@ int ur5_impedance_packed(const double *in, double *out);
  *   effective_mass [6] vector, kg, kg, kg, kg*m^2, kg*m^2, kg*m^2: mass felt along each task axis
  *     at rest, 1/W_ii; 0 marks an axis the arm cannot move along.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_SINGULAR, UR5_NONFINITE_OUTPUT.
+ * Stack: at most 664 bytes of intermediates (work_bytes).
  */
 int ur5_mobility(const double *q, double *W, double *effective_mass);
-/* ur5_mobility_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_mobility_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*6, W + i*36, effective_mass +
+ * i*6; status[i] is state i's status; returns how many states were not OK. */
 int ur5_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status);
 /* ur5_mobility_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -164,10 +191,12 @@ int ur5_mobility_packed(const double *in, double *out);
  *     at the tool point, base frame.
  *   qdd [6] vector, rad/s^2: joint accelerations of the plant I.qdd + C + V + S = tau + J'.f_int.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_NONFINITE_OUTPUT.
+ * Stack: at most 840 bytes of intermediates (work_bytes).
  */
 int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd);
-/* ur5_forward_dynamics_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_forward_dynamics_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*6, qd + i*6, tau + i*6,
+ * f_int + i*6, qdd + i*6; status[i] is state i's status; returns how many states were not OK. */
 int ur5_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status);
 /* ur5_forward_dynamics_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
@@ -181,10 +210,12 @@ int ur5_forward_dynamics_packed(const double *in, double *out);
  *     quaternion (w, x, y, z), w >= 0, base frame.
  *   v [6] vector, m/s, m/s, m/s, rad/s, rad/s, rad/s: end-point velocity (v, omega), base frame.
  * Returns UR5_OK, UR5_NONFINITE_INPUT, UR5_NONFINITE_OUTPUT.
+ * Stack: at most 328 bytes of intermediates (work_bytes).
  */
 int ur5_endpoint(const double *q, const double *qd, double *x, double *v);
-/* ur5_endpoint_batch: the same for count states; argument k of
- * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+/* ur5_endpoint_batch: the same for count states stored one after another: each argument holds
+ * count arrays of its own size, so state i reads and writes q + i*6, qd + i*6, x + i*7, v + i*6;
+ * status[i] is state i's status; returns how many states were not OK. */
 int ur5_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status);
 /* ur5_endpoint_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
