@@ -136,6 +136,7 @@ class Status(IntEnum):
     NONFINITE_OUTPUT = 5
     BAD_IMPEDANCE = 6
     BAD_COMMAND = 7
+    SATURATED = 8
 
     @property
     def text(self):
@@ -143,8 +144,9 @@ class Status(IntEnum):
 
     @property
     def holds(self):
-        """True when a law returns the safe hold with this status (not OK, not SINGULAR)."""
-        return self not in (Status.OK, Status.SINGULAR)
+        """True when a law returns the safe hold with this status (not OK, SINGULAR or
+        SATURATED)."""
+        return self not in (Status.OK, Status.SINGULAR, Status.SATURATED)
 
 
 _TEXTS = {
@@ -166,6 +168,9 @@ _TEXTS = {
                           "not positive definite, or B or K not positive semidefinite; "
                           + HOLD_TEXT,
     Status.BAD_COMMAND: "a command c is outside the range its spec declares; " + HOLD_TEXT,
+    Status.SATURATED: "the law is otherwise OK but some |tau_i| exceeded its torque limit: "
+                      "tau is the law's torque with each component clipped to "
+                      "[-limit_i, limit_i], so the commanded impedance is not delivered",
 }
 
 

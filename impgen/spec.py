@@ -29,6 +29,7 @@ from .contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
                           MAX_JOINTS, Friction, Inertial, Joint, Limits, Placement, Spec,
                           check_inertia, inertia_matrix, is_identifier)
+from .errors import SpecError
 from .exact import rpy_matrix
 from .sources import decode, read_input, read_source, resolve
 from .xmlsrc import parse
@@ -142,7 +143,7 @@ def _frame_default():
 
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
-        "tip", "hold_damping", "precision", "commands"}
+        "tip", "hold_damping", "precision", "commands", "torque_limits"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -175,6 +176,42 @@ def _urdf_chain(top, value, tool, file):
     chain = urdf.chain(parse(data, str(path)), base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message))
     return chain.joints, chain.tool, data
+
+
+def _torque_limits(at, joints):
+    """``torque_limits``: ``effort`` (each joint's effort limit), a list of one number per
+    joint, or ``none``; returns n numbers (N·m for a revolute joint, N for a prismatic
+    one), each finite, > 0 and at most GAIN_MAX, or None (docs/spec.md)."""
+    value = at.value()
+    names = [j.name for j in joints]
+    if isinstance(value, Seq):
+        if len(value) != len(joints):
+            raise at.error(f"expected a list of {len(joints)} numbers (one per joint: "
+                           f"{', '.join(names)}), got a list of {len(value)}")
+        limits = []
+        for i, joint in enumerate(joints):
+            try:
+                limits.append(at.child(value, i).number(lo=0.0, lo_open=True, limit=GAIN_MAX))
+            except SpecError as exc:
+                raise SpecError(f"torque limit of joint {joint.name!r}: {exc.message}",
+                                exc.file, exc.line, exc.key) from None
+        return tuple(limits)
+    if value == "none":
+        return None
+    if value != "effort":
+        raise at.error("expected 'effort' (each joint's effort limit), 'none' or a list of "
+                       f"{len(joints)} numbers (N·m or N per joint), got {at.kind()}")
+    limits = []
+    for joint in joints:
+        effort = joint.limits.effort
+        if effort is None or not (0.0 < effort <= GAIN_MAX):
+            got = ("has no effort limit" if effort is None else
+                   f"has effort limit {effort:g}, not in (0, {GAIN_MAX:g}]")
+            raise at.error(f"joint {joint.name!r} {got}: 'effort' takes every joint's "
+                           "(<limit effort=...> in a URDF, limits: {effort: ...} under "
+                           "joints); or list the limits")
+        limits.append(float(effort))
+    return tuple(limits)
 
 
 def loads(text, file="<spec>"):
@@ -266,13 +303,15 @@ def loads(text, file="<spec>"):
         precision = Precision(top.child(value, "precision").string(tuple(p.value
                                                                           for p in Precision)))
     commands = behaviour.commands(top.child(value, "commands")) if "commands" in value else ()
+    torque_limits = (_torque_limits(top.child(value, "torque_limits"), joints)
+                     if "torque_limits" in value else None)
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
                 null_space, threshold, snap, lines, hold_damping=hold, precision=precision,
-                commands=commands)
+                commands=commands, torque_limits=torque_limits)
 
 
 def load(path):

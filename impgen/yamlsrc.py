@@ -139,6 +139,10 @@ class At:
     def value(self):
         return self.container[self.key]
 
+    def kind(self):
+        """What the value here is, for messages: "a list", "a mapping", "float 1.5", ..."""
+        return _kind(self.value())
+
     def mapping(self, allowed, required=()):
         """The mapping here, after refusing unknown and missing keys."""
         value = self.value()
