@@ -65,7 +65,7 @@ def header(spec, model, laws):
     for st in Status:  # BAD_COMMAND (7) only where a function can return it
         if st <= Status.BAD_IMPEDANCE or st in returned:
             out.append(f"#define {P}_{st.name} {int(st)}  /* {st.text} */")
-    out += ["", *_hold_comment(spec, model, laws)]
+    out += ["", *_hold_comment(spec, model, laws), *_limits_comment(spec, model)]
     for law in laws:
         title = f"{spec.name}_{law.name}: {law.equation}, {REGISTRY[law.name].title}."
         out += ["", *comment(title, "/* ", " * ")]
@@ -88,6 +88,20 @@ def header(spec, model, laws):
     return "\n".join(out)
 
 
+def _limits_comment(spec, model):
+    """The header's account of the torque limits (nothing for a spec without them)."""
+    if spec.torque_limits is None:
+        return []
+    limits = ", ".join(f"{b.name} {v!r} {b.kind.units[3]}"
+                       for b, v in zip(model.bodies, spec.torque_limits))
+    text = ("Torque limits (the spec's torque_limits): every law clips each tau_i to "
+            f"[-limit_i, limit_i], {limits}. A torque the law computed as OK with a "
+            "component clipped returns SATURATED: tau is valid but the commanded impedance "
+            "is not delivered. The safe hold and SINGULAR's fallback are clipped too (an "
+            "actuator cannot deliver more) and keep their status.")
+    return ["", *comment(text, "/* ", " * "), " */"]
+
+
 def _hold_comment(spec, model, laws):
     """The header's account of the safe hold: which status gives which torque, D, S."""
     D = next((law.hold.damping for law in laws if law.hold and law.hold.damping), None)
@@ -103,6 +117,11 @@ def _hold_comment(spec, model, laws):
         "that status; OK: the law. The other functions (mobility, forward_dynamics,",
         "endpoint) return zero outputs on any status but OK and SINGULAR.",
     ]
+    if spec.torque_limits is not None:  # SATURATED returns the law's torque, clipped
+        lines = textwrap.wrap(" ".join(lines).replace(
+            "but OK and SINGULAR, a law", "but OK, SINGULAR and SATURATED, a law").replace(
+            "OK: the law.", "OK: the law; SATURATED: the law clipped to the torque limits."),
+            84)
     if D is not None:
         units = [b.kind.units[4] for b in model.bodies]
         lines += textwrap.wrap(

@@ -46,6 +46,9 @@ def manifest(spec, model, laws, works):
         "precision": spec.precision.value,
         **({"commands": [{"name": c.name, "default": c.default, "min": c.low, "max": c.high}
                          for c in spec.commands]} if spec.commands else {}),
+        **({"torque_limits": [{"joint": b.name, "limit": v, "unit": b.kind.units[3]}
+                              for b, v in zip(model.bodies, spec.torque_limits)]}
+           if spec.torque_limits is not None else {}),
         "functions": funcs,
     }
 

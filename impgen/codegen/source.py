@@ -1,6 +1,6 @@
 """``<name>.c``: the fixed helpers from the templates, the LU kernels, and per function its
-straight-line body, the status selection (tau, the safe hold, or zero), and the batch and
-packed entry points."""
+straight-line body, the status selection (tau, the safe hold, or zero; clipped to the
+torque limits where the spec sets them), and the batch and packed entry points."""
 
 from pathlib import Path
 
@@ -78,6 +78,8 @@ def source(spec, model, laws):
     ]
     hold = (template("hold.c", P=P, REAL=T, ZERO=real.zero) if any(law.hold for law in laws)
             else [])
+    if spec.torque_limits is not None:
+        hold += ["", *_saturate(P, spec.torque_limits, real)]
     code = []  # the kernels and the functions; the helpers before them are what they call
     kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
     for kern in kernels:
@@ -104,6 +106,8 @@ def source(spec, model, laws):
             hold_lines, hold_work = _hold_function(P, law, spec.precision)
             code += ["", *hold_lines]
             work += hold_work
+        if law.torque_limits is not None:  # the clip's frame: its limits and locals
+            work += len(law.torque_limits) + 3
         works[law.name] = work
         code += ["", prototype(P, law, T) + " {", f"  {T} st[1];", *locals_, "  {",
                 *["  " + line for line in body], "  }",
@@ -136,11 +140,25 @@ def _plain_returns(P, law):
             "  return (int)st[0];"]
 
 
+def _saturate(P, limits, real):
+    """``static int <P>_saturate(tau, status)``: the clip to the torque limits."""
+    return template("saturate.c", P=P, REAL=real.type, N=str(len(limits)),
+                    LIMITS=", ".join(real.literal(v) for v in limits),
+                    OK=status_macro(P, Status.OK), SATURATED=status_macro(P, Status.SATURATED))
+
+
+def _clipped(P, law, code):
+    """The C expression returning status ``code`` after tau is clipped to the law's
+    torque limits (``code`` itself without limits)."""
+    return code if law.torque_limits is None else f"{P}_saturate(tau, {code})"
+
+
 def _hold_function(P, law, precision):
     """``static int <P>_<law>_hold(q[, qd], tau, status)``: the law's safe hold into tau
-    (zero where it is not finite), returning ``status``; the law calls it only on the
-    statuses that return the hold, so the OK path does not compute it. Returns (lines,
-    work in numbers: its locals and the hold array)."""
+    (zero where it is not finite; clipped to the torque limits, status unchanged),
+    returning ``status``; the law calls it only on the statuses that return the hold, so
+    the OK path does not compute it. Returns (lines, work in numbers: its locals and the
+    hold array)."""
     fn, T, n = law.hold_function, REAL[precision].type, law.outputs[0].size
     state = fn.name_in()
     body, work = c_function_body(fn, state, ["hold"], prefix=P, precision=precision)
@@ -148,7 +166,7 @@ def _hold_function(P, law, precision):
     return [f"/* The safe hold of {P}_{law.name}, computed only when that law returns it. */",
             f"static int {P}_{law.name}_hold({', '.join(params)}) {{", f"  {T} hold[{n}];",
             *[f"  (void){a};" for a in state], "  {", *["  " + line for line in body], "  }",
-            f"  return {P}_hold(tau, hold, {n}, status);", "}"], work + n
+            f"  return {_clipped(P, law, f'{P}_hold(tau, hold, {n}, status)')};", "}"], work + n
 
 
 def _law_returns(P, law):
@@ -168,9 +186,10 @@ def _law_returns(P, law):
         lines += [f"  if ({_any_not_finite(P, rest, '      ')}) {{",
                   hold(status_macro(P, Status.NONFINITE_INPUT)), "  }"]
     if set(law.statuses) - {Status.OK, Status.NONFINITE_INPUT, Status.SINGULAR,
-                            Status.NONFINITE_OUTPUT}:
+                            Status.NONFINITE_OUTPUT, Status.SATURATED}:
         lines += [f"  if (st[0] != {status_macro(P, Status.OK)} && "
                   f"st[0] != {status_macro(P, Status.SINGULAR)}) {{",
                   hold("(int)st[0]"), "  }"]
     return lines + [f"  if ({_any_not_finite(P, [tau], '      ')}) {{",
-                    hold(status_macro(P, Status.NONFINITE_OUTPUT)), "  }", "  return (int)st[0];"]
+                    hold(status_macro(P, Status.NONFINITE_OUTPUT)), "  }",
+                    f"  return {_clipped(P, law, '(int)st[0]')};"]

@@ -95,6 +95,8 @@ class Law:
     notes: tuple = ()  # sentences for the header, after the title
     # the safe hold as a Function of the law's q (and qd): computed only where returned
     hold_function: object = None
+    # n numbers (N·m or N): the C clips tau, the hold too, to ±limit (None: no clipping)
+    torque_limits: tuple = None
 
     @property
     def cost(self):
@@ -105,7 +107,8 @@ class Law:
 
     def evaluate(self, **values):
         """Numeric outputs and status of the generated function, as the C computes them
-        (the kernel's solve by numpy; the hold in place of tau on statuses 2, 3 and 6),
+        (the kernel's solve by numpy; the hold in place of tau on statuses 2, 3 and 6;
+        tau clipped to the torque limits, OK then SATURATED where one was clipped),
         without the C's finiteness checks."""
         args = [np.ravel(np.asarray(values[a.name], dtype=float)) for a in self.inputs]
         n_out = len(self.outputs)
@@ -127,7 +130,12 @@ class Law:
             state = [np.ravel(np.asarray(values[name], dtype=float))
                      for name in self.hold_function.name_in()]
             outs[0] = np.array(self.hold_function(*state), dtype=float).ravel()
-        return (*outs, status)
+        if self.torque_limits is not None:
+            limit = np.array(self.torque_limits)
+            clipped = np.any((outs[0] > limit) | (outs[0] < -limit))
+            outs[0] = np.clip(outs[0], -limit, limit)
+            status = Status.SATURATED if clipped and status == Status.OK else status
+        return (*outs, int(status))
 
 
 def hadamard_ratio(J):
@@ -171,7 +179,7 @@ def make(spec, name, ins, in_docs, outs, out_docs, status, kernel=None, hold=Non
     return Law(name, REGISTRY[name].equation, fn, tuple(in_docs), tuple(out_docs),
                tuple(int(c) for c in _statuses(name, spec, names)), kern,
                hold[1] if hold else None,
-               tuple(notes), hold_fn)
+               tuple(notes), hold_fn, spec.torque_limits if hold else None)
 
 
 def _pattern(J):
@@ -192,4 +200,6 @@ def _statuses(name, spec, names):
         codes.add(Status.SINGULAR)
     if set(f.gains) & set(spec.impedance.runtime):
         codes.add(Status.BAD_IMPEDANCE)
+    if f.law and spec.torque_limits is not None:
+        codes.add(Status.SATURATED)
     return sorted(codes)
