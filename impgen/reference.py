@@ -38,12 +38,16 @@ object with attributes, for a spec for example::
 - ``runtime``: names among "M", "B", "K" passed at run time; those are checked as the C
   checks them (status BAD_IMPEDANCE); absent: no check.
 - ``gravity_compensation``, ``null_space``, ``singular_threshold``, ``hold_damping``.
+- ``torque_limits``: n positive numbers (N·m or N), or absent/None. Every torque a law
+  returns (its own, the hold, the singular fallback) is clipped to ±limit; an OK status
+  becomes SATURATED where a component was clipped, the others stay.
 
 ``c`` (len(commands),) is the command vector; None means the commands' defaults. A law reads
 ``c`` only when one of its K, B, M (stiffness: K; damping: B; the others all they use) names
 a command; then it checks every entry: NaN/inf gives NONFINITE_INPUT, one outside its
 [low, high] BAD_COMMAND. Statuses rank NONFINITE_INPUT, BAD_QUATERNION, ORIENTATION_FLIP,
-BAD_COMMAND, BAD_IMPEDANCE, SINGULAR (impedance only), then NONFINITE_OUTPUT.
+BAD_COMMAND, BAD_IMPEDANCE, SINGULAR (impedance only), then NONFINITE_OUTPUT, then
+SATURATED.
 :func:`stiffness_force`, :func:`damping_force`, :func:`local_stiffness`,
 :func:`local_damping` and :func:`target_energy` evaluate the target impedance alone.
 """
@@ -61,7 +65,7 @@ __all__ = [
     "impedance", "stiffness_force", "damping_force", "local_stiffness", "local_damping",
     "target_energy", "STATUS_OK", "STATUS_NONFINITE_INPUT", "STATUS_BAD_QUATERNION",
     "STATUS_ORIENTATION_FLIP", "STATUS_SINGULAR", "STATUS_NONFINITE_OUTPUT",
-    "STATUS_BAD_IMPEDANCE", "STATUS_BAD_COMMAND", "STATUS_MEANINGS",
+    "STATUS_BAD_IMPEDANCE", "STATUS_BAD_COMMAND", "STATUS_SATURATED", "STATUS_MEANINGS",
 ]
 
 STATUS_OK = 0
@@ -72,6 +76,7 @@ STATUS_SINGULAR = 4
 STATUS_NONFINITE_OUTPUT = 5
 STATUS_BAD_IMPEDANCE = 6
 STATUS_BAD_COMMAND = 7
+STATUS_SATURATED = 8
 STATUS_MEANINGS = {
     STATUS_OK: "ok",
     STATUS_NONFINITE_INPUT: "an input is NaN or infinite; tau = hold (0 if q or qd is not)",
@@ -83,6 +88,7 @@ STATUS_MEANINGS = {
                           "diagonal entry, M not positive definite or B, K not semidefinite; "
                           "tau = hold",
     STATUS_BAD_COMMAND: "a command is outside its [min, max]; tau = hold",
+    STATUS_SATURATED: "ok, but a torque exceeded its limit; tau = the law, clipped",
 }
 QUATERNION_TOLERANCE = 1e-3  # allowed | ‖quat‖ − 1 |
 FLIP_MARGIN = 1e-3  # rad; orientation errors above π − FLIP_MARGIN are flagged
@@ -587,7 +593,21 @@ def _hold(law, model, params, q, qd):
 
 
 def _run(law, model, params, inputs):
-    """Shared status logic of the laws; returns (tau (n,), status).
+    """:func:`_unlimited`, then the torque limits: returns (tau (n,), status)."""
+    tau, status = _unlimited(law, model, params, inputs)
+    limits = _param(params, "torque_limits")
+    if limits is None:
+        return tau, status
+    limits = np.asarray(limits, dtype=float)
+    over = np.abs(tau) > limits
+    if np.any(over):
+        tau = np.where(over, np.sign(tau) * limits, tau)
+        status = STATUS_SATURATED if status == STATUS_OK else status
+    return tau, status
+
+
+def _unlimited(law, model, params, inputs):
+    """Shared status logic of the laws; returns (tau (n,), status) before torque limits.
 
     Checked in priority order: non-finite input (the law's inputs, its K/B/M arrays, the
     null-space parameters for impedance, and c where the law reads it), bad quaternion and

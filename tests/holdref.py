@@ -37,9 +37,20 @@ def expected(law, gravity_compensation, D, S, qd):
     return tau
 
 
+def clipped(tau, limits):
+    """``tau`` (n,) with each entry moved into [-limit_i, limit_i] (``limits`` n numbers,
+    or None: unchanged), as the torque limits of docs/spec.md clip every returned torque."""
+    tau = np.array(tau, dtype=float)
+    if limits is None:
+        return tau
+    return np.minimum(np.maximum(tau, -np.asarray(limits)), np.asarray(limits))
+
+
 def of_spec(law, spec, model, S, qd):
-    """:func:`expected` with the spec's gravity compensation and hold damping."""
-    return expected(law, spec.gravity_compensation, damping(spec, model), S, qd)
+    """:func:`expected` with the spec's gravity compensation and hold damping, clipped to
+    its torque limits."""
+    return clipped(expected(law, spec.gravity_compensation, damping(spec, model), S, qd),
+                   spec.torque_limits)
 
 
 def reference_hold(law, spec, model, q, qd):

@@ -439,7 +439,7 @@ def test_nonfinite_output_gives_the_hold_or_zero():
 def test_status_meanings_cover_every_code():
     codes = [getattr(ref, name) for name in ref.__all__ if name.startswith("STATUS_")
              and name != "STATUS_MEANINGS"]
-    assert sorted(codes) == list(range(8)) == sorted(ref.STATUS_MEANINGS)
+    assert sorted(codes) == list(range(9)) == sorted(ref.STATUS_MEANINGS)
 
 
 @dataclass
