@@ -9,10 +9,22 @@ CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
 all: test
 
+# Three markers, each a superset of the one before and each redone when pyproject.toml
+# changes: .installed (the package and its run-time dependencies: all make demo needs),
+# .test (the test extra, about 1.5 GB: pinocchio, mujoco, zig, ...), .bench (the bench
+# extra). A venv made by make demo grows in place when make test runs later.
 $(BIN)/.installed: pyproject.toml
-	$(PYTHON) -m venv $(VENV)
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e .
+	touch $@
+
+$(BIN)/.test: $(BIN)/.installed pyproject.toml
 	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+$(BIN)/.bench: $(BIN)/.test pyproject.toml
+	$(BIN)/pip install -q -e '.[test,bench]'
 	touch $@
 
 # Compile the example spec, build a firmware-style program that links the generated C,
@@ -35,35 +47,33 @@ demo: $(BIN)/.installed
 
 # The suite on every core (pytest-xdist: about 1000 independent tests, each compiling its
 # own C; the session checks run in every worker).
-test: $(BIN)/.installed
+test: $(BIN)/.test
 	$(BIN)/python -m pytest -n auto
 
-# Benchmarks (not part of the tests): impgen against Pinocchio C++ and the straightforward
-# CasADi route, then a scaling run; the first run compiles Pinocchio (about 2 minutes);
-# then the embedded table (bench-embedded).
-$(BIN)/.bench: $(BIN)/.installed
-	$(BIN)/pip install -q -e '.[test,bench]'
-	touch $@
-
+# Benchmarks (not part of the tests): impgen against Pinocchio C++, adam's CasADi route and
+# the straightforward CasADi route, then a scaling run (bench/run.py), then the embedded
+# table (bench/embedded.py). The first run compiles the Pinocchio peer once (a few minutes
+# on 2 cores) into build/bench/pinocchio/, reused while its source, compiler and flags stay
+# the same. Every table is written to build/bench/ as soon as it is measured.
 bench: $(BIN)/.bench
 	$(BIN)/python bench/run.py
 	$(BIN)/python bench/embedded.py
 
 # The generated functions on an emulated Cortex-M4F and M7 (instructions, stack, .text) and
 # the CasADi float peer on the M4F: build/bench/embedded.md (a few minutes).
-bench-embedded: $(BIN)/.installed
+bench-embedded: $(BIN)/.test
 	$(BIN)/python bench/embedded.py
 
 # The bare-metal UR5 loop (examples/firmware/ur5_m4f.c): 1 s at 1 kHz on an emulated
 # Cortex-M4F in single precision, against the same source on the host in double
 # (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
-firmware: $(BIN)/.installed
+firmware: $(BIN)/.test
 	$(BIN)/python examples/firmware/run.py
 
 # The generated C through its make fragment with the compiler firmware engineers use, where
 # it is installed (Debian: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi);
 # make test cross-compiles with zig from pip instead (see docs/firmware.md).
-firmware-gcc: $(BIN)/.installed
+firmware-gcc: $(BIN)/.test
 	@if command -v arm-none-eabi-gcc >/dev/null 2>&1; then \
 	    $(MAKE) --no-print-directory -f examples/firmware_gcc.mk SPEC=planar2 && \
 	    $(BIN)/impgen compile specs/ur5.yaml --precision single -o build/ur5-single >/dev/null && \
@@ -75,11 +85,11 @@ firmware-gcc: $(BIN)/.installed
 
 # The single-precision math functions over all 2^32 inputs each (docs/precision.md; about
 # half an hour of CPU, not part of make test, which runs a sweep of every 4099th float).
-mathf-exhaustive: $(BIN)/.installed
+mathf-exhaustive: $(BIN)/.test
 	$(BIN)/python bench/mathf_exhaustive.py
 
 # Regenerate the committed output for every spec in specs/.
-generated: $(BIN)/.installed
+generated: $(BIN)/.test
 	for s in specs/*.yaml; do $(BIN)/impgen compile $$s || exit 1; done
 
 clean:
