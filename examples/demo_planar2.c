@@ -2,8 +2,10 @@
  *
  * A scripted joint trajectory (q, qd) runs for 0.5 s at 1 kHz with absolute deadlines
  * (clock_nanosleep); a 10 N downward force pulse acts on the end-point from 0.2 s to
- * 0.3 s. Every 50 ticks it prints the torques. Then it times the law over many calls
- * and prints the median time per call. Build: see the Makefile's `demo` target.
+ * 0.3 s. Every 50 ticks it prints the torques; at the end, the missed deadlines beside
+ * the law's own time per call and the scheduler's wake-up delays (deadlines.h). Then it
+ * times the law over many calls and prints the median time per call. Build: see the
+ * Makefile's `demo` target.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -11,6 +13,7 @@
 #include <stdlib.h>
 #include <time.h>
 
+#include "deadlines.h"
 #include "planar2.h"
 
 #define RATE_HZ 1000
@@ -34,18 +37,14 @@ static void script(double t, double *q, double *qd, double *f_int) {
   f_int[1] = (t >= 0.2 && t < 0.3) ? -10.0 : 0.0;
 }
 
-static int compare(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
 int main(void) {
   const double x0[PLANAR2_NX0] = {0.55, 0.45}; /* m, base frame */
   const double v0[PLANAR2_M] = {0.0, 0.0};
   double q[PLANAR2_N], qd[PLANAR2_N], f_int[PLANAR2_M], tau[PLANAR2_N];
+  static double law_ns[TICKS], late_ns[TICKS], wake_ns[TICKS];
   double batches[TIMING_BATCHES], sink = 0.0;
   struct timespec next;
-  int k, b, status, late = 0;
+  int k, b, status;
   const long period_ns = 1000000000L / RATE_HZ;
 
   printf("planar2 impedance law (eq. 15) at %d Hz, %d ticks\n", RATE_HZ, TICKS);
@@ -54,9 +53,12 @@ int main(void) {
   clock_gettime(CLOCK_MONOTONIC, &next);
   for (k = 0; k < TICKS; ++k) {
     double t = (double)k / RATE_HZ;
-    struct timespec done;
+    struct timespec t0, t1;
     script(t, q, qd, f_int);
+    clock_gettime(CLOCK_MONOTONIC, &t0);
     status = planar2_impedance(q, qd, x0, v0, f_int, tau);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    law_ns[k] = deadline_ns_between(&t0, &t1);
     if (status != PLANAR2_OK) {
       fprintf(stderr, "tick %d: status %d\n", k, status);
       return 1;
@@ -69,12 +71,13 @@ int main(void) {
       next.tv_nsec -= 1000000000L;
       next.tv_sec += 1;
     }
-    clock_gettime(CLOCK_MONOTONIC, &done);
-    if (done.tv_sec > next.tv_sec || (done.tv_sec == next.tv_sec && done.tv_nsec > next.tv_nsec))
-      ++late;
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    late_ns[k] = deadline_ns_between(&next, &t1);
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    wake_ns[k] = deadline_ns_between(&next, &t1);
   }
-  printf("missed deadlines: %d of %d\n", late, TICKS);
+  report_deadlines(TICKS, period_ns, law_ns, late_ns, wake_ns);
 
   for (b = 0; b < TIMING_BATCHES; ++b) {
     double start = now_ns();
@@ -85,7 +88,7 @@ int main(void) {
     }
     batches[b] = (now_ns() - start) / CALLS_PER_BATCH;
   }
-  qsort(batches, TIMING_BATCHES, sizeof batches[0], compare);
+  qsort(batches, TIMING_BATCHES, sizeof batches[0], deadline_compare);
   printf("time per planar2_impedance call: median %.1f ns, min %.1f ns "
          "(%d batches of %d calls)\n", batches[TIMING_BATCHES / 2], batches[0],
          TIMING_BATCHES, CALLS_PER_BATCH);

@@ -6,7 +6,8 @@
  * generated planar2_forward_dynamics, integrated by RK4 at 0.1 ms. Beside it, the target
  * behaviour M.dV/dt = K.(X0 - X) + B.(V0 - V) + F_int is integrated the same way, and at
  * the end the program prints the end-point error against it, the per-tick compute time
- * of the law (p50, p99, max) and the missed deadlines.
+ * of the law (p50, p99, max) and the missed deadlines beside the law's time and the
+ * scheduler's wake-up delays (deadlines.h).
  *
  * Scenario: start at rest at q = (0.3, 1.2) rad; at 0.1 s X0 steps by (+50, -30) mm;
  * from 0.5 s to 0.6 s the environment pushes the end-point with 10 N along -y.
@@ -18,6 +19,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "deadlines.h"
 #include "planar2.h"
 
 #define RATE_HZ 1000
@@ -89,24 +91,15 @@ static void rk4_target(double *s, const command *c, double h) {
   for (i = 0; i < 2 * M; ++i) s[i] += h / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
 }
 
-static double elapsed_ns(const struct timespec *a, const struct timespec *b) {
-  return 1e9 * (double)(b->tv_sec - a->tv_sec) + (double)(b->tv_nsec - a->tv_nsec);
-}
-
-static int compare(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
 int main(void) {
-  static double compute_ns[TICKS];
+  static double compute_ns[TICKS], late_ns[TICKS], wake_ns[TICKS];
   double plant[2 * N] = {0.3, 1.2, 0.0, 0.0}, target[2 * M], x_start[M], x[M], v[M];
   double tau[N], err_max = 0.0, err_sq = 0.0;
   const double h = 1.0 / (RATE_HZ * SUBSTEPS);
   const long period_ns = 1000000000L / RATE_HZ;
   struct timespec next;
   command c;
-  int k, j, missed = 0, status;
+  int k, j, status;
 
   planar2_endpoint(plant, plant + N, x_start, v);
   memcpy(target, x_start, sizeof x_start);
@@ -120,7 +113,7 @@ int main(void) {
     clock_gettime(CLOCK_MONOTONIC, &t0);
     status = planar2_impedance(plant, plant + N, c.x0, c.v0, c.f_int, tau);
     clock_gettime(CLOCK_MONOTONIC, &t1);
-    compute_ns[k] = elapsed_ns(&t0, &t1);
+    compute_ns[k] = deadline_ns_between(&t0, &t1);
     if (status != PLANAR2_OK) {
       fprintf(stderr, "tick %d: planar2_impedance returned %d\n", k, status);
       return 1;
@@ -145,10 +138,12 @@ int main(void) {
       next.tv_sec += 1;
     }
     clock_gettime(CLOCK_MONOTONIC, &t1);
-    if (elapsed_ns(&next, &t1) > 0) ++missed;
+    late_ns[k] = deadline_ns_between(&next, &t1);
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    wake_ns[k] = deadline_ns_between(&next, &t1);
   }
-  qsort(compute_ns, TICKS, sizeof compute_ns[0], compare);
+  qsort(compute_ns, TICKS, sizeof compute_ns[0], deadline_compare);
   printf("closed loop, %d ticks at %d Hz (plant: RK4 at %.1f us, law held per tick)\n", TICKS,
          RATE_HZ, 1e6 * h);
   printf("end-point error against the target impedance: max %.3f mm, RMS %.3f mm\n",
@@ -157,6 +152,6 @@ int main(void) {
          target[1]);
   printf("law compute time per tick: p50 %.0f ns, p99 %.0f ns, max %.0f ns\n",
          compute_ns[TICKS / 2], compute_ns[(int)(0.99 * TICKS)], compute_ns[TICKS - 1]);
-  printf("missed deadlines: %d of %d\n", missed, TICKS);
+  report_deadlines(TICKS, period_ns, compute_ns, late_ns, wake_ns);
   return 0;
 }
