@@ -6,13 +6,19 @@ For ur5 and panda (pose task), with the spec's constant gains and with M, B, K a
 - the straightforward CasADi route (bench/straightforward.py: I(q), bias and
   ``casadi.solve`` composed as eq. (15) reads), C from CasADi's own code generator,
   compiled ``-O3 -march=native``;
-- Pinocchio C++ (bench/pinocchio_bench.cpp, header-only, ``-O3 -march=native``), whose
-  torques are checked against impgen's on every state before it is timed;
+- Pinocchio C++ (bench/pinocchio_bench.cpp, header-only, ``-O3 -march=native``; one binary
+  for all arms, built once and cached in build/bench/pinocchio/), whose torques are checked
+  against impgen's on every state before it is timed;
+- adam's CasADi route (bench/adam_peer.py: adam-robotics' mass matrix, bias force, Jacobian
+  and J̇ composed as eq. (15)), C from CasADi's code generator, ``-O3 -march=native``; its
+  torque difference from impgen's is reported (as is the straightforward route's);
 - the cost per call from Python through impgen's runtime, and per state through the
   batch entry point.
 Timings are medians over rounds that alternate the programs (the machine is shared and
 noisy), each round the median over batches of calls. Then a scaling run over synthetic
-serial chains of 2 to 12 joints, timed, and up to 24, counted. Writes build/bench/results.{md,json}.
+serial chains of 2 to 12 joints, timed, and up to 24, counted. Writes
+build/bench/results.{md,json}, rewritten after every row measured, so an interrupted run
+leaves what it measured.
 """
 
 import argparse
@@ -22,6 +28,7 @@ import statistics
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as cs
@@ -100,6 +107,10 @@ def build(exe, sources, flags, include_dirs=(OUT,), cc="cc"):
 
 
 COPIES = 3
+# Per program run: 41 batches of 5 passes over the states (13k calls). Short batches (0.1 ms
+# for impgen's UR5 law, 0.7 ms for Pinocchio's) keep the median clear of the scheduler's
+# time slices on a loaded machine, where 2.5 ms batches were preempted in most of them.
+BATCHES, REPS = 41, 5
 
 
 def copies_of(exe, count=COPIES):
@@ -116,16 +127,19 @@ def copies_of(exe, count=COPIES):
 
 
 def timed_rounds(programs, states_file, rounds, regular=True):
-    """{label: (median, min) ns per call}: rounds alternate the programs; in each round a
-    program's figure is its fastest copy (see copies_of). ``regular``: every state must
-    return status 0."""
-    copies = {label: copies_of(Path(exe)) for label, exe in programs.items()}
+    """{label: (median, min) ns per call}: rounds alternate the programs (an executable, or
+    a list: the executable and its leading arguments); in each round a program's figure is
+    its fastest copy (see copies_of). ``regular``: every state must return status 0."""
+    programs = {label: cmd if isinstance(cmd, list) else [cmd] for label, cmd in programs.items()}
+    copies = {label: copies_of(Path(cmd[0])) for label, cmd in programs.items()}
     got = {label: [] for label in programs}
     for _ in range(rounds):
         for label, paths in copies.items():
             best = None
             for path in paths:
-                out = subprocess.run([str(path), str(states_file), "11", "20"], check=True,
+                cmd = [str(path), *map(str, programs[label][1:]), str(states_file),
+                       str(BATCHES), str(REPS)]
+                out = subprocess.run(cmd, check=True,
                                      capture_output=True, text=True).stdout
                 res = json.loads(out)
                 assert res["status_sum"] == 0 or not regular, (label, res)
@@ -156,22 +170,52 @@ def python_costs(folder, data, in_sizes, repeats=20000):
     return 1e6 * min(single), 1e6 * min(per)
 
 
-def pinocchio_exe(arm, spec, runtime):
-    from pin_model import build_pinocchio_bench
-
+def arm_source(arm):
+    """(URDF path, base, tip, spec) of a shipped arm's spec."""
     from impgen.sources import resolve
 
     doc = __import__("yaml").safe_load((ROOT / "specs" / f"{arm}.yaml").read_text())
-    base = spec_mod.load(ROOT / "specs" / f"{arm}.yaml")
-    gains = {k: getattr(base.impedance, k) for k in "MBK"}
-    if base.null_space is not None:
-        gains.update(K_n=base.null_space.K, B_n=base.null_space.B, q_rest=base.null_space.q_rest)
-    urdf = resolve(doc["urdf"], ROOT / "specs")
-    return build_pinocchio_bench(arm, str(urdf), doc["base"], doc["tip"], gains, runtime,
-                                 OUT / "pinocchio", gravity=tuple(base.gravity))
+    return (resolve(doc["urdf"], ROOT / "specs"), doc["base"], doc["tip"],
+            spec_mod.load(ROOT / "specs" / f"{arm}.yaml"))
 
 
-def bench_arm(arm, runtime, rng, rounds, with_pin):
+def pinocchio_model(arm, runtime):
+    """The Pinocchio peer's model file (chain and gains) for ``arm``."""
+    from pin_model import write_model_file
+
+    urdf, base, tip, spec = arm_source(arm)
+    gains = {k: getattr(spec.impedance, k) for k in "MBK"}
+    if spec.null_space is not None:
+        gains.update(K_n=spec.null_space.K, B_n=spec.null_space.B, q_rest=spec.null_space.q_rest)
+    return write_model_file(str(urdf), base, tip, gains, runtime,
+                            OUT / f"pin_{arm}_{'rt' if runtime else 'const'}.model",
+                            gravity=tuple(spec.gravity))
+
+
+def adam_function(arm, spec, md):
+    """adam's eq. (15) (bench/adam_peer.py) for the variant ``spec`` of ``arm``."""
+    from adam_peer import adam_law
+
+    urdf, base, tip, _ = arm_source(arm)
+    ns = spec.null_space
+    fn, _ = adam_law(Path(urdf).read_text(), base, tip, [b.name for b in md.bodies],
+                     spec.gravity, {k: getattr(spec.impedance, k) for k in "MBK"},
+                     spec.impedance.runtime,
+                     None if ns is None else (ns.K, ns.B, ns.q_rest), md.bodies[0].eps)
+    return fn
+
+
+def tau_diff(tau, tau_ref):
+    """(max |tau − tau_ref| in N·m, max relative: the error norm over max(|tau_ref|, 1 N·m)),
+    over the states."""
+    err = np.linalg.norm(tau - tau_ref, axis=1) / np.maximum(np.linalg.norm(tau_ref, axis=1), 1.0)
+    return float(np.abs(tau - tau_ref).max()), float(err.max())
+
+
+def prepare_arm(arm, runtime, rng, with_adam):
+    """Generate, compile and check every route of one arm and gain mode but Pinocchio's;
+    returns (row, what time_arm needs). Nothing is timed here, so this runs while the
+    Pinocchio peer compiles."""
     path = variant_spec(arm, runtime)
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
@@ -181,7 +225,7 @@ def bench_arm(arm, runtime, rng, rounds, with_pin):
     gen_s = time.perf_counter() - t0
     folder = OUT / spec.name
     codegen.write(files, folder)
-    imp = next(l for l in laws if l.law == "impedance")
+    imp = next(l for l in laws if l.name == "impedance")
     in_sizes = [a.size for a in imp.inputs]
     data = states_for(spec, md, 64, rng)
     states_file = OUT / f"{spec.name}.states"
@@ -196,28 +240,38 @@ def bench_arm(arm, runtime, rng, rounds, with_pin):
         exe = OUT / f"x_{spec.name}_{label}"
         row[f"{label}_compile_s"] = build(exe, [h, folder / f"{spec.name}.c"], flags, [folder])
         programs[label] = exe
-    sf_fn = straightforward_law(spec, md)
-    row["straightforward_instructions"] = sf_fn.n_instructions()
-    sf_src = casadi_codegen(sf_fn, f"sf_{spec.name}", in_sizes, md.n)
-    h2 = write_harness(OUT / f"hs_{spec.name}.c", f"sf_{spec.name}.h", f"sf_{spec.name}",
-                       in_sizes, md.n)
-    exe = OUT / f"x_sf_{spec.name}"
-    row["straightforward_compile_s"] = build(exe, [h2, *sf_src], FAST)
-    programs["straightforward"] = exe
-    if with_pin:
-        from pin_model import compile_seconds, run_check
+    cols = np.split(data, np.cumsum(in_sizes)[:-1], axis=1)
+    tau_imp, status = load(folder).impedance.batch(*cols)
+    assert not status.any()
+    peers = [("straightforward", straightforward_law(spec, md))]
+    if with_adam:
+        peers.append(("adam", adam_function(arm, spec, md)))
+    for label, fn in peers:
+        row[f"{label}_instructions"] = fn.n_instructions()
+        # the CasADi Function's torques (its generated C is the same expression graph)
+        tau = np.array(fn.map(len(data))(*[c.T for c in cols])).T
+        row[f"{label}_max_abs_diff"], row[f"{label}_max_rel_diff"] = tau_diff(tau, tau_imp)
+        src = casadi_codegen(fn, f"{label}_{spec.name}", in_sizes, md.n)
+        h2 = write_harness(OUT / f"h_{label}_{spec.name}.c", f"{label}_{spec.name}.h",
+                           f"{label}_{spec.name}", in_sizes, md.n)
+        exe = OUT / f"x_{label}_{spec.name}"
+        row[f"{label}_compile_s"] = build(exe, [h2, *src], FAST)
+        programs[label] = exe
+    return row, (programs, states_file, tau_imp, folder, data, in_sizes)
 
-        pin = pinocchio_exe(arm, spec, runtime)
-        row["pinocchio_compile_s"] = compile_seconds(pin)
-        tau_pin = run_check(pin, states_file, md.n)
-        cols = np.split(data, np.cumsum(in_sizes)[:-1], axis=1)
-        tau_imp, status = load(folder).impedance.batch(*cols)
-        assert not status.any()
-        err = np.linalg.norm(tau_imp - tau_pin, axis=1) / np.maximum(
-            np.linalg.norm(tau_pin, axis=1), 1.0)
-        row["pinocchio_max_rel_diff"] = float(err.max())
-        assert err.max() < 1e-9, f"Pinocchio and impgen disagree: {err.max():.3g}"
-        programs["pinocchio"] = pin
+
+def time_arm(arm, runtime, row, prepared, rounds, pin_exe):
+    """Check Pinocchio's torques against impgen's, then time every route of one row."""
+    programs, states_file, tau_imp, folder, data, in_sizes = prepared
+    if pin_exe is not None:
+        from pin_model import run_check
+
+        model_file = pinocchio_model(arm, runtime)
+        tau_pin = run_check(pin_exe, model_file, states_file, row["n"])
+        row["pinocchio_max_abs_diff"], row["pinocchio_max_rel_diff"] = tau_diff(tau_pin, tau_imp)
+        assert row["pinocchio_max_rel_diff"] < 1e-9, \
+            f"Pinocchio and impgen disagree: {row['pinocchio_max_rel_diff']:.3g}"
+        programs["pinocchio"] = [pin_exe, model_file]
     for label, (med, low) in timed_rounds(programs, states_file, rounds).items():
         row[f"{label}_ns"], row[f"{label}_min_ns"] = med, low
     row["python_call_us"], row["python_batch_us_per_state"] = python_costs(folder, data, in_sizes)
@@ -252,7 +306,6 @@ def scaling(rng, rounds):
     also the instructions of the law with each of its forms alone."""
     from arms import random_spec, write_spec
 
-    rows = []
     for task in ("position", "pose"):
         m = {"position": 3, "pose": 6}[task]
         full = random_spec(rng, COUNTED_MAX, task, gravity=True)
@@ -267,16 +320,15 @@ def scaling(rng, rounds):
             laws = law_mod.build_laws(spec, md)
             files = codegen.render(spec, md, laws)
             gen_s = time.perf_counter() - t0
-            fn = next(l for l in laws if l.law == law)
+            fn = next(l for l in laws if l.name == law)
             row = {"task": task, "n": n, "law": law,
                    "instructions": fn.function.n_instructions(), "codegen_s": gen_s}
             if n > m:
                 row["forms"] = form_counts(spec, md)
             if n <= TIMED_MAX:
                 row.update(time_chain(spec, md, fn, files, rng, rounds))
-            rows.append(row)
-            print(json.dumps(rows[-1]), flush=True)
-    return rows
+            print(json.dumps(row), flush=True)
+            yield row
 
 
 def time_chain(spec, md, fn, files, rng, rounds):
@@ -300,32 +352,44 @@ def time_chain(spec, md, fn, files, rng, rounds):
     return {"ns": ns, "compile_s": cc_s}
 
 
-def markdown(rows, scale):
+ROUTES = [("impgen (-O3 -march=native)", "impgen"), ("impgen (own flags -O2)", "impgen_own_flags"),
+          ("straightforward CasADi", "straightforward"), ("adam CasADi", "adam"),
+          ("Pinocchio C++", "pinocchio")]
+
+
+def markdown(rows, scale, notes=()):
+    """The results as Markdown tables (any rows measured so far)."""
     out = ["# impgen benchmark", "",
            f"Machine: {platform_line()}. Medians over alternating rounds; ns per call of the "
-           "impedance law (eq. 15, pose task) on 64 random regular states.", "",
+           "impedance law (eq. 15, pose task) on 64 random regular states.", *notes, "",
            "| arm | gains | route | median ns | min ns | × vs Pinocchio | × vs straightforward "
-           "| CasADi instructions |", "|---|---|---|---|---|---|---|---|"]
+           "| × vs adam | CasADi instructions |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        peers = [("impgen (-O3 -march=native)", "impgen", r["impgen_instructions"]),
-                 ("impgen (own flags -O2)", "impgen_own_flags", r["impgen_instructions"]),
-                 ("straightforward CasADi", "straightforward", r["straightforward_instructions"])]
-        if "pinocchio_ns" in r:
-            peers.append(("Pinocchio C++", "pinocchio", "—"))
-        for label, key, instr in peers:
-            pin = f"{r['pinocchio_ns'] / r[key + '_ns']:.2f}" if "pinocchio_ns" in r else "—"
-            sf = f"{r['straightforward_ns'] / r[key + '_ns']:.2f}"
+        for label, key in ROUTES:
+            if f"{key}_ns" not in r:
+                continue
+            instr = r.get(f"{key.replace('_own_flags', '')}_instructions", "—")
+            ratios = [f"{r[peer + '_ns'] / r[key + '_ns']:.2f}" if f"{peer}_ns" in r else "—"
+                      for peer in ("pinocchio", "straightforward", "adam")]
             out.append(f"| {r['arm']} | {r['gains']} | {label} | {r[key + '_ns']:.0f} | "
-                       f"{r[key + '_min_ns']:.0f} | {pin} | {sf} | {instr} |")
+                       f"{r[key + '_min_ns']:.0f} | " + " | ".join(ratios) + f" | {instr} |")
+    out += ["", "Torque difference from impgen's over the same states: max |Δtau| (N·m) / max "
+                "relative (error norm over max(|tau|, 1 N·m)).", "",
+            "| arm | gains | Pinocchio C++ | adam CasADi | straightforward CasADi |",
+            "|---|---|---|---|---|"]
+    for r in rows:
+        cells = [f"{r[k + '_max_abs_diff']:.1e} / {r[k + '_max_rel_diff']:.1e}"
+                 if f"{k}_max_rel_diff" in r else "—"
+                 for k in ("pinocchio", "adam", "straightforward")]
+        out.append(f"| {r['arm']} | {r['gains']} | " + " | ".join(cells) + " |")
     out += ["", "| arm | gains | Python call µs | batch µs/state | batch vs C harness | "
-                "C bytes | codegen s | compile s (-O2) | Pinocchio max rel diff |",
-            "|---|---|---|---|---|---|---|---|---|"]
+                "C bytes | codegen s | compile s (-O2) |",
+            "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = r["python_batch_us_per_state"] * 1e3 / r["impgen_own_flags_ns"]
         out.append(f"| {r['arm']} | {r['gains']} | {r['python_call_us']:.2f} | "
                    f"{r['python_batch_us_per_state']:.3f} | {ratio:.2f} | {r['impgen_c_bytes']} | "
-                   f"{r['impgen_codegen_s']:.2f} | {r['impgen_own_flags_compile_s']:.2f} | "
-                   f"{r.get('pinocchio_max_rel_diff', float('nan')):.1e} |")
+                   f"{r['impgen_codegen_s']:.2f} | {r['impgen_own_flags_compile_s']:.2f} |")
     if scale:
         out += ["", "Scaling, synthetic chains (impgen's own flags; the n-joint chain is the "
                 f"first n joints of one random {COUNTED_MAX}-joint arm per task; timed up to "
@@ -396,26 +460,55 @@ def platform_line():
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
+def save(rows, scale, notes):
+    """Write build/bench/results.{json,md} with what is measured so far (atomic renames)."""
+    for name, text in (("results.json", json.dumps({"arms": rows, "scaling": scale,
+                                                    "growth": growth(scale), "notes": notes},
+                                                   indent=2)),
+                       ("results.md", markdown(rows, scale, notes))):
+        tmp = OUT / f".{name}.tmp"
+        tmp.write_text(text)
+        tmp.replace(OUT / name)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--arms", default="ur5,panda")
     parser.add_argument("--rounds", type=int, default=9)
     parser.add_argument("--no-pinocchio", action="store_true")
+    parser.add_argument("--no-adam", action="store_true")
     parser.add_argument("--no-scaling", action="store_true")
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng(2026)
-    rows = []
-    for arm in args.arms.split(","):
-        for runtime in (False, True):
-            rows.append(bench_arm(arm, runtime, rng, args.rounds, not args.no_pinocchio))
-            print(json.dumps(rows[-1]), flush=True)
-    scale = [] if args.no_scaling else scaling(rng, max(3, args.rounds // 3))
-    (OUT / "results.json").write_text(json.dumps({"arms": rows, "scaling": scale,
-                                                  "growth": growth(scale)}, indent=2))
-    text = markdown(rows, scale)
-    (OUT / "results.md").write_text(text)
-    print(text)
+    t_start = time.perf_counter()
+    notes, pin_exe = [], None
+    with ThreadPoolExecutor(1) as pool:
+        if not args.no_pinocchio:  # compiles (a few minutes) while the routes are generated
+            from pin_model import build_pinocchio_bench, compile_seconds
+
+            pin_build = pool.submit(build_pinocchio_bench, OUT / "pinocchio")
+        rng = np.random.default_rng(2026)
+        variants = [(arm, runtime) for arm in args.arms.split(",") for runtime in (False, True)]
+        prepared = [prepare_arm(arm, runtime, rng, not args.no_adam) for arm, runtime in variants]
+        if not args.no_pinocchio:
+            waited = time.perf_counter()
+            pin_exe = pin_build.result()
+            notes.append(f"Pinocchio peer {pin_exe.name}: compiled in "
+                         f"{compile_seconds(pin_exe)} s (if this run compiled it, the last "
+                         f"{time.perf_counter() - waited:.0f} s of it waited for).")
+            print(notes[-1], flush=True)
+    rows, scale = [], []
+    for (arm, runtime), (row, prep) in zip(variants, prepared):
+        rows.append(time_arm(arm, runtime, row, prep, args.rounds, pin_exe))
+        print(json.dumps(rows[-1]), flush=True)
+        save(rows, scale, notes)
+    if not args.no_scaling:
+        for row in scaling(rng, max(3, args.rounds // 3)):
+            scale.append(row)
+            save(rows, scale, notes)
+    notes.append(f"bench/run.py took {time.perf_counter() - t_start:.0f} s.")
+    save(rows, scale, notes)
+    print(markdown(rows, scale, notes))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Standalone check of the Pinocchio C++ peer (bench/pinocchio_bench.cpp); not a pytest file.
 
-    python bench/test_pin_peer.py [--states 256] [--batches 41] [--reps 20] [--jobs 2]
+    python bench/test_pin_peer.py [--states 256] [--batches 41] [--reps 20]
                                   [--out-dir build/pin_peer] [--seed 7]
 
 For the UR5 (base_link → tool0, n = 6, eq. 15 with J⁻¹) and the Panda (panda_link0 →
@@ -14,7 +14,8 @@ the Panda, K_n = 10·1, B_n = 2·1, q_rest = the "ready" pose, it
    quaternion scaled off unit norm by up to ±1e-3, to exercise the normalisation), v0 and
    f_int small random; for the run-time-gains variant each state also carries M, B, K:
    the diagonal gains above plus a random symmetric perturbation (M stays SPD);
-3. builds both variants (constant and run-time gains) with build_pinocchio_bench;
+3. builds the peer once with build_pinocchio_bench (or reuses it) and writes a model file
+   per arm and gain mode (constant, run-time);
 4. runs --check and compares tau with an independent numpy computation of the same
    formulas on Python pinocchio's quantities, taken from the URDF model itself (not the
    generated header): tolerance 1e-9 relative (error norm over max(|tau|, 1 N·m));
@@ -32,7 +33,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -212,7 +212,6 @@ def main():
     ap.add_argument("--states", type=int, default=256)
     ap.add_argument("--batches", type=int, default=41)
     ap.add_argument("--reps", type=int, default=20)
-    ap.add_argument("--jobs", type=int, default=2, help="parallel compiles")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--out-dir", default=str(ROOT / "build" / "pin_peer"))
     ap.add_argument("--arms", default="ur5,panda")
@@ -229,18 +228,13 @@ def main():
         print(f"[{arm}] rebuilt model vs URDF model, max rel. error: "
               + ", ".join(f"{k} {v:.1e}" for k, v in errs.items()))
 
-    jobs = [(arm, rt) for arm in arms for rt in (False, True)]
     t0 = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futs = {job: pool.submit(pin_model.build_pinocchio_bench, job[0], ARMS[job[0]]["urdf"],
-                                 ARMS[job[0]]["base"], ARMS[job[0]]["tip"],
-                                 ARMS[job[0]]["gains"], job[1], out_dir) for job in jobs}
-        exes = {job: f.result() for job, f in futs.items()}
-    print(f"built {len(jobs)} variants in {time.perf_counter() - t0:.0f} s wall "
-          f"({args.jobs} parallel; cached binaries are reused)")
-    for job, exe in exes.items():
-        print(f"  {job[0]:6s} {'run-time' if job[1] else 'constant'} gains: {exe.name}, "
-              f"compile {pin_model.compile_seconds(exe)} s")
+    exe = pin_model.build_pinocchio_bench(out_dir)
+    print(f"peer {exe.name} ready in {time.perf_counter() - t0:.0f} s (compiled in "
+          f"{pin_model.compile_seconds(exe)} s; a cached binary is reused)")
+    models = {(arm, rt): pin_model.write_model_file(
+        ARMS[arm]["urdf"], ARMS[arm]["base"], ARMS[arm]["tip"], ARMS[arm]["gains"], rt,
+        out_dir / f"{arm}_{'rt' if rt else 'const'}.model") for arm in arms for rt in (False, True)}
 
     results = {}
     for arm in arms:
@@ -260,8 +254,8 @@ def main():
                            for r, (Mg, Bg, Kg) in zip(recs, gains)])
             f_rt = pin_model.write_states(Path(tmp) / f"{arm}_rt.bin", rt)
             for runtime, fname in ((False, f_const), (True, f_rt)):
-                exe = exes[(arm, runtime)]
-                tau_c = pin_model.run_check(exe, fname, n)
+                model = models[(arm, runtime)]
+                tau_c = pin_model.run_check(exe, model, fname, n)
                 tau_np = []
                 for r, x, (Mg, Bg, Kg) in zip(recs, xs, gains):
                     q, qd = r[:n], r[n:2 * n]
@@ -288,7 +282,7 @@ def main():
                         print(f"[{arm}] constant gains: tau vs impgen's generated/{arm}/{arm}.c: "
                               f"statuses {sorted(set(st.tolist()))}, max rel. error "
                               f"{e_i.max():.2e} -> {'PASS' if passed_i else 'FAIL'}")
-                res = pin_model.run_timing(exe, fname, args.batches, args.reps)
+                res = pin_model.run_timing(exe, model, fname, args.batches, args.reps)
                 results[(arm, label)] = res
                 print(f"[{arm}] {label} gains timing: {json.dumps(res)}")
 
