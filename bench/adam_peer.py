@@ -121,8 +121,13 @@ def adam_law(urdf_text, base, tip, joint_names, gravity, gains, runtime, null_sp
     from adam.casadi import KinDynComputations
     from adam.core.constants import Representations
 
+    from urdf_parser_py.xml_reflection import core
+
     text, removed = chain_urdf(urdf_text, base, tip)
     n, m = len(joint_names), 6
+    # urdf_parser_py (adam's URDF reader) prints a line for every attribute it does not
+    # model (the Panda's <dynamics K mu_coulomb ...>, 21 lines); none of them is used here
+    core.on_error = lambda message: None
     kd = KinDynComputations(text, list(joint_names), gravity=np.r_[np.asarray(gravity, float),
                                                                   np.zeros(3)])
     kd.set_frame_velocity_representation(Representations.MIXED_REPRESENTATION)
