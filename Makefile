@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test bench bench-scaling bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -58,6 +58,11 @@ test: $(BIN)/.test
 bench: $(BIN)/.bench
 	$(BIN)/python bench/run.py
 	$(BIN)/python bench/embedded.py
+
+# The scaling run alone, with chains counted up to 24 joints and the growth fits (the
+# instructions of each redundant law's forms): build/bench/scaling.md (about 10 minutes).
+bench-scaling: $(BIN)/.bench
+	$(BIN)/python bench/run.py --scaling-only
 
 # The generated functions on an emulated Cortex-M4F and M7 (instructions, stack, .text) and
 # the CasADi float peer on the M4F: build/bench/embedded.md (a few minutes).

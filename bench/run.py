@@ -16,7 +16,8 @@ For ur5 and panda (pose task), with the spec's constant gains and with M, B, K a
   batch entry point.
 Timings are medians over rounds that alternate the programs (the machine is shared and
 noisy), each round the median over batches of calls. Then a scaling run over synthetic
-serial chains of 2 to 12 joints, timed, and up to 24, counted. Writes
+serial chains of 2 to 12 joints, timed (``--scaling-only``, make bench-scaling: and counted
+up to 24 joints, with the growth fits, into build/bench/scaling.{md,json}). Writes
 build/bench/results.{md,json}, rewritten after every row measured, so an interrupted run
 leaves what it measured.
 """
@@ -279,7 +280,9 @@ def time_arm(arm, runtime, row, prepared, rounds, pin_exe):
 
 
 FORMS = ("crba", "aba", "null_space")  # the redundant law's forms, in impgen.law.impedance's order
-TIMED_MAX, COUNTED_MAX = 12, 24
+TIMED_MAX = 12  # chains compiled and timed
+COUNTED_MAX = 24  # joints of the random arm whose first n joints are the chains
+COUNTED = {"bench": 12, "scaling": COUNTED_MAX}  # make bench counts to 12, make bench-scaling to 24
 
 
 def form_counts(spec, md):
@@ -297,19 +300,19 @@ def form_counts(spec, md):
     return counts
 
 
-def scaling(rng, rounds):
+def scaling(rng, rounds, counted=COUNTED_MAX):
     """Synthetic chains: instructions, ns per call, codegen/compile s against joint count.
 
     Per task, one random 24-joint arm; the n-joint chain is its first n joints (same
     tool), so each step adds one joint and nothing else changes. Chains of 2..12 joints
-    are compiled and timed; up to 24 only generated and counted. For redundant chains,
-    also the instructions of the law with each of its forms alone."""
+    are compiled and timed; up to ``counted`` (at most 24) only generated and counted.
+    For redundant chains, also the instructions of the law with each of its forms alone."""
     from arms import random_spec, write_spec
 
     for task in ("position", "pose"):
         m = {"position": 3, "pose": 6}[task]
         full = random_spec(rng, COUNTED_MAX, task, gravity=True)
-        for n in range(2, COUNTED_MAX + 1):
+        for n in range(2, counted + 1):
             law = "impedance" if n >= m else "stiffness_damping"
             spec_dict = dict(full, name=f"chain{n}_{task}", joints=full["joints"][:n])
             spec_dict["laws"] = [law]
@@ -460,12 +463,12 @@ def platform_line():
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def save(rows, scale, notes):
-    """Write build/bench/results.{json,md} with what is measured so far (atomic renames)."""
-    for name, text in (("results.json", json.dumps({"arms": rows, "scaling": scale,
+def save(rows, scale, notes, stem="results"):
+    """Write build/bench/<stem>.{json,md} with what is measured so far (atomic renames)."""
+    for name, text in ((f"{stem}.json", json.dumps({"arms": rows, "scaling": scale,
                                                     "growth": growth(scale), "notes": notes},
                                                    indent=2)),
-                       ("results.md", markdown(rows, scale, notes))):
+                       (f"{stem}.md", markdown(rows, scale, notes))):
         tmp = OUT / f".{name}.tmp"
         tmp.write_text(text)
         tmp.replace(OUT / name)
@@ -478,9 +481,22 @@ def main(argv=None):
     parser.add_argument("--no-pinocchio", action="store_true")
     parser.add_argument("--no-adam", action="store_true")
     parser.add_argument("--no-scaling", action="store_true")
+    parser.add_argument("--scaling-only", action="store_true",
+                        help="only the synthetic chains, counted up to 24 joints (make "
+                             "bench-scaling), into build/bench/scaling.{md,json}")
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
+    if args.scaling_only:
+        scale, notes = [], []
+        for row in scaling(np.random.default_rng(2027), max(3, args.rounds // 3),
+                           COUNTED["scaling"]):
+            scale.append(row)
+            save([], scale, notes, "scaling")
+        notes.append(f"bench/run.py --scaling-only took {time.perf_counter() - t_start:.0f} s.")
+        save([], scale, notes, "scaling")
+        print(markdown([], scale, notes))
+        return
     notes, pin_exe = [], None
     with ThreadPoolExecutor(1) as pool:
         if not args.no_pinocchio:  # compiles (a few minutes) while the routes are generated
@@ -503,7 +519,8 @@ def main(argv=None):
         print(json.dumps(rows[-1]), flush=True)
         save(rows, scale, notes)
     if not args.no_scaling:
-        for row in scaling(rng, max(3, args.rounds // 3)):
+        for row in scaling(np.random.default_rng(2027), max(3, args.rounds // 3),
+                           COUNTED["bench"]):
             scale.append(row)
             save(rows, scale, notes)
     notes.append(f"bench/run.py took {time.perf_counter() - t_start:.0f} s.")
