@@ -19,8 +19,8 @@ from functools import reduce
 import mpmath
 import numpy as np
 
-__all__ = ["BITS", "cos_sin", "atan2", "rpy_matrix", "pose", "matmul", "dot", "inv", "unit",
-           "congruence"]
+__all__ = ["BITS", "cos_sin", "atan2", "rpy_matrix", "axis_angle", "pose", "matmul", "dot", "inv",
+           "unit", "congruence"]
 
 BITS = 160  # working precision of mpmath: 107 bits past double, so rounding once to double
 #             is correct except for results within 2^-160 relative of a rounding boundary
@@ -122,6 +122,17 @@ def rpy_matrix(rpy, snap=0.0):
     Ry = [[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]]
     Rx = [[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]]
     return matmul(Rz, Ry, Rx)
+
+
+def axis_angle(axis, angle):
+    """Rotation matrix by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues:
+    c·1 + s·[axis]× + (1 − c)·axis·axisᵀ), from the correctly rounded cosine and sine, each
+    entry rounded once."""
+    c, s = (Fraction(v) for v in cos_sin(angle))
+    k = [Fraction(float(v)) for v in axis]
+    cross = [[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]]
+    return _doubles(np.array([[c * (i == j) + s * cross[i][j] + (1 - c) * k[i] * k[j]
+                               for j in range(3)] for i in range(3)], dtype=object))
 
 
 def pose(xyz, rpy, snap=0.0):

@@ -1,12 +1,18 @@
 """``impgen import``: a URDF's base–tip chain written out as an editable YAML spec, with
 the joints, merged link inertials, friction, limits and tool frame inlined and a placeholder
-impedance (docs/urdf.md)."""
+impedance (docs/urdf.md). ``--lock NAME=VALUE`` locks a movable joint off the chain at a
+position, its subtree merged into the link inertials (``lock:`` of a ``urdf:`` spec)."""
 
+import argparse
 import json
+import math
+import re
 import sys
 from pathlib import Path
 
 from .contracts import Task
+from .description import LENGTH_MAX
+from .errors import SpecError
 from .spec import loads
 from .urdf import identifier, load_chain
 
@@ -38,6 +44,11 @@ def _safe(text):
     return text if text.isprintable() else ascii(text)
 
 
+def _key(name):
+    """A URDF name as a YAML mapping key: as is if plain, else a JSON (ASCII) string."""
+    return name if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", name) else json.dumps(name)
+
+
 def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
     """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance.
 
@@ -52,8 +63,20 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
         "# here. Frames: each joint's origin is in the previous moving link's frame (the base",
         f"# link {ch.base!r} for the first); link inertials are in the joint's own frame.",
     ]
+    if ch.locked:
+        out += [
+            "# Locked (impgen import --lock), their links merged as rigid bodies into the",
+            "# link inertials below; a spec reading the URDF (urdf:) says the same with",
+            "# lock: {" + ", ".join(f"{_key(name)}: {_num(value)}" for name, value, _ in ch.locked)
+            + "}",
+        ]
+        out += [f"# ({_safe(name)} follows {_safe(leader)}: a mimic joint.)"
+                for name, _, leader in ch.locked if leader is not None]
     for note in ch.ignored:
         out.append(f"# Not modelled: {_safe(note)}.")
+    if ch.ignored:
+        out.append("# To carry such a subtree's mass, lock its joint at a position: impgen import "
+                   "--lock JOINT=VALUE (rad or m; docs/urdf.md).")
     out += [
         f"name: {name}",
         "description: " + json.dumps(f"{_safe(ch.robot)} from {_safe(Path(urdf_label).name)}, "
@@ -107,7 +130,14 @@ def _import(args):
     from .paths import replace_files
 
     path = Path(args.urdf)
-    _, ch = load_chain(path, args.base, args.tip)
+    lock = {}
+    for name, position in args.lock:
+        if name in lock:
+            raise SpecError(f"--lock {name} is given twice", str(path))
+        lock[name] = position
+    _, ch = load_chain(path, args.base, args.tip, lock=lock,
+                       lock_error=lambda name, message: SpecError(f"--lock {name}: {message}",
+                                                                  str(path)))
     text = spec_yaml(ch, path.name)
     loads(text, args.out or "<impgen import>")  # the promise: valid as written
     if args.out:
@@ -117,8 +147,24 @@ def _import(args):
         sys.stdout.write(text)
 
 
+def _lock_arg(text):
+    """``NAME=VALUE`` of --lock: (URDF joint name, position in rad or m)."""
+    name, eq, value = text.rpartition("=")
+    try:
+        position = float(value)
+        if not (name and eq and math.isfinite(position) and abs(position) <= LENGTH_MAX):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid lock {text!r}: expected NAME=VALUE, NAME a movable URDF joint off the "
+            f"chain and VALUE its position, a number in rad or m of magnitude at most "
+            f"{LENGTH_MAX:g} (e.g. panda_finger_joint1=0.04)") from None
+    return name, position
+
+
 def add_cli(subparsers):
-    """Register ``impgen import ROBOT.urdf --base LINK --tip LINK [-o spec.yaml]``."""
+    """Register ``impgen import ROBOT.urdf --base LINK --tip LINK [--lock NAME=VALUE ...]
+    [-o spec.yaml]``."""
     from .paths import OutputFile
 
     p = subparsers.add_parser(
@@ -129,6 +175,10 @@ def add_cli(subparsers):
     p.add_argument("urdf", help="the URDF file")
     p.add_argument("--base", required=True, help="link the arm is mounted on (base frame)")
     p.add_argument("--tip", required=True, help="link whose frame is the tool frame")
+    p.add_argument("--lock", type=_lock_arg, action="append", default=[],
+                   metavar="NAME=VALUE",
+                   help="lock movable joint NAME off the chain at VALUE (rad or m) and merge "
+                        "the links below it, e.g. a gripper's fingers (repeatable)")
     p.add_argument("-o", "--out", type=OutputFile,
                    help="spec file to write (default: standard output)")
     p.set_defaults(func=_import)

@@ -8,8 +8,9 @@ Instead of ``joints``, a spec may name a URDF (``docs/urdf.md``): ``urdf`` (a pa
 to the spec file's folder, or absolute, or ``pkg://DIST/PATH`` for file PATH of the
 installed Python distribution DIST, found with importlib.metadata in its
 ``cmeel.prefix/share/DIST/`` data folder, else relative to where DIST is installed),
-``base`` and ``tip`` (link names), and ``tool`` then being an extra offset from the tip
-link's frame. :mod:`impgen.urdf` turns that chain into the same joints; ``Spec.sha256``
+``base`` and ``tip`` (link names), ``tool`` then being an extra offset from the tip
+link's frame, and optionally ``lock`` ({URDF joint: position}, movable joints off the chain
+whose subtrees are merged as rigid bodies at those positions). :mod:`impgen.urdf` turns that chain into the same joints; ``Spec.sha256``
 then hashes the spec's bytes followed by the URDF's, so a changed URDF makes generated
 code stale. ``joints`` and ``urdf`` are mutually exclusive.
 
@@ -142,11 +143,12 @@ def _frame_default():
 
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
-        "tip", "hold_damping", "precision", "commands"}
+        "tip", "hold_damping", "precision", "commands", "lock"}
 
 
 def _urdf_chain(top, value, tool, file):
-    """Joints and tool frame from the URDF the spec names (``urdf``, ``base``, ``tip``).
+    """Joints and tool frame from the URDF the spec names (``urdf``, ``base``, ``tip``,
+    ``lock``).
 
     ``urdf`` is a path relative to the spec file's folder (or absolute), or
     ``pkg://DIST/PATH``, a file of an installed Python distribution (see
@@ -172,9 +174,25 @@ def _urdf_chain(top, value, tool, file):
         raise uat.error(f"cannot read URDF {str(path)!r}: {reason}") from None
     base = top.child(value, "base").string()
     tip = top.child(value, "tip").string()
+    lock, lock_error = _lock(top.child(value, "lock")) if "lock" in value else ({}, None)
     chain = urdf.chain(parse(data, str(path)), base, tip, tool,
-                       name_error=lambda key, message: top.child(value, key).error(message))
+                       name_error=lambda key, message: top.child(value, key).error(message),
+                       lock=lock, lock_error=lock_error)
     return chain.joints, chain.tool, data
+
+
+def _lock(at):
+    """``lock``: {URDF joint name: position (rad or m)}, and the error maker for an entry
+    (:func:`impgen.urdf.chain` checks the names and positions against the URDF)."""
+    value = at.value()
+    if not isinstance(value, Map):
+        raise at.error("expected a mapping {URDF joint: position in rad or m}")
+    lock = {}
+    for key in value:
+        if not isinstance(key, str):
+            raise at.child(value, key).error(f"expected a joint name, got {key!r}")
+        lock[key] = at.child(value, key).number(limit=LENGTH_MAX)
+    return lock, lambda name, message: at.child(value, name).error(message)
 
 
 def loads(text, file="<spec>"):
@@ -193,7 +211,7 @@ def loads(text, file="<spec>"):
         joints, tool, extra = _urdf_chain(top, value, tool, file)
         joint_lines = [value.line_of("urdf")] * len(joints)
     else:
-        for key in ("base", "tip"):
+        for key in ("base", "tip", "lock"):
             if key in value:
                 raise top.child(value, key).error(f"{key!r} needs 'urdf' (the URDF file)")
         if "joints" not in value:

@@ -26,9 +26,13 @@ What is done with the parts of a real URDF:
 * continuous joints are revolute joints without position limits; prismatic joints and
   arbitrary (normalised) axes are kept; ``<dynamics damping friction>`` become viscous and
   Coulomb friction (Coulomb smoothing ``eps`` 0.01, as in a YAML spec);
+* locked joints (``lock``, :func:`chain`): a movable joint off the chain fixed at a given
+  position; its subtree is merged like a fixed joint's, its child placed at the joint's
+  origin times the joint's motion at that position, as Pinocchio's ``buildReducedModel``
+  does; a mimic joint follows a locked leader (position = multiplier·leader + offset);
 * links off the base–tip chain are ignored: those above or rigidly on the base (they do
-  not move), and those below a movable joint that is not on the chain (e.g. gripper
-  fingers), mass and all; :attr:`Chain.ignored` lists the latter;
+  not move), and those below a movable joint that is not on the chain and not locked (e.g.
+  gripper fingers), mass and all; :attr:`Chain.ignored` lists the latter;
 * meshes, visuals, collisions, transmissions and gazebo tags are ignored;
 * refused, as :class:`~impgen.errors.SpecError` with the URDF file, element and line:
   floating, planar or mimic joints on the chain, a tip not below the base, unknown links,
@@ -36,6 +40,7 @@ What is done with the parts of a real URDF:
   and masses or inertias no rigid body has.
 """
 
+import difflib
 import keyword
 import math
 import re
@@ -69,7 +74,9 @@ class Chain:
     ``tool`` (:class:`~impgen.spec.Placement`, tool frame in the last moving link frame),
     and for people: ``urdf_names`` (the joints' names in the file), ``lines`` (their
     lines), ``links`` (the moving link of each joint, and the links merged into it),
-    ``ignored`` (notes on links below movable joints off the chain).
+    ``ignored`` (notes on links below movable joints off the chain, not locked),
+    ``locked`` ((URDF joint name, position in rad or m, the leader it follows as a mimic
+    joint or None) of each locked joint merged, in file order).
     """
 
     robot: str
@@ -82,6 +89,7 @@ class Chain:
     lines: tuple
     links: tuple
     ignored: tuple
+    locked: tuple = ()
 
 
 def rpy_of(rot):
@@ -210,12 +218,16 @@ def _ends(joint):
     return joint.child("parent").attrib["link"], joint.child("child").attrib["link"]
 
 
-def chain(root, base, tip, tool=None, name_error=None):
+def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=None):
     """The :class:`Chain` from link ``base`` to link ``tip`` of the parsed URDF ``root``.
 
     ``tool`` (a Placement, axis unused) is an extra offset from the tip link frame.
     ``name_error(key, message)`` makes the exception for an unknown ``base`` or ``tip``
     link (``key`` is "base" or "tip"); by default it points at the ``<robot>`` element.
+    ``lock`` ({URDF joint name: position, rad or m}) fixes movable joints off the chain,
+    their subtrees merged as rigid bodies into the moving link they hang from
+    (:func:`_locks` says which joints may be locked); ``lock_error(name, message)`` makes
+    the exception for a bad entry, by default at the ``<robot>`` element.
     """
     links, parent_joint, below = robot_tree(root)
     robot = root.attrib.get("name", "robot")
@@ -250,6 +262,12 @@ def chain(root, base, tip, tool=None, name_error=None):
     if not movable:
         raise links[tip].error(f"no movable joint between base {base!r} and tip {tip!r}")
     on_path = {id(j) for j in path}
+    if lock_error is None:
+        def lock_error(name, message):
+            return root.error(f"lock {name!r}: {message}")
+    by_name = {j.attrib["name"]: j for j in parent_joint.values()}
+    locks, follows = _locks(by_name, dict(lock or {}), on_path, lock_error)
+    merged_locks = {}  # URDF joint name -> position, of the locked joints merged
 
     joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
     used = set()
@@ -260,18 +278,13 @@ def chain(root, base, tip, tool=None, name_error=None):
         xyz, rpy = _placement(origins)
         origins = []
         jtype = _MOVABLE[joint.attrib["type"]]
-        axis_el = joint.child("axis")
-        axis = np.array(axis_el.numbers("xyz", 3, (1.0, 0.0, 0.0), LENGTH_MAX)
-                        if axis_el is not None
-                        else (1.0, 0.0, 0.0))
-        if math.hypot(*axis) < 1e-9:
-            raise axis_el.error("the joint axis must be a non-zero vector", "xyz")
         limits = _limits(joint, joint.attrib["type"])
         dyn = joint.child("dynamics")
         friction = Friction() if dyn is None else Friction(
             viscous=dyn.number("damping", 0.0, lo=0.0, limit=GAIN_MAX),
             coulomb=dyn.number("friction", 0.0, lo=0.0, limit=GAIN_MAX))
-        mass, com, tensor, merged, skipped = _rigid_body(_ends(joint)[1], links, below, on_path)
+        mass, com, tensor, merged, skipped = _rigid_body(_ends(joint)[1], links, below, on_path,
+                                                         locks, merged_locks)
         ignored.extend(skipped)
         tensor = 0.5 * (tensor + tensor.T)
         inertial = Inertial(float(mass), tuple(float(c) for c in com),
@@ -280,17 +293,137 @@ def chain(root, base, tip, tool=None, name_error=None):
         while name in used:
             name = identifier(f"{name}_{len(used)}", "joint")
         used.add(name)
-        placement = Placement(xyz, rpy, tuple(exact.unit(axis)))
+        placement = Placement(xyz, rpy, _axis(joint))
         joints.append(Joint(name, jtype, placement, inertial, friction, limits))
         names.append(joint.attrib["name"])
         lines.append(joint.line)
         groups.append(tuple(merged))
+    for name in lock or {}:
+        if name not in merged_locks:
+            raise lock_error(name, _unmoved(by_name[name], base, parent_joint, on_path, locks))
     if tool is not None and (any(tool.xyz) or any(tool.rpy)):
         origins.append((tuple(tool.xyz), tuple(tool.rpy)))
     xyz, rpy = _placement(origins)
+    locked = tuple((name, merged_locks[name], follows.get(name)) for name in by_name
+                   if name in merged_locks)
     return Chain(robot, root.file, base, tip, tuple(joints),
                  Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
-                 tuple(groups), tuple(ignored))
+                 tuple(groups), tuple(ignored), locked)
+
+
+def _axis(joint):
+    """The unit axis of movable ``joint`` (in its frame; URDF default x)."""
+    el = joint.child("axis")
+    axis = el.numbers("xyz", 3, (1.0, 0.0, 0.0), LENGTH_MAX) if el is not None else (1.0, 0.0,
+                                                                                      0.0)
+    if math.hypot(*axis) < 1e-9:
+        raise el.error("the joint axis must be a non-zero vector", "xyz")
+    return tuple(exact.unit(axis))
+
+
+def _motion(joint, position):
+    """4×4 transform of movable ``joint``'s child frame at ``position`` (rad about the axis
+    or m along it) in the child frame at position 0."""
+    t, axis = np.eye(4), _axis(joint)
+    if joint.attrib["type"] == "prismatic":
+        t[:3, 3] = [position * a for a in axis]
+    else:
+        t[:3, :3] = exact.axis_angle(axis, position)
+    return t
+
+
+def _unit_of(joint):
+    return "m" if joint.attrib["type"] == "prismatic" else "rad"
+
+
+def _check_position(joint, position, fail):
+    """Refuse ``position`` outside ``joint``'s limits: ``fail(message)`` is the exception."""
+    lim = _limits(joint, joint.attrib["type"])
+    if ((lim.lower is not None and position < lim.lower)
+            or (lim.upper is not None and position > lim.upper)):
+        lo = "-inf" if lim.lower is None else f"{lim.lower:g}"
+        hi = "inf" if lim.upper is None else f"{lim.upper:g}"
+        raise fail(f"{position:g} {_unit_of(joint)} is outside the limits [{lo}, {hi}] of "
+                   f"joint {joint.attrib['name']!r} (URDF line {joint.line})")
+
+
+def _locks(joints, lock, on_path, fail):
+    """({URDF joint name: position} of the joints to lock, {mimic joint: its leader}).
+
+    ``lock`` {name: position (rad or m)} as the spec gives it; ``joints`` {name: <joint>};
+    ``fail(name, message)`` makes the exception for a bad entry. Each entry must name a
+    revolute, continuous or prismatic joint off the chain, at a position within its limits.
+    A mimic joint whose leader is locked follows it: locked at multiplier·leader + offset
+    (the URDF's ``<mimic>``, defaults 1 and 0); listed itself it must say that position
+    (to 1e-12), and listed without its leader locked it is refused.
+    """
+    positions = {}
+    for name, position in lock.items():
+        joint = joints.get(name)
+        if joint is None:
+            close = difflib.get_close_matches(name, list(joints), n=3, cutoff=0.6)
+            off = [n for n, j in joints.items()
+                   if j.attrib["type"] in _MOVABLE and id(j) not in on_path]
+            raise fail(name, f"no joint {name!r} in the URDF"
+                       + (f" (did you mean {' or '.join(map(repr, close))}?)" if close else "")
+                       + (f"; its movable joints off the chain: {', '.join(off)}" if off
+                          else "; it has no movable joint off the chain"))
+        jtype = joint.attrib["type"]
+        if jtype == "fixed":
+            raise fail(name, f"joint {name!r} is fixed: its child is merged without a lock")
+        if id(joint) in on_path:
+            raise fail(name, f"joint {name!r} is on the chain from base to tip: its position "
+                             "is the arm's q, it cannot be locked")
+        if jtype not in _MOVABLE:
+            raise fail(name, f"{jtype} joint {name!r} cannot be locked (only revolute, "
+                             "continuous and prismatic joints, one position each)")
+        _check_position(joint, position, lambda message: fail(name, message))
+        positions[name] = position
+    mimics = {name: j.child("mimic") for name, j in joints.items()
+              if j.child("mimic") is not None and j.attrib["type"] in _MOVABLE
+              and id(j) not in on_path}
+    follows, more = {}, True
+    while more:  # a mimic joint may follow a mimic joint
+        more = False
+        for name, mimic in mimics.items():
+            leader = mimic.name("joint")
+            if name in follows or leader not in positions:
+                continue
+            k, offset = mimic.number("multiplier", 1.0), mimic.number("offset", 0.0)
+            target = k * positions[leader] + offset
+            rule = f"{k:g}·{leader} + {offset:g} = {target:g} {_unit_of(joints[name])}"
+            if name in lock:
+                if not math.isclose(lock[name], target, rel_tol=1e-12, abs_tol=1e-12):
+                    raise fail(name, f"mimic joint {name!r} follows {leader!r} (URDF line "
+                                     f"{mimic.line}): its position is {rule}, not "
+                                     f"{lock[name]:g}; leave it out of the lock to have it "
+                                     "follow")
+            else:
+                _check_position(joints[name], target, lambda message: fail(
+                    leader, f"mimic joint {name!r} follows it to {rule}: {message}"))
+                positions[name] = target
+            follows[name], more = leader, True
+    for name in lock:
+        if name in mimics and name not in follows:
+            leader = mimics[name].name("joint")
+            why = ("on the chain: it moves with q" if leader in joints
+                   and id(joints[leader]) in on_path else "not locked: lock it too")
+            raise fail(name, f"mimic joint {name!r} follows joint {leader!r} (URDF line "
+                             f"{mimics[name].line}), which is {why}")
+    return positions, follows
+
+
+def _unmoved(joint, base, parent_joint, on_path, locks):
+    """Why locked ``joint`` was not merged: what it hangs from does not move with the arm."""
+    link = _ends(joint)[0]
+    while link != base and link in parent_joint:
+        up = parent_joint[link]
+        if up.attrib["type"] in _MOVABLE and up.attrib["name"] not in locks:
+            return (f"joint {joint.attrib['name']!r} hangs below movable joint "
+                    f"{up.attrib['name']!r} off the chain, which is not locked: lock it too")
+        link = _ends(up)[0]
+    return (f"joint {joint.attrib['name']!r} does not move with the arm (it hangs from link "
+            f"{_ends(joint)[0]!r}, fixed to the base {base!r} or not below it): nothing to lock")
 
 
 def _limits(joint, urdf_type):
@@ -317,25 +450,34 @@ def _limits(joint, urdf_type):
     return Limits(**got)
 
 
-def _rigid_body(link, links, below, on_path):
-    """The inertial of ``link`` with every link fixed to it merged in, in its frame.
+def _rigid_body(link, links, below, on_path, locks, merged_locks):
+    """The inertial of ``link`` with every link fixed to it merged in, in its frame: through
+    fixed joints, and through the joints of ``locks`` {URDF name: position} at their
+    positions (each one merged is added to ``merged_locks``).
 
     Returns (mass, com, inertia, merged link names, notes on ignored subtrees).
     """
     parts, merged, skipped = [], [], []
-    todo = [(link, np.eye(4))]
+    todo = [(link, np.eye(4), link)]
     while todo:
-        name, t = todo.pop(0)
+        name, t, label = todo.pop(0)
         mass, com, tensor = _link_inertial(links[name])
         rot = t[:3, :3]
         if np.array_equal(t, np.eye(4)):
             parts.append((mass, com, tensor))  # no rounding for the link itself
         else:
             parts.append((mass, exact.matmul(rot, com) + t[:3, 3], exact.congruence(rot, tensor)))
-        merged.append(name)
+        merged.append(label)
         for joint, child in below.get(name, ()):
+            jname = joint.attrib["name"]
             if joint.attrib["type"] == "fixed":
-                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint)))))
+                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint))), child))
+            elif jname in locks and id(joint) not in on_path:
+                position = locks[jname]
+                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint)),
+                                                 _motion(joint, position)),
+                             f"{child} ({jname} locked at {position:g} {_unit_of(joint)})"))
+                merged_locks[jname] = position
             elif id(joint) not in on_path:
                 sub = _subtree_mass(child, links, below)
                 skipped.append(f"{child} and below ({sub:g} kg), below movable joint "
@@ -359,8 +501,8 @@ def _subtree_mass(link, links, below):
     return total
 
 
-def load_chain(path, base, tip, tool=None, name_error=None):
+def load_chain(path, base, tip, tool=None, name_error=None, lock=None, lock_error=None):
     """Read the URDF at ``path`` and return (its bytes, :func:`chain` of base → tip)."""
     data = read_input(path, "URDF")
-    return data, chain(parse(data, str(path)), base, tip, tool, name_error)
+    return data, chain(parse(data, str(path)), base, tip, tool, name_error, lock, lock_error)
 
