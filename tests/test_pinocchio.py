@@ -4,7 +4,8 @@ rigid-body library that reads the same URDF file itself.
 Pinocchio builds its model with ``buildModelFromUrdf``; joints off the base–tip chain (the
 Panda's fingers) are locked with ``buildReducedModel``, after zeroing their links'
 inertias, because impgen leaves links below off-chain movable joints out of the model
-(``impgen.urdf``); gravity is set to the spec's. At random states (fixed seed) and near
+(``impgen.urdf``), unless the spec locks them (``lock:``, tests/test_lock.py); gravity is
+set to the spec's. At random states (fixed seed) and near
 singularities it compares: the tip frame's pose, its LOCAL_WORLD_ALIGNED Jacobian (against
 ``quantities(model)["J"]`` and ``reference.jacobian``), J̇·qd (Pinocchio's classical
 acceleration of the tip frame at qdd = 0), I(q) (CRBA), C + S (``nonLinearEffects``), and
@@ -70,7 +71,9 @@ def _near_singular(name, rng, n):
 
 
 class Pin:
-    """Pinocchio's model of a spec's URDF chain, in the spec's base frame."""
+    """Pinocchio's model of a spec's URDF chain, in the spec's base frame: every joint off
+    the chain locked by ``buildReducedModel`` at the spec's ``lock:`` position, or at 0 with
+    its body's inertia zeroed (the links impgen leaves out) if the spec does not lock it."""
 
     def __init__(self, spec_path):
         self.spec = spec_mod.load(spec_path)
@@ -79,10 +82,16 @@ class Pin:
         full = pinocchio.buildModelFromUrdf(str(resolve(doc["urdf"], spec_path.parent)))
         chain = [j.name for j in self.spec.joints]
         off = [i for i in range(1, full.njoints) if full.names[i] not in chain]
+        lock, q_ref = doc.get("lock") or {}, pinocchio.neutral(full)
         for i in off:
-            full.inertias[i] = pinocchio.Inertia.Zero()  # impgen leaves them out
-        self.model = (pinocchio.buildReducedModel(full, off, pinocchio.neutral(full))
-                      if off else full)
+            if full.names[i] in lock:
+                value, at = lock[full.names[i]], full.idx_qs[i]
+                # a continuous joint's configuration is (cos, sin)
+                q_ref[at:at + full.nqs[i]] = ([value] if full.nqs[i] == 1
+                                              else [np.cos(value), np.sin(value)])
+            else:
+                full.inertias[i] = pinocchio.Inertia.Zero()  # impgen leaves them out
+        self.model = pinocchio.buildReducedModel(full, off, q_ref) if off else full
         assert list(self.model.names)[1:] == chain
         assert self.model.nq == self.model.nv == self.spec.n
         self.data = self.model.createData()
