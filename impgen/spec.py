@@ -10,9 +10,10 @@ installed Python distribution DIST, found with importlib.metadata in its
 ``cmeel.prefix/share/DIST/`` data folder, else relative to where DIST is installed),
 ``base`` and ``tip`` (link names), ``tool`` then being an extra offset from the tip
 link's frame, and optionally ``lock`` ({URDF joint: position}, movable joints off the chain
-whose subtrees are merged as rigid bodies at those positions). :mod:`impgen.urdf` turns that chain into the same joints; ``Spec.sha256``
-then hashes the spec's bytes followed by the URDF's, so a changed URDF makes generated
-code stale. ``joints`` and ``urdf`` are mutually exclusive.
+whose subtrees are merged as rigid bodies at those positions). :mod:`impgen.urdf` turns
+that chain into the same joints; ``Spec.sha256`` then hashes the spec's bytes (``lock``
+included) followed by the URDF's, so a changed URDF makes generated code stale.
+``joints`` and ``urdf`` are mutually exclusive.
 
 This module validates each section; reading a typed value at its file, line and key (and
 refusing it there) is :class:`impgen.yamlsrc.At`'s.
