@@ -7,7 +7,8 @@ A spec may say ``urdf: robot.urdf``, ``base: LINK``, ``tip: LINK`` instead of li
 ``model.build`` works unchanged, and ``impgen import`` (:mod:`impgen.importer`) writes them
 out as an editable YAML spec.
 
-The XML is read by :mod:`impgen.xmlsrc` (expat, every element with its line, no entities).
+The XML is read by :mod:`impgen.xmlsrc` (expat, every element with its line, no entities);
+one ``<joint>`` (axis, limits, motion, locks) by :mod:`impgen.urdfjoint`.
 
 Conventions (URDF): a child link's frame is its joint's frame; ``<origin>`` places the joint
 frame in the parent link frame, roll-pitch-yaw about fixed x, y, z; ``<axis>`` (default
@@ -40,20 +41,17 @@ What is done with the parts of a real URDF:
   and masses or inertias no rigid body has.
 """
 
-import difflib
 import keyword
 import math
 import re
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import exact
-from .contracts import JointKind
+from . import exact, urdfjoint
 from .description import (C_KEYWORDS, GAIN_MAX, INERTIA_KEYS, LENGTH_MAX, MASS_MAX, Friction,
-                          Inertial, Joint, Limits, Placement, check_inertia, inertia_matrix)
-from .errors import SpecError, SpecWarning
+                          Inertial, Joint, Placement, check_inertia, inertia_matrix)
+from .errors import SpecError
 from .exact import rpy_matrix
 from .sources import read_input
 from .xmlsrc import parse
@@ -61,9 +59,7 @@ from .xmlsrc import parse
 __all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier",
            "robot_tree"]
 
-_MOVABLE = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.REVOLUTE,
-            "prismatic": JointKind.PRISMATIC}
-_KNOWN = set(_MOVABLE) | {"fixed", "floating", "planar"}
+_KNOWN = set(urdfjoint.MOVABLE) | {"fixed", "floating", "planar"}
 
 
 @dataclass(frozen=True)
@@ -214,10 +210,6 @@ def robot_tree(root):
     return links, parent_joint, below
 
 
-def _ends(joint):
-    return joint.child("parent").attrib["link"], joint.child("child").attrib["link"]
-
-
 def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=None):
     """The :class:`Chain` from link ``base`` to link ``tip`` of the parsed URDF ``root``.
 
@@ -226,8 +218,8 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
     link (``key`` is "base" or "tip"); by default it points at the ``<robot>`` element.
     ``lock`` ({URDF joint name: position, rad or m}) fixes movable joints off the chain,
     their subtrees merged as rigid bodies into the moving link they hang from
-    (:func:`_locks` says which joints may be locked); ``lock_error(name, message)`` makes
-    the exception for a bad entry, by default at the ``<robot>`` element.
+    (:func:`impgen.urdfjoint.locks` says which joints may be locked); ``lock_error(name,
+    message)`` makes the exception for a bad entry, by default at the ``<robot>`` element.
     """
     links, parent_joint, below = robot_tree(root)
     robot = root.attrib.get("name", "robot")
@@ -243,10 +235,11 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
         if joint is None or link in seen:
             raise links[tip].error(
                 f"tip link {tip!r} is not below base link {base!r} "
-                f"(going up from {tip!r}: {' <- '.join([tip] + [_ends(j)[0] for j in path])})")
+                f"(going up from {tip!r}: "
+                f"{' <- '.join([tip] + [urdfjoint.ends(j)[0] for j in path])})")
         seen.add(link)
         path.append(joint)
-        link = _ends(joint)[0]
+        link = urdfjoint.ends(joint)[0]
     path.reverse()
     for joint in path:
         jtype = joint.attrib["type"]
@@ -266,7 +259,7 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
         def lock_error(name, message):
             return root.error(f"lock {name!r}: {message}")
     by_name = {j.attrib["name"]: j for j in parent_joint.values()}
-    locks, follows = _locks(by_name, dict(lock or {}), on_path, lock_error)
+    locks, follows = urdfjoint.locks(by_name, dict(lock or {}), on_path, lock_error)
     merged_locks = {}  # URDF joint name -> position, of the locked joints merged
 
     joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
@@ -277,14 +270,14 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
             continue
         xyz, rpy = _placement(origins)
         origins = []
-        jtype = _MOVABLE[joint.attrib["type"]]
-        limits = _limits(joint, joint.attrib["type"])
+        jtype = urdfjoint.MOVABLE[joint.attrib["type"]]
+        limits = urdfjoint.limits(joint)
         dyn = joint.child("dynamics")
         friction = Friction() if dyn is None else Friction(
             viscous=dyn.number("damping", 0.0, lo=0.0, limit=GAIN_MAX),
             coulomb=dyn.number("friction", 0.0, lo=0.0, limit=GAIN_MAX))
-        mass, com, tensor, merged, skipped = _rigid_body(_ends(joint)[1], links, below, on_path,
-                                                         locks, merged_locks)
+        mass, com, tensor, merged, skipped = _rigid_body(
+            urdfjoint.ends(joint)[1], links, below, on_path, locks, merged_locks)
         ignored.extend(skipped)
         tensor = 0.5 * (tensor + tensor.T)
         inertial = Inertial(float(mass), tuple(float(c) for c in com),
@@ -293,14 +286,14 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
         while name in used:
             name = identifier(f"{name}_{len(used)}", "joint")
         used.add(name)
-        placement = Placement(xyz, rpy, _axis(joint))
+        placement = Placement(xyz, rpy, urdfjoint.axis(joint))
         joints.append(Joint(name, jtype, placement, inertial, friction, limits))
         names.append(joint.attrib["name"])
         lines.append(joint.line)
         groups.append(tuple(merged))
     for name in lock or {}:
         if name not in merged_locks:
-            raise lock_error(name, _unmoved(by_name[name], base, parent_joint, on_path, locks))
+            raise lock_error(name, urdfjoint.unmerged(by_name[name], base, parent_joint, locks))
     if tool is not None and (any(tool.xyz) or any(tool.rpy)):
         origins.append((tuple(tool.xyz), tuple(tool.rpy)))
     xyz, rpy = _placement(origins)
@@ -309,145 +302,6 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
     return Chain(robot, root.file, base, tip, tuple(joints),
                  Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
                  tuple(groups), tuple(ignored), locked)
-
-
-def _axis(joint):
-    """The unit axis of movable ``joint`` (in its frame; URDF default x)."""
-    el = joint.child("axis")
-    axis = el.numbers("xyz", 3, (1.0, 0.0, 0.0), LENGTH_MAX) if el is not None else (1.0, 0.0,
-                                                                                      0.0)
-    if math.hypot(*axis) < 1e-9:
-        raise el.error("the joint axis must be a non-zero vector", "xyz")
-    return tuple(exact.unit(axis))
-
-
-def _motion(joint, position):
-    """4×4 transform of movable ``joint``'s child frame at ``position`` (rad about the axis
-    or m along it) in the child frame at position 0."""
-    t, axis = np.eye(4), _axis(joint)
-    if joint.attrib["type"] == "prismatic":
-        t[:3, 3] = [position * a for a in axis]
-    else:
-        t[:3, :3] = exact.axis_angle(axis, position)
-    return t
-
-
-def _unit_of(joint):
-    return "m" if joint.attrib["type"] == "prismatic" else "rad"
-
-
-def _check_position(joint, position, fail):
-    """Refuse ``position`` outside ``joint``'s limits: ``fail(message)`` is the exception."""
-    lim = _limits(joint, joint.attrib["type"])
-    if ((lim.lower is not None and position < lim.lower)
-            or (lim.upper is not None and position > lim.upper)):
-        lo = "-inf" if lim.lower is None else f"{lim.lower:g}"
-        hi = "inf" if lim.upper is None else f"{lim.upper:g}"
-        raise fail(f"{position:g} {_unit_of(joint)} is outside the limits [{lo}, {hi}] of "
-                   f"joint {joint.attrib['name']!r} (URDF line {joint.line})")
-
-
-def _locks(joints, lock, on_path, fail):
-    """({URDF joint name: position} of the joints to lock, {mimic joint: its leader}).
-
-    ``lock`` {name: position (rad or m)} as the spec gives it; ``joints`` {name: <joint>};
-    ``fail(name, message)`` makes the exception for a bad entry. Each entry must name a
-    revolute, continuous or prismatic joint off the chain, at a position within its limits.
-    A mimic joint whose leader is locked follows it: locked at multiplier·leader + offset
-    (the URDF's ``<mimic>``, defaults 1 and 0); listed itself it must say that position
-    (to 1e-12), and listed without its leader locked it is refused.
-    """
-    positions = {}
-    for name, position in lock.items():
-        joint = joints.get(name)
-        if joint is None:
-            close = difflib.get_close_matches(name, list(joints), n=3, cutoff=0.6)
-            off = [n for n, j in joints.items()
-                   if j.attrib["type"] in _MOVABLE and id(j) not in on_path]
-            raise fail(name, f"no joint {name!r} in the URDF"
-                       + (f" (did you mean {' or '.join(map(repr, close))}?)" if close else "")
-                       + (f"; its movable joints off the chain: {', '.join(off)}" if off
-                          else "; it has no movable joint off the chain"))
-        jtype = joint.attrib["type"]
-        if jtype == "fixed":
-            raise fail(name, f"joint {name!r} is fixed: its child is merged without a lock")
-        if id(joint) in on_path:
-            raise fail(name, f"joint {name!r} is on the chain from base to tip: its position "
-                             "is the arm's q, it cannot be locked")
-        if jtype not in _MOVABLE:
-            raise fail(name, f"{jtype} joint {name!r} cannot be locked (only revolute, "
-                             "continuous and prismatic joints, one position each)")
-        _check_position(joint, position, lambda message: fail(name, message))
-        positions[name] = position
-    mimics = {name: j.child("mimic") for name, j in joints.items()
-              if j.child("mimic") is not None and j.attrib["type"] in _MOVABLE
-              and id(j) not in on_path}
-    follows, more = {}, True
-    while more:  # a mimic joint may follow a mimic joint
-        more = False
-        for name, mimic in mimics.items():
-            leader = mimic.name("joint")
-            if name in follows or leader not in positions:
-                continue
-            k, offset = mimic.number("multiplier", 1.0), mimic.number("offset", 0.0)
-            target = k * positions[leader] + offset
-            rule = f"{k:g}·{leader} + {offset:g} = {target:g} {_unit_of(joints[name])}"
-            if name in lock:
-                if not math.isclose(lock[name], target, rel_tol=1e-12, abs_tol=1e-12):
-                    raise fail(name, f"mimic joint {name!r} follows {leader!r} (URDF line "
-                                     f"{mimic.line}): its position is {rule}, not "
-                                     f"{lock[name]:g}; leave it out of the lock to have it "
-                                     "follow")
-            else:
-                _check_position(joints[name], target, lambda message: fail(
-                    leader, f"mimic joint {name!r} follows it to {rule}: {message}"))
-                positions[name] = target
-            follows[name], more = leader, True
-    for name in lock:
-        if name in mimics and name not in follows:
-            leader = mimics[name].name("joint")
-            why = ("on the chain: it moves with q" if leader in joints
-                   and id(joints[leader]) in on_path else "not locked: lock it too")
-            raise fail(name, f"mimic joint {name!r} follows joint {leader!r} (URDF line "
-                             f"{mimics[name].line}), which is {why}")
-    return positions, follows
-
-
-def _unmoved(joint, base, parent_joint, on_path, locks):
-    """Why locked ``joint`` was not merged: what it hangs from does not move with the arm."""
-    link = _ends(joint)[0]
-    while link != base and link in parent_joint:
-        up = parent_joint[link]
-        if up.attrib["type"] in _MOVABLE and up.attrib["name"] not in locks:
-            return (f"joint {joint.attrib['name']!r} hangs below movable joint "
-                    f"{up.attrib['name']!r} off the chain, which is not locked: lock it too")
-        link = _ends(up)[0]
-    return (f"joint {joint.attrib['name']!r} does not move with the arm (it hangs from link "
-            f"{_ends(joint)[0]!r}, fixed to the base {base!r} or not below it): nothing to lock")
-
-
-def _limits(joint, urdf_type):
-    el = joint.child("limit")
-    if el is None:
-        return Limits()
-    got = {}
-    if urdf_type != "continuous":  # a continuous joint has no position limits
-        for key in ("lower", "upper"):
-            if key in el.attrib:
-                got[key] = el.number(key)
-    for key in ("velocity", "effort"):
-        if key in el.attrib:
-            got[key] = el.number(key, lo=0.0)
-    if "lower" in got and "upper" in got and got["lower"] == got["upper"]:
-        # SolidWorks' exporter writes lower = upper = 0 for "no limits"; Pinocchio loads it
-        warnings.warn_explicit(
-            f"joint {joint.attrib['name']!r}: lower = upper = {got['lower']:g} read as no "
-            "position limits", SpecWarning, el.file, el.line)
-        del got["lower"], got["upper"]
-    if "lower" in got and "upper" in got and got["lower"] > got["upper"]:
-        raise el.error(f"upper limit {got['upper']:g} must be greater than lower limit "
-                       f"{got['lower']:g}", "upper")
-    return Limits(**got)
 
 
 def _rigid_body(link, links, below, on_path, locks, merged_locks):
@@ -475,8 +329,9 @@ def _rigid_body(link, links, below, on_path, locks, merged_locks):
             elif jname in locks and id(joint) not in on_path:
                 position = locks[jname]
                 todo.append((child, exact.matmul(t, exact.pose(*_origin(joint)),
-                                                 _motion(joint, position)),
-                             f"{child} ({jname} locked at {position:g} {_unit_of(joint)})"))
+                                                 urdfjoint.motion(joint, position)),
+                             f"{child} ({jname} locked at {position:g} "
+                             f"{urdfjoint.unit_of(joint)})"))
                 merged_locks[jname] = position
             elif id(joint) not in on_path:
                 sub = _subtree_mass(child, links, below)

@@ -25,6 +25,7 @@ from impgen.__main__ import main
 from impgen.law import quantities
 from impgen.pipeline import compile_spec
 from impgen.sources import resolve
+from impgen.urdf import load_chain
 
 RTOL = 1e-9
 
@@ -299,7 +300,6 @@ def test_mimic_joint_follows_its_leader(lockbot):
 def test_chain_records_what_it_locked(tmp_path):
     path = tmp_path / "lockbot.urdf"
     path.write_text(URDF)
-    from impgen.urdf import load_chain
     _, ch = load_chain(path, "base", "tip", lock={"grip": 0.5, "slide": 0.03})
     assert [(n, v, lead) for n, v, lead in ch.locked] == [
         ("grip", 0.5, None), ("slide", 0.03, None), ("grip2", -0.5 * 0.5 + 0.1, "grip")]
