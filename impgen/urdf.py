@@ -7,7 +7,8 @@ A spec may say ``urdf: robot.urdf``, ``base: LINK``, ``tip: LINK`` instead of li
 ``model.build`` works unchanged, and ``impgen import`` (:mod:`impgen.importer`) writes them
 out as an editable YAML spec.
 
-The XML is read by :mod:`impgen.xmlsrc` (expat, every element with its line, no entities).
+The XML is read by :mod:`impgen.xmlsrc` (expat, every element with its line, no entities);
+one ``<joint>`` (axis, limits, motion, locks) by :mod:`impgen.urdfjoint`.
 
 Conventions (URDF): a child link's frame is its joint's frame; ``<origin>`` places the joint
 frame in the parent link frame, roll-pitch-yaw about fixed x, y, z; ``<axis>`` (default
@@ -26,9 +27,13 @@ What is done with the parts of a real URDF:
 * continuous joints are revolute joints without position limits; prismatic joints and
   arbitrary (normalised) axes are kept; ``<dynamics damping friction>`` become viscous and
   Coulomb friction (Coulomb smoothing ``eps`` 0.01, as in a YAML spec);
+* locked joints (``lock``, :func:`chain`): a movable joint off the chain fixed at a given
+  position; its subtree is merged like a fixed joint's, its child placed at the joint's
+  origin times the joint's motion at that position, as Pinocchio's ``buildReducedModel``
+  does; a mimic joint follows a locked leader (position = multiplier·leader + offset);
 * links off the base–tip chain are ignored: those above or rigidly on the base (they do
-  not move), and those below a movable joint that is not on the chain (e.g. gripper
-  fingers), mass and all; :attr:`Chain.ignored` lists the latter;
+  not move), and those below a movable joint that is not on the chain and not locked (e.g.
+  gripper fingers), mass and all; :attr:`Chain.ignored` lists the latter;
 * meshes, visuals, collisions, transmissions and gazebo tags are ignored;
 * refused, as :class:`~impgen.errors.SpecError` with the URDF file, element and line:
   floating, planar or mimic joints on the chain, a tip not below the base, unknown links,
@@ -39,16 +44,14 @@ What is done with the parts of a real URDF:
 import keyword
 import math
 import re
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import exact
-from .contracts import JointKind
+from . import exact, urdfjoint
 from .description import (C_KEYWORDS, GAIN_MAX, INERTIA_KEYS, LENGTH_MAX, MASS_MAX, Friction,
-                          Inertial, Joint, Limits, Placement, check_inertia, inertia_matrix)
-from .errors import SpecError, SpecWarning
+                          Inertial, Joint, Placement, check_inertia, inertia_matrix)
+from .errors import SpecError
 from .exact import rpy_matrix
 from .sources import read_input
 from .xmlsrc import parse
@@ -56,9 +59,7 @@ from .xmlsrc import parse
 __all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier",
            "robot_tree"]
 
-_MOVABLE = {"revolute": JointKind.REVOLUTE, "continuous": JointKind.REVOLUTE,
-            "prismatic": JointKind.PRISMATIC}
-_KNOWN = set(_MOVABLE) | {"fixed", "floating", "planar"}
+_KNOWN = set(urdfjoint.MOVABLE) | {"fixed", "floating", "planar"}
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,9 @@ class Chain:
     ``tool`` (:class:`~impgen.spec.Placement`, tool frame in the last moving link frame),
     and for people: ``urdf_names`` (the joints' names in the file), ``lines`` (their
     lines), ``links`` (the moving link of each joint, and the links merged into it),
-    ``ignored`` (notes on links below movable joints off the chain).
+    ``ignored`` (notes on links below movable joints off the chain, not locked),
+    ``locked`` ((URDF joint name, position in rad or m, the leader it follows as a mimic
+    joint or None) of each locked joint merged, in file order).
     """
 
     robot: str
@@ -82,6 +85,7 @@ class Chain:
     lines: tuple
     links: tuple
     ignored: tuple
+    locked: tuple = ()
 
 
 def rpy_of(rot):
@@ -206,16 +210,16 @@ def robot_tree(root):
     return links, parent_joint, below
 
 
-def _ends(joint):
-    return joint.child("parent").attrib["link"], joint.child("child").attrib["link"]
-
-
-def chain(root, base, tip, tool=None, name_error=None):
+def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=None):
     """The :class:`Chain` from link ``base`` to link ``tip`` of the parsed URDF ``root``.
 
     ``tool`` (a Placement, axis unused) is an extra offset from the tip link frame.
     ``name_error(key, message)`` makes the exception for an unknown ``base`` or ``tip``
     link (``key`` is "base" or "tip"); by default it points at the ``<robot>`` element.
+    ``lock`` ({URDF joint name: position, rad or m}) fixes movable joints off the chain,
+    their subtrees merged as rigid bodies into the moving link they hang from
+    (:func:`impgen.urdfjoint.locks` says which joints may be locked); ``lock_error(name,
+    message)`` makes the exception for a bad entry, by default at the ``<robot>`` element.
     """
     links, parent_joint, below = robot_tree(root)
     robot = root.attrib.get("name", "robot")
@@ -231,10 +235,11 @@ def chain(root, base, tip, tool=None, name_error=None):
         if joint is None or link in seen:
             raise links[tip].error(
                 f"tip link {tip!r} is not below base link {base!r} "
-                f"(going up from {tip!r}: {' <- '.join([tip] + [_ends(j)[0] for j in path])})")
+                f"(going up from {tip!r}: "
+                f"{' <- '.join([tip] + [urdfjoint.ends(j)[0] for j in path])})")
         seen.add(link)
         path.append(joint)
-        link = _ends(joint)[0]
+        link = urdfjoint.ends(joint)[0]
     path.reverse()
     for joint in path:
         jtype = joint.attrib["type"]
@@ -250,6 +255,12 @@ def chain(root, base, tip, tool=None, name_error=None):
     if not movable:
         raise links[tip].error(f"no movable joint between base {base!r} and tip {tip!r}")
     on_path = {id(j) for j in path}
+    if lock_error is None:
+        def lock_error(name, message):
+            return root.error(f"lock {name!r}: {message}")
+    by_name = {j.attrib["name"]: j for j in parent_joint.values()}
+    locks, follows = urdfjoint.locks(by_name, dict(lock or {}), on_path, lock_error)
+    merged_locks = {}  # URDF joint name -> position, of the locked joints merged
 
     joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
     used = set()
@@ -259,19 +270,14 @@ def chain(root, base, tip, tool=None, name_error=None):
             continue
         xyz, rpy = _placement(origins)
         origins = []
-        jtype = _MOVABLE[joint.attrib["type"]]
-        axis_el = joint.child("axis")
-        axis = np.array(axis_el.numbers("xyz", 3, (1.0, 0.0, 0.0), LENGTH_MAX)
-                        if axis_el is not None
-                        else (1.0, 0.0, 0.0))
-        if math.hypot(*axis) < 1e-9:
-            raise axis_el.error("the joint axis must be a non-zero vector", "xyz")
-        limits = _limits(joint, joint.attrib["type"])
+        jtype = urdfjoint.MOVABLE[joint.attrib["type"]]
+        limits = urdfjoint.limits(joint)
         dyn = joint.child("dynamics")
         friction = Friction() if dyn is None else Friction(
             viscous=dyn.number("damping", 0.0, lo=0.0, limit=GAIN_MAX),
             coulomb=dyn.number("friction", 0.0, lo=0.0, limit=GAIN_MAX))
-        mass, com, tensor, merged, skipped = _rigid_body(_ends(joint)[1], links, below, on_path)
+        mass, com, tensor, merged, skipped = _rigid_body(
+            urdfjoint.ends(joint)[1], links, below, on_path, locks, merged_locks)
         ignored.extend(skipped)
         tensor = 0.5 * (tensor + tensor.T)
         inertial = Inertial(float(mass), tuple(float(c) for c in com),
@@ -280,62 +286,53 @@ def chain(root, base, tip, tool=None, name_error=None):
         while name in used:
             name = identifier(f"{name}_{len(used)}", "joint")
         used.add(name)
-        placement = Placement(xyz, rpy, tuple(exact.unit(axis)))
+        placement = Placement(xyz, rpy, urdfjoint.axis(joint))
         joints.append(Joint(name, jtype, placement, inertial, friction, limits))
         names.append(joint.attrib["name"])
         lines.append(joint.line)
         groups.append(tuple(merged))
+    for name in lock or {}:
+        if name not in merged_locks:
+            raise lock_error(name, urdfjoint.unmerged(by_name[name], base, parent_joint, locks))
     if tool is not None and (any(tool.xyz) or any(tool.rpy)):
         origins.append((tuple(tool.xyz), tuple(tool.rpy)))
     xyz, rpy = _placement(origins)
+    locked = tuple((name, merged_locks[name], follows.get(name)) for name in by_name
+                   if name in merged_locks)
     return Chain(robot, root.file, base, tip, tuple(joints),
                  Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
-                 tuple(groups), tuple(ignored))
+                 tuple(groups), tuple(ignored), locked)
 
 
-def _limits(joint, urdf_type):
-    el = joint.child("limit")
-    if el is None:
-        return Limits()
-    got = {}
-    if urdf_type != "continuous":  # a continuous joint has no position limits
-        for key in ("lower", "upper"):
-            if key in el.attrib:
-                got[key] = el.number(key)
-    for key in ("velocity", "effort"):
-        if key in el.attrib:
-            got[key] = el.number(key, lo=0.0)
-    if "lower" in got and "upper" in got and got["lower"] == got["upper"]:
-        # SolidWorks' exporter writes lower = upper = 0 for "no limits"; Pinocchio loads it
-        warnings.warn_explicit(
-            f"joint {joint.attrib['name']!r}: lower = upper = {got['lower']:g} read as no "
-            "position limits", SpecWarning, el.file, el.line)
-        del got["lower"], got["upper"]
-    if "lower" in got and "upper" in got and got["lower"] > got["upper"]:
-        raise el.error(f"upper limit {got['upper']:g} must be greater than lower limit "
-                       f"{got['lower']:g}", "upper")
-    return Limits(**got)
-
-
-def _rigid_body(link, links, below, on_path):
-    """The inertial of ``link`` with every link fixed to it merged in, in its frame.
+def _rigid_body(link, links, below, on_path, locks, merged_locks):
+    """The inertial of ``link`` with every link fixed to it merged in, in its frame: through
+    fixed joints, and through the joints of ``locks`` {URDF name: position} at their
+    positions (each one merged is added to ``merged_locks``).
 
     Returns (mass, com, inertia, merged link names, notes on ignored subtrees).
     """
     parts, merged, skipped = [], [], []
-    todo = [(link, np.eye(4))]
+    todo = [(link, np.eye(4), link)]
     while todo:
-        name, t = todo.pop(0)
+        name, t, label = todo.pop(0)
         mass, com, tensor = _link_inertial(links[name])
         rot = t[:3, :3]
         if np.array_equal(t, np.eye(4)):
             parts.append((mass, com, tensor))  # no rounding for the link itself
         else:
             parts.append((mass, exact.matmul(rot, com) + t[:3, 3], exact.congruence(rot, tensor)))
-        merged.append(name)
+        merged.append(label)
         for joint, child in below.get(name, ()):
+            jname = joint.attrib["name"]
             if joint.attrib["type"] == "fixed":
-                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint)))))
+                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint))), child))
+            elif jname in locks and id(joint) not in on_path:
+                position = locks[jname]
+                todo.append((child, exact.matmul(t, exact.pose(*_origin(joint)),
+                                                 urdfjoint.motion(joint, position)),
+                             f"{child} ({jname} locked at {position:g} "
+                             f"{urdfjoint.unit_of(joint)})"))
+                merged_locks[jname] = position
             elif id(joint) not in on_path:
                 sub = _subtree_mass(child, links, below)
                 skipped.append(f"{child} and below ({sub:g} kg), below movable joint "
@@ -359,8 +356,8 @@ def _subtree_mass(link, links, below):
     return total
 
 
-def load_chain(path, base, tip, tool=None, name_error=None):
+def load_chain(path, base, tip, tool=None, name_error=None, lock=None, lock_error=None):
     """Read the URDF at ``path`` and return (its bytes, :func:`chain` of base → tip)."""
     data = read_input(path, "URDF")
-    return data, chain(parse(data, str(path)), base, tip, tool, name_error)
+    return data, chain(parse(data, str(path)), base, tip, tool, name_error, lock, lock_error)
 
