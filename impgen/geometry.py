@@ -5,7 +5,8 @@ own on purpose: it checks this code). Rotation matrices are 3×3, base frame; qu
 
 import numpy as np
 
-__all__ = ["skew", "expm", "dexpinv", "quaternion", "rotvec", "rot_z", "planar_angle", "wrap"]
+__all__ = ["skew", "expm", "dexpinv", "quaternion", "quaternion_matrix", "slerp", "rotvec",
+           "rot_z", "planar_angle", "wrap"]
 
 
 def skew(v):
@@ -51,6 +52,24 @@ def quaternion(r):
         u = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
     u = np.array(u) / np.linalg.norm(u)
     return -u if u[0] < 0 else u
+
+
+def quaternion_matrix(u):
+    """Rotation matrix of the unit quaternion ``u`` (w, x, y, z)."""
+    w, x, y, z = u
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def slerp(a, b, s):
+    """The unit quaternion a fraction ``s`` in [0, 1] of the way from unit ``a`` to unit
+    ``b`` along the great arc (constant angular rate): ``(sin((1 − s)θ)·a + sin(sθ)·b) /
+    sin θ``, θ the angle between them (2θ the rotation between a and b when a·b >= 0)."""
+    theta = 2.0 * np.arctan2(np.linalg.norm(a - b), np.linalg.norm(a + b))
+    if theta < 1e-12:  # the same point (to rounding): no arc to follow
+        return a + s * (b - a)
+    return (np.sin((1.0 - s) * theta) * a + np.sin(s * theta) * b) / np.sin(theta)
 
 
 def rotvec(r):

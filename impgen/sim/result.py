@@ -9,7 +9,7 @@ import numpy as np
 
 from ..contracts import Status
 from .integrate import Stepping
-from .taskspace import coords, difference, forces, is_angular
+from .taskspace import coords, difference, forces, is_angular, velocities
 
 __all__ = ["Setup", "Samples", "TargetSamples", "Deviation", "Result", "deviation_of",
            "write_csv"]
@@ -44,7 +44,7 @@ class Setup:
 class Samples:
     """The arm: joint state q, qd (rad or m, per joint kind), torque tau (N·m or N), C status
     per sample and counts of each, F_int (m,), task coordinates x (task.nx,), commanded X0
-    (task.nx,), tool position p (3,) and orientation R (3×3)."""
+    (task.nx,), tool position p (3,) and orientation R (3×3), commanded V0 (m,)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -57,6 +57,7 @@ class Samples:
     x0: np.ndarray
     p: np.ndarray
     R: np.ndarray
+    v0: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -174,14 +175,20 @@ def deviation_of(task, axes, arm, target, predicted=None):
 
 
 def write_csv(result, path):
-    """Write t, q, qd, tau, X, X_target and F_int, one row per sample, with a header."""
+    """Write t, q, qd, tau, X0, V0, X, X_target and F_int, one row per sample, with a
+    header: ``t``, ``q_<joint>``, ``qd_<joint>``, ``tau_<joint>``, ``x0_<c>``, ``v0_<v>``,
+    ``x_<c>``, ``x_target_<c>``, ``f_int_<f>``, c, v, f the names of
+    :func:`~impgen.sim.taskspace.coords`, ``velocities`` and ``forces`` (x_target NaN
+    without a target model)."""
     joints, task, arm = result.setup.joints, result.setup.task, result.arm
     names = coords(task)
     header = (["t"] + [f"q_{j}" for j in joints] + [f"qd_{j}" for j in joints]
-              + [f"tau_{j}" for j in joints] + [f"x_{c}" for c in names]
+              + [f"tau_{j}" for j in joints] + [f"x0_{c}" for c in names]
+              + [f"v0_{c}" for c in velocities(task)] + [f"x_{c}" for c in names]
               + [f"x_target_{c}" for c in names] + [f"f_int_{c}" for c in forces(task)])
     target = result.target.x if result.target is not None else np.full_like(arm.x, np.nan)
-    data = np.column_stack([arm.t, arm.q, arm.qd, arm.tau, arm.x, target, arm.f_int])
+    data = np.column_stack([arm.t, arm.q, arm.qd, arm.tau, arm.x0, arm.v0, arm.x, target,
+                            arm.f_int])
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)

@@ -14,6 +14,7 @@ from .plant import ImpgenPlant, Law, Recorder, run_continuous, run_sampled
 from .result import Result, Samples, Setup, TargetSamples, deviation_of
 from .scenario import Scenario, default_q_init, make_scenario
 from .taskspace import axes, lift, task_x
+from .trajectory import Trajectory, read_trajectory
 
 __all__ = ["BUDGET", "simulate", "loop_rates"]
 
@@ -79,9 +80,9 @@ def _estimate(plant, law, sc, continuous):
     return (time.perf_counter() - begin) / done
 
 
-def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_init=None,
+def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_init=None,
              step=None, gains=None, commands=None, plant="impgen", out_dir=None, progress=None,
-             budget=BUDGET, log=None, **scenario_options):
+             budget=BUDGET, log=None, trajectory=None, **scenario_options):
     """Run ``scenario`` on the arm of ``spec_path`` under its generated ``law``.
 
     Parameters
@@ -90,8 +91,14 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
         :func:`impgen.load`.
     law : a law of the spec; default ``impedance`` if the spec has it, else its last law.
     scenario : a name in :data:`SCENARIOS` (options in ``scenario_options``, see
-        :func:`make_scenario`) or a :class:`Scenario`.
-    duration : s. rate : controller rate in Hz (zero-order hold), 0 for continuous.
+        :func:`make_scenario`) or a :class:`Scenario`; default ``step``, or ``free`` with a
+        trajectory.
+    trajectory : X0(t), optionally V0(t) and f_ext(t): a CSV file (path; columns in
+        docs/simulate.md, :func:`~impgen.sim.trajectory.read_trajectory`) or a
+        :class:`~impgen.sim.trajectory.Trajectory` of arrays. It replaces the scenario's X0
+        and V0 (scenario ``free``, ``push`` or ``wall``) and adds f_ext to its F_int.
+    duration : s; default the trajectory's last sample time, else 2.
+    rate : controller rate in Hz (zero-order hold), 0 for continuous.
     q_init : (n,) starting configuration (default :func:`default_q_init`).
     step : plant step in s (default :func:`~impgen.sim.integrate.stepping`; rounded to
         divide the period).
@@ -118,7 +125,17 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
     if law not in spec.laws:
         raise ImpgenError(f"law {law!r} is not generated for {spec.name} "
                           f"(laws: {', '.join(spec.laws)})")
-    if rate < 0 or duration <= 0:
+    model = model_mod.build(spec)
+    if trajectory is not None and not isinstance(trajectory, Trajectory):
+        trajectory = read_trajectory(trajectory, model.task)
+    elif trajectory is not None:
+        trajectory = trajectory.checked(model.task)
+    if duration is None:
+        duration = 2.0 if trajectory is None else trajectory.end
+        if duration <= 0:
+            raise ImpgenError(f"{trajectory.source} ends at t = {duration:g} s: give the "
+                              "duration of the run (--duration)")
+    if not (rate >= 0 and duration > 0):
         raise ImpgenError("rate must be >= 0 and duration > 0")
     if plant not in PLANTS:
         raise ImpgenError(f"plant must be one of {', '.join(PLANTS)}, not {plant!r}")
@@ -127,15 +144,19 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
                           "its steps")
     inputs, target = impedance(spec, gains, commands)
     ctl = Law(load(spec_path, out_dir).functions[law], inputs)
-    model = model_mod.build(spec)
     qs = build_quantities(model)
     if isinstance(scenario, Scenario):
+        if trajectory is not None:
+            raise ImpgenError("give the trajectory to make_scenario(..., trajectory=...), "
+                              "not beside a Scenario")
         sc = scenario
     else:
         q0 = default_q_init(spec, model) if q_init is None else np.asarray(q_init, float)
         if q0.shape != (model.n,):
             raise ImpgenError(f"q_init must have {model.n} values")
-        sc = make_scenario(scenario, model, q0, **scenario_options)
+        if scenario is None:
+            scenario = "step" if trajectory is None else "free"
+        sc = make_scenario(scenario, model, q0, trajectory=trajectory, **scenario_options)
     start = reference.tool_frame(model, sc.q_init)
     errors = [target_model.task_error(model.task, sc, t, start[:3, 3], start[:3, :3])
               for t in (0.0, duration)]  # X0 ⊖ the start, where the run begins and ends
@@ -171,8 +192,9 @@ def simulate(spec_path, law=None, scenario="step", duration=2.0, rate=1000.0, q_
     task = model.task
     x = np.array([task_x(task, p[k], R[k]) for k in range(rows)])
     x0 = np.array([sc.x0(t) for t in rec.t])
+    v0 = np.array([sc.v0(t) for t in rec.t])
     samples = Samples(rec.t, rec.q, rec.qd, rec.tau, rec.status, dict(rec.counts), rec.f, x,
-                      x0, p, R)
+                      x0, p, R, v0)
     setup = Setup(model.name, law, sc.name, sc.description, plant, task, float(rate), st,
                   float(rec.t[-1]), sc.q_init, tuple(b.name for b in model.bodies), axes(task))
     if target is None:

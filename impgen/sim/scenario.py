@@ -1,7 +1,7 @@
 """Scenarios of the closed loop: X0(t), V0(t), the environment wrench F_int, and the default
 starting configuration. Everything is in the base frame, SI units (docs/simulate.md)."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as cs
 import numpy as np
@@ -11,12 +11,14 @@ from ..contracts import JointKind, Task
 from ..errors import ImpgenError
 from ..geometry import expm, planar_angle
 from .taskspace import lift, task_x
+from .trajectory import Sampled
 
 __all__ = ["SCENARIOS", "OFFSET", "ANGLE", "AXIS", "MOVE_START", "MOVE_TIME", "PUSH",
            "PUSH_START", "PUSH_WIDTH", "WALL", "Move", "Scenario", "make_scenario",
            "default_q_init"]
 
-SCENARIOS = ("step", "trajectory", "push", "wall")
+SCENARIOS = ("step", "trajectory", "push", "wall", "free")
+MOVES = ("step", "trajectory")  # the scenarios that are only a motion of X0
 # planar tasks use the first two position components
 OFFSET = (0.05, -0.04, 0.03)  # m, step / trajectory displacement of X0
 ANGLE = 0.2  # rad, step / trajectory rotation of X0 (about AXIS; about z for planar_pose)
@@ -78,7 +80,9 @@ class Move:
 class Scenario:
     """A closed-loop test case, everything in the base frame and SI units.
 
-    ``move`` gives X0(t) (``move.x0``: 7 numbers for pose) and V0(t) (``move.v0``, m,);
+    ``move`` gives X0(t) (``move.x0``: 7 numbers for pose) and V0(t) (``move.v0``, m,), and
+    the commanded pose (``move.pose``: p (3,), R (3×3)): a :class:`Move` or a
+    :class:`~impgen.sim.trajectory.Sampled` trajectory;
     ``force`` is a ``casadi.Function`` ``(t, p (3,), twist (6,)) -> F_int (m,)``: the wrench
     of the environment on the tool point given the tool position and twist (v, ω).
     """
@@ -105,11 +109,38 @@ def _force_function(m, expr_fn):
                        ["f_int"])
 
 
+def _check_options(m, lin, offset, angle, push, push_start, push_width, wall_gap, wall_depth,
+                   k_wall, b_wall):
+    """ImpgenError unless the scenario options are usable numbers (units as
+    :func:`make_scenario` says)."""
+    def number(name, v, low=-np.inf, strict=False, what="finite"):
+        v = float(v)
+        if not np.isfinite(v) or v < low or (strict and v == low):
+            raise ImpgenError(f"{name} must be {what}, not {v:g}")
+
+    offset = np.asarray(offset, dtype=float).reshape(-1)
+    if offset.size not in (lin, 3) or not np.all(np.isfinite(offset)):
+        raise ImpgenError(f"offset must be {lin}{' or 3' if lin < 3 else ''} finite numbers "
+                          f"(m), not {offset.tolist()}")
+    number("angle", angle)
+    if push is not None:
+        push = np.asarray(push, dtype=float).reshape(-1)
+        if push.shape != (m,) or not np.all(np.isfinite(push)):
+            raise ImpgenError(f"push must be {m} finite numbers (N, then N*m), not "
+                              f"{push.tolist()}")
+    number("push_start", push_start)
+    number("push_width", push_width, 0.0, True, "positive (s)")
+    number("wall_gap", wall_gap, 0.0, False, "a distance >= 0 (m)")
+    number("wall_depth", wall_depth)
+    number("k_wall (the wall stiffness)", k_wall, 0.0, True, "positive (N/m)")
+    number("b_wall (the wall damping)", b_wall, 0.0, False, ">= 0 (N*s/m)")
+
+
 def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
                   move_start=MOVE_START, move_time=MOVE_TIME, push=None, push_start=PUSH_START,
                   push_width=PUSH_WIDTH, push_shape="smooth", wall_normal=None,
                   wall_gap=WALL["gap"], wall_depth=WALL["depth"], k_wall=WALL["k"],
-                  b_wall=WALL["b"]):
+                  b_wall=WALL["b"], trajectory=None):
     """The scenario ``name`` (one of :data:`SCENARIOS`) for ``model`` starting at ``q_init``.
 
     - ``step``: X0 jumps at t = 0 from the initial end-point by ``offset`` (m) and, for
@@ -123,12 +154,42 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
       (pointing out of the wall; default +y for planar tasks, +z otherwise) pushes back
       with ``F = n·max(0, k_wall·d + b_wall·ḋ)`` at penetration d > 0; X0 moves by
       minimum jerk over [0.1, 0.6] s to ``wall_depth`` m beyond the wall surface.
+    - ``free``: X0 held at the start, no environment.
+
+    With a ``trajectory`` (a checked :class:`~impgen.sim.trajectory.Trajectory`), X0 and V0
+    are the trajectory's instead of the scenario's (``free``, ``push`` or ``wall``; the
+    step and trajectory scenarios are only a motion of X0, so they refuse one), and its
+    f_ext is added to the environment's F_int.
     """
     task, m = model.task, model.m
+    _check_options(m, task.linear, offset, angle, push, push_start, push_width, wall_gap,
+                   wall_depth, k_wall, b_wall)
     q_init = np.array(q_init, dtype=float)
     frame = reference.tool_frame(model, q_init)
     p, r = frame[:3, 3], frame[:3, :3]
-    if name in ("step", "trajectory"):
+    if trajectory is not None:
+        if name in MOVES:
+            raise ImpgenError(f"the {name} scenario moves X0 itself; with a trajectory the "
+                              "scenario is free, push or wall (its environment)")
+        if name not in SCENARIOS:
+            raise ImpgenError(f"unknown scenario {name!r}; expected one of "
+                              f"{', '.join(SCENARIOS)}")
+        sampled = Sampled(task, trajectory, p, r)
+        sc = make_scenario(name, model, q_init, axis=axis, push=push, push_start=push_start,
+                           push_width=push_width, push_shape=push_shape,
+                           wall_normal=wall_normal, wall_gap=wall_gap, wall_depth=wall_depth,
+                           k_wall=k_wall, b_wall=b_wall)
+        env = sc.force
+        ts, ps, tws = cs.SX.sym("t"), cs.SX.sym("p", 3), cs.SX.sym("twist", 6)
+        force = cs.Function("f_int", [ts, ps, tws], [env(ts, ps, tws) + sampled.f_ext(ts)],
+                            ["t", "p", "twist"], ["f_int"])
+        what = sampled.describe()
+        desc = what if name == "free" else f"{sc.description.split('; X0')[0]}; {what}"
+        return replace(sc, move=sampled, force=force, description=desc)
+    if name == "free":
+        return Scenario(name, q_init, Move(task, p, r, np.zeros(3), 0.0, axis, 0.0, 0.0),
+                        _force_function(m, None), "X0 held at the start")
+    if name in MOVES:
         step = name == "step"
         move = Move(task, p, r, offset, angle, axis, 0.0 if step else move_start,
                     0.0 if step else move_time)

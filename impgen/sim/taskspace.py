@@ -8,7 +8,7 @@ import numpy as np
 from ..contracts import Task
 from ..geometry import planar_angle, quaternion, rotvec, wrap
 
-__all__ = ["lift", "axes", "coords", "forces", "task_x", "difference", "is_angular"]
+__all__ = ["lift", "axes", "coords", "velocities", "forces", "task_x", "difference", "is_angular"]
 
 _NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -36,6 +36,11 @@ def coords(task):
     if task is Task.POSE:
         return ("x", "y", "z", "qw", "qx", "qy", "qz")
     return axes(task)
+
+
+def velocities(task):
+    """Names of the entries of V: vx, vy, vz, then wz (planar) or wx, wy, wz."""
+    return tuple(("vx", "vy", "vz", "wx", "wy", "wz")[r] for r in task.rows)
 
 
 def forces(task):
