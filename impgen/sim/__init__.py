@@ -11,7 +11,7 @@ F_K, F_B at the run's commands {c}, :mod:`impgen.sim.impedance`), with the same
 environment, and the end-point deviation between the two is reported per task axis. The
 integrator and its step are chosen in :mod:`impgen.sim.integrate`. See docs/simulate.md.
 
-Modules: ``scenario`` (X0, V0, F_int, q_init), ``integrate`` (RK4, the ros2 W-method, the
+Modules: ``scenario`` (X0, V0, F_int, q_init), ``trajectory`` (X0, V0, f_ext as samples), ``integrate`` (RK4, the ros2 W-method, the
 step), ``plant`` (the loop and impgen's plant), ``mjcf`` (MJCF and MuJoCo's plant),
 ``impedance`` (the run's gains and commands, the target's forces), ``target``, ``result``,
 ``plot``, ``cli``; ``taskspace`` and ``fast`` help them.
@@ -22,8 +22,9 @@ from .plot import plot
 from .result import Deviation, Result, Samples, Setup, TargetSamples, write_csv
 from .run import BUDGET, simulate
 from .scenario import SCENARIOS, Scenario, default_q_init, make_scenario
+from .trajectory import Trajectory, read_trajectory
 from .cli import add_cli
 
 __all__ = ["SCENARIOS", "Scenario", "Result", "Setup", "Samples", "TargetSamples",
            "Deviation", "Stepping", "BUDGET", "simulate", "make_scenario", "default_q_init",
-           "stepping", "write_csv", "plot", "add_cli"]
+           "stepping", "write_csv", "plot", "add_cli", "Trajectory", "read_trajectory"]

@@ -126,8 +126,8 @@ def _scenario_options(args):
         if value is None:
             continue
         if scenario not in scenarios or (args.trajectory and key in _X0_KEYS):
-            where = (" with --trajectory (it gives X0)" if args.trajectory
-                     and scenario in scenarios else f" (scenario {scenario})")
+            where = (" with --trajectory (it gives X0)" if args.trajectory and key in _X0_KEYS
+                     else f" (scenario {scenario})")
             raise ImpgenError(f"{flag} applies to the {' and '.join(scenarios)} scenario"
                               f"{'s' if len(scenarios) > 1 else ''} only, not here{where}")
         options[key] = value
