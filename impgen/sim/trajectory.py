@@ -162,6 +162,7 @@ class Sampled:
         return table(cs.fmin(cs.fmax(t, times[0]), times[-1]))
 
     def describe(self):
+        """One line for the run's summary: the source, the samples, what is given."""
         traj = self.traj
         span = (f"{len(traj.t)} samples over [{traj.t[0]:g}, {traj.t[-1]:g}] s"
                 if len(traj.t) > 1 else f"one sample at {traj.t[0]:g} s")
