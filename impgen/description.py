@@ -171,6 +171,7 @@ class Spec:
     hold_damping: tuple = None  # n numbers, N·m·s/rad or N·s/m; None: the computed default
     precision: Precision = Precision.DOUBLE  # of the generated C
     commands: tuple = ()  # Command, in the order of the C input c
+    locked: tuple = ()  # (URDF joint, position rad or m, mimic leader or None) merged rigidly
     torque_limits: tuple = None  # n numbers > 0 (N·m or N per joint), or None: no clipping
 
     @property

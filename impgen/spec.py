@@ -180,7 +180,7 @@ def _urdf_chain(top, value, tool, file):
     chain = urdf.chain(parse(data, str(path)), base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message),
                        lock=lock, lock_error=lock_error)
-    return chain.joints, chain.tool, data
+    return chain.joints, chain.tool, data, chain.locked
 
 
 def _torque_limits(at, joints):
@@ -243,10 +243,10 @@ def loads(text, file="<spec>"):
     if "description" in value:
         top.child(value, "description").string()
     gravity = top.child(value, "gravity").vector(3, GRAVITY_MAX)
-    extra = b""
+    extra, locked = b"", ()
     if "urdf" in value:
         tool = _frame(top.child(value, "tool")) if "tool" in value else None
-        joints, tool, extra = _urdf_chain(top, value, tool, file)
+        joints, tool, extra, locked = _urdf_chain(top, value, tool, file)
         joint_lines = [value.line_of("urdf")] * len(joints)
     else:
         for key in ("base", "tip", "lock"):
@@ -330,7 +330,7 @@ def loads(text, file="<spec>"):
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
                 null_space, threshold, snap, lines, hold_damping=hold, precision=precision,
-                commands=commands, torque_limits=torque_limits)
+                commands=commands, torque_limits=torque_limits, locked=locked)
 
 
 def load(path):

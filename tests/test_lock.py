@@ -559,3 +559,26 @@ def test_panda_import_lock_round_trip(tmp_path):
     assert "Not modelled" not in text
     imported = spec_mod.load(out)
     assert imported.joints == hand.joints and imported.tool == hand.tool
+
+
+def test_header_and_manifest_state_the_locks(lockbot, tmp_path):
+    """The generated header and manifest name every locked joint and its position, the
+    mimic follower with its leader (the model they were compiled with)."""
+    import json
+
+    from impgen.__main__ import main
+
+    spec = spec_mod.load(lockbot({k: v for k, v in LOCK.items() if k != "grip2"}))
+    out = tmp_path / "out"
+    assert main(["compile", str(spec.file), "-o", str(out)]) == 0
+    manifest = json.loads((out / "lockbot.json").read_text())
+    got = {e["joint"]: (e["position"], e.get("follows")) for e in manifest["locked_joints"]}
+    assert got == {"grip": (0.5, None), "slide": (0.03, None), "knob_joint": (2.0, None),
+                   "grip2": (-0.5 * 0.5 + 0.1, "grip")}
+    top = (out / "lockbot.h").read_text().split("*/")[0]
+    flat = " ".join(line.lstrip(" *") for line in top.splitlines())
+    for name, (value, leader) in got.items():
+        assert f"{name} at {value!r}" + (f" (follows {leader})" if leader else "") in flat
+    # a spec without lock says nothing of it
+    plain = json.loads((ROOT / "generated" / "ur5" / "ur5.json").read_text())
+    assert "locked_joints" not in plain

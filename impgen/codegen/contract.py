@@ -1,6 +1,7 @@
 """What a build has compiled in, stated once for the header comment and the manifest:
 gravity (base frame, m/s²), the tool frame (in the last joint's link frame), joint friction,
-the end-point impedance M, B, K and, on a redundant arm, the posture impedance. Numbers
+the joints locked off the chain, the end-point impedance M, B, K and, on a redundant arm,
+the posture impedance. Numbers
 are written with the shortest digits that read back to the same double (``repr``), so
 the text is the same on every machine."""
 
@@ -78,6 +79,10 @@ def compiled_in(spec, model):
                      for j in spec.joints],
         "impedance": {key: _gain(spec, key)[0] for key in "MBK"},
     }
+    if spec.locked:
+        out["locked_joints"] = [{"joint": name, "position": float(value),
+                                 **({"follows": leader} if leader else {})}
+                                for name, value, leader in spec.locked]
     if spec.null_space is not None:
         ns = spec.null_space
         out["null_space"] = {"K": _matrix_json(ns.K), "B": _matrix_json(ns.B),
@@ -97,6 +102,12 @@ def compiled_in_lines(spec, model):
         + "; ".join(", ".join(map(_num, row)) for row in R) + "].",
     ]
     lines.append(_friction_text(spec.joints))
+    if spec.locked:
+        lines.append("Locked joints off the chain, their links merged into the arm as rigid "
+                     "bodies (the spec's lock; rad for a revolute joint, m for a prismatic "
+                     "one): " + ", ".join(
+                         f"{name} at {_num(value)}" + (f" (follows {leader})" if leader else "")
+                         for name, value, leader in spec.locked) + ".")
     lines.append("End-point impedance: " + "; ".join(
         f"{key} = {_gain(spec, key)[1]}" for key in "MBK") + ".")
     if spec.null_space is not None:
