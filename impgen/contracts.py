@@ -10,7 +10,7 @@ this code and must not share it.
 from enum import Enum, IntEnum
 
 __all__ = ["Task", "JointKind", "Precision", "Status", "HOLD_TEXT", "Function", "FUNCTIONS",
-           "REGISTRY", "LAWS", "builds"]
+           "REGISTRY", "LAWS", "OTHERS", "builds"]
 
 
 class Task(str, Enum):
@@ -193,7 +193,8 @@ class Function:
 
 
 # The registry: every generated function, in the order of the generated files. The laws
-# come first, in the order `laws:` is normalised to; the plant functions follow every law.
+# come first, in the order `laws:` is normalised to; the other functions (the plant's and
+# its building blocks, chosen by `functions:`) follow every law, in this order too.
 FUNCTIONS = tuple(Function(*args, **kw) for args, kw in (
     (("stiffness", "eq. (4)", "T = J'.K.(X0 - L(q))", ("q", "x0", "c", "K")),
      dict(law=True, orientation=True)),
@@ -212,9 +213,17 @@ FUNCTIONS = tuple(Function(*args, **kw) for args, kw in (
      {}),
     (("endpoint", "X = L(q), V = J.qd", "end-point task coordinates and velocity", ("q", "qd")),
      {}),
+    (("mass_matrix", "eq. (14)", "joint-space inertia I(q) of the plant", ("q",)), {}),
+    (("bias", "eq. (14)", "the plant's bias torques C(q, qd) + V(qd) + S(q)", ("q", "qd")),
+     {}),
+    (("gravity", "eq. (14)", "gravity torques S(q) of the plant", ("q",)), {}),
+    (("jacobian", "eq. (2)", "task Jacobian J(q) of the tool point, V = J.qd", ("q",)), {}),
+    (("jacobian_dot_qd", "G = Jdot.qd", "velocity-product end-point acceleration "
+      "G = Jdot(q, qd).qd", ("q", "qd")), {}),
 ))
 REGISTRY = {f.name: f for f in FUNCTIONS}
 LAWS = tuple(f.name for f in FUNCTIONS if f.law)  # what a spec's `laws:` may list
+OTHERS = tuple(f.name for f in FUNCTIONS if not f.law)  # what its `functions:` may list
 
 
 def builds(name):

@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contracts import LAWS, JointKind, Precision, Task
+from .contracts import LAWS, OTHERS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "Command", "Expression", "Nonlinear", "LAWS", "MAX_JOINTS", "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
+    "NullSpace", "Command", "Expression", "Nonlinear", "LAWS", "OTHERS", "MAX_JOINTS",
+    "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
 
@@ -171,6 +172,7 @@ class Spec:
     hold_damping: tuple = None  # n numbers, N·m·s/rad or N·s/m; None: the computed default
     precision: Precision = Precision.DOUBLE  # of the generated C
     commands: tuple = ()  # Command, in the order of the C input c
+    functions: tuple = OTHERS  # the functions beside the laws, registry order (`functions:`)
 
     @property
     def n(self):

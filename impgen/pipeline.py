@@ -10,7 +10,7 @@ from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
 from .contracts import Precision, Status, Task
 from .errors import SpecError
 from .kinematics import Arm
-from .law import build_laws, forces
+from .law import build_laws, forces, task_x
 
 __all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir", "nominal_states"]
 
@@ -106,14 +106,14 @@ def _check_nominal(spec, model, laws):
     A law's torque points at ``impedance``, a plant function's output at the arm."""
     n, m = model.n, model.m
     eye = np.eye(m).ravel()
-    endpoint = next(law for law in laws if law.name == "endpoint")
+    tool_x = _tool_x(model)
     for q in nominal_states(spec):
         for step in (0.0, 1.0):
             qd = np.full(n, 0.1 * step)
-            x = endpoint.evaluate(q=q, qd=qd)[0]
+            x = np.array(tool_x(q), dtype=float).ravel()
             if not np.all(np.isfinite(x)):
                 raise _nonfinite(spec, "tool" if "tool" in spec.lines else _arm_key(spec),
-                                 f"the tool pose X(q) ({spec.name}_endpoint)", q, qd)
+                                 "the tool pose X(q)", q, qd)
             x0 = x + 0.01 * step
             if spec.task is Task.POSE:
                 x0[3:] /= np.linalg.norm(x0[3:])
@@ -130,6 +130,13 @@ def _check_nominal(spec, model, laws):
                     raise _nonfinite(spec, "impedance", f"law {law.name!r}", q, qd)
                 if not finite:
                     raise _nonfinite(spec, _arm_key(spec), f"{spec.name}_{law.name}", q, qd)
+
+
+def _tool_x(model):
+    """X = L(q) as a CasADi Function (the graph of ``endpoint``'s x, which a spec's
+    ``functions:`` may leave out)."""
+    q = cs.SX.sym("q", model.n)
+    return cs.Function("x", [q], [task_x(model, Arm(model, q))])
 
 
 def checked_model(path):

@@ -23,7 +23,8 @@ def _sample(spec, model, double, rng, count, sigma_min, gain):
     """The inputs of every function for ``count`` states, float32 values as float64."""
     from .law import quantities
 
-    jacobian = quantities(model)["J"]
+    fns = quantities(model)
+    jacobian = fns["J"]
     n, m = model.n, model.m
     lo = np.array([j.limits.lower if j.limits.lower is not None else -np.pi
                    for j in spec.joints])
@@ -43,7 +44,8 @@ def _sample(spec, model, double, rng, count, sigma_min, gain):
         return np.asarray(a, dtype=np.float32).astype(np.float64)
 
     q, qd = r32(qs), r32(rng.uniform(-1, 1, (count, n)))
-    x = double.endpoint.batch(q, qd)[0]
+    x = (double.endpoint.batch(q, qd)[0] if "endpoint" in double.functions  # as the C does
+         else np.array(fns["x"].map(count)(q.T), dtype=float).T)
     lin = spec.task.linear
     x0 = x.copy()
     x0[:, :lin] += rng.uniform(-0.05, 0.05, (count, lin)) * np.linalg.norm(

@@ -27,7 +27,7 @@ from . import exact, urdf
 from . import behaviour
 from .contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
-                          MAX_JOINTS, Friction, Inertial, Joint, Limits, Placement, Spec,
+                          MAX_JOINTS, OTHERS, Friction, Inertial, Joint, Limits, Placement, Spec,
                           check_inertia, inertia_matrix, is_identifier)
 from .exact import rpy_matrix
 from .sources import decode, read_input, read_source, resolve
@@ -142,7 +142,7 @@ def _frame_default():
 
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
-        "tip", "hold_damping", "precision", "commands"}
+        "tip", "hold_damping", "precision", "commands", "functions"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -175,6 +175,24 @@ def _urdf_chain(top, value, tool, file):
     chain = urdf.chain(parse(data, str(path)), base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message))
     return chain.joints, chain.tool, data
+
+
+def _functions(at):
+    """``functions:``, the functions to generate beside the laws (a list, possibly empty,
+    of :data:`~impgen.contracts.OTHERS`), in registry order."""
+    seq = at.value()
+    if not isinstance(seq, Seq):
+        raise at.error(f"expected a list among {', '.join(OTHERS)} ([] for the laws alone)")
+    names = []
+    for i in range(len(seq)):
+        item = at.child(seq, i)
+        if item.value() in LAWS:
+            raise item.error(f"{item.value()!r} is a law: list it under 'laws'")
+        name = item.string(OTHERS)
+        if name in names:
+            raise item.error(f"{name!r} is listed twice")
+        names.append(name)
+    return tuple(name for name in OTHERS if name in names)
 
 
 def loads(text, file="<spec>"):
@@ -266,13 +284,14 @@ def loads(text, file="<spec>"):
         precision = Precision(top.child(value, "precision").string(tuple(p.value
                                                                           for p in Precision)))
     commands = behaviour.commands(top.child(value, "commands")) if "commands" in value else ()
+    functions = _functions(top.child(value, "functions")) if "functions" in value else OTHERS
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
                 null_space, threshold, snap, lines, hold_damping=hold, precision=precision,
-                commands=commands)
+                commands=commands, functions=functions)
 
 
 def load(path):

@@ -93,7 +93,7 @@ def test_manifest_and_header_document_every_argument(path):
     assert manifest["spec_sha256"] == spec.sha256 and manifest["generator"].startswith("impgen ")
     header = files[f"{spec.name}.h"]
     laws = [f["law"] for f in manifest["functions"]]
-    assert laws == list(spec.laws) + ["mobility", "forward_dynamics", "endpoint"]
+    assert laws == list(spec.laws) + list(spec.functions)
     for fn in manifest["functions"]:
         for arg in fn["inputs"] + fn["outputs"]:
             assert set(arg) >= {"name", "shape", "layout", "unit"}

@@ -100,9 +100,12 @@ def _hold_comment(spec, model, laws):
         "and where the hold itself overflows tau is zero too. So: NONFINITE_INPUT in q or",
         "qd: zero; NONFINITE_INPUT in another input, BAD_QUATERNION, ORIENTATION_FLIP,",
         "BAD_IMPEDANCE, NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of",
-        "that status; OK: the law. The other functions (mobility, forward_dynamics,",
-        "endpoint) return zero outputs on any status but OK and SINGULAR.",
+        "that status; OK: the law.",
     ]
+    others = [law.name for law in laws if law.hold is None]
+    if others:
+        lines += textwrap.wrap(f"The other functions ({', '.join(others)}) return zero "
+                               "outputs on any status but OK and SINGULAR.", 84)
     if D is not None:
         units = [b.kind.units[4] for b in model.bodies]
         lines += textwrap.wrap(

@@ -10,8 +10,9 @@ every status but OK and SINGULAR.
 
 Modules: ``function`` (what a generated function is), ``setting`` (the symbols and shared
 expressions), ``task`` and ``gains`` (the error and the parameters), one module per family
-of laws (``stiffness``: eqs. (4), (7); ``impedance``: eq. (15); ``plant``), ``choice`` (the
-cheapest of equivalent forms), ``build`` (the registry walk) and ``quantities``.
+of laws (``stiffness``: eqs. (4), (7); ``impedance``: eq. (15); ``plant``; ``blocks``, the
+plant's building blocks), ``choice`` (the cheapest of equivalent forms), ``build`` (the
+registry walk) and ``quantities``.
 """
 
 from .build import HOLD_RATE, build_laws, hold_damping

@@ -5,9 +5,9 @@ frame is kept."""
 
 import casadi as cs
 
-from ..contracts import FUNCTIONS, REGISTRY
+from ..contracts import REGISTRY
 from ..kinematics import Arm
-from . import choice, impedance, plant, stiffness  # noqa: F401  (each registers its builders)
+from . import blocks, choice, impedance, plant, stiffness  # noqa: F401  (each registers its builders)
 from .forces import Forces
 from .setting import Setting, arguments
 
@@ -18,11 +18,11 @@ HOLD_RATE = 10.0
 
 
 def build_laws(spec, model):
-    """The laws ``spec.laws`` asks for, in spec order, then the plant functions, as
-    :class:`~impgen.law.Law` objects."""
+    """The laws ``spec.laws`` asks for, then the other functions ``spec.functions`` asks
+    for, both in registry order, as :class:`~impgen.law.Law` objects."""
     sym, gain_in, docs = arguments(spec, model)
     D = hold_damping(spec, model)
-    entries = [REGISTRY[law] for law in spec.laws] + [f for f in FUNCTIONS if not f.law]
+    entries = [REGISTRY[name] for name in spec.laws + spec.functions]
     forces = Forces(spec, sym)  # the expressions parsed once, for every frame
     best = {}
     for frame in _candidate_frames(model):
