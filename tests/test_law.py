@@ -136,7 +136,9 @@ def test_stiffness_static_equilibrium(arm):
 
 
 def test_mobility_and_forward_dynamics_in_c(arm):
-    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, eq. (14), X and V."""
+    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, eq. (14), X and
+    V, and the building blocks I, C + V + S, S, J and G (prismatic joints and Coulomb
+    friction among the random arms; tests/test_blocks.py has the rest)."""
     md = arm.model
     rng = np.random.default_rng(14)
     for q, qd in states(rng, md.n, count=4):
@@ -150,6 +152,13 @@ def test_mobility_and_forward_dynamics_in_c(arm):
         x, v, status = arm.c.functions["endpoint"].call(q, qd)
         assert status == 0 and close(x, ref.task_x(md, q))
         assert close(v, ref.jacobian(md, q) @ qd)
+        S = ref.gravity_torque(md, q)
+        for name, args, want in [
+                ("mass_matrix", (q,), I), ("gravity", (q,), S), ("jacobian", (q,), J),
+                ("bias", (q, qd), ref.bias(md, q, qd) + ref.friction(md, qd) + S),
+                ("jacobian_dot_qd", (q, qd), ref.jdot_qd(md, q, qd))]:
+            out, status = arm.c.functions[name].call(*args)
+            assert status == 0 and close(out, want), name
 
 
 @pytest.mark.slow

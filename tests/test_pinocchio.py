@@ -10,7 +10,7 @@ singularities it compares: the tip frame's pose, its LOCAL_WORLD_ALIGNED Jacobia
 acceleration of the tip frame at qdd = 0), I(q) (CRBA), C + S (``nonLinearEffects``), and
 every law of the generated C (through ``impgen.load``) against the law written out below
 in numpy on Pinocchio's quantities, plus the generated plant functions (mobility,
-forward dynamics) where present.
+forward dynamics) and building blocks (I, C + V + S, S, J, J̇·qd) where present.
 
 Tolerance: 1e-9 relative, the error's norm over the norm of Pinocchio's value floored at
 one SI unit (as in tests/cases.py), so a quantity that is zero in exact arithmetic is
@@ -265,3 +265,22 @@ def test_generated_laws_match_pinocchio(arm):
             expected = x["J"] @ np.linalg.solve(x["I"], x["J"].T)
             assert arm.record("mobility W", W, expected) <= RTOL, label
     assert ("impedance", 0) in statuses and ("impedance", 4) in statuses
+
+
+def test_generated_blocks_match_pinocchio(arm):
+    """The building blocks of the generated C (impgen/law/blocks.py) against Pinocchio's
+    CRBA, nonLinearEffects (+ friction), generalised gravity, LOCAL_WORLD_ALIGNED Jacobian
+    and classical tip acceleration, at the random and near-singular states."""
+    present = [f for f in ("mass_matrix", "bias", "gravity", "jacobian", "jacobian_dot_qd")
+               if f in arm.c.functions]
+    assert present, "the shipped URDF arms generate every building block"
+    for label, q, qd in _all_states(arm, 24):
+        x = arm.pin.at(q, qd)
+        want = {"mass_matrix": x["I"], "bias": x["CS"] + x["V"], "gravity": x["S"],
+                "jacobian": x["J"][list(arm.spec.task.rows)], "jacobian_dot_qd": x["G"]}
+        for name in present:
+            fn = arm.c.functions[name]
+            out, status = fn.call(*([q, qd][:len(fn.inputs)]))
+            assert status == 0, (label, name, status)
+            err = arm.record(name, out, want[name])
+            assert err <= RTOL, (arm.name, label, name, err)

@@ -51,6 +51,17 @@ BAD = [
     ("joints-empty", None, "name: a\ngravity: [0, 0, 0]\njoints: []\ntask: planar\nimpedance: {B: 1, K: 1}\n", r"non-empty list of joints", "joints:"),
     ("joint-name-twice", "name: elbow", "name: shoulder", r"used twice", "name: shoulder\n    type: revolute\n    origin: {xyz: [0.5"),
     ("tag-refused", "mass: 2.0", "mass: !!python/object:os.system 2.0", r"invalid YAML", None),
+    ("functions-unknown", "task: planar", "task: planar\nfunctions:\n  - gravity\n  - jacobian_dot",
+     r"must be one of mobility, forward_dynamics, endpoint, mass_matrix, bias, gravity, jacobian, "
+     r"jacobian_dot_qd; got 'jacobian_dot'", "  - jacobian_dot"),
+    ("functions-law", "task: planar", "task: planar\nfunctions: [bias, impedance]",
+     r"'impedance' is a law: list it under 'laws'", "functions:"),
+    ("functions-repeat", "task: planar", "task: planar\nfunctions:\n  - bias\n  - gravity\n  - bias ",
+     r"'bias' is listed twice", "  - bias \n"),
+    ("functions-not-list", "task: planar", "task: planar\nfunctions: gravity",
+     r"expected a list among mobility, .*\(\[\] for the laws alone\)", "functions:"),
+    ("functions-number", "task: planar", "task: planar\nfunctions: [gravity, 3]",
+     r"expected a string, got int 3", "functions:"),
 ]
 
 # Errors found only once the model exists (impgen check runs them).
