@@ -71,7 +71,8 @@ def _check(args):
 
     spec, model = check(args.spec)
     print(f"{args.spec}: ok: arm '{spec.name}', {model.n} joints, task {spec.task} "
-          f"({model.m} coordinates), laws {', '.join(spec.laws)}")
+          f"({model.m} coordinates), laws {', '.join(spec.laws)}; other functions "
+          f"{', '.join(spec.functions) or 'none'}")
 
 
 def _compile(args):
