@@ -1311,3 +1311,366 @@ int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, dou
 int arm3_planar_endpoint_packed(const double *in, double *out) {
   return arm3_planar_endpoint(in + 0, in + 3, out + 0, out + 2);
 }
+
+int arm3_planar_mass_matrix(const double *q, double *inertia) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
+    w0 = 9.0;
+    w1 = 7.0;
+    w2 = 0.5;
+    w3 = q[2];
+    arm3_planar_sincos(w3, &w3, &w4);
+    w5 = w2*w4;
+    w6 = -w5;
+    w6 = w6+w6;
+    w1 = w1-w6;
+    w1 = w1+w4;
+    w0 = w0+w1;
+    w6 = (-27.0);
+    w0 = w0-w6;
+    w6 = 3.0;
+    w7 = q[1];
+    arm3_planar_sincos(w7, &w7, &w8);
+    w9 = 2.0;
+    w10 = w9+w5;
+    w9 = w10+w9;
+    w9 = w8*w9;
+    w2 = w2*w3;
+    w2 = w7*w2;
+    w3 = w9-w2;
+    w7 = w6*w3;
+    w0 = w0+w7;
+    w9 = (-3.0);
+    w3 = w9*w3;
+    w0 = w0-w3;
+    inertia[0] = w0;
+    w0 = w1+w7;
+    inertia[1] = w0;
+    w3 = 0.3333333333333333;
+    w4 = w3+w4;
+    w5 = w8*w5;
+    w2 = w5-w2;
+    w2 = w6*w2;
+    w2 = w4+w2;
+    inertia[2] = w2;
+    inertia[3] = w0;
+    inertia[4] = w1;
+    inertia[5] = w4;
+    inertia[6] = w2;
+    inertia[7] = w4;
+    inertia[8] = w3;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3)) {
+    arm3_planar_zero(inertia, 9);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  if (!arm3_planar_finite(inertia, 9)) {
+    arm3_planar_zero(inertia, 9);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int arm3_planar_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = arm3_planar_mass_matrix(q + (long)k * 3, inertia + (long)k * 9);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int arm3_planar_mass_matrix_packed(const double *in, double *out) {
+  return arm3_planar_mass_matrix(in + 0, out + 0);
+}
+
+int arm3_planar_bias(const double *q, const double *qd, double *bias) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14;
+    w0 = q[1];
+    arm3_planar_sincos(w0, &w1, &w0);
+    w2 = qd[0];
+    w3 = 3.0;
+    w4 = w3*w2;
+    w4 = w2*w4;
+    w5 = w1*w4;
+    w6 = w5+w5;
+    w7 = 0.5;
+    w8 = q[2];
+    arm3_planar_sincos(w8, &w9, &w8);
+    w4 = w0*w4;
+    w10 = qd[1];
+    w2 = w2+w10;
+    w10 = w2+w2;
+    w10 = w2*w10;
+    w11 = w4+w10;
+    w12 = w9*w11;
+    w13 = w8*w5;
+    w12 = w12+w13;
+    w13 = w7*w12;
+    w14 = w6+w13;
+    w5 = w9*w5;
+    w11 = w8*w11;
+    w5 = w5-w11;
+    w11 = qd[2];
+    w2 = w2+w11;
+    w7 = w7*w2;
+    w2 = w2*w7;
+    w2 = w5-w2;
+    w5 = w9*w2;
+    w7 = w8*w12;
+    w5 = w5+w7;
+    w7 = w5+w5;
+    w7 = w14+w7;
+    w4 = -w4;
+    w4 = w4+w4;
+    w4 = w4-w10;
+    w2 = w8*w2;
+    w8 = w9*w12;
+    w2 = w2-w8;
+    w2 = w4+w2;
+    w1 = w1*w2;
+    w2 = w6+w5;
+    w0 = w0*w2;
+    w0 = w1+w0;
+    w0 = w3*w0;
+    w0 = w7+w0;
+    bias[0] = w0;
+    bias[1] = w7;
+    bias[2] = w13;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3)) {
+    arm3_planar_zero(bias, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  if (!arm3_planar_finite(bias, 3)) {
+    arm3_planar_zero(bias, 3);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int arm3_planar_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = arm3_planar_bias(q + (long)k * 3, qd + (long)k * 3, bias + (long)k * 3);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int arm3_planar_bias_packed(const double *in, double *out) {
+  return arm3_planar_bias(in + 0, in + 3, out + 0);
+}
+
+int arm3_planar_gravity(const double *q, double *S) {
+  double st[1];
+  {
+    double w0;
+    w0 = 0.0;
+    S[0] = w0;
+    S[1] = w0;
+    S[2] = w0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3)) {
+    arm3_planar_zero(S, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  if (!arm3_planar_finite(S, 3)) {
+    arm3_planar_zero(S, 3);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int arm3_planar_gravity_batch(int count, const double *q, double *S, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = arm3_planar_gravity(q + (long)k * 3, S + (long)k * 3);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int arm3_planar_gravity_packed(const double *in, double *out) {
+  return arm3_planar_gravity(in + 0, out + 0);
+}
+
+int arm3_planar_jacobian(const double *q, double *J) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    w0 = 3.0;
+    w1 = q[0];
+    arm3_planar_sincos(w1, &w2, &w1);
+    w3 = w0*w2;
+    w4 = q[1];
+    arm3_planar_sincos(w4, &w4, &w5);
+    w6 = w2*w5;
+    w7 = w1*w4;
+    w8 = w6+w7;
+    w9 = w8+w8;
+    w9 = w3+w9;
+    w10 = q[2];
+    arm3_planar_sincos(w10, &w10, &w11);
+    w8 = w8*w11;
+    w5 = w1*w5;
+    w2 = w2*w4;
+    w2 = w5-w2;
+    w4 = w2*w10;
+    w4 = w8+w4;
+    w5 = w9+w4;
+    w8 = -w5;
+    J[0] = w8;
+    w3 = w5-w3;
+    w3 = -w3;
+    J[1] = w3;
+    w3 = -w4;
+    J[2] = w3;
+    w0 = w0*w1;
+    w1 = w2+w2;
+    w1 = w0+w1;
+    w2 = w2*w11;
+    w3 = w7+w6;
+    w3 = w3*w10;
+    w2 = w2-w3;
+    w1 = w1+w2;
+    J[3] = w1;
+    w0 = w1-w0;
+    J[4] = w0;
+    J[5] = w2;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3)) {
+    arm3_planar_zero(J, 6);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  if (!arm3_planar_finite(J, 6)) {
+    arm3_planar_zero(J, 6);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int arm3_planar_jacobian_batch(int count, const double *q, double *J, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = arm3_planar_jacobian(q + (long)k * 3, J + (long)k * 6);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int arm3_planar_jacobian_packed(const double *in, double *out) {
+  return arm3_planar_jacobian(in + 0, out + 0);
+}
+
+int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12;
+    w0 = q[0];
+    arm3_planar_sincos(w0, &w0, &w1);
+    w2 = q[1];
+    arm3_planar_sincos(w2, &w2, &w3);
+    w4 = w1*w3;
+    w5 = w0*w2;
+    w4 = w4-w5;
+    w5 = q[2];
+    arm3_planar_sincos(w5, &w5, &w6);
+    w7 = w4*w6;
+    w1 = w1*w2;
+    w0 = w0*w3;
+    w8 = w1+w0;
+    w9 = w8*w5;
+    w9 = w7-w9;
+    w10 = qd[0];
+    w11 = 3.0;
+    w11 = w11*w10;
+    w11 = w10*w11;
+    w2 = w2*w11;
+    w12 = w5*w2;
+    w3 = w3*w11;
+    w11 = qd[1];
+    w10 = w10+w11;
+    w11 = w10+w10;
+    w11 = w10*w11;
+    w3 = w3+w11;
+    w11 = w6*w3;
+    w11 = w12-w11;
+    w12 = qd[2];
+    w10 = w10+w12;
+    w10 = w10*w10;
+    w10 = w11-w10;
+    w9 = w9*w10;
+    w4 = w4*w5;
+    w8 = w8*w6;
+    w8 = w4+w8;
+    w3 = w5*w3;
+    w2 = w6*w2;
+    w2 = w3+w2;
+    w3 = w8*w2;
+    w3 = w9-w3;
+    G[0] = w3;
+    w0 = w0+w1;
+    w1 = w0*w6;
+    w1 = w1+w4;
+    w1 = w1*w10;
+    w0 = w0*w5;
+    w0 = w7-w0;
+    w0 = w0*w2;
+    w0 = w1+w0;
+    G[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3)) {
+    arm3_planar_zero(G, 2);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  if (!arm3_planar_finite(G, 2)) {
+    arm3_planar_zero(G, 2);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int arm3_planar_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = arm3_planar_jacobian_dot_qd(q + (long)k * 3, qd + (long)k * 3, G + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int arm3_planar_jacobian_dot_qd_packed(const double *in, double *out) {
+  return arm3_planar_jacobian_dot_qd(in + 0, in + 3, out + 0);
+}

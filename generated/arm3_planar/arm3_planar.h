@@ -39,8 +39,10 @@ extern "C" {
  * and where the hold itself overflows tau is zero too. So: NONFINITE_INPUT in q or
  * qd: zero; NONFINITE_INPUT in another input, BAD_QUATERNION, ORIENTATION_FLIP,
  * BAD_IMPEDANCE, NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of
- * that status; OK: the law. The other functions (mobility, forward_dynamics,
- * endpoint) return zero outputs on any status but OK and SINGULAR.
+ * that status; OK: the law.
+ * The other functions (mobility, forward_dynamics, endpoint, mass_matrix, bias,
+ * gravity, jacobian, jacobian_dot_qd) return zero outputs on any status but OK and
+ * SINGULAR.
  * D (default: 10/s times I_jj(q), q at the middle of the joint limits or 0): shoulder
  * 720.0 N*m*s/rad, elbow 90.0 N*m*s/rad, wrist 3.33 N*m*s/rad.
  */
@@ -178,6 +180,89 @@ int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, dou
 /* arm3_planar_endpoint_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
 int arm3_planar_endpoint_packed(const double *in, double *out);
+
+/* arm3_planar_mass_matrix: eq. (14), joint-space inertia I(q) of the plant.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   inertia [3x3] row-major, kg*m^2: joint-space inertia I(q), symmetric positive definite, joints
+ *     base to tip.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_mass_matrix(const double *q, double *inertia);
+/* arm3_planar_mass_matrix_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_mass_matrix_batch(int count, const double *q, double *inertia, int *status);
+/* arm3_planar_mass_matrix_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_mass_matrix_packed(const double *in, double *out);
+
+/* arm3_planar_bias: eq. (14), the plant's bias torques C(q, qd) + V(qd) + S(q).
+ * Includes friction V and gravity S whatever gravity_compensation says (that key chooses what the
+ * laws add, not what the arm is). Signs as in forward_dynamics: I.qdd + C + V + S = tau +
+ * J'.f_int, so S(q) is the torque that holds the arm still against the spec's gravity.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   qd [3] vector, rad/s: joint velocities, base to tip.
+ *   bias [3] vector, N*m: C(q, qd) + V(qd) + S(q): Coriolis and centrifugal torques (C(q, qd).qd
+ *     in matrix form), joint friction and gravity, base to tip; tau = I.qdd + bias - J'.f_int.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_bias(const double *q, const double *qd, double *bias);
+/* arm3_planar_bias_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_bias_batch(int count, const double *q, const double *qd, double *bias, int *status);
+/* arm3_planar_bias_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_bias_packed(const double *in, double *out);
+
+/* arm3_planar_gravity: eq. (14), gravity torques S(q) of the plant.
+ * Signs as in forward_dynamics: I.qdd + C + V + S = tau + J'.f_int, so S(q) is the torque that
+ * holds the arm still against the spec's gravity.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   S [3] vector, N*m: gravity torques S(q) for the spec's gravity, base to tip: the tau that
+ *     holds the arm at rest at q.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_gravity(const double *q, double *S);
+/* arm3_planar_gravity_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_gravity_batch(int count, const double *q, double *S, int *status);
+/* arm3_planar_gravity_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_gravity_packed(const double *in, double *out);
+
+/* arm3_planar_jacobian: eq. (2), task Jacobian J(q) of the tool point, V = J.qd.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   J [2x3] row-major, (m/s) per (rad/s): task Jacobian, V = J.qd with V the end-point velocity,
+ *     base frame (the rows of endpoint's v and the laws' v0), columns base to tip.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_jacobian(const double *q, double *J);
+/* arm3_planar_jacobian_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_jacobian_batch(int count, const double *q, double *J, int *status);
+/* arm3_planar_jacobian_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_jacobian_packed(const double *in, double *out);
+
+/* arm3_planar_jacobian_dot_qd: G = Jdot.qd, velocity-product end-point acceleration G = Jdot(q,
+ * qd).qd.
+ *
+ *   q [3] vector, rad: joint positions, base to tip.
+ *   qd [3] vector, rad/s: joint velocities, base to tip.
+ *   G [2] vector, m/s^2: Jdot(q, qd).qd, the velocity-product part of dV/dt = J.qdd + G, V the
+ *     end-point velocity, base frame.
+ * Returns ARM3_PLANAR_OK, ARM3_PLANAR_NONFINITE_INPUT, ARM3_PLANAR_NONFINITE_OUTPUT.
+ */
+int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G);
+/* arm3_planar_jacobian_dot_qd_batch: the same for count states; argument k of
+ * state i at arg + i*size; status[i] per state; returns how many were not OK. */
+int arm3_planar_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status);
+/* arm3_planar_jacobian_dot_qd_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int arm3_planar_jacobian_dot_qd_packed(const double *in, double *out);
 
 #ifdef __cplusplus
 }

@@ -1122,3 +1122,320 @@ int planar2_nonlinear_endpoint_batch(int count, const double *q, const double *q
 int planar2_nonlinear_endpoint_packed(const double *in, double *out) {
   return planar2_nonlinear_endpoint(in + 0, in + 2, out + 0, out + 2);
 }
+
+int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
+  double st[1];
+  {
+    double w0, w1, w2, w3;
+    w0 = 0.5306666666666666;
+    w1 = 0.12;
+    w2 = q[1];
+    { double other; planar2_nonlinear_sincos(w2, &other, &w2); }
+    w1 = w1*w2;
+    w0 = w0+w1;
+    w3 = (-0.12);
+    w2 = w3*w2;
+    w0 = w0-w2;
+    inertia[0] = w0;
+    w0 = 0.064;
+    w1 = w0+w1;
+    inertia[1] = w1;
+    inertia[2] = w1;
+    inertia[3] = w0;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_nonlinear_finite(q, 2)) {
+    planar2_nonlinear_zero(inertia, 4);
+    return PLANAR2_NONLINEAR_NONFINITE_INPUT;
+  }
+  if (!planar2_nonlinear_finite(inertia, 4)) {
+    planar2_nonlinear_zero(inertia, 4);
+    return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_nonlinear_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_nonlinear_mass_matrix(q + (long)k * 2, inertia + (long)k * 4);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int planar2_nonlinear_mass_matrix_packed(const double *in, double *out) {
+  return planar2_nonlinear_mass_matrix(in + 0, out + 0);
+}
+
+int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    w0 = 4.905;
+    w1 = q[0];
+    planar2_nonlinear_sincos(w1, &w1, &w2);
+    w0 = w0*w2;
+    w3 = 0.24;
+    w4 = q[1];
+    planar2_nonlinear_sincos(w4, &w5, &w4);
+    w6 = qd[0];
+    w7 = 0.5;
+    w8 = w7*w6;
+    w8 = w6*w8;
+    w9 = w5*w8;
+    w10 = 9.81;
+    w2 = w10*w2;
+    w11 = w4*w2;
+    w1 = w10*w1;
+    w10 = w5*w1;
+    w10 = w11-w10;
+    w9 = w9+w10;
+    w10 = w3*w9;
+    w0 = w0+w10;
+    w11 = 1.2;
+    w1 = w4*w1;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w2 = w4*w8;
+    w1 = w1-w2;
+    w1 = w11*w1;
+    w2 = qd[1];
+    w8 = w6+w2;
+    w3 = w3*w8;
+    w3 = w8*w3;
+    w1 = w1-w3;
+    w1 = w5*w1;
+    w3 = w11*w9;
+    w3 = w4*w3;
+    w1 = w1+w3;
+    w1 = w7*w1;
+    w0 = w0+w1;
+    w1 = 0.1;
+    w3 = w1*w6;
+    w0 = w0+w3;
+    bias[0] = w0;
+    w0 = w1*w2;
+    w0 = w10+w0;
+    bias[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_nonlinear_finite(q, 2) ||
+      !planar2_nonlinear_finite(qd, 2)) {
+    planar2_nonlinear_zero(bias, 2);
+    return PLANAR2_NONLINEAR_NONFINITE_INPUT;
+  }
+  if (!planar2_nonlinear_finite(bias, 2)) {
+    planar2_nonlinear_zero(bias, 2);
+    return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_nonlinear_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_nonlinear_bias(q + (long)k * 2, qd + (long)k * 2, bias + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int planar2_nonlinear_bias_packed(const double *in, double *out) {
+  return planar2_nonlinear_bias(in + 0, in + 2, out + 0);
+}
+
+int planar2_nonlinear_gravity(const double *q, double *S) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+    w0 = 4.905;
+    w1 = q[0];
+    planar2_nonlinear_sincos(w1, &w1, &w2);
+    w0 = w0*w2;
+    w3 = 0.24;
+    w4 = q[1];
+    planar2_nonlinear_sincos(w4, &w4, &w5);
+    w6 = 9.81;
+    w2 = w6*w2;
+    w7 = w5*w2;
+    w1 = w6*w1;
+    w6 = w4*w1;
+    w6 = w7-w6;
+    w3 = w3*w6;
+    w0 = w0+w3;
+    w7 = 0.5;
+    w8 = 1.2;
+    w1 = w5*w1;
+    w2 = w4*w2;
+    w1 = w1+w2;
+    w1 = w8*w1;
+    w1 = w4*w1;
+    w2 = w8*w6;
+    w2 = w5*w2;
+    w1 = w1+w2;
+    w1 = w7*w1;
+    w0 = w0+w1;
+    S[0] = w0;
+    S[1] = w3;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_nonlinear_finite(q, 2)) {
+    planar2_nonlinear_zero(S, 2);
+    return PLANAR2_NONLINEAR_NONFINITE_INPUT;
+  }
+  if (!planar2_nonlinear_finite(S, 2)) {
+    planar2_nonlinear_zero(S, 2);
+    return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_nonlinear_gravity_batch(int count, const double *q, double *S, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_nonlinear_gravity(q + (long)k * 2, S + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int planar2_nonlinear_gravity_packed(const double *in, double *out) {
+  return planar2_nonlinear_gravity(in + 0, out + 0);
+}
+
+int planar2_nonlinear_jacobian(const double *q, double *J) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+    w0 = 0.5;
+    w1 = q[0];
+    planar2_nonlinear_sincos(w1, &w2, &w1);
+    w3 = w0*w2;
+    w4 = 0.4;
+    w5 = q[1];
+    planar2_nonlinear_sincos(w5, &w5, &w6);
+    w7 = w2*w6;
+    w8 = w1*w5;
+    w7 = w7+w8;
+    w7 = w4*w7;
+    w3 = w3+w7;
+    w3 = -w3;
+    J[0] = w3;
+    w3 = -w7;
+    J[1] = w3;
+    w0 = w0*w1;
+    w1 = w1*w6;
+    w2 = w2*w5;
+    w1 = w1-w2;
+    w1 = w4*w1;
+    w0 = w0+w1;
+    J[2] = w0;
+    J[3] = w1;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_nonlinear_finite(q, 2)) {
+    planar2_nonlinear_zero(J, 4);
+    return PLANAR2_NONLINEAR_NONFINITE_INPUT;
+  }
+  if (!planar2_nonlinear_finite(J, 4)) {
+    planar2_nonlinear_zero(J, 4);
+    return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_nonlinear_jacobian_batch(int count, const double *q, double *J, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_nonlinear_jacobian(q + (long)k * 2, J + (long)k * 4);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int planar2_nonlinear_jacobian_packed(const double *in, double *out) {
+  return planar2_nonlinear_jacobian(in + 0, out + 0);
+}
+
+int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7;
+    w0 = q[0];
+    planar2_nonlinear_sincos(w0, &w0, &w1);
+    w2 = q[1];
+    planar2_nonlinear_sincos(w2, &w2, &w3);
+    w4 = qd[0];
+    w5 = 0.5;
+    w5 = w5*w4;
+    w5 = w4*w5;
+    w6 = w3*w5;
+    w7 = qd[1];
+    w4 = w4+w7;
+    w7 = 0.4;
+    w7 = w7*w4;
+    w4 = w4*w7;
+    w4 = w6+w4;
+    w6 = w3*w4;
+    w5 = w2*w5;
+    w7 = w2*w5;
+    w6 = w6+w7;
+    w7 = w1*w6;
+    w3 = w3*w5;
+    w2 = w2*w4;
+    w2 = w3-w2;
+    w3 = w0*w2;
+    w3 = w7+w3;
+    w3 = -w3;
+    G[0] = w3;
+    w1 = w1*w2;
+    w0 = w0*w6;
+    w0 = w1-w0;
+    G[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_nonlinear_finite(q, 2) ||
+      !planar2_nonlinear_finite(qd, 2)) {
+    planar2_nonlinear_zero(G, 2);
+    return PLANAR2_NONLINEAR_NONFINITE_INPUT;
+  }
+  if (!planar2_nonlinear_finite(G, 2)) {
+    planar2_nonlinear_zero(G, 2);
+    return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_nonlinear_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_nonlinear_jacobian_dot_qd(q + (long)k * 2, qd + (long)k * 2, G + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int planar2_nonlinear_jacobian_dot_qd_packed(const double *in, double *out) {
+  return planar2_nonlinear_jacobian_dot_qd(in + 0, in + 2, out + 0);
+}
