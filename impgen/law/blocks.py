@@ -35,7 +35,7 @@ def _state(s, *names):
 
 @builds("mass_matrix")
 def mass_matrix(s):
-    """I(q) (n×n, symmetric positive definite), the cheaper CRBA form."""
+    """I(q) (n×n, symmetric positive definite), the form the laws use (choice.inertia)."""
     n = s.model.n
     ins, docs = _state(s, "q")
     # not named I: <complex.h> defines I as a macro, which would break the prototype
