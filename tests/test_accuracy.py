@@ -13,6 +13,7 @@ arithmetic against the rounding of the terms it is made of, not against itself.
 """
 
 import shutil
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -81,7 +82,8 @@ def forms(spec, md, monkeypatch):
     out = []
     for pick in range(len(FORMS)):
         monkeypatch.setattr(law_mod.impedance, "cheapest", lambda c, p=pick: c[p])
-        out.append(next(l for l in law_mod.build_laws(spec, md) if l.name == "impedance"))
+        alone = replace(spec, laws=("impedance",), functions=())
+        out.append(law_mod.build_laws(alone, md)[0])
     monkeypatch.undo()
     return out
 

@@ -13,6 +13,7 @@ Also: the run-time checks of M, B and K, the default hold damping, bad hold_damp
 
 import re
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -182,7 +183,7 @@ def test_every_status_of_every_law_returns_the_hold(arm):
 def test_casadi_evaluate_returns_the_hold(arm):
     """Law.evaluate (the CasADi path tests compare against) selects the hold as the C does
     on the statuses it computes itself (2, 3, 6); the same instruction list: 1e-12."""
-    laws = {law.name: law for law in build_laws(arm.spec, arm.model)}
+    laws = {law.name: law for law in build_laws(replace(arm.spec, functions=()), arm.model)}
     base = arm.inputs(np.random.default_rng(42))
     for law in arm.spec.laws:
         for label, change, want_status, _ in _cases(arm, law, base):

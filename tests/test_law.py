@@ -2,6 +2,7 @@
 of eq. (15), the static equilibrium of eq. (4), and the run-time status codes."""
 
 import shutil
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -22,7 +23,9 @@ class Arm:
     def __init__(self, path, out):
         self.spec = spec_mod.load(path)
         self.model = model_mod.build(self.spec)
-        self.laws = {law.name: law for law in build_laws(self.spec, self.model)}
+        # the laws' CasADi Functions only (the other functions are checked in C)
+        self.laws = {law.name: law for law in build_laws(replace(self.spec, functions=()),
+                                                          self.model)}
         self.c = load(path, out_dir=out)
 
     def params(self, gains):
@@ -182,7 +185,8 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     laws = []
     for pick in range(3):
         monkeypatch.setattr(law_mod, "cheapest", lambda c, p=pick: c[p])
-        laws.append(next(l for l in build_laws(arm.spec, arm.model) if l.name == "impedance"))
+        alone = replace(arm.spec, laws=("impedance",), functions=())
+        laws.append(build_laws(alone, arm.model)[0])
     monkeypatch.undo()
     counts = [law.function.n_instructions() for law in laws]
     assert arm.laws["impedance"].function.n_instructions() == min(counts)
