@@ -2,6 +2,7 @@
 of eq. (15), the static equilibrium of eq. (4), and the run-time status codes."""
 
 import shutil
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -22,7 +23,9 @@ class Arm:
     def __init__(self, path, out):
         self.spec = spec_mod.load(path)
         self.model = model_mod.build(self.spec)
-        self.laws = {law.name: law for law in build_laws(self.spec, self.model)}
+        # the laws' CasADi Functions only (the other functions are checked in C)
+        self.laws = {law.name: law for law in build_laws(replace(self.spec, functions=()),
+                                                          self.model)}
         self.c = load(path, out_dir=out)
 
     def params(self, gains):
@@ -136,7 +139,9 @@ def test_stiffness_static_equilibrium(arm):
 
 
 def test_mobility_and_forward_dynamics_in_c(arm):
-    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, eq. (14), X and V."""
+    """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, eq. (14), X and
+    V, and the building blocks I, C + V + S, S, J and G (prismatic joints and Coulomb
+    friction among the random arms; tests/test_blocks.py has the rest)."""
     md = arm.model
     rng = np.random.default_rng(14)
     for q, qd in states(rng, md.n, count=4):
@@ -150,6 +155,13 @@ def test_mobility_and_forward_dynamics_in_c(arm):
         x, v, status = arm.c.functions["endpoint"].call(q, qd)
         assert status == 0 and close(x, ref.task_x(md, q))
         assert close(v, ref.jacobian(md, q) @ qd)
+        S = ref.gravity_torque(md, q)
+        for name, args, want in [
+                ("mass_matrix", (q,), I), ("gravity", (q,), S), ("jacobian", (q,), J),
+                ("bias", (q, qd), ref.bias(md, q, qd) + ref.friction(md, qd) + S),
+                ("jacobian_dot_qd", (q, qd), ref.jdot_qd(md, q, qd))]:
+            out, status = arm.c.functions[name].call(*args)
+            assert status == 0 and close(out, want), name
 
 
 @pytest.mark.slow
@@ -173,7 +185,8 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     laws = []
     for pick in range(3):
         monkeypatch.setattr(law_mod, "cheapest", lambda c, p=pick: c[p])
-        laws.append(next(l for l in build_laws(arm.spec, arm.model) if l.name == "impedance"))
+        alone = replace(arm.spec, laws=("impedance",), functions=())
+        laws.append(build_laws(alone, arm.model)[0])
     monkeypatch.undo()
     counts = [law.function.n_instructions() for law in laws]
     assert arm.laws["impedance"].function.n_instructions() == min(counts)

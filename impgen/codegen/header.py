@@ -125,18 +125,20 @@ def _limits_comment(spec, model):
 def _hold_comment(spec, model, laws):
     """The header's account of the safe hold: which status gives which torque, D, S."""
     D = next((law.hold.damping for law in laws if law.hold and law.hold.damping), None)
-    lines = [
-        "Safe hold. On every status but OK and SINGULAR, a law (stiffness, damping,",
-        "stiffness_damping, impedance) returns in tau, instead of its torque, the safe",
-        "hold tau = S(q) - D.qd: gravity compensation S(q) where the law compensates",
-        "gravity (see each law below) and joint damping D = diag(hold_damping). It needs",
-        "q and qd only: with NaN or infinite q or qd no torque is defined and tau is zero,",
-        "and where the hold itself overflows tau is zero too. So: NONFINITE_INPUT in q or",
-        "qd: zero; NONFINITE_INPUT in another input, BAD_QUATERNION, ORIENTATION_FLIP,",
-        "BAD_IMPEDANCE, NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of",
-        "that status; OK: the law. The other functions (mobility, forward_dynamics,",
-        "endpoint) return zero outputs on any status but OK and SINGULAR.",
-    ]
+    lines = textwrap.wrap(
+        "Safe hold. On every status but OK and SINGULAR, a law (stiffness, damping, "
+        "stiffness_damping, impedance) returns in tau, instead of its torque, the safe "
+        "hold tau = S(q) - D.qd: gravity compensation S(q) where the law compensates "
+        "gravity (see each law below) and joint damping D = diag(hold_damping). It needs "
+        "q and qd only: with NaN or infinite q or qd no torque is defined and tau is zero, "
+        "and where the hold itself overflows tau is zero too. So: NONFINITE_INPUT in q or "
+        "qd: zero; NONFINITE_INPUT in another input, BAD_QUATERNION, ORIENTATION_FLIP, "
+        + ("BAD_COMMAND, " if spec.commands else "") + "BAD_IMPEDANCE, NONFINITE_OUTPUT: "
+        "the hold; SINGULAR: the fallback torque of that status; OK: the law.", 84)
+    others = [law.name for law in laws if law.hold is None]
+    if others:
+        lines += textwrap.wrap(f"The other functions ({', '.join(others)}) return zero "
+                               "outputs on any status but OK and SINGULAR.", 84)
     if spec.torque_limits is not None:  # SATURATED returns the law's torque, clipped
         lines = textwrap.wrap(" ".join(lines).replace(
             "but OK and SINGULAR, a law", "but OK, SINGULAR and SATURATED, a law").replace(
