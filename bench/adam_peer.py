@@ -92,7 +92,9 @@ def _friction(urdf_text, names):
 
 
 def _rotation_of(u):
-    """Rotation matrix of the unit quaternion u = (w, x, y, z)."""
+    """Rotation matrix of the unit quaternion u = (w, x, y, z) (written here, not imported
+    from impgen.law.task: the peer shares no code with the law its torques are compared
+    with)."""
     w, x, y, z = u[0], u[1], u[2], u[3]
     return cs.vertcat(
         cs.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
