@@ -409,11 +409,13 @@ def markdown(rows, scale, notes=()):
                      else f"— | {s['codegen_s']:.2f} | —")
             out.append(f"| {s['task']} | {s['n']} | {s['law']} | {s['instructions']} | "
                        + " | ".join(cells) + f" | {timed} |")
-        out += ["", "Growth past the task dimension m (redundant chains): least-squares "
-                "exponent p of instructions ∝ n^p and the mean instructions added per joint, "
-                f"over n = m+1..{TIMED_MAX} and n = {TIMED_MAX}..{COUNTED_MAX}, for the law and "
-                "for each form alone:", ""]
-        for task, g in growth(scale).items():
+        fits = growth(scale)  # needs chains past 12 joints (make bench-scaling)
+        if fits:
+            out += ["", "Growth past the task dimension m (redundant chains): least-squares "
+                    "exponent p of instructions ∝ n^p and the mean instructions added per "
+                    f"joint, over n = m+1..{TIMED_MAX} and n = {TIMED_MAX}..{COUNTED_MAX}, for "
+                    "the law and for each form alone:", ""]
+        for task, g in fits.items():
             parts = []
             for key, label in (("law", "law"), ("crba", "CRBA form"),
                                ("aba", "articulated-body form"), ("null_space", "null-space form")):
