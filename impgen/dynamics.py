@@ -16,7 +16,7 @@ from .contracts import JointKind
 from .kinematics import dm, forward_linear, skew, sum_passes, task_rows, task_wrench
 from .linalg import ldl, ldl_half, tree_sum
 
-__all__ = ["crba", "crba_forms", "mobility_forms", "rnea", "friction"]
+__all__ = ["crba", "crba_forms", "mobility_forms", "rnea", "friction", "bias"]
 
 
 def _origin_inertia(body):
@@ -269,3 +269,9 @@ def friction(model, qd):
             term = term + body.coulomb * cs.tanh(qd[i] / body.eps)
         terms.append(term)
     return cs.vertcat(*terms)
+
+
+def bias(arm, model, qd):
+    """C(q, qd)·qd + V(qd) + S(q) (n×1): the joint forces at qdd = 0, friction included
+    (the plant's side of I·qdd + C + V + S = tau + Jᵀ·f_int)."""
+    return rnea(arm, qd, None) + friction(model, qd)

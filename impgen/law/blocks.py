@@ -50,7 +50,7 @@ def bias(s):
     """C(q, qd) + V(qd) + S(q) (n): inverse dynamics at qdd = 0 plus friction."""
     n = s.model.n
     ins, docs = _state(s, "q", "qd")
-    h = dynamics.rnea(s.arm, s.sym["qd"], None) + dynamics.friction(s.model, s.sym["qd"])
+    h = dynamics.bias(s.arm, s.model, s.sym["qd"])
     doc = Arg("bias", (n,), s.docs["tau"].unit, "C(q, qd) + V(qd) + S(q): Coriolis and "
               "centrifugal torques (C(q, qd).qd in matrix form), joint friction and gravity, "
               "base to tip; tau = I.qdd + bias - J'.f_int")

@@ -39,7 +39,7 @@ def forward_dynamics(s):
     arm, docs, n = s.arm, s.docs, s.model.n
     q, qd = s.sym["q"], s.sym["qd"]
     tau, f = cs.SX.sym("tau", n), s.sym["f_int"]
-    h = dynamics.rnea(arm, qd, None) + dynamics.friction(s.model, qd)
+    h = dynamics.bias(arm, s.model, qd)
     qdd = ldl_solve(ldl(choice.inertia(arm)),
                     tau + cs.mtimes(arm.J_frame.T, arm.to_frame(f)) - h)
     qdd_doc = Arg("qdd", (n,), docs["q"].unit.replace("rad", "rad/s^2").replace("m", "m/s^2")
