@@ -180,9 +180,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
                            wall_normal=wall_normal, wall_gap=wall_gap, wall_depth=wall_depth,
                            k_wall=k_wall, b_wall=b_wall)
         env = sc.force
-        ts, ps, tws = cs.SX.sym("t"), cs.SX.sym("p", 3), cs.SX.sym("twist", 6)
-        force = cs.Function("f_int", [ts, ps, tws], [env(ts, ps, tws) + sampled.f_ext(ts)],
-                            ["t", "p", "twist"], ["f_int"])
+        force = _force_function(m, lambda t, p, tw: env(t, p, tw) + sampled.f_ext(t))
         what = sampled.describe()
         desc = what if name == "free" else f"{sc.description.split('; X0')[0]}; {what}"
         return replace(sc, move=sampled, force=force, description=desc)
