@@ -48,8 +48,8 @@ def motion(joint, position):
 
 
 def unit_of(joint):
-    """The unit of ``joint``'s position: "m" (prismatic) or "rad"."""
-    return "m" if joint.attrib["type"] == "prismatic" else "rad"
+    """The unit of movable ``joint``'s position: "m" (prismatic) or "rad"."""
+    return MOVABLE[joint.attrib["type"]].units[0]
 
 
 def _check_position(joint, position, fail):
