@@ -476,6 +476,15 @@ def save(rows, scale, notes, stem="results"):
         tmp.replace(OUT / name)
 
 
+def run_scaling(rows, scale, notes, rounds, counted, stem="results"):
+    """The synthetic chains up to ``counted`` joints (their own generator, so make bench and
+    make bench-scaling build the same arms), each row appended to ``scale`` and saved to
+    build/bench/<stem>.{md,json} as soon as it is measured."""
+    for row in scaling(np.random.default_rng(2027), max(3, rounds // 3), counted):
+        scale.append(row)
+        save(rows, scale, notes, stem)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--arms", default="ur5,panda")
@@ -491,10 +500,7 @@ def main(argv=None):
     t_start = time.perf_counter()
     if args.scaling_only:
         scale, notes = [], []
-        for row in scaling(np.random.default_rng(2027), max(3, args.rounds // 3),
-                           COUNTED["scaling"]):
-            scale.append(row)
-            save([], scale, notes, "scaling")
+        run_scaling([], scale, notes, args.rounds, COUNTED["scaling"], "scaling")
         notes.append(f"bench/run.py --scaling-only took {time.perf_counter() - t_start:.0f} s.")
         save([], scale, notes, "scaling")
         print(markdown([], scale, notes))
@@ -521,10 +527,7 @@ def main(argv=None):
         print(json.dumps(rows[-1]), flush=True)
         save(rows, scale, notes)
     if not args.no_scaling:
-        for row in scaling(np.random.default_rng(2027), max(3, args.rounds // 3),
-                           COUNTED["bench"]):
-            scale.append(row)
-            save(rows, scale, notes)
+        run_scaling(rows, scale, notes, args.rounds, COUNTED["bench"])
     notes.append(f"bench/run.py took {time.perf_counter() - t_start:.0f} s.")
     save(rows, scale, notes)
     print(markdown(rows, scale, notes))
