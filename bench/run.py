@@ -477,9 +477,11 @@ def save(rows, scale, notes, stem="results"):
 
 
 def run_scaling(rows, scale, notes, rounds, counted, stem="results"):
-    """The synthetic chains up to ``counted`` joints (their own generator, so make bench and
-    make bench-scaling build the same arms), each row appended to ``scale`` and saved to
-    build/bench/<stem>.{md,json} as soon as it is measured."""
+    """The synthetic chains up to ``counted`` joints, each row appended to ``scale`` and
+    saved to build/bench/<stem>.{md,json} as soon as it is measured. They draw from a
+    generator of their own, and only the timed chains (up to TIMED_MAX) draw states from
+    it, so any ``counted`` >= TIMED_MAX (make bench's 12, make bench-scaling's 24) builds
+    the same arms."""
     for row in scaling(np.random.default_rng(2027), max(3, rounds // 3), counted):
         scale.append(row)
         save(rows, scale, notes, stem)
