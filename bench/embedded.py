@@ -208,7 +208,7 @@ def _calls(peer):
 
 
 def markdown(results, count, accuracy_states):
-    out = [f"# On a Cortex-M core (emulated)", "",
+    out = ["# On a Cortex-M core (emulated)", "",
            f"Executed instructions per call, exact (unicorn; condition-failed IT instructions "
            f"included): median / max over {count} random regular states; stack high-water "
            "mark and `.text` of the function, bytes. Flags: the toolchain's (`-O2 "
