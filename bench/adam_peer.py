@@ -20,7 +20,7 @@ How adam's model is made to agree with impgen's:
   gravity is the spec's, in the base frame;
 - the Panda's fingers: adam treats a movable joint left out of its joint list as fixed at
   zero and keeps the links below it, where impgen drops links below movable joints off
-  the base→tip chain (impgen/urdf.py). ``chain_urdf`` removes those subtrees from the URDF
+  the base→tip chain (impgen/spec/urdf.py). ``chain_urdf`` removes those subtrees from the URDF
   text before adam reads it, so both carry the same masses;
 - friction: adam computes none; V(qd) = damping·qd + friction·tanh(qd/ε) from the URDF's
   ``<dynamics>`` (read with urdf_parser_py, adam's own URDF reader) with impgen's ε;
@@ -35,7 +35,7 @@ import xml.etree.ElementTree as ET
 import casadi as cs
 import numpy as np
 
-COULOMB_EPS_DEFAULT = 0.01  # rad/s, impgen's default (impgen/spec.py)
+COULOMB_EPS_DEFAULT = 0.01  # rad/s, impgen's default (impgen/spec/read.py)
 
 
 def chain_urdf(urdf_text, base, tip):

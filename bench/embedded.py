@@ -28,7 +28,9 @@ from float_peer import NO_DOUBLE, impgen_libm, peer_source, to_float  # noqa: E4
 from straightforward import straightforward_law  # noqa: E402
 from test_single import states  # noqa: E402
 
-from impgen import load, model as model_mod, spec as spec_mod  # noqa: E402
+from impgen import load  # noqa: E402
+from impgen.arm import model as model_mod
+from impgen.spec import read as spec_mod
 from impgen.firmware import Emulator, cross_compile  # noqa: E402
 from impgen.firmware.oncore import OnCore  # noqa: E402
 from impgen.pipeline import compile_spec  # noqa: E402

@@ -16,7 +16,7 @@ rebuilt model *is* the base frame; gravity is given in it):
 - joints off the chain (the Panda's fingers) are locked at their neutral value with
   ``pinocchio.buildReducedModel``; by default their links' inertias are zeroed first
   (``offchain_inertia="drop"``), because impgen leaves links below off-chain movable joints
-  out of its model (impgen/urdf.py; tests/test_pinocchio.py does the same), so the peer
+  out of its model (impgen/spec/urdf.py; tests/test_pinocchio.py does the same), so the peer
   computes the same tau as impgen. ``offchain_inertia="keep"`` lumps them into the chain
   instead, as ``buildReducedModel`` alone would;
 - each chain joint becomes ``addJoint(parent, JointModelRX()/.../RevoluteUnaligned(axis)/
@@ -52,7 +52,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 CPP_SOURCE = HERE / "pinocchio_bench.cpp"
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
-COULOMB_EPS = 0.01  # impgen's default smoothing of Coulomb friction (impgen/spec.py)
+COULOMB_EPS = 0.01  # impgen's default smoothing of Coulomb friction (impgen/spec/read.py)
 
 # Compile flags (see the module docstring of bench/pinocchio_bench.cpp). Pinocchio's own
 # CMake target (pinocchio::pinocchio_headers) exports exactly these four definitions; we do

@@ -43,9 +43,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 from harness import write_harness  # noqa: E402
 from straightforward import straightforward_law  # noqa: E402
 
-from impgen import codegen, law as law_mod, load, model as model_mod, reference as ref  # noqa: E402
-from impgen import spec as spec_mod  # noqa: E402
-from impgen.build import CFLAGS  # noqa: E402
+from impgen import codegen, law as law_mod, load  # noqa: E402
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod  # noqa: E402
+from impgen.runtime.compiler import CFLAGS  # noqa: E402
 
 FAST = ["-std=c99", "-O3", "-march=native"]
 OUT = ROOT / "build" / "bench"
@@ -173,7 +175,7 @@ def python_costs(folder, data, in_sizes, repeats=20000):
 
 def arm_source(arm):
     """(URDF path, base, tip, spec) of a shipped arm's spec."""
-    from impgen.sources import resolve
+    from impgen.spec.sources import resolve
 
     doc = __import__("yaml").safe_load((ROOT / "specs" / f"{arm}.yaml").read_text())
     return (resolve(doc["urdf"], ROOT / "specs"), doc["base"], doc["tip"],

@@ -3,8 +3,9 @@ the bias vector and ``casadi.solve`` composed as the equation is written."""
 
 import casadi as cs
 
-from impgen import dynamics, law
-from impgen.kinematics import Arm
+from impgen.arm import dynamics
+from impgen import law
+from impgen.arm.kinematics import Arm
 
 
 def straightforward_law(spec, model):

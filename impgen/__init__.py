@@ -2,7 +2,7 @@
 
 from .errors import BuildError, ImpgenError, SpecError, StatusError
 from .pipeline import check, compile_spec
-from .runtime import Controller, load
+from .runtime.controller import Controller, load
 from .version import __version__
 
 __all__ = ["__version__", "BuildError", "ImpgenError", "SpecError", "StatusError", "check",

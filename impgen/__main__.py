@@ -1,5 +1,5 @@
-"""``impgen`` command line: check, compile, and the subcommands of the modules in
-:data:`_PLUGINS`, each of which defines ``add_cli(subparsers)`` registering a parser whose
+"""``impgen`` command line: check, compile, and the subcommands in :data:`_SUBCOMMANDS`,
+each of which defines ``add_cli(subparsers)`` registering a parser whose
 ``func`` default is the handler ``func(args) -> int | None``.
 
 Exit status (:data:`EXIT_OK`, :data:`EXIT_INPUT`, :data:`EXIT_INTERNAL`): 0 success; 2 a
@@ -12,7 +12,6 @@ handler runs.
 
 import argparse
 import contextlib
-import importlib
 import re
 import sys
 import traceback
@@ -23,9 +22,12 @@ from xml.etree.ElementTree import ParseError
 import numpy as np
 import yaml
 
+from .cli import analyze, simulate
 from .contracts import Precision
 from .errors import ImpgenError, SpecWarning
 from .paths import OutputDir, check_outputs
+from .spec import importer, links
+from .verify import precision
 from .version import __version__
 
 __all__ = ["EXIT_OK", "EXIT_INPUT", "EXIT_INTERNAL", "get_argument_parser", "main"]
@@ -51,19 +53,18 @@ def get_argument_parser():
     p.add_argument("--precision", choices=[p.value for p in Precision],
                    help="floating-point type of the generated C (default: the spec's "
                         "`precision:`, else double); single needs no math library")
-    for module in _PLUGINS:
-        try:
-            importlib.import_module(f"impgen.{module}").add_cli(sub)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"impgen.{module}":
-                raise
+    for add_cli in _SUBCOMMANDS:
+        add_cli(sub)
     for p in sub.choices.values():  # --debug also after the command
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                        help=_DEBUG_HELP)
     return parser
 
 
-_PLUGINS = ("importer", "links", "sim", "analysis", "precision")
+# Every subcommand beside check and compile: each registers its parser, whose ``func``
+# default is its handler.
+_SUBCOMMANDS = (importer.add_cli, links.add_cli, simulate.add_cli, analyze.add_cli,
+                precision.add_cli)
 
 
 def _check(args):

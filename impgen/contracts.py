@@ -3,7 +3,7 @@ status codes of the generated functions (docs/conventions.md).
 
 ``Task`` and ``JointKind`` are string enums (``Task.POSE == "pose"``), so specs, manifests
 and messages spell them as the YAML does; ``Status`` is an ``IntEnum`` whose values are the
-codes the C returns. :mod:`impgen.reference` keeps tables of its own on purpose: it checks
+codes the C returns. :mod:`impgen.verify.reference` keeps tables of its own on purpose: it checks
 this code and must not share it.
 """
 

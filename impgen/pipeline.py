@@ -6,10 +6,12 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from . import codegen, dynamics, model as model_mod, paths, spec as spec_mod
+from . import codegen, paths
+from .arm import dynamics, model as model_mod
+from .spec import read as spec_mod
 from .contracts import Precision, Status, Task
 from .errors import SpecError
-from .kinematics import Arm
+from .arm.kinematics import Arm
 from .law import build_laws, forces, task_x
 
 __all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir", "nominal_states"]

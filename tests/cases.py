@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from arms import random_spec, write_spec
-from impgen import model as model_mod, reference, spec as spec_mod
+from impgen.arm import model as model_mod
+from impgen.verify import reference
+from impgen.spec import read as spec_mod
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))

@@ -62,7 +62,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 @pytest.fixture(scope="session", autouse=True)
 def temporary_cache(tmp_path_factory):
-    """Point XDG_CACHE_HOME (impgen's cache, :func:`impgen.build.cache_dir`) and MPLCONFIGDIR
+    """Point XDG_CACHE_HOME (impgen's cache, :func:`impgen.runtime.compiler.cache_dir`) and MPLCONFIGDIR
     (matplotlib's font cache, imported only when a plot is drawn) at temporary folders for
     the whole session, subprocesses included: the home directory stays untouched. zig's
     cache (its compiler-rt for each Cortex-M core, several seconds to build; content

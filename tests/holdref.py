@@ -4,7 +4,7 @@ reference's gravity torque or Pinocchio's)."""
 
 import numpy as np
 
-from impgen import reference as ref
+from impgen.verify import reference as ref
 
 # The tests compare holds with cases.close (1e-9 relative, floored at 1 N·m): the rounding
 # of S(q) and D·qd only, each a short sum of products of O(1) terms.
@@ -54,5 +54,5 @@ def of_spec(law, spec, model, S, qd):
 
 
 def reference_hold(law, spec, model, q, qd):
-    """The hold with S from impgen.reference (an independent gravity torque)."""
+    """The hold with S from impgen.verify.reference (an independent gravity torque)."""
     return of_spec(law, spec, model, ref.gravity_torque(model, q), qd)

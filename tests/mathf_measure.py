@@ -7,7 +7,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from impgen.build import CFLAGS
+from impgen.runtime.compiler import CFLAGS
 from impgen.codegen.mathf import CONSTANTS, mathf_c
 
 __all__ = ["FLAGS", "Result", "build", "measure"]

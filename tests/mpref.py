@@ -3,7 +3,7 @@
 The same double inputs (model constants, q, qd, x0, v0, f_int, gains) are taken exactly
 and everything after is computed with ``DIGITS`` significant digits, so its result is the
 exact law to far better than double rounding even where J is near singular. Independent
-of impgen's CasADi code: kinematics as in :mod:`impgen.reference` (Rodrigues link
+of impgen's CasADi code: kinematics as in :mod:`impgen.verify.reference` (Rodrigues link
 motions, geometric Jacobians column by column); I(q) summed link by link from link
 Jacobians; C(q, qd) by the Newton–Euler equations of every link projected with its
 Jacobian (each link's centre-of-mass acceleration and angular acceleration at qdd = 0

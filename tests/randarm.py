@@ -1,4 +1,4 @@
-"""Random serial arms and random states for tests (SI units, built as impgen.model types).
+"""Random serial arms and random states for tests (SI units, built as impgen.arm.model types).
 
 ``random_model`` draws a physically valid arm: random joint placements, unit axes, joint
 kinds (mostly revolute), masses, centres of mass, inertia tensors that satisfy the triangle
@@ -9,8 +9,8 @@ so that the planar task coordinates are exact.
 
 import numpy as np
 
-from impgen import reference
-from impgen.model import Body, Model
+from impgen.verify import reference
+from impgen.arm.model import Body, Model
 
 __all__ = ["random_model", "random_state", "random_rotation", "PLANAR_TASKS"]
 
@@ -74,7 +74,7 @@ def _axis(rng, kind, planar):
 
 
 def random_model(rng, n, task, gravity=True, friction=True, massless_some=False, kinds=None):
-    """A random n-joint :class:`~impgen.model.Model` for ``task``.
+    """A random n-joint :class:`~impgen.arm.model.Model` for ``task``.
 
     Origins: random rotation plus a 0.1–0.6 m offset; unit axes; joints revolute, or
     prismatic with probability 0.2 (``kinds``, a string such as ``"RPR"``, fixes them);

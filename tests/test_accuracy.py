@@ -21,7 +21,10 @@ import pytest
 
 import mpref
 from arms import random_spec, random_x0, write_spec
-from impgen import law as law_mod, load, model as model_mod, reference as ref, spec as spec_mod
+from impgen import law as law_mod, load
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 
 RTOL = 1e-9
 BAND = (1.2, 10.0)  # states with μ in BAND·threshold: regular, as close to singular as that

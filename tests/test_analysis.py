@@ -1,6 +1,6 @@
 """impgen.analysis: mobility, apparent mass, stiffness, the two sweeps and ``impgen analyze``.
 
-The symbolic path (what the command reports) is compared with :mod:`impgen.reference`,
+The symbolic path (what the command reports) is compared with :mod:`impgen.verify.reference`,
 with the definition of W as an acceleration response, with hand-derived closed forms, and
 the feasibility conditions with a brute-force non-negative least-squares fit. Tolerances:
 1e-9 relative where two exact computations of the same number meet (rounding only);
@@ -15,11 +15,13 @@ import math
 import numpy as np
 import pytest
 
-from impgen import analysis, reference
+from impgen import analysis
+from impgen.verify import reference
 from impgen.__main__ import main
+from impgen.cli.analyze import parse_matrix
 from impgen.errors import ImpgenError
-from impgen.geometry import wrap
-from impgen.model import rot_z, transform
+from impgen.arm.geometry import wrap
+from impgen.arm.model import rot_z, transform
 from impgen.pipeline import check
 from randarm import random_model
 
@@ -193,12 +195,12 @@ def test_stiffness_with_more_task_coordinates_than_joints():
 
 
 def test_parse_matrix():
-    assert close(analysis.parse_matrix("5", 3), 5 * np.eye(3))
-    assert close(analysis.parse_matrix("1,2", 2), np.diag([1.0, 2.0]))
-    assert close(analysis.parse_matrix("2,1;1,3", 2), [[2, 1], [1, 3]])
+    assert close(parse_matrix("5", 3), 5 * np.eye(3))
+    assert close(parse_matrix("1,2", 2), np.diag([1.0, 2.0]))
+    assert close(parse_matrix("2,1;1,3", 2), [[2, 1], [1, 3]])
     for bad in ("1,2,3", "2,1;0,3", "a", "1,2;3"):
         with pytest.raises(ImpgenError):
-            analysis.parse_matrix(bad, 2)
+            parse_matrix(bad, 2)
 
 
 # ---------------------------------------------------------------- Fig. 2 and Table 1
@@ -506,7 +508,7 @@ def test_local_stiffness_of_nonlinear_specs(capsys):
     e = 0: 400·k_scale·1), of ur5_nonlinear k_scale·diag(200 + 240000·e_x², 200 +
     240000·e_y², 2000, 40, 40, 40) (the Hessian of its P); X0 from reference.tool_frame.
     1e-12 relative: the same few operations, rounding only."""
-    from impgen.geometry import quaternion
+    from impgen.arm.geometry import quaternion
 
     planar, ur5 = (str(ROOT / "specs" / f"{s}.yaml") for s in ("planar2_nonlinear",
                                                                   "ur5_nonlinear"))

@@ -18,7 +18,10 @@ import numpy as np
 import pytest
 
 from cases import ROOT, close, states, tiered
-from impgen import codegen, load, model as model_mod, reference as ref, spec as spec_mod
+from impgen import codegen, load
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 from impgen.__main__ import main
 from impgen.contracts import OTHERS
 from impgen.pipeline import validate

@@ -68,7 +68,7 @@ def test_xdg_cache_home_moves_the_cache(tmp_path):
 
 
 def test_the_suite_uses_a_temporary_cache(temporary_cache):
-    from impgen.build import cache_dir
+    from impgen.runtime.compiler import cache_dir
 
     assert os.environ["XDG_CACHE_HOME"] == str(temporary_cache)
     assert cache_dir() == temporary_cache / "impgen"

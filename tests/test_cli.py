@@ -16,7 +16,7 @@ import yaml
 
 import impgen.__main__ as cli
 from impgen import BuildError, ImpgenError, SpecError
-from impgen.sim import cli as simulate_cli
+from impgen.cli import simulate as simulate_cli
 from impgen.__main__ import EXIT_INPUT, EXIT_INTERNAL, main
 
 from cases import ROOT  # noqa: E402
@@ -141,8 +141,8 @@ def _no_long_work(monkeypatch):
     monkeypatch.setattr(pipeline, "check", forbidden)
     monkeypatch.setattr(pipeline, "checked_model", forbidden)
     monkeypatch.setattr(simulate_cli, "simulate", forbidden)
-    monkeypatch.setattr("impgen.analysis.cli.analyze", forbidden)
-    monkeypatch.setattr("impgen.importer.load_chain", forbidden)
+    monkeypatch.setattr("impgen.cli.analyze.analyze", forbidden)
+    monkeypatch.setattr("impgen.spec.importer.load_chain", forbidden)
 
 
 def _outputs(tmp):

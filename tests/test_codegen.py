@@ -7,9 +7,11 @@ import sys
 
 import pytest
 
-from impgen import codegen, law, model, spec as spec_mod
+from impgen import codegen, law
+from impgen.arm import model
+from impgen.spec import read as spec_mod
 from impgen.codegen import text as ctext
-from impgen.build import CFLAGS
+from impgen.runtime.compiler import CFLAGS
 
 from cases import tiered
 

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 import yaml
 
-from impgen import codegen, law, model, spec as spec_mod
-from impgen.sources import resolve
+from impgen import codegen, law
+from impgen.arm import model
+from impgen.spec import read as spec_mod
+from impgen.spec.sources import resolve
 
 from cases import ROOT, tiered
 

@@ -1,4 +1,4 @@
-"""Symbolic quantities (impgen.dynamics through impgen.law.quantities) against the
+"""Symbolic quantities (impgen.arm.dynamics through impgen.law.quantities) against the
 independent numpy reference, and physics identities of the symbolic path."""
 
 import casadi as cs
@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, vec
-from impgen import model as model_mod, reference as ref, spec as spec_mod
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 from impgen.law import quantities
 
 
@@ -75,8 +77,8 @@ def test_energy_conserved_unforced(arm):
 
 def test_both_crba_forms_match_reference(arm):
     """The laws keep the cheaper of crba's two off-diagonal forms; each must be right."""
-    from impgen import dynamics
-    from impgen.kinematics import Arm
+    from impgen.arm import dynamics
+    from impgen.arm.kinematics import Arm
 
     md, _ = arm
     q = cs.SX.sym("q", md.n)
@@ -93,8 +95,8 @@ def test_both_crba_forms_match_reference(arm):
 def test_both_mobility_forms_match_reference(arm):
     """W = J·Y·Jᵀ and J·Y·tau0 by the factored CRBA and by the articulated-body recursion,
     in the base frame and in a link frame, against the reference I(q) and J."""
-    from impgen import dynamics
-    from impgen.kinematics import Arm
+    from impgen.arm import dynamics
+    from impgen.arm.kinematics import Arm
 
     md, _ = arm
     q = cs.SX.sym("q", md.n)

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from impgen.build import compile_program
+from impgen.runtime.compiler import compile_program
 
 from cases import ROOT  # noqa: E402
 pytestmark = [pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler"),

@@ -1,4 +1,4 @@
-"""The expression language (impgen.expr): translation to SX against hand-written numpy,
+"""The expression language (impgen.spec.expr): translation to SX against hand-written numpy,
 hostile expressions refused with a SpecError naming the token, and random expressions
 from the grammar (valid ones translate correctly, any text is either accepted or refused
 with a SpecError)."""
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from impgen.errors import SpecError
-from impgen.expr import (CONSTANT_MAX, EXPONENT_MAX, FUNCTIONS, MAX_DEPTH, MAX_LENGTH,
-                         MAX_NODES, RESERVED, Scope, parse, to_sx)
+from impgen.spec.expr import (CONSTANT_MAX, EXPONENT_MAX, FUNCTIONS, MAX_DEPTH, MAX_LENGTH,
+                              MAX_NODES, RESERVED, Scope, parse, to_sx)
 
 COMMANDS = ("k_scale", "f_max")
 

@@ -18,7 +18,7 @@ from conftest import ROOT, needs_cc
 from impgen.errors import BuildError, EmulatorError
 from impgen.firmware import CORES, Emulator, cross_compile, emulator
 from impgen.firmware.thumb import instruction_count, is_fpu, it_block
-from impgen.runtime import Controller
+from impgen.runtime.controller import Controller
 
 FIXTURES = ROOT / "tests" / "firmware"
 EXACT = ["-ffp-contract=off"]

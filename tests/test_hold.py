@@ -4,7 +4,7 @@ zero where q or qd is not finite or the hold itself overflows (docs/spec.md, "Sa
 
 Each status is provoked on each law of planar2, the UR5 and the Panda, compiled with run-time
 M, B, K (so that BAD_IMPEDANCE and overflowing gains can be reached), and the torque is
-compared with S(q) − D·qd built outside impgen.law: S from impgen.reference for planar2 and
+compared with S(q) − D·qd built outside impgen.law: S from impgen.verify.reference for planar2 and
 from Pinocchio's computeGeneralizedGravity for the URDF arms (loaded as in
 tests/test_pinocchio.py), D by the documented default rule on reference.mass_matrix.
 Tolerance: cases.RTOL (1e-9 relative, floored at 1 N·m), the rounding of S and D·qd.
@@ -21,7 +21,9 @@ import pytest
 import holdref
 from cases import close
 from impgen import SpecError, StatusError, load
-from impgen import model as model_mod, reference as ref, spec as spec_mod
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 from impgen.law import GAIN_TOL, build_laws, hold_damping
 
 from cases import ROOT  # noqa: E402
@@ -328,7 +330,8 @@ def test_impedance_without_gravity_compensation(tmp_path):
     hold; the header says so."""
     from types import SimpleNamespace
 
-    from impgen import load, reference as ref
+    from impgen import load
+    from impgen.verify import reference as ref
 
     text = (ROOT / "specs" / "planar2.yaml").read_text()
     path = tmp_path / "nogc.yaml"

@@ -14,9 +14,9 @@ from impgen import SpecError
 from impgen.__main__ import main
 from impgen.errors import SpecWarning
 from impgen.pipeline import check
-from impgen.sources import MAX_FILE_BYTES, resolve
-from impgen.spec import loads
-from impgen.urdf import load_chain
+from impgen.spec.sources import MAX_FILE_BYTES, resolve
+from impgen.spec.read import loads
+from impgen.spec.urdf import load_chain
 
 from cases import ROOT  # noqa: E402
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()

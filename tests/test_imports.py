@@ -85,6 +85,31 @@ def test_no_import_cycles():
     assert _cycles(_graph()) == []
 
 
+# The stages in the order data flows through them (docs: the README's Layout): a module
+# imports only from its own stage or an earlier one. The shared concepts (errors, contracts,
+# exact, version, paths) come first; pipeline joins spec to the written files; runtime loads
+# what codegen wrote; verify, sim and analysis use the runtime beside the pipeline; cli and
+# __main__ are the command lines on top. verify.reference and verify.refexpr import nothing
+# (test_reference_imports_nothing_of_impgen).
+STAGES = ("impgen.version", "impgen.errors", "impgen.contracts", "impgen.exact", "impgen.paths",
+          "impgen.spec", "impgen.arm", "impgen.law", "impgen.codegen", "impgen.pipeline",
+          "impgen.runtime", "impgen.verify", "impgen.sim", "impgen.analysis", "impgen.cli",
+          "impgen.__main__", "impgen")
+
+
+def _stage(name):
+    for k, stage in enumerate(STAGES):
+        if name == stage or name.startswith(stage + "."):
+            return k
+    raise AssertionError(f"{name} is in no stage of STAGES")
+
+
+def test_no_module_imports_from_a_later_stage():
+    graph = _graph()
+    upward = sorted((a, b) for a, deps in graph.items() for b in deps if _stage(b) > _stage(a))
+    assert upward == []
+
+
 def test_the_cycle_finder_finds_cycles():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert _cycles({"a": {"b"}, "b": set()}) == []
@@ -93,14 +118,14 @@ def test_the_cycle_finder_finds_cycles():
 def test_reference_imports_nothing_of_impgen():
     """Only its own expression interpreter, which imports nothing of impgen either."""
     graph = _graph()
-    assert graph["impgen.reference"] == {"impgen.refexpr"}
-    assert graph["impgen.refexpr"] == set()
+    assert graph["impgen.verify.reference"] == {"impgen.verify.refexpr"}
+    assert graph["impgen.verify.refexpr"] == set()
 
 
 def test_graph_sees_deferred_and_package_imports():
     graph = _graph()
     assert "impgen.pipeline" in graph["impgen"]  # from .pipeline import check
-    assert "impgen.urdf" in graph["impgen.spec"]
+    assert "impgen.spec.urdf" in graph["impgen.spec.read"]
 
 
 def test_no_private_name_is_imported_across_modules():
@@ -116,7 +141,7 @@ def test_no_private_name_is_imported_across_modules():
 
 # The one module allowed more: the independent reference is one implementation of every
 # quantity it checks, kept together so that nothing in it is shared with what it checks.
-LONG = {"impgen.reference"}
+LONG = {"impgen.verify.reference"}
 
 
 def test_modules_fit_a_screenful_of_responsibilities():

@@ -10,7 +10,10 @@ import pytest
 
 from arms import random_gains, random_x0
 from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, tiered
-from impgen import load, model as model_mod, reference as ref, spec as spec_mod
+from impgen import load
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 from impgen.law import build_laws
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")

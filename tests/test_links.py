@@ -5,8 +5,8 @@ import re
 import pytest
 
 from impgen.__main__ import main
-from impgen.links import link_tree
-from impgen.xmlsrc import parse
+from impgen.spec.links import link_tree
+from impgen.spec.xmlsrc import parse
 
 FORKED = """<robot name="forked">
   <link name="base"/>

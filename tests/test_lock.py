@@ -20,12 +20,15 @@ import pytest
 import yaml
 
 from cases import ROOT, states, vec
-from impgen import SpecError, load, model as model_mod, reference, spec as spec_mod
+from impgen import SpecError, load
+from impgen.arm import model as model_mod
+from impgen.verify import reference
+from impgen.spec import read as spec_mod
 from impgen.__main__ import main
 from impgen.law import quantities
 from impgen.pipeline import compile_spec
-from impgen.sources import resolve
-from impgen.urdf import load_chain
+from impgen.spec.sources import resolve
+from impgen.spec.urdf import load_chain
 
 RTOL = 1e-9
 

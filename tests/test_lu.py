@@ -1,4 +1,4 @@
-"""The structured LU kernel (impgen/lu.py), compiled alone and checked against numpy on
+"""The structured LU kernel (impgen/codegen/lu.py, planned by impgen/law/lu_plan.py), compiled alone and checked against numpy on
 random structures: pivoting where it matters, exact zeros skipped, singular cases."""
 
 import ctypes
@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import sympy
 
-from impgen import lu
+from impgen.codegen import lu
+from impgen.law import lu_plan
 from impgen.codegen.real import REAL
 from impgen.law import hadamard_ratio
 
@@ -145,5 +146,5 @@ def test_plan_skips_structural_zeros():
     n = 6
     lower = tuple(tuple(None if j <= i else 0.0 for j in range(n)) for i in range(n))
     dense = tuple(tuple(None for _ in range(n)) for _ in range(n))
-    assert lu.cost(lower) < lu.cost(dense) / 3
-    assert lu.plan(dense) == tuple(range(n))
+    assert lu_plan.cost(lower) < lu_plan.cost(dense) / 3
+    assert lu_plan.plan(dense) == tuple(range(n))

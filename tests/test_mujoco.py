@@ -20,7 +20,10 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from impgen import model as model_mod, pipeline, reference, spec as spec_mod  # noqa: E402
+from impgen.arm import model as model_mod  # noqa: E402
+from impgen import pipeline
+from impgen.verify import reference
+from impgen.spec import read as spec_mod
 from impgen.sim import mjcf, simulate  # noqa: E402
 from impgen.sim.taskspace import lift  # noqa: E402
 

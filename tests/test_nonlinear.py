@@ -12,7 +12,10 @@ import numpy as np
 import pytest
 
 from cases import ROOT
-from impgen import SpecError, load, model as model_mod, reference as ref, spec as spec_mod
+from impgen import SpecError, load
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 from impgen.errors import SpecWarning
 from impgen.pipeline import check, compile_spec
 
@@ -179,7 +182,7 @@ def test_saturating_spring_in_the_law():
 @pytest.mark.slow
 def test_redundant_panda_nonlinear_against_reference(tmp_path):
     """The Panda (7 joints, pose task, posture impedance) with a potential K, a dissipation
-    B and a command: every law's C against the independent reference (impgen.refexpr's own
+    B and a command: every law's C against the independent reference (impgen.verify.refexpr's own
     interpreter and derivatives), 1e-9 relative as every law test."""
     from types import SimpleNamespace
 

@@ -4,7 +4,7 @@ rigid-body library that reads the same URDF file itself.
 Pinocchio builds its model with ``buildModelFromUrdf``; joints off the base–tip chain (the
 Panda's fingers) are locked with ``buildReducedModel``, after zeroing their links'
 inertias, because impgen leaves links below off-chain movable joints out of the model
-(``impgen.urdf``), unless the spec locks them (``lock:``, tests/test_lock.py); gravity is
+(``impgen.spec.urdf``), unless the spec locks them (``lock:``, tests/test_lock.py); gravity is
 set to the spec's. At random states (fixed seed) and near
 singularities it compares: the tip frame's pose, its LOCAL_WORLD_ALIGNED Jacobian (against
 ``quantities(model)["J"]`` and ``reference.jacobian``), J̇·qd (Pinocchio's classical
@@ -34,9 +34,12 @@ pinocchio = pytest.importorskip("pinocchio")
 pytestmark = pytest.mark.slow  # building each Pinocchio and CasADi model takes seconds
 
 from cases import states, vec  # noqa: E402
-from impgen import load, model as model_mod, reference, spec as spec_mod  # noqa: E402
+from impgen import load  # noqa: E402
+from impgen.arm import model as model_mod
+from impgen.verify import reference
+from impgen.spec import read as spec_mod
 from impgen.law import quantities  # noqa: E402
-from impgen.sources import resolve  # noqa: E402
+from impgen.spec.sources import resolve  # noqa: E402
 
 from cases import ROOT  # noqa: E402
 RTOL = 1e-9

@@ -2,7 +2,7 @@
 
 The DH table, masses and inertials are written out here again from the source and the
 forward kinematics is recomputed with plain numpy products of classic DH matrices
-Rz(theta)·Tz(d)·Tx(a)·Rx(alpha), independent of impgen.model.
+Rz(theta)·Tz(d)·Tx(a)·Rx(alpha), independent of impgen.arm.model.
 """
 
 import dataclasses
@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impgen import law, model, spec
+from impgen import law
+from impgen.arm import model
+from impgen.spec import read as spec
 
 SPEC = Path(__file__).resolve().parent.parent / "specs" / "puma560.yaml"
 

@@ -1,4 +1,4 @@
-"""Tests of impgen.reference: a third, symbolic path (sympy, Euler–Lagrange) on small arms,
+"""Tests of impgen.verify.reference: a third, symbolic path (sympy, Euler–Lagrange) on small arms,
 physics identities on random arms of 1–8 joints, finite-difference checks of the analytic
 derivatives, and the laws' status codes.
 
@@ -18,8 +18,8 @@ import sympy as sp
 
 import holdref
 from cases import close
-from impgen import reference as ref
-from impgen.model import Body, Model
+from impgen.verify import reference as ref
+from impgen.arm.model import Body, Model
 from impgen.contracts import Task
 
 try:

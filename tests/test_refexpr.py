@@ -1,4 +1,4 @@
-"""impgen.refexpr (the reference's own expression interpreter) and the reference's nonlinear
+"""impgen.verify.refexpr (the reference's own expression interpreter) and the reference's nonlinear
 impedance laws.
 
 Tolerances: the interpreter and a hand-written closed form evaluate the same formula in a
@@ -18,8 +18,10 @@ import pytest
 import holdref
 from cases import ROOT, close, states
 from arms import random_x0
-from impgen import model as model_mod, reference as ref, refexpr, spec as spec_mod
-from impgen.description import Command, Expression, Nonlinear
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref, refexpr
+from impgen.spec import read as spec_mod
+from impgen.spec.description import Command, Expression, Nonlinear
 
 A, B_, C = 0.7, -0.4, 1.3  # the point e (and de) of the closed-form table
 K_CMD = 2.5  # the command k

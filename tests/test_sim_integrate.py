@@ -8,7 +8,8 @@ are read from errors at h and h/2, 2^p within 10 %; the stiff test needs |y| to 
 import numpy as np
 import pytest
 
-from impgen import geometry, reference
+from impgen.arm import geometry
+from impgen.verify import reference
 from impgen.contracts import Task
 from impgen.sim import integrate
 from impgen.sim.taskspace import axes, coords, difference, forces, lift

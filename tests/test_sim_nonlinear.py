@@ -22,11 +22,13 @@ import shutil
 import numpy as np
 import pytest
 
-from impgen import ImpgenError, model as model_mod, spec as spec_mod
+from impgen import ImpgenError
+from impgen.arm import model as model_mod
+from impgen.spec import read as spec_mod
 from impgen.__main__ import main
 from impgen.sim import make_scenario, simulate
-from impgen.commands import command_vector
-from impgen.sim.impedance import impedance
+from impgen.spec.commands import command_vector
+from impgen.sim.parameters import impedance
 from impgen.sim.target import run_target
 
 from cases import ROOT

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from impgen.sim import simulate
-from impgen.importer import spec_yaml
-from impgen.sources import resolve
-from impgen.urdf import load_chain
+from impgen.spec.importer import spec_yaml
+from impgen.spec.sources import resolve
+from impgen.spec.urdf import load_chain
 
 ROBOTS = {  # name: (URDF under example-robot-data's robots/, base link, tip link)
     "talos_arm": ("talos_data/robots/talos_left_arm.urdf", "arm_left_1_link",

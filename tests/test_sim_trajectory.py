@@ -24,10 +24,11 @@ import shutil
 import numpy as np
 import pytest
 
-from impgen import ImpgenError, pipeline, reference
+from impgen import ImpgenError, pipeline
+from impgen.verify import reference
 from impgen.__main__ import main
 from impgen.contracts import Task
-from impgen.geometry import expm, quaternion
+from impgen.arm.geometry import expm, quaternion
 from impgen.sim import Trajectory, default_q_init, read_trajectory, simulate
 from impgen.sim.trajectory import Sampled
 

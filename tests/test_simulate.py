@@ -20,7 +20,8 @@ import shutil
 import numpy as np
 import pytest
 
-from impgen import ImpgenError, pipeline, reference
+from impgen import ImpgenError, pipeline
+from impgen.verify import reference
 from impgen.__main__ import main
 from impgen.sim import default_q_init, simulate
 

@@ -20,7 +20,10 @@ import pytest
 import yaml
 
 from cases import ROOT, tiered
-from impgen import load, model as model_mod, reference, spec as spec_mod
+from impgen import load
+from impgen.arm import model as model_mod
+from impgen.verify import reference
+from impgen.spec import read as spec_mod
 from impgen.contracts import Task
 from impgen.pipeline import compile_spec
 

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from cases import ROOT
-from impgen import load, model as model_mod, spec as spec_mod
+from impgen import load
+from impgen.arm import model as model_mod
+from impgen.spec import read as spec_mod
 from impgen.firmware.oncore import OnCore
 from impgen.pipeline import compile_spec
 from test_single import MAX, MEDIAN, states

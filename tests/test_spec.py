@@ -7,7 +7,7 @@ import pytest
 from impgen import SpecError
 from impgen.__main__ import main
 from impgen.pipeline import check
-from impgen.spec import loads
+from impgen.spec.read import loads
 
 from cases import ROOT  # noqa: E402
 GOOD = (ROOT / "specs" / "planar2.yaml").read_text()

@@ -4,7 +4,7 @@ and a component was clipped; the hold and SINGULAR's fallback are clipped too an
 their status (docs/conventions.md, "Status codes").
 
 Checked on planar2 and the UR5 with limits below the torques of some random states and
-above those of others: the C against impgen.reference (which clips by its own rule) and
+above those of others: the C against impgen.verify.reference (which clips by its own rule) and
 against the CasADi law, statuses exactly, tau to cases.RTOL (1e-9 relative, floored at one
 N·m: the rounding of two different algorithms, as in tests/test_law.py); a clipped
 component is exactly ±limit (the C writes the limit's literal). SATURATED is predicted
@@ -25,10 +25,13 @@ import pytest
 import holdref
 from arms import random_x0
 from cases import ROOT, close, states
-from impgen import SpecError, load, model as model_mod, reference as ref, spec as spec_mod
+from impgen import SpecError, load
+from impgen.arm import model as model_mod
+from impgen.verify import reference as ref
+from impgen.spec import read as spec_mod
 from impgen.__main__ import main
 from impgen.law import build_laws
-from impgen.sources import resolve
+from impgen.spec.sources import resolve
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 ARGS = ("q", "qd", "x0", "v0", "f_int")

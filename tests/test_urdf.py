@@ -8,11 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impgen import SpecError, codegen, law, model as model_mod, spec as spec_mod
+from impgen import SpecError, codegen, law
+from impgen.arm import model as model_mod
+from impgen.spec import read as spec_mod
 from impgen.__main__ import main
-from impgen.sources import resolve
-from impgen.urdf import chain, load_chain, rpy_of
-from impgen.xmlsrc import parse
+from impgen.spec.sources import resolve
+from impgen.spec.urdf import chain, load_chain, rpy_of
+from impgen.spec.xmlsrc import parse
 from impgen.exact import rpy_matrix
 
 from cases import ROOT  # noqa: E402

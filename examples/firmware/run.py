@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from impgen.build import compile_program
+from impgen.runtime.compiler import compile_program
 from impgen.firmware import Emulator, cross_compile
 from impgen.pipeline import compile_spec
 
@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SOURCE = ROOT / "examples" / "firmware" / "ur5_m4f.c"
 SPEC = ROOT / "specs" / "ur5.yaml"
 DOUBLE = ROOT / "generated" / "ur5"
-# The example and the generated C under the strict flags (the host's: impgen.build.CFLAGS
+# The example and the generated C under the strict flags (the host's: impgen.runtime.compiler.CFLAGS
 # and these), on the core with zig's clang, which also flags unused static functions and
 # floats used as conditions.
 CROSS_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wdouble-promotion",

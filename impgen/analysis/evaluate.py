@@ -9,7 +9,7 @@ import math
 import casadi as cs
 import numpy as np
 
-from ..kinematics import Arm
+from ..arm.kinematics import Arm
 from ..contracts import JointKind, Task
 from ..errors import ImpgenError
 from ..law import quantities

@@ -7,10 +7,10 @@ a matrix of commands K(c). Base frame, task coordinates; N/m, N/rad, N·m/m, N·
 import casadi as cs
 import numpy as np
 
-from ..commands import command_vector
-from ..description import Nonlinear
+from ..spec.commands import command_vector
+from ..spec.description import Nonlinear
 from ..errors import ImpgenError
-from ..kinematics import Arm
+from ..arm.kinematics import Arm
 from ..law import task_error
 from .matrices import eig_desc
 

@@ -3,7 +3,7 @@
 Hogan (1985), Part II: the end-point mobility W = J·I⁻¹·Jᵀ (eq. 19, Appendix II), the
 apparent mass 1/(uᵀ·W·u) it gives along a unit direction u at rest, the ellipsoid of
 gyration, and the end-point stiffness seen through a joint stiffness, K_o = Jᵀ·K_x·J
-(Appendix III). Plain numpy arrays in and out, so tests can feed :mod:`impgen.reference`
+(Appendix III). Plain numpy arrays in and out, so tests can feed :mod:`impgen.verify.reference`
 as well as the symbolic path. SI, base frame; an infinite value is ``math.inf``.
 """
 

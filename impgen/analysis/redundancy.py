@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..errors import ImpgenError
-from ..geometry import wrap
+from ..arm.geometry import wrap
 from .evaluate import Evaluator, planar_geometry
 from .matrices import effective_mass, mobility, principal
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..contracts import REGISTRY, Precision, Status
 from ..version import __version__
-from .contract import CALLING_RULES, compiled_in_lines
+from .compiled_in import CALLING_RULES, compiled_in_lines
 from .text import (batch_prototype, comment, layout, packed_prototype, prototype, shape_text,
                    status_macro, work_bytes)
 

@@ -7,7 +7,7 @@ import casadi as cs
 
 from ..contracts import Precision, Status
 from ..version import __version__
-from .contract import compiled_in
+from .compiled_in import compiled_in
 from .text import layout, work_bytes
 
 __all__ = ["manifest", "makefile"]

@@ -4,7 +4,7 @@ torque limits where the spec sets them), and the batch and packed entry points."
 
 from pathlib import Path
 
-from .. import lu
+from . import lu
 from ..contracts import Status
 from ..version import __version__
 from .emit import c_function_body

@@ -15,7 +15,7 @@ plant's building blocks), ``choice`` (the cheapest of equivalent forms), ``build
 registry walk) and ``quantities``.
 """
 
-from .build import HOLD_RATE, build_laws, hold_damping
+from .assemble import HOLD_RATE, build_laws, hold_damping
 from .function import Arg, Hold, Kernel, Law, hadamard_ratio
 from .gains import GAIN_TOL
 from .quantities import quantities

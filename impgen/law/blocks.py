@@ -2,14 +2,14 @@
 a law themselves: I(q), the bias C + V + S, the gravity S, the task Jacobian J and
 G = J̇·qd, with the signs of eq. (14), I·qdd + C(q, qd) + V(qd) + S(q) = tau + Jᵀ·f_int.
 Task quantities are in the base frame, rows and units as the laws' V; of the forms
-:mod:`impgen.dynamics` and :mod:`impgen.kinematics` give, the cheapest is kept."""
+:mod:`impgen.arm.dynamics` and :mod:`impgen.arm.kinematics` give, the cheapest is kept."""
 
 import casadi as cs
 
-from .. import dynamics
+from ..arm import dynamics
 from ..contracts import JointKind, Status, builds
-from ..kinematics import task_rows
-from ..linalg import cheapest
+from ..arm.kinematics import task_rows
+from ..arm.linalg import cheapest
 from . import choice
 from .function import Arg, make
 

@@ -1,9 +1,9 @@
-"""The cost policy of the law level: where :mod:`impgen.dynamics` gives several forms of
+"""The cost policy of the law level: where :mod:`impgen.arm.dynamics` gives several forms of
 one quantity, equal in exact arithmetic, the laws use the one with the fewest CasADi
-instructions (:func:`impgen.linalg.cheapest`), chosen once per Arm."""
+instructions (:func:`impgen.arm.linalg.cheapest`), chosen once per Arm."""
 
-from .. import dynamics
-from ..linalg import cheapest
+from ..arm import dynamics
+from ..arm.linalg import cheapest
 
 __all__ = ["inertia", "mobility"]
 
@@ -19,6 +19,6 @@ def inertia(arm):
 
 
 def mobility(arm, tau0=None, in_frame=True):
-    """(W, w0) of :func:`impgen.dynamics.mobility_forms`, the cheaper form."""
+    """(W, w0) of :func:`impgen.arm.dynamics.mobility_forms`, the cheaper form."""
     return cheapest(dynamics.mobility_forms(arm, inertia(arm), tau0, in_frame),
                     also=[arm.J_frame if in_frame else arm.J])

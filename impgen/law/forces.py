@@ -3,7 +3,7 @@ as ``casadi.SX``, e = X0 ⊖ X and de = V0 − V in the task's coordinates (base
 the commands c they read.
 
 A matrix K or B (compile-time or run-time) gives K·e and B·de, as the linear laws always
-did. A :class:`~impgen.description.Nonlinear` one is read by :mod:`impgen.expr`: a
+did. A :class:`~impgen.spec.description.Nonlinear` one is read by :mod:`impgen.spec.expr`: a
 potential P(e, c) gives F_K = ∂P/∂e (= −∂P/∂X: the spring pulls toward X0), a dissipation
 D(de, c) gives F_B = ∂D/∂de, a force form gives F(e, c) or F(de, c) as written, and a
 matrix of expressions of c gives K(c)·e or B(c)·de.
@@ -11,7 +11,7 @@ matrix of expressions of c gives K(c)·e or B(c)·de.
 
 import casadi as cs
 
-from ..description import Nonlinear
+from ..spec.description import Nonlinear
 from ..errors import SpecError
 from .gains import gain
 
@@ -45,7 +45,7 @@ def parse_all(spec):
     for key in ("K", "B"):
         nonlinear = getattr(spec.impedance, key)
         if isinstance(nonlinear, Nonlinear):
-            from .. import expr  # only a nonlinear spec needs the expression language
+            from ..spec import expr  # only a nonlinear spec needs the expression language
 
             vectors, scalars = _scope(spec, key)
             scope = expr.Scope(vectors, scalars)
@@ -73,7 +73,7 @@ class Forces:
         """F_K(e) (``key`` "K") or F_B(de) ("B") for the m×1 SX ``error``, base frame."""
         if key not in self.parsed:
             return cs.mtimes(gain(self.spec, key, self.sym), error)
-        from .. import expr
+        from ..spec import expr
 
         m = self.spec.m
         kind = getattr(self.spec.impedance, key).kind

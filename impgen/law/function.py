@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import casadi as cs
 import numpy as np
 
-from .. import lu
+from . import lu_plan
 from ..contracts import REGISTRY, Status, Task
 
 __all__ = ["Arg", "Kernel", "Solve", "Hold", "Law", "hadamard_ratio", "make", "hold_note"]
@@ -32,7 +32,7 @@ class Arg:
 class Kernel:
     """A solve J·x = b done in C between two halves of a law's straight-line code.
 
-    Gaussian elimination with partial pivoting (impgen/lu.py): its row choices depend on
+    Gaussian elimination with partial pivoting (impgen/law/lu_plan.py, emitted by impgen/codegen/lu.py): its row choices depend on
     the data, which C does with exact arithmetic blends and a CasADi graph could only do
     with many selects; ``pattern`` (J's entries that are constant for every q) lets it
     skip what is exactly zero. The law's Function then takes two more inputs, ``x`` (n)
@@ -50,7 +50,7 @@ class Kernel:
     @property
     def work(self):
         """Doubles of stack the kernel adds to its law: the arrays lu_J, lu_b, lu_x and
-        lu_regular, and the solve's own locals (impgen/lu.py)."""
+        lu_regular, and the solve's own locals (impgen/law/lu_plan.py, emitted by impgen/codegen/lu.py)."""
         return 2 * self.n + self.n * self.n + 2 * self.n + 4
 
 
@@ -102,7 +102,7 @@ class Law:
     def cost(self):
         """Operations per call that returns OK: CasADi instructions plus the kernel's
         planned ones (the safe hold is computed only on the statuses that return it)."""
-        extra = lu.cost(self.kernel.pattern) if self.kernel else 0
+        extra = lu_plan.cost(self.kernel.pattern) if self.kernel else 0
         return self.function.n_instructions() + extra
 
     def evaluate(self, **values):

@@ -4,7 +4,7 @@ ones as inputs with the checks that give BAD_IMPEDANCE."""
 import casadi as cs
 
 from ..contracts import Precision
-from ..linalg import ldl
+from ..arm.linalg import ldl
 
 __all__ = ["GAIN_TOL", "gain", "gains_ok"]
 

@@ -4,11 +4,12 @@ consistent inverse, three equivalent forms of which the cheapest is generated)."
 
 import casadi as cs
 
-from .. import dynamics, exact
-from ..description import Nonlinear
+from ..arm import dynamics
+from .. import exact
+from ..spec.description import Nonlinear
 from ..contracts import Status, builds
-from ..kinematics import task_rows
-from ..linalg import cheapest, householder, householder_q, ldl, ldl_solve, tree_sum
+from ..arm.kinematics import task_rows
+from ..arm.linalg import cheapest, householder, householder_q, ldl, ldl_solve, tree_sum
 from .choice import inertia
 from .function import Hold, Kernel, Solve, hold_note
 

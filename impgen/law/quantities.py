@@ -2,9 +2,9 @@
 
 import casadi as cs
 
-from .. import dynamics
-from ..kinematics import Arm, task_rows
-from ..linalg import ldl, ldl_solve
+from ..arm import dynamics
+from ..arm.kinematics import Arm, task_rows
+from ..arm.linalg import ldl, ldl_solve
 from . import choice
 from .task import task_x
 

@@ -4,10 +4,10 @@ and the expressions the laws share, for one choice of the Jacobian's frame."""
 import casadi as cs
 import numpy as np
 
-from .. import dynamics
+from ..arm import dynamics
 from ..contracts import REGISTRY, Status, Task
 from .function import Arg, make
-from ..description import Nonlinear
+from ..spec.description import Nonlinear
 from .forces import ERROR
 from .gains import gains_ok
 from .task import task_error
@@ -68,7 +68,7 @@ def _command_doc(command):
 
 
 class Setting:
-    """The laws' shared expressions on ``arm`` (an :class:`~impgen.kinematics.Arm` whose
+    """The laws' shared expressions on ``arm`` (an :class:`~impgen.arm.kinematics.Arm` whose
     J_frame is the Jacobian the laws use): V = J·qd (base frame), the task error e and its
     status, gravity S(q), the eq. (4) and eq. (7) torques Jᵀ·F_K(e) and Jᵀ·F_B(V0 − V)
     (``forces``, a :class:`~impgen.law.forces.Forces` on ``sym``), the compensation added

@@ -7,24 +7,23 @@ it is sampled at ``rate`` Hz with a zero-order hold, as firmware runs it, or, wi
 ``rate=0``, evaluated at every RK4 stage (continuous control, for verification). The same
 scenario is run on the target model alone, eq. (11) ``M·dV/dt = K[X0 − X] + B[V0 − V] +
 F_int`` in task space (:mod:`impgen.sim.target`; K[·], B[·] linear or the nonlinear
-F_K, F_B at the run's commands {c}, :mod:`impgen.sim.impedance`), with the same
+F_K, F_B at the run's commands {c}, :mod:`impgen.sim.parameters`), with the same
 environment, and the end-point deviation between the two is reported per task axis. The
 integrator and its step are chosen in :mod:`impgen.sim.integrate`. See docs/simulate.md.
 
 Modules: ``scenario`` (X0, V0, F_int, q_init), ``trajectory`` (X0, V0, f_ext as samples), ``integrate`` (RK4, the ros2 W-method, the
 step), ``plant`` (the loop and impgen's plant), ``mjcf`` (MJCF and MuJoCo's plant),
-``impedance`` (the run's gains and commands, the target's forces), ``target``, ``result``,
-``plot``, ``cli``; ``taskspace`` and ``fast`` help them.
+``parameters`` (the run's gains and commands, the target's forces), ``target``, ``result``,
+``plot_run``; ``taskspace`` and ``fast`` help them.
 """
 
 from .integrate import Stepping, stepping
-from .plot import plot
+from .plot_run import plot
 from .result import Deviation, Result, Samples, Setup, TargetSamples, write_csv
 from .run import BUDGET, simulate
 from .scenario import SCENARIOS, Scenario, default_q_init, make_scenario
 from .trajectory import Trajectory, read_trajectory
-from .cli import add_cli
 
 __all__ = ["SCENARIOS", "Scenario", "Result", "Setup", "Samples", "TargetSamples",
            "Deviation", "Stepping", "BUDGET", "simulate", "make_scenario", "default_q_init",
-           "stepping", "write_csv", "plot", "add_cli", "Trajectory", "read_trajectory"]
+           "stepping", "write_csv", "plot", "Trajectory", "read_trajectory"]

@@ -1,10 +1,10 @@
-"""MuJoCo model (MJCF) of an impgen :class:`~impgen.model.Model`, and MuJoCo as a plant of
+"""MuJoCo model (MJCF) of an impgen :class:`~impgen.arm.model.Model`, and MuJoCo as a plant of
 the closed loop (:mod:`impgen.sim.plant`): an independent check of eq. (14) that shares no
 code with impgen's dynamics or its reference.
 
 The MJCF is written from the Model's data only: one body per joint, placed by the joint
 origin (a transform from the parent link frame; the body frame is the link frame, after
-the joint motion, as in :mod:`impgen.model`), a hinge or slide joint at the body origin
+the joint motion, as in :mod:`impgen.arm.model`), a hinge or slide joint at the body origin
 along the Model's axis, an inertial (mass, centre of mass, full inertia about it in link
 axes), a site ``tool`` at the tool frame, the spec's gravity, RK4. No geoms (so no contacts;
 contacts are also disabled), joint limits off, no armature, joint ``damping`` = the viscous

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..contracts import Status
 from ..errors import ImpgenError
-from ..linalg import ldl, ldl_solve
+from ..arm.linalg import ldl, ldl_solve
 from .fast import Fast
 from .integrate import ROS_D, rk4, ros2
 from .taskspace import lift

@@ -5,10 +5,10 @@ import time
 
 import numpy as np
 
-from .. import reference
+from ..verify import reference
 from ..errors import ImpgenError
 from . import target as target_model
-from .impedance import impedance
+from .parameters import impedance
 from .integrate import companion_rate, stepping
 from .plant import ImpgenPlant, Law, Recorder, run_continuous, run_sampled
 from .result import Result, Samples, Setup, TargetSamples, deviation_of
@@ -113,9 +113,10 @@ def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_i
 
     Returns a :class:`~impgen.sim.result.Result`.
     """
-    from .. import model as model_mod, spec as spec_mod
+    from ..arm import model as model_mod
+    from ..spec import read as spec_mod
     from ..law import quantities as build_quantities
-    from ..runtime import load
+    from ..runtime.controller import load
 
     # the spec alone first, for the argument checks; load() validates it fully when it
     # compiles (a cached build was validated by the same generator)

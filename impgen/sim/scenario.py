@@ -6,10 +6,10 @@ from dataclasses import dataclass, replace
 import casadi as cs
 import numpy as np
 
-from .. import reference
+from ..verify import reference
 from ..contracts import JointKind, Task
 from ..errors import ImpgenError
-from ..geometry import expm, planar_angle
+from ..arm.geometry import expm, planar_angle
 from .taskspace import lift, task_x
 from .trajectory import Sampled
 

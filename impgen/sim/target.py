@@ -1,14 +1,14 @@
 """The target model, eq. (11) ``M·dV/dt = K[X0 − X] + B[V0 − V] + F_int`` in task space, and
 what it predicts: the deviation the zero-order hold adds, and the wall's contact forces.
-K[·] and B[·] are a :class:`~impgen.sim.impedance.Target`'s forces (linear or not).
+K[·] and B[·] are a :class:`~impgen.sim.parameters.Target`'s forces (linear or not).
 Base frame, SI units; the orientation of a pose target lives on SO(3)."""
 
 import casadi as cs
 import numpy as np
 
-from .. import reference
+from ..verify import reference
 from ..contracts import Task
-from ..geometry import dexpinv, expm, planar_angle, rot_z, wrap
+from ..arm.geometry import dexpinv, expm, planar_angle, rot_z, wrap
 from .fast import Fast
 from .integrate import rk4
 from .taskspace import difference, lift

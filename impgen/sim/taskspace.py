@@ -6,7 +6,7 @@ Everything is in the base frame, SI units; ``task`` is a :class:`~impgen.contrac
 import numpy as np
 
 from ..contracts import Task
-from ..geometry import planar_angle, quaternion, rotvec, wrap
+from ..arm.geometry import planar_angle, quaternion, rotvec, wrap
 
 __all__ = ["lift", "axes", "coords", "velocities", "forces", "task_x", "difference", "is_angular"]
 

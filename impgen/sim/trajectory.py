@@ -16,7 +16,7 @@ import numpy as np
 
 from ..contracts import Task
 from ..errors import ImpgenError
-from ..geometry import quaternion_matrix, rot_z, slerp
+from ..arm.geometry import quaternion_matrix, rot_z, slerp
 from ..law.task import QUAT_TOL
 from .taskspace import coords, forces, velocities
 
