@@ -137,6 +137,10 @@ class Status(IntEnum):
     BAD_IMPEDANCE = 6
     BAD_COMMAND = 7
     SATURATED = 8
+    TANK_LIMITED = 9  # the stateful step's (impgen.law.step) from here on
+    RATE_LIMITED = 10
+    BAD_DT = 11
+    BAD_STATE = 12
 
     @property
     def text(self):
@@ -144,9 +148,11 @@ class Status(IntEnum):
 
     @property
     def holds(self):
-        """True when a law returns the safe hold with this status (not OK, SINGULAR or
-        SATURATED)."""
-        return self not in (Status.OK, Status.SINGULAR, Status.SATURATED)
+        """True when a law (or the stateful step) returns the safe hold with this status:
+        not OK, SINGULAR, SATURATED, TANK_LIMITED or RATE_LIMITED, which return the law's
+        own torque (the step's limited to its torque rate)."""
+        return self not in (Status.OK, Status.SINGULAR, Status.SATURATED,
+                            Status.TANK_LIMITED, Status.RATE_LIMITED)
 
 
 _TEXTS = {
@@ -171,6 +177,22 @@ _TEXTS = {
     Status.SATURATED: "the law is otherwise OK but some |tau_i| exceeded its torque limit: "
                       "tau is the law's torque with each component clipped to "
                       "[-limit_i, limit_i], so the commanded impedance is not delivered",
+    Status.TANK_LIMITED: "the step is otherwise OK but the energy tank could not pay the "
+                         "whole change of commands and run-time M, B, K: the state's c (and "
+                         "gains) moved only the fraction of the way the tank pays for, and tau "
+                         "is the law at those",
+    Status.RATE_LIMITED: "the step is otherwise OK but some tau_i changed by more than "
+                         "torque_rate_limit_i*dt since the last step: tau is the law's torque "
+                         "with that change clipped",
+    Status.BAD_DT: "dt is not positive or exceeds the spec's max_dt; the step returns the "
+                   "safe hold moved from the last torque by at most torque_rate_limit*dt "
+                   "(dt capped at max_dt; 0 for dt <= 0) and keeps its state",
+    Status.BAD_STATE: "the state is not one the step wrote: not initialised by step_init "
+                      "(or step_init failed), a NaN or infinite entry, the tank outside "
+                      "[0, max], a command outside its range or a run-time M, B or K that "
+                      "fails its check; the step returns the safe hold (moved from the "
+                      "state's tau at the torque rate where that is finite) and changes only "
+                      "the state's tau; step_init recovers it",
 }
 
 
