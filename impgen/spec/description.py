@@ -13,7 +13,8 @@ from ..contracts import LAWS, OTHERS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "Command", "Expression", "Nonlinear", "LAWS", "OTHERS", "MAX_JOINTS",
+    "NullSpace", "Command", "Expression", "Nonlinear", "Tank", "Stages", "LAWS", "OTHERS",
+    "MAX_JOINTS",
     "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
@@ -154,6 +155,27 @@ class NullSpace:
 
 
 @dataclass(frozen=True)
+class Tank:
+    """The stateful step's energy tank (J): it starts at ``initial`` and stays within
+    [``low``, ``high``] (the spec's ``min`` and ``max``)."""
+
+    initial: float
+    low: float
+    high: float
+
+
+@dataclass(frozen=True)
+class Stages:
+    """What the stateful step ``<name>_step`` adds around the impedance law (docs/spec.md,
+    "Stages"); None where the spec leaves a stage out."""
+
+    energy_tank: object = None  # Tank
+    torque_rate_limit: tuple = None  # n numbers > 0, N·m/s or N/s per joint
+    command_filter: float = None  # s, time constant of the first-order filter
+    max_dt: float = None  # s, the largest dt the step accepts
+
+
+@dataclass(frozen=True)
 class Spec:
     name: str
     file: str
@@ -175,6 +197,7 @@ class Spec:
     locked: tuple = ()  # (URDF joint, position rad or m, mimic leader or None) merged rigidly
     torque_limits: tuple = None  # n numbers > 0 (N·m or N per joint), or None: no clipping
     functions: tuple = OTHERS  # the functions beside the laws, registry order (`functions:`)
+    stages: object = None  # Stages: the stateful step around the impedance law, or None
 
     @property
     def n(self):

@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import exact
 from . import urdf
-from . import behaviour
+from . import behaviour, stages as stages_mod
 from ..contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
                           MAX_JOINTS, OTHERS, Friction, Inertial, Joint, Limits, Placement,
@@ -147,7 +147,7 @@ def _frame_default():
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
         "tip", "hold_damping", "precision", "commands", "torque_limits", "lock",
-        "functions"}
+        "functions", "stages"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -345,6 +345,8 @@ def loads(text, file="<spec>"):
     torque_limits = (_torque_limits(top.child(value, "torque_limits"), joints)
                      if "torque_limits" in value else None)
     functions = _functions(top.child(value, "functions")) if "functions" in value else OTHERS
+    stages = (stages_mod.stages(top.child(value, "stages"), joints, impedance, laws)
+              if "stages" in value else None)
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
@@ -352,7 +354,7 @@ def loads(text, file="<spec>"):
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
                 null_space, threshold, snap, lines, hold_damping=hold, precision=precision,
                 commands=commands, torque_limits=torque_limits, locked=locked,
-                functions=functions)
+                functions=functions, stages=stages)
 
 
 def load(path):
