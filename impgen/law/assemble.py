@@ -3,6 +3,8 @@
 :class:`~impgen.law.setting.Setting` and each entry's builder; per function, the cheapest
 frame is kept."""
 
+import dataclasses
+
 import casadi as cs
 
 from ..contracts import REGISTRY
@@ -29,7 +31,7 @@ def build_laws(spec, model):
         setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
                           forces)
         for entry in entries:
-            fn = entry.build(setting)
+            fn = dataclasses.replace(entry.build(setting), frame=frame)
             if entry.name not in best or fn.cost < best[entry.name].cost:
                 best[entry.name] = fn
     return [best[entry.name] for entry in entries]

@@ -69,6 +69,42 @@ class Forces:
         """True when force ``key`` ("K" or "B") depends on the commands c."""
         return self.commands[key]
 
+    def matrix(self, key, c):
+        """The m×m matrix K or B (``key``) at the commands ``c`` (k×1 SX): K(c) for a matrix
+        of commands, the spec's numbers (DM) otherwise; None for a run-time one or a
+        potential, dissipation or force form."""
+        gain = getattr(self.spec.impedance, key)
+        if key in self.spec.impedance.runtime:
+            return None
+        if not isinstance(gain, Nonlinear):
+            return cs.DM(gain)
+        if gain.kind != "matrix":
+            return None
+        from ..spec import expr
+
+        m = self.spec.m
+        values = {cmd.name: c[i] for i, cmd in enumerate(self.spec.commands)}
+        A = cs.SX(m, m)
+        for k, p in enumerate(self.parsed[key]):
+            A[k // m, k % m] = expr.to_sx(p, values)
+        return A
+
+    def potential(self, error, c, K=None):
+        """P(e; c) (SX scalar, J), the spring's stored energy, whose gradient is F_K: the
+        spec's potential, or ½·eᵀ·K·e for a matrix K (``K`` the m×m SX of a run-time K;
+        the spec's K, or K(c) for a matrix of commands, otherwise), at the m×1 SX
+        ``error`` and the commands ``c`` (k×1 SX). A force form has none: ValueError."""
+        gain = self.spec.impedance.K
+        if isinstance(gain, Nonlinear) and gain.kind == "potential":
+            from ..spec import expr
+
+            values = {cmd.name: c[i] for i, cmd in enumerate(self.spec.commands)}
+            return expr.to_sx(self.parsed["K"][0], dict(values, e=error))
+        K = K if K is not None else self.matrix("K", c)
+        if K is None:
+            raise ValueError("a force-form K has no potential")
+        return 0.5 * cs.dot(error, cs.mtimes(K, error))
+
     def force(self, key, error):
         """F_K(e) (``key`` "K") or F_B(de) ("B") for the m×1 SX ``error``, base frame."""
         if key not in self.parsed:

@@ -9,7 +9,8 @@ import numpy as np
 from . import lu_plan
 from ..contracts import REGISTRY, Status, Task
 
-__all__ = ["Arg", "Kernel", "Solve", "Hold", "Law", "hadamard_ratio", "make", "hold_note"]
+__all__ = ["Arg", "Kernel", "Solve", "Hold", "Law", "hadamard_ratio", "make", "hold_note",
+           "pattern"]
 
 _ALWAYS = {Status.OK, Status.NONFINITE_INPUT, Status.NONFINITE_OUTPUT}  # every function
 
@@ -97,6 +98,7 @@ class Law:
     hold_function: object = None
     # n numbers (N·m or N): the C clips tau, the hold too, to ±limit (None: no clipping)
     torque_limits: tuple = None
+    frame: int = -1  # the frame of the Jacobian it was built in (-1 the base, else a link)
 
     @property
     def cost(self):
@@ -162,7 +164,7 @@ def make(spec, name, ins, in_docs, outs, out_docs, status, kernel=None, hold=Non
     if kernel is not None:  # the C kernel between the two halves of the law
         extra_in, extra_out = [kernel.x, kernel.regular], [kernel.J, kernel.b]
         names = list(names) + list(Kernel.INPUTS)
-        kern = Kernel(kernel.J.shape[0], kernel.threshold, _pattern(kernel.J))
+        kern = Kernel(kernel.J.shape[0], kernel.threshold, pattern(kernel.J))
     fn = cs.Function(f"{spec.name}_{name}", list(ins) + extra_in,
                      [cs.densify(o) for o in list(outs) + [status] + extra_out],
                      names, [a.name for a in out_docs] + ["status"]
@@ -182,7 +184,7 @@ def make(spec, name, ins, in_docs, outs, out_docs, status, kernel=None, hold=Non
                tuple(notes), hold_fn, spec.torque_limits if hold else None)
 
 
-def _pattern(J):
+def pattern(J):
     """Structure of the SX matrix J: None where an entry varies, else its constant value."""
     return tuple(tuple(float(cs.evalf(J[i, j])) if J[i, j].is_constant() else None
                        for j in range(J.shape[1])) for i in range(J.shape[0]))

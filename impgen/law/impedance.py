@@ -13,12 +13,12 @@ from ..arm.linalg import cheapest, householder, householder_q, ldl, ldl_solve, t
 from .choice import inertia
 from .function import Hold, Kernel, Solve, hold_note
 
-__all__ = ["impedance"]
+__all__ = ["impedance", "torque"]
 
 
 @builds("impedance")
 def impedance(s):
-    tau, status, kernel = _torque(s)
+    tau, status, kernel = torque(s)
     hold = Hold(s.D, s.spec.gravity_compensation)
     return s.law("impedance", tau, status, (s.comp + s.brake, hold), kernel,
                  notes=[*_gravity(s.spec), hold_note(hold), *_notes(s.spec),
@@ -57,8 +57,10 @@ def _notes(spec):
     return notes
 
 
-def _torque(s):
-    """Eq. (15) torque, status (0 or 4) and kernel, the task Jacobian in ``s.arm``'s frame."""
+def torque(s):
+    """Eq. (15) torque, status (0 or 4) and kernel (a :class:`Solve` or None), the task
+    Jacobian in ``s.arm``'s frame, on the setting's symbols (the stateful step substitutes
+    the parameters it applies for c, M, B, K)."""
     spec, model, arm, sym = s.spec, s.model, s.arm, s.sym
     n, m = model.n, model.m
     q, qd = sym["q"], sym["qd"]
