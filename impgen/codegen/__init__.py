@@ -10,6 +10,7 @@ straight-line bodies, :mod:`.source`, :mod:`.header` and :mod:`.manifest` the fi
 import json
 from pathlib import Path
 
+from ..law.step import build_step
 from ..paths import replace_files
 from .emit import c_function_body
 from .header import header
@@ -20,11 +21,13 @@ __all__ = ["render", "write", "c_function_body"]
 
 
 def render(spec, model, laws):
-    """All generated files of a spec as {file name: text}."""
-    c_text, works = source(spec, model, laws)
-    abi = json.dumps(manifest(spec, model, laws, works), indent=2, ensure_ascii=False)
+    """All generated files of a spec as {file name: text}; with ``stages``, the stateful
+    step around its impedance law too (:func:`impgen.law.step.build_step`)."""
+    step = build_step(spec, model, laws)
+    c_text, works = source(spec, model, laws, step)
+    abi = json.dumps(manifest(spec, model, laws, works, step), indent=2, ensure_ascii=False)
     return {
-        f"{spec.name}.h": header(spec, model, laws, works),
+        f"{spec.name}.h": header(spec, model, laws, works, step),
         f"{spec.name}.c": c_text,
         f"{spec.name}.json": abi + "\n",
         f"{spec.name}.mk": makefile(spec),

@@ -118,4 +118,8 @@ def compiled_in_lines(spec, model):
                      + "; B = " + _matrix_text(ns.B, ", ".join(u[4] for u in kinds))
                      + "; q_rest = ("
                      + ", ".join(map(_num, ns.q_rest)) + ").")
+    if spec.stages is not None:
+        from .stepdoc import stages_text
+
+        lines.append(stages_text(spec, model))
     return lines

@@ -7,14 +7,16 @@ from pathlib import Path
 from ..contracts import REGISTRY, Precision, Status
 from ..version import __version__
 from .compiled_in import CALLING_RULES, compiled_in_lines
+from .stepdoc import step_header
 from .text import (batch_prototype, comment, layout, packed_prototype, prototype, shape_text,
                    status_macro, work_bytes)
 
 __all__ = ["header"]
 
 
-def header(spec, model, laws, works):
-    """``works``: the work-array length of each function (codegen.source)."""
+def header(spec, model, laws, works, step=None):
+    """``works``: the work-array length of each function (codegen.source); ``step`` the
+    stateful step (impgen.law.step) or None."""
     P = spec.name.upper()
     T = spec.precision.c_type
     if spec.precision is Precision.DOUBLE:
@@ -70,6 +72,8 @@ def header(spec, model, laws, works):
         "/* Status codes returned by every function (0 is success). */",
     ]
     returned = {code for law in laws for code in law.statuses}
+    if step is not None:
+        returned |= set(step.statuses) | set(step.init_statuses)
     for st in Status:  # BAD_COMMAND (7) only where a function can return it
         if st <= Status.BAD_IMPEDANCE or st in returned:
             out.append(f"#define {P}_{st.name} {int(st)}  /* {st.text} */")
@@ -99,6 +103,8 @@ def header(spec, model, laws, works):
                 f"/* {spec.name}_{law.name}_packed: the same with the inputs one after the other",
                 " * in `in` and the outputs in `out` (for language bindings). */",
                 packed_prototype(spec.name, law, T) + ";"]
+    if step is not None:
+        out += step_header(spec, step, works)
     out += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {P}_H */", ""]
     return "\n".join(out)
 

@@ -8,12 +8,13 @@ import casadi as cs
 from ..contracts import Precision, Status
 from ..version import __version__
 from .compiled_in import compiled_in
+from .stepdoc import stages_json, state_json, step_manifest
 from .text import layout, work_bytes
 
 __all__ = ["manifest", "makefile"]
 
 
-def manifest(spec, model, laws, works):
+def manifest(spec, model, laws, works, step=None):
     T = spec.precision.c_type
     funcs = []
     for law in laws:
@@ -51,7 +52,9 @@ def manifest(spec, model, laws, works):
         **({"torque_limits": [{"joint": b.name, "limit": v, "unit": b.kind.units[3]}
                               for b, v in zip(model.bodies, spec.torque_limits)]}
            if spec.torque_limits is not None else {}),
-        "functions": funcs,
+        **({"stages": stages_json(spec), "state": state_json(step)} if step is not None
+           else {}),
+        "functions": funcs + (step_manifest(spec, step, works) if step is not None else []),
     }
 
 

@@ -10,6 +10,7 @@ from ..version import __version__
 from .emit import c_function_body
 from .mathf import FUNCTIONS as MATHF_FUNCTIONS, mathf_c
 from .real import REAL
+from .step import step_c
 from .text import (batch_prototype, packed_prototype, prototype, sections, sincos_c,
                    status_macro, template)
 
@@ -61,7 +62,9 @@ def _float_helpers(P, code):
             + _finite(P, REAL["single"]) + ([""] + used if used else []))
 
 
-def source(spec, model, laws):
+def source(spec, model, laws, step=None):
+    """The C file's text and each function's work size ({name: numbers}); ``step`` the
+    spec's :class:`impgen.law.step.Step` or None."""
     P = spec.name
     real = REAL[spec.precision]
     T = real.type
@@ -116,6 +119,10 @@ def source(spec, model, laws):
                 "   * first, the check would hold back the whole law in the processor */",
                 *(_law_returns(P, law) if law.hold else _plain_returns(P, law)),
                 "}", *_batch_body(P, law, real), *_packed_body(P, law, real)]
+    if step is not None:
+        lines, step_works = step_c(spec, step)
+        code += lines
+        works.update(step_works)
     text = "\n".join(code)
     if single:
         out += _float_helpers(P, text) + hold

@@ -1,0 +1,172 @@
+"""The C of the stateful step (impgen.law.step): ``<name>_step_init`` and ``<name>_step``,
+their work sizes, and the torque-rate limit they share. The step's arithmetic is its core
+Function, emitted as straight-line code like a law's; around it the C checks the state
+and the inputs, chooses the torque (the law's, clipped, or the safe hold), limits its rate
+and writes the state."""
+
+from ..contracts import Status
+from .emit import c_function_body
+from .real import REAL
+from .text import status_macro, template
+
+__all__ = ["step_c", "state_macro", "step_prototype", "init_prototype"]
+
+
+def state_macro(P, name):
+    """The header's name for a state field's offset (or the state's size, "size")."""
+    return f"{P.upper()}_STATE_{name.upper()}"
+
+
+def step_prototype(P, step, T):
+    params = [f"{T} *state"] + [f"const {T} *{a.name}" for a in step.inputs] + [f"{T} *tau"]
+    return f"int {P}_step({', '.join(params)})"
+
+
+def init_prototype(P, step, T):
+    params = [f"const {T} *{a.name}" for a in step.init_inputs] + [f"{T} *state"]
+    return f"int {P}_step_init({', '.join(params)})"
+
+
+def _finite(P, args, indent="      "):
+    return (" ||\n" + indent).join(f"!{P}_finite({a.name}, {a.size})" for a in args)
+
+
+def _hold_work(spec, law):
+    """Numbers of the impedance law's hold function's frame (its locals and hold array)."""
+    _, work = c_function_body(law.hold_function, law.hold_function.name_in(), ["hold"],
+                              prefix=spec.name, precision=spec.precision)
+    return work + law.outputs[0].size
+
+
+def step_c(spec, step):
+    """(lines of the rate limit, step_init and step; {"step_init": work, "step": work},
+    numbers of stack as the laws count theirs)."""
+    P, real = spec.name, REAL[spec.precision]
+    n, law = step.tau.size, step.law
+    hold = _hold_work(spec, law) + (n + 3 if law.torque_limits is not None else 0)
+    rate = step.stages.torque_rate_limit
+    lines = []
+    if rate is not None:
+        lines += ["", *template("rate_limit.c", P=P, REAL=real.type, N=str(n),
+                                RATES=", ".join(real.literal(v) for v in rate),
+                                OK=status_macro(P, Status.OK),
+                                RATE_LIMITED=status_macro(P, Status.RATE_LIMITED))]
+    init, init_work = _init(spec, step, real)
+    body, work = _step(spec, step, real)
+    works = {"step_init": init_work + hold,
+             "step": work + hold + (n + 4 if rate is not None else 0)}
+    return lines + ["", *init, "", *body], works
+
+
+def _init(spec, step, real):
+    """``<P>_step_init``: the state from q (and the run-time M, B, K)."""
+    P, T, zero = spec.name, real.type, real.zero
+    n, S = step.tau.size, step.size
+    gains = step.init_inputs[1:]
+    lines = [init_prototype(P, step, T) + " {", f"  const {T} rest[{n}] = {{{zero}}};",
+             "  int i, status;"]
+    work = n
+    if step.init_check is not None:
+        body, w = c_function_body(step.init_check, [a.name for a in gains], ["ok"],
+                                  prefix=P, precision=spec.precision)
+        lines += [f"  {T} ok[1];", "  {", *["  " + line for line in body], "  }"]
+        work += w + 1
+    ok, nonfinite = status_macro(P, Status.OK), status_macro(P, Status.NONFINITE_INPUT)
+    lines += [f"  for (i = 0; i < {S}; ++i) state[i] = {zero};",
+              f"  status = !{P}_finite(q, {n}) ? {nonfinite} : {ok};"]
+    if gains:
+        lines += [f"  if (status == {ok} && ({_finite(P, gains, '      ')}))",
+                  f"    status = {nonfinite};",
+                  f"  if (status == {ok} && ok[0] == {zero}) "
+                  f"status = {status_macro(P, Status.BAD_IMPEDANCE)};"]
+    tau = state_macro(P, "tau")
+    lines += ["  /* the hold at rest there (S(q), clipped to the torque limits); zero for a "
+              "NaN q */",
+              f"  if ({P}_finite(q, {n})) (void){P}_impedance_hold(q, rest, state + {tau}, {ok});"]
+    if step.has("c"):
+        c = state_macro(P, "c")
+        lines += [f"  state[{c} + {i}] = {real.literal(cmd.default)};  /* {cmd.name} */"
+                  for i, cmd in enumerate(spec.commands)]
+    for a in gains:
+        lines += [f"  if (status == {ok}) for (i = 0; i < {a.size}; ++i) "
+                  f"state[{state_macro(P, a.name)} + i] = {a.name}[i];"]
+    if step.has("tank_energy"):
+        lines.append(f"  state[{state_macro(P, 'tank_energy')}] = "
+                     f"{real.literal(step.stages.energy_tank.initial)};")
+    lines += [f"  state[{state_macro(P, 'ready')}] = status == {ok} ? {real.one} : {zero};",
+              "  return status;", "}"]
+    return lines, work
+
+
+def _dt_used(P, stages, real):
+    """The C expression of the dt the rate limit uses: dt capped at max_dt, 0 where dt is
+    not finite and positive."""
+    if stages.max_dt is None:
+        return f"{P}_finite(dt, 1) && dt[0] > {real.zero} ? dt[0] : {real.zero}"
+    cap = real.literal(stages.max_dt)
+    return (f"dt[0] > {real.zero} && dt[0] <= {cap} ? dt[0] : "
+            f"(dt[0] > {cap} ? {cap} : {real.zero})")
+
+
+def _step(spec, step, real):
+    """``<P>_step``: the core's body, then the checks and the choice of torque."""
+    P, T = spec.name, real.type
+    n, S = step.tau.size, step.size
+    core = step.core
+    in_names, out_names = list(core.name_in()), list(core.name_out())
+    locals_ = [f"  {T} law[{n}], st[1], ok[1], next[{S}];"]
+    kernel, extra = None, 0
+    if step.kernel is not None:
+        k = step.kernel.n
+        at = out_names.index("lu_J")
+        locals_.append(f"  {T} lu_J[{k * k}], lu_b[{k}], lu_x[{k}], lu_regular[1];")
+        kernel = ([in_names.index("lu_x"), in_names.index("lu_regular")], [at, at + 1],
+                  [f"lu_regular[0] = ({T}){P}_lu_solve{k}(lu_J, lu_b, lu_x);"])
+        extra = step.kernel.work
+    body, work = c_function_body(core, in_names, out_names, kernel=kernel, prefix=P,
+                                 precision=spec.precision)
+    mac = lambda st: status_macro(P, st)  # noqa: E731
+    state_args = [a for a in step.inputs if a.name in ("q", "qd")]
+    rest = [a for a in step.inputs if a.name not in ("q", "qd")]
+    own = " && ".join(f"status != {mac(s)}" for s in (Status.OK, Status.SINGULAR,
+                                                      Status.TANK_LIMITED)
+                      if s in step.statuses)
+    dt_bad = f"!(dt[0] > {real.zero})" + (
+        f" || dt[0] > {real.literal(step.stages.max_dt)}" if step.stages.max_dt is not None
+        else "")
+    lines = [step_prototype(P, step, T) + " {", *locals_, "  int status, held = 1, i;", "  {",
+             *["  " + line for line in body], "  }",
+             "  /* the state and the inputs are checked after the computation, which is plain",
+             "   * IEEE arithmetic (a NaN or infinite value yields NaNs, never undefined",
+             "   * behaviour), in the order of the statuses' ranks */",
+             "  status = (int)st[0];",
+             f"  if (!{P}_finite(state, {S}) || ok[0] == {real.zero}) status = {mac(Status.BAD_STATE)};",
+             f"  else if ({_finite(P, state_args, '           ')}) status = "
+             f"{mac(Status.NONFINITE_INPUT)};",
+             f"  else if ({_finite(P, rest, '           ')})",
+             f"    status = {mac(Status.NONFINITE_INPUT)};",
+             f"  else if ({dt_bad}) status = {mac(Status.BAD_DT)};",
+             f"  else if ({own}) {{ /* the law's own hold statuses */ }}",
+             f"  else if (!{P}_finite(law, {n}) || !{P}_finite(next, {S})) "
+             f"status = {mac(Status.NONFINITE_OUTPUT)};",
+             "  else held = 0;",
+             "  if (held) { /* the safe hold, or zero where q or qd is not finite */",
+             f"    if ({P}_finite(q, {n}) && {P}_finite(qd, {n})) "
+             f"status = {P}_impedance_hold(q, qd, tau, status);",
+             f"    else {P}_zero(tau, {n});",
+             "  } else {",
+             f"    for (i = 0; i < {n}; ++i) tau[i] = law[i];"]
+    if step.law.torque_limits is not None:
+        lines.append(f"    status = {P}_saturate(tau, status);")
+    lines.append("  }")
+    tau = state_macro(P, "tau")
+    if step.stages.torque_rate_limit is not None:
+        lines.append(f"  status = {P}_rate_limit(tau, state + {tau}, "
+                     f"{_dt_used(P, step.stages, real)}, status);")
+    lines += [f"  if (!held) for (i = 0; i < {S}; ++i) state[i] = next[i];"]
+    if step.has("x_valid"):
+        lines += [f"  else if (status != {mac(Status.BAD_STATE)}) "
+                  f"state[{state_macro(P, 'x_valid')}] = {real.zero};  /* no refill next */"]
+    lines += [f"  for (i = 0; i < {n}; ++i) state[{tau} + i] = tau[i];", "  return status;",
+              "}"]
+    return lines, work + extra + n + 2 + S
