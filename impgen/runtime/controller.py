@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .compiler import cache_dir, compile_shared
+from .stepper import StepFunction, Stepper
 from ..contracts import Precision, Status
 from ..errors import ImpgenError, StatusError
 
@@ -128,7 +129,10 @@ class Function:
 
 
 class Controller:
-    """A loaded generated folder: ``manifest`` and one :class:`Function` per law."""
+    """A loaded generated folder: ``manifest`` and one :class:`Function` per law and
+    function in ``functions``; for a spec with ``stages``, also ``step_init`` and ``step``
+    (:class:`~impgen.runtime.stepper.StepFunction`, not in ``functions``: they carry a
+    state) and :meth:`stepper`."""
 
     def __init__(self, folder):
         folder = Path(folder)
@@ -145,9 +149,20 @@ class Controller:
         self._lib = ctypes.CDLL(str(self.library))
         self.functions = {}
         for entry in self.manifest["functions"]:
-            fn = Function(self._lib, entry, self.precision.dtype)
-            self.functions[fn.law] = fn
+            if entry["law"] in ("step", "step_init"):
+                fn = StepFunction(self._lib, entry, self.manifest["state"],
+                                  self.precision.dtype)
+            else:
+                fn = self.functions[entry["law"]] = Function(self._lib, entry,
+                                                             self.precision.dtype)
             setattr(self, fn.law, fn)
+
+    def stepper(self, q, **gains):
+        """A :class:`~impgen.runtime.stepper.Stepper` of this spec's step, set up from
+        ``q`` (and the run-time M, B, K where the spec has them)."""
+        if "state" not in self.manifest:
+            raise ImpgenError(f"{self.name} has no stateful step (the spec has no 'stages')")
+        return Stepper(self, q, **gains)
 
     @property
     def name(self):

@@ -1,0 +1,126 @@
+"""The stateful step of a generated folder through ctypes (docs/conventions.md, "The
+stateful step"): ``ctl.step_init(q)`` gives a state, ``ctl.step(state, dt, q, qd, ...)``
+advances it in place and returns the torque, and :class:`Stepper` holds one state for a
+control loop."""
+
+import ctypes
+
+import numpy as np
+
+from ..contracts import Status
+from ..errors import StatusError
+
+__all__ = ["StepFunction", "Stepper"]
+
+
+class StepFunction:
+    """``<name>_step_init`` or ``<name>_step``: shapes checked, numbers in the build's
+    ``dtype``; ``call`` returns the status beside the result, calling the object raises
+    :class:`~impgen.errors.StatusError` on a non-OK status (its ``outputs`` holds the
+    result all the same)."""
+
+    def __init__(self, lib, entry, state, dtype=np.float64):
+        self.dtype = np.dtype(dtype)
+        self.name, self.law = entry["name"], entry["law"]
+        self.inputs, self.outputs = entry["inputs"], entry["outputs"]
+        self.status_codes = {int(k): v for k, v in entry["status_codes"].items()}
+        self.fields = {f["name"]: f for f in state["fields"]}
+        self.size = state["size"]
+        self._fn = getattr(lib, self.name)
+        self._fn.argtypes = [ctypes.c_void_p] * (len(self.inputs) + len(self.outputs))
+        self._fn.restype = ctypes.c_int
+
+    def _arrays(self, args, kwargs, names):
+        """The input arrays of ``names``, from positional ``args`` then ``kwargs``."""
+        if len(args) > len(names):
+            raise TypeError(f"{self.name} takes {len(names)} inputs ({', '.join(names)})")
+        values = dict(zip(names, args))
+        for key, val in kwargs.items():
+            if key not in names or key in values:
+                raise TypeError(f"{self.name}: unexpected or repeated argument {key!r}")
+            values[key] = val
+        missing = [k for k in names if k not in values]
+        if missing:
+            raise TypeError(f"{self.name}: missing {', '.join(missing)}")
+        arrays = []
+        for spec in self.inputs:
+            if spec["name"] not in names:
+                continue
+            arr = np.ascontiguousarray(values[spec["name"]], dtype=self.dtype).ravel()
+            if arr.size != int(np.prod(spec["shape"])):
+                raise ValueError(f"{self.name}: {spec['name']} must have shape "
+                                 f"{tuple(spec['shape'])}, got {np.shape(values[spec['name']])}")
+            arrays.append(arr)
+        return arrays
+
+    def _state(self, state):
+        if not (isinstance(state, np.ndarray) and state.dtype == self.dtype
+                and state.flags.c_contiguous and state.flags.writeable
+                and state.size == self.size):
+            raise ValueError(f"{self.name}: the state must be a writable contiguous {self.dtype} "
+                             f"array of {self.size} numbers (from step_init)")
+        return state
+
+    def call(self, *args, **kwargs):
+        """step_init: (state, status); step (state first, updated in place): (tau, status)."""
+        if self.law == "step_init":
+            names = [a["name"] for a in self.inputs]
+            arrays = self._arrays(args, kwargs, names)
+            out = np.zeros(self.size, dtype=self.dtype)
+            status = self._fn(*[a.ctypes.data for a in arrays], out.ctypes.data)
+            return out, status
+        if not args:
+            raise TypeError(f"{self.name}: missing the state")
+        state = self._state(args[0])
+        names = [a["name"] for a in self.inputs[1:]]
+        arrays = self._arrays(args[1:], kwargs, names)
+        tau = np.zeros(int(np.prod(self.outputs[0]["shape"])), dtype=self.dtype)
+        status = self._fn(state.ctypes.data, *[a.ctypes.data for a in arrays], tau.ctypes.data)
+        return tau, status
+
+    def __call__(self, *args, **kwargs):
+        out, status = self.call(*args, **kwargs)
+        if status != Status.OK:
+            meaning = self.status_codes.get(status, {"meaning": "unknown status"})["meaning"]
+            err = StatusError(self.name, status, meaning)
+            err.outputs = [out]
+            raise err
+        return out
+
+    def field(self, state, name):
+        """The view of field ``name`` of ``state`` (its shape; writes go to the state)."""
+        f = self.fields[name]
+        size = int(np.prod(f["shape"]))
+        return state[f["offset"]:f["offset"] + size].reshape(f["shape"])
+
+
+class Stepper:
+    """One state of ``controller``'s step for a control loop: set up from ``q`` (and the
+    run-time M, B, K of a spec that has them) by step_init, advanced by :meth:`step`.
+    ``state`` is the array; ``status`` the last status; ``stepper["tank_energy"]`` (any
+    field of the manifest's state.fields) a copy of that field."""
+
+    def __init__(self, controller, q, **gains):
+        self.controller = controller
+        self._init, self._step = controller.step_init, controller.step
+        self.state, self.status = None, None
+        self.reset(q, **gains)
+
+    def reset(self, q, **gains):
+        """Set the state up again from ``q`` (step_init); returns its status."""
+        self.state, self.status = self._init.call(q, **gains)
+        return self.status
+
+    def step(self, dt, *args, **kwargs):
+        """One tick: (tau, status) for ``dt`` (s) and the law's inputs (q, qd, x0, v0,
+        f_int, then c and the run-time M, B, K where the spec has them)."""
+        tau, self.status = self._step.call(self.state, np.array([dt], dtype=self.state.dtype),
+                                           *args, **kwargs)
+        return tau, self.status
+
+    def __getitem__(self, name):
+        return self._step.field(self.state, name).copy()
+
+    @property
+    def fields(self):
+        return tuple(self._step.fields)
