@@ -108,13 +108,26 @@ def _dt_used(P, stages, real):
             f"(dt[0] > {cap} ? {cap} : {real.zero})")
 
 
+def _region(step, first, last):
+    """(offset, count) of the state's fields from ``first`` to just before ``last`` (the
+    end where None), or None where there are none."""
+    names = [f.name for f in step.fields]
+    start = next((f.offset for f in step.fields if f.name == first), None)
+    if start is None:  # no such field: the region starts with the next one there is
+        later = [f for f in step.fields if names.index(f.name) > names.index("tau")]
+        start = later[0].offset if later else step.size
+    end = step.size if last is None or not step.has(last) else step.field(last).offset
+    return (start, end - start) if end > start else None
+
+
 def _step(spec, step, real):
     """``<P>_step``: the core's body, then the checks and the choice of torque."""
     P, T = spec.name, real.type
     n, S = step.tau.size, step.size
     core = step.core
     in_names, out_names = list(core.name_in()), list(core.name_out())
-    locals_ = [f"  {T} law[{n}], st[1], ok[1], next[{S}];"]
+    out_names[out_names.index("law")] = "tau"  # the law's torque straight into tau
+    locals_ = [f"  {T} st[1], ok[1], next[{S}];"]
     kernel, extra = None, 0
     if step.kernel is not None:
         k = step.kernel.n
@@ -134,39 +147,44 @@ def _step(spec, step, real):
     dt_bad = f"!(dt[0] > {real.zero})" + (
         f" || dt[0] > {real.literal(step.stages.max_dt)}" if step.stages.max_dt is not None
         else "")
+    computed = _region(step, "c", "x_valid")  # what the core computed beside the torque
+    out_ok = f"!{P}_finite(tau, {n})" + (
+        f" || !{P}_finite(next + {computed[0]}, {computed[1]})" if computed else "")
     lines = [step_prototype(P, step, T) + " {", *locals_, "  int status, held = 1, i;", "  {",
              *["  " + line for line in body], "  }",
              "  /* the state and the inputs are checked after the computation, which is plain",
              "   * IEEE arithmetic (a NaN or infinite value yields NaNs, never undefined",
              "   * behaviour), in the order of the statuses' ranks */",
              "  status = (int)st[0];",
-             f"  if (!{P}_finite(state, {S}) || ok[0] == {real.zero}) status = {mac(Status.BAD_STATE)};",
+             f"  if (!{P}_finite(state, {S}) || ok[0] == {real.zero}) "
+             f"status = {mac(Status.BAD_STATE)};",
              f"  else if ({_finite(P, state_args, '           ')}) status = "
              f"{mac(Status.NONFINITE_INPUT)};",
              f"  else if ({_finite(P, rest, '           ')})",
              f"    status = {mac(Status.NONFINITE_INPUT)};",
              f"  else if ({dt_bad}) status = {mac(Status.BAD_DT)};",
              f"  else if ({own}) {{ /* the law's own hold statuses */ }}",
-             f"  else if (!{P}_finite(law, {n}) || !{P}_finite(next, {S})) "
-             f"status = {mac(Status.NONFINITE_OUTPUT)};",
+             f"  else if ({out_ok}) status = {mac(Status.NONFINITE_OUTPUT)};",
              "  else held = 0;",
              "  if (held) { /* the safe hold, or zero where q or qd is not finite */",
              f"    if ({P}_finite(q, {n}) && {P}_finite(qd, {n})) "
              f"status = {P}_impedance_hold(q, qd, tau, status);",
-             f"    else {P}_zero(tau, {n});",
-             "  } else {",
-             f"    for (i = 0; i < {n}; ++i) tau[i] = law[i];"]
+             f"    else {P}_zero(tau, {n});"]
     if step.law.torque_limits is not None:
-        lines.append(f"    status = {P}_saturate(tau, status);")
-    lines.append("  }")
+        lines += ["  } else {", f"    status = {P}_saturate(tau, status);", "  }"]
+    else:
+        lines.append("  }")
     tau = state_macro(P, "tau")
     if step.stages.torque_rate_limit is not None:
-        lines.append(f"  status = {P}_rate_limit(tau, state + {tau}, "
-                     f"{_dt_used(P, step.stages, real)}, status);")
-    lines += [f"  if (!held) for (i = 0; i < {S}; ++i) state[i] = next[i];"]
+        lines += [f"  if (status != {mac(Status.BAD_STATE)} || {P}_finite(state + {tau}, {n}))",
+                  f"    status = {P}_rate_limit(tau, state + {tau}, "
+                  f"{_dt_used(P, step.stages, real)}, status);"]
+    after = _region(step, "c", None)  # the fields after tau (ready is 1 in a good state)
+    if after:
+        lines.append(f"  if (!held) for (i = {after[0]}; i < {S}; ++i) state[i] = next[i];")
     if step.has("x_valid"):
         lines += [f"  else if (status != {mac(Status.BAD_STATE)}) "
                   f"state[{state_macro(P, 'x_valid')}] = {real.zero};  /* no refill next */"]
     lines += [f"  for (i = 0; i < {n}; ++i) state[{tau} + i] = tau[i];", "  return status;",
               "}"]
-    return lines, work + extra + n + 2 + S
+    return lines, work + extra + 2 + S

@@ -20,6 +20,7 @@ argument), up to ``max``.
 """
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import casadi as cs
 
@@ -151,21 +152,36 @@ class _Energy:
             self.e, p.get("c", self.defaults), K)
 
 
+def _pivots(a):
+    """The pivots of the LDLᵀ of the symmetric float matrix ``a``, exactly (Fractions:
+    Gaussian elimination without exchanges), as floats; where one is 0 the rest are 0."""
+    rows = [[Fraction(float(v)) for v in row] for row in a]
+    out = []
+    for j in range(len(rows)):
+        p = rows[j][j]
+        out.append(float(p))
+        if p == 0:
+            return out + [0.0] * (len(rows) - j - 1)
+        for i in range(j + 1, len(rows)):
+            f = rows[i][j] / p
+            rows[i] = [x - f * y for x, y in zip(rows[i], rows[j])]
+    return out
+
+
 def _schur(spec, B):
     """S with ∫ṽᵀBṽ ≥ ∫ṽ_Lᵀ·S·ṽ_L: B itself where the refill measures every row, for pose
-    the Schur complement of B's angular block on the linear rows (min over ṽ_A of ṽᵀBṽ);
-    zero (no refill) where that block is not definite enough to invert."""
+    the Schur complement of B's angular block on the linear rows (min over ṽ_A of ṽᵀBṽ):
+    B_LL where B_LA is exactly zero, else zero (no refill) where a pivot of that block's
+    LDLᵀ is not above GAIN_TOL·max_i B_ii."""
     if spec.task is not Task.POSE:
         return B
     if isinstance(B, cs.DM):
         b = B.full()
         if not b[:3, 3:].any():
             return cs.DM(b[:3, :3])
-        try:
-            part = exact.matmul(b[:3, 3:], exact.inv(b[3:, 3:]), b[3:, :3])
-        except ZeroDivisionError:
+        if min(_pivots(b[3:, 3:])) <= GAIN_TOL * b.diagonal().max():
             return cs.DM.zeros(3, 3)
-        return cs.DM(b[:3, :3] - part)
+        return cs.DM(b[:3, :3] - exact.matmul(b[:3, 3:], exact.inv(b[3:, 3:]), b[3:, :3]))
     Z, d = ldl_half(ldl(B[3:, 3:]), B[3:, :3])  # B_LA·B_AA⁻¹·B_AL = Zᵀ·D⁻¹·Z
     scale = B[0, 0]
     for i in range(1, 6):
@@ -174,7 +190,11 @@ def _schur(spec, B):
     for di in d:
         definite = cs.logic_and(definite, di > GAIN_TOL * scale)
     S = B[:3, :3] - cs.mtimes(Z.T, cs.mtimes(cs.diag(cs.vertcat(*[1 / di for di in d])), Z))
-    return cs.if_else(definite, S, cs.SX.zeros(3, 3))
+    coupled = cs.SX(0)
+    for i in range(3):
+        for j in range(3, 6):
+            coupled = cs.logic_or(coupled, B[i, j] != 0)
+    return cs.if_else(coupled, cs.if_else(definite, S, cs.SX.zeros(3, 3)), B[:3, :3])
 
 
 def _refill(spec, s, forces, old, read, dt):

@@ -284,10 +284,46 @@ def gradient(text, env, wrt):
     return v, g
 
 
+# the values alone, as the jets compute them (the same numpy operations, bit for bit)
+_SCALAR = {"sqrt": np.sqrt, "exp": np.exp, "log": np.log, "sin": np.sin, "cos": np.cos,
+           "tan": np.tan, "tanh": np.tanh, "atan": np.arctan, "abs": np.abs,
+           "atan2": np.arctan2,
+           "min": lambda *a: functools.reduce(lambda x, y: x if x <= y else y, a),
+           "max": lambda *a: functools.reduce(lambda x, y: x if x >= y else y, a)}
+_SCALAR_BINARY = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
+                  ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b}
+
+
+def _value(node, env):
+    """The np.float64 value of ``node`` at ``env`` (no derivatives: the fast path)."""
+    if isinstance(node, ast.Constant):
+        return np.float64(node.value)
+    if isinstance(node, ast.Name):
+        if node.id in VARIABLES or node.id in FUNCTIONS or node.id not in env:
+            raise ExpressionError(f"unknown name '{node.id}'")
+        return np.float64(env[node.id])
+    if isinstance(node, ast.Subscript):
+        name, i = node.value.id, node.slice.value
+        if name not in env:
+            raise ExpressionError(f"'{name}' is not a variable of this expression")
+        vec = np.asarray(env[name], dtype=float)
+        if i >= vec.size:
+            raise ExpressionError(f"index {i} out of range: '{name}' has {vec.size} entries")
+        return vec[i]
+    if isinstance(node, ast.UnaryOp):
+        a = _value(node.operand, env)
+        return -a if isinstance(node.op, ast.USub) else a
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        return _value(node.left, env) ** _value(node.right, {})
+    if isinstance(node, ast.BinOp):
+        return _SCALAR_BINARY[type(node.op)](_value(node.left, env), _value(node.right, env))
+    return _SCALAR[node.func.id](*(_value(arg, env) for arg in node.args))
+
+
 def value(text, env):
     """The float value of ``text`` at ``env``."""
     with np.errstate(all="ignore"):
-        return float(_eval(_parse(text), env, None, 0).v)
+        return float(_value(_parse(text), env))
 
 
 def _leaves(text):
