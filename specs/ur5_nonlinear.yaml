@@ -18,6 +18,11 @@
 #   (above, and fixed to, the base) do not move and are not modelled.
 #
 # IMPEDANCE  M, B and K below are our own choice for this project, not from any source.
+#
+# STAGES  ur5_nonlinear_step wraps the impedance law for a control loop (docs/spec.md,
+#   Stages): an energy tank meters what changing k_scale adds to the spring's energy, the
+#   torque rate is held to 1 N·m per 1 ms tick (Franka's example controller), k_scale
+#   moves toward its requested value with a 50 ms time constant. Our choice too.
 name: ur5_nonlinear
 description: Universal Robots UR5 (example-robot-data ur5_robot.urdf), base_link to tool0
 urdf: pkg://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
@@ -36,3 +41,8 @@ impedance:  # our choice, not from the sources
       + 20000*(e[0]**4 + e[1]**4) + 0.5*40*(e[3]**2 + e[4]**2 + e[5]**2))
 gravity_compensation: true
 snap_angles: 1.0e-9  # the URDF writes 1.57079632679 for pi/2: take it as exact (rad)
+stages:  # the stateful step ur5_nonlinear_step (our choice)
+  energy_tank: {initial: 2.0, min: 0.1, max: 5.0}  # J
+  torque_rate_limit: 1000.0  # N·m/s
+  command_filter: 0.05  # s
+  max_dt: 0.01  # s
