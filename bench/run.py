@@ -40,6 +40,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT / "tests"))
 
+from cases import spec_text  # noqa: E402
 from harness import write_harness  # noqa: E402
 from straightforward import straightforward_law  # noqa: E402
 
@@ -55,7 +56,7 @@ OUT = ROOT / "build" / "bench"
 
 def variant_spec(arm, runtime):
     """The spec of ``arm`` with the gains as compile-time constants or run-time inputs."""
-    text = (ROOT / "specs" / f"{arm}.yaml").read_text()
+    text = spec_text(arm)  # its urdf: made absolute, for the copy in build/bench
     name = f"{arm}_{'rt' if runtime else 'const'}"
     text = text.replace(f"name: {arm}\n", f"name: {name}\n", 1)
     if runtime:

@@ -7,6 +7,7 @@ rounding of its neighbours, not against itself. The two paths use different algo
 condition numbers; 1e-9 leaves room for that and nothing else.
 """
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,14 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 RTOL = 1e-9
 QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` tier
+
+
+def spec_text(name):
+    """The text of specs/<name>.yaml with a relative ``urdf:`` (specs/urdf/...) made
+    absolute, for a variant of the spec written into another folder."""
+    text = (ROOT / "specs" / f"{name}.yaml").read_text()
+    return re.sub(r"^urdf: (?!pkg://|/)(\S+)$", lambda m: f"urdf: {ROOT / 'specs' / m[1]}",
+                  text, flags=re.M)
 
 
 def tiered(paths):

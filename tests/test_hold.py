@@ -26,14 +26,14 @@ from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 from impgen.law import GAIN_TOL, build_laws, hold_damping
 
-from cases import ROOT  # noqa: E402
+from cases import ROOT, spec_text  # noqa: E402
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
 def _runtime_variant(name, folder, edits=()):
     """The shipped spec ``name`` with run-time M, B, K, renamed, with ``edits`` (old, new)
     applied, in ``folder``; returns (path, compile-time M, B, K of the shipped spec)."""
-    text = (ROOT / "specs" / f"{name}.yaml").read_text()
+    text = spec_text(name)
     shipped = spec_mod.loads(text, str(ROOT / "specs" / f"{name}.yaml")).impedance
     text = re.sub(r"^impedance:.*$", "impedance:\n  runtime: [M, B, K]", text, count=1,
                   flags=re.M)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cases import ROOT, states, vec
+from cases import ROOT, spec_text, states, vec
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference
@@ -462,7 +462,7 @@ def _panda_spec(folder, opening, name="panda_locked", fingers=FINGERS):
         resolve(PANDA_URDF, ".")
     except ValueError:
         pytest.skip("example-robot-data is not installed")
-    text = (ROOT / "specs" / "panda.yaml").read_text()
+    text = spec_text("panda")
     lock = "lock: {" + ", ".join(f"{f}: {opening!r}" for f in fingers) + "}\n"
     text = text.replace("name: panda\n", f"name: {name}\n").replace(
         "tip: panda_hand\n", "tip: panda_hand\n" + lock)

@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 import pytest
 
-from cases import ROOT
+from cases import ROOT, spec_text
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -189,7 +189,7 @@ def test_redundant_panda_nonlinear_against_reference(tmp_path):
     from arms import random_x0
     from cases import close, states
 
-    text = (ROOT / "specs" / "panda.yaml").read_text().replace("name: panda", "name: pandanl")
+    text = spec_text("panda").replace("name: panda", "name: pandanl")
     text = text.replace(
         "  B: [80.0, 80.0, 80.0, 4.0, 4.0, 4.0]        # N·s/m x3, N·m·s/rad x3\n"
         "  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]  # N/m x3, N·m/rad x3\n",

@@ -13,7 +13,7 @@ from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 
-from cases import ROOT, close  # noqa: E402
+from cases import ROOT, close, spec_text  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
@@ -110,7 +110,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
     checks inputs after computing; a missed element would leak NaNs or a wrong status),
     on a pose arm with run-time M, B, K; the outputs are zero, except a law's torque,
     which is the safe hold when q and qd are finite. The extreme finite doubles pass."""
-    text = (ROOT / "specs" / "ur5.yaml").read_text().replace(
+    text = spec_text("ur5").replace(
         "impedance:", "impedance:\n  runtime: [M, B, K]", 1).replace("name: ur5", "name: ur5rt", 1)
     path = tmp_path / "ur5rt.yaml"
     path.write_text(text)

@@ -21,6 +21,7 @@ import yaml
 
 from cases import ROOT, tiered
 from impgen import load
+from impgen.spec.sources import resolve
 from impgen.arm import model as model_mod
 from impgen.verify import reference
 from impgen.spec import read as spec_mod
@@ -123,6 +124,8 @@ def errors(double, single, values):
 def _runtime_variant(path, folder):
     """The spec at ``path`` with M, B and K read at run time, written into ``folder``."""
     data = yaml.safe_load(path.read_text())
+    if "urdf" in data:  # relative to the spec's own folder
+        data["urdf"] = str(resolve(data["urdf"], path.parent))
     data["impedance"]["runtime"] = ["M", "B", "K"]
     data["name"] = data["name"] + "_rt"
     out = folder / f"{data['name']}.yaml"

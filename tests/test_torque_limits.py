@@ -24,7 +24,7 @@ import pytest
 
 import holdref
 from arms import random_x0
-from cases import ROOT, close, states
+from cases import ROOT, close, spec_text, states
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -44,8 +44,7 @@ LIMITS = {"planar2": [15.0, 8.0], "ur5": [60.0, 80.0, 40.0, 15.0, 12.0, 8.0]}
 
 def _variant(name, folder, limits, rename="tl"):
     """The shipped spec ``name`` renamed, with ``torque_limits: limits`` (text) added."""
-    text = (ROOT / "specs" / f"{name}.yaml").read_text()
-    text = text.replace(f"name: {name}", f"name: {name}{rename}", 1)
+    text = spec_text(name).replace(f"name: {name}", f"name: {name}{rename}", 1)
     path = folder / f"{name}{rename}.yaml"
     path.write_text(text + f"torque_limits: {limits}\n")
     return path

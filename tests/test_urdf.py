@@ -356,6 +356,37 @@ def test_example_arms_load(name):
         assert spec.joints[0].friction.viscous == 0.003
 
 
+SHIPPED = {"ur5": ("ur5_robot.urdf", "LICENSE.example-robot-data"),
+           "panda": ("panda.urdf", "LICENSE.panda_description")}
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_shipped_urdf_is_the_package_file(name):
+    """specs/urdf/ holds example-robot-data's URDF with one comment added after the XML
+    declaration (its source and licences, whose texts sit beside it); the rest of the file
+    is the package's, byte for byte, and ``pkg://`` reads the same arm."""
+    filename, licence = SHIPPED[name]
+    ours = (ROOT / "specs" / "urdf" / filename).read_text()
+    declaration, comment, rest = re.match(r"(<\?xml[^\n]*\n)(<!--.*?-->\n)(.*)", ours,
+                                          re.S).groups()
+    assert "SOURCE" in comment and "LICENCE" in comment and ARMS[name][0] in comment
+    assert "LICENSE.example-robot-data" in comment and licence in comment
+    for text in ("LICENSE.example-robot-data", licence):
+        assert (ROOT / "specs" / "urdf" / text).stat().st_size > 1000
+    spec_file = ROOT / "specs" / f"{name}.yaml"
+    assert f"\nurdf: urdf/{filename}\n" in spec_file.read_text()
+    try:
+        upstream = resolve(f"pkg://example-robot-data/{ARMS[name][0]}", ".")
+    except ValueError:
+        pytest.skip("example-robot-data is not installed")
+    assert declaration + rest == upstream.read_text()
+    via_pkg = spec_mod.loads(spec_file.read_text().replace(
+        f"urdf: urdf/{filename}", f"urdf: pkg://example-robot-data/{ARMS[name][0]}"),
+        str(spec_file))
+    assert via_pkg.joints == spec_mod.load(spec_file).joints
+    assert via_pkg.tool == spec_mod.load(spec_file).tool
+
+
 def _render(path):
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
