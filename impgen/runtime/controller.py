@@ -159,7 +159,7 @@ def _generator_id():
     compile from another generator is not reused."""
     import hashlib
 
-    package = Path(__file__).parent
+    package = Path(__file__).resolve().parents[1]  # impgen/, not only impgen/runtime/
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*")):
         if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
