@@ -221,3 +221,44 @@ def test_generator_id_covers_subpackages_and_templates(tmp_path):
             fh.write("\n")
         ids.append(generator_id())
     assert len(set(ids)) == len(ids), ids
+
+
+def test_functions_explain_themselves(planar2, tmp_path):
+    """help() and inspect.signature show each function's own arguments (shape, unit, frame),
+    outputs and statuses, read from the manifest; repr names arm, precision and functions."""
+    import inspect
+    import json
+    import pydoc
+
+    manifest = json.loads((ROOT / "generated" / "planar2" / "planar2.json").read_text())
+    docs = set()
+    for entry in manifest["functions"]:
+        fn = getattr(planar2, entry["law"])
+        sig = inspect.signature(fn)
+        assert list(sig.parameters) == [a["name"] for a in entry["inputs"]]
+        for arg in entry["inputs"]:
+            shape = "(" + ", ".join(map(str, arg["shape"])) + ("," if len(arg["shape"]) == 1
+                                                                else "") + ")"
+            assert sig.parameters[arg["name"]].annotation == f"{shape} float64, {arg['unit']}"
+        text = pydoc.render_doc(fn, renderer=pydoc.plaintext)
+        assert f"{entry['law']}{sig}" in text  # documented as a routine with its signature
+        flat = " ".join(text.split())
+        assert f"{entry['name']}: {entry['equation']}" in flat
+        for arg in entry["inputs"] + entry["outputs"]:
+            assert f"{arg['name']} : " in text and " ".join(arg["doc"].split()) in flat
+        for code, status in entry["status_codes"].items():
+            assert f"{code} {status['name']}: {' '.join(status['meaning'].split())}" in flat
+        docs.add(fn.__doc__)
+    assert len(docs) == len(manifest["functions"])  # no generic docstring shared
+    sig = inspect.signature(planar2.impedance)
+    assert "base frame" in planar2.impedance.__doc__ and str(sig.return_annotation).startswith(
+        "tau (2,) float64, N*m")
+    assert "W (2, 2) float64" in str(inspect.signature(planar2.mobility).return_annotation)
+    text = repr(planar2)
+    assert text.startswith("<impgen.Controller 'planar2': 2 joints, task planar, double "
+                           "precision; functions stiffness, ")
+    assert all(f["law"] in text for f in manifest["functions"])
+    assert repr(planar2.gravity) == "<impgen function planar2_gravity(q)>"
+    single = load(ROOT / "specs" / "planar2.yaml", out_dir=tmp_path / "f", precision="single")
+    assert "single precision" in repr(single)
+    assert "q: '(2,) float32, rad'" in str(inspect.signature(single.stiffness))

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import describe
 from .compiler import cache_dir, compile_shared
 from ..contracts import Precision, Status
 from ..errors import ImpgenError, StatusError
@@ -22,10 +23,17 @@ __all__ = ["Controller", "load"]
 
 class Function:
     """One generated C function: checks shapes, calls the C, returns outputs (float64
-    arrays for a double build, float32 for a single-precision one: ``dtype``)."""
+    arrays for a double build, float32 for a single-precision one: ``dtype``).
 
-    def __init__(self, lib, entry, dtype=np.float64):
-        self.dtype = np.dtype(dtype)
+    Its ``__doc__`` and ``__signature__`` are its own, from the manifest entry: ``help()``
+    and ``inspect.signature`` show its arguments with shapes, units and frames, and its
+    statuses (:mod:`impgen.runtime.describe`)."""
+
+    def __init__(self, lib, entry, precision=Precision.DOUBLE, arm=None):
+        self.dtype = np.dtype(precision.dtype)
+        self.__name__ = self.__qualname__ = entry["law"]
+        self.__doc__ = describe.docstring(entry, arm or entry["name"], precision)
+        self.__signature__ = describe.signature(entry, precision)
         self.name = entry["name"]
         self.law = entry["law"]
         self.inputs = entry["inputs"]
@@ -42,6 +50,14 @@ class Function:
         self._batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * (
             len(self.inputs) + len(self.outputs) + 1)
         self._batch.restype = ctypes.c_int
+
+    def __get__(self, obj, objtype=None):
+        """Itself: a descriptor that is not a data descriptor, which makes pydoc (``help``)
+        document it as a routine, with its signature and docstring."""
+        return self
+
+    def __repr__(self):
+        return f"<impgen function {self.name}({', '.join(a['name'] for a in self.inputs)})>"
 
     def _prepare(self, args, kwargs):
         names = [a["name"] for a in self.inputs]
@@ -145,13 +161,16 @@ class Controller:
         self._lib = ctypes.CDLL(str(self.library))
         self.functions = {}
         for entry in self.manifest["functions"]:
-            fn = Function(self._lib, entry, self.precision.dtype)
+            fn = Function(self._lib, entry, self.precision, name)
             self.functions[fn.law] = fn
             setattr(self, fn.law, fn)
 
     @property
     def name(self):
         return self.manifest["name"]
+
+    def __repr__(self):
+        return describe.controller_repr(self.manifest, self.precision, self.folder)
 
 
 def _generator_id():
