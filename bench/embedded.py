@@ -28,7 +28,7 @@ from float_peer import NO_DOUBLE, impgen_libm, peer_source, to_float  # noqa: E4
 from straightforward import straightforward_law  # noqa: E402
 from test_single import states  # noqa: E402
 
-from impgen import load  # noqa: E402
+from impgen import load, progress  # noqa: E402
 from impgen.arm import model as model_mod
 from impgen.spec import read as spec_mod
 from impgen.firmware import Emulator, cross_compile  # noqa: E402
@@ -87,7 +87,7 @@ def impgen_arm(arm, folders, values, count):
                                                   mode == "trace")[1:], count)
             res["text"] = oc.text_bytes(law)
             out[precision, core][law] = res
-            print(f"{arm} {precision} {core} {law}: {res}", flush=True)
+            progress.echo(f"{arm} {precision} {core} {law}: {res}")
     return out, keep
 
 
@@ -166,7 +166,7 @@ def peer_arm(arm, spec, md, values, count, double, single_oc, single_folder):
             r["cl_flag_same"] = bool(c0.instructions == c1.instructions
                                      and np.array_equal(t0, t1))
         res[label] = r
-        print(f"{arm} {label}: {r}", flush=True)
+        progress.echo(f"{arm} {label}: {r}")
     taus = np.array([single_oc.call("impedance", row(values, i, names))[0][0]
                      for i in range(n_acc)])
     res["impgen_single_error"] = spread(error(taus, ref))
@@ -276,10 +276,17 @@ def main(argv=None):
     parser.add_argument("--arms", default=",".join(ARMS))
     parser.add_argument("--states", type=int, default=STATES)
     parser.add_argument("--accuracy-states", type=int, default=ACCURACY_STATES)
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress lines on stderr (shown only on a terminal)")
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
-    results = {arm: run_arm(arm, args.states, args.accuracy_states)
-               for arm in args.arms.split(",")}
+    arms, results = args.arms.split(","), {}
+    with progress.shown(sys.stderr, quiet=args.quiet), \
+            progress.phase("arms on the emulated cores", len(arms), "arms") as shown:
+        for arm in arms:
+            with progress.phase(arm):
+                results[arm] = run_arm(arm, args.states, args.accuracy_states)
+            shown.update(len(results))
     (OUT.parent / "embedded.json").write_text(json.dumps(results, indent=2))
     text = markdown(results, args.states, args.accuracy_states)
     (OUT.parent / "embedded.md").write_text(text)

@@ -44,7 +44,7 @@ from cases import spec_text  # noqa: E402
 from harness import write_harness  # noqa: E402
 from straightforward import straightforward_law  # noqa: E402
 
-from impgen import codegen, law as law_mod, load  # noqa: E402
+from impgen import codegen, law as law_mod, load, progress  # noqa: E402
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod  # noqa: E402
@@ -333,7 +333,7 @@ def scaling(rng, rounds, counted=COUNTED_MAX):
                 row["forms"] = form_counts(spec, md)
             if n <= TIMED_MAX:
                 row.update(time_chain(spec, md, fn, files, rng, rounds))
-            print(json.dumps(row), flush=True)
+            progress.echo(json.dumps(row))
             yield row
 
 
@@ -485,9 +485,12 @@ def run_scaling(rows, scale, notes, rounds, counted, stem="results"):
     generator of their own, and only the timed chains (up to TIMED_MAX) draw states from
     it, so any ``counted`` >= TIMED_MAX (make bench's 12, make bench-scaling's 24) builds
     the same arms."""
-    for row in scaling(np.random.default_rng(2027), max(3, rounds // 3), counted):
-        scale.append(row)
-        save(rows, scale, notes, stem)
+    with progress.phase("scaling chains", 2 * (counted - 1), "chains") as shown:
+        for k, row in enumerate(scaling(np.random.default_rng(2027), max(3, rounds // 3),
+                                        counted), 1):
+            scale.append(row)
+            save(rows, scale, notes, stem)
+            shown.update(k)
 
 
 def main(argv=None):
@@ -500,7 +503,15 @@ def main(argv=None):
     parser.add_argument("--scaling-only", action="store_true",
                         help="only the synthetic chains, counted up to 24 joints (make "
                              "bench-scaling), into build/bench/scaling.{md,json}")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress lines on stderr (shown only on a terminal)")
     args = parser.parse_args(argv)
+    with progress.shown(sys.stderr, quiet=args.quiet):
+        run(args)
+
+
+def run(args):
+    """The runs ``main``'s arguments ask for, in order (their progress on a terminal)."""
     OUT.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     if args.scaling_only:
@@ -518,19 +529,27 @@ def main(argv=None):
             pin_build = pool.submit(build_pinocchio_bench, OUT / "pinocchio")
         rng = np.random.default_rng(2026)
         variants = [(arm, runtime) for arm in args.arms.split(",") for runtime in (False, True)]
-        prepared = [prepare_arm(arm, runtime, rng, not args.no_adam) for arm, runtime in variants]
+        prepared = []
+        with progress.phase("generate and check the routes", len(variants), "arms") as shown:
+            for arm, runtime in variants:
+                with progress.phase(f"{arm}, {'run-time' if runtime else 'constant'} gains"):
+                    prepared.append(prepare_arm(arm, runtime, rng, not args.no_adam))
+                shown.update(len(prepared))
         if not args.no_pinocchio:
             waited = time.perf_counter()
-            pin_exe = pin_build.result()
+            with progress.phase("wait for the Pinocchio peer's compile"):
+                pin_exe = pin_build.result()
             notes.append(f"Pinocchio peer {pin_exe.name}: compiled in "
                          f"{compile_seconds(pin_exe)} s (if this run compiled it, the last "
                          f"{time.perf_counter() - waited:.0f} s of it waited for).")
-            print(notes[-1], flush=True)
+            progress.echo(notes[-1])
     rows, scale = [], []
-    for (arm, runtime), (row, prep) in zip(variants, prepared):
-        rows.append(time_arm(arm, runtime, row, prep, args.rounds, pin_exe))
-        print(json.dumps(rows[-1]), flush=True)
-        save(rows, scale, notes)
+    with progress.phase("time the routes", len(variants), "arms") as shown:
+        for (arm, runtime), (row, prep) in zip(variants, prepared):
+            rows.append(time_arm(arm, runtime, row, prep, args.rounds, pin_exe))
+            progress.echo(json.dumps(rows[-1]))
+            save(rows, scale, notes)
+            shown.update(len(rows))
     if not args.no_scaling:
         run_scaling(rows, scale, notes, args.rounds, COUNTED["bench"])
     notes.append(f"bench/run.py took {time.perf_counter() - t_start:.0f} s.")

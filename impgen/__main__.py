@@ -5,9 +5,10 @@ each of which defines ``add_cli(subparsers)`` registering a parser whose
 Exit status (:data:`EXIT_OK`, :data:`EXIT_INPUT`, :data:`EXIT_INTERNAL`): 0 success; 2 a
 problem with the input (spec, URDF, option, output path, file, C compiler), reported as
 one ``error: ...`` line; 3 an internal error of impgen, reported as one line asking for a
-report, with the traceback under ``--debug``. Output options are declared with
-``type=OutputFile`` or ``type=OutputDir`` (:mod:`impgen.paths`) and checked before any
-handler runs.
+report, with the traceback under ``--debug``. Long work shows its progress on stderr when
+stderr is a terminal (:mod:`impgen.progress`), unless ``--quiet``. Output options are
+declared with ``type=OutputFile`` or ``type=OutputDir`` (:mod:`impgen.paths`) and checked
+before any handler runs.
 """
 
 import argparse
@@ -22,6 +23,7 @@ from xml.etree.ElementTree import ParseError
 import numpy as np
 import yaml
 
+from . import progress
 from .cli import analyze, simulate
 from .contracts import Precision
 from .errors import ImpgenError, SpecWarning
@@ -34,6 +36,8 @@ __all__ = ["EXIT_OK", "EXIT_INPUT", "EXIT_INTERNAL", "get_argument_parser", "mai
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL = 0, 2, 3
 _DEBUG_HELP = "on an error, print the Python traceback too"
+_QUIET_HELP = ("no progress lines on stderr (they are shown only when stderr is a terminal: "
+               "phases, their times, an ETA)")
 
 
 def get_argument_parser():
@@ -43,6 +47,7 @@ def get_argument_parser():
                "3 internal error (please report it; --debug shows the traceback).")
     parser.add_argument("--version", action="version", version=f"impgen {__version__}")
     parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
+    parser.add_argument("--quiet", action="store_true", help=_QUIET_HELP)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a spec; exit 0, or print the error and exit 2")
     p.add_argument("spec")
@@ -55,9 +60,11 @@ def get_argument_parser():
                         "`precision:`, else double); single needs no math library")
     for add_cli in _SUBCOMMANDS:
         add_cli(sub)
-    for p in sub.choices.values():  # --debug also after the command
+    for p in sub.choices.values():  # --debug and --quiet also after the command
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                        help=_DEBUG_HELP)
+        p.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
+                       help=_QUIET_HELP)
     return parser
 
 
@@ -176,7 +183,8 @@ def main(argv=None):
         handler = {"check": _check, "compile": _compile}.get(args.command) or args.func
         try:
             check_outputs(args)
-            return int(handler(args) or EXIT_OK)
+            with progress.shown(sys.stderr, quiet=args.quiet):
+                return int(handler(args) or EXIT_OK)
         except KeyboardInterrupt:
             print("impgen: interrupted", file=sys.stderr)
             return 130

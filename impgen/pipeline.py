@@ -6,7 +6,7 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from . import codegen, paths
+from . import codegen, paths, progress
 from .arm import dynamics, model as model_mod
 from .spec import read as spec_mod
 from .contracts import Precision, Status, Task
@@ -158,11 +158,12 @@ def validate(path, precision=None):
     """Validate the spec at ``path`` fully and build its laws; returns (spec, model,
     laws). ``precision`` (a :class:`~impgen.contracts.Precision` or its name) overrides
     the spec's. Raises SpecError."""
-    spec, model = checked_model(path)
+    with progress.phase("read the spec, build the model"):
+        spec, model = checked_model(path)
     if precision is not None:
         spec = dataclasses.replace(spec, precision=Precision(precision))
     laws = build_laws(spec, model)
-    with np.errstate(all="ignore"):
+    with progress.phase("check the nominal states"), np.errstate(all="ignore"):
         _check_nominal(spec, model, laws)
     return spec, model, laws
 
@@ -189,9 +190,11 @@ def compile_spec(path, out_dir=None, precision=None):
     """
     if out_dir is not None:
         paths.check_output_dir(out_dir)
-    spec, model, laws = validate(path, precision)
-    if out_dir is None:
-        out_dir = default_out_dir(spec)
-        paths.check_output_dir(out_dir)
-    files = codegen.render(spec, model, laws)
-    return codegen.write(files, out_dir)
+    with progress.phase(f"compile {path}" + (f" ({precision})" if precision else "")):
+        spec, model, laws = validate(path, precision)
+        if out_dir is None:
+            out_dir = default_out_dir(spec)
+            paths.check_output_dir(out_dir)
+        with progress.phase("generate the C"):
+            files = codegen.render(spec, model, laws)
+        return codegen.write(files, out_dir)

@@ -92,6 +92,7 @@ def test_no_import_cycles():
 # __main__ are the command lines on top. verify.reference and verify.refexpr import nothing
 # (test_reference_imports_nothing_of_impgen).
 STAGES = ("impgen.version", "impgen.errors", "impgen.contracts", "impgen.exact", "impgen.paths",
+          "impgen.progress",
           "impgen.spec", "impgen.arm", "impgen.law", "impgen.codegen", "impgen.pipeline",
           "impgen.runtime", "impgen.verify", "impgen.sim", "impgen.analysis", "impgen.cli",
           "impgen.__main__", "impgen")

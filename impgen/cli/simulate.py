@@ -1,8 +1,6 @@
 """``impgen simulate``: the command line of :func:`impgen.sim.simulate`."""
 
-import sys
-import time
-
+from .. import progress
 from ..spec.commands import parse_command
 from ..errors import ImpgenError
 from ..paths import OutputFile
@@ -33,26 +31,6 @@ _SCENARIO_FLAGS = (
 __all__ = ["add_cli"]
 
 
-class _Progress:
-    """A percentage line on stderr, shown only once a run has taken more than a second."""
-
-    def __init__(self, stream=sys.stderr):
-        self.stream, self.start, self.shown = stream, time.monotonic(), -1
-
-    def __call__(self, fraction):
-        pct = int(100 * fraction)
-        if time.monotonic() - self.start < 1.0 or pct == self.shown:
-            return
-        if self.stream.isatty():
-            self.stream.write(f"\rsimulate: {pct:3d}%")
-            if pct >= 100:
-                self.stream.write("\n")
-        elif pct % 10 == 0:
-            self.stream.write(f"simulate: {pct}%\n")
-        self.stream.flush()
-        self.shown = pct
-
-
 def _floats(text):
     return [float(v) for v in text.split(",")]
 
@@ -75,10 +53,6 @@ def _gain_arg(text):
             f"invalid gain {text!r}: expected NAME=VALUE with NAME one of M, B, K and VALUE "
             "a number, a diagonal (comma-separated) or a full matrix (row-major)") from None
     return key, vals[0] if len(vals) == 1 else vals
-
-
-def _log(text):
-    print(text, file=sys.stderr, flush=True)
 
 
 def add_cli(subparsers):
@@ -138,7 +112,7 @@ def _cli(args):
     result = simulate(args.spec, law=args.law, scenario=args.scenario, duration=args.duration,
                       rate=args.rate, q_init=args.q_init, step=args.step,
                       gains=dict(args.gain), commands=dict(args.commands), plant=args.plant,
-                      progress=_Progress(), budget=args.budget, log=_log,
+                      budget=args.budget, log=progress.note,
                       trajectory=args.trajectory, **_scenario_options(args))
     print(result.summary())
     if args.csv:

@@ -5,6 +5,7 @@ frame is kept."""
 
 import casadi as cs
 
+from .. import progress
 from ..contracts import REGISTRY
 from ..arm.kinematics import Arm
 from . import (blocks, choice, impedance, arm_functions as plant, stiffness)  # noqa: F401  (each registers its builders)
@@ -24,14 +25,16 @@ def build_laws(spec, model):
     D = hold_damping(spec, model)
     entries = [REGISTRY[name] for name in spec.laws + spec.functions]
     forces = Forces(spec, sym)  # the expressions parsed once, for every frame
-    best = {}
-    for frame in _candidate_frames(model):
-        setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
-                          forces)
-        for entry in entries:
-            fn = entry.build(setting)
-            if entry.name not in best or fn.cost < best[entry.name].cost:
-                best[entry.name] = fn
+    best, frames = {}, _candidate_frames(model)
+    with progress.phase("build the laws", len(frames) * len(entries), "functions") as shown:
+        for k, frame in enumerate(frames):
+            setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
+                              forces)
+            for i, entry in enumerate(entries, 1):
+                fn = entry.build(setting)
+                if entry.name not in best or fn.cost < best[entry.name].cost:
+                    best[entry.name] = fn
+                shown.update(k * len(entries) + i)
     return [best[entry.name] for entry in entries]
 
 

@@ -6,6 +6,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from .. import progress
 from ..errors import BuildError
 
 __all__ = ["CFLAGS", "cache_dir", "compile_shared", "compile_program"]
@@ -53,7 +54,8 @@ def compile_shared(source, out_dir=None, extra_flags=()):
     lib = out_dir / f"lib{source.stem}-{digest}.so"
     if not lib.exists():
         tmp = lib.with_suffix(f".{os.getpid()}.tmp")
-        _run([_cc(), *flags, "-o", str(tmp), str(source), "-lm"])
+        with progress.phase(f"cc {source.name}"):
+            _run([_cc(), *flags, "-o", str(tmp), str(source), "-lm"])
         os.replace(tmp, lib)
     return lib
 

@@ -5,6 +5,7 @@ import time
 
 import numpy as np
 
+from .. import progress as progress_mod
 from ..verify import reference
 from ..errors import ImpgenError
 from . import target as target_model
@@ -180,12 +181,19 @@ def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_i
                           "set a larger step, or raise the budget (--budget)")
     rec = Recorder(model.n, model.m, rows)
     poses = []
-    if rate > 0:
-        run_sampled(arm, ctl, sc, rows, rate, rec, progress,
-                    on_row=lambda k, x: poses.append(arm.tool(x)))
-    else:
-        run_continuous(arm, ctl, sc, rows, st.h, rec, progress)
-        poses = [arm.tool(np.concatenate([q, qd])) for q, qd in zip(rec.q, rec.qd)]
+    with progress_mod.phase(f"closed loop, {rows - 1} periods" if rate > 0 else
+                            f"closed loop, {rows - 1} steps", 1.0) as shown:
+        def tick(fraction):
+            shown.update(fraction)
+            if progress:
+                progress(fraction)
+
+        if rate > 0:
+            run_sampled(arm, ctl, sc, rows, rate, rec, tick,
+                        on_row=lambda k, x: poses.append(arm.tool(x)))
+        else:
+            run_continuous(arm, ctl, sc, rows, st.h, rec, tick)
+            poses = [arm.tool(np.concatenate([q, qd])) for q, qd in zip(rec.q, rec.qd)]
     if progress:
         progress(1.0)
     p = np.array([a for a, _ in poses])
@@ -201,7 +209,9 @@ def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_i
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
     per_row = int(round(1.0 / rate / st.target_h)) if rate > 0 else 1
-    pt, rt, vt, ft = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row)
+    with progress_mod.phase("target model", 1.0) as shown:
+        pt, rt, vt, ft = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row,
+                                                 shown.update)
     xt = np.array([task_x(task, pt[k], rt[k]) for k in range(rows)])
     tgt = TargetSamples(xt, pt, rt, vt, ft)
     predicted = None

@@ -26,12 +26,12 @@ def task_error(task, scenario, t, p, r):
     return e
 
 
-def run_target(model, target, scenario, t_rows, h, substeps):
+def run_target(model, target, scenario, t_rows, h, substeps, progress=None):
     """Eq. (11) alone, from the arm's initial end-point at rest, integrated by RK4 with step
     ``h`` (``substeps`` per row): the position part directly, R on SO(3) for pose by
     Runge–Kutta–Munthe-Kaas (RK4 on the local coordinate Θ, R(t + s) = exp(Θ(s))·R,
     Θ̇ = dexp⁻¹_Θ(ω)); a planar angle unwrapped. Returns per row p (3,), R (3×3), V (m,),
-    F_int (m,)."""
+    F_int (m,). ``progress``: optional callable(fraction in [0, 1]), told every 50 rows."""
     task, m, sc = model.task, model.m, scenario
     Minv, P, lin = np.linalg.inv(target.M), lift(task), task.linear
     force = Fast(sc.force)
@@ -74,6 +74,8 @@ def run_target(model, target, scenario, t_rows, h, substeps):
         out_f[k] = force(t, out_p[k], P @ out_v[k])[0]
         if k == rows - 1:
             break
+        if progress and k % 50 == 0:
+            progress(k / (rows - 1))
         for i in range(substeps):
             y = rk4(lambda tt, yy: deriv(tt, yy, r), t + i * h, y, h)
             if task is Task.POSE:  # re-base R, restart Θ at 0

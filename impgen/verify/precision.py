@@ -13,6 +13,7 @@ identity scale, default 100).
 
 import numpy as np
 
+from .. import progress
 from ..contracts import Precision, Task
 from ..errors import ImpgenError
 
@@ -31,14 +32,16 @@ def _sample(spec, model, double, rng, count, sigma_min, gain):
     hi = np.array([j.limits.upper if j.limits.upper is not None else np.pi
                    for j in spec.joints])
     qs, tries = [], 0
-    while len(qs) < count:
-        tries += 1
-        if tries > 100 * count:
-            raise ImpgenError(f"fewer than 1 in 100 random states have sigma_min(J) >= "
-                              f"{sigma_min:g}: lower --sigma-min")
-        q = rng.uniform(lo, hi)
-        if np.linalg.svd(np.array(jacobian(q)), compute_uv=False)[-1] >= sigma_min:
-            qs.append(q)
+    with progress.phase("draw regular states", count, "states") as shown:
+        while len(qs) < count:
+            tries += 1
+            if tries > 100 * count:
+                raise ImpgenError(f"fewer than 1 in 100 random states have sigma_min(J) >= "
+                                  f"{sigma_min:g}: lower --sigma-min")
+            q = rng.uniform(lo, hi)
+            if np.linalg.svd(np.array(jacobian(q)), compute_uv=False)[-1] >= sigma_min:
+                qs.append(q)
+                shown.update(len(qs))
 
     def r32(a):
         return np.asarray(a, dtype=np.float32).astype(np.float64)
@@ -85,16 +88,18 @@ def measure(path, count=10_000, seed=0, sigma_min=0.05, gain=100.0):
                                                                  precision=Precision.SINGLE)
     values = _sample(spec, model, double, np.random.default_rng(seed), count, sigma_min, gain)
     errors, differ = {}, {}
-    for name, fd in double.functions.items():
-        fs = single.functions[name]
-        args = [values[a["name"]] for a in fd.inputs]
-        *outs_d, st_d = fd.batch(*args)
-        *outs_s, st_s = fs.batch(*args)
-        differ[name] = int(np.sum(st_d != st_s))
-        for arg, yd, ys in zip(fd.outputs, outs_d, outs_s):
-            yd, ys = yd.reshape(count, -1), ys.reshape(count, -1).astype(np.float64)
-            e = np.abs(ys - yd).max(axis=1) / (np.abs(yd).max(axis=1) + 1e-3)
-            errors[(name, arg["name"])] = (float(np.median(e)), float(e.max()))
+    with progress.phase("call both builds", len(double.functions), "functions") as shown:
+        for k, (name, fd) in enumerate(double.functions.items(), 1):
+            fs = single.functions[name]
+            args = [values[a["name"]] for a in fd.inputs]
+            *outs_d, st_d = fd.batch(*args)
+            *outs_s, st_s = fs.batch(*args)
+            differ[name] = int(np.sum(st_d != st_s))
+            for arg, yd, ys in zip(fd.outputs, outs_d, outs_s):
+                yd, ys = yd.reshape(count, -1), ys.reshape(count, -1).astype(np.float64)
+                e = np.abs(ys - yd).max(axis=1) / (np.abs(yd).max(axis=1) + 1e-3)
+                errors[(name, arg["name"])] = (float(np.median(e)), float(e.max()))
+            shown.update(k)
     return errors, differ
 
 
