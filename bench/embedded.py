@@ -3,7 +3,7 @@ emulated Cortex-M4F and M7, and the fair CasADi float peer on the same M4F.
 
 For planar2, arm3_planar, puma560, ur5 and panda, every generated function, single and
 double precision, both cores: executed instructions per call (exact, from the emulator;
-median and max over random regular states, tests/test_single.py's), the instructions of
+median and max over random regular states, impgen precision's), the instructions of
 IT blocks that failed their condition and the FPU instructions (one traced state), stack
 high-water mark and ``.text`` bytes (impgen.firmware). Then, per arm, the impedance law of
 the straightforward CasADi route (bench/straightforward.py) as CasADi's float C
@@ -26,7 +26,6 @@ for _p in (ROOT, ROOT / "bench", ROOT / "tests"):
 
 from float_peer import NO_DOUBLE, impgen_libm, peer_source, to_float  # noqa: E402
 from straightforward import straightforward_law  # noqa: E402
-from test_single import states  # noqa: E402
 
 from impgen import load  # noqa: E402
 from impgen.arm import model as model_mod
@@ -34,6 +33,7 @@ from impgen.spec import read as spec_mod
 from impgen.firmware import Emulator, cross_compile  # noqa: E402
 from impgen.firmware.oncore import OnCore  # noqa: E402
 from impgen.pipeline import compile_spec  # noqa: E402
+from impgen.verify import precision  # noqa: E402
 
 ARMS = ("planar2", "arm3_planar", "puma560", "ur5", "panda")
 BUILDS = (("single", "m4f"), ("single", "m7"), ("double", "m4f"), ("double", "m7"))
@@ -46,12 +46,6 @@ OUT = ROOT / "build" / "bench" / "embedded"
 def row(values, i, names):
     """{name: state i of values[name]} for ``names``."""
     return {k: values[k][i] for k in names}
-
-
-def error(y, ref):
-    """|y − ref|∞ / (|ref|∞ + 1e-3) per state (tests/test_single.py's measure)."""
-    y, ref = np.asarray(y, float), np.asarray(ref, float)
-    return np.abs(y - ref).max(axis=1) / (np.abs(ref).max(axis=1) + 1e-3)
 
 
 def spread(e):
@@ -155,7 +149,7 @@ def peer_arm(arm, spec, md, values, count, double, single_oc, single_folder):
                  libm=sorted(fw.libm | ({f"{c}f" for c in calls} - {"sqrtf", "fabsf"}
                                         if libm == "impgen" else set())),
                  soft_double=sorted(h for h in fw.helpers if h.startswith("__aeabi_d")),
-                 error=spread(error(taus, ref)), math_call=math_cost(emu, values))
+                 error=spread(precision.error(taus, ref)), math_call=math_cost(emu, values))
         if label == "peer":  # the same C with clang's own literal flag instead of the rewrite
             # (no -Werror=...: clang's warnings see the literals as double all the same)
             cl, _, _, _ = peer_build(fn, OUT / arm / "peer_cl_flag", True, libm,
@@ -169,7 +163,7 @@ def peer_arm(arm, spec, md, values, count, double, single_oc, single_folder):
         print(f"{arm} {label}: {r}", flush=True)
     taus = np.array([single_oc.call("impedance", row(values, i, names))[0][0]
                      for i in range(n_acc)])
-    res["impgen_single_error"] = spread(error(taus, ref))
+    res["impgen_single_error"] = spread(precision.error(taus, ref))
     host, _ = load(single_folder).impedance.batch(*[values[k] for k in names])
     res["core_vs_host_single"] = ulps(taus, host)
     return res
@@ -192,7 +186,8 @@ def run_arm(arm, count, accuracy_states):
     for precision, folder in folders.items():
         compile_spec(ROOT / "specs" / f"{arm}.yaml", folder, precision=precision)
     double = load(folders["double"])
-    values = states(spec, md, double, np.random.default_rng(2026), max(count, accuracy_states))
+    values = precision.inputs(spec, md, double, np.random.default_rng(2026),
+                              max(count, accuracy_states))
     impgen, single_oc = impgen_arm(arm, folders, values, count)
     peers = {}
     if "impedance" in single_oc.entries:

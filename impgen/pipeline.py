@@ -8,13 +8,13 @@ import numpy as np
 
 from . import codegen, paths
 from .arm import dynamics, model as model_mod
-from .spec import read as spec_mod
+from .spec import read as spec_mod, sampling
 from .contracts import Precision, Status, Task
 from .errors import SpecError
 from .arm.kinematics import Arm
 from .law import build_laws, forces, task_x
 
-__all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir", "nominal_states"]
+__all__ = ["check", "checked_model", "validate", "compile_spec", "default_out_dir"]
 
 
 def _check_inertia_regular(spec, model, samples=8):
@@ -76,40 +76,17 @@ def _nonfinite(spec, key, what, q, qd):
                      spec.file, spec.lines.get(key), key)
 
 
-def nominal_states(spec):
-    """Joint positions the arm is checked at: ``null_space.q_rest``, zero moved into the
-    joint limits, the middle of the limits (0 for a joint without both), and 0.5 (rad or
-    m) moved into the limits, a configuration away from the straight-arm singularity that
-    zero often is (where the impedance law would not use M⁻¹)."""
-    lower = np.array([j.limits.lower if j.limits.lower is not None else -np.inf
-                      for j in spec.joints])
-    upper = np.array([j.limits.upper if j.limits.upper is not None else np.inf
-                      for j in spec.joints])
-    both = np.isfinite(lower) & np.isfinite(upper)
-    middle = np.zeros(spec.n)
-    middle[both] = 0.5 * lower[both] + 0.5 * upper[both]
-    states = [np.clip(np.zeros(spec.n), lower, upper), middle,
-              np.clip(np.full(spec.n, 0.5), lower, upper)]
-    if spec.null_space is not None:
-        states.insert(0, np.array(spec.null_space.q_rest))
-    unique = []
-    for q in states:
-        if not any(np.array_equal(q, u) for u in unique):
-            unique.append(q)
-    return unique
-
-
 def _check_nominal(spec, model, laws):
     """Refuse a spec any of whose generated functions would return NONFINITE_OUTPUT at the
     nominal states: the laws as generated (:meth:`impgen.law.Law.evaluate`, the same graph
-    as the C) at q from :func:`nominal_states`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
+    as the C) at q from :func:`sampling.nominal_q`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
     v0 = 0 and 0.01, f_int = 0 and 1, tau = 0, a run-time M, B or K the identity and the
     commands at their defaults.
     A law's torque points at ``impedance``, a plant function's output at the arm."""
     n, m = model.n, model.m
     eye = np.eye(m).ravel()
     tool_x = _tool_x(model)
-    for q in nominal_states(spec):
+    for q in sampling.nominal_q(spec):
         for step in (0.0, 1.0):
             qd = np.full(n, 0.1 * step)
             x = np.array(tool_x(q), dtype=float).ravel()

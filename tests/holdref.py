@@ -4,6 +4,7 @@ reference's gravity torque or Pinocchio's)."""
 
 import numpy as np
 
+from impgen.spec import sampling
 from impgen.verify import reference as ref
 
 # The tests compare holds with cases.close (1e-9 relative, floored at 1 N·m): the rounding
@@ -12,10 +13,9 @@ from impgen.verify import reference as ref
 
 def default_damping(spec, model):
     """D (n,): 10/s · I_jj(q_nom), three significant digits, q_nom the middle of each
-    joint's limits (0 without both), as docs/spec.md states it."""
-    q_nom = np.array([0.5 * (j.limits.lower + j.limits.upper)
-                      if j.limits.lower is not None and j.limits.upper is not None else 0.0
-                      for j in spec.joints])
+    joint's range (sampling.middle, its rule tested in test_sampling), as docs/spec.md
+    states it."""
+    q_nom = sampling.middle(spec)
     diag = np.diag(ref.mass_matrix(model, q_nom))
     return np.array([float(f"{10.0 * d:.3g}") for d in diag])
 

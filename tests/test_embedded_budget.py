@@ -25,7 +25,7 @@ from impgen.arm import model as model_mod
 from impgen.spec import read as spec_mod
 from impgen.firmware.oncore import OnCore
 from impgen.pipeline import compile_spec
-from test_single import states
+from impgen.verify import precision
 
 BUDGET = json.loads((ROOT / "tests" / "embedded_budget.json").read_text())
 SLACK = 0.10  # a 10 % change in instructions per call is a regression (or a gain to record)
@@ -45,7 +45,7 @@ def on_m4f(request, tmp_path_factory):
     compile_spec(path, folder / "single", precision="single")
     host = load(folder / "single")
     spec = spec_mod.load(path)
-    values = states(spec, model_mod.build(spec), host, np.random.default_rng(2026), COUNT)
+    values = precision.inputs(spec, model_mod.build(spec), host, np.random.default_rng(2026), COUNT)
     return arm, OnCore(folder / "single", "m4f", folder / "fw"), host, values
 
 
@@ -107,7 +107,7 @@ def test_fewer_instructions_than_the_casadi_float_peer(tmp_path):
     host = load(tmp_path / "single")
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
-    values = states(spec, md, host, np.random.default_rng(2026), COUNT)
+    values = precision.inputs(spec, md, host, np.random.default_rng(2026), COUNT)
     oncore = OnCore(tmp_path / "single", "m4f", tmp_path / "fw")
     ours = np.median([c.instructions for _, _, c in _runs(oncore, "impedance", values)])
     fn = straightforward_law(spec, md)

@@ -13,7 +13,7 @@ from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states,
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
-from impgen.spec import read as spec_mod
+from impgen.spec import read as spec_mod, sampling
 from impgen.law import build_laws
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
@@ -44,11 +44,7 @@ class Arm:
         x0 = random_x0(rng, md.task, ref.task_x(md, q))
         M, B, K = random_gains(rng, md.m)
         gains = {k: v for k, v in zip("MBK", (M, B, K)) if k in self.spec.impedance.runtime}
-        # commands uniform in their ranges (an open side: up to twice the default, or 1)
-        c = np.array([rng.uniform(cmd.low if cmd.low is not None else cmd.default - 1.0,
-                                  cmd.high if cmd.high is not None
-                                  else cmd.default + max(abs(cmd.default), 1.0))
-                      for cmd in self.spec.commands])
+        c = sampling.random_commands(self.spec, rng)  # uniform in the commands' ranges
         return dict(q=q, qd=qd, x0=x0, v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m),
                     c=c, **gains), gains
 

@@ -5,10 +5,12 @@ build of the same spec on random regular states (docs/precision.md).
 Error measure, per function and output: |y_f − y_d|∞ / (|y_d|∞ + 1e-3) per state, y_f
 from the float C and y_d from the double C, both given the same inputs (float32 values, so
 that the measure is the float computation's error and not the rounding of the inputs).
-The states: q uniform within the joint limits (±π where a joint has none) with the
-smallest singular value of J at least 0.05, qd ±1, x0 the tool pose moved by up to 5 % of
-the arm's reach along each axis (5 cm for a 1 m arm) and 0.3 rad, v0 ±0.2, f_int ±10, tau ±10, and for run-time gains random symmetric
-positive definite M, B, K around the spec's. The bounds held: MEDIAN and MAX below.
+The states: those of ``impgen precision`` (:func:`impgen.verify.precision.inputs`): q
+uniform within the joint ranges (docs/spec.md) with the smallest singular value of J at
+least 0.05, qd ±1, x0 the tool pose moved by up to 5 % of the arm's reach along each axis
+(5 cm for a 1 m arm) and 0.3 rad, v0 ±0.2, f_int ±10, tau ±10, and for run-time gains
+random symmetric positive definite M, B, K around the spec's. The bounds held: MEDIAN and
+MAX below.
 """
 
 import re
@@ -22,9 +24,8 @@ import yaml
 from cases import ROOT, tiered
 from impgen import load
 from impgen.arm import model as model_mod
-from impgen.verify import reference
+from impgen.verify import precision
 from impgen.spec import read as spec_mod
-from impgen.contracts import Task
 from impgen.pipeline import compile_spec
 
 ARMS = [ROOT / "specs" / f"{name}.yaml"
@@ -43,81 +44,13 @@ STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror",
           "-Wdouble-promotion", "-Wfloat-conversion", "-fno-math-errno"]
 
 
-def _r32(a):
-    return np.asarray(a, dtype=np.float32).astype(np.float64)
-
-
-def _rotate(quat, rotvec):
-    """Quaternion (w, x, y, z) of R(rotvec)·R(quat), rows of arrays."""
-    angle = np.linalg.norm(rotvec, axis=1, keepdims=True)
-    axis = rotvec / np.maximum(angle, 1e-300)
-    dq = np.hstack([np.cos(angle / 2), axis * np.sin(angle / 2)])
-    w1, v1 = dq[:, :1], dq[:, 1:]
-    w2, v2 = quat[:, :1], quat[:, 1:]
-    return np.hstack([w1 * w2 - np.sum(v1 * v2, axis=1, keepdims=True),
-                      w1 * v2 + w2 * v1 + np.cross(v1, v2)])
-
-
-def _spd(rng, diag, count):
-    """``count`` random symmetric positive definite m×m matrices with eigenvalues within
-    a factor 2 of ``diag`` and random eigenvectors, row-major rows."""
-    m = len(diag)
-    out = np.empty((count, m * m))
-    for k in range(count):
-        Q, _ = np.linalg.qr(rng.normal(size=(m, m)))
-        out[k] = (Q @ np.diag(diag * rng.uniform(0.5, 2.0, m)) @ Q.T).ravel()
-    return out
-
-
-def states(spec, model, controller, rng, count=STATES, around=None):
-    """Inputs of every function for ``count`` random regular states (float32 values);
-    run-time gains are drawn around the compile-time ones of ``around`` (an Impedance)."""
-    n, m = model.n, model.m
-    lo = np.array([j.limits.lower if j.limits.lower is not None else -np.pi
-                   for j in spec.joints])
-    hi = np.array([j.limits.upper if j.limits.upper is not None else np.pi
-                   for j in spec.joints])
-    qs = []
-    while len(qs) < count:
-        q = rng.uniform(lo, hi)
-        if np.linalg.svd(reference.jacobian(model, q), compute_uv=False)[-1] >= SIGMA_MIN:
-            qs.append(q)
-    q = _r32(qs)
-    qd = _r32(rng.uniform(-1, 1, (count, n)))
-    x, _, _ = controller.endpoint.batch(q, qd)
-    x0 = x.copy()
-    lin = spec.task.linear
-    reach = np.linalg.norm(x[:, :lin], axis=1).max()  # of the sampled states, m
-    x0[:, :lin] += rng.uniform(-0.05, 0.05, (count, lin)) * reach
-    if spec.task is Task.PLANAR_POSE:
-        x0[:, 2] += rng.uniform(-0.3, 0.3, count)
-    elif spec.task is Task.POSE:
-        x0[:, 3:] = _rotate(x0[:, 3:], rng.uniform(-0.3, 0.3, (count, 3)))
-    values = {"q": q, "qd": qd, "x0": _r32(x0), "v0": _r32(rng.uniform(-0.2, 0.2, (count, m))),
-              "f_int": _r32(rng.uniform(-10, 10, (count, m))),
-              "tau": _r32(rng.uniform(-10, 10, (count, n)))}
-    for key in spec.impedance.runtime:
-        diag = np.diag(np.asarray(getattr(around, key), dtype=float))
-        values[key] = _r32(_spd(rng, diag, count))
-    return values
-
-
 def errors(double, single, values):
-    """{(function, output): per-state errors} and {function: status mismatches}."""
-    err, mismatched = {}, {}
-    for name, fd in double.functions.items():
-        fs = single.functions[name]
-        args = [values[a["name"]] for a in fd.inputs]
-        *outs_d, st_d = fd.batch(*args)
-        *outs_s, st_s = fs.batch(*args)
-        mismatched[name] = int(np.sum(st_d != st_s))
-        for spec_out, yd, ys in zip(fd.outputs, outs_d, outs_s):
-            assert ys.dtype == np.float32
-            yd = yd.reshape(len(yd), -1)
-            ys = ys.reshape(len(ys), -1).astype(np.float64)
-            err[(name, spec_out["name"])] = (np.abs(ys - yd).max(axis=1)
-                                             / (np.abs(yd).max(axis=1) + 1e-3))
-    return err, mismatched
+    """{(function, output): per-state errors} and {function: status mismatches}
+    (:func:`impgen.verify.precision.compare`); the single build returns float32."""
+    for fs in single.functions.values():
+        *outs, _ = fs.batch(*[values[a["name"]][:1] for a in fs.inputs])
+        assert all(ys.dtype == np.float32 for ys in outs), fs.name
+    return precision.compare(double, single, values)
 
 
 def _runtime_variant(path, folder):
@@ -144,7 +77,7 @@ def builds(request, tmp_path_factory):
 
 def test_error_against_double(builds):
     spec, model, double, single = builds
-    values = states(spec, model, double, np.random.default_rng(13))
+    values = precision.inputs(spec, model, double, np.random.default_rng(13), STATES, SIGMA_MIN)
     err, mismatched = errors(double, single, values)
     report = {k: (float(np.median(e)), float(e.max())) for k, e in err.items()}
     assert not any(mismatched.values()), mismatched
@@ -161,9 +94,10 @@ def test_error_with_runtime_gains(tmp_path):
     compile_spec(path, tmp_path / "single", precision="single")
     spec = spec_mod.load(path)
     double, single = load(tmp_path / "double"), load(tmp_path / "single")
-    around = spec_mod.load(ROOT / "specs" / "ur5.yaml").impedance
-    values = states(spec, model_mod.build(spec), double, np.random.default_rng(14),
-                    count=2000, around=around)  # the 10^4 of the bound: the five arms above
+    around = spec_mod.load(ROOT / "specs" / "ur5.yaml").impedance  # gains near the spec's
+    gains = {key: np.diag(getattr(around, key)) for key in spec.impedance.runtime}
+    values = precision.inputs(spec, model_mod.build(spec), double, np.random.default_rng(14),
+                              2000, SIGMA_MIN, gains)  # the 10^4 of the bound: the 5 arms above
     err, mismatched = errors(double, single, values)
     assert not any(mismatched.values()), mismatched
     for key, e in err.items():

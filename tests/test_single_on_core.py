@@ -17,7 +17,8 @@ from impgen.arm import model as model_mod
 from impgen.spec import read as spec_mod
 from impgen.firmware.oncore import OnCore
 from impgen.pipeline import compile_spec
-from test_single import MAX, MEDIAN, states
+from impgen.verify import precision
+from test_single import MAX, MEDIAN
 
 COUNT = 40  # states per function and core: the emulator runs each call separately
 pytestmark = pytest.mark.slow  # the quick tier runs planar2 on the M4F (test_embedded_budget)
@@ -40,17 +41,16 @@ def test_every_function_on_the_core_against_host_double(ur5, core, tmp_path):
     assert not fw.libm, fw.libm
     assert not {h for h in fw.helpers if h.startswith("__aeabi_f")}, fw.helpers
     double = load(ROOT / "generated" / "ur5")
-    values = states(spec, model, double, np.random.default_rng(21), count=COUNT)
+    values = precision.inputs(spec, model, double, np.random.default_rng(21), COUNT)
     for law, fn in double.functions.items():
         args = [values[a["name"]] for a in fn.inputs]
         *expected, st_d = fn.batch(*args)
-        errs = [[] for _ in expected]
+        got = [[] for _ in expected]
         for k in range(COUNT):
             outs, status, _ = target.call(law, {key: v[k] for key, v in values.items()})
             assert status == st_d[k], (law, k, status, st_d[k])
-            for j, (y, yd) in enumerate(zip(outs, expected)):
-                yd = yd[k].ravel()
-                errs[j].append(np.abs(y.astype(np.float64) - yd).max()
-                               / (np.abs(yd).max() + 1e-3))
-        for j, e in enumerate(errs):
+            for j, y in enumerate(outs):
+                got[j].append(y.ravel())
+        for j, (y, yd) in enumerate(zip(got, expected)):
+            e = precision.error(np.array(y), yd)  # per state, as test_single measures
             assert np.median(e) <= MEDIAN and max(e) <= MAX, (law, j, np.median(e), max(e))

@@ -14,6 +14,7 @@ from ..errors import ImpgenError
 from ..arm.geometry import wrap
 from ..paths import OutputFile
 from ..analysis.actuators import feasibility
+from ..spec import sampling
 from ..spec.commands import parse_command
 from ..analysis.evaluate import Evaluator, analyze, planar_geometry
 from ..analysis.local import has_nonlinear_stiffness, local_stiffness
@@ -107,8 +108,7 @@ def _grid_ranges(args, spec):
             raise ImpgenError(f"--range: expected 'LO1,HI1;LO2,HI2' with LO < HI, got "
                               f"{args.range!r}")
         return [np.radians(r) if args.deg else np.array(r) for r in rows]
-    return [(-np.pi if lo is None else lo, np.pi if hi is None else hi)
-            for lo, hi in _limits(spec)]
+    return list(zip(*sampling.joint_ranges(spec)))
 
 
 def _branch_of(sweep, phi):

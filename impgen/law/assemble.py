@@ -7,6 +7,7 @@ import casadi as cs
 
 from ..contracts import REGISTRY
 from ..arm.kinematics import Arm
+from ..spec import sampling
 from . import (blocks, choice, impedance, arm_functions as plant, stiffness)  # noqa: F401  (each registers its builders)
 from .forces import Forces
 from .setting import Setting, arguments
@@ -48,17 +49,15 @@ def hold_damping(spec, model):
     """D (n numbers, N·m·s/rad or N·s/m per joint) of the safe hold S(q) − D·qd.
 
     The spec's ``hold_damping``, else D_jj = HOLD_RATE·I_jj(q_nom), rounded to three
-    significant digits, with q_nom the middle of each joint's limits (0 where the spec
-    does not give both): joint j moving alone under the hold then slows as
+    significant digits, with q_nom the middle of each joint's range
+    (:func:`impgen.spec.sampling.middle`): joint j moving alone under the hold then slows as
     exp(−HOLD_RATE·t), a time constant of 0.1 s (docs/spec.md). I(q_nom) is evaluated
     with CasADi's scalar arithmetic (no BLAS) and the rounding keeps the constants the
     same on every machine.
     """
     if spec.hold_damping is not None:
         return tuple(float(d) for d in spec.hold_damping)
-    q_nom = [0.5 * (j.limits.lower + j.limits.upper)
-             if j.limits.lower is not None and j.limits.upper is not None else 0.0
-             for j in spec.joints]
+    q_nom = sampling.middle(spec)
     q = cs.SX.sym("q", model.n)
     inertia = cs.Function("I", [q], [choice.inertia(Arm(model, q))])(q_nom)
     return tuple(float(f"{HOLD_RATE * float(inertia[j, j]):.3g}") for j in range(model.n))

@@ -11,6 +11,7 @@ matrix of expressions of c gives K(c)·e or B(c)·de.
 
 import casadi as cs
 
+from ..spec import sampling
 from ..spec.description import Nonlinear
 from ..errors import SpecError
 from .gains import gain
@@ -93,30 +94,6 @@ class Forces:
         return cs.substitute(f, var, error)
 
 
-def _command_samples(spec, count=16, seed=0):
-    """Command vectors to check at: the defaults, each command at its bounds (the others
-    at their defaults), and ``count`` random points of the box (an open side reaches to
-    twice the default's magnitude, or 1)."""
-    import numpy as np
-
-    cmds = spec.commands
-    default = np.array([c.default for c in cmds], dtype=float)
-    samples = [default]
-    for i, c in enumerate(cmds):
-        for bound in (c.low, c.high):
-            if bound is not None:
-                v = default.copy()
-                v[i] = bound
-                samples.append(v)
-    if cmds:
-        span = [max(abs(c.default), 1.0) for c in cmds]
-        lo = [c.low if c.low is not None else c.default - s for c, s in zip(cmds, span)]
-        hi = [c.high if c.high is not None else c.default + s for c, s in zip(cmds, span)]
-        rng = np.random.default_rng(seed)
-        samples += [rng.uniform(lo, hi) for _ in range(count)]
-    return samples
-
-
 def _at(spec, values):
     return ", ".join(f"{c.name} = {v:g}" for c, v in zip(spec.commands, values)) or "no commands"
 
@@ -151,7 +128,7 @@ def check(spec):
         what = {"potential": "the potential's Hessian", "dissipation": "the dissipation's "
                 "Hessian", "force": "the force's Jacobian", "matrix": key}[nonlinear.kind]
         rng, warned = np.random.default_rng(1), False
-        for i, values in enumerate(_command_samples(spec)):
+        for i, values in enumerate(sampling.command_samples(spec)):
             f0, j0 = (np.array(v, dtype=float) for v in fn(np.zeros(m), values))
             f0 = f0.ravel()
             if not (np.all(np.isfinite(f0)) and np.all(np.isfinite(j0))):

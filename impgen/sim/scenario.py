@@ -7,7 +7,8 @@ import casadi as cs
 import numpy as np
 
 from ..verify import reference
-from ..contracts import JointKind, Task
+from ..contracts import Task
+from ..spec import sampling
 from ..errors import ImpgenError
 from ..arm.geometry import expm, planar_angle
 from .taskspace import lift, task_x
@@ -265,20 +266,15 @@ def _conditioning(model, q):
 def default_q_init(spec, model, samples=256):
     """A documented, deterministic, well-conditioned starting configuration (n,).
 
-    The middle of each joint's limits (0 where a joint has none); if J is poorly
-    conditioned there (score below half the best found), the best-conditioned of
-    ``samples`` configurations drawn (seed 0) within the middle half of the limits
-    (±π/2 for unlimited revolute joints, ±0.1 m for unlimited prismatic ones). The score
-    is σ_min/σ_max of J with its linear rows divided by the arm's reach.
+    The middle of each joint's range (:func:`impgen.spec.sampling.joint_ranges`: its
+    limits, 0 where a joint has none); if J is poorly conditioned there (score below half
+    the best found), the best-conditioned of ``samples`` configurations drawn (seed 0)
+    within the middle half of the ranges (±π/2 for unlimited revolute joints, ±0.1 m for
+    unlimited prismatic ones). The score is σ_min/σ_max of J with its linear rows divided
+    by the arm's reach.
     """
-    lo, hi = [], []
-    for joint, body in zip(spec.joints, model.bodies):
-        span = np.pi if body.kind is JointKind.REVOLUTE else 0.2
-        lim = joint.limits
-        lo.append(lim.lower if lim.lower is not None else -span)
-        hi.append(lim.upper if lim.upper is not None else span)
-    lo, hi = np.array(lo, float), np.array(hi, float)
-    mid, quarter = 0.5 * (lo + hi), 0.25 * (hi - lo)
+    lo, hi = sampling.joint_ranges(spec)
+    mid, quarter = sampling.middle(spec), 0.25 * (hi - lo)
     rng = np.random.default_rng(0)
     cands = mid + quarter * rng.uniform(-1.0, 1.0, (samples, model.n))
     scores = [_conditioning(model, q) for q in cands]

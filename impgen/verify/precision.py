@@ -4,72 +4,72 @@ double build, measured on random regular states (docs/precision.md).
 Both builds get the same inputs, float32 values, so the figures are the float
 computation's error and not the rounding of the inputs. Per function and output, per
 state: |y_f − y_d|∞ / (|y_d|∞ + 1e-3), reported as median and max, and how many statuses
-differ. States: q uniform within the joint limits (±π where a joint has none) with the
-smallest singular value of J(q) at least ``sigma_min``; qd in ±1; x0 the tool pose moved
-by up to 5 % of the reach per axis and 0.3 rad; v0 in ±0.2, f_int and tau in ±10; run-time
-gains random symmetric positive definite with eigenvalues 0.5–2 times ``gain`` (the
-identity scale, default 100).
+differ. States: :func:`impgen.spec.sampling.random_inputs` (q uniform within the joint
+ranges with the smallest singular value of J(q) at least ``sigma_min``; qd in ±1; x0 the
+tool pose moved by up to 5 % of the reach per axis and 0.3 rad; v0 in ±0.2, f_int and tau
+in ±10; run-time gains random symmetric positive definite with eigenvalues 0.5–2 times
+``gain``, the identity scale, default 100; commands uniform in their ranges).
 """
 
 import numpy as np
 
-from ..contracts import Precision, Task
+from ..contracts import Precision
 from ..errors import ImpgenError
+from ..spec import sampling
 
-__all__ = ["measure", "report", "add_cli"]
+__all__ = ["inputs", "error", "compare", "measure", "report", "add_cli"]
 
 
-def _sample(spec, model, double, rng, count, sigma_min, gain):
-    """The inputs of every function for ``count`` states, float32 values as float64."""
+def inputs(spec, model, controller, rng, count, sigma_min=0.05, gains=100.0):
+    """The inputs of every function for ``count`` random regular states, float32 values as
+    float64 (:func:`impgen.spec.sampling.random_inputs`): q with σ_min(J(q)) at least
+    ``sigma_min``, X(q) from ``controller``'s ``endpoint`` (as the C computes it; the
+    model's where the spec generates none), run-time gains around ``gains`` (a number
+    times the identity, or {key: m numbers})."""
     from ..law import quantities
 
     fns = quantities(model)
     jacobian = fns["J"]
-    n, m = model.n, model.m
-    lo = np.array([j.limits.lower if j.limits.lower is not None else -np.pi
-                   for j in spec.joints])
-    hi = np.array([j.limits.upper if j.limits.upper is not None else np.pi
-                   for j in spec.joints])
-    qs, tries = [], 0
-    while len(qs) < count:
-        tries += 1
-        if tries > 100 * count:
-            raise ImpgenError(f"fewer than 1 in 100 random states have sigma_min(J) >= "
-                              f"{sigma_min:g}: lower --sigma-min")
-        q = rng.uniform(lo, hi)
-        if np.linalg.svd(np.array(jacobian(q)), compute_uv=False)[-1] >= sigma_min:
-            qs.append(q)
+
+    def regular(q):
+        return np.linalg.svd(np.array(jacobian(q)), compute_uv=False)[-1] >= sigma_min
+
+    def x_of(q, qd):
+        if "endpoint" in controller.functions:
+            return controller.endpoint.batch(q, qd)[0]
+        return np.array(fns["x"].map(len(q))(q.T), dtype=float).T
 
     def r32(a):
         return np.asarray(a, dtype=np.float32).astype(np.float64)
 
-    q, qd = r32(qs), r32(rng.uniform(-1, 1, (count, n)))
-    x = (double.endpoint.batch(q, qd)[0] if "endpoint" in double.functions  # as the C does
-         else np.array(fns["x"].map(count)(q.T), dtype=float).T)
-    lin = spec.task.linear
-    x0 = x.copy()
-    x0[:, :lin] += rng.uniform(-0.05, 0.05, (count, lin)) * np.linalg.norm(
-        x[:, :lin], axis=1).max()
-    if spec.task is Task.PLANAR_POSE:
-        x0[:, 2] += rng.uniform(-0.3, 0.3, count)
-    elif spec.task is Task.POSE:  # a rotation of up to 0.3 rad about a random axis
-        axis = rng.normal(size=(count, 3))
-        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-        half = rng.uniform(0, 0.15, (count, 1))
-        w1, v1 = np.cos(half), axis * np.sin(half)
-        w2, v2 = x0[:, 3:4], x0[:, 4:]
-        x0[:, 3:] = np.hstack([w1 * w2 - np.sum(v1 * v2, axis=1, keepdims=True),
-                               w1 * v2 + w2 * v1 + np.cross(v1, v2)])
-    values = {"q": q, "qd": qd, "x0": r32(x0), "v0": r32(rng.uniform(-0.2, 0.2, (count, m))),
-              "f_int": r32(rng.uniform(-10, 10, (count, m))),
-              "tau": r32(rng.uniform(-10, 10, (count, n)))}
-    for key in spec.impedance.runtime:
-        mats = np.empty((count, m * m))
-        for k in range(count):
-            Q, _ = np.linalg.qr(rng.normal(size=(m, m)))
-            mats[k] = (Q @ np.diag(gain * rng.uniform(0.5, 2.0, m)) @ Q.T).ravel()
-        values[key] = r32(mats)
-    return values
+    try:
+        return sampling.random_inputs(spec, rng, count, x_of, regular, gains, r32)
+    except ImpgenError as exc:
+        raise ImpgenError(f"fewer than 1 in 100 random states within the joint ranges have "
+                          f"sigma_min(J) >= {sigma_min:g}: lower --sigma-min") from None
+
+
+def error(y, ref):
+    """|y − ref|∞ / (|ref|∞ + 1e-3) per state (row) of ``y`` against ``ref``."""
+    y = np.asarray(y, dtype=np.float64).reshape(len(y), -1)
+    ref = np.asarray(ref, dtype=np.float64).reshape(len(ref), -1)
+    return np.abs(y - ref).max(axis=1) / (np.abs(ref).max(axis=1) + 1e-3)
+
+
+def compare(double, single, values):
+    """{(function, output): per-state :func:`error` of ``single`` against ``double``} and
+    {function: statuses that differ}, every function called on ``values`` (rows of
+    inputs by name)."""
+    errors, differ = {}, {}
+    for name, fd in double.functions.items():
+        fs = single.functions[name]
+        args = [values[a["name"]] for a in fd.inputs]
+        *outs_d, st_d = fd.batch(*args)
+        *outs_s, st_s = fs.batch(*args)
+        differ[name] = int(np.sum(st_d != st_s))
+        for arg, yd, ys in zip(fd.outputs, outs_d, outs_s):
+            errors[(name, arg["name"])] = error(ys, yd)
+    return errors, differ
 
 
 def measure(path, count=10_000, seed=0, sigma_min=0.05, gain=100.0):
@@ -83,19 +83,9 @@ def measure(path, count=10_000, seed=0, sigma_min=0.05, gain=100.0):
     model = model_mod.build(spec)
     double, single = load(path, precision=Precision.DOUBLE), load(path,
                                                                  precision=Precision.SINGLE)
-    values = _sample(spec, model, double, np.random.default_rng(seed), count, sigma_min, gain)
-    errors, differ = {}, {}
-    for name, fd in double.functions.items():
-        fs = single.functions[name]
-        args = [values[a["name"]] for a in fd.inputs]
-        *outs_d, st_d = fd.batch(*args)
-        *outs_s, st_s = fs.batch(*args)
-        differ[name] = int(np.sum(st_d != st_s))
-        for arg, yd, ys in zip(fd.outputs, outs_d, outs_s):
-            yd, ys = yd.reshape(count, -1), ys.reshape(count, -1).astype(np.float64)
-            e = np.abs(ys - yd).max(axis=1) / (np.abs(yd).max(axis=1) + 1e-3)
-            errors[(name, arg["name"])] = (float(np.median(e)), float(e.max()))
-    return errors, differ
+    values = inputs(spec, model, double, np.random.default_rng(seed), count, sigma_min, gain)
+    errors, differ = compare(double, single, values)
+    return {k: (float(np.median(e)), float(e.max())) for k, e in errors.items()}, differ
 
 
 def report(path, errors, differ, count):
