@@ -18,8 +18,6 @@ import pytest
 from impgen import analysis
 from impgen.verify import reference
 from impgen.__main__ import main
-from impgen.cli.analyze import parse_matrix
-from impgen.errors import ImpgenError
 from impgen.arm.geometry import wrap
 from impgen.arm.model import rot_z, transform
 from impgen.pipeline import check
@@ -192,15 +190,6 @@ def test_stiffness_with_more_task_coordinates_than_joints():
     assert close(st["compliance"], J @ np.linalg.solve(K_o, J.T))
     ks = st["principal_stiffnesses"]
     assert math.isinf(ks[0]) and np.all(np.isfinite(ks[1:]))
-
-
-def test_parse_matrix():
-    assert close(parse_matrix("5", 3), 5 * np.eye(3))
-    assert close(parse_matrix("1,2", 2), np.diag([1.0, 2.0]))
-    assert close(parse_matrix("2,1;1,3", 2), [[2, 1], [1, 3]])
-    for bad in ("1,2,3", "2,1;0,3", "a", "1,2;3"):
-        with pytest.raises(ImpgenError):
-            parse_matrix(bad, 2)
 
 
 # ---------------------------------------------------------------- Fig. 2 and Table 1
@@ -407,6 +396,30 @@ def test_cli_text_and_errors(capsys):
     assert run(capsys, spec, "--q", "1,2", "--joint-stiffness", "1,2;3")[0] == 2
     assert run(capsys, spec, "--redundancy", "--x", "0,1")[0] == 2  # 2 joints, not 3
     assert run(capsys, str(ROOT / "specs" / "arm3_planar.yaml"), "--feasibility")[0] == 2
+
+
+def test_cli_matrices_as_simulate_spells_them(capsys):
+    """--joint-stiffness and --kx take a number, a diagonal or n*n values row-major (as
+    impgen simulate's --gain); rows separated by ';' give the same result with one warning
+    line; a matrix that is not symmetric positive semidefinite is refused, naming the option."""
+    spec = str(ROOT / "specs" / "planar2.yaml")
+    base = [spec, "--q", "0.3,1.2", "--json"]
+    status, out, err = run(capsys, *base, "--joint-stiffness", "10,2,2,5")
+    assert status == 0 and err == ""
+    assert json.loads(out)["stiffness"]["joint_stiffness"] == [[10, 2], [2, 5]]
+    status, alias, err = run(capsys, *base, "--joint-stiffness", "10,2;2,5")
+    assert status == 0 and alias == out
+    assert err.count("\n") == 1 and err.startswith("warning: --joint-stiffness: rows ")
+    for bad, message in (("10,2,3,5", "must be symmetric"),
+                         ("-1", "must be positive semidefinite")):
+        status, _, err = run(capsys, *base, "--joint-stiffness", bad)
+        assert status == 2 and err.startswith(f"error: --joint-stiffness: {message}"), err
+    status, _, err = run(capsys, spec, "--feasibility", "--grid", "5", "--kx", "1,2,2,1")
+    assert status == 2 and err.startswith("error: --kx: must be positive semidefinite"), err
+    status, out, _ = run(capsys, spec, "--feasibility", "--grid", "5", "--kx", "2,0,0,1",
+                         "--json")
+    assert status == 0 and json.loads(out) == json.loads(
+        run(capsys, spec, "--feasibility", "--grid", "5", "--kx", "2,1", "--json")[1])
 
 
 def test_cli_sweeps_json(capsys):

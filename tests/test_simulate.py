@@ -237,9 +237,16 @@ def test_gain_errors_say_what_is_wrong(tmp_path, capsys):
             (["--gain", "M=1.5", "--gain", "K=1,2,3"],
              "expected a number, 2 diagonal values or the 4 values of a 2x2 matrix "
              "(row-major); got 3 values"),
-            (["--gain", "M=1.5", "--gain", "K=-5"], "K must be positive semidefinite"),
-            (["--gain", "M=0", "--gain", "K=400"], "M must be positive definite"),
-            (["--gain", "M=1.5", "--gain", "K=400,1,2,400"], "K must be finite and symmetric")):
+            (["--gain", "M=1.5", "--gain", "K=-5"], "gain K: must be positive semidefinite"),
+            (["--gain", "M=0", "--gain", "K=400"], "gain M: must be positive definite"),
+            (["--gain", "M=1.5", "--gain", "K=400,1,2,400"], "gain K: must be symmetric"),
+            (["--gain", "M=1.5", "--gain", "K=inf"], "gain K: must be finite")):
         assert main([*base, *extra]) == 2, extra
         err = capsys.readouterr().err.strip()
         assert "\n" not in err and message in err, (extra, err)
+    # the rows of impgen analyze's old spelling: read as the same matrix, one warning line
+    assert main([*base, "--gain", "M=1.5", "--gain", "K=400,1;2,400"]) == 2
+    warning, error = capsys.readouterr().err.strip().split("\n")
+    assert warning == ("warning: --gain K: rows separated by ';' are deprecated; give the "
+                       "values row-major, comma-separated: 400,1,2,400")
+    assert "gain K: must be symmetric" in error

@@ -14,7 +14,7 @@ from ..errors import ImpgenError
 from ..arm.geometry import wrap
 from ..paths import OutputFile
 from ..analysis.actuators import feasibility
-from ..spec import sampling
+from ..spec import matrix, sampling
 from ..spec.commands import parse_command
 from ..analysis.evaluate import Evaluator, analyze, planar_geometry
 from ..analysis.local import has_nonlinear_stiffness, local_stiffness
@@ -22,7 +22,7 @@ from ..analysis.plot_analysis import plot_analysis, plot_feasibility, plot_redun
 from ..analysis.redundancy import redundancy_sweep
 from ..analysis.report import format_analysis, format_feasibility, format_redundancy, jsonable
 
-__all__ = ["parse_matrix", "add_cli", "run"]
+__all__ = ["add_cli", "run"]
 
 
 def _floats(text, what):
@@ -30,25 +30,6 @@ def _floats(text, what):
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise ImpgenError(f"{what}: expected comma-separated numbers, got {text!r}") from None
-
-
-def parse_matrix(text, size, what="stiffness"):
-    """A size×size symmetric matrix from a scalar ``k`` (k·1), a diagonal ``a,b,...``, or
-    the full matrix as rows separated by ';' (``a,b;c,d``)."""
-    rows = [_floats(r, what) for r in text.split(";") if r.strip()]
-    if len(rows) == 1 and len(rows[0]) == 1:
-        K = rows[0][0] * np.eye(size)
-    elif len(rows) == 1 and len(rows[0]) == size:
-        K = np.diag(rows[0])
-    elif len(rows) == size and all(len(r) == size for r in rows):
-        K = np.array(rows)
-    else:
-        raise ImpgenError(f"{what}: expected a scalar, {size} diagonal values, or {size} rows "
-                          f"of {size} values separated by ';', got {text!r}")
-    if not np.all(np.isfinite(K)) or not np.allclose(K, K.T, rtol=0,
-                                                      atol=1e-12 * max(np.abs(K).max(), 1)):
-        raise ImpgenError(f"{what}: the matrix must be finite and symmetric, got {text!r}")
-    return 0.5 * (K + K.T)
 
 
 def add_cli(subparsers):
@@ -74,7 +55,8 @@ def add_cli(subparsers):
     p.add_argument("--json", action="store_true", help="print JSON only")
     p.add_argument("--plot", metavar="FILE.png", type=OutputFile, help="write a plot")
     p.add_argument("--joint-stiffness", metavar="K",
-                   help="joint stiffness K_o: scalar, diagonal 'a,b,...' or rows 'a,b;c,d'")
+                   help="joint stiffness K_o (positive semidefinite): a number, a diagonal "
+                        "a,b,... or n*n values a,b,c,d (row-major)")
     p.add_argument("--x0", metavar="X1,X2,...",
                    help="desired end-point X0 as the law takes it (pose: x,y,z,qw,qx,qy,qz) "
                         "for the local stiffness of a nonlinear K at e = X0 - L(q) "
@@ -89,7 +71,8 @@ def add_cli(subparsers):
                    help="distal link angles (deg) drawn by --redundancy --plot, on the elbow + "
                         "branch where reachable, else elbow -")
     p.add_argument("--kx", metavar="K", default="1",
-                   help="end-point stiffness for --feasibility (N/m; default 1: isotropic)")
+                   help="end-point stiffness for --feasibility, as --joint-stiffness (N/m; "
+                        "default 1: isotropic)")
     p.add_argument("--grid", type=int, default=91, help="grid points per joint (default 91)")
     p.add_argument("--range", metavar="LO1,HI1;LO2,HI2",
                    help="joint ranges of the --feasibility grid (default: limits, else ±180°)")
@@ -135,8 +118,8 @@ def _configuration(args, spec, model, ev):
     if args.deg:
         q = np.array([math.radians(v) if b.kind is JointKind.REVOLUTE else v
                       for v, b in zip(q, model.bodies)])
-    K_o = (parse_matrix(args.joint_stiffness, model.n, "--joint-stiffness")
-           if args.joint_stiffness else None)
+    K_o = (matrix.parse(args.joint_stiffness, model.n, matrix.SEMIDEFINITE,
+                        "--joint-stiffness") if args.joint_stiffness else None)
     result = analyze(model, q, K_o, ev)
     if has_nonlinear_stiffness(spec):
         x0 = _floats(args.x0, "--x0") if args.x0 else None
@@ -175,7 +158,7 @@ def _feasibility(args, spec, model, ev):
     if args.grid < 2:
         raise ImpgenError("--grid needs at least 2 points per joint")
     planar_geometry(model, ev, 2)
-    Kx = parse_matrix(args.kx, 2, "--kx")
+    Kx = matrix.parse(args.kx, 2, matrix.SEMIDEFINITE, "--kx")
     (a1, b1), (a2, b2) = _grid_ranges(args, spec)
     res = feasibility(model, Kx, np.linspace(a1, b1, args.grid),
                       np.linspace(a2, b2, args.grid), ev=ev)

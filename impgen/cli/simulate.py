@@ -3,6 +3,7 @@
 import sys
 import time
 
+from ..spec import matrix
 from ..spec.commands import parse_command
 from ..errors import ImpgenError
 from ..paths import OutputFile
@@ -62,19 +63,19 @@ _X0_KEYS = ("offset", "angle", "wall_depth")  # they shape X0, which a trajector
 
 
 def _gain_arg(text):
-    """``NAME=VALUE`` of --gain: (name, a number or a list of numbers)."""
+    """``NAME=VALUE`` of --gain: (name, a number or a list of numbers), VALUE spelled as
+    every matrix of the command line (:func:`impgen.spec.matrix.numbers`)."""
     import argparse
 
     key, _, value = text.partition("=")
     try:
         if key not in ("M", "B", "K") or not value:
-            raise ValueError
-        vals = _floats(value)
-    except ValueError:
+            raise ImpgenError(text)
+        return key, matrix.numbers(value, f"--gain {key}")
+    except ImpgenError:
         raise argparse.ArgumentTypeError(
             f"invalid gain {text!r}: expected NAME=VALUE with NAME one of M, B, K and VALUE "
-            "a number, a diagonal (comma-separated) or a full matrix (row-major)") from None
-    return key, vals[0] if len(vals) == 1 else vals
+            "a number, a diagonal a,b,... or a full matrix a,b,c,d (row-major)") from None
 
 
 def _log(text):
@@ -101,7 +102,8 @@ def add_cli(subparsers):
     p.add_argument("--step", type=float, help="plant step in s (default: automatic)")
     p.add_argument("--q-init", type=_floats, help="starting joint positions, comma-separated")
     p.add_argument("--gain", type=_gain_arg, action="append", default=[],
-                   help="run-time gain, e.g. K=400 or B=20,20 (diagonal)")
+                   help="run-time gain: K=400, B=20,30 (diagonal) or K=400,0,0,300 "
+                        "(m*m values, row-major)")
     p.add_argument("--command", dest="commands", type=parse_command, action="append", default=[],
                    metavar="NAME=VALUE", help="value of one of the spec's commands {c}, "
                    "e.g. f_max=10 (the others at their defaults)")

@@ -6,39 +6,13 @@ de = V0 − V in the task's coordinates, as the laws define them (docs/conventio
 import casadi as cs
 import numpy as np
 
+from ..spec import matrix
 from ..spec.commands import command_vector
 from ..spec.description import Nonlinear
 from ..errors import ImpgenError
 from .fast import Fast
 
 __all__ = ["Target", "impedance"]
-
-
-def _gain_matrix(key, value, m):
-    """A run-time gain as m×m: a number, m diagonal values, m·m values row-major or an m×m
-    array; M must be symmetric positive definite, B and K positive semidefinite."""
-    value = np.asarray(value, dtype=float)
-    if value.ndim == 0:
-        mat = value * np.eye(m)
-    elif value.shape == (m,):
-        mat = np.diag(value)
-    elif value.shape in ((m * m,), (m, m)):
-        mat = value.reshape(m, m)
-    else:
-        count = value.size
-        raise ImpgenError(f"gain {key}: expected a number, {m} diagonal values or the "
-                          f"{m * m} values of a {m}x{m} matrix (row-major); got {count} "
-                          f"value{'' if count == 1 else 's'}")
-    if not np.all(np.isfinite(mat)) or np.abs(mat - mat.T).max() > 1e-12 * max(
-            np.abs(mat).max(), 1e-300):
-        raise ImpgenError(f"gain {key} must be finite and symmetric")
-    eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
-    definite = key == "M"
-    if (definite and eig.min() <= 0) or eig.min() < -1e-12 * max(np.abs(eig).max(), 1e-300):
-        need = "definite" if definite else "semidefinite"
-        raise ImpgenError(f"gain {key} must be positive {need} "
-                          f"(eigenvalues {', '.join(f'{v:g}' for v in eig)})")
-    return mat
 
 
 class Target:
@@ -86,6 +60,13 @@ class Target:
         return self._fn(np.zeros(self.m), de, self.c)[2].reshape(self.m, self.m, order="F")
 
 
+def _gain(key, value, m):
+    """A run-time gain as m×m (:func:`impgen.spec.matrix.square`): M symmetric positive
+    definite, B and K positive semidefinite."""
+    rule = matrix.DEFINITE if key == "M" else matrix.SEMIDEFINITE
+    return matrix.square(value, m, rule, lambda message: ImpgenError(f"gain {key}: {message}"))
+
+
 def impedance(spec, gains=None, commands=None):
     """(inputs, target) of a run: ``inputs`` the C's fixed inputs besides the state (the
     run-time gains M, B, K as m×m, and ``c``, the commands, when the spec declares any);
@@ -104,7 +85,7 @@ def impedance(spec, gains=None, commands=None):
                           f"give {'their values' if several else 'its value'} ("
                           + " ".join(f"--gain {k}=..." for k in missing) + ", or simulate(..., "
                           f"gains={{{', '.join(repr(k) + ': ...' for k in missing)}}}))")
-    inputs = {key: _gain_matrix(key, gains[key], m) for key in spec.impedance.runtime}
+    inputs = {key: _gain(key, gains[key], m) for key in spec.impedance.runtime}
     c = command_vector(spec, commands)
     mats = {k: inputs.get(k, getattr(spec.impedance, k)) for k in ("M", "B", "K")}
     if spec.commands:

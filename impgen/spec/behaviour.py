@@ -5,6 +5,7 @@ impedance, each checked where it sits (file, line, key)."""
 import numpy as np
 
 from ..contracts import Task
+from . import matrix
 from .expr import RESERVED
 from .description import (GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance, Nonlinear,
                           NullSpace, is_identifier)
@@ -14,8 +15,9 @@ __all__ = ["impedance", "null_space", "commands"]
 
 
 def _spd_matrix(at, m, task=None, semidefinite=False):
-    """Scalar, diagonal list, full matrix or rigid-body ``{m, I}`` (eq. 8) as an m×m array;
-    ``task`` None for a joint-space matrix (no rigid-body form)."""
+    """Scalar, diagonal list, full matrix or rigid-body ``{m, I}`` (eq. 8) as an m×m array,
+    checked by :func:`.matrix.square` (errors at its line); ``task`` None for a joint-space
+    matrix (no rigid-body form)."""
     value = at.value()
     if isinstance(value, Map):
         body = at.mapping({"m", "I"}, required=("m", "I"))
@@ -28,28 +30,11 @@ def _spd_matrix(at, m, task=None, semidefinite=False):
     elif isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
         mat = at.matrix(m, m, GAIN_MAX)
     elif isinstance(value, Seq):
-        mat = np.diag(at.vector(m, GAIN_MAX))
+        mat = at.vector(m, GAIN_MAX)
     else:
-        mat = at.number(limit=GAIN_MAX) * np.eye(m)
-    # the checks work on mat / scale (entries in [-1, 1]) so that no intermediate overflows
-    scale = np.abs(mat).max()
-    unit = mat / scale if scale > 0 else mat
-    if np.abs(unit - unit.T).max() > 1e-12:
-        raise at.error("must be symmetric")
-    unit = 0.5 * unit + 0.5 * unit.T
-    try:
-        eig = np.linalg.eigvalsh(unit) * scale
-    except np.linalg.LinAlgError as exc:
-        raise at.error(f"its eigenvalues cannot be computed ({exc})") from None
-    if semidefinite and eig.min() < -1e-12 * scale:
-        raise at.error(f"must be positive semidefinite (eigenvalues {_fmt(eig)})")
-    if not semidefinite and (scale == 0 or eig.min() <= 1e-12 * scale):
-        raise at.error(f"must be positive definite (eigenvalues {_fmt(eig)})")
-    return 0.5 * mat + 0.5 * mat.T
-
-
-def _fmt(values):
-    return ", ".join(f"{v:.6g}" for v in values)
+        mat = at.number(limit=GAIN_MAX)
+    return matrix.square(mat, m, matrix.SEMIDEFINITE if semidefinite else matrix.DEFINITE,
+                         at.error)
 
 
 # names a command may not take: the error vectors and the expression language's functions
