@@ -15,6 +15,7 @@ from .description import LENGTH_MAX
 from ..errors import SpecError
 from .read import loads
 from .urdf import identifier, load_chain
+from .xacrosrc import add_options, cli_options
 
 __all__ = ["spec_yaml", "add_cli"]
 
@@ -49,8 +50,9 @@ def _key(name):
     return name if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", name) else json.dumps(name)
 
 
-def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
-    """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance.
+def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE, xacro_args=None):
+    """An editable YAML spec with the chain ``ch`` inlined and placeholder impedance
+    (``xacro_args``: the arguments a xacro file was expanded with, named in a comment).
 
     Names from the URDF reach it only as C identifiers or escaped (:func:`_safe`, repr),
     so that no name can end a comment line and add YAML of its own."""
@@ -63,6 +65,9 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
         "# here. Frames: each joint's origin is in the previous moving link's frame (the base",
         f"# link {ch.base!r} for the first); link inertials are in the joint's own frame.",
     ]
+    if xacro_args:
+        out.append("# Expanded by xacro with --xacro-arg " + " ".join(
+            f"{_safe(name)}={_safe(value)}" for name, value in xacro_args.items()) + ".")
     if ch.locked:
         out += [
             "# Locked (impgen import --lock), their links merged as rigid bodies into the",
@@ -84,9 +89,12 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
         f"gravity: {_vec(gravity)}  # m/s^2, base frame",
         "joints:",
     ]
-    for joint, urdf_name, line, group in zip(ch.joints, ch.urdf_names, ch.lines, ch.links):
+    files = ch.files or (ch.file,) * len(ch.joints)
+    for joint, urdf_name, line, group, file in zip(ch.joints, ch.urdf_names, ch.lines, ch.links,
+                                                   files):
         p, ine, fr, lim = joint.placement, joint.inertial, joint.friction, joint.limits
-        out.append(f"  - name: {joint.name}  # URDF joint {urdf_name!r}, line {line}")
+        where = f"line {line}" if file == ch.file else f"{_safe(Path(file).name)} line {line}"
+        out.append(f"  - name: {joint.name}  # URDF joint {urdf_name!r}, {where}")
         out.append(f"    type: {joint.type}")
         out.append(f"    origin: {{xyz: {_vec(p.xyz)}, rpy: {_vec(p.rpy)}}}")
         out.append(f"    axis: {_vec(p.axis)}")
@@ -130,6 +138,7 @@ def _import(args):
     from ..paths import replace_files
 
     path = Path(args.urdf)
+    xacro_args, packages = cli_options(args, path)
     lock = {}
     for name, position in args.lock:
         if name in lock:
@@ -137,8 +146,9 @@ def _import(args):
         lock[name] = position
     _, ch = load_chain(path, args.base, args.tip, lock=lock,
                        lock_error=lambda name, message: SpecError(f"--lock {name}: {message}",
-                                                                  str(path)))
-    text = spec_yaml(ch, path.name)
+                                                                  str(path)),
+                       xacro_args=xacro_args, packages=packages)
+    text = spec_yaml(ch, path.name, xacro_args=xacro_args)
     loads(text, args.out or "<impgen import>")  # the promise: valid as written
     if args.out:
         replace_files({args.out: text})
@@ -164,7 +174,7 @@ def _lock_arg(text):
 
 def add_cli(subparsers):
     """Register ``impgen import ROBOT.urdf --base LINK --tip LINK [--lock NAME=VALUE ...]
-    [-o spec.yaml]``."""
+    [--xacro-arg NAME=VALUE ...] [--package NAME=FOLDER ...] [-o spec.yaml]``."""
     from ..paths import OutputFile
 
     p = subparsers.add_parser(
@@ -172,13 +182,14 @@ def add_cli(subparsers):
         description="Write a YAML spec with the URDF's chain from --base to --tip inlined "
                     "(joints, merged link inertials, friction, tool frame), task pose, "
                     "gravity (0, 0, -9.81) and a placeholder impedance to fill in.")
-    p.add_argument("urdf", help="the URDF file")
+    p.add_argument("urdf", help="the URDF file, or a .xacro file (needs impgen[xacro])")
     p.add_argument("--base", required=True, help="link the arm is mounted on (base frame)")
     p.add_argument("--tip", required=True, help="link whose frame is the tool frame")
     p.add_argument("--lock", type=_lock_arg, action="append", default=[],
                    metavar="NAME=VALUE",
                    help="lock movable joint NAME off the chain at VALUE (rad or m) and merge "
                         "the links below it, e.g. a gripper's fingers (repeatable)")
+    add_options(p)
     p.add_argument("-o", "--out", type=OutputFile,
                    help="spec file to write (default: standard output)")
     p.set_defaults(func=_import)

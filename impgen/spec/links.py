@@ -13,9 +13,9 @@ planar or mimic), which the mark then names. Children are listed in file order.
 import sys
 
 from ..errors import SpecError
-from .sources import read_input, resolve
+from .sources import resolve
 from .urdf import robot_tree
-from .xmlsrc import parse
+from .xacrosrc import add_options, cli_options, read_robot
 
 __all__ = ["link_tree", "load_tree", "add_cli"]
 
@@ -117,25 +117,29 @@ def _cycle(links, parent_joint, link):
         _name(n) for n in cycle + [link]) + "): a URDF is a tree")
 
 
-def load_tree(urdf):
-    """:func:`link_tree` of the URDF file ``urdf`` (a path, or ``pkg://DIST/PATH``)."""
+def load_tree(urdf, xacro_args=None, packages=None):
+    """:func:`link_tree` of the URDF file ``urdf`` (a path, or ``pkg://DIST/PATH``), or of
+    the ``.xacro`` file there expanded with ``xacro_args`` and ``packages``."""
     try:
         path = resolve(str(urdf), ".")
     except ValueError as exc:
         raise SpecError(str(exc), str(urdf)) from None
-    return link_tree(parse(read_input(path, "URDF"), str(path)))
+    return link_tree(read_robot(path, xacro_args, packages)[0])
 
 
 def _links(args):
-    sys.stdout.write(load_tree(args.urdf))
+    sys.stdout.write(load_tree(args.urdf, *cli_options(args, args.urdf)))
 
 
 def add_cli(subparsers):
-    """Register ``impgen links ROBOT.urdf``."""
+    """Register ``impgen links ROBOT.urdf [--xacro-arg NAME=VALUE ...] [--package
+    NAME=FOLDER ...]``."""
     p = subparsers.add_parser(
         "links", help="list a URDF's links and joints as a tree (to pick --base/--tip)",
         description="Print the links and joints of a URDF from its root link down: each "
                     "joint's type, axis and limits, each link's mass, and [n], the movable "
                     "joints from the root (impgen import takes a --tip with n >= 1).")
-    p.add_argument("urdf", help="the URDF file (a path, or pkg://DISTRIBUTION/PATH)")
+    p.add_argument("urdf", help="the URDF file (a path, or pkg://DISTRIBUTION/PATH), or a "
+                                "xacro file (.xacro, needs impgen[xacro])")
+    add_options(p)
     p.set_defaults(func=_links)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import exact
-from . import urdf
+from . import urdf, xacrosrc
 from . import behaviour
 from ..contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
@@ -35,7 +35,6 @@ from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_
 from ..errors import SpecError
 from ..exact import rpy_matrix
 from .sources import decode, read_input, read_source, resolve
-from .xmlsrc import parse
 from .yamlsrc import At, Map, Seq, load_yaml
 
 __all__ = [
@@ -147,7 +146,7 @@ def _frame_default():
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
         "tip", "hold_damping", "precision", "commands", "torque_limits", "lock",
-        "functions"}
+        "functions", "xacro_args", "packages"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -179,10 +178,39 @@ def _urdf_chain(top, value, tool, file):
     base = top.child(value, "base").string()
     tip = top.child(value, "tip").string()
     lock, lock_error = _lock(top.child(value, "lock")) if "lock" in value else ({}, None)
-    chain = urdf.chain(parse(data, str(path)), base, tip, tool,
+    root, extra = _robot(top, value, path, data, Path(file).parent)
+    chain = urdf.chain(root, base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message),
                        lock=lock, lock_error=lock_error)
-    return chain.joints, chain.tool, data, chain.locked
+    return chain.joints, chain.tool, extra, chain.locked
+
+
+def _robot(top, value, path, data, folder):
+    """(root element, the bytes the hash covers) of the ``urdf`` file: the URDF, or a
+    ``.xacro`` file expanded with ``xacro_args`` {name: value} and ``packages`` {name:
+    folder relative to the spec's ``folder``} (docs/urdf.md, xacro)."""
+    keys = [key for key in ("xacro_args", "packages") if key in value]
+    if not xacrosrc.is_xacro(path):
+        if keys:
+            raise top.child(value, keys[0]).error(f"{keys[0]!r} needs a .xacro file as 'urdf'")
+        return xacrosrc.read_robot(path, data=data)
+    if not xacrosrc.installed():
+        raise top.child(value, "urdf").error(xacrosrc.NOT_INSTALLED)
+    args, packages = {}, {}
+    for key, out in (("xacro_args", args), ("packages", packages)):
+        at = top.child(value, key)
+        entries = at.value() if key in value else Map()
+        if not isinstance(entries, Map):
+            raise at.error(f"expected a mapping {{NAME: {'VALUE' if out is args else 'FOLDER'}}}")
+        for name in entries:
+            item = at.child(entries, name)
+            text = item.value() if out is args else item.string()
+            try:
+                out[str(name)] = (xacrosrc.arg_value(str(name), text) if out is args
+                                  else xacrosrc.package_folder(str(name), text, folder))
+            except ValueError as exc:
+                raise item.error(str(exc)) from None
+    return xacrosrc.expand(path, args, packages, data)
 
 
 def _torque_limits(at, joints):
@@ -269,7 +297,7 @@ def loads(text, file="<spec>"):
         joints, tool, extra, locked = _urdf_chain(top, value, tool, file)
         joint_lines = [value.line_of("urdf")] * len(joints)
     else:
-        for key in ("base", "tip", "lock"):
+        for key in ("base", "tip", "lock", "xacro_args", "packages"):
             if key in value:
                 raise top.child(value, key).error(f"{key!r} needs 'urdf' (the URDF file)")
         if "joints" not in value:

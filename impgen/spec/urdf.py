@@ -54,8 +54,7 @@ from .description import (C_KEYWORDS, GAIN_MAX, INERTIA_KEYS, LENGTH_MAX, MASS_M
                           Inertial, Joint, Placement, check_inertia, inertia_matrix)
 from ..errors import SpecError
 from ..exact import rpy_matrix
-from .sources import read_input
-from .xmlsrc import parse
+from .xacrosrc import read_robot
 
 __all__ = ["Chain", "chain", "load_chain", "merge_inertials", "rpy_of", "identifier",
            "robot_tree"]
@@ -73,7 +72,8 @@ class Chain:
     lines), ``links`` (the moving link of each joint, and the links merged into it),
     ``ignored`` (notes on links below movable joints off the chain, not locked),
     ``locked`` ((URDF joint name, position in rad or m, the leader it follows as a mimic
-    joint or None) of each locked joint merged, in file order).
+    joint or None) of each locked joint merged, in file order), ``files`` (the file each
+    joint was written in: ``file``, or for a xacro file, the file its macro is in).
     """
 
     robot: str
@@ -87,6 +87,7 @@ class Chain:
     links: tuple
     ignored: tuple
     locked: tuple = ()
+    files: tuple = ()
 
 
 def rpy_of(rot):
@@ -263,7 +264,7 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
     locks, follows = urdfjoint.locks(by_name, dict(lock or {}), on_path, lock_error)
     merged_locks = {}  # URDF joint name -> position, of the locked joints merged
 
-    joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
+    joints, names, lines, files, groups, ignored, origins = [], [], [], [], [], [], []
     used = set()
     for joint in path:
         origins.append(_origin(joint))
@@ -291,6 +292,7 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
         joints.append(Joint(name, jtype, placement, inertial, friction, limits))
         names.append(joint.attrib["name"])
         lines.append(joint.line)
+        files.append(joint.file)
         groups.append(tuple(merged))
     for name in lock or {}:
         if name not in merged_locks:
@@ -302,7 +304,7 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
                    if name in merged_locks)
     return Chain(robot, root.file, base, tip, tuple(joints),
                  Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
-                 tuple(groups), tuple(ignored), locked)
+                 tuple(groups), tuple(ignored), locked, tuple(files))
 
 
 def _rigid_body(link, links, below, on_path, locks, merged_locks):
@@ -357,8 +359,11 @@ def _subtree_mass(link, links, below):
     return total
 
 
-def load_chain(path, base, tip, tool=None, name_error=None, lock=None, lock_error=None):
-    """Read the URDF at ``path`` and return (its bytes, :func:`chain` of base → tip)."""
-    data = read_input(path, "URDF")
-    return data, chain(parse(data, str(path)), base, tip, tool, name_error, lock, lock_error)
+def load_chain(path, base, tip, tool=None, name_error=None, lock=None, lock_error=None,
+               xacro_args=None, packages=None):
+    """Read the URDF at ``path`` (or expand the ``.xacro`` file there with ``xacro_args``
+    and ``packages``, :func:`impgen.spec.xacrosrc.expand`) and return (the bytes read,
+    :func:`chain` of base → tip)."""
+    root, data = read_robot(path, xacro_args, packages)
+    return data, chain(root, base, tip, tool, name_error, lock, lock_error)
 
