@@ -126,6 +126,7 @@ def _dump(el):
             [_dump(c) for c in el.children])
 
 
+@pytest.mark.slow
 def test_expansion_is_deterministic_and_hashed(copy, tmp_path):
     packages = {"xarm_description": package_folder("xarm_description", PACKAGE)}
     first, read = expand(XACRO, {"payload": "0.5"}, packages)

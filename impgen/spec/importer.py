@@ -1,6 +1,7 @@
-"""``impgen import``: a URDF's base–tip chain written out as an editable YAML spec, with
-the joints, merged link inertials, friction, limits and tool frame inlined and a placeholder
-impedance (docs/urdf.md). ``--lock NAME=VALUE`` locks a movable joint off the chain at a
+"""``impgen import``: a URDF's (or an expanded xacro file's, ``--xacro-arg``, ``--package``)
+base–tip chain written out as an editable YAML spec, with the joints, merged link
+inertials, friction, limits and tool frame inlined and a placeholder impedance
+(docs/urdf.md). ``--lock NAME=VALUE`` locks a movable joint off the chain at a
 position, its subtree merged into the link inertials (``lock:`` of a ``urdf:`` spec)."""
 
 import argparse

@@ -1,5 +1,6 @@
-"""``impgen links``: a URDF's links and joints as a tree, from the root link down, so that
-``--base`` and ``--tip`` for ``impgen import`` can be picked by name (docs/urdf.md).
+"""``impgen links``: a URDF's (or an expanded xacro file's) links and joints as a tree, from
+the root link down, so that ``--base`` and ``--tip`` for ``impgen import`` can be picked by
+name (docs/urdf.md).
 
 Each joint line gives its type, the axis of a movable joint (in the joint frame, as
 written; ``1 0 0`` when absent, the URDF default), the limits written (lower/upper in rad
