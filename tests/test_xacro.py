@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from impgen import SpecError, codegen, law
 from impgen.__main__ import main
@@ -295,6 +296,20 @@ def test_optional_include_and_spliced_argument(tmp_path):
     root, _ = expand(path, {"n": "2 + 4"}, {})  # the file evaluates its argument: a number
     assert [c.attrib["name"] for c in root.children] == ["t6", "base"]
     assert root.children[0].file == str(tmp_path / "sub" / "tip.xacro")
+
+
+def test_yaml_of_the_file_and_pyyaml_left_as_it_was(tmp_path):
+    """xacro.load_yaml gives PyYAML's SafeLoader tags (!degrees ...) whose constructors
+    evaluate the scalar: they work inside the expansion and are gone after it."""
+    (tmp_path / "joint.yaml").write_text("upper: !degrees 90\n")
+    path = _small(tmp_path, '<xacro:property name="c" value="${xacro.load_yaml(\'joint.yaml\')}"/>'
+                            '<link name="l${int(c.upper * 2 / pi)}"/>')
+    root, read = expand(path, {}, {})
+    assert root.children[0].attrib["name"] == "l1"
+    assert read == path.read_bytes() + (tmp_path / "joint.yaml").read_bytes()  # hashed too
+    assert "!degrees" not in yaml.SafeLoader.yaml_constructors
+    with pytest.raises(yaml.YAMLError):
+        yaml.safe_load("x: !degrees 90")
 
 
 def test_xacro_warnings_are_spec_warnings(tmp_path):

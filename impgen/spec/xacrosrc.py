@@ -35,6 +35,8 @@ import warnings
 from pathlib import Path
 from xml.dom import minidom
 
+import yaml
+
 from ..errors import SpecError, SpecWarning
 from .sources import read_input, read_source
 from .xmlsrc import MAX_DEPTH, Element, parse
@@ -191,6 +193,10 @@ class _Expansion:
                (subst, "_eval_env", _no_env), (subst, "_eval_optenv", _no_env)]
         self.original = {name: getattr(obj, name) for obj, name, _ in new}
         table, verbosity = dict(subst._eval_dict), x.verbosity
+        # xacro.load_yaml adds tags to PyYAML's global SafeLoader whose constructors
+        # evaluate the scalar as an expression: take them out again after the expansion
+        constructors = yaml.SafeLoader.__dict__.get("yaml_constructors")
+        constructors = None if constructors is None else dict(constructors)
         try:
             for obj, name, function in new:
                 setattr(obj, name, function)
@@ -203,6 +209,10 @@ class _Expansion:
             subst._eval_dict.update(table)
             x.verbosity = verbosity
             x.substitution_args_context["arg"] = {}
+            if constructors is not None:
+                yaml.SafeLoader.yaml_constructors = constructors
+            elif "yaml_constructors" in yaml.SafeLoader.__dict__:
+                del yaml.SafeLoader.yaml_constructors
 
     def parse(self, inp, filename=None):
         """xacro.parse: a file read as a URDF is, its elements given their lines."""
