@@ -12,8 +12,10 @@ installed Python distribution DIST, found with importlib.metadata in its
 link's frame, and optionally ``lock`` ({URDF joint: position}, movable joints off the chain
 whose subtrees are merged as rigid bodies at those positions). :mod:`impgen.spec.urdf` turns
 that chain into the same joints; ``Spec.sha256`` then hashes the spec's bytes (``lock``
-included) followed by the URDF's, so a changed URDF makes generated code stale.
-``joints`` and ``urdf`` are mutually exclusive.
+included) followed by the URDF's, so a changed URDF makes generated code stale. A
+``.xacro`` ``urdf`` is expanded (:mod:`impgen.spec.xacrosrc`) with ``xacro_args`` and
+``packages``, and every file the expansion read is hashed. ``joints`` and ``urdf`` are
+mutually exclusive.
 
 This module validates each section; reading a typed value at its file, line and key (and
 refusing it there) is :class:`impgen.spec.yamlsrc.At`'s.
@@ -155,7 +157,8 @@ def _urdf_chain(top, value, tool, file):
 
     ``urdf`` is a path relative to the spec file's folder (or absolute), or
     ``pkg://DIST/PATH``, a file of an installed Python distribution (see
-    :func:`impgen.spec.sources.resolve`). Returns (joints, tool Placement, the URDF's bytes).
+    :func:`impgen.spec.sources.resolve`), or a ``.xacro`` file (:func:`_robot`). Returns
+    (joints, tool Placement, the bytes hashed, the locked joints).
     """
     if "joints" in value:
         raise top.child(value, "joints").error("give either 'joints' or 'urdf', not both")

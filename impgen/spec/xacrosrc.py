@@ -23,7 +23,9 @@ builtins and no ``__`` names, as the file's author meant): a xacro file is code,
 build script. Nothing impgen is given is run as code: an argument's value and a package's
 folder may hold only the characters of :data:`SAFE` (no quotes, brackets or ``*``), so that
 a file that splices one into an expression gets a name, a number or a syntax error, never a
-call. The xacro module keeps global state, so one expansion runs at a time (a lock).
+call. The xacro module keeps global state, so one expansion runs at a time (a lock), and
+what it changes in other modules is undone after each (PyYAML's SafeLoader tags; importing
+xacro also replaces minidom's ``Element.writexml``, which impgen does not use).
 """
 
 import contextlib
