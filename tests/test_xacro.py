@@ -22,7 +22,8 @@ from impgen.errors import SpecWarning
 from impgen.spec import read as spec_mod
 from impgen.spec.sources import resolve
 from impgen.spec.urdf import load_chain
-from impgen.spec.xacrosrc import expand, package_folder
+from impgen.spec.xacroopts import package_folder
+from impgen.spec.xacrosrc import expand
 
 DATA = Path(__file__).resolve().parent / "data" / "xacro"
 XACRO = DATA / "arm.urdf.xacro"

@@ -1,7 +1,8 @@
 """Reading what the user wrote: a spec's YAML (:mod:`.read`, the keys; :mod:`.behaviour`, the
 impedance M, B, K; :mod:`.expr`, the expression language), a URDF's chain (:mod:`.urdf`,
 :mod:`.urdfjoint`), the files themselves (:mod:`.sources`, :mod:`.yamlsrc`, :mod:`.xmlsrc`,
-and :mod:`.xacrosrc`, which expands a ``.xacro`` file),
+and :mod:`.xacrosrc`, which expands a ``.xacro`` file with what :mod:`.xacroopts` lets
+reach it),
 and the frozen result (:mod:`.description`). Also the tools that read a URDF for the user
 (:mod:`.importer`, ``impgen import``; :mod:`.links`, ``impgen links``) and the run-time
 command values {c} of the tools that call the laws (:mod:`.commands`).

@@ -16,7 +16,7 @@ from .description import LENGTH_MAX
 from ..errors import SpecError
 from .read import loads
 from .urdf import identifier, load_chain
-from .xacrosrc import add_options, cli_options
+from .xacroopts import add_options, cli_options
 
 __all__ = ["spec_yaml", "add_cli"]
 

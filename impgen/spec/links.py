@@ -16,7 +16,8 @@ import sys
 from ..errors import SpecError
 from .sources import resolve
 from .urdf import robot_tree
-from .xacrosrc import add_options, cli_options, read_robot
+from .xacroopts import add_options, cli_options
+from .xacrosrc import read_robot
 
 __all__ = ["link_tree", "load_tree", "add_cli"]
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import exact
-from . import urdf, xacrosrc
+from . import urdf, xacroopts, xacrosrc
 from . import behaviour
 from ..contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
@@ -199,21 +199,7 @@ def _robot(top, value, path, data, folder):
         return xacrosrc.read_robot(path, data=data)
     if not xacrosrc.installed():
         raise top.child(value, "urdf").error(xacrosrc.NOT_INSTALLED)
-    args, packages = {}, {}
-    for key, out in (("xacro_args", args), ("packages", packages)):
-        at = top.child(value, key)
-        entries = at.value() if key in value else Map()
-        if not isinstance(entries, Map):
-            raise at.error(f"expected a mapping {{NAME: {'VALUE' if out is args else 'FOLDER'}}}")
-        for name in entries:
-            item = at.child(entries, name)
-            text = item.value() if out is args else item.string()
-            try:
-                out[str(name)] = (xacrosrc.arg_value(str(name), text) if out is args
-                                  else xacrosrc.package_folder(str(name), text, folder))
-            except ValueError as exc:
-                raise item.error(str(exc)) from None
-    return xacrosrc.expand(path, args, packages, data)
+    return xacrosrc.expand(path, *xacroopts.from_spec(top, value, folder), data)
 
 
 def _torque_limits(at, joints):

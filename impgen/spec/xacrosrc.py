@@ -20,21 +20,17 @@ impgen changes around it (docs/urdf.md, "xacro"):
 
 xacro evaluates the ``${...}`` Python expressions of the files themselves (with no
 builtins and no ``__`` names, as the file's author meant): a xacro file is code, like a
-build script. Nothing impgen is given is run as code: an argument's value and a package's
-folder may hold only the characters of :data:`SAFE` (no quotes, brackets or ``*``), so that
-a file that splices one into an expression gets a name, a number or a syntax error, never a
-call. The xacro module keeps global state, so one expansion runs at a time (a lock), and
-what it changes in other modules is undone after each (PyYAML's SafeLoader tags; importing
-xacro also replaces minidom's ``Element.writexml``, which impgen does not use).
+build script. Nothing impgen is given is run as code: :mod:`impgen.spec.xacroopts` checks
+the arguments and package folders before they reach xacro. The xacro module keeps global
+state, so one expansion runs at a time (a lock), and what it changes in other modules is
+undone after each (PyYAML's SafeLoader tags; importing xacro also replaces minidom's
+``Element.writexml``, which impgen does not use).
 """
 
 import contextlib
-import os
-import re
 import sys
 import threading
 import warnings
-from pathlib import Path
 from xml.dom import minidom
 
 import yaml
@@ -43,13 +39,8 @@ from ..errors import SpecError, SpecWarning
 from .sources import read_input, read_source
 from .xmlsrc import MAX_DEPTH, Element, parse
 
-__all__ = ["SAFE", "NOT_INSTALLED", "installed", "is_xacro", "read_robot", "expand",
-           "arg_value", "package_folder", "add_options", "cli_options"]
+__all__ = ["NOT_INSTALLED", "installed", "is_xacro", "read_robot", "expand"]
 
-SAFE = re.compile(r"[\w .,:+/=~@-]*\Z")  # an argument's value or a package folder
-_ARG = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
-_PACKAGE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*\Z")
-_SAFE_TEXT = "letters, digits, spaces and _ . , : + - / = ~ @"
 _KEY = "impgen.source"  # minidom user data of each element: (file, line)
 _LOCK = threading.Lock()
 NOT_INSTALLED = ("reading a .xacro file needs the xacro package: install 'impgen[xacro]' "
@@ -70,42 +61,6 @@ def installed():
     return True
 
 
-def arg_value(name, value):
-    """The text of xacro argument ``name`` = ``value`` (a string, a number or a boolean, as
-    YAML gives it: true is "true", a float its repr); ValueError with the reason."""
-    if not _ARG.match(name):
-        raise ValueError(f"argument name {name!r}: expected letters, digits, _ and -, not "
-                         "starting with a digit or -")
-    if not isinstance(value, (str, int, float)):
-        raise ValueError(f"argument {name!r}: expected a string, a number or a boolean, "
-                         f"got {type(value).__name__} {value!r}")
-    text = (("true" if value else "false") if isinstance(value, bool) else
-            repr(value) if isinstance(value, float) else str(value))
-    if not SAFE.match(text):
-        raise ValueError(_unsafe(f"the value {text!r} of argument {name!r}", text))
-    return text
-
-
-def package_folder(name, folder, relative_to="."):
-    """The folder of package ``name`` (``folder``, relative to ``relative_to``) as an
-    absolute POSIX path, what ``$(find name)`` gives; ValueError with the reason."""
-    if not _PACKAGE.match(name):
-        raise ValueError(f"package name {name!r}: expected letters, digits, _ . and -")
-    path = Path(os.path.abspath(Path(relative_to) / folder))
-    if not path.is_dir():
-        raise ValueError(f"package {name!r}: {str(path)!r} is not a folder")
-    text = path.as_posix()
-    if not SAFE.match(text):
-        raise ValueError(_unsafe(f"the folder of package {name!r}, {text!r},", text))
-    return text
-
-
-def _unsafe(what, text):
-    bad = next(c for c in text if not SAFE.match(c))
-    return (f"{what} contains {bad!r}: only {_SAFE_TEXT} are allowed (a xacro file may "
-            "splice it into a Python expression; nothing impgen is given is run as code)")
-
-
 def read_robot(path, xacro_args=None, packages=None, data=None):
     """(root :class:`~impgen.spec.xmlsrc.Element`, the bytes a spec's hash covers) of the
     URDF or, for a ``.xacro`` path, the expanded xacro at ``path``; ``data``: its bytes if
@@ -121,9 +76,9 @@ def expand(path, xacro_args, packages, data=None):
     """The xacro file at ``path`` expanded: (root Element, the bytes of every file read,
     in the order read).
 
-    ``xacro_args`` {name: value str} (from :func:`arg_value`), ``packages``
-    {name: absolute folder} (from :func:`package_folder`). Every failure is a SpecError at
-    the xacro file and line where it can be known, the package missing included.
+    ``xacro_args`` {name: value str}, ``packages`` {name: absolute folder}, both checked by
+    :mod:`impgen.spec.xacroopts`. Every failure is a SpecError at the xacro file and line
+    where it can be known, the package missing included.
     """
     try:
         import xacro
@@ -343,45 +298,3 @@ def _tree(top, fallback):
         (parent.children if parent else roots).append(el)
         todo.extend((child, el, depth + 1) for child in reversed(_elements(node)))
     return roots[0]
-
-
-def _pair(kind, check):
-    """An argparse type for ``NAME=VALUE`` options, VALUE checked by ``check``."""
-    def parse_pair(text):
-        import argparse
-
-        name, eq, value = text.partition("=")
-        try:
-            if not (name and eq):
-                raise ValueError(f"expected NAME={kind}")
-            return name, check(name, value)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
-    return parse_pair
-
-
-def add_options(parser):
-    """``--xacro-arg NAME=VALUE`` and ``--package NAME=FOLDER`` (both repeatable)."""
-    parser.add_argument("--xacro-arg", type=_pair("VALUE", arg_value), action="append",
-                        default=[], metavar="NAME=VALUE", dest="xacro_args",
-                        help="a .xacro file's argument $(arg NAME) (repeatable)")
-    parser.add_argument("--package", type=_pair("FOLDER", package_folder), action="append",
-                        default=[], metavar="NAME=FOLDER", dest="packages",
-                        help="the folder of package NAME, for $(find NAME) and "
-                             "package://NAME/ in a .xacro file (repeatable)")
-
-
-def cli_options(args, path):
-    """({argument: value}, {package: folder}) of the parsed options for the file ``path``;
-    a SpecError for a name given twice or for options given with a plain URDF."""
-    out = []
-    for option, pairs in (("--xacro-arg", args.xacro_args), ("--package", args.packages)):
-        if pairs and not is_xacro(path):
-            raise SpecError(f"{option} applies to .xacro files only", str(path))
-        found = {}
-        for name, value in pairs:
-            if name in found:
-                raise SpecError(f"{option} {name} is given twice", str(path))
-            found[name] = value
-        out.append(found)
-    return tuple(out)
