@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import exact
-from . import urdf, xacroopts, xacrosrc
+from . import urdf, xacroopts
 from . import behaviour
 from ..contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
@@ -157,8 +157,9 @@ def _urdf_chain(top, value, tool, file):
 
     ``urdf`` is a path relative to the spec file's folder (or absolute), or
     ``pkg://DIST/PATH``, a file of an installed Python distribution (see
-    :func:`impgen.spec.sources.resolve`), or a ``.xacro`` file (:func:`_robot`). Returns
-    (joints, tool Placement, the bytes hashed, the locked joints).
+    :func:`impgen.spec.sources.resolve`), or a ``.xacro`` file
+    (:func:`impgen.spec.xacroopts.spec_robot`). Returns (joints, tool Placement, the bytes
+    hashed, the locked joints).
     """
     if "joints" in value:
         raise top.child(value, "joints").error("give either 'joints' or 'urdf', not both")
@@ -181,25 +182,11 @@ def _urdf_chain(top, value, tool, file):
     base = top.child(value, "base").string()
     tip = top.child(value, "tip").string()
     lock, lock_error = _lock(top.child(value, "lock")) if "lock" in value else ({}, None)
-    root, extra = _robot(top, value, path, data, Path(file).parent)
+    root, extra = xacroopts.spec_robot(top, value, path, data, Path(file).parent)
     chain = urdf.chain(root, base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message),
                        lock=lock, lock_error=lock_error)
     return chain.joints, chain.tool, extra, chain.locked
-
-
-def _robot(top, value, path, data, folder):
-    """(root element, the bytes the hash covers) of the ``urdf`` file: the URDF, or a
-    ``.xacro`` file expanded with ``xacro_args`` {name: value} and ``packages`` {name:
-    folder relative to the spec's ``folder``} (docs/urdf.md, xacro)."""
-    keys = [key for key in ("xacro_args", "packages") if key in value]
-    if not xacrosrc.is_xacro(path):
-        if keys:
-            raise top.child(value, keys[0]).error(f"{keys[0]!r} needs a .xacro file as 'urdf'")
-        return xacrosrc.read_robot(path, data=data)
-    if not xacrosrc.installed():
-        raise top.child(value, "urdf").error(xacrosrc.NOT_INSTALLED)
-    return xacrosrc.expand(path, *xacroopts.from_spec(top, value, folder), data)
 
 
 def _torque_limits(at, joints):

@@ -1,7 +1,8 @@
 """What impgen lets reach a xacro expansion (:mod:`impgen.spec.xacrosrc`): the arguments
 ``$(arg NAME)`` and the package folders of ``$(find NAME)`` and ``package://NAME/``, from the
 command line (``--xacro-arg NAME=VALUE``, ``--package NAME=FOLDER``) or from a spec
-(``xacro_args:``, ``packages:``; docs/urdf.md, "xacro").
+(``xacro_args:``, ``packages:``, read with the spec's ``urdf`` file by :func:`spec_robot`;
+docs/urdf.md, "xacro").
 
 xacro splices an argument's text, and the folder that ``$(find)`` gives, into the file's
 text, also inside ``${...}``, which it evaluates as Python. Nothing impgen is given may act
@@ -17,10 +18,11 @@ import re
 from pathlib import Path
 
 from ..errors import SpecError
+from . import xacrosrc
 from .xacrosrc import is_xacro
 from .yamlsrc import Map
 
-__all__ = ["SAFE", "arg_value", "package_folder", "from_spec", "add_options", "cli_options"]
+__all__ = ["SAFE", "arg_value", "package_folder", "from_spec", "spec_robot", "add_options", "cli_options"]
 
 SAFE = re.compile(r"[\w .,:+/=~@-]*\Z")  # an argument's value or a package folder
 _ARG = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
@@ -83,6 +85,20 @@ def from_spec(top, value, folder):
             except ValueError as exc:
                 raise item.error(str(exc)) from None
     return args, packages
+
+
+def spec_robot(top, value, path, data, folder):
+    """(root element, the bytes the hash covers) of a spec's ``urdf`` file at ``path``
+    (``data``: its bytes): the URDF, or a ``.xacro`` file expanded with ``xacro_args`` and
+    ``packages`` (:func:`from_spec`); ``top``: the spec's At, ``value``: its mapping."""
+    keys = [key for key in ("xacro_args", "packages") if key in value]
+    if not xacrosrc.is_xacro(path):
+        if keys:
+            raise top.child(value, keys[0]).error(f"{keys[0]!r} needs a .xacro file as 'urdf'")
+        return xacrosrc.read_robot(path, data=data)
+    if not xacrosrc.installed():
+        raise top.child(value, "urdf").error(xacrosrc.NOT_INSTALLED)
+    return xacrosrc.expand(path, *from_spec(top, value, folder), data)
 
 
 def _pair(kind, check):
