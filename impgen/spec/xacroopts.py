@@ -19,10 +19,10 @@ from pathlib import Path
 
 from ..errors import SpecError
 from . import xacrosrc
-from .xacrosrc import is_xacro
 from .yamlsrc import Map
 
-__all__ = ["SAFE", "arg_value", "package_folder", "from_spec", "spec_robot", "add_options", "cli_options"]
+__all__ = ["SAFE", "arg_value", "package_folder", "from_spec", "spec_robot", "add_options",
+           "cli_options"]
 
 SAFE = re.compile(r"[\w .,:+/=~@-]*\Z")  # an argument's value or a package folder
 _ARG = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*\Z")
@@ -130,7 +130,7 @@ def cli_options(args, path):
     a SpecError for a name given twice or for options given with a plain URDF."""
     out = []
     for option, pairs in (("--xacro-arg", args.xacro_args), ("--package", args.packages)):
-        if pairs and not is_xacro(path):
+        if pairs and not xacrosrc.is_xacro(path):
             raise SpecError(f"{option} applies to .xacro files only", str(path))
         found = {}
         for name, value in pairs:
