@@ -12,8 +12,10 @@ installed Python distribution DIST, found with importlib.metadata in its
 link's frame, and optionally ``lock`` ({URDF joint: position}, movable joints off the chain
 whose subtrees are merged as rigid bodies at those positions). :mod:`impgen.spec.urdf` turns
 that chain into the same joints; ``Spec.sha256`` then hashes the spec's bytes (``lock``
-included) followed by the URDF's, so a changed URDF makes generated code stale.
-``joints`` and ``urdf`` are mutually exclusive.
+included) followed by the URDF's, so a changed URDF makes generated code stale. A
+``.xacro`` ``urdf`` is expanded (:mod:`impgen.spec.xacrosrc`) with ``xacro_args`` and
+``packages``, and every file the expansion read is hashed. ``joints`` and ``urdf`` are
+mutually exclusive.
 
 This module validates each section; reading a typed value at its file, line and key (and
 refusing it there) is :class:`impgen.spec.yamlsrc.At`'s.
@@ -26,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import exact
-from . import urdf
+from . import urdf, xacroopts
 from . import behaviour
 from ..contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
@@ -35,7 +37,6 @@ from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_
 from ..errors import SpecError
 from ..exact import rpy_matrix
 from .sources import decode, read_input, read_source, resolve
-from .xmlsrc import parse
 from .yamlsrc import At, Map, Seq, load_yaml
 
 __all__ = [
@@ -147,7 +148,7 @@ def _frame_default():
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
         "tip", "hold_damping", "precision", "commands", "torque_limits", "lock",
-        "functions"}
+        "functions", "xacro_args", "packages"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -156,7 +157,9 @@ def _urdf_chain(top, value, tool, file):
 
     ``urdf`` is a path relative to the spec file's folder (or absolute), or
     ``pkg://DIST/PATH``, a file of an installed Python distribution (see
-    :func:`impgen.spec.sources.resolve`). Returns (joints, tool Placement, the URDF's bytes).
+    :func:`impgen.spec.sources.resolve`), or a ``.xacro`` file
+    (:func:`impgen.spec.xacroopts.spec_robot`). Returns (joints, tool Placement, the bytes
+    hashed, the locked joints).
     """
     if "joints" in value:
         raise top.child(value, "joints").error("give either 'joints' or 'urdf', not both")
@@ -179,10 +182,11 @@ def _urdf_chain(top, value, tool, file):
     base = top.child(value, "base").string()
     tip = top.child(value, "tip").string()
     lock, lock_error = _lock(top.child(value, "lock")) if "lock" in value else ({}, None)
-    chain = urdf.chain(parse(data, str(path)), base, tip, tool,
+    root, extra = xacroopts.spec_robot(top, value, path, data, Path(file).parent)
+    chain = urdf.chain(root, base, tip, tool,
                        name_error=lambda key, message: top.child(value, key).error(message),
                        lock=lock, lock_error=lock_error)
-    return chain.joints, chain.tool, data, chain.locked
+    return chain.joints, chain.tool, extra, chain.locked
 
 
 def _torque_limits(at, joints):
@@ -269,7 +273,7 @@ def loads(text, file="<spec>"):
         joints, tool, extra, locked = _urdf_chain(top, value, tool, file)
         joint_lines = [value.line_of("urdf")] * len(joints)
     else:
-        for key in ("base", "tip", "lock"):
+        for key in ("base", "tip", "lock", "xacro_args", "packages"):
             if key in value:
                 raise top.child(value, key).error(f"{key!r} needs 'urdf' (the URDF file)")
         if "joints" not in value:
