@@ -48,8 +48,13 @@ def docstring(entry, arm, precision):
              "", "Raises", "------", "impgen.StatusError",
              *textwrap.wrap(f"on a non-zero status, with the outputs the C returned in its "
                             f"``outputs``. ``.call(...)`` returns ({outs}, status) instead and "
-                            "never raises on a status; ``.batch(...)`` evaluates N states in "
-                            "one call (each input (N, ...)).", _WIDTH,
+                            "never raises on a status; " + (
+                                "the state is read and written in place (the manifest's "
+                                "state.fields)." if entry["law"] == "step" else
+                                "the state it returns is the stateful step's."
+                                if entry["law"] == "step_init" else
+                                "``.batch(...)`` evaluates N states in one call (each input "
+                                "(N, ...))."), _WIDTH,
                             initial_indent="    ", subsequent_indent="    "),
              "", "Statuses", "--------"]
     for code, status in sorted(entry["status_codes"].items(), key=lambda kv: int(kv[0])):

@@ -7,7 +7,8 @@ import ctypes
 
 import numpy as np
 
-from ..contracts import Status
+from . import describe
+from ..contracts import Precision, Status
 from ..errors import StatusError
 
 __all__ = ["StepFunction", "Stepper"]
@@ -19,8 +20,11 @@ class StepFunction:
     :class:`~impgen.errors.StatusError` on a non-OK status (its ``outputs`` holds the
     result all the same)."""
 
-    def __init__(self, lib, entry, state, dtype=np.float64):
-        self.dtype = np.dtype(dtype)
+    def __init__(self, lib, entry, state, precision=Precision.DOUBLE, arm=None):
+        self.dtype = np.dtype(precision.dtype)
+        self.__name__ = self.__qualname__ = entry["law"]
+        self.__doc__ = describe.docstring(entry, arm or entry["name"], precision)
+        self.__signature__ = describe.signature(entry, precision)
         self.name, self.law = entry["name"], entry["law"]
         self.inputs, self.outputs = entry["inputs"], entry["outputs"]
         self.status_codes = {int(k): v for k, v in entry["status_codes"].items()}
@@ -29,6 +33,13 @@ class StepFunction:
         self._fn = getattr(lib, self.name)
         self._fn.argtypes = [ctypes.c_void_p] * (len(self.inputs) + len(self.outputs))
         self._fn.restype = ctypes.c_int
+
+    def __get__(self, obj, objtype=None):
+        """Itself (a routine to pydoc, as :class:`~impgen.runtime.controller.Function`)."""
+        return self
+
+    def __repr__(self):
+        return f"<impgen step function {self.name}({', '.join(a['name'] for a in self.inputs)})>"
 
     def _arrays(self, args, kwargs, names):
         """The input arrays of ``names``, from positional ``args`` then ``kwargs``."""
