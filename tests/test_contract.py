@@ -161,6 +161,8 @@ def test_header_states_the_contract(path):
         block = next(b for b in blocks if b.startswith(fn["law"] + ":"))
         words = " ".join(line.lstrip(" *") for line in block.splitlines())
         assert f"Stack: at most {fn['work_bytes']} bytes" in words, fn["name"]
+        if "wraps" in fn:  # the stateful step: one state, no batch (tests/test_step.py)
+            continue
         batch = next(b for b in blocks if b.startswith(fn["law"] + "_batch:"))
         batch = " ".join(line.lstrip(" *") for line in batch.splitlines())
         strides = ", ".join(f"{a['name']} + i*{int(np.prod(a['shape']))}"

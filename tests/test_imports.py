@@ -123,6 +123,12 @@ def test_reference_imports_nothing_of_impgen():
     assert graph["impgen.verify.refexpr"] == set()
 
 
+def test_refstep_imports_only_the_reference():
+    """The independent stateful step checks impgen's: it may build on the reference alone."""
+    assert _graph()["impgen.verify.refstep"] <= {"impgen.verify.reference",
+                                                 "impgen.verify.refexpr"}
+
+
 def test_graph_sees_deferred_and_package_imports():
     graph = _graph()
     assert "impgen.pipeline" in graph["impgen"]  # from .pipeline import check
