@@ -77,10 +77,13 @@ _SUBCOMMANDS = (importer.add_cli, links.add_cli, simulate.add_cli, analyze.add_c
 def _check(args):
     from .pipeline import check
 
+    from .spec.stages import summary
+
     spec, model = check(args.spec)
     print(f"{args.spec}: ok: arm '{spec.name}', {model.n} joints, task {spec.task} "
           f"({model.m} coordinates), laws {', '.join(spec.laws)}; other functions "
-          f"{', '.join(spec.functions) or 'none'}")
+          f"{', '.join(spec.functions) or 'none'}"
+          + (f"; stateful step {spec.name}_step: {summary(spec)}" if spec.stages else ""))
 
 
 def _compile(args):

@@ -5,7 +5,7 @@ filter and the largest dt, each checked where it sits (file, line, key)."""
 from .description import GAIN_MAX, Nonlinear, Stages, Tank
 from .yamlsrc import Seq
 
-__all__ = ["stages", "ENERGY_MAX", "TIME_MAX"]
+__all__ = ["stages", "summary", "ENERGY_MAX", "TIME_MAX"]
 
 ENERGY_MAX = 1e9  # J: the tank's bounds (a 1 kg mass at 45 km/s)
 TIME_MAX = 1e3  # s: the filter's time constant and max_dt
@@ -64,3 +64,23 @@ def stages(at, joints, impedance, laws):
     times = {k: at.child(value, k).number(lo=0.0, lo_open=True, limit=TIME_MAX)
              for k in ("command_filter", "max_dt") if k in value}
     return Stages(tank, rates, times.get("command_filter"), times.get("max_dt"))
+
+
+def summary(spec):
+    """One line on a spec's stages, for ``impgen check``: each stage with its numbers, and
+    what refills the tank."""
+    st, parts = spec.stages, []
+    if st.command_filter is not None:
+        parts.append(f"command filter {st.command_filter:g} s")
+    if st.energy_tank is not None:
+        t = st.energy_tank
+        B = spec.impedance.B
+        refill = ("no refill (a dissipation-form B)" if isinstance(B, Nonlinear)
+                  and B.kind == "dissipation" else "refilled by the damper")
+        parts.append(f"energy tank {t.initial:g} J in [{t.low:g}, {t.high:g}] J, {refill}")
+    if st.torque_rate_limit is not None:
+        rates = sorted({(r, j.type.units[3]) for r, j in zip(st.torque_rate_limit, spec.joints)})
+        parts.append("torque rate limit " + ", ".join(f"{r:g} {u}/s" for r, u in rates))
+    if st.max_dt is not None:
+        parts.append(f"max_dt {st.max_dt:g} s")
+    return ", ".join(parts) or "no stages (the state and the dt check only)"
