@@ -126,7 +126,7 @@ class Stepped:
         return out
 
 
-BAD_KINDS = ("dt_nan", "dt_zero", "dt_negative", "dt_big", "q_nan", "qd_inf", "x0_nan",
+BAD_KINDS = ("dt_nan", "dt_inf", "dt_zero", "dt_negative", "dt_big", "q_nan", "qd_inf", "x0_nan",
              "v0_inf", "f_nan", "c_out", "c_nan", "gain_bad", "gain_nan", "quat")
 
 
@@ -173,7 +173,7 @@ def _spoil(kind, values, dt, spec, rng):
     if kind.startswith("dt_"):
         if kind == "dt_big" and spec.stages.max_dt is None:
             return None
-        return {"dt_nan": float("nan"), "dt_zero": 0.0, "dt_negative": -1e-3,
+        return {"dt_nan": float("nan"), "dt_inf": float("inf"), "dt_zero": 0.0, "dt_negative": -1e-3,
                 "dt_big": 2.5 * (spec.stages.max_dt or 1.0)}[kind]
     key = {"q": "q", "qd": "qd", "x0": "x0", "v0": "v0", "f": "f_int", "c": "c",
            "gain": None, "quat": "x0"}[kind.split("_")[0]]

@@ -101,11 +101,11 @@ def _init(spec, step, real):
 def _dt_used(P, stages, real):
     """The C expression of the dt the rate limit uses: dt capped at max_dt, 0 where dt is
     not finite and positive."""
+    good = f"{P}_finite(dt, 1) && dt[0] > {real.zero}"
     if stages.max_dt is None:
-        return f"{P}_finite(dt, 1) && dt[0] > {real.zero} ? dt[0] : {real.zero}"
+        return f"{good} ? dt[0] : {real.zero}"
     cap = real.literal(stages.max_dt)
-    return (f"dt[0] > {real.zero} && dt[0] <= {cap} ? dt[0] : "
-            f"(dt[0] > {cap} ? {cap} : {real.zero})")
+    return f"{good} ? (dt[0] < {cap} ? dt[0] : {cap}) : {real.zero}"
 
 
 def _region(step, first, last):
