@@ -8871,7 +8871,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     else ur5_nonlinear_zero(tau, 6);
   }
   if (status != UR5_NONLINEAR_BAD_STATE || ur5_nonlinear_finite(state + UR5_NONLINEAR_STATE_TAU, 6))
-    status = ur5_nonlinear_rate_limit(tau, state + UR5_NONLINEAR_STATE_TAU, dt[0] > 0. && dt[0] <= 0.01 ? dt[0] : (dt[0] > 0.01 ? 0.01 : 0.), status);
+    status = ur5_nonlinear_rate_limit(tau, state + UR5_NONLINEAR_STATE_TAU, ur5_nonlinear_finite(dt, 1) && dt[0] > 0. ? (dt[0] < 0.01 ? dt[0] : 0.01) : 0., status);
   if (!held) for (i = 7; i < 19; ++i) state[i] = next[i];
   else if (status != UR5_NONLINEAR_BAD_STATE) state[UR5_NONLINEAR_STATE_X_VALID] = 0.;  /* no refill next */
   for (i = 0; i < 6; ++i) state[UR5_NONLINEAR_STATE_TAU + i] = tau[i];
