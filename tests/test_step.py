@@ -135,7 +135,6 @@ def test_long_trace_stages(arms, name):
 def test_ur5_nonlinear_from_generated():
     """The committed ur5_nonlinear (a pose arm with a command and a tank): a short trace
     against the reference, and its manifest's state as the header lays it out."""
-    pytest.importorskip("example_robot_data")
     from cases import ROOT
 
     arm = Stepped(ROOT / "generated" / "ur5_nonlinear")
