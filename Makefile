@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench bench-scaling bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test bench bench-scaling bench-embedded bench-tank firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -68,6 +68,11 @@ bench-scaling: $(BIN)/.bench
 # the CasADi float peer on the M4F: build/bench/embedded.md (a few minutes).
 bench-embedded: $(BIN)/.test
 	$(BIN)/python bench/embedded.py
+
+# The energy tank of the stateful step over 10^4 randomized switching runs of planar2's
+# target model (make test runs 200): build/bench/tank/tank.md (a few minutes).
+bench-tank: $(BIN)/.test
+	$(BIN)/python bench/tank.py
 
 # The bare-metal UR5 loop (examples/firmware/ur5_m4f.c): 1 s at 1 kHz on an emulated
 # Cortex-M4F in single precision, against the same source on the host in double
