@@ -111,8 +111,17 @@ class Stepped:
 
     def fields(self, state):
         """{field name: view of ``state``} as the manifest lays it out."""
-        return {f["name"]: self.ctl.step.field(state, f["name"])
+        return {f["name"]: state[f["offset"]:f["offset"] + int(np.prod(f["shape"]))]
                 for f in self.ctl.manifest["state"]["fields"]}
+
+    def layout(self, rstate):
+        """The reference's state dict as one vector in the C's layout, and the index of
+        each number's field (for a per-field scale)."""
+        fields = self.ctl.manifest["state"]["fields"]
+        values = np.concatenate([np.ravel(rstate[f["name"]]) for f in fields])
+        which = np.concatenate([np.full(int(np.prod(f["shape"])), i)
+                                for i, f in enumerate(fields)])
+        return values, which
 
     def gains(self, rng):
         """Random requested run-time gains around the compile-time ones (m×m)."""

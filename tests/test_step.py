@@ -47,6 +47,17 @@ def _close(a, b):
     return bool(np.abs(a - b).max(initial=0.0) <= RTOL * max(np.abs(b).max(initial=0.0), 1.0))
 
 
+def _close_fields(a, b, which):
+    """:func:`_close` field by field: each field's scale its own largest |value|."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    nan = np.isnan(b)
+    if not np.array_equal(np.isnan(a), nan):
+        return False
+    scale = np.ones(which.max() + 1)
+    np.maximum.at(scale, which[~nan], np.abs(b[~nan]))
+    return bool(np.all(np.abs(a - b)[~nan] <= RTOL * scale[which[~nan]]))
+
+
 def _rate_ok(arm, prev, tau, dt):
     rate = arm.spec.stages.torque_rate_limit
     if rate is None or not np.all(np.isfinite(prev)):  # a corrupted tau: nothing to limit
@@ -67,6 +78,8 @@ def run(arm, ref, rng, steps, bad=0.03):
     rstate, rst = ref.init(q0, **gains)
     assert rst == 0
     tank = arm.spec.stages.energy_tank
+    at = ctl.step.fields["tau"]["offset"]
+    tau_at = slice(at, at + arm.model.n)
     counts = {}
     for k, (dt, values, kind) in enumerate(trace(arm, rng, steps, bad)):
         if rng.random() < 0.004:  # a corrupted state, then (later) step_init
@@ -77,12 +90,13 @@ def run(arm, ref, rng, steps, bad=0.03):
         counts[status] = counts.get(status, 0) + 1
         assert status == rstatus, (k, kind, status, rstatus)
         assert _close(tau, rtau), (k, kind, status, tau, rtau)
-        fields = arm.fields(state)
-        for name, v in fields.items():
-            if not _close(v, rstate[name]):
-                raise AssertionError((k, kind, status, name, v, rstate[name]))
+        want, which = arm.layout(rstate)
+        if not _close_fields(state, want, which):
+            raise AssertionError((k, kind, status, dict(zip(arm.fields(state), zip(
+                arm.fields(state).values(), arm.fields(want).values())))))
         assert status == 12 or np.all(np.isfinite(state)), (k, kind)  # a bad input: finite
-        assert _rate_ok(arm, arm.fields(prev)["tau"], tau, dt), (k, kind, status)
+        fields = arm.fields(state)
+        assert _rate_ok(arm, prev[tau_at], tau, dt), (k, kind, status)
         if tank is not None and status != 12:
             assert tank.low <= fields["tank_energy"][0] <= tank.high, (k, fields)
         if status == 12 and rng.random() < 0.2:  # BAD_STATE: step_init recovers it
