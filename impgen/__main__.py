@@ -5,9 +5,9 @@ each of which defines ``add_cli(subparsers)`` registering a parser whose
 Exit status (:data:`EXIT_OK`, :data:`EXIT_INPUT`, :data:`EXIT_INTERNAL`): 0 success; 2 a
 problem with the input (spec, URDF, option, output path, file, C compiler), reported as
 one ``error: ...`` line; 3 an internal error of impgen, reported as one line asking for a
-report, with the traceback under ``--debug``. Output options are declared with
-``type=OutputFile`` or ``type=OutputDir`` (:mod:`impgen.paths`) and checked before any
-handler runs.
+report, with the traceback under ``--debug``. Output files are declared with
+``type=OutputFile`` (:mod:`impgen.paths`) and checked before any handler runs; the output
+folder of ``compile -o`` is checked by :func:`impgen.compile_spec`, once, before its work.
 """
 
 import argparse
@@ -25,7 +25,7 @@ import yaml
 from .cli import analyze, simulate
 from .contracts import Precision
 from .errors import ImpgenError, SpecWarning
-from .paths import OutputDir, check_outputs
+from .paths import check_outputs
 from .spec import importer, links
 from .verify import precision
 from .version import __version__
@@ -48,7 +48,7 @@ def get_argument_parser():
     p.add_argument("spec")
     p = sub.add_parser("compile", help="generate C, header, manifest and make fragment")
     p.add_argument("spec")
-    p.add_argument("-o", "--out", type=OutputDir,
+    p.add_argument("-o", "--out",
                    help="output folder (default: generated/<name>)")
     p.add_argument("--precision", choices=[p.value for p in Precision],
                    help="floating-point type of the generated C (default: the spec's "

@@ -1,9 +1,10 @@
 """Output paths: checked before the work starts, written all or nothing.
 
-A command-line option that names an output is declared with ``type=OutputFile`` or
-``type=OutputDir``; ``impgen``'s top level runs :func:`check_outputs` on the parsed
-arguments before any handler, so a bad ``-o``, ``--plot`` or ``--csv`` fails at once with
-one line instead of after a long compile or simulation. The checks create nothing: they
+A command-line option that names an output file is declared with ``type=OutputFile``;
+``impgen``'s top level runs :func:`check_outputs` on the parsed arguments before any
+handler, so a bad ``--plot`` or ``--csv`` fails at once with one line instead of after a
+long simulation. An output folder is checked by what writes it, once, before its long work
+(:func:`impgen.compile_spec` for ``impgen compile -o``). The checks create nothing: they
 probe the nearest existing folder with a temporary file that is removed at once.
 """
 
@@ -13,16 +14,12 @@ from pathlib import Path
 
 from .errors import ImpgenError
 
-__all__ = ["OutputFile", "OutputDir", "check_output_file", "check_output_dir",
-           "check_outputs", "replace_files"]
+__all__ = ["OutputFile", "check_output_file", "check_output_dir", "check_outputs",
+           "replace_files"]
 
 
 class OutputFile(str):
     """An argparse ``type``: a file the command will write (checked by :func:`check_outputs`)."""
-
-
-class OutputDir(str):
-    """An argparse ``type``: a folder the command will write into (created if missing)."""
 
 
 def _probe(folder, shown):
@@ -57,7 +54,7 @@ def check_output_file(path):
 
 def check_output_dir(path):
     """Refuse ``path`` as an output folder when it is a file, lies under a file, or its
-    nearest existing folder refuses new files. Creates nothing."""
+    nearest existing folder refuses new files. Creates nothing; returns ``path`` as a Path."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ImpgenError(f"{path}: exists and is not a folder")
@@ -67,15 +64,14 @@ def check_output_dir(path):
     if not existing.is_dir():
         raise ImpgenError(f"{path}: {existing} is a file, not a folder")
     _probe(existing, path)
+    return path
 
 
 def check_outputs(args):
-    """Check every :class:`OutputFile` and :class:`OutputDir` value of parsed ``args``."""
+    """Check every :class:`OutputFile` value of parsed ``args``."""
     for value in vars(args).values():
         if isinstance(value, OutputFile):
             check_output_file(value)
-        elif isinstance(value, OutputDir):
-            check_output_dir(value)
 
 
 def replace_files(files):

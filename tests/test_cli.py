@@ -138,8 +138,7 @@ def _no_long_work(monkeypatch):
         raise AssertionError("long work started before the output path was checked")
 
     from impgen import pipeline
-    monkeypatch.setattr(pipeline, "check", forbidden)
-    monkeypatch.setattr(pipeline, "checked_model", forbidden)
+    monkeypatch.setattr(pipeline.arm_model, "build", forbidden)  # compile, check, analyze
     monkeypatch.setattr(simulate_cli, "simulate", forbidden)
     monkeypatch.setattr("impgen.cli.analyze.analyze", forbidden)
     monkeypatch.setattr("impgen.spec.importer.load_chain", forbidden)
@@ -168,15 +167,18 @@ def _outputs(tmp):
 
 
 def test_every_output_option_is_declared():
-    """Every option naming an output is typed OutputFile/OutputDir, so main checks it."""
-    from impgen.paths import OutputDir, OutputFile
+    """Every option naming an output file is typed OutputFile, so main checks it; the
+    output folder of compile -o is checked once, by compile_spec (before its work)."""
+    from impgen.paths import OutputFile
 
     parser = cli.get_argument_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     typed = {(name, a.dest) for name, p in sub.choices.items() for a in p._actions
-             if a.type in (OutputFile, OutputDir)}
-    assert typed == {("compile", "out"), ("simulate", "plot"), ("simulate", "csv"),
-                     ("analyze", "plot"), ("import", "out")}
+             if a.type is OutputFile}
+    assert typed == {("simulate", "plot"), ("simulate", "csv"), ("analyze", "plot"),
+                     ("import", "out")}
+    out = next(a for a in sub.choices["compile"]._actions if a.dest == "out")
+    assert out.type is None
 
 
 def test_bad_output_paths_refused_before_the_work(tmp_path, monkeypatch, capsys):

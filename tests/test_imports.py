@@ -87,12 +87,14 @@ def test_no_import_cycles():
 
 # The stages in the order data flows through them (docs: the README's Layout): a module
 # imports only from its own stage or an earlier one. The shared concepts (errors, contracts,
-# exact, version, paths) come first; pipeline joins spec to the written files; runtime loads
+# exact, version, paths) come first; checks are the numeric checks of a spec read (they
+# evaluate the arm and the laws); pipeline joins spec to the written files; runtime loads
 # what codegen wrote; verify, sim and analysis use the runtime beside the pipeline; cli and
 # __main__ are the command lines on top. verify.reference and verify.refexpr import nothing
 # (test_reference_imports_nothing_of_impgen).
 STAGES = ("impgen.version", "impgen.errors", "impgen.contracts", "impgen.exact", "impgen.paths",
-          "impgen.spec", "impgen.arm", "impgen.law", "impgen.codegen", "impgen.pipeline",
+          "impgen.spec", "impgen.arm", "impgen.law", "impgen.codegen", "impgen.checks",
+          "impgen.pipeline",
           "impgen.runtime", "impgen.verify", "impgen.sim", "impgen.analysis", "impgen.cli",
           "impgen.__main__", "impgen")
 

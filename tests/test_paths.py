@@ -141,10 +141,10 @@ def test_failed_compile_keeps_earlier_output_and_leaves_no_folder(tmp_path, monk
     assert not (tmp_path / "fresh").exists()
 
 
-def test_compile_refuses_bad_out_dir_before_the_spec_is_read(tmp_path, afile, monkeypatch):
+def test_compile_refuses_bad_out_dir_before_the_model_is_built(tmp_path, afile, monkeypatch):
     def no_work(*args, **kwargs):
-        raise AssertionError("the spec was checked before the output folder")
+        raise AssertionError("the model was built before the output folder was checked")
 
-    monkeypatch.setattr(pipeline, "check", no_work)
+    monkeypatch.setattr(pipeline.arm_model, "build", no_work)
     with pytest.raises(ImpgenError, match="exists and is not a folder"):
         pipeline.compile_spec(PLANAR2, afile)

@@ -208,14 +208,14 @@ def test_generator_id_covers_subpackages_and_templates(tmp_path):
 
     shutil.copytree(ROOT / "impgen", tmp_path / "impgen",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    probe = "from impgen.runtime import _generator_id; print(_generator_id())"
+    probe = "from impgen.runtime.controller import _generator_id; print(_generator_id())"
 
     def generator_id():
         return subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, check=True,
                               capture_output=True, text=True).stdout.strip()
 
     ids = [generator_id()]
-    for changed in ("codegen/templates/hold.c", "codegen/emit.py", "sim/cli.py"):
+    for changed in ("codegen/templates/hold.c", "codegen/emit.py", "cli/simulate.py"):
         with open(tmp_path / "impgen" / changed, "a", encoding="utf-8") as fh:
             fh.write("\n")
         ids.append(generator_id())

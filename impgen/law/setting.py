@@ -7,8 +7,7 @@ import numpy as np
 from ..arm import dynamics
 from ..contracts import REGISTRY, Status, Task
 from .function import Arg, make
-from ..spec.description import Nonlinear
-from .forces import ERROR
+from ..spec.description import ERROR, Nonlinear
 from .gains import gains_ok
 from .task import task_error
 

@@ -1,7 +1,7 @@
 """Load generated C through ctypes and call it with numpy arrays.
 
-``load(path)`` takes a generated folder (with its ``<name>.json`` manifest) or a spec file
-(compiled first, into a cache folder), builds the shared library if needed (into the cache,
+``load(path)`` takes a generated folder (with its ``<name>.json`` manifest), a spec file or
+a :class:`~impgen.spec.Spec` already read (compiled first, into a cache folder), builds the shared library if needed (into the cache,
 :func:`impgen.runtime.compiler.cache_dir`: a generated folder is only read), and returns a
 :class:`Controller` with one method per generated function.
 """
@@ -159,7 +159,7 @@ def _generator_id():
     compile from another generator is not reused."""
     import hashlib
 
-    package = Path(__file__).parent
+    package = Path(__file__).parent.parent
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*")):
         if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
@@ -167,21 +167,23 @@ def _generator_id():
     return digest.hexdigest()[:12]
 
 
-def load(path, out_dir=None, precision=None):
-    """A :class:`Controller` for a generated folder, or for a spec file (compiled first,
-    in ``precision`` if given, else the spec's)."""
-    path = Path(path)
-    if path.is_dir():
-        return Controller(path)
-    from ..pipeline import compile_spec
-    from ..spec.read import load as load_spec
+def load(source, out_dir=None, precision=None):
+    """A :class:`Controller` for a generated folder, or for a spec (a spec file's path,
+    read once, or a :class:`~impgen.spec.Spec`) compiled first into ``out_dir`` (default:
+    a cache folder of its hash) unless a compile of the same spec is there, in
+    ``precision`` if given, else the spec's."""
+    from ..pipeline import compile_spec, read
+    from ..spec import Spec
 
-    spec = load_spec(path)
+    if not isinstance(source, Spec) and Path(source).is_dir():
+        return Controller(source)
+    spec = read(source)
     precision = Precision(precision or spec.precision)
     out = Path(out_dir) if out_dir else (
         cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{precision}-{_generator_id()}")
     manifest = out / f"{spec.name}.json"
-    if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256 \
-            or json.loads(manifest.read_text()).get("precision", "double") != precision.value:
-        compile_spec(path, out, precision=precision)
+    built = json.loads(manifest.read_text()) if manifest.exists() else {}
+    if (built.get("spec_sha256"), built.get("precision", "double")) != (spec.sha256,
+                                                                        precision.value):
+        compile_spec(spec, out, precision=precision)
     return Controller(out)

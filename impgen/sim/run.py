@@ -2,6 +2,7 @@
 stepping), run it within a time budget, and collect its :class:`~impgen.sim.result.Result`."""
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from .scenario import Scenario, default_q_init, make_scenario
 from .taskspace import axes, lift, task_x
 from .trajectory import Trajectory, read_trajectory
 
-__all__ = ["BUDGET", "simulate", "loop_rates"]
+__all__ = ["BUDGET", "PLANTS", "Run", "simulate", "loop_rates"]
 
 BUDGET = 600.0  # s of computing a run may take before simulate() refuses it
 PLANTS = ("impgen", "mujoco")
@@ -80,15 +81,30 @@ def _estimate(plant, law, sc, continuous):
     return (time.perf_counter() - begin) / done
 
 
-def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_init=None,
+@dataclass(frozen=True)
+class Run:
+    """How a run goes, once :func:`simulate` has checked its arguments: the ``law`` called,
+    ``duration`` (s), controller ``rate`` (Hz, zero-order hold; 0: continuous), plant
+    ``step`` (s; None: :func:`~impgen.sim.integrate.stepping` chooses), the ``plant`` (one
+    of :data:`PLANTS`) and the ``budget`` (s of computing the run may take)."""
+
+    law: str
+    duration: float
+    rate: float = 1000.0
+    step: float = None
+    plant: str = "impgen"
+    budget: float = BUDGET
+
+
+def simulate(spec, law=None, scenario=None, duration=None, rate=1000.0, q_init=None,
              step=None, gains=None, commands=None, plant="impgen", out_dir=None, progress=None,
              budget=BUDGET, log=None, trajectory=None, **scenario_options):
-    """Run ``scenario`` on the arm of ``spec_path`` under its generated ``law``.
+    """Run ``scenario`` on the arm of ``spec`` under its generated ``law``.
 
     Parameters
     ----------
-    spec_path : the spec (YAML); compiled into a cache folder (or ``out_dir``) by
-        :func:`impgen.load`.
+    spec : the spec, a :class:`~impgen.spec.Spec` or the path of its YAML (read once);
+        compiled into a cache folder (or ``out_dir``) by :func:`impgen.load`.
     law : a law of the spec; default ``impedance`` if the spec has it, else its last law.
     scenario : a name in :data:`SCENARIOS` (options in ``scenario_options``, see
         :func:`make_scenario`) or a :class:`Scenario`; default ``step``, or ``free`` with a
@@ -114,23 +130,34 @@ def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_i
     Returns a :class:`~impgen.sim.result.Result`.
     """
     from ..arm import model as model_mod
-    from ..spec import read as spec_mod
     from ..law import quantities as build_quantities
+    from ..pipeline import read
     from ..runtime.controller import load
 
-    # the spec alone first, for the argument checks; load() validates it fully when it
-    # compiles (a cached build was validated by the same generator)
-    spec = spec_mod.load(spec_path)
+    # the spec alone first, for the argument checks; load() checks it fully when it
+    # compiles (a cached build was checked by the same generator)
+    spec = read(spec)
+    model = model_mod.build(spec)
+    trajectory = _trajectory(trajectory, model.task)
+    run = _settings(spec, law, duration, rate, step, plant, budget, trajectory)
+    inputs, target = impedance(spec, gains, commands)
+    ctl = Law(load(spec, out_dir).functions[run.law], inputs)
+    qs = build_quantities(model)
+    sc = _scenario(spec, model, scenario, q_init, trajectory, scenario_options)
+    st, substeps, rows = _stepping(model, run, target, sc, qs)
+    arm = _plant(run.plant, model, qs, sc, st, substeps)
+    _check_budget(arm, ctl, sc, run, st, substeps, rows, log)
+    rec, p, R = _record(arm, ctl, sc, run, st.h, rows, progress)
+    return _result(model, run, sc, st, rec, p, R, target, qs)
+
+
+def _settings(spec, law, duration, rate, step, plant, budget, trajectory):
+    """The checked :class:`Run` of :func:`simulate`'s arguments, with their defaults."""
     if law is None:
         law = "impedance" if "impedance" in spec.laws else spec.laws[-1]
     if law not in spec.laws:
         raise ImpgenError(f"law {law!r} is not generated for {spec.name} "
                           f"(laws: {', '.join(spec.laws)})")
-    model = model_mod.build(spec)
-    if trajectory is not None and not isinstance(trajectory, Trajectory):
-        trajectory = read_trajectory(trajectory, model.task)
-    elif trajectory is not None:
-        trajectory = trajectory.checked(model.task)
     if duration is None:
         duration = 2.0 if trajectory is None else trajectory.end
         if duration <= 0:
@@ -143,71 +170,99 @@ def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_i
     if plant != "impgen" and rate == 0:
         raise ImpgenError(f"the {plant} plant needs rate > 0: the controller runs between "
                           "its steps")
-    inputs, target = impedance(spec, gains, commands)
-    ctl = Law(load(spec_path, out_dir).functions[law], inputs)
-    qs = build_quantities(model)
+    return Run(law, duration, rate, step, plant, budget)
+
+
+def _trajectory(trajectory, task):
+    """``trajectory`` (None, a CSV path or a Trajectory) as a checked Trajectory or None."""
+    if trajectory is None:
+        return None
+    if isinstance(trajectory, Trajectory):
+        return trajectory.checked(task)
+    return read_trajectory(trajectory, task)
+
+
+def _scenario(spec, model, scenario, q_init, trajectory, options):
+    """The :class:`Scenario` of :func:`simulate`'s ``scenario`` (one given, or made by
+    :func:`make_scenario` from its name, ``q_init``, ``trajectory`` and ``options``)."""
     if isinstance(scenario, Scenario):
         if trajectory is not None:
             raise ImpgenError("give the trajectory to make_scenario(..., trajectory=...), "
                               "not beside a Scenario")
-        sc = scenario
-    else:
-        q0 = default_q_init(spec, model) if q_init is None else np.asarray(q_init, float)
-        if q0.shape != (model.n,):
-            raise ImpgenError(f"q_init must have {model.n} values")
-        if scenario is None:
-            scenario = "step" if trajectory is None else "free"
-        sc = make_scenario(scenario, model, q0, trajectory=trajectory, **scenario_options)
+        return scenario
+    q0 = default_q_init(spec, model) if q_init is None else np.asarray(q_init, float)
+    if q0.shape != (model.n,):
+        raise ImpgenError(f"q_init must have {model.n} values")
+    if scenario is None:
+        scenario = "step" if trajectory is None else "free"
+    return make_scenario(scenario, model, q0, trajectory=trajectory, **options)
+
+
+def _stepping(model, run, target, sc, qs):
+    """(:class:`~.integrate.Stepping`, plant steps per control period, rows of samples)
+    of ``run``: its rates taken where the run begins and ends (X0 ⊖ the start)."""
     start = reference.tool_frame(model, sc.q_init)
     errors = [target_model.task_error(model.task, sc, t, start[:3, 3], start[:3, :3])
-              for t in (0.0, duration)]  # X0 ⊖ the start, where the run begins and ends
-    st = stepping(*loop_rates(model, law, target, sc, qs, rate, errors), rate, step)
-    if rate > 0:
-        period = 1.0 / rate
-        substeps = int(round(period / st.h))
-        rows = int(round(duration * rate)) + 1
-    else:
-        substeps, rows = 1, int(round(duration / st.h)) + 1
-    arm = _plant(plant, model, qs, sc, st, substeps)
-    eta = _estimate(arm, ctl, sc, rate == 0) * (rows - 1)  # the arm's loop, s
-    text = (f"simulate: {plant} plant, {st.name}, step {st.h:.3g} s ({substeps * (rows - 1)} "
-            f"steps; motion {st.motion:.3g} rad/s, joint friction {st.friction:.3g} rad/s), "
-            f"estimated {eta:.3g} s")
+              for t in (0.0, run.duration)]
+    st = stepping(*loop_rates(model, run.law, target, sc, qs, run.rate, errors), run.rate,
+                  run.step)
+    if run.rate > 0:
+        return st, int(round(1.0 / run.rate / st.h)), int(round(run.duration * run.rate)) + 1
+    return st, 1, int(round(run.duration / st.h)) + 1
+
+
+def _check_budget(arm, ctl, sc, run, st, substeps, rows, log):
+    """Tell ``log`` the integrator, its steps and the estimated time of ``rows`` samples
+    (``substeps`` plant steps each); refuse a run whose estimate is over ``run.budget``."""
+    eta = _estimate(arm, ctl, sc, run.rate == 0) * (rows - 1)  # the arm's loop, s
+    text = (f"simulate: {run.plant} plant, {st.name}, step {st.h:.3g} s "
+            f"({substeps * (rows - 1)} steps; motion {st.motion:.3g} rad/s, joint friction "
+            f"{st.friction:.3g} rad/s), estimated {eta:.3g} s")
     if log:
         log(text)
-    if eta > budget:
-        raise ImpgenError(f"{text}, over the budget of {budget:g} s: shorten the duration, "
-                          "set a larger step, or raise the budget (--budget)")
-    rec = Recorder(model.n, model.m, rows)
+    if eta > run.budget:
+        raise ImpgenError(f"{text}, over the budget of {run.budget:g} s: shorten the "
+                          "duration, set a larger step, or raise the budget (--budget)")
+
+
+def _record(arm, ctl, sc, run, h, rows, progress):
+    """Run the loop (plant step ``h`` s when continuous): the :class:`Recorder` of ``rows``
+    samples and the tool positions p (rows, 3) and orientations R (rows, 3, 3) at them."""
+    rec = Recorder(arm.model.n, arm.model.m, rows)
     poses = []
-    if rate > 0:
-        run_sampled(arm, ctl, sc, rows, rate, rec, progress,
+    if run.rate > 0:
+        run_sampled(arm, ctl, sc, rows, run.rate, rec, progress,
                     on_row=lambda k, x: poses.append(arm.tool(x)))
     else:
-        run_continuous(arm, ctl, sc, rows, st.h, rec, progress)
+        run_continuous(arm, ctl, sc, rows, h, rec, progress)
         poses = [arm.tool(np.concatenate([q, qd])) for q, qd in zip(rec.q, rec.qd)]
     if progress:
         progress(1.0)
-    p = np.array([a for a, _ in poses])
-    R = np.array([b for _, b in poses])
-    task = model.task
+    return rec, np.array([a for a, _ in poses]), np.array([b for _, b in poses])
+
+
+def _result(model, run, sc, st, rec, p, R, target, qs):
+    """The :class:`Result` of a recorded run: the arm's samples and, with a target model,
+    the target's run beside it, the deviation and (with a wall) the contact."""
+    task, rows = model.task, len(rec.t)
     x = np.array([task_x(task, p[k], R[k]) for k in range(rows)])
     x0 = np.array([sc.x0(t) for t in rec.t])
     v0 = np.array([sc.v0(t) for t in rec.t])
     samples = Samples(rec.t, rec.q, rec.qd, rec.tau, rec.status, dict(rec.counts), rec.f, x,
                       x0, p, R, v0)
-    setup = Setup(model.name, law, sc.name, sc.description, plant, task, float(rate), st,
-                  float(rec.t[-1]), sc.q_init, tuple(b.name for b in model.bodies), axes(task))
+    setup = Setup(model.name, run.law, sc.name, sc.description, run.plant, task,
+                  float(run.rate), st, float(rec.t[-1]), sc.q_init,
+                  tuple(b.name for b in model.bodies), axes(task))
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
-    per_row = int(round(1.0 / rate / st.target_h)) if rate > 0 else 1
+    per_row = int(round(1.0 / run.rate / st.target_h)) if run.rate > 0 else 1
     pt, rt, vt, ft = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row)
     xt = np.array([task_x(task, pt[k], rt[k]) for k in range(rows)])
     tgt = TargetSamples(xt, pt, rt, vt, ft)
     predicted = None
-    if rate > 0 and law == "impedance":
-        predicted = target_model.hold_prediction(model, qs, target, sc, rate, rec.t, rec.q,
-                                                 rec.tau, pt, rt, vt)
+    if run.rate > 0 and run.law == "impedance":
+        predicted = target_model.hold_prediction(model, qs, target, sc, run.rate, rec.t,
+                                                 rec.q, rec.tau, pt, rt, vt)
     dev = deviation_of(task, setup.axes, samples, tgt, predicted)
     contact = (target_model.contact(model, target, sc, rec.t[-1], rec.f, ft)
                if sc.wall is not None else None)

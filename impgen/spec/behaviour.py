@@ -1,13 +1,13 @@
 """Reading a spec's desired behaviour: the impedance M, B, K (numbers, run-time inputs or
-expressions of the impedance language), the command set {c} and the null-space posture
-impedance, each checked where it sits (file, line, key)."""
+expressions of the impedance language, each parsed here once), the command set {c} and the
+null-space posture impedance, each checked where it sits (file, line, key)."""
 
 import numpy as np
 
 from ..contracts import Task
-from .expr import RESERVED
-from .description import (GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance, Nonlinear,
-                          NullSpace, is_identifier)
+from . import expr
+from .description import (ERROR, GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance,
+                          Nonlinear, NullSpace, is_identifier)
 from .yamlsrc import Map, Seq
 
 __all__ = ["impedance", "null_space", "commands"]
@@ -53,7 +53,7 @@ def _fmt(values):
 
 
 # names a command may not take: the error vectors and the expression language's functions
-_RESERVED = RESERVED | {"c"}
+_RESERVED = expr.RESERVED | {"c"}
 _FORMS = {"K": ("potential", "force"), "B": ("dissipation", "force")}
 
 
@@ -80,56 +80,70 @@ def commands(at):
     return tuple(out)
 
 
-def _expression(at):
-    """One expression of the impedance language (a string, or a number), unparsed: the
-    law package parses it (impgen.spec.expr) and reports its errors at this line."""
+def _expression(at, scope):
+    """One expression of the impedance language (a string, or a number) as (Expression,
+    :class:`~impgen.spec.expr.Parsed`): parsed and checked against ``scope`` here, once,
+    its errors at this line."""
     value = at.value()
     if isinstance(value, bool) or not isinstance(value, (str, int, float)):
         raise at.error("expected an expression (a string) or a number")
     text = value if isinstance(value, str) else repr(float(at.number(limit=GAIN_MAX)))
-    return Expression(text, at.line, at.path)
+    return Expression(text, at.line, at.path), expr.parse(text, at, scope)
+
+
+def _form(kind, pairs):
+    """The Nonlinear of ``kind`` from (Expression, Parsed) pairs."""
+    return Nonlinear(kind, tuple(e for e, _ in pairs), tuple(p for _, p in pairs))
 
 
 def _has_text(value):
     return isinstance(value, str) or (isinstance(value, Seq) and any(map(_has_text, value)))
 
 
-def _nonlinear(at, key, m):
+def _nonlinear(at, key, m, commands):
     """K or B given by expressions (docs/spec.md, "Nonlinear impedance"), or None for the
     numeric forms: {potential|dissipation: P}, {force: [m expressions]}, or a matrix form
-    (number, diagonal list, full matrix) with an expression among its entries."""
+    (number, diagonal list, full matrix) with an expression among its entries. A form of
+    the error reads its error vector (``e`` for K, ``de`` for B) and the ``commands``; a
+    matrix, the commands alone."""
     value = at.value()
+    names = tuple(c.name for c in commands)
     if isinstance(value, Map) and "m" not in value and "I" not in value:
         body = at.mapping(set(_FORMS[key]))
         if len(body) != 1:
             raise at.error(f"give one of {', '.join(_FORMS[key])}")
         (kind,) = body
         fat = at.child(body, kind)
+        scope = expr.Scope({ERROR[key]: m}, names)
         if kind == "force":
             seq = fat.value()
             if not isinstance(seq, Seq) or len(seq) != m:
                 raise fat.error(f"expected a list of {m} expressions, one per task coordinate")
-            return Nonlinear(kind, tuple(_expression(fat.child(seq, i)) for i in range(m)))
-        return Nonlinear(kind, (_expression(fat),))
+            return _form(kind, [_expression(fat.child(seq, i), scope) for i in range(m)])
+        return _form(kind, [_expression(fat, scope)])
     if not _has_text(value):
         return None
-    zero = Expression("0", at.line, at.path)
+    scope = expr.Scope({}, names)
+    zero = Expression("0", at.line, at.path), expr.parse("0", at, scope)
     if isinstance(value, Seq) and value and all(isinstance(v, Seq) for v in value):
         if len(value) != m or any(len(row) != m for row in value):
             raise at.error(f"expected a {m}x{m} matrix (a list of {m} rows of {m})")
         rows = [at.child(value, i) for i in range(m)]
-        exprs = [_expression(r.child(r.value(), j)) for r in rows for j in range(m)]
+        pairs = [_expression(r.child(r.value(), j), scope) for r in rows for j in range(m)]
     elif isinstance(value, Seq):
         if len(value) != m:
             raise at.error(f"expected {m} diagonal entries, got {len(value)}")
-        exprs = [_expression(at.child(value, i)) if i == j else zero
+        pairs = [_expression(at.child(value, i), scope) if i == j else zero
                  for i in range(m) for j in range(m)]
     else:
-        exprs = [_expression(at) if i == j else zero for i in range(m) for j in range(m)]
-    return Nonlinear("matrix", tuple(exprs))
+        diagonal = _expression(at, scope)
+        pairs = [diagonal if i == j else zero for i in range(m) for j in range(m)]
+    return _form("matrix", pairs)
 
 
-def impedance(at, m, task, need_m):
+def impedance(at, m, task, need_m, commands=()):
+    """M, B and K (eq. 11) as an :class:`Impedance`; expressions in K and B may read the
+    ``commands`` (the spec's {c}, read before)."""
     value = at.mapping({"M", "B", "K", "runtime"}, required=("B", "K"))
     runtime = ()
     if "runtime" in value:
@@ -143,7 +157,8 @@ def impedance(at, m, task, need_m):
         runtime = tuple(k for k in ("M", "B", "K") if k in runtime)
     mats = {}
     for key in ("M", "B", "K"):
-        nonlinear = _nonlinear(at.child(value, key), key, m) if key in value else None
+        nonlinear = (_nonlinear(at.child(value, key), key, m, commands) if key in value
+                     else None)
         if nonlinear is not None and key == "M":
             raise at.child(value, key).error("M must be numbers: expressions and commands "
                                              "may appear in K and B")

@@ -13,7 +13,7 @@ from ..contracts import LAWS, OTHERS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "Command", "Expression", "Nonlinear", "LAWS", "OTHERS", "MAX_JOINTS",
+    "NullSpace", "Command", "Expression", "Nonlinear", "ERROR", "LAWS", "OTHERS", "MAX_JOINTS",
     "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
@@ -122,15 +122,20 @@ class Expression:
     key: str = None  # dotted path in the spec, for messages
 
 
+ERROR = {"K": "e", "B": "de"}  # the variable of each force: task error, velocity error
+
+
 @dataclass(frozen=True)
 class Nonlinear:
     """A stiffness K[·] or damping B[·] given by expressions (eqs. 9-11): ``kind`` is
     "potential" (K: one P(e), F_K = dP/de), "dissipation" (B: one D(de), F_B = dD/dde),
     "force" (m expressions F(e) or F(de)) or "matrix" (m×m expressions of the commands,
-    row-major); ``exprs`` the Expressions."""
+    row-major); ``exprs`` the Expressions and ``parsed`` each one read and checked once,
+    when the spec is (:class:`impgen.spec.expr.Parsed`, the same order)."""
 
     kind: str
     exprs: tuple
+    parsed: tuple = field(default=(), compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -164,8 +169,9 @@ class Spec:
     task: Task
     impedance: Impedance
     laws: tuple
-    gravity_compensation: bool
+    gravity_compensation: bool = True
     null_space: object = None  # NullSpace or None
+    # flags cond(J) beyond about 1e3-1e4 on 6-joint arms (docs/spec.md)
     singular_threshold: float = 1e-4
     snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
     lines: dict = field(default_factory=dict, compare=False, repr=False)

@@ -253,6 +253,101 @@ def _functions(at):
     return tuple(name for name in OTHERS if name in names)
 
 
+def _joints(top, value):
+    """The ``joints`` list of a spec without ``urdf``: (joints, the line of each)."""
+    for key in ("base", "tip", "lock"):
+        if key in value:
+            raise top.child(value, key).error(f"{key!r} needs 'urdf' (the URDF file)")
+    if "joints" not in value:
+        raise top.error("missing required key 'joints' (or 'urdf', 'base' and 'tip')")
+    jat = top.child(value, "joints")
+    seq = jat.value()
+    if not isinstance(seq, Seq) or not seq:
+        raise jat.error("expected a non-empty list of joints")
+    joints = tuple(_joint(jat.child(seq, i), i) for i in range(len(seq)))
+    names = [j.name for j in joints]
+    for i, jname in enumerate(names):
+        if names.index(jname) != i:
+            raise jat.child(seq, i).error(f"joint name {jname!r} is used twice")
+    return joints, [seq.line_of(i) for i in range(len(seq))]
+
+
+def _arm(top, value, file):
+    """The arm from ``urdf`` or ``joints``: (joints, tool Placement, the URDF's bytes or
+    b"", the locked joints, the line of each joint); at most MAX_JOINTS joints."""
+    if "urdf" in value:
+        tool = _frame(top.child(value, "tool")) if "tool" in value else None
+        joints, tool, extra, locked = _urdf_chain(top, value, tool, file)
+        lines = [value.line_of("urdf")] * len(joints)
+    else:
+        joints, lines = _joints(top, value)
+        tool = _frame(top.child(value, "tool")) if "tool" in value else _frame_default()
+        extra, locked = b"", ()
+    if len(joints) > MAX_JOINTS:
+        key = "urdf" if "urdf" in value else "joints"
+        raise top.child(value, key).error(
+            f"{len(joints)} joints: impgen supports at most {MAX_JOINTS} (compile time and "
+            "memory grow fast with the joint count; docs/spec.md)")
+    return joints, tool, extra, locked, lines
+
+
+def _laws(top, value, task, n):
+    """``laws`` in registry order; without the key every law the arm can have (law
+    ``impedance`` needs at least as many joints ``n`` as task coordinates)."""
+    m = task.m
+    if "laws" not in value:
+        return LAWS if m <= n else tuple(law for law in LAWS if law != "impedance")
+    lat = top.child(value, "laws")
+    lseq = lat.value()
+    if not isinstance(lseq, Seq) or not lseq:
+        raise lat.error(f"expected a non-empty list among {', '.join(LAWS)}")
+    laws = tuple(lat.child(lseq, i).string(LAWS) for i in range(len(lseq)))
+    if len(set(laws)) != len(laws):
+        raise lat.error("laws must not repeat")
+    if "impedance" in laws and m > n:
+        raise lat.child(lseq, laws.index("impedance")).error(
+            f"law 'impedance' needs at least as many joints as task coordinates "
+            f"({n} joints, task {task!r} has {m})")
+    return tuple(law for law in LAWS if law in laws)
+
+
+def _null_space(at, m, n):
+    if m >= n:
+        raise at.error(f"'null_space' needs a redundant arm (more joints than the "
+                       f"{m} task coordinates); this arm has {n}")
+    return behaviour.null_space(at, n)
+
+
+def _hold_damping(at, n):
+    """``hold_damping``, the safe hold's joint damping D: one number for every joint or a
+    list of ``n`` (N·m·s/rad or N·s/m); without the key impgen.law computes it."""
+    seq = at.value()
+    if isinstance(seq, Seq):
+        if len(seq) != n:
+            raise at.error(f"expected a number or a list of {n} numbers (one per "
+                           f"joint), got a list of {len(seq)}")
+        return tuple(at.child(seq, i).number(lo=0.0) for i in range(n))
+    return (at.number(lo=0.0),) * n
+
+
+def _options(top, value, m, joints):
+    """The optional keys of the spec given, as :class:`Spec` keywords (a key not given
+    keeps the Spec's default, docs/spec.md)."""
+    n = len(joints)
+    readers = {
+        "gravity_compensation": lambda at: at.boolean(),
+        "null_space": lambda at: _null_space(at, m, n),
+        "singular_threshold": lambda at: at.number(lo=0.0, hi=1.0, lo_open=True),
+        "snap_angles": lambda at: at.number(lo=0.0, hi=1e-3),
+        "hold_damping": lambda at: _hold_damping(at, n),
+        # impgen compile --precision overrides it
+        "precision": lambda at: Precision(at.string(tuple(p.value for p in Precision))),
+        "torque_limits": lambda at: _torque_limits(at, joints),
+        "functions": _functions,
+    }
+    return {key: read(top.child(value, key)) for key, read in readers.items() if key in value}
+
+
 def loads(text, file="<spec>"):
     """Validate spec ``text`` (YAML, str or UTF-8 bytes) read from ``file``; returns a
     :class:`Spec`."""
@@ -263,96 +358,21 @@ def loads(text, file="<spec>"):
     if "description" in value:
         top.child(value, "description").string()
     gravity = top.child(value, "gravity").vector(3, GRAVITY_MAX)
-    extra, locked = b"", ()
-    if "urdf" in value:
-        tool = _frame(top.child(value, "tool")) if "tool" in value else None
-        joints, tool, extra, locked = _urdf_chain(top, value, tool, file)
-        joint_lines = [value.line_of("urdf")] * len(joints)
-    else:
-        for key in ("base", "tip", "lock"):
-            if key in value:
-                raise top.child(value, key).error(f"{key!r} needs 'urdf' (the URDF file)")
-        if "joints" not in value:
-            raise top.error("missing required key 'joints' (or 'urdf', 'base' and 'tip')")
-        jat = top.child(value, "joints")
-        seq = jat.value()
-        if not isinstance(seq, Seq) or not seq:
-            raise jat.error("expected a non-empty list of joints")
-        joints = tuple(_joint(jat.child(seq, i), i) for i in range(len(seq)))
-        names = [j.name for j in joints]
-        for i, jname in enumerate(names):
-            if names.index(jname) != i:
-                raise jat.child(seq, i).error(f"joint name {jname!r} is used twice")
-        joint_lines = [seq.line_of(i) for i in range(len(seq))]
-        tool = _frame(top.child(value, "tool")) if "tool" in value else _frame_default()
-    if len(joints) > MAX_JOINTS:
-        key = "urdf" if "urdf" in value else "joints"
-        raise top.child(value, key).error(
-            f"{len(joints)} joints: impgen supports at most {MAX_JOINTS} (compile time and "
-            "memory grow fast with the joint count; docs/spec.md)")
+    joints, tool, extra, locked, joint_lines = _arm(top, value, file)
     task = Task(top.child(value, "task").string(tuple(t.value for t in Task)))
-    m, n = task.m, len(joints)
-    if "laws" in value:
-        lat = top.child(value, "laws")
-        lseq = lat.value()
-        if not isinstance(lseq, Seq) or not lseq:
-            raise lat.error(f"expected a non-empty list among {', '.join(LAWS)}")
-        laws = tuple(lat.child(lseq, i).string(LAWS) for i in range(len(lseq)))
-        if len(set(laws)) != len(laws):
-            raise lat.error("laws must not repeat")
-        if "impedance" in laws and m > n:
-            raise lat.child(lseq, laws.index("impedance")).error(
-                f"law 'impedance' needs at least as many joints as task coordinates "
-                f"({n} joints, task {task!r} has {m})")
-        laws = tuple(law for law in LAWS if law in laws)
-    else:
-        laws = LAWS if m <= n else tuple(law for law in LAWS if law != "impedance")
-    iat = top.child(value, "impedance")
-    impedance = behaviour.impedance(iat, m, task, need_m="impedance" in laws and "laws" in value)
-    if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
-        laws = tuple(law for law in laws if law != "impedance")
-    gcomp = top.child(value, "gravity_compensation").boolean() if (
-        "gravity_compensation" in value) else True
-    null_space = None
-    if "null_space" in value:
-        nat = top.child(value, "null_space")
-        if m >= n:
-            raise nat.error(f"'null_space' needs a redundant arm (more joints than the "
-                            f"{m} task coordinates); this arm has {n}")
-        null_space = behaviour.null_space(nat, n)
-    threshold = 1e-4  # see docs/spec.md: flags cond(J) beyond about 1e3-1e4 on 6-joint arms
-    if "singular_threshold" in value:
-        threshold = top.child(value, "singular_threshold").number(lo=0.0, hi=1.0, lo_open=True)
-    snap = 0.0
-    if "snap_angles" in value:
-        snap = top.child(value, "snap_angles").number(lo=0.0, hi=1e-3)
-    hold = None  # the safe hold's joint damping D; default computed by impgen.law
-    if "hold_damping" in value:
-        hat = top.child(value, "hold_damping")
-        seq = hat.value()
-        if isinstance(seq, Seq):
-            if len(seq) != n:
-                raise hat.error(f"expected a number or a list of {n} numbers (one per "
-                                f"joint), got a list of {len(seq)}")
-            hold = tuple(hat.child(seq, i).number(lo=0.0) for i in range(n))
-        else:
-            hold = (hat.number(lo=0.0),) * n
-    precision = Precision.DOUBLE
-    if "precision" in value:  # impgen compile --precision overrides it
-        precision = Precision(top.child(value, "precision").string(tuple(p.value
-                                                                          for p in Precision)))
+    laws = _laws(top, value, task, len(joints))
     commands = behaviour.commands(top.child(value, "commands")) if "commands" in value else ()
-    torque_limits = (_torque_limits(top.child(value, "torque_limits"), joints)
-                     if "torque_limits" in value else None)
-    functions = _functions(top.child(value, "functions")) if "functions" in value else OTHERS
+    impedance = behaviour.impedance(top.child(value, "impedance"), task.m, task,
+                                    "impedance" in laws and "laws" in value, commands)
+    if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
+        laws = tuple(law for law in laws if law != "impedance")  # by default only with an M
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
-    return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws, gcomp,
-                null_space, threshold, snap, lines, hold_damping=hold, precision=precision,
-                commands=commands, torque_limits=torque_limits, locked=locked,
-                functions=functions)
+    return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws,
+                lines=lines, commands=commands, locked=locked,
+                **_options(top, value, task.m, joints))
 
 
 def load(path):

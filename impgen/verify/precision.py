@@ -72,17 +72,17 @@ def _sample(spec, model, double, rng, count, sigma_min, gain):
     return values
 
 
-def measure(path, count=10_000, seed=0, sigma_min=0.05, gain=100.0):
+def measure(spec, count=10_000, seed=0, sigma_min=0.05, gain=100.0):
     """{(function, output): (median, max)} and {function: statuses that differ} of the
-    single-precision build of the spec at ``path`` against its double build."""
+    single-precision build of ``spec`` (a Spec, or a spec file's path, read once) against
+    its double build."""
     from ..arm import model as model_mod
-    from ..spec import read as spec_mod
+    from ..pipeline import read
     from ..runtime.controller import load
 
-    spec = spec_mod.load(path)
+    spec = read(spec)
     model = model_mod.build(spec)
-    double, single = load(path, precision=Precision.DOUBLE), load(path,
-                                                                 precision=Precision.SINGLE)
+    double, single = (load(spec, precision=p) for p in (Precision.DOUBLE, Precision.SINGLE))
     values = _sample(spec, model, double, np.random.default_rng(seed), count, sigma_min, gain)
     errors, differ = {}, {}
     for name, fd in double.functions.items():
