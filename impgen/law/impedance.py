@@ -60,70 +60,90 @@ def _notes(spec):
 def _torque(s):
     """Eq. (15) torque, status (0 or 4) and kernel, the task Jacobian in ``s.arm``'s frame."""
     spec, model, arm, sym = s.spec, s.model, s.arm, s.sym
-    n, m = model.n, model.m
-    q, qd = sym["q"], sym["qd"]
+    qd = sym["qd"]
     gc = spec.gravity_compensation  # false: the robot's own firmware adds S(q)
     J = arm.J_frame
     G = task_rows(model.task, arm.tool_acceleration(qd, in_frame=True))
     spring_damper = s.FK + s.FB  # F_K(e) + F_B(de), base frame
-    force = spring_damper + sym["f_int"]
-    if "M" in spec.impedance.runtime:  # checked by gains_ok (BAD_IMPEDANCE)
-        a_star = ldl_solve(ldl(sym["M"]), force)
-    else:
-        a_star = cs.mtimes(cs.DM(exact.inv(spec.impedance.M)), force)
+    a_star = _commanded_acceleration(s, spring_damper + sym["f_int"])
     rhs = arm.to_frame(a_star) - G  # J·qdd* = a* − G, in the Jacobian's frame
     fric = dynamics.friction(model, qd)
     kernel = None
-    if m == n:
+    if model.m == model.n:
         # J·qdd* = rhs is solved in C with partial pivoting (see Kernel), which also
         # decides `regular` from the Hadamard ratio of J
-        qdd, regular = cs.SX.sym(Kernel.INPUTS[0], n), cs.SX.sym(Kernel.INPUTS[1])
+        qdd, regular = cs.SX.sym(Kernel.INPUTS[0], model.n), cs.SX.sym(Kernel.INPUTS[1])
         kernel = Solve(qdd, regular, J, rhs, spec.singular_threshold)
         regular = regular > 0.5
     else:
-        # singularity measure: min|R_ii|/max|R_ii| of the unpivoted QR of Jᵀ
         qr = householder(J.T)
-        diag = [cs.fabs(d) for d in qr[1]]
-        big = diag[0]
-        for d in diag[1:]:
-            big = cs.fmax(big, d)
-        limit = spec.singular_threshold * big
-        regular = diag[0] >= limit
-        for d in diag[1:]:
-            regular = cs.logic_and(regular, d >= limit)
+        regular = _qr_regular(qr, spec.singular_threshold)
     # Where J is singular the same Newton–Euler pass runs with zero commanded acceleration
     # and the eq. (4)+(7) wrench in place of -f_int: tau = C + V + S + Jᵀ(K e + B(V0 − V)).
     wrench = cs.if_else(regular, sym["f_int"], -spring_damper)
-    if m == n:
+    if model.m == model.n:
         tau = dynamics.rnea(arm, qd, qdd, gravity=gc, wrench=wrench) + fric
     else:
-        if spec.null_space is not None:
-            ns = spec.null_space
-            tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
-        else:
-            tau0 = None
-        h = dynamics.rnea(arm, qd, None, gravity=gc, wrench=wrench)
-        zero = cs.SX.zeros(n, 1)
-        candidates = []
-        # The two mobility forms run on the rows of P·J = Q₁ᵀ (P = R⁻ᵀ, Jᵀ = Q₁·R the QR
-        # above), so that W does not square J's conditioning (see _mobility_basis):
-        # Jᵀ·(J·Y·Jᵀ)⁻¹·r = (P·J)ᵀ·W⁻¹·(P·r), W = P·J·Y·(P·J)ᵀ. The CRBA form has P·J already (for L⁻¹·(P·J)ᵀ); the
-        # articulated-body form has not, and takes Jᵀ·(Pᵀ·λ), fewer operations.
-        P = _mobility_basis(qr[2])
-        PJ, Prhs = cs.mtimes(P, J), _forward_substitution(qr[2], rhs)
-        crba, aba = dynamics.mobility_forms(arm, inertia(arm), tau0, rows=P)
-        for (W, w0), back in ((crba, lambda lam: cs.mtimes(PJ.T, lam)),
-                              (aba, lambda lam: cs.mtimes(J.T, cs.mtimes(P.T, lam)))):
-            lam = ldl_solve(ldl(W), Prhs if w0 is None else Prhs - w0)
-            task = back(lam) + (0 if tau0 is None else tau0)
-            candidates.append(cs.if_else(regular, task, zero) + h + fric)
-        qdd = _null_space_qdd(arm, qr, rhs, tau0)
-        candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), gravity=gc,
-                                        wrench=wrench)
-                          + fric)
-        # the same torque three ways (they share different parts of the law)
-        tau = cheapest(candidates)
+        tau = _redundant_torque(s, qr, rhs, regular, wrench, fric)
     return tau, cs.if_else(regular, Status.OK, Status.SINGULAR), kernel
+
+
+def _commanded_acceleration(s, force):
+    """a* = M⁻¹·``force`` (m×1 SX, base frame): a run-time M by its LDLᵀ (checked by
+    gains_ok, BAD_IMPEDANCE), a compile-time one by its exact inverse."""
+    if "M" in s.spec.impedance.runtime:
+        return ldl_solve(ldl(s.sym["M"]), force)
+    return cs.mtimes(cs.DM(exact.inv(s.spec.impedance.M)), force)
+
+
+def _qr_regular(qr, threshold):
+    """The redundant arm's regularity: the singularity measure min|R_ii|/max|R_ii| of the
+    unpivoted QR ``qr`` of Jᵀ at least ``threshold`` (an SX boolean)."""
+    diag = [cs.fabs(d) for d in qr[1]]
+    big = diag[0]
+    for d in diag[1:]:
+        big = cs.fmax(big, d)
+    limit = threshold * big
+    regular = diag[0] >= limit
+    for d in diag[1:]:
+        regular = cs.logic_and(regular, d >= limit)
+    return regular
+
+
+def _redundant_torque(s, qr, rhs, regular, wrench, fric):
+    """Eq. (15) for m < n: the cheapest of three forms of the same torque, each with the
+    null-space posture torque where the spec has one; ``qr`` the QR of Jᵀ, ``rhs`` =
+    a* − G in the Jacobian's frame, ``fric`` the friction V(qd)."""
+    spec, arm, sym = s.spec, s.arm, s.sym
+    q, qd, n, J = sym["q"], sym["qd"], s.model.n, arm.J_frame
+    gc = spec.gravity_compensation
+    if spec.null_space is not None:
+        ns = spec.null_space
+        tau0 = cs.mtimes(cs.DM(ns.K), cs.DM(ns.q_rest) - q) - cs.mtimes(cs.DM(ns.B), qd)
+    else:
+        tau0 = None
+    h = dynamics.rnea(arm, qd, None, gravity=gc, wrench=wrench)
+    zero = cs.SX.zeros(n, 1)
+    candidates = []
+    # The two mobility forms run on the rows of P·J = Q₁ᵀ (P = R⁻ᵀ, Jᵀ = Q₁·R the QR
+    # above), so that W does not square J's conditioning (see _mobility_basis):
+    # Jᵀ·(J·Y·Jᵀ)⁻¹·r = (P·J)ᵀ·W⁻¹·(P·r), W = P·J·Y·(P·J)ᵀ. The CRBA form has P·J already
+    # (for L⁻¹·(P·J)ᵀ); the articulated-body form has not, and takes Jᵀ·(Pᵀ·λ), fewer
+    # operations.
+    P = _mobility_basis(qr[2])
+    PJ, Prhs = cs.mtimes(P, J), _forward_substitution(qr[2], rhs)
+    crba, aba = dynamics.mobility_forms(arm, inertia(arm), tau0, rows=P)
+    for (W, w0), back in ((crba, lambda lam: cs.mtimes(PJ.T, lam)),
+                          (aba, lambda lam: cs.mtimes(J.T, cs.mtimes(P.T, lam)))):
+        lam = ldl_solve(ldl(W), Prhs if w0 is None else Prhs - w0)
+        task = back(lam) + (0 if tau0 is None else tau0)
+        candidates.append(cs.if_else(regular, task, zero) + h + fric)
+    qdd = _null_space_qdd(arm, qr, rhs, tau0)
+    candidates.append(dynamics.rnea(arm, qd, cs.if_else(regular, qdd, zero), gravity=gc,
+                                    wrench=wrench)
+                      + fric)
+    # the same torque three ways (they share different parts of the law)
+    return cheapest(candidates)
 
 
 def _forward_substitution(R, b):

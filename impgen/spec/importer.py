@@ -56,6 +56,30 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
     so that no name can end a comment line and add YAML of its own."""
     task, name = Task(task), identifier(ch.robot, "robot")
     out = [
+        *_heading(ch, urdf_label),
+        f"name: {name}",
+        "description: " + json.dumps(f"{_safe(ch.robot)} from {_safe(Path(urdf_label).name)}, "
+                                     f"{_safe(ch.base)} to {_safe(ch.tip)}", ensure_ascii=False),
+        f"gravity: {_vec(gravity)}  # m/s^2, base frame",
+        "joints:",
+    ]
+    for joint, urdf_name, line, group in zip(ch.joints, ch.urdf_names, ch.lines, ch.links):
+        out += _joint_yaml(joint, urdf_name, line, group)
+    out += [
+        f"tool: {{xyz: {_vec(ch.tool.xyz)}, rpy: {_vec(ch.tool.rpy)}}}  # {ch.tip} in the last "
+        "moving link's frame",
+        f"task: {task}",
+        *_impedance_yaml(task),
+    ]
+    if len(ch.joints) > task.m:
+        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {task.m} task "
+                   "coordinates): consider a null_space posture impedance {K, B, q_rest}.")
+    return "\n".join(out) + "\n"
+
+
+def _heading(ch, urdf_label):
+    """The spec's opening comment: where it comes from, what was locked, what was left out."""
+    out = [
         f"# Imported by `impgen import` from {_safe(urdf_label)} (robot {ch.robot!r}), "
         f"chain {_safe(ch.base)} -> {_safe(ch.tip)}.",
         "# Joints, link inertials (with the links fixed to them merged in), friction, limits",
@@ -77,39 +101,38 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
     if ch.ignored:
         out.append("# To carry such a subtree's mass, lock its joint at a position: impgen import "
                    "--lock JOINT=VALUE (rad or m; docs/urdf.md).")
-    out += [
-        f"name: {name}",
-        "description: " + json.dumps(f"{_safe(ch.robot)} from {_safe(Path(urdf_label).name)}, "
-                                     f"{_safe(ch.base)} to {_safe(ch.tip)}", ensure_ascii=False),
-        f"gravity: {_vec(gravity)}  # m/s^2, base frame",
-        "joints:",
+    return out
+
+
+def _joint_yaml(joint, urdf_name, line, group):
+    """One entry of ``joints:``, from URDF joint ``urdf_name`` (at ``line``) carrying the
+    links ``group``."""
+    p, ine, fr, lim = joint.placement, joint.inertial, joint.friction, joint.limits
+    out = [f"  - name: {joint.name}  # URDF joint {urdf_name!r}, line {line}",
+           f"    type: {joint.type}",
+           f"    origin: {{xyz: {_vec(p.xyz)}, rpy: {_vec(p.rpy)}}}",
+           f"    axis: {_vec(p.axis)}"]
+    lims = {k: getattr(lim, k) for k in ("lower", "upper", "velocity", "effort")
+            if getattr(lim, k) is not None}
+    if lims:
+        out.append("    limits: {" + ", ".join(f"{k}: {_num(v)}" for k, v in lims.items())
+                   + "}")
+    out.append(f"    friction: {{viscous: {_num(fr.viscous)}, coulomb: {_num(fr.coulomb)}, "
+               f"eps: {_num(fr.eps)}}}")
+    t = ine.inertia
+    return out + [
+        f"    link:  # {' + '.join(map(_safe, group))}",
+        f"      mass: {_num(ine.mass)}",
+        f"      com: {_vec(ine.com)}",
+        f"      inertia: {{ixx: {_num(t[0][0])}, iyy: {_num(t[1][1])}, izz: {_num(t[2][2])}, "
+        f"ixy: {_num(t[0][1])}, ixz: {_num(t[0][2])}, iyz: {_num(t[1][2])}}}",
     ]
-    for joint, urdf_name, line, group in zip(ch.joints, ch.urdf_names, ch.lines, ch.links):
-        p, ine, fr, lim = joint.placement, joint.inertial, joint.friction, joint.limits
-        out.append(f"  - name: {joint.name}  # URDF joint {urdf_name!r}, line {line}")
-        out.append(f"    type: {joint.type}")
-        out.append(f"    origin: {{xyz: {_vec(p.xyz)}, rpy: {_vec(p.rpy)}}}")
-        out.append(f"    axis: {_vec(p.axis)}")
-        lims = {k: getattr(lim, k) for k in ("lower", "upper", "velocity", "effort")
-                if getattr(lim, k) is not None}
-        if lims:
-            out.append("    limits: {" + ", ".join(f"{k}: {_num(v)}" for k, v in lims.items())
-                       + "}")
-        out.append(f"    friction: {{viscous: {_num(fr.viscous)}, coulomb: {_num(fr.coulomb)}, "
-                   f"eps: {_num(fr.eps)}}}")
-        t = ine.inertia
-        out += [
-            f"    link:  # {' + '.join(map(_safe, group))}",
-            f"      mass: {_num(ine.mass)}",
-            f"      com: {_vec(ine.com)}",
-            f"      inertia: {{ixx: {_num(t[0][0])}, iyy: {_num(t[1][1])}, izz: {_num(t[2][2])}, "
-            f"ixy: {_num(t[0][1])}, ixz: {_num(t[0][2])}, iyz: {_num(t[1][2])}}}",
-        ]
+
+
+def _impedance_yaml(task):
+    """The placeholder ``impedance:`` (valid, not a design) and gravity compensation."""
     M, B, K = _placeholder_impedance(task)
-    out += [
-        f"tool: {{xyz: {_vec(ch.tool.xyz)}, rpy: {_vec(ch.tool.rpy)}}}  # {ch.tip} in the last "
-        "moving link's frame",
-        f"task: {task}",
+    return [
         "# PLACEHOLDER impedance: valid values so that this file compiles as written, not a",
         "# design. Replace M (desired inertia), B (damping) and K (stiffness) with your own:",
         "# a scalar, a diagonal list, a full matrix, or {m, I}; add runtime: [K] to pass K in",
@@ -120,10 +143,6 @@ def spec_yaml(ch, urdf_label, gravity=(0.0, 0.0, -9.81), task=Task.POSE):
         f"  K: {_vec(K)}  # N/m x3, N*m/rad x3   PLACEHOLDER",
         "gravity_compensation: true",
     ]
-    if len(ch.joints) > task.m:
-        out.append(f"# The arm is redundant ({len(ch.joints)} joints, {task.m} task "
-                   "coordinates): consider a null_space posture impedance {K, B, q_rest}.")
-    return "\n".join(out) + "\n"
 
 
 def _import(args):

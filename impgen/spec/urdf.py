@@ -223,13 +223,62 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
     message)`` makes the exception for a bad entry, by default at the ``<robot>`` element.
     """
     links, parent_joint, below = robot_tree(root)
-    robot = root.attrib.get("name", "robot")
+    _check_ends(root, links, base, tip, name_error)
+    path = _path(links, parent_joint, base, tip)
+    on_path = {id(j) for j in path}
+    if lock_error is None:
+        def lock_error(name, message):
+            return root.error(f"lock {name!r}: {message}")
+    by_name = {j.attrib["name"]: j for j in parent_joint.values()}
+    locks, follows = urdfjoint.locks(by_name, dict(lock or {}), on_path, lock_error)
+    merged_locks = {}  # URDF joint name -> position, of the locked joints merged
+
+    joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
+    used = set()
+    for joint in path:
+        origins.append(_origin(joint))
+        if joint.attrib["type"] == "fixed":
+            continue
+        xyz, rpy = _placement(origins)
+        origins = []
+        jtype, limits = urdfjoint.MOVABLE[joint.attrib["type"]], urdfjoint.limits(joint)
+        friction = _friction(joint)
+        mass, com, tensor, merged, skipped = _rigid_body(
+            urdfjoint.ends(joint)[1], links, below, on_path, locks, merged_locks)
+        ignored.extend(skipped)
+        name = _unique_name(joint, used)
+        placement = Placement(xyz, rpy, urdfjoint.axis(joint))
+        joints.append(Joint(name, jtype, placement, _inertial(mass, com, tensor), friction,
+                            limits))
+        names.append(joint.attrib["name"])
+        lines.append(joint.line)
+        groups.append(tuple(merged))
+    for name in lock or {}:
+        if name not in merged_locks:
+            raise lock_error(name, urdfjoint.unmerged(by_name[name], base, parent_joint, locks))
+    if tool is not None and (any(tool.xyz) or any(tool.rpy)):
+        origins.append((tuple(tool.xyz), tuple(tool.rpy)))
+    xyz, rpy = _placement(origins)
+    locked = tuple((name, merged_locks[name], follows.get(name)) for name in by_name
+                   if name in merged_locks)
+    return Chain(root.attrib.get("name", "robot"), root.file, base, tip, tuple(joints),
+                 Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
+                 tuple(groups), tuple(ignored), locked)
+
+
+def _check_ends(root, links, base, tip, name_error):
+    """Refuse a ``base`` or ``tip`` that is no link of the URDF (see :func:`chain`)."""
     for key, link in (("base", base), ("tip", tip)):
         if link not in links:
             known = ", ".join(sorted(links))
             message = f"no link {link!r} in {root.file} (its links: {known})"
             raise name_error(key, message) if name_error else root.error(
                 f"no link {link!r} ({key}); its links: {known}")
+
+
+def _path(links, parent_joint, base, tip):
+    """The joints from link ``base`` down to link ``tip``, each revolute, continuous,
+    prismatic or fixed and not a mimic, at least one of them movable."""
     path, link, seen = [], tip, set()
     while link != base:
         joint = parent_joint.get(link)
@@ -252,57 +301,33 @@ def chain(root, base, tip, tool=None, name_error=None, lock=None, lock_error=Non
         if mimic is not None:
             raise mimic.error(f"mimic joint {joint.attrib['name']!r} on the chain from "
                               f"{base!r} to {tip!r}: impgen needs independent joints")
-    movable = [j for j in path if j.attrib["type"] != "fixed"]
-    if not movable:
+    if not any(j.attrib["type"] != "fixed" for j in path):
         raise links[tip].error(f"no movable joint between base {base!r} and tip {tip!r}")
-    on_path = {id(j) for j in path}
-    if lock_error is None:
-        def lock_error(name, message):
-            return root.error(f"lock {name!r}: {message}")
-    by_name = {j.attrib["name"]: j for j in parent_joint.values()}
-    locks, follows = urdfjoint.locks(by_name, dict(lock or {}), on_path, lock_error)
-    merged_locks = {}  # URDF joint name -> position, of the locked joints merged
+    return path
 
-    joints, names, lines, groups, ignored, origins = [], [], [], [], [], []
-    used = set()
-    for joint in path:
-        origins.append(_origin(joint))
-        if joint.attrib["type"] == "fixed":
-            continue
-        xyz, rpy = _placement(origins)
-        origins = []
-        jtype = urdfjoint.MOVABLE[joint.attrib["type"]]
-        limits = urdfjoint.limits(joint)
-        dyn = joint.child("dynamics")
-        friction = Friction() if dyn is None else Friction(
-            viscous=dyn.number("damping", 0.0, lo=0.0, limit=GAIN_MAX),
-            coulomb=dyn.number("friction", 0.0, lo=0.0, limit=GAIN_MAX))
-        mass, com, tensor, merged, skipped = _rigid_body(
-            urdfjoint.ends(joint)[1], links, below, on_path, locks, merged_locks)
-        ignored.extend(skipped)
-        tensor = 0.5 * (tensor + tensor.T)
-        inertial = Inertial(float(mass), tuple(float(c) for c in com),
-                            tuple(tuple(float(v) for v in row) for row in tensor))
-        name = identifier(joint.attrib["name"], "joint")
-        while name in used:
-            name = identifier(f"{name}_{len(used)}", "joint")
-        used.add(name)
-        placement = Placement(xyz, rpy, urdfjoint.axis(joint))
-        joints.append(Joint(name, jtype, placement, inertial, friction, limits))
-        names.append(joint.attrib["name"])
-        lines.append(joint.line)
-        groups.append(tuple(merged))
-    for name in lock or {}:
-        if name not in merged_locks:
-            raise lock_error(name, urdfjoint.unmerged(by_name[name], base, parent_joint, locks))
-    if tool is not None and (any(tool.xyz) or any(tool.rpy)):
-        origins.append((tuple(tool.xyz), tuple(tool.rpy)))
-    xyz, rpy = _placement(origins)
-    locked = tuple((name, merged_locks[name], follows.get(name)) for name in by_name
-                   if name in merged_locks)
-    return Chain(robot, root.file, base, tip, tuple(joints),
-                 Placement(xyz, rpy, (0.0, 0.0, 1.0)), tuple(names), tuple(lines),
-                 tuple(groups), tuple(ignored), locked)
+
+def _friction(joint):
+    """V(qd) of a joint's ``<dynamics damping friction>`` (none: no friction)."""
+    dyn = joint.child("dynamics")
+    return Friction() if dyn is None else Friction(
+        viscous=dyn.number("damping", 0.0, lo=0.0, limit=GAIN_MAX),
+        coulomb=dyn.number("friction", 0.0, lo=0.0, limit=GAIN_MAX))
+
+
+def _inertial(mass, com, tensor):
+    """The Inertial of a merged rigid body (its inertia symmetrised), as plain floats."""
+    tensor = 0.5 * (tensor + tensor.T)
+    return Inertial(float(mass), tuple(float(c) for c in com),
+                    tuple(tuple(float(v) for v in row) for row in tensor))
+
+
+def _unique_name(joint, used):
+    """A C identifier for the URDF ``joint``'s name, made unique among ``used`` (added)."""
+    name = identifier(joint.attrib["name"], "joint")
+    while name in used:
+        name = identifier(f"{name}_{len(used)}", "joint")
+    used.add(name)
+    return name
 
 
 def _rigid_body(link, links, below, on_path, locks, merged_locks):
