@@ -89,7 +89,22 @@ def feasibility(model, Kx, q1, q2, tol=1e-9, ev=None):
                "elbow_ranges": None}
     K_of = _joint_stiffness_fn(ev, Kx)
     off_grid = (signs[0] * signs[1] * K_o[:, 0, 1]).reshape(shape)
-    scale = scale.reshape(shape)
+    without = _without_biarticular(K_of, signs, q1, q2, off_grid, scale.reshape(shape), tol)
+    if _isotropic(Kx):
+        angles = sorted(without["points"][:, 1])
+        without["elbow_angles"] = np.array(merge(
+            angles, lambda t: abs(K_of(np.array([q1[0], t]))[0][0, 1]),
+            math.sqrt(tol) * (q2[-1] - q2[0])))
+        with_bi["elbow_ranges"] = _elbow_ranges(K_of, signs, q1[0], q2, feasible[0], tol)
+    return {"K": Kx, "q1": q1, "q2": q2, "signs": signs,
+            "x": ev.batch("x", Q)[:, :, 0].reshape(*shape, 2),
+            "with_biarticular": with_bi, "without_biarticular": without}
+
+
+def _without_biarticular(K_of, signs, q1, q2, off_grid, scale, tol):
+    """:func:`feasibility`'s ``without_biarticular`` (``elbow_angles`` left None): for each
+    q1, the q2 where K_o12 = 0 (roots along q2 from the grid values ``off_grid`` of
+    s1·s2·K_o12, ``scale`` their tolerance scale) with K_o11, K_o22 ≥ 0 there."""
     points, gains = [], []
     for i, a in enumerate(q1):
         def off(t, a=a):
@@ -100,17 +115,8 @@ def feasibility(model, Kx, q1, q2, tol=1e-9, ev=None):
             if K[0, 0] >= -tol * s and K[1, 1] >= -tol * s:
                 points.append((a, t))
                 gains.append((K[0, 0], K[1, 1]))
-    without = {"points": np.array(points).reshape(-1, 2), "Ks": np.array([g[0] for g in gains]),
-               "Ke": np.array([g[1] for g in gains]), "elbow_angles": None}
-    if _isotropic(Kx):
-        angles = sorted(without["points"][:, 1])
-        without["elbow_angles"] = np.array(merge(
-            angles, lambda t: abs(K_of(np.array([q1[0], t]))[0][0, 1]),
-            math.sqrt(tol) * (q2[-1] - q2[0])))
-        with_bi["elbow_ranges"] = _elbow_ranges(K_of, signs, q1[0], q2, feasible[0], tol)
-    return {"K": Kx, "q1": q1, "q2": q2, "signs": signs,
-            "x": ev.batch("x", Q)[:, :, 0].reshape(*shape, 2),
-            "with_biarticular": with_bi, "without_biarticular": without}
+    return {"points": np.array(points).reshape(-1, 2), "Ks": np.array([g[0] for g in gains]),
+            "Ke": np.array([g[1] for g in gains]), "elbow_angles": None}
 
 
 def _elbow_ranges(K_of, signs, a, q2, column_ok, tol):

@@ -179,11 +179,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
                            push_width=push_width, push_shape=push_shape,
                            wall_normal=wall_normal, wall_gap=wall_gap, wall_depth=wall_depth,
                            k_wall=k_wall, b_wall=b_wall)
-        env = sc.force
-        force = _force_function(m, lambda t, p, tw: env(t, p, tw) + sampled.f_ext(t))
-        what = sampled.describe()
-        desc = what if name == "free" else f"{sc.description.split('; X0')[0]}; {what}"
-        return replace(sc, move=sampled, force=force, description=desc)
+        return _following(sc, sampled, m)
     if name == "free":
         return Scenario(name, q_init, Move(task, p, r, np.zeros(3), 0.0, axis, 0.0, 0.0),
                         _force_function(m, None), "X0 held at the start")
@@ -191,11 +187,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
         step = name == "step"
         move = Move(task, p, r, offset, angle, axis, 0.0 if step else move_start,
                     0.0 if step else move_time)
-        what = "a step of X0" if step else f"a {move_time:g} s minimum-jerk move of X0"
-        desc = f"{what} by {np.round(move.offset[:task.linear], 4).tolist()} m"
-        if task.angular:
-            desc += f" and {angle:g} rad"
-        return Scenario(name, q_init, move, _force_function(m, None), desc)
+        return Scenario(name, q_init, move, _force_function(m, None), _moved(move, step, angle))
     if name == "push":
         return _push(model, q_init, Move(task, p, r, np.zeros(3), 0.0, axis, 0.0, 0.0),
                      push, push_start, push_width, push_shape)
@@ -203,6 +195,24 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
         return _wall(model, q_init, p, r, axis, wall_normal, wall_gap, wall_depth, k_wall,
                      b_wall)
     raise ImpgenError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}")
+
+
+def _following(sc, sampled, m):
+    """Scenario ``sc`` (free, push or wall) with the X0 and V0 of ``sampled`` (a
+    :class:`Sampled` trajectory) and its f_ext added to the environment's F_int."""
+    env = sc.force
+    force = _force_function(m, lambda t, p, tw: env(t, p, tw) + sampled.f_ext(t))
+    what = sampled.describe()
+    desc = what if sc.name == "free" else f"{sc.description.split('; X0')[0]}; {what}"
+    return replace(sc, move=sampled, force=force, description=desc)
+
+
+def _moved(move, step, angle):
+    """The description of a ``step`` of X0 or a minimum-jerk ``move`` of it."""
+    task = move.task
+    what = "a step of X0" if step else f"a {move.duration:g} s minimum-jerk move of X0"
+    desc = f"{what} by {np.round(move.offset[:task.linear], 4).tolist()} m"
+    return desc + (f" and {angle:g} rad" if task.angular else "")
 
 
 def _push(model, q_init, move, push, t0, w, shape):

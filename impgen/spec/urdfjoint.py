@@ -75,31 +75,52 @@ def locks(joints, lock, on_path, fail):
     """
     positions = {}
     for name, position in lock.items():
-        joint = joints.get(name)
-        if joint is None:
-            close = difflib.get_close_matches(name, list(joints), n=3, cutoff=0.6)
-            off = [n for n, j in joints.items()
-                   if j.attrib["type"] in MOVABLE and id(j) not in on_path]
-            raise fail(name, f"no joint {name!r} in the URDF"
-                       + (f" (did you mean {' or '.join(map(repr, close))}?)" if close else "")
-                       + (f"; its movable joints off the chain: {', '.join(off)}" if off
-                          else "; it has no movable joint off the chain"))
-        jtype = joint.attrib["type"]
-        if jtype == "fixed":
-            raise fail(name, f"joint {name!r} is fixed: its child is merged without a lock")
-        if id(joint) in on_path:
-            raise fail(name, f"joint {name!r} is on the chain from base to tip: its position "
-                             "is the arm's q, it cannot be locked")
-        if jtype not in MOVABLE:
-            raise fail(name, f"{jtype} joint {name!r} cannot be locked (only revolute, "
-                             "continuous and prismatic joints, one position each)")
-        _check_position(joint, position, lambda message: fail(name, message))
+        _check_lock(joints, name, position, on_path, fail)
         positions[name] = position
     mimics = {name: j.child("mimic") for name, j in joints.items()
               if j.child("mimic") is not None and j.attrib["type"] in MOVABLE
               and id(j) not in on_path}
+    follows = _follow(joints, lock, mimics, positions, fail)
+    for name in lock:
+        if name in mimics and name not in follows:
+            leader = mimics[name].name("joint")
+            why = ("on the chain: it moves with q" if leader in joints
+                   and id(joints[leader]) in on_path else "not locked: lock it too")
+            raise fail(name, f"mimic joint {name!r} follows joint {leader!r} (URDF line "
+                             f"{mimics[name].line}), which is {why}")
+    return positions, follows
+
+
+def _check_lock(joints, name, position, on_path, fail):
+    """Refuse a lock entry that is no revolute, continuous or prismatic joint off the chain
+    at a position within its limits (see :func:`locks`)."""
+    joint = joints.get(name)
+    if joint is None:
+        close = difflib.get_close_matches(name, list(joints), n=3, cutoff=0.6)
+        off = [n for n, j in joints.items()
+               if j.attrib["type"] in MOVABLE and id(j) not in on_path]
+        raise fail(name, f"no joint {name!r} in the URDF"
+                   + (f" (did you mean {' or '.join(map(repr, close))}?)" if close else "")
+                   + (f"; its movable joints off the chain: {', '.join(off)}" if off
+                      else "; it has no movable joint off the chain"))
+    jtype = joint.attrib["type"]
+    if jtype == "fixed":
+        raise fail(name, f"joint {name!r} is fixed: its child is merged without a lock")
+    if id(joint) in on_path:
+        raise fail(name, f"joint {name!r} is on the chain from base to tip: its position "
+                         "is the arm's q, it cannot be locked")
+    if jtype not in MOVABLE:
+        raise fail(name, f"{jtype} joint {name!r} cannot be locked (only revolute, "
+                         "continuous and prismatic joints, one position each)")
+    _check_position(joint, position, lambda message: fail(name, message))
+
+
+def _follow(joints, lock, mimics, positions, fail):
+    """{mimic joint: its leader} of the ``mimics`` whose leader is locked, each added to
+    ``positions`` at multiplier·leader + offset (a mimic may follow a mimic); a mimic
+    listed in ``lock`` itself must say that position."""
     follows, more = {}, True
-    while more:  # a mimic joint may follow a mimic joint
+    while more:
         more = False
         for name, mimic in mimics.items():
             leader = mimic.name("joint")
@@ -119,14 +140,7 @@ def locks(joints, lock, on_path, fail):
                     leader, f"mimic joint {name!r} follows it to {rule}: {message}"))
                 positions[name] = target
             follows[name], more = leader, True
-    for name in lock:
-        if name in mimics and name not in follows:
-            leader = mimics[name].name("joint")
-            why = ("on the chain: it moves with q" if leader in joints
-                   and id(joints[leader]) in on_path else "not locked: lock it too")
-            raise fail(name, f"mimic joint {name!r} follows joint {leader!r} (URDF line "
-                             f"{mimics[name].line}), which is {why}")
-    return positions, follows
+    return follows
 
 
 def unmerged(joint, base, parent_joint, positions):
