@@ -1,7 +1,8 @@
 """The numeric checks a spec gets once read, each refusal a SpecError at the spec line it
 comes from: :func:`check_model` before the laws are built (a planar task's plane, a
 regular I(q), a nonlinear K or B a spring and a damper at rest), :func:`check_laws` after
-(no generated function NONFINITE_OUTPUT at the :func:`nominal_states`)."""
+(no generated function NONFINITE_OUTPUT at the nominal states,
+:func:`impgen.spec.sampling.nominal_q`)."""
 
 import warnings
 
@@ -14,9 +15,10 @@ from .contracts import Status, Task
 from .errors import SpecError, SpecWarning
 from .law import task_x
 from .law.forces import Forces
+from .spec import sampling
 from .spec.description import ERROR
 
-__all__ = ["check_model", "check_laws", "nominal_states"]
+__all__ = ["check_model", "check_laws"]
 
 
 def check_model(spec, model):
@@ -94,40 +96,17 @@ def _nonfinite(spec, key, what, q, qd):
                      spec.file, spec.lines.get(key), key)
 
 
-def nominal_states(spec):
-    """Joint positions the arm is checked at: ``null_space.q_rest``, zero moved into the
-    joint limits, the middle of the limits (0 for a joint without both), and 0.5 (rad or
-    m) moved into the limits, a configuration away from the straight-arm singularity that
-    zero often is (where the impedance law would not use M⁻¹)."""
-    lower = np.array([j.limits.lower if j.limits.lower is not None else -np.inf
-                      for j in spec.joints])
-    upper = np.array([j.limits.upper if j.limits.upper is not None else np.inf
-                      for j in spec.joints])
-    both = np.isfinite(lower) & np.isfinite(upper)
-    middle = np.zeros(spec.n)
-    middle[both] = 0.5 * lower[both] + 0.5 * upper[both]
-    states = [np.clip(np.zeros(spec.n), lower, upper), middle,
-              np.clip(np.full(spec.n, 0.5), lower, upper)]
-    if spec.null_space is not None:
-        states.insert(0, np.array(spec.null_space.q_rest))
-    unique = []
-    for q in states:
-        if not any(np.array_equal(q, u) for u in unique):
-            unique.append(q)
-    return unique
-
-
 def _check_nominal(spec, model, laws):
     """Refuse a spec any of whose generated functions would return NONFINITE_OUTPUT at the
     nominal states: the laws as generated (:meth:`impgen.law.Law.evaluate`, the same graph
-    as the C) at q from :func:`nominal_states`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
+    as the C) at q from :func:`sampling.nominal_q`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
     v0 = 0 and 0.01, f_int = 0 and 1, tau = 0, a run-time M, B or K the identity and the
     commands at their defaults.
     A law's torque points at ``impedance``, a plant function's output at the arm."""
     n, m = model.n, model.m
     eye = np.eye(m).ravel()
     tool_x = _tool_x(model)
-    for q in nominal_states(spec):
+    for q in sampling.nominal_q(spec):
         for step in (0.0, 1.0):
             qd = np.full(n, 0.1 * step)
             x = np.array(tool_x(q), dtype=float).ravel()
@@ -159,28 +138,6 @@ def _tool_x(model):
     return cs.Function("x", [q], [task_x(model, Arm(model, q))])
 
 
-def _command_samples(spec, count=16, seed=0):
-    """Command vectors to check at: the defaults, each command at its bounds (the others
-    at their defaults), and ``count`` random points of the box (an open side reaches to
-    twice the default's magnitude, or 1)."""
-    cmds = spec.commands
-    default = np.array([c.default for c in cmds], dtype=float)
-    samples = [default]
-    for i, c in enumerate(cmds):
-        for bound in (c.low, c.high):
-            if bound is not None:
-                v = default.copy()
-                v[i] = bound
-                samples.append(v)
-    if cmds:
-        span = [max(abs(c.default), 1.0) for c in cmds]
-        lo = [c.low if c.low is not None else c.default - s for c, s in zip(cmds, span)]
-        hi = [c.high if c.high is not None else c.default + s for c, s in zip(cmds, span)]
-        rng = np.random.default_rng(seed)
-        samples += [rng.uniform(lo, hi) for _ in range(count)]
-    return samples
-
-
 def _at(spec, values):
     return ", ".join(f"{c.name} = {v:g}" for c, v in zip(spec.commands, values)) or "no commands"
 
@@ -202,7 +159,7 @@ def _check_forces(spec):
 
 def _check_force(spec, key, forces, c):
     """The checks of :func:`_check_forces` for force ``key`` ("K" or "B"), at each of the
-    :func:`_command_samples`."""
+    :func:`~impgen.spec.sampling.command_samples`."""
     m, nonlinear = spec.m, getattr(spec.impedance, key)
     first = nonlinear.exprs[0]
     err = cs.SX.sym(ERROR[key], m)
@@ -211,7 +168,7 @@ def _check_force(spec, key, forces, c):
     what = {"potential": "the potential's Hessian", "dissipation": "the dissipation's "
             "Hessian", "force": "the force's Jacobian", "matrix": key}[nonlinear.kind]
     rng, warned = np.random.default_rng(1), False
-    for i, values in enumerate(_command_samples(spec)):
+    for i, values in enumerate(sampling.command_samples(spec)):
         f0, j0 = (np.array(v, dtype=float) for v in fn(np.zeros(m), values))
         f0 = f0.ravel()
         if not (np.all(np.isfinite(f0)) and np.all(np.isfinite(j0))):

@@ -5,7 +5,7 @@ write). A spec is read once, by :func:`read`, and passed on as a :class:`Spec`."
 import dataclasses
 from pathlib import Path
 
-from . import checks, codegen, paths
+from . import checks, codegen, paths, progress
 from .arm import model as arm_model
 from .contracts import Precision
 from .law import build_laws
@@ -37,9 +37,11 @@ def checked_model(source):
 def validate(source, precision=None):
     """(spec, model, laws) of ``source`` (a Spec or a path), every check passed;
     ``precision`` replaces the spec's. Raises SpecError."""
-    spec, model = checked_model(read(source, precision))
+    with progress.phase("read the spec, build the model"):
+        spec, model = checked_model(read(source, precision))
     laws = build_laws(spec, model)
-    checks.check_laws(spec, model, laws)
+    with progress.phase("check the nominal states"):
+        checks.check_laws(spec, model, laws)
     return spec, model, laws
 
 
@@ -64,11 +66,16 @@ def compile_spec(source, out_dir=None, precision=None):
     nothing (:func:`codegen.write`): a failed compile leaves no folder behind and an
     earlier output unchanged. ``precision`` overrides the spec's ``precision:``.
     """
-    spec = read(source, precision)
-    out_dir = paths.check_output_dir(out_dir or default_out_dir(spec))
-    model = arm_model.build(spec)
-    checks.check_model(spec, model)
-    laws = build_laws(spec, model)
-    checks.check_laws(spec, model, laws)
-    files = codegen.render(spec, model, laws)
-    return codegen.write(files, out_dir)
+    shown = source.file if isinstance(source, Spec) else source
+    with progress.phase(f"compile {shown}" + (f" ({precision})" if precision else "")):
+        with progress.phase("read the spec, build the model"):
+            spec = read(source, precision)
+            out_dir = paths.check_output_dir(out_dir or default_out_dir(spec))
+            model = arm_model.build(spec)
+            checks.check_model(spec, model)
+        laws = build_laws(spec, model)
+        with progress.phase("check the nominal states"):
+            checks.check_laws(spec, model, laws)
+        with progress.phase("generate the C"):
+            files = codegen.render(spec, model, laws)
+        return codegen.write(files, out_dir)

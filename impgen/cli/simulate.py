@@ -1,8 +1,7 @@
 """``impgen simulate``: the command line of :func:`impgen.sim.simulate`."""
 
-import sys
-import time
-
+from .. import progress
+from ..spec import matrix
 from ..spec.commands import parse_command
 from ..errors import ImpgenError
 from ..paths import OutputFile
@@ -33,26 +32,6 @@ _SCENARIO_FLAGS = (
 __all__ = ["add_cli"]
 
 
-class _Progress:
-    """A percentage line on stderr, shown only once a run has taken more than a second."""
-
-    def __init__(self, stream=sys.stderr):
-        self.stream, self.start, self.shown = stream, time.monotonic(), -1
-
-    def __call__(self, fraction):
-        pct = int(100 * fraction)
-        if time.monotonic() - self.start < 1.0 or pct == self.shown:
-            return
-        if self.stream.isatty():
-            self.stream.write(f"\rsimulate: {pct:3d}%")
-            if pct >= 100:
-                self.stream.write("\n")
-        elif pct % 10 == 0:
-            self.stream.write(f"simulate: {pct}%\n")
-        self.stream.flush()
-        self.shown = pct
-
-
 def _floats(text):
     return [float(v) for v in text.split(",")]
 
@@ -62,23 +41,19 @@ _X0_KEYS = ("offset", "angle", "wall_depth")  # they shape X0, which a trajector
 
 
 def _gain_arg(text):
-    """``NAME=VALUE`` of --gain: (name, a number or a list of numbers)."""
+    """``NAME=VALUE`` of --gain: (name, a number or a list of numbers), VALUE spelled as
+    every matrix of the command line (:func:`impgen.spec.matrix.numbers`)."""
     import argparse
 
     key, _, value = text.partition("=")
     try:
         if key not in ("M", "B", "K") or not value:
-            raise ValueError
-        vals = _floats(value)
-    except ValueError:
+            raise ImpgenError(text)
+        return key, matrix.numbers(value, f"--gain {key}")
+    except ImpgenError:
         raise argparse.ArgumentTypeError(
             f"invalid gain {text!r}: expected NAME=VALUE with NAME one of M, B, K and VALUE "
-            "a number, a diagonal (comma-separated) or a full matrix (row-major)") from None
-    return key, vals[0] if len(vals) == 1 else vals
-
-
-def _log(text):
-    print(text, file=sys.stderr, flush=True)
+            "a number, a diagonal a,b,... or a full matrix a,b,c,d (row-major)") from None
 
 
 def add_cli(subparsers):
@@ -101,7 +76,8 @@ def add_cli(subparsers):
     p.add_argument("--step", type=float, help="plant step in s (default: automatic)")
     p.add_argument("--q-init", type=_floats, help="starting joint positions, comma-separated")
     p.add_argument("--gain", type=_gain_arg, action="append", default=[],
-                   help="run-time gain, e.g. K=400 or B=20,20 (diagonal)")
+                   help="run-time gain: K=400, B=20,30 (diagonal) or K=400,0,0,300 "
+                        "(m*m values, row-major)")
     p.add_argument("--command", dest="commands", type=parse_command, action="append", default=[],
                    metavar="NAME=VALUE", help="value of one of the spec's commands {c}, "
                    "e.g. f_max=10 (the others at their defaults)")
@@ -138,7 +114,7 @@ def _cli(args):
     result = simulate(args.spec, law=args.law, scenario=args.scenario, duration=args.duration,
                       rate=args.rate, q_init=args.q_init, step=args.step,
                       gains=dict(args.gain), commands=dict(args.commands), plant=args.plant,
-                      progress=_Progress(), budget=args.budget, log=_log,
+                      budget=args.budget, log=progress.note,
                       trajectory=args.trajectory, **_scenario_options(args))
     print(result.summary())
     if args.csv:

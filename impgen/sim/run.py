@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import progress as progress_mod
 from ..verify import reference
 from ..errors import ImpgenError
 from . import target as target_model
@@ -230,12 +231,19 @@ def _record(arm, ctl, sc, run, h, rows, progress):
     samples and the tool positions p (rows, 3) and orientations R (rows, 3, 3) at them."""
     rec = Recorder(arm.model.n, arm.model.m, rows)
     poses = []
-    if run.rate > 0:
-        run_sampled(arm, ctl, sc, rows, run.rate, rec, progress,
-                    on_row=lambda k, x: poses.append(arm.tool(x)))
-    else:
-        run_continuous(arm, ctl, sc, rows, h, rec, progress)
-        poses = [arm.tool(np.concatenate([q, qd])) for q, qd in zip(rec.q, rec.qd)]
+    with progress_mod.phase(f"closed loop, {rows - 1} periods" if run.rate > 0 else
+                            f"closed loop, {rows - 1} steps", 1.0) as shown:
+        def tick(fraction):
+            shown.update(fraction)
+            if progress:
+                progress(fraction)
+
+        if run.rate > 0:
+            run_sampled(arm, ctl, sc, rows, run.rate, rec, tick,
+                        on_row=lambda k, x: poses.append(arm.tool(x)))
+        else:
+            run_continuous(arm, ctl, sc, rows, h, rec, tick)
+            poses = [arm.tool(np.concatenate([q, qd])) for q, qd in zip(rec.q, rec.qd)]
     if progress:
         progress(1.0)
     return rec, np.array([a for a, _ in poses]), np.array([b for _, b in poses])
@@ -256,7 +264,9 @@ def _result(model, run, sc, st, rec, p, R, target, qs):
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
     per_row = int(round(1.0 / run.rate / st.target_h)) if run.rate > 0 else 1
-    pt, rt, vt, ft = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row)
+    with progress_mod.phase("target model", 1.0) as shown:
+        pt, rt, vt, ft = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row,
+                                                 shown.update)
     xt = np.array([task_x(task, pt[k], rt[k]) for k in range(rows)])
     tgt = TargetSamples(xt, pt, rt, vt, ft)
     predicted = None
