@@ -96,15 +96,20 @@ STAGES = ("impgen.version", "impgen.errors", "impgen.contracts", "impgen.exact",
           "impgen.progress",
           "impgen.spec", "impgen.arm", "impgen.law", "impgen.codegen", "impgen.checks",
           "impgen.pipeline",
-          "impgen.runtime", "impgen.verify", "impgen.sim", "impgen.analysis", "impgen.cli",
-          "impgen.__main__", "impgen")
+          "impgen.runtime", "impgen.verify", "impgen.firmware", "impgen.sim",
+          "impgen.analysis", "impgen.cli", "impgen.__main__", "impgen")
 
 
 def _stage(name):
     for k, stage in enumerate(STAGES):
-        if name == stage or name.startswith(stage + "."):
+        if name == stage or (stage != "impgen" and name.startswith(stage + ".")):
             return k
     raise AssertionError(f"{name} is in no stage of STAGES")
+
+
+def test_every_module_is_in_a_stage():
+    for name in _modules():
+        _stage(name)
 
 
 def test_no_module_imports_from_a_later_stage():
