@@ -95,15 +95,17 @@ def test_manifest_and_header_document_every_argument(path):
     assert manifest["spec_sha256"] == spec.sha256 and manifest["generator"].startswith("impgen ")
     header = files[f"{spec.name}.h"]
     laws = [f["law"] for f in manifest["functions"]]
-    assert laws == list(spec.laws) + list(spec.functions)
+    steps = ["step_init", "step"] if spec.stages is not None else []  # the stateful step
+    assert laws == list(spec.laws) + list(spec.functions) + steps
     for fn in manifest["functions"]:
         for arg in fn["inputs"] + fn["outputs"]:
             assert set(arg) >= {"name", "shape", "layout", "unit"}
             assert f"   {arg['name']} [" in header  # documented in the comment block
-        params = ", ".join([f"const double *{a['name']}" for a in fn["inputs"]]
-                           + [f"double *{a['name']}" for a in fn["outputs"]])
+        params = ", ".join(f"{a['c_type']}{a['name']}" for a in fn["inputs"] + fn["outputs"])
         assert f"int {fn['name']}({params});" in header
-        assert {"0", "1", "5"} <= set(fn["status_codes"])
+        # step_init's only output is the state, whose hold is zero where it overflows
+        assert {"0", "1"} | ({"5"} if fn["law"] != "step_init" else set()) <= set(
+            fn["status_codes"])
         for code, info in fn["status_codes"].items():
             assert f"#define {spec.name.upper()}_{info['name']} {code} " in header
 
