@@ -4,7 +4,9 @@ impgen emits the C itself from each CasADi Function's instruction list (straight
 over a fixed-size local work array): no CasADi runtime, no globals, no allocation, no
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
 straight-line bodies, :mod:`.source`, :mod:`.header` and :mod:`.manifest` the files, and
-:mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``).
+:mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``);
+:mod:`.step` and :mod:`.stepdoc` the stateful step's C and its account in the header and
+the manifest.
 """
 
 import json

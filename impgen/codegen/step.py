@@ -123,7 +123,7 @@ def _region(step, first, last):
 def _step(spec, step, real):
     """``<P>_step``: the core's body, then the checks and the choice of torque."""
     P, T = spec.name, real.type
-    n, S = step.tau.size, step.size
+    S = step.size
     core = step.core
     in_names, out_names = list(core.name_in()), list(core.name_out())
     out_names[out_names.index("law")] = "tau"  # the law's torque straight into tau
@@ -138,6 +138,15 @@ def _step(spec, step, real):
         extra = step.kernel.work
     body, work = c_function_body(core, in_names, out_names, kernel=kernel, prefix=P,
                                  precision=spec.precision)
+    lines = [step_prototype(P, step, T) + " {", *locals_, "  int status, held = 1, i;", "  {",
+             *["  " + line for line in body], "  }", *_choice(spec, step, real),
+             *_written(spec, step, real), "  return status;", "}"]
+    return lines, work + extra + 2 + S
+
+
+def _choice(spec, step, real):
+    """The checks, ranked, and the torque they give: the law's (clipped) or the hold."""
+    P, n, S = spec.name, step.tau.size, step.size
     mac = lambda st: status_macro(P, st)  # noqa: E731
     state_args = [a for a in step.inputs if a.name in ("q", "qd")]
     rest = [a for a in step.inputs if a.name not in ("q", "qd")]
@@ -150,9 +159,7 @@ def _step(spec, step, real):
     computed = _region(step, "c", "x_valid")  # what the core computed beside the torque
     out_ok = f"!{P}_finite(tau, {n})" + (
         f" || !{P}_finite(next + {computed[0]}, {computed[1]})" if computed else "")
-    lines = [step_prototype(P, step, T) + " {", *locals_, "  int status, held = 1, i;", "  {",
-             *["  " + line for line in body], "  }",
-             "  /* the state and the inputs are checked after the computation, which is plain",
+    lines = ["  /* the state and the inputs are checked after the computation, which is plain",
              "   * IEEE arithmetic (a NaN or infinite value yields NaNs, never undefined",
              "   * behaviour), in the order of the statuses' ranks */",
              "  status = (int)st[0];",
@@ -171,20 +178,23 @@ def _step(spec, step, real):
              f"status = {P}_impedance_hold(q, qd, tau, status);",
              f"    else {P}_zero(tau, {n});"]
     if step.law.torque_limits is not None:
-        lines += ["  } else {", f"    status = {P}_saturate(tau, status);", "  }"]
-    else:
-        lines.append("  }")
-    tau = state_macro(P, "tau")
+        return lines + ["  } else {", f"    status = {P}_saturate(tau, status);", "  }"]
+    return lines + ["  }"]
+
+
+def _written(spec, step, real):
+    """The torque-rate limit and what the step writes to the state."""
+    P, n, S = spec.name, step.tau.size, step.size
+    tau, bad = state_macro(P, "tau"), status_macro(P, Status.BAD_STATE)
+    lines = []
     if step.stages.torque_rate_limit is not None:
-        lines += [f"  if (status != {mac(Status.BAD_STATE)} || {P}_finite(state + {tau}, {n}))",
+        lines += [f"  if (status != {bad} || {P}_finite(state + {tau}, {n}))",
                   f"    status = {P}_rate_limit(tau, state + {tau}, "
                   f"{_dt_used(P, step.stages, real)}, status);"]
     after = _region(step, "c", None)  # the fields after tau (ready is 1 in a good state)
     if after:
         lines.append(f"  if (!held) for (i = {after[0]}; i < {S}; ++i) state[i] = next[i];")
     if step.has("x_valid"):
-        lines += [f"  else if (status != {mac(Status.BAD_STATE)}) "
+        lines += [f"  else if (status != {bad}) "
                   f"state[{state_macro(P, 'x_valid')}] = {real.zero};  /* no refill next */"]
-    lines += [f"  for (i = 0; i < {n}; ++i) state[{tau} + i] = tau[i];", "  return status;",
-              "}"]
-    return lines, work + extra + 2 + S
+    return lines + [f"  for (i = 0; i < {n}; ++i) state[{tau} + i] = tau[i];"]

@@ -12,7 +12,8 @@ Modules: ``function`` (what a generated function is), ``setting`` (the symbols a
 expressions), ``task`` and ``gains`` (the error and the parameters), one module per family
 of laws (``stiffness``: eqs. (4), (7); ``impedance``: eq. (15); ``plant``; ``blocks``, the
 plant's building blocks), ``choice`` (the cheapest of equivalent forms), ``build`` (the
-registry walk) and ``quantities``.
+registry walk), ``quantities``, and ``step`` with ``state``: the stateful step around the
+impedance law (a spec's ``stages``) and its state's layout.
 """
 
 from .assemble import HOLD_RATE, build_laws, hold_damping

@@ -323,6 +323,8 @@ def build_step(spec, model, laws):
         ins, in_names = ins + [solve.x, solve.regular], in_names + list(Kernel.INPUTS)
         outs, out_names = outs + late, out_names + list(Kernel.OUTPUTS)
         kernel = Kernel(solve.J.shape[0], solve.threshold, pattern(late[0]))
+        if kernel != law.kernel:  # the C calls the law's <name>_lu_solve<n>
+            raise RuntimeError("the step's Jacobian has another structure than its law's")
     core = cs.Function(f"{spec.name}_step", ins, [cs.densify(o) for o in outs], in_names,
                        out_names, {"cse": True})
     return _step(spec, model, s, law, fields, size, core, kernel, energy.affine, params)
