@@ -12,7 +12,7 @@ from impgen.arm import model as model_mod
 from impgen.law import hold_damping
 from impgen.pipeline import compile_spec
 from impgen.spec import read as spec_mod
-from impgen.verify import refstep, reference
+from impgen.verify import refstep
 
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 ARM3 = (ROOT / "specs" / "arm3_planar.yaml").read_text()
@@ -96,6 +96,8 @@ class Stepped:
             torque_limits=self.spec.torque_limits)
         self.ref = refstep.RefStep(self.model, self.params, self.spec.stages)
         self.names = [a["name"] for a in self.ctl.step.inputs[1:]]
+        self._slices = {f["name"]: slice(f["offset"], f["offset"] + int(np.prod(f["shape"])))
+                        for f in self.ctl.manifest["state"]["fields"]}
 
     def compiled_law(self):
         """A RefStep around the C's stateless impedance law (checked against the
@@ -111,8 +113,7 @@ class Stepped:
 
     def fields(self, state):
         """{field name: view of ``state``} as the manifest lays it out."""
-        return {f["name"]: state[f["offset"]:f["offset"] + int(np.prod(f["shape"]))]
-                for f in self.ctl.manifest["state"]["fields"]}
+        return {name: state[at] for name, at in self._slices.items()}
 
     def layout(self, rstate):
         """The reference's state dict as one vector in the C's layout, and the index of
@@ -157,7 +158,7 @@ def trace(arm, rng, steps, bad=0.03):
         t += dt
         q = centre + amp * np.sin(freq * t + phase)
         qd = amp * freq * np.cos(freq * t + phase)
-        x0 = reference.task_x(md, q + 0.05 * np.sin(0.7 * t))
+        x0 = arm.ctl.endpoint(q + 0.05 * np.sin(0.7 * t), np.zeros(n))[0]  # X of a pose nearby
         lin = spec.task.linear
         x0[:lin] += offset[:lin] * np.cos(t)
         if rng.random() < 0.02:

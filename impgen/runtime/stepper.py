@@ -30,6 +30,7 @@ class StepFunction:
         self.status_codes = {int(k): v for k, v in entry["status_codes"].items()}
         self.fields = {f["name"]: f for f in state["fields"]}
         self.size = state["size"]
+        self._sizes = [int(np.prod(a["shape"])) for a in self.inputs]
         self._fn = getattr(lib, self.name)
         self._fn.argtypes = [ctypes.c_void_p] * (len(self.inputs) + len(self.outputs))
         self._fn.restype = ctypes.c_int
@@ -54,11 +55,11 @@ class StepFunction:
         if missing:
             raise TypeError(f"{self.name}: missing {', '.join(missing)}")
         arrays = []
-        for spec in self.inputs:
+        for spec, size in zip(self.inputs, self._sizes):
             if spec["name"] not in names:
                 continue
             arr = np.ascontiguousarray(values[spec["name"]], dtype=self.dtype).ravel()
-            if arr.size != int(np.prod(spec["shape"])):
+            if arr.size != size:
                 raise ValueError(f"{self.name}: {spec['name']} must have shape "
                                  f"{tuple(spec['shape'])}, got {np.shape(values[spec['name']])}")
             arrays.append(arr)
