@@ -27,13 +27,24 @@ from steps import VARIANTS, Stepped, trace, variant_path
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 RTOL = 1e-12
 LAW = (0, 4, 8, 9, 10)  # the law's torque: OK, SINGULAR, SATURATED, TANK_LIMITED, RATE_LIMITED
-QUICK = ("p2c", "p2q", "a3rt", "a3d")
+QUICK = ("p2c",)  # the quick tier's variant; the others, and the long traces, are slow
+
+
+class _Arms(dict):
+    """The variants, each compiled when first asked for."""
+
+    def __init__(self, folder):
+        super().__init__()
+        self.folder = folder
+
+    def __missing__(self, name):
+        arm = self[name] = Stepped(variant_path(self.folder, name), self.folder / name)
+        return arm
 
 
 @pytest.fixture(scope="module")
 def arms(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("stepped")
-    return {name: Stepped(variant_path(folder, name), folder / name) for name in VARIANTS}
+    return _Arms(tmp_path_factory.mktemp("stepped"))
 
 
 def _close(a, b):
@@ -137,6 +148,7 @@ def test_ten_thousand_ticks(arms):
         assert counts.get(code, 0) > 0, (code, counts)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["p2q", "a3rt", "a3d"])
 def test_long_trace_stages(arms, name):
     """1000 ticks of the other variants with the C's stateless law in the reference's
@@ -146,6 +158,7 @@ def test_long_trace_stages(arms, name):
     assert sum(counts.get(code, 0) for code in LAW) > 700, counts
 
 
+@pytest.mark.slow
 def test_ur5_nonlinear_from_generated():
     """The committed ur5_nonlinear (a pose arm with a command and a tank): a short trace
     against the reference, and its manifest's state as the header lays it out."""

@@ -44,12 +44,23 @@ def _spec(folder, name, spring, tank=(0.02, 0.005, 0.05), tau=0.02):
     return path
 
 
+class _Arms(dict):
+    """The springs' variants (and "none", without a tank), compiled when first asked for."""
+
+    def __init__(self, folder):
+        super().__init__()
+        self.folder = folder
+
+    def __missing__(self, name):
+        path = (_spec(self.folder, "tank_none", "affine", tank=None) if name == "none"
+                else _spec(self.folder, f"tank_{name}", name))
+        arm = self[name] = Stepped(path, self.folder / name)
+        return arm
+
+
 @pytest.fixture(scope="module")
 def arms(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("tank")
-    out = {s: Stepped(_spec(folder, f"tank_{s}", s), folder / s) for s in SPRINGS}
-    out["none"] = Stepped(_spec(folder, "tank_none", "affine", tank=None), folder / "none")
-    return out
+    return _Arms(tmp_path_factory.mktemp("tank"))
 
 
 def ik(x):
@@ -114,7 +125,8 @@ def run(arm, rng, ticks, stiffness, pump, size=0.04):
     return worst, limited
 
 
-@pytest.mark.parametrize("spring", SPRINGS)
+@pytest.mark.parametrize("spring", [pytest.param(s, marks=() if s == "affine" else
+                                                  pytest.mark.slow) for s in SPRINGS])
 def test_the_tank_keeps_the_target_passive(arms, spring):
     arm, stiffness = arms[spring], SPRINGS[spring][1]
     rng = np.random.default_rng(len(spring))
