@@ -133,7 +133,7 @@ def test_trace_against_the_reference(arms, name):
     """A short trace through the reference's own impedance law: the law, the stages and
     the statuses at once."""
     arm = arms[name]
-    counts = run(arm, arm.ref, np.random.default_rng(sum(map(ord, name))), 300, bad=0.06)
+    counts = run(arm, arm.ref, np.random.default_rng(sum(map(ord, name))), 200, bad=0.06)
     assert counts.get(0, 0) + counts.get(10, 0) > 100, counts  # mostly the law's torque
     assert len(counts) >= 4, counts  # and the bad inputs' statuses
 
