@@ -81,11 +81,14 @@ def step_header(spec, step, works):
                        f"{f.unit}: {f.doc} */", "", "   ")
     out += ["", *comment(f"{P}_step_init: the state from the joint positions q.", "/* ",
                          " * ")]
-    out += comment("tau = the hold at rest there (S(q) where the law compensates gravity, "
-                   "clipped to the torque limits; zero for a NaN q), c = the commands' "
-                   "defaults, the run-time M, B, K as given, the tank at its initial "
-                   "energy. On a status other than OK the state is finite but not ready, "
-                   "and every step returns BAD_STATE until a step_init succeeds.",
+    parts = ["tau = the hold at rest there (S(q) where the law compensates gravity, "
+             "clipped to the torque limits; zero for a NaN q)"]
+    parts += ["c = the commands' defaults"] if step.has("c") else []
+    parts += [f"{', '.join(a.name for a in step.init_inputs[1:])} as given"] if len(
+        step.init_inputs) > 1 else []
+    parts += ["the tank at its initial energy"] if step.has("tank_energy") else []
+    out += comment(", ".join(parts) + ". On a status other than OK the state is finite but "
+                   "not ready, and every step returns BAD_STATE until a step_init succeeds.",
                    " * ", " * ")
     out.append(" *")
     for a in step.init_inputs:
