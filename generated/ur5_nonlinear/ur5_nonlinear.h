@@ -375,9 +375,9 @@ int ur5_nonlinear_jacobian_dot_qd_packed(const double *in, double *out);
 
 /* ur5_nonlinear_step_init: the state from the joint positions q.
  * tau = the hold at rest there (S(q) where the law compensates gravity, clipped to the torque
- * limits; zero for a NaN q), c = the commands' defaults, the run-time M, B, K as given, the tank
- * at its initial energy. On a status other than OK the state is finite but not ready, and every
- * step returns BAD_STATE until a step_init succeeds.
+ * limits; zero for a NaN q), c = the commands' defaults, the tank at its initial energy. On a
+ * status other than OK the state is finite but not ready, and every step returns BAD_STATE until a
+ * step_init succeeds.
  *
  *   q [6] vector, rad: joint positions, base to tip.
  *   state [UR5_NONLINEAR_STATE_SIZE] vector: written in full.
