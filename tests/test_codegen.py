@@ -47,7 +47,7 @@ def test_byte_identical_across_processes(tmp_path):
         subprocess.run([sys.executable, "-m", "impgen", "compile", str(spec), "-o", str(out)],
                        check=True, env=env, cwd=ROOT, capture_output=True)
         outs.append({p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.is_file()})
-    assert outs[0] == outs[1] and len(outs[0]) == 4
+    assert outs[0] == outs[1] and len(outs[0]) == 6
 
 
 @needs_cc

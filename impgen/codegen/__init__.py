@@ -1,16 +1,19 @@
-"""C99 sources, header, JSON manifest and make fragment for a spec's laws.
+"""C99 sources, header, JSON manifest, make fragment, CMake file and C++ layer for a spec's
+laws.
 
 impgen emits the C itself from each CasADi Function's instruction list (straight-line code
 over a fixed-size local work array): no CasADi runtime, no globals, no allocation, no
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
-straight-line bodies, :mod:`.source`, :mod:`.header` and :mod:`.manifest` the files, and
-:mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``).
+straight-line bodies, :mod:`.source`, :mod:`.header`, :mod:`.manifest`, :mod:`.cmake` and
+:mod:`.cpp` the files (the last two from the manifest), and :mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``).
 """
 
 import json
 from pathlib import Path
 
 from ..paths import replace_files
+from .cmake import cmake
+from .cpp import cpp_header
 from .emit import c_function_body
 from .header import header
 from .manifest import makefile, manifest
@@ -22,12 +25,14 @@ __all__ = ["render", "write", "c_function_body"]
 def render(spec, model, laws):
     """All generated files of a spec as {file name: text}."""
     c_text, works = source(spec, model, laws)
-    abi = json.dumps(manifest(spec, model, laws, works), indent=2, ensure_ascii=False)
+    abi = manifest(spec, model, laws, works)
     return {
         f"{spec.name}.h": header(spec, model, laws, works),
         f"{spec.name}.c": c_text,
-        f"{spec.name}.json": abi + "\n",
+        f"{spec.name}.json": json.dumps(abi, indent=2, ensure_ascii=False) + "\n",
         f"{spec.name}.mk": makefile(spec),
+        f"{spec.name}.cmake": cmake(abi),
+        f"{spec.name}.hpp": cpp_header(abi),
     }
 
 
