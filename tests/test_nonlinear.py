@@ -80,6 +80,7 @@ def test_bad_stiffness_is_one_line_at_its_line(tmp_path, K, message, capsys):
 def test_bad_commands(tmp_path):
     for commands, message in (("  e: {default: 1.0}\n", "cannot name a command"),
                               ("  sqrt: {default: 1.0}\n", "cannot name a command"),
+                              ("  new: {default: 1.0}\n", "cannot name a command"),  # C++
                               ("  k: {default: 5.0, max: 4.0}\n", "outside"),
                               ("  k: {min: 0.0}\n", "default"),
                               ("  k: 1.0\n", "mapping")):

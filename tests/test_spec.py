@@ -18,6 +18,7 @@ BAD = [
     ("name-not-identifier", "name: planar2", "name: 2arm", r"not a valid C identifier", "name: 2arm"),
     ("name-injection", "name: planar2", 'name: "x; system(1)"', r"not a valid C identifier", "name: \"x"),
     ("name-keyword", "name: planar2", "name: double", r"not a valid C identifier", "name: double"),
+    ("name-cxx-keyword", "name: planar2", "name: class", r"not a C, C\+\+ or Python keyword", "name: class"),
     ("negative-mass", "mass: 2.0", "mass: -2.0", r"must be >= 0", "mass: -2.0"),
     ("mass-string", "mass: 2.0", "mass: heavy", r"expected a number, got str 'heavy'", "mass: heavy"),
     ("inertia-not-psd", "izz: 0.041666666666666664}", "izz: -0.04}", r"positive semidefinite", "izz: -0.04}"),

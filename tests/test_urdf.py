@@ -420,3 +420,6 @@ def test_import_sanitises_names(tmp_path):
     # a keyword gets a suffix, not a trailing "_" (CasADi refuses "double__stiffness")
     assert spec.name == "double_robot" and spec.joints[0].name == "joint_1st_joint"
     assert spec.joints[1].placement.rpy == (1.570796325, 0.0, 0.0)
+    # so does a C++ keyword (<name>.hpp is C++)
+    from impgen.spec.urdf import identifier
+    assert identifier("class", "robot") == "class_robot"

@@ -27,13 +27,25 @@ C_KEYWORDS = frozenset(
     "if inline int long register restrict return short signed sizeof static struct switch "
     "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split()
 )
+# ... and C++'s (with its alternative tokens), since <name>.hpp puts the spec's name and
+# command names in C++ code; std too, which namespace impgen::std would hide.
+CXX_KEYWORDS = frozenset(
+    "alignas alignof and and_eq asm bitand bitor bool catch char8_t char16_t char32_t class "
+    "compl concept consteval constexpr constinit const_cast co_await co_return co_yield "
+    "decltype delete dynamic_cast explicit export false friend mutable namespace new "
+    "noexcept not not_eq nullptr operator or or_eq private protected public "
+    "reinterpret_cast requires static_assert static_cast template this thread_local throw "
+    "true try typeid typename using virtual wchar_t xor xor_eq std".split()
+)
 
 
 
 
 def is_identifier(text):
-    """True if ``text`` may name generated C symbols (see :data:`IDENT`), keywords excluded."""
-    return bool(IDENT.fullmatch(text)) and text not in C_KEYWORDS and not keyword.iskeyword(text)
+    """True if ``text`` may name generated C symbols (see :data:`IDENT`), C, C++ and Python
+    keywords excluded."""
+    return (bool(IDENT.fullmatch(text)) and text not in C_KEYWORDS | CXX_KEYWORDS
+            and not keyword.iskeyword(text))
 
 
 # Magnitude bounds of spec numbers (docs/spec.md, "Ranges"), in the key's SI unit: far

@@ -49,7 +49,7 @@ def _identifier(at):
     if not is_identifier(value):
         raise at.error(f"{value!r} is not a valid C identifier here: letters and digits "
                        "with single _ between them (CasADi refuses leading, trailing and "
-                       "double _), not starting with a digit, not a keyword")
+                       "double _), not starting with a digit, not a C, C++ or Python keyword")
     if len(value) > 40:
         raise at.error(f"{value!r} is longer than 40 characters")
     return value

@@ -50,8 +50,9 @@ import numpy as np
 
 from .. import exact
 from . import urdfjoint
-from .description import (C_KEYWORDS, GAIN_MAX, INERTIA_KEYS, LENGTH_MAX, MASS_MAX, Friction,
-                          Inertial, Joint, Placement, check_inertia, inertia_matrix)
+from .description import (C_KEYWORDS, CXX_KEYWORDS, GAIN_MAX, INERTIA_KEYS, LENGTH_MAX,
+                          MASS_MAX, Friction, Inertial, Joint, Placement, check_inertia,
+                          inertia_matrix)
 from ..errors import SpecError
 from ..exact import rpy_matrix
 from .sources import read_input
@@ -163,7 +164,7 @@ def identifier(text, fallback):
     ident = re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_") or fallback
     if ident[0].isdigit():
         ident = f"{fallback}_{ident}"
-    if ident in C_KEYWORDS or keyword.iskeyword(ident):
+    if ident in C_KEYWORDS | CXX_KEYWORDS or keyword.iskeyword(ident):
         ident = f"{ident}_{fallback}"
     return ident[:40].rstrip("_")
 
