@@ -1,0 +1,232 @@
+"""<name>.hpp, the C++17 layer: strict C++17 with no warning, and a run in which every
+function's std::array overload, pointer overload and batch form give the C function's
+outputs bit for bit and its statuses, on regular and bad inputs (NaN, a command out of
+range, a quaternion far from unit), for a planar arm, a pose arm, an arm with commands and a
+float build. The harness is written from the manifest, as the header is, but checks it
+against the C header's own prototypes and the manifest's status names."""
+
+import json
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from cases import ROOT
+from impgen.pipeline import compile_spec
+
+pytestmark = pytest.mark.skipif(shutil.which("g++") is None or shutil.which("cc") is None,
+                                reason="no g++ or cc")
+# The flags the issue names, then the ones a ros2_control package adds (ros2_controllers:
+# conversion and shadowing as errors), and no exceptions or RTTI as in firmware.
+CXXFLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion",
+            "-Wsign-conversion", "-Wshadow", "-Wold-style-cast", "-Wdouble-promotion",
+            "-fno-exceptions", "-fno-rtti", "-O1"]
+CFLAGS = ["-std=c99", "-O2", "-fno-math-errno"]
+RANDOM = 4  # regular states per function, then the bad ones
+# What the run may not need: allocation and exceptions.
+BANNED = ("_Znwm", "_Znam", "__cxa_throw", "__cxa_allocate_exception", "malloc", "calloc")
+
+
+def _value(x):
+    """A double as an exact C++ literal."""
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    return float(x).hex()
+
+
+def _inputs(abi, fn, rng):
+    """{input name: (states, size) array}: RANDOM random states, then one with a NaN in the
+    first input, one with a command out of range (where c is an input) and one with a
+    quaternion of norm 2 (pose x0)."""
+    values = {}
+    for a in fn["inputs"]:
+        size = int(np.prod(a["shape"]))
+        v = rng.uniform(-1.0, 1.0, (RANDOM, size))
+        if a["name"] == "x0" and abi["task"] == "pose":
+            v[:, 3:] /= np.linalg.norm(v[:, 3:], axis=1, keepdims=True)
+        if a["name"] == "c":
+            v = np.array([[rng.uniform(c["min"], c["max"]) for c in abi["commands"]]
+                          for _ in range(RANDOM)])
+        if a["name"] in ("M", "B", "K"):  # symmetric positive definite
+            m = a["shape"][0]
+            v = np.array([(np.eye(m) * 2 + 0.1 * (r.reshape(m, m) + r.reshape(m, m).T))
+                          .ravel() for r in rng.uniform(-1, 1, (RANDOM, m * m))])
+        values[a["name"]] = v
+    bad = {k: np.vstack([v, v[:1]]) for k, v in values.items()}
+    bad[fn["inputs"][0]["name"]][-1, 0] = np.nan
+    if "c" in bad:
+        bad = {k: np.vstack([v, v[:1]]) for k, v in bad.items()}
+        bad["c"][-1, 0] = abi["commands"][0]["max"] + 1.0
+    if "x0" in bad and abi["task"] == "pose":
+        bad = {k: np.vstack([v, v[:1]]) for k, v in bad.items()}
+        bad["x0"][-1, 3:] *= 2.0
+    if abi["precision"] == "single":
+        bad = {k: v.astype(np.float32).astype(np.float64) for k, v in bad.items()}
+    return bad
+
+
+def _harness(abi, rng):
+    """A C++ program that, for every function, fills its inputs with _inputs' states and
+    prints one line per state: law, the C status, its name through the .hpp, and whether
+    the std::array and pointer overloads agree with the C bit for bit; then whether the
+    batch form agrees with those states. Returns (its text, {law: states})."""
+    states = {}
+    out = ["#include <cmath>", "#include <cstdio>", "#include <cstring>", "",
+           f'#include "{abi["name"]}.hpp"', "", f"namespace arm = impgen::{abi['name']};", "",
+           "template <std::size_t N, typename T>",
+           "static bool same(const std::array<T, N> &a, const std::array<T, N> &b)",
+           "{", "    return std::memcmp(a.data(), b.data(), sizeof(T) * N) == 0;", "}", ""]
+    for fn in abi["functions"]:  # the sizes, as the manifest gives them
+        for a in fn["inputs"] + fn["outputs"]:
+            shape = a["shape"]
+            out.append(f"static_assert(arm::{a['name']}_size == {int(np.prod(shape))});")
+            if len(shape) == 2:
+                out.append(f"static_assert(arm::{a['name']}_rows == {shape[0]} && "
+                           f"arm::{a['name']}_cols == {shape[1]});")
+    out += ["", "int main()", "{", "    int failures = 0;"]
+    for i, c in enumerate(abi.get("commands", ())):
+        out.append(f'    std::printf("command {c["name"]} %d %a %a %a\\n", '
+                   f"static_cast<int>(arm::command::{c['name']}), "
+                   + ", ".join(f"static_cast<double>(arm::c_{k}[{i}])"
+                               for k in ("default", "min", "max")) + ");")
+    codes = {int(code): info["name"] for fn in abi["functions"]
+             for code, info in fn["status_codes"].items()}
+    out += [f'    std::printf("status {code} %s\\n", arm::name(static_cast<arm::Status>({code})));'
+            for code in sorted(codes)]
+    for fn in abi["functions"]:
+        data = _inputs(abi, fn, rng)
+        states[fn["law"]] = len(next(iter(data.values())))
+        out += _block(fn, data)
+    out += ["    return failures;", "}", ""]
+    return "\n".join(out), states
+
+
+def _block(fn, data):
+    """The harness's lines for function ``fn`` on the states ``data``."""
+    law, ins, outs = fn["law"], [a["name"] for a in fn["inputs"]], [
+        a["name"] for a in fn["outputs"]]
+    count = len(data[ins[0]])
+    out = ["    {", f"        constexpr std::size_t count = {count};"]
+    for a in ins:
+        rows = ", ".join("{" + ", ".join(map(_value, row)) + "}" for row in data[a])
+        out += [f"        static const double in_{a}[count][arm::{a}_size] = {{{rows}}};",
+                f"        std::array<arm::real, count * arm::{a}_size> all_{a}{{}};"]
+    out += [f"        std::array<arm::real, count * arm::{a}_size> all_{a}{{}}, each_{a}{{}};"
+            for a in outs]
+    out += ["        std::array<int, count> batch_status{}, each_status{};",
+            "        for (std::size_t s = 0; s < count; s++) {"]
+    for a in ins:
+        out += [f"            std::array<arm::real, arm::{a}_size> {a}{{}};",
+                f"            for (std::size_t i = 0; i < arm::{a}_size; i++) {{",
+                f"                {a}[i] = static_cast<arm::real>(in_{a}[s][i]);",
+                f"                all_{a}[s * arm::{a}_size + i] = {a}[i];",
+                "            }"]
+    for a in outs:  # a sentinel, so that an output left unwritten also differs
+        out += [f"            std::array<arm::real, arm::{a}_size> {a}_c, {a}_a, {a}_p;",
+                f"            {a}_c.fill(12345); {a}_a.fill(12345); {a}_p.fill(12345);"]
+    data_args = [f"{a}.data()" for a in ins]
+    agree = " && ".join(f"same({a}_c, {a}_a) && same({a}_c, {a}_p)" for a in outs)
+    out += [f"            const int st_c = {fn['name']}("
+            + ", ".join(data_args + [f"{a}_c.data()" for a in outs]) + ");",
+            f"            const arm::Status st_a = arm::{law}("
+            + ", ".join(ins + [f"{a}_a" for a in outs]) + ");",
+            f"            const arm::Status st_p = arm::{law}("
+            + ", ".join(data_args + [f"{a}_p.data()" for a in outs]) + ");",
+            "            const bool ok = static_cast<int>(st_a) == st_c && st_p == st_a",
+            f"                && {agree};",
+            "            each_status[s] = st_c;"]
+    out += [f"            std::memcpy(each_{a}.data() + s * arm::{a}_size, {a}_c.data(), "
+            f"sizeof(arm::real) * arm::{a}_size);" for a in outs]
+    out += [f'            std::printf("{law} %d %s %d\\n", st_c, arm::name(st_a), ok ? 1 : 0);',
+            "            failures += ok ? 0 : 1;", "        }",
+            f"        const int not_ok = arm::{law}_batch(static_cast<int>(count), "
+            + ", ".join([f"all_{a}.data()" for a in ins + outs] + ["batch_status.data()"]) + ");",
+            "        int counted = 0;",
+            "        for (int st : each_status) {", "            counted += st != 0;", "        }",
+            "        const bool batch_ok = not_ok == counted && same(batch_status, each_status)",
+            "            && " + " && ".join(f"same(all_{a}, each_{a})" for a in outs) + ";",
+            f'        std::printf("{law}_batch %d\\n", batch_ok ? 1 : 0);',
+            "        failures += batch_ok ? 0 : 1;", "    }"]
+    return out
+
+
+def _build_and_run(folder, tmp_path, seed):
+    abi = json.loads(next(folder.glob("*.json")).read_text())
+    name = abi["name"]
+    src = tmp_path / "harness.cpp"
+    text, states = _harness(abi, np.random.default_rng(seed))
+    src.write_text(text)
+    c_obj, cpp_obj, exe = tmp_path / f"{name}.o", tmp_path / "harness.o", tmp_path / "harness"
+    subprocess.run(["cc", *CFLAGS, f"-I{folder}", "-c", str(folder / f"{name}.c"),
+                    "-o", str(c_obj)], check=True)
+    proc = subprocess.run(["g++", *CXXFLAGS, f"-I{folder}", "-c", str(src), "-o", str(cpp_obj)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and not proc.stderr, proc.stderr[-4000:]
+    undefined = subprocess.run(["nm", "-u", str(cpp_obj)], capture_output=True, text=True,
+                               check=True).stdout.split()
+    assert not set(BANNED) & set(undefined), undefined
+    subprocess.run(["g++", str(cpp_obj), str(c_obj), "-lm", "-o", str(exe)], check=True)
+    run = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout
+    return abi, run.stdout.splitlines(), states
+
+
+def _check(abi, lines, states):
+    """Every state agreed; the statuses are the manifest's (with their names); across all
+    functions OK and each bad-input status the inputs provoke were seen."""
+    seen = set()
+    codes = {fn["law"]: fn["status_codes"] for fn in abi["functions"]}
+    counts = {}
+    for line in lines:
+        words = line.split()
+        if words[0] == "command":
+            _, name, index, *values = words
+            command = abi["commands"][int(index)]
+            assert command["name"] == name
+            rounding = np.float32 if abi["precision"] == "single" else np.float64
+            assert [float.fromhex(v) for v in values] == [
+                float(rounding(command[k])) for k in ("default", "min", "max")], line
+            counts["command"] = counts.get("command", 0) + 1
+            continue
+        if words[0] == "status":  # every status the manifest lists, by its name
+            assert {c: fn["status_codes"][c]["name"] for fn in abi["functions"]
+                    for c in fn["status_codes"]}[words[1]] == words[2], line
+            counts["status"] = counts.get("status", 0) + 1
+            continue
+        counts[words[0]] = counts.get(words[0], 0) + 1
+        if words[0].endswith("_batch"):
+            assert words[1] == "1", line
+            continue
+        law, code, status_name, ok = words
+        assert ok == "1", line
+        assert codes[law][code]["name"] == status_name, line
+        seen.add(status_name)
+    assert counts.pop("command", 0) == len(abi.get("commands", ()))
+    assert counts.pop("status") == len({c for fn in abi["functions"] for c in fn["status_codes"]})
+    assert counts == {**{fn["law"]: states[fn["law"]] for fn in abi["functions"]},
+                      **{fn["law"] + "_batch": 1 for fn in abi["functions"]}}, counts
+    want = {"OK", "NONFINITE_INPUT"}
+    if "commands" in abi:
+        want.add("BAD_COMMAND")
+    if abi["task"] == "pose":
+        want.add("BAD_QUATERNION")
+    assert want <= seen, seen
+
+
+@pytest.mark.parametrize("name", ["planar2", "puma560", "planar2_nonlinear"])
+def test_cpp_layer_matches_c(name, tmp_path):
+    abi, lines, states = _build_and_run(ROOT / "generated" / name, tmp_path, seed=7)
+    _check(abi, lines, states)
+
+
+@pytest.mark.slow
+def test_cpp_layer_matches_c_float_build(tmp_path):
+    folder = tmp_path / "puma560f"
+    compile_spec(ROOT / "specs" / "puma560.yaml", folder, precision="single")
+    abi, lines, states = _build_and_run(folder, tmp_path, seed=8)
+    assert abi["precision"] == "single"
+    _check(abi, lines, states)
