@@ -41,7 +41,7 @@ demo: $(BIN)/.installed
 	    examples/firmware_loop_planar2.c generated/planar2/planar2.c -lm
 	./build/demo/firmware_loop_planar2
 	@echo
-	@echo "Generated C, header, manifest and make fragment: generated/planar2/"
+	@echo "Generated C, header, manifest, make fragment, CMake file and C++ header: generated/planar2/"
 	@echo "Demo programs: examples/demo_planar2.c (scripted trajectory, time per call) and"
 	@echo "examples/firmware_loop_planar2.c (closed loop on a simulated plant), in build/demo/"
 

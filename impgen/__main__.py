@@ -46,7 +46,8 @@ def get_argument_parser():
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a spec; exit 0, or print the error and exit 2")
     p.add_argument("spec")
-    p = sub.add_parser("compile", help="generate C, header, manifest and make fragment")
+    p = sub.add_parser("compile", help="generate C, header, manifest, make fragment, CMake "
+                                       "file and C++ header")
     p.add_argument("spec")
     p.add_argument("-o", "--out", type=OutputDir,
                    help="output folder (default: generated/<name>)")

@@ -180,7 +180,8 @@ def default_out_dir(spec):
 
 
 def compile_spec(path, out_dir=None, precision=None):
-    """Generate the C, header, manifest and make fragment for the spec at ``path``.
+    """Generate the C, header, manifest, make fragment, CMake file and C++ header for the spec
+    at ``path``.
 
     Returns the list of written files. ``out_dir`` defaults to :func:`default_out_dir`; it
     is checked before the long work starts, and written only once everything is rendered,
