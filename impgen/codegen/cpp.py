@@ -4,8 +4,9 @@ Namespace ``impgen::<name>``: ``real``, the sizes as ``constexpr`` constants, ``
 class Status``, and for every function of the manifest an overload on ``std::array`` of
 the exact sizes and one on pointers (``noexcept``, no allocation, one call of the C
 function each), and ``<function>_batch`` on pointers; the commands' indices, defaults and
-ranges where the spec has commands. Everything comes from the manifest's entries, so a
-function added to the registry gets its overloads without a change here.
+ranges where the spec has commands. Everything comes from the manifest's entries (constness
+from each argument's ``c_type``; the batch form for the functions of the registry, which
+the C gives one), so a new function gets its overloads without a change here.
 """
 
 import textwrap
@@ -155,18 +156,20 @@ def _commands(commands, real):
 
 
 def _overloads(fn, name, sizes):
-    """The pointer overload, the std::array overload and the batch form of ``fn``."""
+    """The pointer overload and the std::array overload of ``fn``, and for a function of
+    the registry (which has the C's batch form) its batch form. An argument is const
+    where its manifest ``c_type`` is."""
     law, args = fn["law"], _args(fn)
-    n_in = len(fn["inputs"])
     entry = REGISTRY.get(law)
     title = f"{law}: {fn['equation']}" + (f", {entry.title}." if entry else ".")
     returns = [info["name"] for _, info in sorted(fn["status_codes"].items(),
                                                     key=lambda kv: int(kv[0]))]
-    ptr = [("const real *" if i < n_in else "real *") + a["name"] for i, a in enumerate(args)]
-    arr = [("const " if i < n_in else "") + f"std::array<real, {sizes[law, a['name']]}_size> &"
-           + a["name"] for i, a in enumerate(args)]
+    const = ["const " if a["c_type"].startswith("const ") else "" for a in args]
+    ptr = [f"{c}real *{a['name']}" for c, a in zip(const, args)]
+    arr = [f"{c}std::array<real, {sizes[law, a['name']]}_size> &{a['name']}"
+           for c, a in zip(const, args)]
     names = [a["name"] for a in args]
-    return [
+    out = [
         *_comment(title + " Returns " + ", ".join(returns) + f" ({fn['name']} in {name}.h)."),
         *_signature(f"inline Status {law}(", ptr, ") noexcept"),
         "{",
@@ -174,18 +177,21 @@ def _overloads(fn, name, sizes):
         "}",
         *_signature(f"inline Status {law}(", arr, ") noexcept"),
         "{",
-        *_signature(f"    return static_cast<Status>({fn['name']}(", [f"{a}.data()" for a in names],
-                    "));"),
+        *_signature(f"    return static_cast<Status>({fn['name']}(",
+                    [f"{a}.data()" for a in names], "));"),
         "}",
-        f"// {law}_batch: count states one after another, status[i] the status of state i;",
-        "// returns how many are not OK.",
-        *_signature(f"inline int {law}_batch(", ["int count", *ptr, "int *status"],
-                    ") noexcept"),
-        "{",
-        *_signature(f"    return {fn['name']}_batch(", ["count", *names, "status"], ");"),
-        "}",
-        "",
     ]
+    if entry is not None:
+        out += [
+            f"// {law}_batch: count states one after another, status[i] the status of state i;",
+            "// returns how many are not OK.",
+            *_signature(f"inline int {law}_batch(", ["int count", *ptr, "int *status"],
+                        ") noexcept"),
+            "{",
+            *_signature(f"    return {fn['name']}_batch(", ["count", *names, "status"], ");"),
+            "}",
+        ]
+    return out + [""]
 
 
 def _signature(head, params, tail):
