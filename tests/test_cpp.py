@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cases import ROOT
+from impgen.contracts import REGISTRY
 from impgen.pipeline import compile_spec
 
 pytestmark = pytest.mark.skipif(shutil.which("g++") is None or shutil.which("cc") is None,
@@ -100,58 +101,74 @@ def _harness(abi, rng):
     for fn in abi["functions"]:
         data = _inputs(abi, fn, rng)
         states[fn["law"]] = len(next(iter(data.values())))
-        out += _block(fn, data)
+        out += _block(fn, data, abi.get("state"))
     out += ["    return failures;", "}", ""]
     return "\n".join(out), states
 
 
-def _block(fn, data):
-    """The harness's lines for function ``fn`` on the states ``data``."""
-    law, ins, outs = fn["law"], [a["name"] for a in fn["inputs"]], [
-        a["name"] for a in fn["outputs"]]
-    count = len(data[ins[0]])
+def _block(fn, data, state):
+    """The harness's lines for function ``fn`` on the states ``data``. An argument the
+    function writes (an output, or an input whose c_type is not const: the step's state)
+    gets a copy per call; the std::array overload takes the step's state as ``State``."""
+    law, args = fn["law"], fn["inputs"] + fn["outputs"]
+    batch = law in REGISTRY  # the functions with a batch form
+    written = [a["name"] for a in fn["outputs"]] + [
+        a["name"] for a in fn["inputs"] if not a["c_type"].startswith("const ")]
+    given = [a["name"] for a in fn["inputs"]]  # from data, the state too
+    count = len(data[given[0]])
     out = ["    {", f"        constexpr std::size_t count = {count};"]
-    for a in ins:
+    for a in given:
         rows = ", ".join("{" + ", ".join(map(_value, row)) + "}" for row in data[a])
-        out += [f"        static const double in_{a}[count][arm::{a}_size] = {{{rows}}};",
-                f"        std::array<arm::real, count * arm::{a}_size> all_{a}{{}};"]
-    out += [f"        std::array<arm::real, count * arm::{a}_size> all_{a}{{}}, each_{a}{{}};"
-            for a in outs]
-    out += ["        std::array<int, count> batch_status{}, each_status{};",
-            "        for (std::size_t s = 0; s < count; s++) {"]
-    for a in ins:
+        out.append(f"        static const double in_{a}[count][arm::{a}_size] = {{{rows}}};")
+        if batch:
+            out.append(f"        std::array<arm::real, count * arm::{a}_size> all_{a}{{}};")
+    if batch:
+        out += [f"        std::array<arm::real, count * arm::{a}_size> all_{a}{{}}, each_{a}{{}};"
+                for a in written]
+        out.append("        std::array<int, count> batch_status{}, each_status{};")
+    out.append("        for (std::size_t s = 0; s < count; s++) {")
+    for a in given:
         out += [f"            std::array<arm::real, arm::{a}_size> {a}{{}};",
                 f"            for (std::size_t i = 0; i < arm::{a}_size; i++) {{",
                 f"                {a}[i] = static_cast<arm::real>(in_{a}[s][i]);",
-                f"                all_{a}[s * arm::{a}_size + i] = {a}[i];",
+                *([f"                all_{a}[s * arm::{a}_size + i] = {a}[i];"] if batch else []),
                 "            }"]
-    for a in outs:  # a sentinel, so that an output left unwritten also differs
-        out += [f"            std::array<arm::real, arm::{a}_size> {a}_c, {a}_a, {a}_p;",
-                f"            {a}_c.fill(12345); {a}_a.fill(12345); {a}_p.fill(12345);"]
-    data_args = [f"{a}.data()" for a in ins]
-    agree = " && ".join(f"same({a}_c, {a}_a) && same({a}_c, {a}_p)" for a in outs)
-    out += [f"            const int st_c = {fn['name']}("
-            + ", ".join(data_args + [f"{a}_c.data()" for a in outs]) + ");",
-            f"            const arm::Status st_a = arm::{law}("
-            + ", ".join(ins + [f"{a}_a" for a in outs]) + ");",
-            f"            const arm::Status st_p = arm::{law}("
-            + ", ".join(data_args + [f"{a}_p.data()" for a in outs]) + ");",
+    for a in written:  # outputs start from a sentinel, so that one left unwritten differs
+        kind = "arm::State" if state and a == "state" else f"std::array<arm::real, arm::{a}_size>"
+        values = ".values" if state and a == "state" else ""
+        out += [f"            std::array<arm::real, arm::{a}_size> {a}_c, {a}_p;",
+                f"            {kind} {a}_a;"]
+        out += ([f"            {a}_c = {a}_p = {a}_a{values} = {a};"] if a in given else
+                [f"            {a}_c.fill(12345); {a}_p.fill(12345); {a}_a{values}.fill(12345);"])
+    call = {k: [a["name"] + (suffix if a["name"] in written else plain) for a in args]
+            for k, suffix, plain in (("c", "_c.data()", ".data()"), ("a", "_a", ""),
+                                     ("p", "_p.data()", ".data()"))}
+    agree = " && ".join(f"same({a}_c, {a}_a{'.values' if state and a == 'state' else ''}) "
+                        f"&& same({a}_c, {a}_p)" for a in written)
+    out += [f"            const int st_c = {fn['name']}({', '.join(call['c'])});",
+            f"            const arm::Status st_a = arm::{law}({', '.join(call['a'])});",
+            f"            const arm::Status st_p = arm::{law}({', '.join(call['p'])});",
             "            const bool ok = static_cast<int>(st_a) == st_c && st_p == st_a",
-            f"                && {agree};",
-            "            each_status[s] = st_c;"]
-    out += [f"            std::memcpy(each_{a}.data() + s * arm::{a}_size, {a}_c.data(), "
-            f"sizeof(arm::real) * arm::{a}_size);" for a in outs]
+            f"                && {agree};"]
+    if batch:
+        out.append("            each_status[s] = st_c;")
+        out += [f"            std::memcpy(each_{a}.data() + s * arm::{a}_size, {a}_c.data(), "
+                f"sizeof(arm::real) * arm::{a}_size);" for a in written]
     out += [f'            std::printf("{law} %d %s %d\\n", st_c, arm::name(st_a), ok ? 1 : 0);',
-            "            failures += ok ? 0 : 1;", "        }",
-            f"        const int not_ok = arm::{law}_batch(static_cast<int>(count), "
-            + ", ".join([f"all_{a}.data()" for a in ins + outs] + ["batch_status.data()"]) + ");",
-            "        int counted = 0;",
-            "        for (int st : each_status) {", "            counted += st != 0;", "        }",
-            "        const bool batch_ok = not_ok == counted && same(batch_status, each_status)",
-            "            && " + " && ".join(f"same(all_{a}, each_{a})" for a in outs) + ";",
-            f'        std::printf("{law}_batch %d\\n", batch_ok ? 1 : 0);',
-            "        failures += batch_ok ? 0 : 1;", "    }"]
-    return out
+            "            failures += ok ? 0 : 1;", "        }"]
+    if batch:
+        out += [f"        const int not_ok = arm::{law}_batch(static_cast<int>(count), "
+                + ", ".join([f"all_{a['name']}.data()" for a in args] + ["batch_status.data()"])
+                + ");",
+                "        int counted = 0;",
+                "        for (int st : each_status) {", "            counted += st != 0;",
+                "        }",
+                "        const bool batch_ok = not_ok == counted && same(batch_status, "
+                "each_status)",
+                "            && " + " && ".join(f"same(all_{a}, each_{a})" for a in written) + ";",
+                f'        std::printf("{law}_batch %d\\n", batch_ok ? 1 : 0);',
+                "        failures += batch_ok ? 0 : 1;"]
+    return out + ["    }"]
 
 
 def _build_and_run(folder, tmp_path, seed):
@@ -208,7 +225,8 @@ def _check(abi, lines, states):
     assert counts.pop("command", 0) == len(abi.get("commands", ()))
     assert counts.pop("status") == len({c for fn in abi["functions"] for c in fn["status_codes"]})
     assert counts == {**{fn["law"]: states[fn["law"]] for fn in abi["functions"]},
-                      **{fn["law"] + "_batch": 1 for fn in abi["functions"]}}, counts
+                      **{fn["law"] + "_batch": 1 for fn in abi["functions"]
+                         if fn["law"] in REGISTRY}}, counts
     want = {"OK", "NONFINITE_INPUT"}
     if "commands" in abi:
         want.add("BAD_COMMAND")
@@ -230,3 +248,90 @@ def test_cpp_layer_matches_c_float_build(tmp_path):
     abi, lines, states = _build_and_run(folder, tmp_path, seed=8)
     assert abi["precision"] == "single"
     _check(abi, lines, states)
+
+
+STAGES = ("stages:\n  energy_tank: {initial: 2.0, min: 0.1, max: 5.0}\n"
+          "  torque_rate_limit: 1000.0\n  max_dt: 0.01\n")
+
+
+def _sequence(abi):
+    """A C++ program: step_init, then ten steps at 1 kHz from a state the C owns as an array
+    and one the .hpp owns as State, printing whether the two agree bit for bit after each
+    call, the status, and whether State's accessors read the fields the C wrote (ready is 1
+    after step_init; the state's tau is the torque the step returned)."""
+    name, fields = abi["name"], abi["state"]["fields"]
+    P = name.upper()
+    real = "float" if abi["precision"] == "single" else "double"
+    asserts = [f"static_assert(arm::State::{f['name']}_offset == {P}_STATE_{f['name'].upper()});"
+               for f in fields]
+    return "\n".join([
+        "#include <cstdio>", "#include <cstring>", f'#include "{name}.hpp"',
+        f"namespace arm = impgen::{name};", *asserts,
+        "template <typename A> static bool same(const A &a, const A &b)",
+        "{ return std::memcmp(a.data(), b.data(), sizeof a) == 0; }",
+        "int main()", "{",
+        "    arm::State state;",
+        "    std::array<arm::real, arm::state_size> raw{};",
+        "    std::array<arm::real, arm::q_size> q{}, qd{};",
+        "    std::array<arm::real, arm::x0_size> x0{};",
+        "    std::array<arm::real, arm::v0_size> v0{};",
+        "    std::array<arm::real, arm::f_int_size> f_int{};",
+        "    for (std::size_t i = 0; i < arm::n; i++) {",
+        f"        q[i] = static_cast<arm::real>(0.3 + 0.2 * static_cast<{real}>(i));",
+        "        qd[i] = static_cast<arm::real>(0.1);", "    }",
+        f"    int st_c = {name}_step_init(q.data(), raw.data());",
+        "    arm::Status st = arm::step_init(q, state);",
+        '    std::printf("init %d %d %d %d\\n", st_c, static_cast<int>(st), '
+        "same(state.values, raw) ? 1 : 0, state.ready() == 1 ? 1 : 0);",
+        "    std::array<arm::real, arm::x_size> x{};",
+        "    std::array<arm::real, arm::v_size> v{};",
+        f"    {name}_endpoint(q.data(), qd.data(), x.data(), v.data());",
+        "    for (std::size_t i = 0; i < arm::x0_size; i++) {",
+        "        x0[i] = x[i] + static_cast<arm::real>(i < 2 ? 0.01 : 0.0);", "    }",
+        "    const std::array<arm::real, arm::dt_size> dt{static_cast<arm::real>(0.001)};",
+        "    for (int k = 0; k < 10; k++) {",
+        "        std::array<arm::real, arm::tau_size> tau_c{}, tau{};",
+        f"        st_c = {name}_step(raw.data(), dt.data(), q.data(), qd.data(), x0.data(), "
+        "v0.data(), f_int.data(), tau_c.data());",
+        "        st = arm::step(state, dt, q, qd, x0, v0, f_int, tau);",
+        "        bool fields = true;",
+        "        for (std::size_t i = 0; i < arm::tau_size; i++) {",
+        "            fields = fields && state.tau()[i] == tau[i];", "        }",
+        '        std::printf("step %d %d %d %d %d\\n", st_c, static_cast<int>(st), '
+        "same(state.values, raw) ? 1 : 0, same(tau, tau_c) ? 1 : 0, fields ? 1 : 0);",
+        "    }", "    return 0;", "}", ""])
+
+
+@pytest.mark.slow
+def test_cpp_state_value_type(tmp_path):
+    """The stateful step through State: the generic run above, and a sequence of steps
+    whose state and torques are the C's bit for bit."""
+    from impgen import SpecError
+
+    spec = tmp_path / "p2s.yaml"
+    spec.write_text((ROOT / "specs" / "planar2.yaml").read_text().replace(
+        "name: planar2\n", "name: p2s\n") + STAGES)
+    try:
+        compile_spec(spec, tmp_path / "p2s")
+    except SpecError as exc:
+        if "unknown key 'stages'" in str(exc):
+            pytest.skip("no stateful step in this impgen (stages:)")
+        raise
+    abi, lines, states = _build_and_run(tmp_path / "p2s", tmp_path, seed=9)
+    assert "state" in abi
+    _check(abi, lines, states)
+    src = tmp_path / "sequence.cpp"
+    src.write_text(_sequence(abi))
+    exe = tmp_path / "sequence"
+    subprocess.run(["g++", *CXXFLAGS, f"-I{tmp_path / 'p2s'}", str(src),
+                    str(tmp_path / "p2s.o"), "-lm", "-o", str(exe)], check=True)
+    lines = subprocess.run([str(exe)], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    assert lines[0] == "init 0 0 1 1", lines[0]
+    assert len(lines) == 11
+    for line in lines[1:]:
+        kind, st_c, st, *agree = line.split()
+        assert kind == "step" and st_c == st and agree == ["1", "1", "1"], line
+    # the steps ran the law: OK, or the torque ramping up at its rate limit from rest
+    codes = next(fn["status_codes"] for fn in abi["functions"] if fn["law"] == "step")
+    assert {codes[line.split()[1]]["name"] for line in lines[1:]} <= {"OK", "RATE_LIMITED"}

@@ -4,7 +4,8 @@ Namespace ``impgen::<name>``: ``real``, the sizes as ``constexpr`` constants, ``
 class Status``, and for every function of the manifest an overload on ``std::array`` of
 the exact sizes and one on pointers (``noexcept``, no allocation, one call of the C
 function each), and ``<function>_batch`` on pointers; the commands' indices, defaults and
-ranges where the spec has commands. Everything comes from the manifest's entries (constness
+ranges where the spec has commands; ``struct State``, the stateful step's state as a value
+type, where the manifest has its ``state``. Everything comes from the manifest's entries (constness
 from each argument's ``c_type``; the batch form for the functions of the registry, which
 the C gives one), so a new function gets its overloads without a change here.
 """
@@ -67,11 +68,12 @@ def cpp_header(abi):
         f"inline constexpr std::size_t nx0 = {P}_NX0;  // numbers in x0",
         "",
         *_sizes(abi["functions"], sizes),
+        *_state(abi.get("state")),
         *_statuses(abi["functions"], P),
         *_commands(abi.get("commands"), real),
     ]
     for fn in abi["functions"]:
-        out += _overloads(fn, name, sizes)
+        out += _overloads(fn, name, sizes, abi.get("state"))
     out += [f"}}  // namespace impgen::{name}", "", f"#endif  // {P}_HPP", ""]
     return "\n".join(out)
 
@@ -155,20 +157,54 @@ def _commands(commands, real):
     return out + [""]
 
 
-def _overloads(fn, name, sizes):
-    """The pointer overload and the std::array overload of ``fn``, and for a function of
-    the registry (which has the C's batch form) its batch form. An argument is const
-    where its manifest ``c_type`` is."""
+def _state(state):
+    """``struct State``: the stateful step's state (the manifest's ``state``) as a value
+    type, its numbers in ``values`` and each field's offset, size and accessor."""
+    if not state:
+        return []
+    out = [*_comment("The state of step and step_init (the manifest's state), a value type "
+                     "owned by the caller: set up by step_init, then read and written by "
+                     "every step; its numbers are the C's state array, each field at its "
+                     "offset. A field of one number reads as a real, a longer one as a "
+                     "pointer to its first number."),
+           "struct State {", "    std::array<real, state_size> values{};"]
+    for f in state["fields"]:
+        size = f["shape"][0] * (f["shape"][1] if len(f["shape"]) == 2 else 1)
+        shape = "x".join(map(str, f["shape"]))
+        key = f["name"]
+        out += ["", *_comment(f"{key} [{shape}], {f['unit']}: {f['doc']}.", "    // "),
+                f"    static constexpr std::size_t {key}_offset = {f['offset']}, "
+                f"{key}_size = {size};"]
+        value = f"values[{key}_offset]" if size == 1 else f"values.data() + {key}_offset"
+        kinds = ("real &", "real ") if size == 1 else ("real *", "const real *")
+        for kind, const in zip(kinds, ("", " const")):
+            head = f"    constexpr {kind}{key}(){const} noexcept"
+            line = f"{head} {{ return {value}; }}"
+            out += [line] if len(line) <= WIDTH else [head, "    {", f"        return {value};",
+                                                      "    }"]
+    return out + ["};", ""]
+
+
+def _overloads(fn, name, sizes, state=None):
+    """The pointer overload and the std::array overload of ``fn`` (``State &`` for the
+    step's state where the manifest has one), and for a function of the registry (which
+    has the C's batch form) its batch form. An argument is const where its manifest
+    ``c_type`` is."""
     law, args = fn["law"], _args(fn)
     entry = REGISTRY.get(law)
-    title = f"{law}: {fn['equation']}" + (f", {entry.title}." if entry else ".")
+    title = (f"{law}: {fn['equation']}" + (f", {entry.title}" if entry else "")
+             + (f", around {fn['wraps']}" if "wraps" in fn else "") + ".")
     returns = [info["name"] for _, info in sorted(fn["status_codes"].items(),
                                                     key=lambda kv: int(kv[0]))]
     const = ["const " if a["c_type"].startswith("const ") else "" for a in args]
     ptr = [f"{c}real *{a['name']}" for c, a in zip(const, args)]
-    arr = [f"{c}std::array<real, {sizes[law, a['name']]}_size> &{a['name']}"
-           for c, a in zip(const, args)]
+    is_state = [state is not None and a["name"] == "state" and a["shape"] == [state["size"]]
+                for a in args]
+    arr = [f"{c}State &state" if st else
+           f"{c}std::array<real, {sizes[law, a['name']]}_size> &{a['name']}"
+           for c, a, st in zip(const, args, is_state)]
     names = [a["name"] for a in args]
+    data = [f"{a}.values.data()" if st else f"{a}.data()" for a, st in zip(names, is_state)]
     out = [
         *_comment(title + " Returns " + ", ".join(returns) + f" ({fn['name']} in {name}.h)."),
         *_signature(f"inline Status {law}(", ptr, ") noexcept"),
@@ -177,8 +213,7 @@ def _overloads(fn, name, sizes):
         "}",
         *_signature(f"inline Status {law}(", arr, ") noexcept"),
         "{",
-        *_signature(f"    return static_cast<Status>({fn['name']}(",
-                    [f"{a}.data()" for a in names], "));"),
+        *_signature(f"    return static_cast<Status>({fn['name']}(", data, "));"),
         "}",
     ]
     if entry is not None:
