@@ -14,8 +14,11 @@ import numpy as np
 import pytest
 
 from cases import ROOT
+from impgen import load
 from impgen.contracts import REGISTRY
 from impgen.pipeline import compile_spec
+from impgen.spec import read as spec_mod
+from impgen.spec import sampling
 
 pytestmark = pytest.mark.skipif(shutil.which("g++") is None or shutil.which("cc") is None,
                                 reason="no g++ or cc")
@@ -25,7 +28,7 @@ CXXFLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconver
             "-Wsign-conversion", "-Wshadow", "-Wold-style-cast", "-Wdouble-promotion",
             "-fno-exceptions", "-fno-rtti", "-O1"]
 CFLAGS = ["-std=c99", "-O2", "-fno-math-errno"]
-RANDOM = 4  # regular states per function, then the bad ones
+RANDOM = 4  # regular states (the same for every function), then the bad ones
 # What the run may not need: allocation and exceptions.
 BANNED = ("_Znwm", "_Znam", "__cxa_throw", "__cxa_allocate_exception", "malloc", "calloc")
 
@@ -39,24 +42,26 @@ def _value(x):
     return float(x).hex()
 
 
-def _inputs(abi, fn, rng):
-    """{input name: (states, size) array}: RANDOM random states, then one with a NaN in the
-    first input, one with a command out of range (where c is an input) and one with a
-    quaternion of norm 2 (pose x0)."""
-    values = {}
-    for a in fn["inputs"]:
-        size = int(np.prod(a["shape"]))
-        v = rng.uniform(-1.0, 1.0, (RANDOM, size))
-        if a["name"] == "x0" and abi["task"] == "pose":
-            v[:, 3:] /= np.linalg.norm(v[:, 3:], axis=1, keepdims=True)
-        if a["name"] == "c":
-            v = np.array([[rng.uniform(c["min"], c["max"]) for c in abi["commands"]]
-                          for _ in range(RANDOM)])
-        if a["name"] in ("M", "B", "K"):  # symmetric positive definite
-            m = a["shape"][0]
-            v = np.array([(np.eye(m) * 2 + 0.1 * (r.reshape(m, m) + r.reshape(m, m).T))
-                          .ravel() for r in rng.uniform(-1, 1, (RANDOM, m * m))])
-        values[a["name"]] = v
+def _drawn(spec_path, folder, rng):
+    """RANDOM states of every input impgen.spec.sampling draws (regular ones: q in the joint
+    ranges, x0 near the tool pose, gains definite, commands in range), rounded to the
+    build's numbers."""
+    spec = spec_mod.load(spec_path)
+    ctl = load(folder)
+    single = ctl.precision == "single"
+    rounding = (lambda a: np.asarray(a, np.float32).astype(np.float64)) if single else None
+    return sampling.random_inputs(spec, rng, RANDOM,
+                                  lambda q, qd: ctl.endpoint.batch(q, qd)[0], rounding=rounding)
+
+
+def _inputs(abi, fn, drawn, rng):
+    """{input name: (states, size) array}: the drawn states (uniform in ±1 for an input the
+    sampler does not know, the step's state and dt), then one with a NaN in the first
+    input, one with a command out of range (where c is an input) and one with a quaternion
+    of norm 2 (pose x0)."""
+    values = {a["name"]: np.asarray(drawn[a["name"]], dtype=float).reshape(RANDOM, -1)
+              if a["name"] in drawn else rng.uniform(-1.0, 1.0, (RANDOM, int(np.prod(a["shape"]))))
+              for a in fn["inputs"]}
     bad = {k: np.vstack([v, v[:1]]) for k, v in values.items()}
     bad[fn["inputs"][0]["name"]][-1, 0] = np.nan
     if "c" in bad:
@@ -70,7 +75,7 @@ def _inputs(abi, fn, rng):
     return bad
 
 
-def _harness(abi, rng):
+def _harness(abi, drawn, rng):
     """A C++ program that, for every function, fills its inputs with _inputs' states and
     prints one line per state: law, the C status, its name through the .hpp, and whether
     the std::array and pointer overloads agree with the C bit for bit; then whether the
@@ -99,7 +104,7 @@ def _harness(abi, rng):
     out += [f'    std::printf("status {code} %s\\n", arm::name(static_cast<arm::Status>({code})));'
             for code in sorted(codes)]
     for fn in abi["functions"]:
-        data = _inputs(abi, fn, rng)
+        data = _inputs(abi, fn, drawn, rng)
         states[fn["law"]] = len(next(iter(data.values())))
         out += _block(fn, data, abi.get("state"))
     out += ["    return failures;", "}", ""]
@@ -171,11 +176,12 @@ def _block(fn, data, state):
     return out + ["    }"]
 
 
-def _build_and_run(folder, tmp_path, seed):
+def _build_and_run(spec_path, folder, tmp_path, seed):
     abi = json.loads(next(folder.glob("*.json")).read_text())
     name = abi["name"]
     src = tmp_path / "harness.cpp"
-    text, states = _harness(abi, np.random.default_rng(seed))
+    rng = np.random.default_rng(seed)
+    text, states = _harness(abi, _drawn(spec_path, folder, rng), rng)
     src.write_text(text)
     c_obj, cpp_obj, exe = tmp_path / f"{name}.o", tmp_path / "harness.o", tmp_path / "harness"
     subprocess.run(["cc", *CFLAGS, f"-I{folder}", "-c", str(folder / f"{name}.c"),
@@ -237,7 +243,8 @@ def _check(abi, lines, states):
 
 @pytest.mark.parametrize("name", ["planar2", "puma560", "planar2_nonlinear"])
 def test_cpp_layer_matches_c(name, tmp_path):
-    abi, lines, states = _build_and_run(ROOT / "generated" / name, tmp_path, seed=7)
+    abi, lines, states = _build_and_run(ROOT / "specs" / f"{name}.yaml", ROOT / "generated" / name,
+                                        tmp_path, seed=7)
     _check(abi, lines, states)
 
 
@@ -245,7 +252,8 @@ def test_cpp_layer_matches_c(name, tmp_path):
 def test_cpp_layer_matches_c_float_build(tmp_path):
     folder = tmp_path / "puma560f"
     compile_spec(ROOT / "specs" / "puma560.yaml", folder, precision="single")
-    abi, lines, states = _build_and_run(folder, tmp_path, seed=8)
+    abi, lines, states = _build_and_run(ROOT / "specs" / "puma560.yaml", folder, tmp_path,
+                                        seed=8)
     assert abi["precision"] == "single"
     _check(abi, lines, states)
 
@@ -317,7 +325,7 @@ def test_cpp_state_value_type(tmp_path):
         if "unknown key 'stages'" in str(exc):
             pytest.skip("no stateful step in this impgen (stages:)")
         raise
-    abi, lines, states = _build_and_run(tmp_path / "p2s", tmp_path, seed=9)
+    abi, lines, states = _build_and_run(spec, tmp_path / "p2s", tmp_path, seed=9)
     assert "state" in abi
     _check(abi, lines, states)
     src = tmp_path / "sequence.cpp"
