@@ -8,7 +8,7 @@
 #   impgen compile specs/planar2.yaml --precision single -o build/planar2f
 #   cmake -S examples/cmake -B build/cmake-f -DPLANAR2_DIR=build/planar2f        (float build)
 #   cmake -S examples/cmake -B build/cmake-m4f -DPLANAR2_DIR=build/planar2f \
-#         -DCMAKE_TOOLCHAIN_FILE=examples/cmake/toolchains/arm-none-eabi-m4f.cmake
+#         -DCMAKE_TOOLCHAIN_FILE=$PWD/examples/cmake/toolchains/arm-none-eabi-m4f.cmake
 cmake_minimum_required(VERSION 3.15)
 project(impgen_cmake_example LANGUAGES C)
 if(NOT CMAKE_CROSSCOMPILING)
