@@ -241,7 +241,8 @@ def _check(abi, lines, states):
     assert want <= seen, seen
 
 
-@pytest.mark.parametrize("name", ["planar2", "puma560", "planar2_nonlinear"])
+@pytest.mark.parametrize("name", ["planar2", pytest.param("puma560", marks=pytest.mark.slow),
+                                  pytest.param("planar2_nonlinear", marks=pytest.mark.slow)])
 def test_cpp_layer_matches_c(name, tmp_path):
     abi, lines, states = _build_and_run(ROOT / "specs" / f"{name}.yaml", ROOT / "generated" / name,
                                         tmp_path, seed=7)
