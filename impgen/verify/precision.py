@@ -13,6 +13,7 @@ in Â±10; run-time gains random symmetric positive definite with eigenvalues 0.5â
 
 import numpy as np
 
+from .. import progress
 from ..contracts import Precision
 from ..errors import ImpgenError
 from ..spec import sampling
@@ -31,8 +32,13 @@ def inputs(spec, model, controller, rng, count, sigma_min=0.05, gains=100.0):
     fns = quantities(model)
     jacobian = fns["J"]
 
+    accepted = [0]  # states drawn so far, for the progress line
+
     def regular(q):
-        return np.linalg.svd(np.array(jacobian(q)), compute_uv=False)[-1] >= sigma_min
+        ok = np.linalg.svd(np.array(jacobian(q)), compute_uv=False)[-1] >= sigma_min
+        accepted[0] += bool(ok)
+        shown.update(accepted[0])
+        return ok
 
     def x_of(q, qd):
         if "endpoint" in controller.functions:
@@ -42,11 +48,12 @@ def inputs(spec, model, controller, rng, count, sigma_min=0.05, gains=100.0):
     def r32(a):
         return np.asarray(a, dtype=np.float32).astype(np.float64)
 
-    try:
-        return sampling.random_inputs(spec, rng, count, x_of, regular, gains, r32)
-    except ImpgenError as exc:
-        raise ImpgenError(f"fewer than 1 in 100 random states within the joint ranges have "
-                          f"sigma_min(J) >= {sigma_min:g}: lower --sigma-min") from None
+    with progress.phase("draw regular states", count, "states") as shown:
+        try:
+            return sampling.random_inputs(spec, rng, count, x_of, regular, gains, r32)
+        except ImpgenError:
+            raise ImpgenError(f"fewer than 1 in 100 random states within the joint ranges "
+                              f"have sigma_min(J) >= {sigma_min:g}: lower --sigma-min") from None
 
 
 def error(y, ref):
@@ -61,14 +68,16 @@ def compare(double, single, values):
     {function: statuses that differ}, every function called on ``values`` (rows of
     inputs by name)."""
     errors, differ = {}, {}
-    for name, fd in double.functions.items():
-        fs = single.functions[name]
-        args = [values[a["name"]] for a in fd.inputs]
-        *outs_d, st_d = fd.batch(*args)
-        *outs_s, st_s = fs.batch(*args)
-        differ[name] = int(np.sum(st_d != st_s))
-        for arg, yd, ys in zip(fd.outputs, outs_d, outs_s):
-            errors[(name, arg["name"])] = error(ys, yd)
+    with progress.phase("call both builds", len(double.functions), "functions") as shown:
+        for k, (name, fd) in enumerate(double.functions.items(), 1):
+            fs = single.functions[name]
+            args = [values[a["name"]] for a in fd.inputs]
+            *outs_d, st_d = fd.batch(*args)
+            *outs_s, st_s = fs.batch(*args)
+            differ[name] = int(np.sum(st_d != st_s))
+            for arg, yd, ys in zip(fd.outputs, outs_d, outs_s):
+                errors[(name, arg["name"])] = error(ys, yd)
+            shown.update(k)
     return errors, differ
 
 
