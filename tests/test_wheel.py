@@ -103,11 +103,12 @@ def test_wheel_outside_the_clone(tmp_path):
     impgen = venv / "bin" / "impgen"
     out = _run([impgen, "compile", "planar2.yaml", "-o", "out"], user, env=env)
     assert sorted(p.name for p in (user / "out").iterdir()) == [
-        "planar2.c", "planar2.h", "planar2.json", "planar2.mk"], out
+        "planar2.c", "planar2.cmake", "planar2.h", "planar2.hpp", "planar2.json",
+        "planar2.mk"], out
     _run([impgen, "compile", "planar2.yaml", "--precision", "single", "-o", "outf"], user, env=env)
     assert '"precision": "single"' in (user / "outf" / "planar2.json").read_text()
     # the output of the wheel's generator is the committed output, byte for byte
-    for name in ("planar2.c", "planar2.h", "planar2.mk"):
+    for name in ("planar2.c", "planar2.h", "planar2.mk", "planar2.cmake", "planar2.hpp"):
         assert (user / "out" / name).read_text() == (ROOT / "generated" / "planar2" /
                                                      name).read_text()
     where, precision, *tau = _run([python, "-c", PROBE, venv], user, env=env).split()
