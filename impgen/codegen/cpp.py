@@ -110,8 +110,10 @@ def _sizes(functions, sizes):
             shape = a["shape"]
             total = shape[0] * (shape[1] if len(shape) == 2 else 1)
             if len(shape) == 1:
-                out.append(f"inline constexpr std::size_t {base}_size = {total};  "
-                           f"// {a['name']} [{shape[0]}], {a['unit']}")
+                line = f"inline constexpr std::size_t {base}_size = {total};"
+                note = f"// {a['name']} [{shape[0]}], {a['unit']}"
+                out += ([f"{line}  {note}"] if len(line + note) + 2 <= WIDTH
+                        else [note, line])
             else:
                 out += [f"// {a['name']} [{shape[0]}x{shape[1]}] row-major, {a['unit']}",
                         f"inline constexpr std::size_t {base}_rows = {shape[0]}, "
