@@ -42,7 +42,8 @@ inline constexpr std::size_t v0_size = 6;  // v0 [6], m/s, m/s, m/s, rad/s, rad/
 inline constexpr std::size_t f_int_size = 6;  // f_int [6], N, N, N, N*m, N*m, N*m
 // W [6x6] row-major, 1/(kg, kg, kg, kg*m^2, kg*m^2, kg*m^2)
 inline constexpr std::size_t W_rows = 6, W_cols = 6, W_size = 36;
-inline constexpr std::size_t effective_mass_size = 6;  // effective_mass [6], kg, kg, kg, kg*m^2, kg*m^2, kg*m^2
+// effective_mass [6], kg, kg, kg, kg*m^2, kg*m^2, kg*m^2
+inline constexpr std::size_t effective_mass_size = 6;
 inline constexpr std::size_t qdd_size = 6;  // qdd [6], rad/s^2
 inline constexpr std::size_t x_size = 7;  // x [7], m, m, m, 1, 1, 1, 1
 inline constexpr std::size_t v_size = 6;  // v [6], m/s, m/s, m/s, rad/s, rad/s, rad/s
