@@ -70,7 +70,7 @@ bench-embedded: $(BIN)/.test
 	$(BIN)/python bench/embedded.py
 
 # The energy tank of the stateful step over 10^4 randomized switching runs of planar2's
-# target model (make test runs 200): build/bench/tank/tank.md (a few minutes).
+# target model (make test runs 200): build/bench/tank/tank.md (about ten minutes).
 bench-tank: $(BIN)/.test
 	$(BIN)/python bench/tank.py
 

@@ -7,7 +7,7 @@ between ticks with the parameters the C step applied; half the runs switch the r
 random, half pump (k raised at each displacement peak, lowered at each zero crossing). Per
 variant: the worst relative excess of H + T over its start, the range T kept, the share of
 ticks the tank limited; and the same pump without a tank. Writes build/bench/tank.md and
-prints it (a few minutes on one core).
+prints it (about ten minutes on an idle core).
 """
 
 import argparse
