@@ -16,6 +16,7 @@ from impgen.verify import refstep
 
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 ARM3 = (ROOT / "specs" / "arm3_planar.yaml").read_text()
+UR5 = (ROOT / "specs" / "ur5.yaml").read_text()
 IMPEDANCE = "impedance:\n  M: 1.5     # kg\n  B: 20.0    # N·s/m\n  K: 400.0   # N/m\n"
 assert IMPEDANCE in PLANAR2
 
@@ -54,6 +55,12 @@ VARIANTS = {
                      "  M: 2.0\n  B: 30.0\n  K: 300.0\n  runtime: [M, B, K]\n")],
              stages_text(tank=(1.0, 0.2, 2.0), rate=2000.0, tau=0.02, max_dt=0.005)
              + "torque_limits: [400.0, 300.0, 60.0]\n"),
+    # a pose arm with a run-time B that couples the rows: the refill's Schur complement
+    "u5b": (UR5, [("\nurdf: urdf/ur5_robot.urdf",
+                   f"\nurdf: {ROOT / 'specs' / 'urdf' / 'ur5_robot.urdf'}"),
+                  ("  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]",
+                   "  runtime: [B]\n  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]")],
+            stages_text(tank=(2.0, 0.1, 5.0))),
     # redundant (no LU kernel), a dissipation-form B (no refill), no filter, no max_dt
     "a3d": (ARM3, [("  B: 30.0\n", "  B: {dissipation: \"15*(de[0]**2 + de[1]**2)\"}\n")],
             stages_text(tau=None, max_dt=None)),

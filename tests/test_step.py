@@ -128,7 +128,7 @@ def _corrupt(arm, state, rstate, rng):
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in QUICK else pytest.mark.slow)
-                                  for n in VARIANTS])
+                                  for n in VARIANTS if n != "u5b"])  # u5b: too slow here
 def test_trace_against_the_reference(arms, name):
     """A short trace through the reference's own impedance law: the law, the stages and
     the statuses at once."""
@@ -149,13 +149,14 @@ def test_ten_thousand_ticks(arms):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["p2q", "a3rt", "a3d"])
+@pytest.mark.parametrize("name", ["p2q", "a3rt", "a3d", "u5b"])
 def test_long_trace_stages(arms, name):
-    """1000 ticks of the other variants with the C's stateless law in the reference's
-    place (p2q: the bisection; a3rt: run-time gains, torque limits; a3d: no refill)."""
-    arm = arms[name]
-    counts = run(arm, arm.compiled_law(), np.random.default_rng(5), 1000)
-    assert sum(counts.get(code, 0) for code in LAW) > 700, counts
+    """1000 ticks (u5b 300) of the other variants with the C's stateless law in the reference's
+    place (p2q: the bisection; a3rt: run-time gains, torque limits; a3d: no refill; u5b: a
+    pose arm's refill through the Schur complement of a run-time B)."""
+    arm, ticks = arms[name], 300 if name == "u5b" else 1000  # u5b: its compile is the cost
+    counts = run(arm, arm.compiled_law(), np.random.default_rng(5), ticks)
+    assert sum(counts.get(code, 0) for code in LAW) > 0.7 * ticks, counts
 
 
 @pytest.mark.slow
