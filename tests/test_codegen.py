@@ -1,10 +1,13 @@
 """Generated files: committed output current, byte-identical, strict C99, no state."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
 
+import casadi as cs
+import numpy as np
 import pytest
 
 from impgen import codegen, law
@@ -170,3 +173,76 @@ int main(void) {
     subprocess.run(["cc", *CFLAGS, "-o", str(exe), str(src), "-lm"], check=True)
     worst = float(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
     assert worst <= 3.4e-16, worst
+
+
+@pytest.mark.parametrize("path", tiered(SPECS))
+def test_status_is_an_int_throughout(path):
+    """Every function computes its status in int locals into ``int st`` and returns it: no
+    number holds a status and no cast turns one into it (the committed files)."""
+    name = spec_mod.load(path).name
+    source = (ROOT / "generated" / name / f"{name}.c").read_text()
+    manifest = json.loads((ROOT / "generated" / name / f"{name}.json").read_text())
+    assert source.count("\n  int st;\n") == len(manifest["functions"])
+    assert re.search(r"\bst\[|\(int\) *st\b", source) is None
+    assert re.search(r"\(int\) *w\d", source) is None
+    assert re.search(r"\bint st;(?:(?!\n}).)*\n  return st;\n}", source, re.S)
+
+
+def _status_function():
+    """A CasADi Function whose status shares a comparison with its number output, reads an
+    int in a comparison and a number in a test, as the laws' statuses do."""
+    x = cs.SX.sym("x", 3)
+    flag = x[0] > x[1]
+    y = cs.if_else(flag, x[0], 3 * x[1]) + x[2]  # the comparison as a number's condition
+    inner = cs.if_else(x[1] < 0, 2, cs.if_else(cs.logic_and(flag, x[2] != 0), 3, 0))
+    status = cs.if_else(inner != 0, inner, cs.if_else(x[2] > 5, 7, 0))
+    return cs.Function("f", [x], [y, status])
+
+
+def test_status_ints_leave_the_number_statements_as_they_were():
+    """With the status computed in int, every statement on numbers is the one it is when
+    the status is an ordinary output: the ints only replace the status's own statements."""
+    fn = _status_function()
+    ints, _ = codegen.c_function_body(fn, ["x"], ["y", "st"], status=1)
+    numbers, _ = codegen.c_function_body(fn, ["x"], ["y", "st"])
+    def number_statements(lines):
+        return [line for line in lines if re.match(r"\s+(w\d+ = |y\[)", line)]
+    kept = number_statements(ints)
+    assert kept and set(kept) <= set(number_statements(numbers))
+    assert [line for line in ints if re.match(r"\s+st = ", line)]
+    assert not [line for line in ints if re.search(r"\bst\[", line)]
+    x = cs.SX.sym("x")
+    for status in (0.5 * x, x + cs.if_else(x > 0, 2, 0), cs.if_else(x > 0, 0.5, 0)):
+        with pytest.raises(NotImplementedError):  # no integer expression
+            codegen.c_function_body(cs.Function("g", [x], [x, status]), ["x"], ["y", "st"],
+                                    status=1)
+
+
+@needs_cc
+def test_status_ints_compute_the_status(tmp_path):
+    """The int status of :func:`_status_function` equals CasADi's on states that reach
+    each branch (floats, so that both builds compare the same numbers), double and float."""
+    fn = _status_function()
+    rng = np.random.default_rng(3)
+    states = np.vstack([rng.uniform(-10, 10, (200, 3)), [[1, 0, 0], [1, 0, 6], [0, 1, 0]]])
+    states = states.astype(np.float32).astype(float)
+    expect = [int(fn(s)[1]) for s in states]
+    assert set(expect) == {0, 2, 3, 7}
+    for precision, real, suffix in (("double", "double", ""), ("single", "float", "f")):
+        body, _ = codegen.c_function_body(fn, ["x"], ["y", "st"], status=1,
+                                          precision=precision)
+        rows = ",\n".join("{" + ", ".join(f"{float(v)!r}{suffix}" for v in s) + "}"
+                           for s in states)
+        src = tmp_path / f"st_{real}.c"
+        src.write_text("\n".join([
+            "#include <stdio.h>", f"static int f(const {real} *x, {real} *y) {{", "  int st;",
+            "  {", *body, "  }", "  return st;", "}",
+            f"static const {real} states[][3] = {{{rows}}};", "int main(void) {",
+            f"  {real} y[1];", "  unsigned k;",
+            '  for (k = 0; k < sizeof states / sizeof states[0]; ++k) '
+            'printf("%d\\n", f(states[k], y));', "  return 0;", "}", ""]))
+        exe = tmp_path / f"st_{real}"
+        subprocess.run(["cc", *CFLAGS, "-Wconversion", "-Wdouble-promotion", "-o", str(exe),
+                        str(src)], check=True)
+        out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+        assert [int(v) for v in out.split()] == expect, precision

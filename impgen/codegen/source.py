@@ -99,7 +99,7 @@ def source(spec, model, laws):
             kernel = ([len(law.inputs), len(law.inputs) + 1], [at, at + 1],
                       [f"lu_regular[0] = ({T}){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
         body, work = c_function_body(fn, in_names, out_names, kernel=kernel, prefix=P,
-                                     precision=spec.precision)
+                                     precision=spec.precision, status=len(law.outputs))
         if law.kernel:
             work += law.kernel.work
         if law.hold:  # counted on top of the law's: it may run in a frame of its own
@@ -109,7 +109,7 @@ def source(spec, model, laws):
         if law.torque_limits is not None:  # the clip's frame: its limits and locals
             work += len(law.torque_limits) + 3
         works[law.name] = work
-        code += ["", prototype(P, law, T) + " {", f"  {T} st[1];", *locals_, "  {",
+        code += ["", prototype(P, law, T) + " {", "  int st;", *locals_, "  {",
                 *["  " + line for line in body], "  }",
                 "  /* inputs are checked after the computation, which is plain IEEE arithmetic",
                 "   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked",
@@ -137,7 +137,7 @@ def _plain_returns(P, law):
             f"    return {status_macro(P, Status.NONFINITE_INPUT)};", "  }",
             f"  if ({_any_not_finite(P, law.outputs, '      ')}) {{", *zero,
             f"    return {status_macro(P, Status.NONFINITE_OUTPUT)};", "  }",
-            "  return (int)st[0];"]
+            "  return st;"]
 
 
 def _saturate(P, limits, real):
@@ -187,9 +187,9 @@ def _law_returns(P, law):
                   hold(status_macro(P, Status.NONFINITE_INPUT)), "  }"]
     if set(law.statuses) - {Status.OK, Status.NONFINITE_INPUT, Status.SINGULAR,
                             Status.NONFINITE_OUTPUT, Status.SATURATED}:
-        lines += [f"  if (st[0] != {status_macro(P, Status.OK)} && "
-                  f"st[0] != {status_macro(P, Status.SINGULAR)}) {{",
-                  hold("(int)st[0]"), "  }"]
+        lines += [f"  if (st != {status_macro(P, Status.OK)} && "
+                  f"st != {status_macro(P, Status.SINGULAR)}) {{",
+                  hold("st"), "  }"]
     return lines + [f"  if ({_any_not_finite(P, [tau], '      ')}) {{",
                     hold(status_macro(P, Status.NONFINITE_OUTPUT)), "  }",
-                    f"  return {_clipped(P, law, '(int)st[0]')};"]
+                    f"  return {_clipped(P, law, 'st')};"]

@@ -94,7 +94,8 @@ def packed_prototype(prefix, law, real="double"):
 
 
 def work_bytes(precision, work):
-    """Bytes of a function's local work array of ``work`` numbers (one more is the status)."""
+    """Bytes of a function's local work array of ``work`` numbers, one more for the int
+    status (no wider than a float on impgen's targets)."""
     return precision.size * (work + 1)
 
 
