@@ -77,7 +77,7 @@ static int arm3_planar_stiffness_hold(const double *q, double *tau, int status) 
 }
 
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 3.0;
@@ -129,8 +129,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     w1 = w1*w8;
     w0 = w0-w1;
     tau[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -146,7 +145,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_stiffness_hold(q, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -189,7 +188,7 @@ static int arm3_planar_damping_hold(const double *q, const double *qd, double *t
 }
 
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
@@ -255,8 +254,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     w1 = w1*w4;
     w0 = w0-w1;
     tau[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -273,7 +271,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -316,7 +314,7 @@ static int arm3_planar_stiffness_damping_hold(const double *q, const double *qd,
 }
 
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -401,8 +399,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w1 = w2-w1;
     w0 = w0+w1;
     tau[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -420,7 +417,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_stiffness_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -463,7 +460,7 @@ static int arm3_planar_impedance_hold(const double *q, const double *qd, double 
 }
 
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -813,9 +810,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     tau[0] = w0;
     tau[1] = w6;
     tau[2] = w5;
-    w0 = 4.0;
-    w0 = (w21!=0.?w0:0.);
-    st[0] = w0;
+    st = (w21!=0.?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -834,7 +829,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_impedance_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -851,11 +846,12 @@ int arm3_planar_impedance_packed(const double *in, double *out) {
 }
 
 int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
+    int i0;
     w0 = 3.0;
     w1 = q[0];
     arm3_planar_sincos(w1, &w2, &w1);
@@ -991,11 +987,9 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w2!=0.&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1011,7 +1005,7 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
     arm3_planar_zero(effective_mass, 2);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -1028,7 +1022,7 @@ int arm3_planar_mobility_packed(const double *in, double *out) {
 }
 
 int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1193,8 +1187,7 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
     qdd[0] = w2;
     qdd[1] = w1;
     qdd[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1210,7 +1203,7 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
     arm3_planar_zero(qdd, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -1227,7 +1220,7 @@ int arm3_planar_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
     w0 = 3.0;
@@ -1278,8 +1271,7 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
     w1 = w5*w6;
     w0 = w0+w1;
     v[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1296,7 +1288,7 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
     arm3_planar_zero(v, 2);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -1313,7 +1305,7 @@ int arm3_planar_endpoint_packed(const double *in, double *out) {
 }
 
 int arm3_planar_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
     w0 = 9.0;
@@ -1360,8 +1352,7 @@ int arm3_planar_mass_matrix(const double *q, double *inertia) {
     inertia[6] = w2;
     inertia[7] = w4;
     inertia[8] = w3;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1374,7 +1365,7 @@ int arm3_planar_mass_matrix(const double *q, double *inertia) {
     arm3_planar_zero(inertia, 9);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -1391,7 +1382,7 @@ int arm3_planar_mass_matrix_packed(const double *in, double *out) {
 }
 
 int arm3_planar_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14;
@@ -1446,8 +1437,7 @@ int arm3_planar_bias(const double *q, const double *qd, double *bias) {
     bias[0] = w0;
     bias[1] = w7;
     bias[2] = w13;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1461,7 +1451,7 @@ int arm3_planar_bias(const double *q, const double *qd, double *bias) {
     arm3_planar_zero(bias, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -1478,14 +1468,14 @@ int arm3_planar_bias_packed(const double *in, double *out) {
 }
 
 int arm3_planar_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0;
     w0 = 0.0;
     S[0] = w0;
     S[1] = w0;
     S[2] = w0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1498,7 +1488,7 @@ int arm3_planar_gravity(const double *q, double *S) {
     arm3_planar_zero(S, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -1515,7 +1505,7 @@ int arm3_planar_gravity_packed(const double *in, double *out) {
 }
 
 int arm3_planar_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 3.0;
@@ -1557,8 +1547,7 @@ int arm3_planar_jacobian(const double *q, double *J) {
     w0 = w1-w0;
     J[4] = w0;
     J[5] = w2;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1571,7 +1560,7 @@ int arm3_planar_jacobian(const double *q, double *J) {
     arm3_planar_zero(J, 6);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -1588,7 +1577,7 @@ int arm3_planar_jacobian_packed(const double *in, double *out) {
 }
 
 int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12;
@@ -1644,8 +1633,7 @@ int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w0 = w0*w2;
     w0 = w1+w0;
     G[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1659,7 +1647,7 @@ int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     arm3_planar_zero(G, 2);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

@@ -329,7 +329,7 @@ static int panda_stiffness_hold(const double *q, double *tau, int status) {
 }
 
 int panda_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -339,6 +339,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     double w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71;
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83;
     double w84, w85, w86, w87;
+    int i0, i1, i2;
     w0 = 0.0825;
     w1 = q[0];
     panda_sincos(w1, &w1, &w2);
@@ -1014,23 +1015,19 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w0 = 0.001;
     w1 = w48-w60;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w25);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w2 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w0 = (w1!=0.?w0:0.);
-    w0 = w2+w0;
-    st[0] = w0;
+    i2 = (w2<w25);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1043,13 +1040,13 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
   if (!panda_finite(x0, 7)) {
     return panda_stiffness_hold(q, tau, PANDA_NONFINITE_INPUT);
   }
-  if (st[0] != PANDA_OK && st[0] != PANDA_SINGULAR) {
-    return panda_stiffness_hold(q, tau, (int)st[0]);
+  if (st != PANDA_OK && st != PANDA_SINGULAR) {
+    return panda_stiffness_hold(q, tau, st);
   }
   if (!panda_finite(tau, 7)) {
     return panda_stiffness_hold(q, tau, PANDA_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -1112,7 +1109,7 @@ static int panda_damping_hold(const double *q, const double *qd, double *tau, in
 }
 
 int panda_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1478,8 +1475,7 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
     w1 = w38*w30;
     w0 = w0-w1;
     tau[6] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1496,7 +1492,7 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
   if (!panda_finite(tau, 7)) {
     return panda_damping_hold(q, qd, tau, PANDA_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -1808,7 +1804,7 @@ static int panda_stiffness_damping_hold(const double *q, const double *qd, doubl
 }
 
 int panda_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1819,6 +1815,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83;
     double w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95;
     double w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106;
+    int i0, i1, i2;
     w0 = 0.0825;
     w1 = q[0];
     panda_sincos(w1, &w1, &w2);
@@ -2665,23 +2662,19 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w0 = 0.001;
     w1 = w48-w60;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w25);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w2 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w0 = (w1!=0.?w0:0.);
-    w0 = w2+w0;
-    st[0] = w0;
+    i2 = (w2<w25);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -2696,13 +2689,13 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
       !panda_finite(v0, 6)) {
     return panda_stiffness_damping_hold(q, qd, tau, PANDA_NONFINITE_INPUT);
   }
-  if (st[0] != PANDA_OK && st[0] != PANDA_SINGULAR) {
-    return panda_stiffness_damping_hold(q, qd, tau, (int)st[0]);
+  if (st != PANDA_OK && st != PANDA_SINGULAR) {
+    return panda_stiffness_damping_hold(q, qd, tau, st);
   }
   if (!panda_finite(tau, 7)) {
     return panda_stiffness_damping_hold(q, qd, tau, PANDA_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -3014,7 +3007,7 @@ static int panda_impedance_hold(const double *q, const double *qd, double *tau, 
 }
 
 int panda_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -3036,6 +3029,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     double w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215;
     double w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227;
     double w228, w229, w230, w231, w232, w233, w234;
+    int i0, i1, i2;
     w0 = 0.0001;
     w1 = 0.0825;
     w2 = q[0];
@@ -5860,23 +5854,20 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w0 = 0.001;
     w1 = w210-w226;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = (w0!=0.?w56:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w207);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w0 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w2 = (w58!=0.?w212:0.);
-    w1 = (w1!=0.?w2:0.);
-    w0 = w0+w1;
-    st[0] = w0;
+    i2 = (w2<w207);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i0 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i2 = (w58!=0.?4:0);
+    i1 = (i1!=0?i2:0);
+    st = i0+i1;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5892,13 +5883,13 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
       !panda_finite(f_int, 6)) {
     return panda_impedance_hold(q, qd, tau, PANDA_NONFINITE_INPUT);
   }
-  if (st[0] != PANDA_OK && st[0] != PANDA_SINGULAR) {
-    return panda_impedance_hold(q, qd, tau, (int)st[0]);
+  if (st != PANDA_OK && st != PANDA_SINGULAR) {
+    return panda_impedance_hold(q, qd, tau, st);
   }
   if (!panda_finite(tau, 7)) {
     return panda_impedance_hold(q, qd, tau, PANDA_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -5915,7 +5906,7 @@ int panda_impedance_packed(const double *in, double *out) {
 }
 
 int panda_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5926,6 +5917,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83;
     double w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95;
     double w96, w97, w98, w99, w100, w101;
+    int i0;
     w0 = 0.0825;
     w1 = q[0];
     panda_sincos(w1, &w2, &w1);
@@ -7681,15 +7673,13 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w1 = 1./w1;
     w1 = (w2!=0.?w1:0.);
     effective_mass[5] = w1;
-    w1 = (w4!=0.&&w5!=0.);
-    w1 = (w1!=0.&&w6!=0.);
-    w1 = (w1!=0.&&w7!=0.);
-    w0 = (w1!=0.&&w0!=0.);
-    w0 = (w0!=0.&&w2!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w4!=0.&&w5!=0.);
+    i0 = (i0!=0&&w6!=0.);
+    i0 = (i0!=0&&w7!=0.);
+    i0 = (i0!=0&&w0!=0.);
+    i0 = (i0!=0&&w2!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7705,7 +7695,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     panda_zero(effective_mass, 6);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -7722,7 +7712,7 @@ int panda_mobility_packed(const double *in, double *out) {
 }
 
 int panda_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -9784,8 +9774,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     qdd[4] = w6;
     qdd[5] = w4;
     qdd[6] = w1;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -9801,7 +9790,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     panda_zero(qdd, 7);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -9818,7 +9807,7 @@ int panda_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -10220,7 +10209,7 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     w1 = w6*w38;
     w0 = w0-w1;
     v[5] = w0;
-    st[0] = w41;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -10237,7 +10226,7 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     panda_zero(v, 6);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -10254,7 +10243,7 @@ int panda_endpoint_packed(const double *in, double *out) {
 }
 
 int panda_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -10938,8 +10927,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     inertia[47] = w31;
     w0 = 0.006682651967360947;
     inertia[48] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -10952,7 +10940,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     panda_zero(inertia, 49);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -10969,7 +10957,7 @@ int panda_mass_matrix_packed(const double *in, double *out) {
 }
 
 int panda_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -11903,8 +11891,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w0 = w0*w123;
     w0 = w103+w0;
     bias[6] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -11918,7 +11905,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     panda_zero(bias, 7);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -11935,7 +11922,7 @@ int panda_bias_packed(const double *in, double *out) {
 }
 
 int panda_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -12194,8 +12181,7 @@ int panda_gravity(const double *q, double *S) {
     S[5] = w23;
     w0 = -w28;
     S[6] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -12208,7 +12194,7 @@ int panda_gravity(const double *q, double *S) {
     panda_zero(S, 7);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -12225,7 +12211,7 @@ int panda_gravity_packed(const double *in, double *out) {
 }
 
 int panda_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -12475,7 +12461,7 @@ int panda_jacobian(const double *q, double *J) {
     J[40] = w0;
     w0 = -w34;
     J[41] = w0;
-    st[0] = w19;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -12488,7 +12474,7 @@ int panda_jacobian(const double *q, double *J) {
     panda_zero(J, 42);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -12505,7 +12491,7 @@ int panda_jacobian_packed(const double *in, double *out) {
 }
 
 int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -12855,8 +12841,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w1 = w3*w31;
     w0 = w0-w1;
     G[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -12870,7 +12855,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     panda_zero(G, 6);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

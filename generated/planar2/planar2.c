@@ -128,7 +128,7 @@ static int planar2_stiffness_hold(const double *q, double *tau, int status) {
 }
 
 int planar2_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -189,8 +189,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w0 = w0-w1;
     w0 = w0+w11;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -206,7 +205,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
   if (!planar2_finite(tau, 2)) {
     return planar2_stiffness_hold(q, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -244,7 +243,7 @@ static int planar2_damping_hold(const double *q, const double *qd, double *tau, 
 }
 
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -289,8 +288,7 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     w1 = w1*w2;
     w0 = w0-w1;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -307,7 +305,7 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
   if (!planar2_finite(tau, 2)) {
     return planar2_damping_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -372,7 +370,7 @@ static int planar2_stiffness_damping_hold(const double *q, const double *qd, dou
 }
 
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17;
@@ -456,8 +454,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w0 = w0+w1;
     w0 = w0+w11;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -475,7 +472,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
   if (!planar2_finite(tau, 2)) {
     return planar2_stiffness_damping_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -540,7 +537,7 @@ static int planar2_impedance_hold(const double *q, const double *qd, double *tau
 }
 
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   double lu_J[4], lu_b[2], lu_x[2], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
@@ -695,9 +692,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w0 = w1*w23;
     w0 = w8+w0;
     tau[1] = w0;
-    w0 = 4.0;
-    w0 = (w22!=0.?w0:0.);
-    st[0] = w0;
+    st = (w22!=0.?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -716,7 +711,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
   if (!planar2_finite(tau, 2)) {
     return planar2_impedance_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -733,10 +728,11 @@ int planar2_impedance_packed(const double *in, double *out) {
 }
 
 int planar2_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
+    int i0;
     w0 = 0.5;
     w1 = q[0];
     planar2_sincos(w1, &w2, &w1);
@@ -808,11 +804,9 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w2!=0.&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -828,7 +822,7 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     planar2_zero(effective_mass, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -845,7 +839,7 @@ int planar2_mobility_packed(const double *in, double *out) {
 }
 
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -942,8 +936,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w1 = w7-w1;
     qdd[0] = w1;
     qdd[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -959,7 +952,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     planar2_zero(qdd, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -976,7 +969,7 @@ int planar2_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 0.5;
@@ -1010,8 +1003,7 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     w1 = w7*w4;
     w0 = w0+w1;
     v[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1028,7 +1020,7 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     planar2_zero(v, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -1045,7 +1037,7 @@ int planar2_endpoint_packed(const double *in, double *out) {
 }
 
 int planar2_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3;
     w0 = 0.5306666666666666;
@@ -1063,8 +1055,7 @@ int planar2_mass_matrix(const double *q, double *inertia) {
     inertia[1] = w1;
     inertia[2] = w1;
     inertia[3] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1077,7 +1068,7 @@ int planar2_mass_matrix(const double *q, double *inertia) {
     planar2_zero(inertia, 4);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -1094,7 +1085,7 @@ int planar2_mass_matrix_packed(const double *in, double *out) {
 }
 
 int planar2_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 4.905;
@@ -1143,8 +1134,7 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w0 = w1*w2;
     w0 = w10+w0;
     bias[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1158,7 +1148,7 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     planar2_zero(bias, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -1175,7 +1165,7 @@ int planar2_bias_packed(const double *in, double *out) {
 }
 
 int planar2_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 4.905;
@@ -1207,8 +1197,7 @@ int planar2_gravity(const double *q, double *S) {
     w0 = w0+w1;
     S[0] = w0;
     S[1] = w3;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1221,7 +1210,7 @@ int planar2_gravity(const double *q, double *S) {
     planar2_zero(S, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -1238,7 +1227,7 @@ int planar2_gravity_packed(const double *in, double *out) {
 }
 
 int planar2_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 0.5;
@@ -1265,8 +1254,7 @@ int planar2_jacobian(const double *q, double *J) {
     w0 = w0+w1;
     J[2] = w0;
     J[3] = w1;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1279,7 +1267,7 @@ int planar2_jacobian(const double *q, double *J) {
     planar2_zero(J, 4);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -1296,7 +1284,7 @@ int planar2_jacobian_packed(const double *in, double *out) {
 }
 
 int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7;
     w0 = q[0];
@@ -1330,8 +1318,7 @@ int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w0 = w0*w6;
     w0 = w1-w0;
     G[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1345,7 +1332,7 @@ int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     planar2_zero(G, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

@@ -128,10 +128,11 @@ static int planar2_nonlinear_stiffness_hold(const double *q, double *tau, int st
 }
 
 int planar2_nonlinear_stiffness(const double *q, const double *x0, const double *c, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
+    int i0, i1;
     w0 = 0.5;
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
@@ -199,20 +200,18 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     w0 = w0+w13;
     tau[1] = w0;
     w0 = 0.0;
-    w0 = (w0<=w10);
+    i0 = (w0<=w10);
     w1 = 4.0;
-    w1 = (w10<=w1);
-    w0 = (w0!=0.&&w1!=0.);
+    i1 = (w10<=w1);
+    i0 = (i0!=0&&i1!=0);
     w1 = 1.0;
-    w1 = (w1<=w8);
-    w0 = (w0!=0.&&w1!=0.);
+    i1 = (w1<=w8);
+    i0 = (i0!=0&&i1!=0);
     w1 = 200.0;
-    w1 = (w8<=w1);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 7.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i1 = (w8<=w1);
+    i0 = (i0!=0&&i1!=0);
+    i0 = (i0==0);
+    st = (i0!=0?7:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -226,13 +225,13 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
       !planar2_nonlinear_finite(c, 2)) {
     return planar2_nonlinear_stiffness_hold(q, tau, PLANAR2_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != PLANAR2_NONLINEAR_OK && st[0] != PLANAR2_NONLINEAR_SINGULAR) {
-    return planar2_nonlinear_stiffness_hold(q, tau, (int)st[0]);
+  if (st != PLANAR2_NONLINEAR_OK && st != PLANAR2_NONLINEAR_SINGULAR) {
+    return planar2_nonlinear_stiffness_hold(q, tau, st);
   }
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_stiffness_hold(q, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_stiffness_batch(int count, const double *q, const double *x0, const double *c, double *tau, int *status) {
@@ -270,7 +269,7 @@ static int planar2_nonlinear_damping_hold(const double *q, const double *qd, dou
 }
 
 int planar2_nonlinear_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
@@ -315,8 +314,7 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
     w1 = w1*w2;
     w0 = w0-w1;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -333,7 +331,7 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_damping_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -398,10 +396,11 @@ static int planar2_nonlinear_stiffness_damping_hold(const double *q, const doubl
 }
 
 int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19;
+    int i0, i1;
     w0 = 0.5;
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
@@ -492,20 +491,18 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w0 = w0+w13;
     tau[1] = w0;
     w0 = 0.0;
-    w0 = (w0<=w10);
+    i0 = (w0<=w10);
     w1 = 4.0;
-    w1 = (w10<=w1);
-    w0 = (w0!=0.&&w1!=0.);
+    i1 = (w10<=w1);
+    i0 = (i0!=0&&i1!=0);
     w1 = 1.0;
-    w1 = (w1<=w8);
-    w0 = (w0!=0.&&w1!=0.);
+    i1 = (w1<=w8);
+    i0 = (i0!=0&&i1!=0);
     w1 = 200.0;
-    w1 = (w8<=w1);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 7.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i1 = (w8<=w1);
+    i0 = (i0!=0&&i1!=0);
+    i0 = (i0==0);
+    st = (i0!=0?7:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -521,13 +518,13 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
       !planar2_nonlinear_finite(c, 2)) {
     return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != PLANAR2_NONLINEAR_OK && st[0] != PLANAR2_NONLINEAR_SINGULAR) {
-    return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, (int)st[0]);
+  if (st != PLANAR2_NONLINEAR_OK && st != PLANAR2_NONLINEAR_SINGULAR) {
+    return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, st);
   }
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau, int *status) {
@@ -592,12 +589,13 @@ static int planar2_nonlinear_impedance_hold(const double *q, const double *qd, d
 }
 
 int planar2_nonlinear_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau) {
-  double st[1];
+  int st;
   double lu_J[4], lu_b[2], lu_x[2], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26;
+    int i0, i1;
     w0 = q[0];
     planar2_nonlinear_sincos(w0, &w0, &w1);
     w2 = q[1];
@@ -756,23 +754,21 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w0 = w1*w25;
     w0 = w8+w0;
     tau[1] = w0;
-    w0 = (w19<=w13);
+    i0 = (w19<=w13);
     w1 = 4.0;
-    w2 = (w13<=w1);
-    w0 = (w0!=0.&&w2!=0.);
+    i1 = (w13<=w1);
+    i0 = (i0!=0&&i1!=0);
     w2 = 1.0;
-    w2 = (w2<=w11);
-    w0 = (w0!=0.&&w2!=0.);
+    i1 = (w2<=w11);
+    i0 = (i0!=0&&i1!=0);
     w2 = 200.0;
-    w2 = (w11<=w2);
-    w0 = (w0!=0.&&w2!=0.);
-    w1 = (w26!=0.?w1:0.);
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
-    w2 = 7.0;
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    st[0] = w0;
+    i1 = (w11<=w2);
+    i0 = (i0!=0&&i1!=0);
+    i1 = (w26!=0.?4:0);
+    i1 = (i0!=0?i1:0);
+    i0 = (i0==0);
+    i0 = (i0!=0?7:0);
+    st = i1+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -789,13 +785,13 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
       !planar2_nonlinear_finite(c, 2)) {
     return planar2_nonlinear_impedance_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != PLANAR2_NONLINEAR_OK && st[0] != PLANAR2_NONLINEAR_SINGULAR) {
-    return planar2_nonlinear_impedance_hold(q, qd, tau, (int)st[0]);
+  if (st != PLANAR2_NONLINEAR_OK && st != PLANAR2_NONLINEAR_SINGULAR) {
+    return planar2_nonlinear_impedance_hold(q, qd, tau, st);
   }
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_impedance_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau, int *status) {
@@ -812,10 +808,11 @@ int planar2_nonlinear_impedance_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
+    int i0;
     w0 = 0.5;
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w2, &w1);
@@ -887,11 +884,9 @@ int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mas
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w2!=0.&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -907,7 +902,7 @@ int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mas
     planar2_nonlinear_zero(effective_mass, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -924,7 +919,7 @@ int planar2_nonlinear_mobility_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -1021,8 +1016,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w1 = w7-w1;
     qdd[0] = w1;
     qdd[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1038,7 +1032,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     planar2_nonlinear_zero(qdd, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -1055,7 +1049,7 @@ int planar2_nonlinear_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 0.5;
@@ -1089,8 +1083,7 @@ int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, dou
     w1 = w7*w4;
     w0 = w0+w1;
     v[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1107,7 +1100,7 @@ int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, dou
     planar2_nonlinear_zero(v, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -1124,7 +1117,7 @@ int planar2_nonlinear_endpoint_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3;
     w0 = 0.5306666666666666;
@@ -1142,8 +1135,7 @@ int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
     inertia[1] = w1;
     inertia[2] = w1;
     inertia[3] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1156,7 +1148,7 @@ int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
     planar2_nonlinear_zero(inertia, 4);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -1173,7 +1165,7 @@ int planar2_nonlinear_mass_matrix_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 4.905;
@@ -1222,8 +1214,7 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w0 = w1*w2;
     w0 = w10+w0;
     bias[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1237,7 +1228,7 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     planar2_nonlinear_zero(bias, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -1254,7 +1245,7 @@ int planar2_nonlinear_bias_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 4.905;
@@ -1286,8 +1277,7 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     w0 = w0+w1;
     S[0] = w0;
     S[1] = w3;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1300,7 +1290,7 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     planar2_nonlinear_zero(S, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -1317,7 +1307,7 @@ int planar2_nonlinear_gravity_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 0.5;
@@ -1344,8 +1334,7 @@ int planar2_nonlinear_jacobian(const double *q, double *J) {
     w0 = w0+w1;
     J[2] = w0;
     J[3] = w1;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1358,7 +1347,7 @@ int planar2_nonlinear_jacobian(const double *q, double *J) {
     planar2_nonlinear_zero(J, 4);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -1375,7 +1364,7 @@ int planar2_nonlinear_jacobian_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7;
     w0 = q[0];
@@ -1409,8 +1398,7 @@ int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double 
     w0 = w0*w6;
     w0 = w1-w0;
     G[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1424,7 +1412,7 @@ int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double 
     planar2_nonlinear_zero(G, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

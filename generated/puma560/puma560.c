@@ -328,13 +328,14 @@ static int puma560_stiffness_hold(const double *q, double *tau, int status) {
 }
 
 int puma560_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58;
+    int i0, i1, i2;
     w0 = 0.15005;
     w1 = q[0];
     puma560_sincos(w1, &w1, &w2);
@@ -753,23 +754,19 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w0 = 0.001;
     w1 = w24-w48;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w22);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w2 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w0 = (w1!=0.?w0:0.);
-    w0 = w2+w0;
-    st[0] = w0;
+    i2 = (w2<w22);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -782,13 +779,13 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
   if (!puma560_finite(x0, 7)) {
     return puma560_stiffness_hold(q, tau, PUMA560_NONFINITE_INPUT);
   }
-  if (st[0] != PUMA560_OK && st[0] != PUMA560_SINGULAR) {
-    return puma560_stiffness_hold(q, tau, (int)st[0]);
+  if (st != PUMA560_OK && st != PUMA560_SINGULAR) {
+    return puma560_stiffness_hold(q, tau, st);
   }
   if (!puma560_finite(tau, 6)) {
     return puma560_stiffness_hold(q, tau, PUMA560_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -846,7 +843,7 @@ static int puma560_damping_hold(const double *q, const double *qd, double *tau, 
 }
 
 int puma560_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1004,8 +1001,7 @@ int puma560_damping(const double *q, const double *qd, const double *v0, double 
     w1 = w1+w2;
     w0 = w0-w1;
     tau[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1022,7 +1018,7 @@ int puma560_damping(const double *q, const double *qd, const double *v0, double 
   if (!puma560_finite(tau, 6)) {
     return puma560_damping_hold(q, qd, tau, PUMA560_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -1229,7 +1225,7 @@ static int puma560_stiffness_damping_hold(const double *q, const double *qd, dou
 }
 
 int puma560_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1237,6 +1233,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64;
+    int i0, i1, i2;
     w0 = 0.15005;
     w1 = q[0];
     puma560_sincos(w1, &w1, &w2);
@@ -1761,23 +1758,19 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w0 = 0.001;
     w1 = w24-w48;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w22);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w2 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w0 = (w1!=0.?w0:0.);
-    w0 = w2+w0;
-    st[0] = w0;
+    i2 = (w2<w22);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1792,13 +1785,13 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
       !puma560_finite(v0, 6)) {
     return puma560_stiffness_damping_hold(q, qd, tau, PUMA560_NONFINITE_INPUT);
   }
-  if (st[0] != PUMA560_OK && st[0] != PUMA560_SINGULAR) {
-    return puma560_stiffness_damping_hold(q, qd, tau, (int)st[0]);
+  if (st != PUMA560_OK && st != PUMA560_SINGULAR) {
+    return puma560_stiffness_damping_hold(q, qd, tau, st);
   }
   if (!puma560_finite(tau, 6)) {
     return puma560_stiffness_damping_hold(q, qd, tau, PUMA560_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -2005,7 +1998,7 @@ static int puma560_impedance_hold(const double *q, const double *qd, double *tau
 }
 
 int puma560_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   double lu_J[36], lu_b[6], lu_x[6], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
@@ -2019,6 +2012,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     double w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107;
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
     double w120, w121, w122, w123, w124, w125, w126, w127;
+    int i0, i1, i2;
     w0 = q[1];
     puma560_sincos(w0, &w1, &w0);
     w2 = qd[0];
@@ -3124,24 +3118,20 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w0 = 0.001;
     w1 = w67-w83;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w65);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = (w0!=w33);
-    w0 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w2 = 4.0;
-    w2 = (w125!=0.?w2:0.);
-    w1 = (w1!=0.?w2:0.);
-    w0 = w0+w1;
-    st[0] = w0;
+    i2 = (w2<w65);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i0 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i2 = (w125!=0.?4:0);
+    i1 = (i1!=0?i2:0);
+    st = i0+i1;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -3157,13 +3147,13 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
       !puma560_finite(f_int, 6)) {
     return puma560_impedance_hold(q, qd, tau, PUMA560_NONFINITE_INPUT);
   }
-  if (st[0] != PUMA560_OK && st[0] != PUMA560_SINGULAR) {
-    return puma560_impedance_hold(q, qd, tau, (int)st[0]);
+  if (st != PUMA560_OK && st != PUMA560_SINGULAR) {
+    return puma560_impedance_hold(q, qd, tau, st);
   }
   if (!puma560_finite(tau, 6)) {
     return puma560_impedance_hold(q, qd, tau, PUMA560_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -3180,7 +3170,7 @@ int puma560_impedance_packed(const double *in, double *out) {
 }
 
 int puma560_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -3190,6 +3180,7 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     double w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71;
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83;
     double w84;
+    int i0;
     w0 = q[0];
     puma560_sincos(w0, &w1, &w0);
     w2 = 0.4318;
@@ -4309,15 +4300,13 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[5] = w0;
-    w0 = (w3!=0.&&w4!=0.);
-    w0 = (w0!=0.&&w6!=0.);
-    w0 = (w0!=0.&&w7!=0.);
-    w0 = (w0!=0.&&w5!=0.);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w3!=0.&&w4!=0.);
+    i0 = (i0!=0&&w6!=0.);
+    i0 = (i0!=0&&w7!=0.);
+    i0 = (i0!=0&&w5!=0.);
+    i0 = (i0!=0&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -4333,7 +4322,7 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     puma560_zero(effective_mass, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -4350,7 +4339,7 @@ int puma560_mobility_packed(const double *in, double *out) {
 }
 
 int puma560_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5441,8 +5430,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     qdd[3] = w3;
     qdd[4] = w1;
     qdd[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5458,7 +5446,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     puma560_zero(qdd, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -5475,7 +5463,7 @@ int puma560_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5715,7 +5703,7 @@ int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
     w1 = w28*w5;
     w0 = w0+w1;
     v[5] = w0;
-    st[0] = w24;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5732,7 +5720,7 @@ int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
     puma560_zero(v, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -5749,7 +5737,7 @@ int puma560_endpoint_packed(const double *in, double *out) {
 }
 
 int puma560_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6100,7 +6088,7 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     inertia[33] = w11;
     inertia[34] = w0;
     inertia[35] = w23;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6113,7 +6101,7 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     puma560_zero(inertia, 36);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -6130,7 +6118,7 @@ int puma560_mass_matrix_packed(const double *in, double *out) {
 }
 
 int puma560_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6647,8 +6635,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     bias[3] = w31;
     bias[4] = w52;
     bias[5] = w65;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6662,7 +6649,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     puma560_zero(bias, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -6679,7 +6666,7 @@ int puma560_bias_packed(const double *in, double *out) {
 }
 
 int puma560_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6838,7 +6825,7 @@ int puma560_gravity(const double *q, double *S) {
     S[4] = w0;
     w0 = 0.0;
     S[5] = w0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6851,7 +6838,7 @@ int puma560_gravity(const double *q, double *S) {
     puma560_zero(S, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -6868,7 +6855,7 @@ int puma560_gravity_packed(const double *in, double *out) {
 }
 
 int puma560_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14;
@@ -6992,7 +6979,7 @@ int puma560_jacobian(const double *q, double *J) {
     w0 = w0*w7;
     w0 = w1-w0;
     J[35] = w0;
-    st[0] = w8;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7005,7 +6992,7 @@ int puma560_jacobian(const double *q, double *J) {
     puma560_zero(J, 36);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -7022,7 +7009,7 @@ int puma560_jacobian_packed(const double *in, double *out) {
 }
 
 int puma560_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7277,8 +7264,7 @@ int puma560_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w1 = w6*w3;
     w0 = w0-w1;
     G[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7292,7 +7278,7 @@ int puma560_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     puma560_zero(G, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

@@ -400,13 +400,14 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
 }
 
 int ur5_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58;
+    int i0, i1, i2;
     w0 = 0.425;
     w1 = q[1];
     ur5_sincos(w1, &w1, &w2);
@@ -842,23 +843,19 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w0 = 0.001;
     w1 = w34-w51;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w9);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w2 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w0 = (w1!=0.?w0:0.);
-    w0 = w2+w0;
-    st[0] = w0;
+    i2 = (w2<w9);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -871,13 +868,13 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
   if (!ur5_finite(x0, 7)) {
     return ur5_stiffness_hold(q, tau, UR5_NONFINITE_INPUT);
   }
-  if (st[0] != UR5_OK && st[0] != UR5_SINGULAR) {
-    return ur5_stiffness_hold(q, tau, (int)st[0]);
+  if (st != UR5_OK && st != UR5_SINGULAR) {
+    return ur5_stiffness_hold(q, tau, st);
   }
   if (!ur5_finite(tau, 6)) {
     return ur5_stiffness_hold(q, tau, UR5_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -935,7 +932,7 @@ static int ur5_damping_hold(const double *q, const double *qd, double *tau, int 
 }
 
 int ur5_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1141,8 +1138,7 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     w1 = w2*w16;
     w0 = w0-w1;
     tau[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1159,7 +1155,7 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
   if (!ur5_finite(tau, 6)) {
     return ur5_damping_hold(q, qd, tau, UR5_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -1356,7 +1352,7 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
 }
 
 int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1364,6 +1360,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66, w67;
+    int i0, i1, i2;
     w0 = 0.425;
     w1 = q[1];
     ur5_sincos(w1, &w1, &w2);
@@ -1927,23 +1924,19 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w0 = 0.001;
     w1 = w35-w52;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w9);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = 0.0;
-    w1 = (w0!=w1);
-    w2 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w0 = (w1!=0.?w0:0.);
-    w0 = w2+w0;
-    st[0] = w0;
+    i2 = (w2<w9);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1958,13 +1951,13 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
       !ur5_finite(v0, 6)) {
     return ur5_stiffness_damping_hold(q, qd, tau, UR5_NONFINITE_INPUT);
   }
-  if (st[0] != UR5_OK && st[0] != UR5_SINGULAR) {
-    return ur5_stiffness_damping_hold(q, qd, tau, (int)st[0]);
+  if (st != UR5_OK && st != UR5_SINGULAR) {
+    return ur5_stiffness_damping_hold(q, qd, tau, st);
   }
   if (!ur5_finite(tau, 6)) {
     return ur5_stiffness_damping_hold(q, qd, tau, UR5_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -2161,7 +2154,7 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
 }
 
 int ur5_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   double lu_J[36], lu_b[6], lu_x[6], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
@@ -2174,6 +2167,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     double w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95;
     double w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107;
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
+    int i0, i1, i2;
     w0 = q[1];
     ur5_sincos(w0, &w0, &w1);
     w2 = qd[0];
@@ -3235,23 +3229,20 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w0 = 0.001;
     w1 = w64-w77;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = 2.0;
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w2 = 3.1405926535897932;
-    w2 = (w2<w62);
-    w3 = 3.0;
-    w2 = (w2!=0.?w3:0.);
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    w1 = (w0!=w103);
-    w0 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w2 = (w59!=0.?w66:0.);
-    w1 = (w1!=0.?w2:0.);
-    w0 = w0+w1;
-    st[0] = w0;
+    i2 = (w2<w62);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i0 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i2 = (w59!=0.?4:0);
+    i1 = (i1!=0?i2:0);
+    st = i0+i1;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -3267,13 +3258,13 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
       !ur5_finite(f_int, 6)) {
     return ur5_impedance_hold(q, qd, tau, UR5_NONFINITE_INPUT);
   }
-  if (st[0] != UR5_OK && st[0] != UR5_SINGULAR) {
-    return ur5_impedance_hold(q, qd, tau, (int)st[0]);
+  if (st != UR5_OK && st != UR5_SINGULAR) {
+    return ur5_impedance_hold(q, qd, tau, st);
   }
   if (!ur5_finite(tau, 6)) {
     return ur5_impedance_hold(q, qd, tau, UR5_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -3290,7 +3281,7 @@ int ur5_impedance_packed(const double *in, double *out) {
 }
 
 int ur5_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -3299,6 +3290,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71;
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81;
+    int i0;
     w0 = q[0];
     ur5_sincos(w0, &w1, &w0);
     w2 = 0.425;
@@ -4448,15 +4440,13 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[5] = w0;
-    w0 = (w3!=0.&&w7!=0.);
-    w0 = (w0!=0.&&w4!=0.);
-    w0 = (w0!=0.&&w6!=0.);
-    w0 = (w0!=0.&&w5!=0.);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w3!=0.&&w7!=0.);
+    i0 = (i0!=0&&w4!=0.);
+    i0 = (i0!=0&&w6!=0.);
+    i0 = (i0!=0&&w5!=0.);
+    i0 = (i0!=0&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -4472,7 +4462,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     ur5_zero(effective_mass, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -4489,7 +4479,7 @@ int ur5_mobility_packed(const double *in, double *out) {
 }
 
 int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5550,8 +5540,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     qdd[3] = w4;
     qdd[4] = w1;
     qdd[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5567,7 +5556,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     ur5_zero(qdd, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -5584,7 +5573,7 @@ int ur5_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5854,7 +5843,7 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     w1 = w9*w15;
     w0 = w0-w1;
     v[5] = w0;
-    st[0] = w28;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5871,7 +5860,7 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     ur5_zero(v, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -5888,7 +5877,7 @@ int ur5_endpoint_packed(const double *in, double *out) {
 }
 
 int ur5_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6218,7 +6207,7 @@ int ur5_mass_matrix(const double *q, double *inertia) {
     inertia[33] = w8;
     inertia[34] = w0;
     inertia[35] = w10;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6231,7 +6220,7 @@ int ur5_mass_matrix(const double *q, double *inertia) {
     ur5_zero(inertia, 36);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -6248,7 +6237,7 @@ int ur5_mass_matrix_packed(const double *in, double *out) {
 }
 
 int ur5_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6714,8 +6703,7 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     bias[3] = w2;
     bias[4] = w38;
     bias[5] = w39;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6729,7 +6717,7 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     ur5_zero(bias, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -6746,7 +6734,7 @@ int ur5_bias_packed(const double *in, double *out) {
 }
 
 int ur5_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6895,7 +6883,7 @@ int ur5_gravity(const double *q, double *S) {
     w0 = 0.0;
     S[4] = w0;
     S[5] = w0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6908,7 +6896,7 @@ int ur5_gravity(const double *q, double *S) {
     ur5_zero(S, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -6925,7 +6913,7 @@ int ur5_gravity_packed(const double *in, double *out) {
 }
 
 int ur5_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7085,7 +7073,7 @@ int ur5_jacobian(const double *q, double *J) {
     J[34] = w14;
     w0 = -w4;
     J[35] = w0;
-    st[0] = w2;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7098,7 +7086,7 @@ int ur5_jacobian(const double *q, double *J) {
     ur5_zero(J, 36);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -7115,7 +7103,7 @@ int ur5_jacobian_packed(const double *in, double *out) {
 }
 
 int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7401,8 +7389,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w1 = w5*w30;
     w0 = w0+w1;
     G[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7416,7 +7403,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     ur5_zero(G, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

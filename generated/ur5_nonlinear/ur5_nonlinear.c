@@ -400,13 +400,14 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
 }
 
 int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57;
+    int i0, i1, i2, i3, i4;
     w0 = 0.425;
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w1, &w2);
@@ -865,32 +866,28 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w0 = 0.001;
     w1 = w33-w50;
     w1 = fabs(w1);
-    w0 = (w0<w1);
+    i0 = (w0<w1);
     w1 = 2.0;
-    w2 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w3 = 3.1405926535897932;
-    w3 = (w3<w9);
-    w4 = 3.0;
-    w3 = (w3!=0.?w4:0.);
-    w0 = (w0!=0.?w3:0.);
-    w0 = w2+w0;
-    w2 = 0.0;
-    w2 = (w0!=w2);
-    w3 = (w2!=0.?w0:0.);
-    w2 = (w2==0.);
+    i2 = (w3<w9);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
     w4 = 0.1;
-    w4 = (w4<=w30);
-    w1 = (w30<=w1);
-    w1 = (w4!=0.&&w1!=0.);
-    w0 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w4 = 7.0;
-    w1 = (w1!=0.?w4:0.);
-    w0 = w0+w1;
-    w0 = (w2!=0.?w0:0.);
-    w0 = w3+w0;
-    st[0] = w0;
+    i3 = (w4<=w30);
+    i4 = (w30<=w1);
+    i3 = (i3!=0&&i4!=0);
+    i0 = (i3!=0?i0:0);
+    i3 = (i3==0);
+    i3 = (i3!=0?7:0);
+    i0 = i0+i3;
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -904,13 +901,13 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
       !ur5_nonlinear_finite(c, 1)) {
     return ur5_nonlinear_stiffness_hold(q, tau, UR5_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != UR5_NONLINEAR_OK && st[0] != UR5_NONLINEAR_SINGULAR) {
-    return ur5_nonlinear_stiffness_hold(q, tau, (int)st[0]);
+  if (st != UR5_NONLINEAR_OK && st != UR5_NONLINEAR_SINGULAR) {
+    return ur5_nonlinear_stiffness_hold(q, tau, st);
   }
   if (!ur5_nonlinear_finite(tau, 6)) {
     return ur5_nonlinear_stiffness_hold(q, tau, UR5_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_stiffness_batch(int count, const double *q, const double *x0, const double *c, double *tau, int *status) {
@@ -968,7 +965,7 @@ static int ur5_nonlinear_damping_hold(const double *q, const double *qd, double 
 }
 
 int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1174,8 +1171,7 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
     w1 = w2*w16;
     w0 = w0-w1;
     tau[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1192,7 +1188,7 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
   if (!ur5_nonlinear_finite(tau, 6)) {
     return ur5_nonlinear_damping_hold(q, qd, tau, UR5_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -1389,7 +1385,7 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
 }
 
 int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1397,6 +1393,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66, w67;
+    int i0, i1, i2, i3, i4;
     w0 = 0.425;
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w1, &w2);
@@ -1983,32 +1980,28 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w0 = 0.001;
     w1 = w34-w51;
     w1 = fabs(w1);
-    w0 = (w0<w1);
+    i0 = (w0<w1);
     w1 = 2.0;
-    w2 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w3 = 3.1405926535897932;
-    w3 = (w3<w9);
-    w4 = 3.0;
-    w3 = (w3!=0.?w4:0.);
-    w0 = (w0!=0.?w3:0.);
-    w0 = w2+w0;
-    w2 = 0.0;
-    w2 = (w0!=w2);
-    w3 = (w2!=0.?w0:0.);
-    w2 = (w2==0.);
+    i2 = (w3<w9);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i2 = (i1!=0?i0:0);
+    i1 = (i1==0);
     w4 = 0.1;
-    w4 = (w4<=w30);
-    w1 = (w30<=w1);
-    w1 = (w4!=0.&&w1!=0.);
-    w0 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w4 = 7.0;
-    w1 = (w1!=0.?w4:0.);
-    w0 = w0+w1;
-    w0 = (w2!=0.?w0:0.);
-    w0 = w3+w0;
-    st[0] = w0;
+    i3 = (w4<=w30);
+    i4 = (w30<=w1);
+    i3 = (i3!=0&&i4!=0);
+    i0 = (i3!=0?i0:0);
+    i3 = (i3==0);
+    i3 = (i3!=0?7:0);
+    i0 = i0+i3;
+    i0 = (i1!=0?i0:0);
+    st = i2+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -2024,13 +2017,13 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
       !ur5_nonlinear_finite(c, 1)) {
     return ur5_nonlinear_stiffness_damping_hold(q, qd, tau, UR5_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != UR5_NONLINEAR_OK && st[0] != UR5_NONLINEAR_SINGULAR) {
-    return ur5_nonlinear_stiffness_damping_hold(q, qd, tau, (int)st[0]);
+  if (st != UR5_NONLINEAR_OK && st != UR5_NONLINEAR_SINGULAR) {
+    return ur5_nonlinear_stiffness_damping_hold(q, qd, tau, st);
   }
   if (!ur5_nonlinear_finite(tau, 6)) {
     return ur5_nonlinear_stiffness_damping_hold(q, qd, tau, UR5_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau, int *status) {
@@ -2227,7 +2220,7 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
 }
 
 int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau) {
-  double st[1];
+  int st;
   double lu_J[36], lu_b[6], lu_x[6], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
@@ -2241,6 +2234,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     double w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107;
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
     double w120;
+    int i0, i1, i2, i3;
     w0 = q[1];
     ur5_nonlinear_sincos(w0, &w0, &w1);
     w2 = qd[0];
@@ -3325,32 +3319,29 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w0 = 0.001;
     w1 = w63-w76;
     w1 = fabs(w1);
-    w0 = (w0<w1);
+    i0 = (w0<w1);
     w1 = 2.0;
-    w2 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w3 = 3.1405926535897932;
-    w3 = (w3<w61);
-    w4 = 3.0;
-    w3 = (w3!=0.?w4:0.);
-    w0 = (w0!=0.?w3:0.);
-    w0 = w2+w0;
-    w2 = (w0!=w104);
-    w0 = (w2!=0.?w0:0.);
-    w2 = (w2==0.);
+    i2 = (w3<w61);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i0 = (i1!=0?i0:0);
+    i1 = (i1==0);
     w3 = 0.1;
-    w3 = (w3<=w66);
-    w1 = (w66<=w1);
-    w1 = (w3!=0.&&w1!=0.);
-    w3 = (w59!=0.?w68:0.);
-    w3 = (w1!=0.?w3:0.);
-    w1 = (w1==0.);
-    w4 = 7.0;
-    w1 = (w1!=0.?w4:0.);
-    w1 = w3+w1;
-    w1 = (w2!=0.?w1:0.);
-    w0 = w0+w1;
-    st[0] = w0;
+    i2 = (w3<=w66);
+    i3 = (w66<=w1);
+    i2 = (i2!=0&&i3!=0);
+    i3 = (w59!=0.?4:0);
+    i3 = (i2!=0?i3:0);
+    i2 = (i2==0);
+    i2 = (i2!=0?7:0);
+    i2 = i3+i2;
+    i1 = (i1!=0?i2:0);
+    st = i0+i1;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -3367,13 +3358,13 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
       !ur5_nonlinear_finite(c, 1)) {
     return ur5_nonlinear_impedance_hold(q, qd, tau, UR5_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != UR5_NONLINEAR_OK && st[0] != UR5_NONLINEAR_SINGULAR) {
-    return ur5_nonlinear_impedance_hold(q, qd, tau, (int)st[0]);
+  if (st != UR5_NONLINEAR_OK && st != UR5_NONLINEAR_SINGULAR) {
+    return ur5_nonlinear_impedance_hold(q, qd, tau, st);
   }
   if (!ur5_nonlinear_finite(tau, 6)) {
     return ur5_nonlinear_impedance_hold(q, qd, tau, UR5_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau, int *status) {
@@ -3390,7 +3381,7 @@ int ur5_nonlinear_impedance_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -3399,6 +3390,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71;
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81;
+    int i0;
     w0 = q[0];
     ur5_nonlinear_sincos(w0, &w1, &w0);
     w2 = 0.425;
@@ -4548,15 +4540,13 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[5] = w0;
-    w0 = (w3!=0.&&w7!=0.);
-    w0 = (w0!=0.&&w4!=0.);
-    w0 = (w0!=0.&&w6!=0.);
-    w0 = (w0!=0.&&w5!=0.);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w3!=0.&&w7!=0.);
+    i0 = (i0!=0&&w4!=0.);
+    i0 = (i0!=0&&w6!=0.);
+    i0 = (i0!=0&&w5!=0.);
+    i0 = (i0!=0&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -4572,7 +4562,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     ur5_nonlinear_zero(effective_mass, 6);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -4589,7 +4579,7 @@ int ur5_nonlinear_mobility_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5650,8 +5640,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     qdd[3] = w4;
     qdd[4] = w1;
     qdd[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5667,7 +5656,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     ur5_nonlinear_zero(qdd, 6);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -5684,7 +5673,7 @@ int ur5_nonlinear_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -5954,7 +5943,7 @@ int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double 
     w1 = w9*w15;
     w0 = w0-w1;
     v[5] = w0;
-    st[0] = w28;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -5971,7 +5960,7 @@ int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double 
     ur5_nonlinear_zero(v, 6);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -5988,7 +5977,7 @@ int ur5_nonlinear_endpoint_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6318,7 +6307,7 @@ int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
     inertia[33] = w8;
     inertia[34] = w0;
     inertia[35] = w10;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6331,7 +6320,7 @@ int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
     ur5_nonlinear_zero(inertia, 36);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -6348,7 +6337,7 @@ int ur5_nonlinear_mass_matrix_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6814,8 +6803,7 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     bias[3] = w2;
     bias[4] = w38;
     bias[5] = w39;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -6829,7 +6817,7 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     ur5_nonlinear_zero(bias, 6);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -6846,7 +6834,7 @@ int ur5_nonlinear_bias_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -6995,7 +6983,7 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     w0 = 0.0;
     S[4] = w0;
     S[5] = w0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7008,7 +6996,7 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     ur5_nonlinear_zero(S, 6);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -7025,7 +7013,7 @@ int ur5_nonlinear_gravity_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7185,7 +7173,7 @@ int ur5_nonlinear_jacobian(const double *q, double *J) {
     J[34] = w14;
     w0 = -w4;
     J[35] = w0;
-    st[0] = w2;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7198,7 +7186,7 @@ int ur5_nonlinear_jacobian(const double *q, double *J) {
     ur5_nonlinear_zero(J, 36);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -7215,7 +7203,7 @@ int ur5_nonlinear_jacobian_packed(const double *in, double *out) {
 }
 
 int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7501,8 +7489,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w1 = w5*w30;
     w0 = w0+w1;
     G[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7516,7 +7503,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     ur5_nonlinear_zero(G, 6);
     return UR5_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_nonlinear_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {
