@@ -3,8 +3,9 @@
 impgen emits the C itself from each CasADi Function's instruction list (straight-line code
 over a fixed-size local work array): no CasADi runtime, no globals, no allocation, no
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
-straight-line bodies, :mod:`.source`, :mod:`.header` and :mod:`.manifest` the files, and
-:mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``).
+straight-line bodies, :mod:`.source`, :mod:`.header` and :mod:`.manifest` the files,
+:mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``),
+and :mod:`.provenance` the comments that name the spec entry a constant is.
 """
 
 import json

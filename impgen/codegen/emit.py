@@ -9,7 +9,7 @@ import casadi as cs
 
 from .real import REAL
 
-__all__ = ["c_function_body"]
+__all__ = ["c_function_body", "instructions"]
 
 # C text per operation: {0}, {1} the operands, {z} and {one} the precision's 0 and 1, and
 # {name} the precision's C function for math operation `name` (codegen.real). Truth values
@@ -62,7 +62,7 @@ def _text(op, operands, real, prefix):
     return text.format(*operands, **values)
 
 
-def _program(fn):
+def instructions(fn):
     """``fn``'s instructions as (op, value, sources, extra), values named by instruction."""
     producer, prog = {}, []
     for k in range(fn.n_instructions()):
@@ -262,7 +262,7 @@ class _Ints:
 
 
 def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=None,
-                    precision="double", status=None):
+                    precision="double", status=None, notes=None):
     """Straight-line C statements evaluating CasADi SX Function ``fn`` in ``precision``.
 
     Inputs are read from the pointers named ``in_names`` (dense, CasADi order), outputs
@@ -272,10 +272,11 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
     <prefix>_sincos (double) or <prefix>_sincosf and other float functions (single) the
     statements call. ``status``: the index of the output that is the status, an integer
     expression, computed in int (:func:`_integers`) into the C int ``out_names[status]``.
+    ``notes``: {instruction index of a constant: text}, a comment after its statement.
     Returns (lines, work_size).
     """
-    real = REAL[precision]
-    prog = _program(fn)
+    real, notes = REAL[precision], notes or {}
+    prog = instructions(fn)
     if prefix is not None:  # the file defines <prefix>_sincos
         prog = _pair_sincos(prog)
     early, late = _split(prog, set(kernel[0]), set(kernel[1])) if kernel else (prog, [])
@@ -315,7 +316,8 @@ def c_function_body(fn, in_names, out_names, indent="  ", kernel=None, prefix=No
                 expr = real.literal(extra)
             else:
                 expr = _text(op, [f"w{slot[v]}" for v in srcs], real, prefix)
-            lines.append(f"{indent}w{slot[value]} = {expr};")
+            note = f"  /* {notes[value]} */" if value in notes else ""
+            lines.append(f"{indent}w{slot[value]} = {expr};{note}")
     if kernel and not late:
         lines += [indent + line for line in kernel[2]]
     return lines, size

@@ -17,11 +17,14 @@ from ..law.lu_plan import plan
 __all__ = ["c_kernel"]
 
 
-def c_kernel(P, n, threshold, pattern, real):
+def c_kernel(P, n, threshold, pattern, real, notes=None, threshold_note=None):
     """Lines of ``static int <P>_lu_solve<n>(const T *J, const T *b, T *x)``: J
     column-major n×n, b (n); returns 1 and x = J⁻¹·b when the Hadamard ratio
     |det J| / Π_j ‖J_j‖ is at least ``threshold``, else 0 and x = 0. ``real``: the
-    :class:`impgen.codegen.real.Real` of the numbers, T its C type."""
+    :class:`impgen.codegen.real.Real` of the numbers, T its C type. ``notes``:
+    {(row, column) of J: text} of constant entries, ``threshold_note`` the threshold's
+    (codegen.provenance), written as comments."""
+    notes = notes or {}
     T, zero, one = real.type, real.zero, real.one
 
     def lit(value):  # a literal, unparenthesised (it stands alone after "=" or ">=")
@@ -36,7 +39,7 @@ def c_kernel(P, n, threshold, pattern, real):
     value = {}  # (r, k) -> C expression of a cell that is not an exact zero
     decl = []
     for r in range(n):
-        row = []
+        row, said = [], []
         for k in range(n + 1):
             c = known(r, k)
             if c == 0.0:
@@ -44,7 +47,9 @@ def c_kernel(P, n, threshold, pattern, real):
             value[(r, k)] = f"a{r}_{k}"
             src = f"b[{r}]" if k == n else (f"J[{r + n * cols[k]}]" if c is None else lit(c))
             row.append(f"a{r}_{k} = {src}")
-        decl.append(", ".join(row))
+            if k < n and c is not None and (r, cols[k]) in notes:
+                said.append(f"a{r}_{k}: {notes[(r, cols[k])]}")
+        decl.append(", ".join(row) + ";" + (f"  /* {'; '.join(said)} */" if said else ""))
     out = [
         f"/* Solves J.x = b for the {n}x{n} J (column-major) by Gaussian elimination with",
         " * partial pivoting. Returns 1 (and x) when |det J| / prod_j ||J_j|| >=",
@@ -55,7 +60,7 @@ def c_kernel(P, n, threshold, pattern, real):
         f"static int {P}_lu_solve{n}(const {T} *J, const {T} *b, {T} *x) {{",
     ]
     head = len(out)
-    out += [f"  {T} {d};" for d in decl]
+    out += [f"  {T} {d}" for d in decl]
     for k in range(n):
         terms = [f"{value[(r, k)]} * {value[(r, k)]}" for r in range(n) if (r, k) in value]
         out.append(f"  colsq *= {' + '.join(terms) if terms else zero};")
@@ -100,7 +105,8 @@ def c_kernel(P, n, threshold, pattern, real):
         for s in rows[1:]:
             out.append(f"  l = {cell(s, k)} * inv[{k}];")
             out += [f"  {define(s, j)} -= l * {cell(k, j)};" for j in right]
-    out += [f"  if (!(det != {zero} && det * det >= {lit(threshold * threshold)} * colsq)) {{",
+    said = f"  /* the square of {threshold_note} */" if threshold_note else ""
+    out += [f"  if (!(det != {zero} && det * det >= {lit(threshold * threshold)} * colsq)) {{{said}",
             "    int i;",
             f"    for (i = 0; i < {n}; ++i) x[i] = {zero};",
             "    return 0;",
@@ -111,7 +117,7 @@ def c_kernel(P, n, threshold, pattern, real):
         rhs = cell(k, n) or zero
         out.append(f"  x[{cols[k]}] = ({rhs}{terms}) * inv[{k}];")
     out += ["  return 1;", "}"]
-    body = "\n".join(out)
+    body = re.sub(r"/\*.*?\*/", "", "\n".join(out), flags=re.S)  # the code, not comments
     scratch = "".join(f", {v}" for v in "mtulcd" if re.search(rf"\b{v}\b", body))
     out.insert(head, f"  {T} det = {one}, colsq = {one}, inv[{n}]{scratch};")
     return out

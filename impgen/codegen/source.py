@@ -4,7 +4,7 @@ torque limits where the spec sets them), and the batch and packed entry points."
 
 from pathlib import Path
 
-from . import lu
+from . import lu, provenance
 from ..contracts import Status
 from ..version import __version__
 from .emit import c_function_body
@@ -80,11 +80,9 @@ def source(spec, model, laws):
             else [])
     if spec.torque_limits is not None:
         hold += ["", *_saturate(P, spec.torque_limits, real)]
-    code = []  # the kernels and the functions; the helpers before them are what they call
-    kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
-    for kern in kernels:
-        code += ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real)]
-    works = {}
+    notes = provenance.notes(spec, laws)
+    # the kernels and the functions; the helpers before them are what they call
+    code, works = _kernels(P, laws, notes, real), {}
     for law in laws:
         fn = law.function
         in_names = [a.name for a in law.inputs]
@@ -99,11 +97,12 @@ def source(spec, model, laws):
             kernel = ([len(law.inputs), len(law.inputs) + 1], [at, at + 1],
                       [f"lu_regular[0] = ({T}){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
         body, work = c_function_body(fn, in_names, out_names, kernel=kernel, prefix=P,
-                                     precision=spec.precision, status=len(law.outputs))
+                                     precision=spec.precision, status=len(law.outputs),
+                                     notes=notes[law.name].function)
         if law.kernel:
             work += law.kernel.work
         if law.hold:  # counted on top of the law's: it may run in a frame of its own
-            hold_lines, hold_work = _hold_function(P, law, spec.precision)
+            hold_lines, hold_work = _hold_function(P, law, spec.precision, notes[law.name].hold)
             code += ["", *hold_lines]
             work += hold_work
         if law.torque_limits is not None:  # the clip's frame: its limits and locals
@@ -124,6 +123,18 @@ def source(spec, model, laws):
         if f"{P}_sincos(" in text:
             out += ["", *sincos_c(P)]
     return "\n".join([*out, *code, ""]), works
+
+
+def _kernels(P, laws, notes, real):
+    """The LU kernels of ``laws``, each once, with the comments of the first law that has
+    it (``notes``: codegen.provenance)."""
+    kernels = {}
+    for law in laws:
+        if law.kernel and law.kernel not in kernels:
+            kernels[law.kernel] = notes[law.name]
+    return [line for kern in sorted(kernels, key=lambda k: k.n)
+            for line in ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real,
+                                          kernels[kern].kernel, kernels[kern].threshold)]]
 
 
 def _any_not_finite(P, args, indent):
@@ -153,15 +164,16 @@ def _clipped(P, law, code):
     return code if law.torque_limits is None else f"{P}_saturate(tau, {code})"
 
 
-def _hold_function(P, law, precision):
+def _hold_function(P, law, precision, notes):
     """``static int <P>_<law>_hold(q[, qd], tau, status)``: the law's safe hold into tau
     (zero where it is not finite; clipped to the torque limits, status unchanged),
     returning ``status``; the law calls it only on the statuses that return the hold, so
     the OK path does not compute it. Returns (lines, work in numbers: its locals and the
-    hold array)."""
+    hold array). ``notes``: the comments of the hold's constants (codegen.provenance)."""
     fn, T, n = law.hold_function, REAL[precision].type, law.outputs[0].size
     state = fn.name_in()
-    body, work = c_function_body(fn, state, ["hold"], prefix=P, precision=precision)
+    body, work = c_function_body(fn, state, ["hold"], prefix=P, precision=precision,
+                                 notes=notes)
     params = [f"const {T} *{a}" for a in state] + [f"{T} *tau", "int status"]
     return [f"/* The safe hold of {P}_{law.name}, computed only when that law returns it. */",
             f"static int {P}_{law.name}_hold({', '.join(params)}) {{", f"  {T} hold[{n}];",
