@@ -80,7 +80,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -100,7 +100,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     w5 = w5*w8;
     w5 = w10-w5;
     w7 = w7+w5;
-    w10 = 300.0;
+    w10 = 300.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w11 = x0[1];
     w0 = w0*w1;
     w1 = w4+w2;
@@ -192,7 +192,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -212,7 +212,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     w5 = w5*w8;
     w5 = w10-w5;
     w7 = w7+w5;
-    w10 = 30.0;
+    w10 = 30.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w11 = v0[1];
     w12 = qd[0];
     w13 = w7*w12;
@@ -318,7 +318,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -338,7 +338,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w5 = w5*w8;
     w5 = w10-w5;
     w7 = w7+w5;
-    w10 = 300.0;
+    w10 = 300.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w11 = x0[1];
     w0 = w0*w1;
     w1 = w4+w2;
@@ -356,7 +356,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w8 = w10*w8;
     w9 = w2*w8;
     w6 = w6-w9;
-    w9 = 30.0;
+    w9 = 30.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w10 = v0[1];
     w11 = qd[0];
     w12 = w7*w11;
@@ -466,8 +466,8 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
-    w0 = 0.0001;
-    w1 = 3.0;
+    w0 = 0.0001;  /* singular_threshold */
+    w1 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w2 = q[0];
     arm3_planar_sincos(w2, &w3, &w4);
     w5 = w1*w3;
@@ -537,11 +537,11 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w0 = (w0<=w32);
     w0 = (w20!=0.&&w0!=0.);
     w20 = 9.0;
-    w32 = 300.0;
+    w32 = 300.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w33 = x0[0];
     w33 = w33-w21;
     w33 = w32*w33;
-    w34 = 30.0;
+    w34 = 30.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w35 = v0[0];
     w36 = qd[0];
     w37 = w12*w36;
@@ -638,15 +638,15 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w5 = w5-w30;
     w5 = w18*w5;
     w18 = w5*w23;
-    w23 = 20.0;
+    w23 = 20.0;  /* null_space.K[0][0] = null_space.K[1][1] = null_space.K[2][2], N*m/rad */
     w2 = w23*w2;
-    w30 = 5.0;
+    w30 = 5.0;  /* null_space.B[0][0] = null_space.B[1][1] = null_space.B[2][2], N*m*s/rad */
     w31 = w30*w36;
     w2 = w2+w31;
     w2 = w18*w2;
     w31 = w5*w26;
     w24 = w31-w24;
-    w31 = 1.2;
+    w31 = 1.2;  /* null_space.q_rest[1], rad */
     w6 = w31-w6;
     w6 = w23*w6;
     w31 = w30*w38;
@@ -655,7 +655,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w2 = w2+w6;
     w5 = w5*w29;
     w5 = w28+w5;
-    w6 = 0.8;
+    w6 = 0.8;  /* null_space.q_rest[2], rad */
     w6 = w6-w13;
     w6 = w23*w6;
     w13 = w30*w39;
@@ -1223,7 +1223,7 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -1389,12 +1389,12 @@ int arm3_planar_bias(const double *q, const double *qd, double *bias) {
     w0 = q[1];
     arm3_planar_sincos(w0, &w1, &w0);
     w2 = qd[0];
-    w3 = 3.0;
+    w3 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w4 = w3*w2;
     w4 = w2*w4;
     w5 = w1*w4;
     w6 = w5+w5;
-    w7 = 0.5;
+    w7 = 0.5;  /* joints[2].link.com[0], m */
     w8 = q[2];
     arm3_planar_sincos(w8, &w9, &w8);
     w4 = w0*w4;
@@ -1508,7 +1508,7 @@ int arm3_planar_jacobian(const double *q, double *J) {
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w2, &w1);
     w3 = w0*w2;
@@ -1597,7 +1597,7 @@ int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w9 = w8*w5;
     w9 = w7-w9;
     w10 = qd[0];
-    w11 = 3.0;
+    w11 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w11 = w11*w10;
     w11 = w10*w11;
     w2 = w2*w11;

@@ -78,7 +78,7 @@ static int panda_stiffness_hold(const double *q, double *tau, int status) {
     w4 = 0.088844724872;
     w5 = q[2];
     panda_sincos(w5, &w6, &w5);
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w0;
     w9 = w6*w8;
     w4 = w4*w9;
@@ -151,8 +151,8 @@ static int panda_stiffness_hold(const double *q, double *tau, int status) {
     w28 = w28*w31;
     w28 = w32+w28;
     w32 = w35+w28;
-    w35 = 0.088;
-    w37 = 1.465522;
+    w35 = 0.088;  /* joints[6].origin.xyz[0], m */
+    w37 = 1.465522;  /* joints[6].link.mass, kg */
     w31 = w37*w31;
     w38 = w21*w31;
     w26 = w37*w26;
@@ -187,10 +187,10 @@ static int panda_stiffness_hold(const double *q, double *tau, int status) {
     w39 = w36*w15;
     w34 = w34+w39;
     w27 = w27-w34;
-    w34 = 0.384;
-    w39 = 1.225946;
+    w34 = 0.384;  /* joints[4].origin.xyz[1], m */
+    w39 = 1.225946;  /* joints[4].link.mass, kg */
     w40 = w39*w24;
-    w41 = 1.666555;
+    w41 = 1.666555;  /* joints[5].link.mass, kg */
     w25 = w41*w25;
     w22 = w22*w31;
     w21 = w21*w26;
@@ -225,14 +225,14 @@ static int panda_stiffness_hold(const double *q, double *tau, int status) {
     w18 = w18+w24;
     w14 = w14+w18;
     w18 = w36+w14;
-    w24 = (-0.0825);
+    w24 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w30 = w24*w26;
     w18 = w18+w30;
     w30 = w10*w18;
     w30 = w31+w30;
     w4 = w4+w30;
-    w30 = 0.0825;
-    w31 = 3.587895;
+    w30 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
+    w31 = 3.587895;  /* joints[3].link.mass, kg */
     w32 = w31*w9;
     w26 = w32+w26;
     w32 = w30*w26;
@@ -286,11 +286,11 @@ static int panda_stiffness_hold(const double *q, double *tau, int status) {
     w16 = w6*w12;
     w16 = w27+w16;
     w2 = w2+w16;
-    w16 = (-0.316);
+    w16 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w7 = w10*w7;
     w10 = w11*w15;
     w7 = w7-w10;
-    w10 = 3.228604;
+    w10 = 3.228604;  /* joints[2].link.mass, kg */
     w8 = w10*w8;
     w7 = w7-w8;
     w8 = w6*w7;
@@ -340,7 +340,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83;
     double w84, w85, w86, w87;
     int i0, i1, i2;
-    w0 = 0.0825;
+    w0 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w1 = q[0];
     panda_sincos(w1, &w1, &w2);
     w3 = q[1];
@@ -352,25 +352,25 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w9 = w1*w6;
     w8 = w8-w9;
     w9 = w0*w8;
-    w10 = (-0.316);
+    w10 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w11 = w2*w3;
     w12 = w10*w11;
     w9 = w9-w12;
-    w13 = (-0.0825);
+    w13 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w14 = q[3];
     panda_sincos(w14, &w14, &w15);
     w16 = w8*w15;
     w17 = w11*w14;
     w16 = w16+w17;
     w17 = w13*w16;
-    w18 = 0.384;
+    w18 = 0.384;  /* joints[4].origin.xyz[1], m */
     w19 = w11*w15;
     w8 = w8*w14;
     w8 = w19-w8;
     w19 = w18*w8;
     w17 = w17+w19;
     w17 = w9+w17;
-    w19 = 0.088;
+    w19 = 0.088;  /* joints[6].origin.xyz[0], m */
     w20 = q[4];
     panda_sincos(w20, &w20, &w21);
     w22 = w16*w21;
@@ -386,13 +386,13 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w25 = w25+w26;
     w26 = w19*w25;
     w26 = w17+w26;
-    w27 = 0.107;
+    w27 = 0.107;  /* tool.xyz[2], m */
     w28 = w8*w24;
     w22 = w22*w23;
     w22 = w28-w22;
     w28 = w27*w22;
     w28 = w26-w28;
-    w29 = 800.0;
+    w29 = 800.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w30 = x0[1];
     w31 = w1*w4;
     w32 = w31*w7;
@@ -436,7 +436,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w43 = w29*w43;
     w44 = w41*w43;
     w42 = w42-w44;
-    w44 = 40.0;
+    w44 = 40.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w45 = 1e-06;
     w46 = x0[4];
     w47 = x0[3];
@@ -626,7 +626,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w46 = 0.0221804724897;
     w49 = w46*w3;
     w50 = 0.088844724872;
-    w51 = 9.81;
+    w51 = 9.81;  /* -gravity[2], m/s^2 */
     w52 = w51*w3;
     w53 = w6*w52;
     w50 = w50*w53;
@@ -691,7 +691,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w74 = w74*w78;
     w74 = w79+w74;
     w79 = w82+w74;
-    w82 = 1.465522;
+    w82 = 1.465522;  /* joints[6].link.mass, kg */
     w78 = w82*w78;
     w84 = w55*w78;
     w67 = w82*w67;
@@ -726,9 +726,9 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w86 = w83*w58;
     w81 = w81+w86;
     w70 = w70-w81;
-    w81 = 1.225946;
+    w81 = 1.225946;  /* joints[4].link.mass, kg */
     w86 = w81*w65;
-    w87 = 1.666555;
+    w87 = 1.666555;  /* joints[5].link.mass, kg */
     w66 = w87*w66;
     w56 = w56*w78;
     w55 = w55*w67;
@@ -768,7 +768,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w65 = w15*w63;
     w65 = w78+w65;
     w50 = w50+w65;
-    w65 = 3.587895;
+    w65 = 3.587895;  /* joints[3].link.mass, kg */
     w77 = w65*w53;
     w67 = w77+w67;
     w77 = w0*w67;
@@ -825,7 +825,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w15 = w15*w20;
     w14 = w14*w23;
     w14 = w15-w14;
-    w15 = 3.228604;
+    w15 = 3.228604;  /* joints[2].link.mass, kg */
     w20 = w15*w52;
     w14 = w14-w20;
     w20 = w6*w14;
@@ -839,7 +839,7 @@ int panda_stiffness(const double *q, const double *x0, double *tau) {
     w20 = w49-w20;
     w20 = w42+w20;
     tau[0] = w20;
-    w20 = 0.333;
+    w20 = 0.333;  /* joints[0].origin.xyz[2], m */
     w23 = w10*w4;
     w23 = w20-w23;
     w0 = w0*w69;
@@ -1116,7 +1116,7 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56;
-    w0 = 0.0825;
+    w0 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w1 = q[0];
     panda_sincos(w1, &w1, &w2);
     w3 = q[1];
@@ -1128,25 +1128,25 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
     w9 = w1*w6;
     w8 = w8-w9;
     w9 = w0*w8;
-    w10 = (-0.316);
+    w10 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w11 = w2*w3;
     w12 = w10*w11;
     w9 = w9-w12;
-    w13 = (-0.0825);
+    w13 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w14 = q[3];
     panda_sincos(w14, &w14, &w15);
     w16 = w8*w15;
     w17 = w11*w14;
     w16 = w16+w17;
     w17 = w13*w16;
-    w18 = 0.384;
+    w18 = 0.384;  /* joints[4].origin.xyz[1], m */
     w19 = w11*w15;
     w8 = w8*w14;
     w8 = w19-w8;
     w19 = w18*w8;
     w17 = w17+w19;
     w17 = w9+w17;
-    w19 = 0.088;
+    w19 = 0.088;  /* joints[6].origin.xyz[0], m */
     w20 = q[4];
     panda_sincos(w20, &w20, &w21);
     w22 = w16*w21;
@@ -1162,17 +1162,17 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
     w25 = w25+w26;
     w25 = w19*w25;
     w25 = w17+w25;
-    w26 = 0.107;
+    w26 = 0.107;  /* tool.xyz[2], m */
     w27 = w8*w24;
     w22 = w22*w23;
     w22 = w27-w22;
     w27 = w26*w22;
     w27 = w25-w27;
-    w28 = 80.0;
+    w28 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w29 = v0[1];
     w30 = qd[0];
     w31 = w27*w30;
-    w32 = 0.333;
+    w32 = 0.333;  /* joints[0].origin.xyz[2], m */
     w33 = w10*w4;
     w33 = w32-w33;
     w34 = w3*w7;
@@ -1329,7 +1329,7 @@ int panda_damping(const double *q, const double *qd, const double *v0, double *t
     w19 = w28*w19;
     w24 = w18*w19;
     w24 = w31-w24;
-    w31 = 4.0;
+    w31 = 4.0;  /* impedance.B[3][3] = impedance.B[4][4] = impedance.B[5][5], N*m*s/rad */
     w37 = v0[5];
     w40 = w4*w45;
     w30 = w30+w40;
@@ -1525,7 +1525,7 @@ static int panda_stiffness_damping_hold(const double *q, const double *qd, doubl
     w4 = 0.088844724872;
     w5 = q[2];
     panda_sincos(w5, &w6, &w5);
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w0;
     w9 = w6*w8;
     w4 = w4*w9;
@@ -1598,8 +1598,8 @@ static int panda_stiffness_damping_hold(const double *q, const double *qd, doubl
     w28 = w28*w31;
     w28 = w32+w28;
     w32 = w35+w28;
-    w35 = 0.088;
-    w37 = 1.465522;
+    w35 = 0.088;  /* joints[6].origin.xyz[0], m */
+    w37 = 1.465522;  /* joints[6].link.mass, kg */
     w31 = w37*w31;
     w38 = w21*w31;
     w26 = w37*w26;
@@ -1634,10 +1634,10 @@ static int panda_stiffness_damping_hold(const double *q, const double *qd, doubl
     w39 = w36*w15;
     w34 = w34+w39;
     w27 = w27-w34;
-    w34 = 0.384;
-    w39 = 1.225946;
+    w34 = 0.384;  /* joints[4].origin.xyz[1], m */
+    w39 = 1.225946;  /* joints[4].link.mass, kg */
     w40 = w39*w24;
-    w41 = 1.666555;
+    w41 = 1.666555;  /* joints[5].link.mass, kg */
     w25 = w41*w25;
     w22 = w22*w31;
     w21 = w21*w26;
@@ -1672,14 +1672,14 @@ static int panda_stiffness_damping_hold(const double *q, const double *qd, doubl
     w18 = w18+w24;
     w14 = w14+w18;
     w18 = w36+w14;
-    w24 = (-0.0825);
+    w24 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w30 = w24*w26;
     w18 = w18+w30;
     w30 = w10*w18;
     w30 = w31+w30;
     w4 = w4+w30;
-    w30 = 0.0825;
-    w31 = 3.587895;
+    w30 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
+    w31 = 3.587895;  /* joints[3].link.mass, kg */
     w32 = w31*w9;
     w26 = w32+w26;
     w32 = w30*w26;
@@ -1733,11 +1733,11 @@ static int panda_stiffness_damping_hold(const double *q, const double *qd, doubl
     w16 = w6*w12;
     w16 = w27+w16;
     w2 = w2+w16;
-    w16 = (-0.316);
+    w16 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w7 = w10*w7;
     w10 = w11*w15;
     w7 = w7-w10;
-    w10 = 3.228604;
+    w10 = 3.228604;  /* joints[2].link.mass, kg */
     w8 = w10*w8;
     w7 = w7-w8;
     w8 = w6*w7;
@@ -1816,7 +1816,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     double w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95;
     double w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106;
     int i0, i1, i2;
-    w0 = 0.0825;
+    w0 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w1 = q[0];
     panda_sincos(w1, &w1, &w2);
     w3 = q[1];
@@ -1828,25 +1828,25 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w9 = w1*w6;
     w8 = w8-w9;
     w9 = w0*w8;
-    w10 = (-0.316);
+    w10 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w11 = w2*w3;
     w12 = w10*w11;
     w9 = w9-w12;
-    w13 = (-0.0825);
+    w13 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w14 = q[3];
     panda_sincos(w14, &w14, &w15);
     w16 = w8*w15;
     w17 = w11*w14;
     w16 = w16+w17;
     w17 = w13*w16;
-    w18 = 0.384;
+    w18 = 0.384;  /* joints[4].origin.xyz[1], m */
     w19 = w11*w15;
     w8 = w8*w14;
     w8 = w19-w8;
     w19 = w18*w8;
     w17 = w17+w19;
     w17 = w9+w17;
-    w19 = 0.088;
+    w19 = 0.088;  /* joints[6].origin.xyz[0], m */
     w20 = q[4];
     panda_sincos(w20, &w20, &w21);
     w22 = w16*w21;
@@ -1862,13 +1862,13 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w25 = w25+w26;
     w26 = w19*w25;
     w26 = w17+w26;
-    w27 = 0.107;
+    w27 = 0.107;  /* tool.xyz[2], m */
     w28 = w8*w24;
     w22 = w22*w23;
     w22 = w28-w22;
     w28 = w27*w22;
     w28 = w26-w28;
-    w29 = 800.0;
+    w29 = 800.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w30 = x0[1];
     w31 = w1*w4;
     w32 = w31*w7;
@@ -1912,7 +1912,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w43 = w29*w43;
     w44 = w41*w43;
     w42 = w42-w44;
-    w44 = 40.0;
+    w44 = 40.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w45 = 1e-06;
     w46 = x0[4];
     w47 = x0[3];
@@ -2099,11 +2099,11 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w45 = w39*w54;
     w45 = w44*w45;
     w42 = w42+w45;
-    w46 = 80.0;
+    w46 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w49 = v0[1];
     w50 = qd[0];
     w51 = w28*w50;
-    w52 = 0.333;
+    w52 = 0.333;  /* joints[0].origin.xyz[2], m */
     w53 = w10*w4;
     w53 = w52-w53;
     w54 = w0*w69;
@@ -2200,7 +2200,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w77 = w46*w77;
     w78 = w41*w77;
     w51 = w51-w78;
-    w78 = 4.0;
+    w78 = 4.0;  /* impedance.B[3][3] = impedance.B[4][4] = impedance.B[5][5], N*m*s/rad */
     w80 = v0[5];
     w81 = w4*w65;
     w50 = w50+w81;
@@ -2219,7 +2219,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w51 = 0.0221804724897;
     w80 = w51*w3;
     w81 = 0.088844724872;
-    w82 = 9.81;
+    w82 = 9.81;  /* -gravity[2], m/s^2 */
     w83 = w82*w3;
     w84 = w6*w83;
     w81 = w81*w84;
@@ -2284,7 +2284,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w95 = w95*w98;
     w95 = w99+w95;
     w99 = w102+w95;
-    w102 = 1.465522;
+    w102 = 1.465522;  /* joints[6].link.mass, kg */
     w98 = w102*w98;
     w104 = w55*w98;
     w93 = w102*w93;
@@ -2319,9 +2319,9 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w105 = w103*w86;
     w100 = w100+w105;
     w94 = w94-w100;
-    w100 = 1.225946;
+    w100 = 1.225946;  /* joints[4].link.mass, kg */
     w105 = w100*w91;
-    w106 = 1.666555;
+    w106 = 1.666555;  /* joints[5].link.mass, kg */
     w92 = w106*w92;
     w56 = w56*w98;
     w55 = w55*w93;
@@ -2361,7 +2361,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w89 = w15*w85;
     w89 = w98+w89;
     w81 = w81+w89;
-    w89 = 3.587895;
+    w89 = 3.587895;  /* joints[3].link.mass, kg */
     w91 = w89*w84;
     w91 = w91+w93;
     w93 = w0*w91;
@@ -2418,7 +2418,7 @@ int panda_stiffness_damping(const double *q, const double *qd, const double *x0,
     w15 = w15*w20;
     w14 = w14*w23;
     w14 = w15-w14;
-    w15 = 3.228604;
+    w15 = 3.228604;  /* joints[2].link.mass, kg */
     w20 = w15*w83;
     w14 = w14-w20;
     w20 = w6*w14;
@@ -2728,7 +2728,7 @@ static int panda_impedance_hold(const double *q, const double *qd, double *tau, 
     w4 = 0.088844724872;
     w5 = q[2];
     panda_sincos(w5, &w6, &w5);
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w0;
     w9 = w6*w8;
     w4 = w4*w9;
@@ -2801,8 +2801,8 @@ static int panda_impedance_hold(const double *q, const double *qd, double *tau, 
     w28 = w28*w31;
     w28 = w32+w28;
     w32 = w35+w28;
-    w35 = 0.088;
-    w37 = 1.465522;
+    w35 = 0.088;  /* joints[6].origin.xyz[0], m */
+    w37 = 1.465522;  /* joints[6].link.mass, kg */
     w31 = w37*w31;
     w38 = w21*w31;
     w26 = w37*w26;
@@ -2837,10 +2837,10 @@ static int panda_impedance_hold(const double *q, const double *qd, double *tau, 
     w39 = w36*w15;
     w34 = w34+w39;
     w27 = w27-w34;
-    w34 = 0.384;
-    w39 = 1.225946;
+    w34 = 0.384;  /* joints[4].origin.xyz[1], m */
+    w39 = 1.225946;  /* joints[4].link.mass, kg */
     w40 = w39*w24;
-    w41 = 1.666555;
+    w41 = 1.666555;  /* joints[5].link.mass, kg */
     w25 = w41*w25;
     w22 = w22*w31;
     w21 = w21*w26;
@@ -2875,14 +2875,14 @@ static int panda_impedance_hold(const double *q, const double *qd, double *tau, 
     w18 = w18+w24;
     w14 = w14+w18;
     w18 = w36+w14;
-    w24 = (-0.0825);
+    w24 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w30 = w24*w26;
     w18 = w18+w30;
     w30 = w10*w18;
     w30 = w31+w30;
     w4 = w4+w30;
-    w30 = 0.0825;
-    w31 = 3.587895;
+    w30 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
+    w31 = 3.587895;  /* joints[3].link.mass, kg */
     w32 = w31*w9;
     w26 = w32+w26;
     w32 = w30*w26;
@@ -2936,11 +2936,11 @@ static int panda_impedance_hold(const double *q, const double *qd, double *tau, 
     w16 = w6*w12;
     w16 = w27+w16;
     w2 = w2+w16;
-    w16 = (-0.316);
+    w16 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w7 = w10*w7;
     w10 = w11*w15;
     w7 = w7-w10;
-    w10 = 3.228604;
+    w10 = 3.228604;  /* joints[2].link.mass, kg */
     w8 = w10*w8;
     w7 = w7-w8;
     w8 = w6*w7;
@@ -3030,8 +3030,8 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     double w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227;
     double w228, w229, w230, w231, w232, w233, w234;
     int i0, i1, i2;
-    w0 = 0.0001;
-    w1 = 0.0825;
+    w0 = 0.0001;  /* singular_threshold */
+    w1 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w2 = q[0];
     panda_sincos(w2, &w3, &w4);
     w5 = q[1];
@@ -3043,25 +3043,25 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w13 = w4*w11;
     w12 = w12+w13;
     w13 = w1*w12;
-    w14 = (-0.316);
+    w14 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w15 = w3*w7;
     w16 = w14*w15;
     w13 = w13-w16;
-    w17 = (-0.0825);
+    w17 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w18 = q[3];
     panda_sincos(w18, &w20, &w19);
     w21 = w12*w19;
     w22 = w15*w20;
     w21 = w21+w22;
     w22 = w17*w21;
-    w23 = 0.384;
+    w23 = 0.384;  /* joints[4].origin.xyz[1], m */
     w24 = w15*w19;
     w12 = w12*w20;
     w12 = w24-w12;
     w24 = w23*w12;
     w22 = w22+w24;
     w22 = w13+w22;
-    w24 = 0.088;
+    w24 = 0.088;  /* joints[6].origin.xyz[0], m */
     w25 = q[4];
     panda_sincos(w25, &w27, &w26);
     w28 = w21*w26;
@@ -3077,14 +3077,14 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w32 = w32+w33;
     w33 = w24*w32;
     w33 = w22+w33;
-    w34 = 0.107;
+    w34 = 0.107;  /* tool.xyz[2], m */
     w35 = w12*w30;
     w28 = w28*w31;
     w28 = w35-w28;
     w35 = w34*w28;
     w35 = w33-w35;
     w36 = w35*w35;
-    w37 = 0.333;
+    w37 = 0.333;  /* joints[0].origin.xyz[2], m */
     w38 = w14*w6;
     w38 = w37-w38;
     w39 = w7*w10;
@@ -3652,11 +3652,11 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w0 = (w55!=0.&&w0!=0.);
     w55 = 0.009213163777211224;
     w86 = 0.2;
-    w87 = 800.0;
+    w87 = 800.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w101 = x0[0];
     w101 = w101-w68;
     w101 = w87*w101;
-    w117 = 80.0;
+    w117 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w133 = v0[0];
     w149 = qd[1];
     w150 = w48*w149;
@@ -3890,7 +3890,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w204 = w204+w207;
     w150 = w150-w204;
     w52 = w150/w52;
-    w150 = 40.0;
+    w150 = 40.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w204 = 1e-06;
     w207 = x0[4];
     w209 = x0[3];
@@ -4417,14 +4417,14 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w47 = w48+w47;
     w36 = w36*w47;
     w47 = w36*w61;
-    w48 = 10.0;
+    w48 = 10.0;  /* null_space.K[0][0] = null_space.K[1][1] = null_space.K[2][2] and 4 more, N*m/rad */
     w2 = w48*w2;
     w50 = w151+w151;
     w2 = w2+w50;
     w2 = w47*w2;
     w50 = w36*w72;
     w50 = w51+w50;
-    w51 = (-0.785);
+    w51 = (-0.785);  /* null_space.q_rest[1] = -null_space.q_rest[6], rad */
     w5 = w51-w5;
     w5 = w48*w5;
     w51 = w149+w149;
@@ -4439,7 +4439,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w9 = w5*w9;
     w42 = w36*w77;
     w42 = w59-w42;
-    w51 = (-2.356);
+    w51 = (-2.356);  /* null_space.q_rest[3], rad */
     w18 = w51-w18;
     w18 = w48*w18;
     w51 = w153+w153;
@@ -4449,7 +4449,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w2 = w2+w9;
     w9 = w36*w79;
     w9 = w40-w9;
-    w18 = 1.571;
+    w18 = 1.571;  /* null_space.q_rest[5], rad */
     w18 = w18-w29;
     w18 = w48*w18;
     w29 = w155+w155;
@@ -4464,7 +4464,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w18 = w18-w25;
     w25 = w36*w84;
     w25 = w44-w25;
-    w36 = 0.785;
+    w36 = 0.785;  /* null_space.q_rest[6] = -null_space.q_rest[1], rad */
     w36 = w36-w157;
     w36 = w48*w36;
     w40 = w156+w156;
@@ -4672,7 +4672,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w135 = w135-w136;
     w131 = w131+w135;
     w127 = w127-w131;
-    w135 = 1.465522;
+    w135 = 1.465522;  /* joints[6].link.mass, kg */
     w121 = w135*w121;
     w136 = w120*w114;
     w137 = w117*w116;
@@ -4729,13 +4729,13 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w118 = w27*w114;
     w118 = w119-w118;
     w73 = w73+w118;
-    w118 = 1.225946;
+    w118 = 1.225946;  /* joints[4].link.mass, kg */
     w119 = w118*w98;
     w124 = w97*w91;
     w136 = w94*w93;
     w124 = w124+w136;
     w119 = w119-w124;
-    w124 = 1.666555;
+    w124 = 1.666555;  /* joints[5].link.mass, kg */
     w123 = w124*w123;
     w136 = w110*w105;
     w139 = w108*w107;
@@ -4846,7 +4846,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w91 = w91-w100;
     w89 = w89+w91;
     w91 = w103-w89;
-    w100 = 3.587895;
+    w100 = 3.587895;  /* joints[3].link.mass, kg */
     w87 = w100*w87;
     w102 = w86*w76;
     w103 = w82*w81;
@@ -4867,7 +4867,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w88 = w11*w81;
     w88 = w99-w88;
     w44 = w44+w88;
-    w88 = 3.228604;
+    w88 = 3.228604;  /* joints[2].link.mass, kg */
     w91 = w88*w64;
     w95 = 0.126729164208;
     w99 = w95*w62;
@@ -5054,7 +5054,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w72 = w172*w71;
     w70 = w70-w72;
     w22 = w22+w70;
-    w70 = 9.81;
+    w70 = 9.81;  /* -gravity[2], m/s^2 */
     w72 = w70*w6;
     w73 = w163+w72;
     w75 = w95*w73;
@@ -5803,7 +5803,7 @@ int panda_impedance(const double *q, const double *qd, const double *x0, const d
     w5 = w6*w5;
     w5 = w12+w5;
     w5 = w40-w5;
-    w12 = 0.003;
+    w12 = 0.003;  /* joints[0].friction.viscous = joints[1].friction.viscous = joints[2].friction.viscous and 4 more, N*m*s/rad */
     w15 = w12*w151;
     w5 = w5+w15;
     tau[0] = w5;
@@ -5918,7 +5918,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     double w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95;
     double w96, w97, w98, w99, w100, w101;
     int i0;
-    w0 = 0.0825;
+    w0 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w1 = q[0];
     panda_sincos(w1, &w2, &w1);
     w3 = q[1];
@@ -5930,25 +5930,25 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w9 = w1*w6;
     w8 = w8+w9;
     w9 = w0*w8;
-    w10 = (-0.316);
+    w10 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w11 = w2*w3;
     w12 = w10*w11;
     w9 = w9-w12;
-    w13 = (-0.0825);
+    w13 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w14 = q[3];
     panda_sincos(w14, &w14, &w15);
     w16 = w8*w15;
     w17 = w11*w14;
     w16 = w16+w17;
     w17 = w13*w16;
-    w18 = 0.384;
+    w18 = 0.384;  /* joints[4].origin.xyz[1], m */
     w19 = w11*w15;
     w8 = w8*w14;
     w8 = w19-w8;
     w19 = w18*w8;
     w17 = w17+w19;
     w17 = w9+w17;
-    w19 = 0.088;
+    w19 = 0.088;  /* joints[6].origin.xyz[0], m */
     w20 = q[4];
     panda_sincos(w20, &w20, &w21);
     w22 = w16*w21;
@@ -5964,7 +5964,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w25 = w25+w26;
     w25 = w19*w25;
     w25 = w17+w25;
-    w26 = 0.107;
+    w26 = 0.107;  /* tool.xyz[2], m */
     w27 = w8*w24;
     w22 = w22*w23;
     w22 = w27-w22;
@@ -6015,7 +6015,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w45 = w45-w49;
     w49 = w24*w45;
     w54 = 0.028599420468467897;
-    w55 = (-0.088);
+    w55 = (-0.088);  /* -joints[6].origin.xyz[0], m */
     w56 = 0.002573605371338202;
     w57 = w56*w38;
     w58 = 0.0020344399586617965;
@@ -6103,7 +6103,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w60 = w60+w63;
     w63 = w18*w60;
     w33 = w33+w63;
-    w64 = (-0.384);
+    w64 = (-0.384);  /* -joints[4].origin.xyz[1], m */
     w65 = w64*w60;
     w33 = w33-w65;
     w66 = w15*w33;
@@ -6284,7 +6284,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w76 = w76+w77;
     w78 = w10*w76;
     w31 = w31-w78;
-    w79 = 0.316;
+    w79 = 0.316;  /* -joints[2].origin.xyz[1], m */
     w76 = w79*w76;
     w31 = w31+w76;
     w31 = w3*w31;
@@ -6361,7 +6361,7 @@ int panda_mobility(const double *q, double *W, double *effective_mass) {
     w45 = w27*w31;
     w45 = w28*w45;
     w63 = w27*w45;
-    w66 = 0.333;
+    w66 = 0.333;  /* joints[0].origin.xyz[2], m */
     w69 = w10*w4;
     w69 = w66-w69;
     w77 = w3*w7;
@@ -7731,7 +7731,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     double w168, w169, w170, w171, w172, w173;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.0825;
+    w2 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w3 = q[0];
     panda_sincos(w3, &w3, &w4);
     w5 = q[1];
@@ -7743,25 +7743,25 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w11 = w3*w8;
     w10 = w10-w11;
     w11 = w2*w10;
-    w12 = (-0.316);
+    w12 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w13 = w4*w5;
     w14 = w12*w13;
     w11 = w11-w14;
-    w15 = (-0.0825);
+    w15 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w16 = q[3];
     panda_sincos(w16, &w16, &w17);
     w18 = w10*w17;
     w19 = w13*w16;
     w18 = w18+w19;
     w19 = w15*w18;
-    w20 = 0.384;
+    w20 = 0.384;  /* joints[4].origin.xyz[1], m */
     w21 = w13*w17;
     w10 = w10*w16;
     w10 = w21-w10;
     w21 = w20*w10;
     w19 = w19+w21;
     w19 = w11+w19;
-    w21 = 0.088;
+    w21 = 0.088;  /* joints[6].origin.xyz[0], m */
     w22 = q[4];
     panda_sincos(w22, &w22, &w23);
     w24 = w18*w23;
@@ -7777,7 +7777,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w27 = w27+w28;
     w27 = w21*w27;
     w27 = w19+w27;
-    w28 = 0.107;
+    w28 = 0.107;  /* tool.xyz[2], m */
     w29 = w10*w26;
     w24 = w24*w25;
     w24 = w29-w24;
@@ -7825,7 +7825,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w43 = f_int[5];
     w31 = w31+w43;
     w1 = w1+w31;
-    w31 = 0.003;
+    w31 = 0.003;  /* joints[0].friction.viscous = joints[1].friction.viscous = joints[2].friction.viscous and 4 more, N*m*s/rad */
     w44 = qd[0];
     w45 = w31*w44;
     w46 = (-0.00398335888393552);
@@ -7904,7 +7904,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w78 = w12*w47;
     w79 = w47*w78;
     w77 = w77+w79;
-    w79 = 9.81;
+    w79 = 9.81;  /* -gravity[2], m/s^2 */
     w80 = w79*w6;
     w81 = w77+w80;
     w82 = w73*w81;
@@ -8292,7 +8292,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w164 = w164-w169;
     w137 = w137+w164;
     w106 = w106-w137;
-    w164 = 1.465522;
+    w164 = 1.465522;  /* joints[6].link.mass, kg */
     w123 = w164*w123;
     w169 = w167*w156;
     w170 = w163*w134;
@@ -8381,7 +8381,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w128 = w22*w84;
     w128 = w154-w128;
     w90 = w90+w128;
-    w128 = 1.225946;
+    w128 = 1.225946;  /* joints[4].link.mass, kg */
     w142 = w128*w78;
     w147 = w127*w113;
     w151 = w120*w92;
@@ -8397,7 +8397,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w154 = w119*w152;
     w151 = w151+w154;
     w142 = w142-w151;
-    w151 = 1.666555;
+    w151 = 1.666555;  /* joints[5].link.mass, kg */
     w102 = w151*w102;
     w154 = w141*w113;
     w156 = w146*w134;
@@ -8565,7 +8565,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w84 = w84-w100;
     w79 = w79+w84;
     w69 = w69-w79;
-    w84 = 3.587895;
+    w84 = 3.587895;  /* joints[3].link.mass, kg */
     w77 = w84*w77;
     w100 = w99*w66;
     w102 = w105*w92;
@@ -8603,7 +8603,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w85 = w8*w69;
     w85 = w95-w85;
     w50 = w50+w85;
-    w85 = 3.228604;
+    w85 = 3.228604;  /* joints[2].link.mass, kg */
     w95 = w85*w76;
     w98 = w83*w66;
     w100 = w73*w49;
@@ -8721,7 +8721,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w84 = w88-w84;
     w88 = w26*w84;
     w90 = 0.028599420468467897;
-    w92 = (-0.088);
+    w92 = (-0.088);  /* -joints[6].origin.xyz[0], m */
     w93 = w166*w149;
     w95 = w163*w145;
     w95 = w93-w95;
@@ -8800,7 +8800,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w112 = w127+w112;
     w113 = w20*w112;
     w82 = w82+w113;
-    w114 = (-0.384);
+    w114 = (-0.384);  /* -joints[4].origin.xyz[1], m */
     w119 = w114*w112;
     w82 = w82-w119;
     w121 = w17*w82;
@@ -8964,7 +8964,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w83 = w83+w113;
     w115 = w12*w83;
     w51 = w51-w115;
-    w117 = 0.316;
+    w117 = 0.316;  /* -joints[2].origin.xyz[1], m */
     w83 = w117*w83;
     w51 = w51+w83;
     w51 = w5*w51;
@@ -9039,7 +9039,7 @@ int panda_forward_dynamics(const double *q, const double *qd, const double *tau,
     w51 = w51-w60;
     w51 = w51/w46;
     w60 = tau[2];
-    w81 = 0.333;
+    w81 = 0.333;  /* joints[0].origin.xyz[2], m */
     w82 = w12*w6;
     w82 = w81-w82;
     w84 = w5*w9;
@@ -9814,7 +9814,7 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53;
-    w0 = 0.0825;
+    w0 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w1 = q[0];
     panda_sincos(w1, &w1, &w2);
     w3 = q[1];
@@ -9826,25 +9826,25 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     w9 = w1*w6;
     w8 = w8-w9;
     w9 = w0*w8;
-    w10 = (-0.316);
+    w10 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w11 = w2*w3;
     w12 = w10*w11;
     w9 = w9-w12;
-    w13 = (-0.0825);
+    w13 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w14 = q[3];
     panda_sincos(w14, &w14, &w15);
     w16 = w8*w15;
     w17 = w11*w14;
     w16 = w16+w17;
     w17 = w13*w16;
-    w18 = 0.384;
+    w18 = 0.384;  /* joints[4].origin.xyz[1], m */
     w19 = w11*w15;
     w8 = w8*w14;
     w8 = w19-w8;
     w19 = w18*w8;
     w17 = w17+w19;
     w17 = w9+w17;
-    w19 = 0.088;
+    w19 = 0.088;  /* joints[6].origin.xyz[0], m */
     w20 = q[4];
     panda_sincos(w20, &w20, &w21);
     w22 = w16*w21;
@@ -9860,7 +9860,7 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     w25 = w25+w26;
     w26 = w19*w25;
     w26 = w17+w26;
-    w27 = 0.107;
+    w27 = 0.107;  /* tool.xyz[2], m */
     w28 = w8*w24;
     w22 = w22*w23;
     w22 = w28-w22;
@@ -9902,7 +9902,7 @@ int panda_endpoint(const double *q, const double *qd, double *x, double *v) {
     w39 = w27*w36;
     w39 = w38-w39;
     x[1] = w39;
-    w40 = 0.333;
+    w40 = 0.333;  /* joints[0].origin.xyz[2], m */
     w10 = w10*w4;
     w10 = w40-w10;
     w7 = w3*w7;
@@ -10304,7 +10304,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w25 = w25-w29;
     w29 = w14*w25;
     w34 = 0.028599420468467897;
-    w35 = (-0.088);
+    w35 = (-0.088);  /* -joints[6].origin.xyz[0], m */
     w36 = 0.002573605371338202;
     w37 = w36*w18;
     w38 = 0.0020344399586617965;
@@ -10312,7 +10312,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w39 = w37-w39;
     w40 = w35*w39;
     w34 = w34-w40;
-    w41 = 0.088;
+    w41 = 0.088;  /* joints[6].origin.xyz[0], m */
     w42 = w41*w39;
     w34 = w34+w42;
     w43 = w13*w34;
@@ -10381,7 +10381,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w9 = w9+w40;
     w40 = (-0.642616639488);
     w9 = w9-w40;
-    w40 = 0.384;
+    w40 = 0.384;  /* joints[4].origin.xyz[1], m */
     w42 = (-0.047121686402);
     w43 = 0.10024161669500001;
     w39 = w43+w39;
@@ -10394,7 +10394,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w42 = w42+w45;
     w45 = w40*w42;
     w9 = w9+w45;
-    w46 = (-0.384);
+    w46 = (-0.384);  /* -joints[4].origin.xyz[1], m */
     w47 = w46*w42;
     w9 = w9-w47;
     w48 = w8*w9;
@@ -10421,7 +10421,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w34 = w49+w34;
     w52 = (-0.13806216863999998);
     w34 = w34-w52;
-    w53 = 0.0825;
+    w53 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w54 = w53*w42;
     w34 = w34+w54;
     w54 = (-0.014653732538);
@@ -10456,7 +10456,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w33 = w33-w52;
     w49 = w40*w56;
     w33 = w33-w49;
-    w49 = (-0.0825);
+    w49 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w50 = w49*w42;
     w33 = w33-w50;
     w50 = w8*w33;
@@ -10570,7 +10570,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w3 = w3+w59;
     w59 = (-1.115843068832);
     w3 = w3-w59;
-    w60 = (-0.316);
+    w60 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w61 = (-0.214708623208);
     w47 = w7*w47;
     w42 = w8*w42;
@@ -10578,7 +10578,7 @@ int panda_mass_matrix(const double *q, double *inertia) {
     w61 = w61+w62;
     w63 = w60*w61;
     w3 = w3-w63;
-    w64 = 0.316;
+    w64 = 0.316;  /* -joints[2].origin.xyz[1], m */
     w61 = w64*w61;
     w3 = w3+w61;
     w3 = w2*w3;
@@ -10971,7 +10971,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
     double w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131;
     double w132, w133, w134, w135, w136, w137, w138, w139, w140, w141;
-    w0 = 0.003;
+    w0 = 0.003;  /* joints[0].friction.viscous = joints[1].friction.viscous = joints[2].friction.viscous and 4 more, N*m*s/rad */
     w1 = qd[0];
     w2 = w0*w1;
     w3 = q[1];
@@ -11049,13 +11049,13 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w33 = w33-w36;
     w24 = w24+w33;
     w33 = 0.126729164208;
-    w36 = (-0.316);
+    w36 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w37 = w36*w7;
     w38 = w7*w37;
     w39 = w36*w6;
     w40 = w6*w39;
     w38 = w38+w40;
-    w40 = 9.81;
+    w40 = 9.81;  /* -gravity[2], m/s^2 */
     w41 = w40*w3;
     w42 = w38+w41;
     w43 = w33*w42;
@@ -11119,7 +11119,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w62 = w62-w65;
     w53 = w53+w62;
     w62 = 0.374644408005;
-    w65 = 0.0825;
+    w65 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w66 = w65*w21;
     w67 = w27*w66;
     w68 = w65*w8;
@@ -11197,10 +11197,10 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w86 = w86+w89;
     w77 = w77-w86;
     w86 = 0.05034347249;
-    w89 = (-0.0825);
+    w89 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w90 = w89*w26;
     w66 = w66-w90;
-    w90 = 0.384;
+    w90 = 0.384;  /* joints[4].origin.xyz[1], m */
     w91 = w90*w61;
     w92 = w61*w91;
     w93 = w90*w56;
@@ -11354,7 +11354,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w133 = w133-w136;
     w124 = w124+w133;
     w133 = 0.0020344399586617965;
-    w136 = 0.088;
+    w136 = 0.088;  /* joints[6].origin.xyz[0], m */
     w137 = w136*w79;
     w46 = w46-w137;
     w137 = w136*w100;
@@ -11453,7 +11453,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w113 = w113-w120;
     w103 = w103+w113;
     w70 = w70-w103;
-    w113 = 1.465522;
+    w113 = 1.465522;  /* joints[6].link.mass, kg */
     w91 = w113*w91;
     w120 = w138*w126;
     w125 = w133*w104;
@@ -11542,7 +11542,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w88 = w68*w45;
     w88 = w124-w88;
     w53 = w53+w88;
-    w88 = 1.225946;
+    w88 = 1.225946;  /* joints[4].link.mass, kg */
     w96 = w88*w39;
     w98 = w95*w79;
     w106 = w86*w55;
@@ -11558,7 +11558,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w109 = w85*w108;
     w106 = w106+w109;
     w96 = w96-w106;
-    w106 = 1.666555;
+    w106 = 1.666555;  /* joints[5].link.mass, kg */
     w66 = w106*w66;
     w109 = w111*w79;
     w112 = w116*w104;
@@ -11726,7 +11726,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w42 = w42-w46;
     w35 = w35+w42;
     w25 = w25-w35;
-    w42 = 3.587895;
+    w42 = 3.587895;  /* joints[3].link.mass, kg */
     w38 = w42*w38;
     w46 = w62*w26;
     w49 = w69*w55;
@@ -11764,7 +11764,7 @@ int panda_bias(const double *q, const double *qd, double *bias) {
     w45 = w17*w25;
     w45 = w54-w45;
     w9 = w9+w45;
-    w45 = 3.228604;
+    w45 = 3.228604;  /* joints[2].link.mass, kg */
     w46 = w45*w29;
     w49 = w44*w26;
     w54 = w33*w8;
@@ -11935,7 +11935,7 @@ int panda_gravity(const double *q, double *S) {
     w4 = 0.088844724872;
     w5 = q[2];
     panda_sincos(w5, &w6, &w5);
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w0;
     w9 = w6*w8;
     w4 = w4*w9;
@@ -12008,8 +12008,8 @@ int panda_gravity(const double *q, double *S) {
     w28 = w28*w31;
     w28 = w32+w28;
     w32 = w35+w28;
-    w35 = 0.088;
-    w37 = 1.465522;
+    w35 = 0.088;  /* joints[6].origin.xyz[0], m */
+    w37 = 1.465522;  /* joints[6].link.mass, kg */
     w31 = w37*w31;
     w38 = w21*w31;
     w26 = w37*w26;
@@ -12044,10 +12044,10 @@ int panda_gravity(const double *q, double *S) {
     w39 = w36*w15;
     w34 = w34+w39;
     w27 = w27-w34;
-    w34 = 0.384;
-    w39 = 1.225946;
+    w34 = 0.384;  /* joints[4].origin.xyz[1], m */
+    w39 = 1.225946;  /* joints[4].link.mass, kg */
     w40 = w39*w24;
-    w41 = 1.666555;
+    w41 = 1.666555;  /* joints[5].link.mass, kg */
     w25 = w41*w25;
     w22 = w22*w31;
     w21 = w21*w26;
@@ -12082,14 +12082,14 @@ int panda_gravity(const double *q, double *S) {
     w18 = w18+w24;
     w14 = w14+w18;
     w18 = w36+w14;
-    w24 = (-0.0825);
+    w24 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w30 = w24*w26;
     w18 = w18+w30;
     w30 = w10*w18;
     w30 = w31+w30;
     w4 = w4+w30;
-    w30 = 0.0825;
-    w31 = 3.587895;
+    w30 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
+    w31 = 3.587895;  /* joints[3].link.mass, kg */
     w32 = w31*w9;
     w26 = w32+w26;
     w32 = w30*w26;
@@ -12143,11 +12143,11 @@ int panda_gravity(const double *q, double *S) {
     w16 = w6*w12;
     w16 = w27+w16;
     w2 = w2+w16;
-    w16 = (-0.316);
+    w16 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w7 = w10*w7;
     w10 = w11*w15;
     w7 = w7-w10;
-    w10 = 3.228604;
+    w10 = 3.228604;  /* joints[2].link.mass, kg */
     w8 = w10*w8;
     w7 = w7-w8;
     w8 = w6*w7;
@@ -12217,7 +12217,7 @@ int panda_jacobian(const double *q, double *J) {
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40;
-    w0 = 0.0825;
+    w0 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w1 = q[0];
     panda_sincos(w1, &w2, &w1);
     w3 = q[1];
@@ -12229,25 +12229,25 @@ int panda_jacobian(const double *q, double *J) {
     w9 = w1*w6;
     w8 = w8+w9;
     w9 = w0*w8;
-    w10 = (-0.316);
+    w10 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w11 = w2*w3;
     w12 = w10*w11;
     w9 = w9-w12;
-    w13 = (-0.0825);
+    w13 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w14 = q[3];
     panda_sincos(w14, &w14, &w15);
     w16 = w8*w15;
     w17 = w11*w14;
     w16 = w16+w17;
     w17 = w13*w16;
-    w18 = 0.384;
+    w18 = 0.384;  /* joints[4].origin.xyz[1], m */
     w19 = w11*w15;
     w8 = w8*w14;
     w8 = w19-w8;
     w19 = w18*w8;
     w17 = w17+w19;
     w17 = w9+w17;
-    w19 = 0.088;
+    w19 = 0.088;  /* joints[6].origin.xyz[0], m */
     w20 = q[4];
     panda_sincos(w20, &w20, &w21);
     w22 = w16*w21;
@@ -12263,7 +12263,7 @@ int panda_jacobian(const double *q, double *J) {
     w25 = w25+w26;
     w25 = w19*w25;
     w25 = w17+w25;
-    w26 = 0.107;
+    w26 = 0.107;  /* tool.xyz[2], m */
     w27 = w8*w24;
     w22 = w22*w23;
     w22 = w27-w22;
@@ -12271,7 +12271,7 @@ int panda_jacobian(const double *q, double *J) {
     w27 = w25-w27;
     w28 = -w27;
     J[0] = w28;
-    w28 = 0.333;
+    w28 = 0.333;  /* joints[0].origin.xyz[2], m */
     w29 = w10*w4;
     w29 = w28-w29;
     w30 = w3*w7;
@@ -12539,7 +12539,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w10 = w19+w10;
     w19 = qd[0];
     w20 = w3*w19;
-    w21 = (-0.316);
+    w21 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w19 = w2*w19;
     w22 = w21*w19;
     w23 = w20*w22;
@@ -12555,7 +12555,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w28 = w5*w19;
     w29 = w6*w25;
     w28 = w28+w29;
-    w29 = 0.0825;
+    w29 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w30 = w29*w28;
     w31 = w28*w30;
     w32 = qd[2];
@@ -12580,7 +12580,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w21 = w21+w33;
     w33 = w8*w21;
     w31 = w31+w33;
-    w33 = 0.384;
+    w33 = 0.384;  /* joints[4].origin.xyz[1], m */
     w35 = w33*w22;
     w31 = w31+w35;
     w35 = w9*w20;
@@ -12590,7 +12590,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w20 = w8*w20;
     w20 = w36+w20;
     w36 = w33*w20;
-    w37 = (-0.0825);
+    w37 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w38 = w37*w35;
     w36 = w36-w38;
     w38 = w35*w36;
@@ -12653,7 +12653,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w30 = w30-w32;
     w32 = w15*w30;
     w29 = w29-w32;
-    w32 = 0.088;
+    w32 = 0.088;  /* joints[6].origin.xyz[0], m */
     w33 = w32*w29;
     w34 = w29*w33;
     w20 = w12*w20;
@@ -12688,7 +12688,7 @@ int panda_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w19 = w19+w37;
     w37 = w17*w19;
     w34 = w34+w37;
-    w37 = 0.107;
+    w37 = 0.107;  /* tool.xyz[2], m */
     w20 = w16*w20;
     w26 = w15*w26;
     w20 = w20-w26;

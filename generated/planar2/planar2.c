@@ -71,14 +71,14 @@ static inline void planar2_sincos(double x, double *s, double *c) {
 static int planar2_lu_solve2(const double *J, const double *b, double *x) {
   double det = 1., colsq = 1., inv[2];
   double a0_1 = J[0], a0_2 = b[0];
-  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];
+  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];  /* a1_0: tool.xyz[0], m */
   colsq *= a1_0 * a1_0;
   colsq *= a0_1 * a0_1 + a1_1 * a1_1;
   det *= a1_0;
   inv[0] = 1. / a1_0;
   det *= a0_1;
   inv[1] = 1. / a0_1;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;
@@ -101,7 +101,7 @@ static int planar2_stiffness_hold(const double *q, double *tau, int status) {
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -109,8 +109,8 @@ static int planar2_stiffness_hold(const double *q, double *tau, int status) {
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -132,11 +132,11 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -144,7 +144,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 400.0;
+    w8 = 400.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w9 = x0[1];
     w10 = w0*w1;
     w11 = w1*w6;
@@ -163,7 +163,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w10 = 4.905;
     w10 = w10*w2;
     w11 = 0.24;
-    w12 = 9.81;
+    w12 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w12*w2;
     w13 = w6*w2;
     w1 = w12*w1;
@@ -171,7 +171,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w12 = w13-w12;
     w11 = w11*w12;
     w10 = w10+w11;
-    w13 = 1.2;
+    w13 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -247,11 +247,11 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -259,7 +259,7 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 20.0;
+    w8 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w9 = v0[1];
     w10 = qd[0];
     w11 = w3*w10;
@@ -335,7 +335,7 @@ static int planar2_stiffness_damping_hold(const double *q, const double *qd, dou
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -343,8 +343,8 @@ static int planar2_stiffness_damping_hold(const double *q, const double *qd, dou
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -374,11 +374,11 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -386,7 +386,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 400.0;
+    w8 = 400.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w9 = x0[1];
     w10 = w0*w1;
     w11 = w1*w6;
@@ -402,7 +402,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w8 = w8*w12;
     w12 = w10*w8;
     w11 = w11-w12;
-    w12 = 20.0;
+    w12 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w13 = v0[1];
     w14 = qd[0];
     w15 = w3*w14;
@@ -424,7 +424,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w10 = 4.905;
     w10 = w10*w2;
     w11 = 0.24;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w14*w2;
     w15 = w6*w2;
     w1 = w14*w1;
@@ -432,7 +432,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w14 = w15-w14;
     w11 = w11*w14;
     w10 = w10+w11;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -502,7 +502,7 @@ static int planar2_impedance_hold(const double *q, const double *qd, double *tau
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -510,8 +510,8 @@ static int planar2_impedance_hold(const double *q, const double *qd, double *tau
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -552,12 +552,12 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w6 = w5*w4;
     w6 = w4*w6;
     w7 = w3*w6;
-    w8 = 0.4;
+    w8 = 0.4;  /* tool.xyz[0], m */
     w9 = w1*w2;
     w10 = w0*w3;
     w9 = w9-w10;
     w10 = f_int[1];
-    w11 = 400.0;
+    w11 = 400.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w12 = x0[1];
     w13 = w5*w0;
     w14 = w0*w2;
@@ -567,7 +567,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w13 = w13+w17;
     w12 = w12-w13;
     w12 = w11*w12;
-    w13 = 20.0;
+    w13 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w17 = v0[1];
     w18 = w5*w3;
     w19 = w18*w4;
@@ -635,7 +635,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w20 = w18+w20;
     w19 = w19*w20;
     w21 = 0.24;
-    w22 = 9.81;
+    w22 = 9.81;  /* -gravity[1], m/s^2 */
     w1 = w22*w1;
     w18 = w5*w18;
     w1 = w1+w18;
@@ -663,7 +663,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w8 = w8*w12;
     w8 = w18-w8;
     w14 = w17+w8;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w0 = w2*w0;
     w1 = w3*w1;
     w0 = w0+w1;
@@ -685,7 +685,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w0 = w0+w1;
     w0 = w5*w0;
     w0 = w14+w0;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w2 = w1*w4;
     w0 = w0+w2;
     tau[0] = w0;
@@ -737,7 +737,7 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     w1 = q[0];
     planar2_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -845,7 +845,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     double w12, w13, w14, w15;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.4;
+    w2 = 0.4;  /* tool.xyz[0], m */
     w3 = q[1];
     planar2_sincos(w3, &w3, &w4);
     w5 = w2*w4;
@@ -872,7 +872,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w12 = w0*w11;
     w12 = w11*w12;
     w13 = w3*w12;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w8 = w14*w8;
     w15 = w4*w8;
     w7 = w14*w7;
@@ -881,7 +881,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w13 = w13+w14;
     w14 = w9*w13;
     w6 = w6+w14;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w7 = w4*w7;
     w8 = w3*w8;
     w7 = w7+w8;
@@ -899,7 +899,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w3 = w3+w7;
     w3 = w0*w3;
     w3 = w6+w3;
-    w6 = 0.1;
+    w6 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w7 = w6*w11;
     w3 = w3+w7;
     w1 = w1-w3;
@@ -972,11 +972,11 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1096,11 +1096,11 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w4 = q[1];
     planar2_sincos(w4, &w5, &w4);
     w6 = qd[0];
-    w7 = 0.5;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
     w8 = w7*w6;
     w8 = w6*w8;
     w9 = w5*w8;
-    w10 = 9.81;
+    w10 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w10*w2;
     w11 = w4*w2;
     w1 = w10*w1;
@@ -1109,7 +1109,7 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w9 = w9+w10;
     w10 = w3*w9;
     w0 = w0+w10;
-    w11 = 1.2;
+    w11 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w4*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -1127,7 +1127,7 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w1 = w1+w3;
     w1 = w7*w1;
     w0 = w0+w1;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w3 = w1*w6;
     w0 = w0+w3;
     bias[0] = w0;
@@ -1175,7 +1175,7 @@ int planar2_gravity(const double *q, double *S) {
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -1183,8 +1183,8 @@ int planar2_gravity(const double *q, double *S) {
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -1230,11 +1230,11 @@ int planar2_jacobian(const double *q, double *J) {
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1292,13 +1292,13 @@ int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w2 = q[1];
     planar2_sincos(w2, &w2, &w3);
     w4 = qd[0];
-    w5 = 0.5;
+    w5 = 0.5;  /* joints[1].origin.xyz[0], m */
     w5 = w5*w4;
     w5 = w4*w5;
     w6 = w3*w5;
     w7 = qd[1];
     w4 = w4+w7;
-    w7 = 0.4;
+    w7 = 0.4;  /* tool.xyz[0], m */
     w7 = w7*w4;
     w4 = w4*w7;
     w4 = w6+w4;

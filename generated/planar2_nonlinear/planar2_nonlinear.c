@@ -71,14 +71,14 @@ static inline void planar2_nonlinear_sincos(double x, double *s, double *c) {
 static int planar2_nonlinear_lu_solve2(const double *J, const double *b, double *x) {
   double det = 1., colsq = 1., inv[2];
   double a0_1 = J[0], a0_2 = b[0];
-  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];
+  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];  /* a1_0: tool.xyz[0], m */
   colsq *= a1_0 * a1_0;
   colsq *= a0_1 * a0_1 + a1_1 * a1_1;
   det *= a1_0;
   inv[0] = 1. / a1_0;
   det *= a0_1;
   inv[1] = 1. / a0_1;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;
@@ -101,7 +101,7 @@ static int planar2_nonlinear_stiffness_hold(const double *q, double *tau, int st
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -109,8 +109,8 @@ static int planar2_nonlinear_stiffness_hold(const double *q, double *tau, int st
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -133,11 +133,11 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
     int i0, i1;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -173,7 +173,7 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     w12 = 4.905;
     w12 = w12*w2;
     w13 = 0.24;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w14*w2;
     w15 = w6*w2;
     w1 = w14*w1;
@@ -181,7 +181,7 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     w14 = w15-w14;
     w13 = w13*w14;
     w12 = w12+w13;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -201,13 +201,13 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     tau[1] = w0;
     w0 = 0.0;
     i0 = (w0<=w10);
-    w1 = 4.0;
+    w1 = 4.0;  /* commands.k_scale.max */
     i1 = (w10<=w1);
     i0 = (i0!=0&&i1!=0);
     w1 = 1.0;
     i1 = (w1<=w8);
     i0 = (i0!=0&&i1!=0);
-    w1 = 200.0;
+    w1 = 200.0;  /* commands.f_max.max */
     i1 = (w8<=w1);
     i0 = (i0!=0&&i1!=0);
     i0 = (i0==0);
@@ -273,11 +273,11 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -285,7 +285,7 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 20.0;
+    w8 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w9 = v0[1];
     w10 = qd[0];
     w11 = w3*w10;
@@ -361,7 +361,7 @@ static int planar2_nonlinear_stiffness_damping_hold(const double *q, const doubl
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -369,8 +369,8 @@ static int planar2_nonlinear_stiffness_damping_hold(const double *q, const doubl
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -401,11 +401,11 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19;
     int i0, i1;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -438,7 +438,7 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w9 = w8*w9;
     w14 = w12*w9;
     w13 = w13-w14;
-    w14 = 20.0;
+    w14 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w15 = v0[1];
     w16 = qd[0];
     w17 = w3*w16;
@@ -460,7 +460,7 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w12 = 4.905;
     w12 = w12*w2;
     w13 = 0.24;
-    w16 = 9.81;
+    w16 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w16*w2;
     w17 = w6*w2;
     w1 = w16*w1;
@@ -468,7 +468,7 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w16 = w17-w16;
     w13 = w13*w16;
     w12 = w12+w13;
-    w17 = 1.2;
+    w17 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -492,13 +492,13 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     tau[1] = w0;
     w0 = 0.0;
     i0 = (w0<=w10);
-    w1 = 4.0;
+    w1 = 4.0;  /* commands.k_scale.max */
     i1 = (w10<=w1);
     i0 = (i0!=0&&i1!=0);
     w1 = 1.0;
     i1 = (w1<=w8);
     i0 = (i0!=0&&i1!=0);
-    w1 = 200.0;
+    w1 = 200.0;  /* commands.f_max.max */
     i1 = (w8<=w1);
     i0 = (i0!=0&&i1!=0);
     i0 = (i0==0);
@@ -554,7 +554,7 @@ static int planar2_nonlinear_impedance_hold(const double *q, const double *qd, d
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -562,8 +562,8 @@ static int planar2_nonlinear_impedance_hold(const double *q, const double *qd, d
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -605,7 +605,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w6 = w5*w4;
     w6 = w4*w6;
     w7 = w3*w6;
-    w8 = 0.4;
+    w8 = 0.4;  /* tool.xyz[0], m */
     w9 = w1*w2;
     w10 = w0*w3;
     w9 = w9-w10;
@@ -626,7 +626,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w14 = w14/w11;
     w14 = tanh(w14);
     w14 = w11*w14;
-    w15 = 20.0;
+    w15 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w19 = v0[1];
     w20 = w5*w3;
     w21 = w20*w4;
@@ -697,7 +697,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w23 = w21+w23;
     w22 = w22*w23;
     w24 = 0.24;
-    w26 = 9.81;
+    w26 = 9.81;  /* -gravity[1], m/s^2 */
     w1 = w26*w1;
     w21 = w5*w21;
     w1 = w1+w21;
@@ -725,7 +725,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w8 = w8*w14;
     w8 = w21-w8;
     w16 = w20+w8;
-    w17 = 1.2;
+    w17 = 1.2;  /* joints[1].link.mass, kg */
     w0 = w2*w0;
     w1 = w3*w1;
     w0 = w0+w1;
@@ -747,7 +747,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w0 = w0+w1;
     w0 = w5*w0;
     w0 = w16+w0;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w2 = w1*w4;
     w0 = w0+w2;
     tau[0] = w0;
@@ -761,7 +761,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w2 = 1.0;
     i1 = (w2<=w11);
     i0 = (i0!=0&&i1!=0);
-    w2 = 200.0;
+    w2 = 200.0;  /* commands.f_max.max */
     i1 = (w11<=w2);
     i0 = (i0!=0&&i1!=0);
     i1 = (w26!=0.?4:0);
@@ -817,7 +817,7 @@ int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mas
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -925,7 +925,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     double w12, w13, w14, w15;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.4;
+    w2 = 0.4;  /* tool.xyz[0], m */
     w3 = q[1];
     planar2_nonlinear_sincos(w3, &w3, &w4);
     w5 = w2*w4;
@@ -952,7 +952,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w12 = w0*w11;
     w12 = w11*w12;
     w13 = w3*w12;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w8 = w14*w8;
     w15 = w4*w8;
     w7 = w14*w7;
@@ -961,7 +961,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w13 = w13+w14;
     w14 = w9*w13;
     w6 = w6+w14;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w7 = w4*w7;
     w8 = w3*w8;
     w7 = w7+w8;
@@ -979,7 +979,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w3 = w3+w7;
     w3 = w0*w3;
     w3 = w6+w3;
-    w6 = 0.1;
+    w6 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w7 = w6*w11;
     w3 = w3+w7;
     w1 = w1-w3;
@@ -1052,11 +1052,11 @@ int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, dou
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1176,11 +1176,11 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w5, &w4);
     w6 = qd[0];
-    w7 = 0.5;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
     w8 = w7*w6;
     w8 = w6*w8;
     w9 = w5*w8;
-    w10 = 9.81;
+    w10 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w10*w2;
     w11 = w4*w2;
     w1 = w10*w1;
@@ -1189,7 +1189,7 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w9 = w9+w10;
     w10 = w3*w9;
     w0 = w0+w10;
-    w11 = 1.2;
+    w11 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w4*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -1207,7 +1207,7 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w1 = w1+w3;
     w1 = w7*w1;
     w0 = w0+w1;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w3 = w1*w6;
     w0 = w0+w3;
     bias[0] = w0;
@@ -1255,7 +1255,7 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -1263,8 +1263,8 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -1310,11 +1310,11 @@ int planar2_nonlinear_jacobian(const double *q, double *J) {
   int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1372,13 +1372,13 @@ int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double 
     w2 = q[1];
     planar2_nonlinear_sincos(w2, &w2, &w3);
     w4 = qd[0];
-    w5 = 0.5;
+    w5 = 0.5;  /* joints[1].origin.xyz[0], m */
     w5 = w5*w4;
     w5 = w4*w5;
     w6 = w3*w5;
     w7 = qd[1];
     w4 = w4+w7;
-    w7 = 0.4;
+    w7 = 0.4;  /* tool.xyz[0], m */
     w7 = w7*w4;
     w4 = w4*w7;
     w4 = w6+w4;

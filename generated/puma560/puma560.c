@@ -70,8 +70,8 @@ static inline void puma560_sincos(double x, double *s, double *c) {
  * exact arithmetic blends on one comparison; the only branch is the final test. */
 static int puma560_lu_solve6(const double *J, const double *b, double *x) {
   double det = 1., colsq = 1., inv[6], m, t, u, l, c, d;
-  double a0_3 = J[6], a0_4 = -0.4318, a0_5 = J[0], a0_6 = b[0];
-  double a1_3 = J[7], a1_4 = 0.0203, a1_5 = J[1], a1_6 = b[1];
+  double a0_3 = J[6], a0_4 = -0.4318, a0_5 = J[0], a0_6 = b[0];  /* a0_4: -joints[1].dh.a = -joints[3].dh.d, m */
+  double a1_3 = J[7], a1_4 = 0.0203, a1_5 = J[1], a1_6 = b[1];  /* a1_4: joints[2].dh.a = -joints[2].link.com[0], m */
   double a2_5 = J[2], a2_6 = b[2];
   double a3_1 = J[27], a3_2 = J[33], a3_5 = J[3], a3_6 = b[3];
   double a4_0 = 1.0, a4_2 = J[34], a4_5 = J[4], a4_6 = b[4];
@@ -147,7 +147,7 @@ static int puma560_lu_solve6(const double *J, const double *b, double *x) {
   inv[4] = 1. / a0_4;
   det *= a2_5;
   inv[5] = 1. / a2_5;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 6; ++i) x[i] = 0.;
     return 0;
@@ -176,7 +176,7 @@ static int puma560_stiffness_hold(const double *q, double *tau, int status) {
     w4 = q[3];
     puma560_sincos(w4, &w4, &w5);
     w6 = 0.369656;
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w1;
     w9 = w3*w8;
     w7 = w7*w0;
@@ -209,10 +209,10 @@ static int puma560_stiffness_hold(const double *q, double *tau, int status) {
     w20 = w20-w22;
     w22 = w13*w20;
     w11 = w11+w22;
-    w22 = 0.4318;
-    w23 = 0.34;
+    w22 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
+    w23 = 0.34;  /* joints[4].link.mass, kg */
     w24 = w23*w10;
-    w25 = 0.09;
+    w25 = 0.09;  /* joints[5].link.mass, kg */
     w18 = w25*w18;
     w26 = w15*w18;
     w21 = w25*w21;
@@ -248,8 +248,8 @@ static int puma560_stiffness_hold(const double *q, double *tau, int status) {
     w19 = 0.78792;
     w21 = w19*w7;
     w18 = w18-w21;
-    w21 = 0.15005;
-    w23 = 0.82;
+    w21 = 0.15005;  /* joints[2].dh.d, m */
+    w23 = 0.82;  /* joints[3].link.mass, kg */
     w25 = w23*w7;
     w8 = w12*w8;
     w13 = w13*w15;
@@ -269,7 +269,7 @@ static int puma560_stiffness_hold(const double *q, double *tau, int status) {
     w19 = w4*w10;
     w17 = w17+w19;
     w19 = w21*w17;
-    w20 = 0.0203;
+    w20 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w10 = w5*w10;
     w14 = w4*w14;
     w10 = w10-w14;
@@ -306,7 +306,7 @@ static int puma560_stiffness_hold(const double *q, double *tau, int status) {
     w4 = w10+w4;
     w1 = w1-w4;
     w0 = w0+w1;
-    w4 = 4.8;
+    w4 = 4.8;  /* joints[2].link.mass, kg */
     w5 = w4*w9;
     w5 = w5+w17;
     w2 = w2*w5;
@@ -336,16 +336,16 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58;
     int i0, i1, i2;
-    w0 = 0.15005;
+    w0 = 0.15005;  /* joints[2].dh.d, m */
     w1 = q[0];
     puma560_sincos(w1, &w1, &w2);
-    w3 = 600.0;
+    w3 = 600.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w4 = x0[0];
-    w5 = 0.4318;
+    w5 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w6 = q[1];
     puma560_sincos(w6, &w6, &w7);
     w8 = w5*w7;
-    w9 = 0.0203;
+    w9 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w10 = q[2];
     puma560_sincos(w10, &w10, &w11);
     w12 = w7*w11;
@@ -359,7 +359,7 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w17 = w5*w16;
     w17 = w13-w17;
     w18 = w2*w17;
-    w19 = (-0.15005);
+    w19 = (-0.15005);  /* -joints[2].dh.d, m */
     w20 = w19*w1;
     w18 = w18-w20;
     w4 = w4-w18;
@@ -379,7 +379,7 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w4 = w19-w4;
     w19 = w17*w4;
     w19 = w20+w19;
-    w20 = 20.0;
+    w20 = 20.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w21 = 1e-06;
     w22 = x0[4];
     w23 = x0[3];
@@ -561,7 +561,7 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w25 = w20*w25;
     w19 = w19+w25;
     w26 = 0.369656;
-    w27 = 9.81;
+    w27 = 9.81;  /* -gravity[2], m/s^2 */
     w28 = w27*w6;
     w29 = w11*w28;
     w27 = w27*w7;
@@ -590,9 +590,9 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w45 = w45-w47;
     w47 = w34*w45;
     w38 = w38+w47;
-    w47 = 0.34;
+    w47 = 0.34;  /* joints[4].link.mass, kg */
     w49 = w47*w35;
-    w50 = 0.09;
+    w50 = 0.09;  /* joints[5].link.mass, kg */
     w42 = w50*w42;
     w51 = w37*w42;
     w46 = w50*w46;
@@ -628,7 +628,7 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w44 = 0.78792;
     w46 = w44*w27;
     w42 = w42-w46;
-    w46 = 0.82;
+    w46 = 0.82;  /* joints[3].link.mass, kg */
     w47 = w46*w27;
     w28 = w33*w28;
     w34 = w34*w37;
@@ -704,7 +704,7 @@ int puma560_stiffness(const double *q, const double *x0, double *tau) {
     w9 = w9+w26;
     w7 = w7-w9;
     w6 = w6+w7;
-    w9 = 4.8;
+    w9 = 4.8;  /* joints[2].link.mass, kg */
     w26 = w9*w29;
     w26 = w26+w41;
     w10 = w10*w26;
@@ -848,18 +848,18 @@ int puma560_damping(const double *q, const double *qd, const double *v0, double 
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26;
-    w0 = 0.15005;
+    w0 = 0.15005;  /* joints[2].dh.d, m */
     w1 = q[0];
     puma560_sincos(w1, &w1, &w2);
-    w3 = 40.0;
+    w3 = 40.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w4 = v0[0];
     w5 = qd[0];
     w6 = w0*w5;
-    w7 = 0.4318;
+    w7 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w8 = q[1];
     puma560_sincos(w8, &w9, &w8);
     w10 = w7*w9;
-    w11 = 0.0203;
+    w11 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w12 = q[2];
     puma560_sincos(w12, &w12, &w13);
     w14 = w9*w13;
@@ -1050,7 +1050,7 @@ static int puma560_stiffness_damping_hold(const double *q, const double *qd, dou
     w4 = q[3];
     puma560_sincos(w4, &w4, &w5);
     w6 = 0.369656;
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w1;
     w9 = w3*w8;
     w7 = w7*w0;
@@ -1083,10 +1083,10 @@ static int puma560_stiffness_damping_hold(const double *q, const double *qd, dou
     w20 = w20-w22;
     w22 = w13*w20;
     w11 = w11+w22;
-    w22 = 0.4318;
-    w23 = 0.34;
+    w22 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
+    w23 = 0.34;  /* joints[4].link.mass, kg */
     w24 = w23*w10;
-    w25 = 0.09;
+    w25 = 0.09;  /* joints[5].link.mass, kg */
     w18 = w25*w18;
     w26 = w15*w18;
     w21 = w25*w21;
@@ -1122,8 +1122,8 @@ static int puma560_stiffness_damping_hold(const double *q, const double *qd, dou
     w19 = 0.78792;
     w21 = w19*w7;
     w18 = w18-w21;
-    w21 = 0.15005;
-    w23 = 0.82;
+    w21 = 0.15005;  /* joints[2].dh.d, m */
+    w23 = 0.82;  /* joints[3].link.mass, kg */
     w25 = w23*w7;
     w8 = w12*w8;
     w13 = w13*w15;
@@ -1143,7 +1143,7 @@ static int puma560_stiffness_damping_hold(const double *q, const double *qd, dou
     w19 = w4*w10;
     w17 = w17+w19;
     w19 = w21*w17;
-    w20 = 0.0203;
+    w20 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w10 = w5*w10;
     w14 = w4*w14;
     w10 = w10-w14;
@@ -1184,7 +1184,7 @@ static int puma560_stiffness_damping_hold(const double *q, const double *qd, dou
     w4 = w10+w4;
     w1 = w1-w4;
     w0 = w0+w1;
-    w4 = 4.8;
+    w4 = 4.8;  /* joints[2].link.mass, kg */
     w5 = w4*w9;
     w5 = w5+w17;
     w2 = w2*w5;
@@ -1234,16 +1234,16 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64;
     int i0, i1, i2;
-    w0 = 0.15005;
+    w0 = 0.15005;  /* joints[2].dh.d, m */
     w1 = q[0];
     puma560_sincos(w1, &w1, &w2);
-    w3 = 600.0;
+    w3 = 600.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w4 = x0[0];
-    w5 = 0.4318;
+    w5 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w6 = q[1];
     puma560_sincos(w6, &w6, &w7);
     w8 = w5*w7;
-    w9 = 0.0203;
+    w9 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w10 = q[2];
     puma560_sincos(w10, &w10, &w11);
     w12 = w7*w11;
@@ -1257,7 +1257,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w17 = w5*w16;
     w17 = w13-w17;
     w18 = w2*w17;
-    w19 = (-0.15005);
+    w19 = (-0.15005);  /* -joints[2].dh.d, m */
     w20 = w19*w1;
     w18 = w18-w20;
     w4 = w4-w18;
@@ -1277,7 +1277,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w4 = w19-w4;
     w19 = w17*w4;
     w19 = w20+w19;
-    w20 = 20.0;
+    w20 = 20.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w21 = 1e-06;
     w22 = x0[4];
     w23 = x0[3];
@@ -1458,7 +1458,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w25 = w21*w42;
     w25 = w20*w25;
     w19 = w19+w25;
-    w26 = 40.0;
+    w26 = 40.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w27 = v0[0];
     w28 = qd[0];
     w29 = w0*w28;
@@ -1515,7 +1515,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w29 = w29+w28;
     w19 = w19+w29;
     w29 = 0.369656;
-    w44 = 9.81;
+    w44 = 9.81;  /* -gravity[2], m/s^2 */
     w47 = w44*w6;
     w49 = w11*w47;
     w44 = w44*w7;
@@ -1544,9 +1544,9 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w58 = w58-w60;
     w60 = w34*w58;
     w51 = w51+w60;
-    w60 = 0.34;
+    w60 = 0.34;  /* joints[4].link.mass, kg */
     w61 = w60*w50;
-    w62 = 0.09;
+    w62 = 0.09;  /* joints[5].link.mass, kg */
     w55 = w62*w55;
     w63 = w37*w55;
     w59 = w62*w59;
@@ -1582,7 +1582,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w57 = 0.78792;
     w59 = w57*w44;
     w55 = w55-w59;
-    w59 = 0.82;
+    w59 = 0.82;  /* joints[3].link.mass, kg */
     w60 = w59*w44;
     w36 = w33*w36;
     w34 = w34*w47;
@@ -1688,7 +1688,7 @@ int puma560_stiffness_damping(const double *q, const double *qd, const double *x
     w9 = w9+w14;
     w7 = w7-w9;
     w6 = w6+w7;
-    w9 = 4.8;
+    w9 = 4.8;  /* joints[2].link.mass, kg */
     w14 = w9*w49;
     w14 = w14+w54;
     w10 = w10*w14;
@@ -1823,7 +1823,7 @@ static int puma560_impedance_hold(const double *q, const double *qd, double *tau
     w4 = q[3];
     puma560_sincos(w4, &w4, &w5);
     w6 = 0.369656;
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w1;
     w9 = w3*w8;
     w7 = w7*w0;
@@ -1856,10 +1856,10 @@ static int puma560_impedance_hold(const double *q, const double *qd, double *tau
     w20 = w20-w22;
     w22 = w13*w20;
     w11 = w11+w22;
-    w22 = 0.4318;
-    w23 = 0.34;
+    w22 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
+    w23 = 0.34;  /* joints[4].link.mass, kg */
     w24 = w23*w10;
-    w25 = 0.09;
+    w25 = 0.09;  /* joints[5].link.mass, kg */
     w18 = w25*w18;
     w26 = w15*w18;
     w21 = w25*w21;
@@ -1895,8 +1895,8 @@ static int puma560_impedance_hold(const double *q, const double *qd, double *tau
     w19 = 0.78792;
     w21 = w19*w7;
     w18 = w18-w21;
-    w21 = 0.15005;
-    w23 = 0.82;
+    w21 = 0.15005;  /* joints[2].dh.d, m */
+    w23 = 0.82;  /* joints[3].link.mass, kg */
     w25 = w23*w7;
     w8 = w12*w8;
     w13 = w13*w15;
@@ -1916,7 +1916,7 @@ static int puma560_impedance_hold(const double *q, const double *qd, double *tau
     w19 = w4*w10;
     w17 = w17+w19;
     w19 = w21*w17;
-    w20 = 0.0203;
+    w20 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w10 = w5*w10;
     w14 = w4*w14;
     w10 = w10-w14;
@@ -1957,7 +1957,7 @@ static int puma560_impedance_hold(const double *q, const double *qd, double *tau
     w4 = w10+w4;
     w1 = w1-w4;
     w0 = w0+w1;
-    w4 = 4.8;
+    w4 = 4.8;  /* joints[2].link.mass, kg */
     w5 = w4*w9;
     w5 = w5+w17;
     w2 = w2*w5;
@@ -2033,7 +2033,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w13 = w11*w12;
     w10 = w10+w13;
     w13 = w4+w12;
-    w14 = 0.4318;
+    w14 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w15 = w14*w7;
     w16 = w14*w4;
     w17 = w6*w16;
@@ -2059,8 +2059,8 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w25 = w23*w24;
     w21 = w21-w25;
     w25 = w11+w24;
-    w26 = 0.0203;
-    w27 = 0.15005;
+    w26 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
+    w27 = 0.15005;  /* joints[2].dh.d, m */
     w17 = w8*w17;
     w16 = w9*w16;
     w16 = w17-w16;
@@ -2415,7 +2415,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w38 = w44*w38;
     w38 = w80+w38;
     w80 = f_int[0];
-    w84 = 600.0;
+    w84 = 600.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w86 = x0[0];
     w52 = w14*w52;
     w93 = w26*w53;
@@ -2426,7 +2426,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w52 = w52+w93;
     w52 = w86-w52;
     w52 = w84*w52;
-    w86 = 40.0;
+    w86 = 40.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w93 = v0[0];
     w96 = w27*w77;
     w97 = w96*w2;
@@ -2434,7 +2434,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w98 = w14-w98;
     w99 = w98*w4;
     w97 = w97-w99;
-    w99 = (-0.4318);
+    w99 = (-0.4318);  /* -joints[1].dh.a = -joints[3].dh.d, m */
     w100 = w99*w12;
     w97 = w97+w100;
     w100 = w53*w97;
@@ -2677,7 +2677,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w15 = w15-w98;
     w99 = w92*w15;
     w100 = 0.78792;
-    w101 = 9.81;
+    w101 = 9.81;  /* -gravity[2], m/s^2 */
     w102 = w101*w0;
     w103 = w14*w59;
     w102 = w102+w103;
@@ -2852,10 +2852,10 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w39 = w32*w38;
     w39 = w69-w39;
     w39 = w106+w39;
-    w62 = 0.34;
+    w62 = 0.34;  /* joints[4].link.mass, kg */
     w47 = w47-w98;
     w47 = w62*w47;
-    w66 = 0.09;
+    w66 = 0.09;  /* joints[5].link.mass, kg */
     w69 = w66*w78;
     w71 = w122*w71;
     w69 = w69-w71;
@@ -2951,7 +2951,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w41 = w19*w31;
     w41 = w47-w41;
     w41 = w86+w41;
-    w42 = 0.82;
+    w42 = 0.82;  /* joints[3].link.mass, kg */
     w29 = w29+w84;
     w29 = w42*w29;
     w43 = w108*w37;
@@ -3036,7 +3036,7 @@ int puma560_impedance(const double *q, const double *qd, const double *x0, const
     w21 = w9*w21;
     w21 = w27+w21;
     w4 = w4+w21;
-    w21 = 4.8;
+    w21 = 4.8;  /* joints[2].link.mass, kg */
     w15 = w21*w15;
     w27 = w92*w10;
     w15 = w15+w27;
@@ -3183,11 +3183,11 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     int i0;
     w0 = q[0];
     puma560_sincos(w0, &w1, &w0);
-    w2 = 0.4318;
+    w2 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w3 = q[1];
     puma560_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.0203;
+    w6 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w7 = q[2];
     puma560_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -3201,7 +3201,7 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     w14 = w2*w13;
     w14 = w10-w14;
     w15 = w1*w14;
-    w16 = (-0.15005);
+    w16 = (-0.15005);  /* -joints[2].dh.d, m */
     w17 = w16*w0;
     w15 = w15+w17;
     w18 = 0.5;
@@ -3269,7 +3269,7 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     w45 = w23*w43;
     w47 = w16*w45;
     w22 = w22-w47;
-    w48 = 0.15005;
+    w48 = 0.15005;  /* joints[2].dh.d, m */
     w49 = w48*w45;
     w22 = w22+w49;
     w50 = w8*w22;
@@ -3284,7 +3284,7 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     w29 = w26*w29;
     w52 = w29*w23;
     w51 = w51+w52;
-    w52 = (-0.0203);
+    w52 = (-0.0203);  /* joints[2].link.com[0] = -joints[2].dh.a, m */
     w53 = 0.369656;
     w39 = w39*w27;
     w39 = w53+w39;
@@ -3340,7 +3340,7 @@ int puma560_mobility(const double *q, double *W, double *effective_mass) {
     w40 = w37*w7;
     w40 = w51-w40;
     w40 = w53+w40;
-    w51 = (-0.4318);
+    w51 = (-0.4318);  /* -joints[1].dh.a = -joints[3].dh.d, m */
     w54 = 0.025374999999999998;
     w54 = w54-w43;
     w57 = w7*w54;
@@ -4352,7 +4352,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     double w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.15005;
+    w2 = 0.15005;  /* joints[2].dh.d, m */
     w3 = q[0];
     puma560_sincos(w3, &w3, &w4);
     w5 = f_int[0];
@@ -4361,11 +4361,11 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w8 = w3*w7;
     w6 = w6+w8;
     w8 = w2*w6;
-    w9 = 0.4318;
+    w9 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w10 = q[1];
     puma560_sincos(w10, &w10, &w11);
     w12 = w9*w11;
-    w13 = 0.0203;
+    w13 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w14 = q[2];
     puma560_sincos(w14, &w14, &w15);
     w16 = w11*w15;
@@ -4458,7 +4458,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w52 = w22*w52;
     w54 = w15*w52;
     w53 = w53+w54;
-    w54 = 9.81;
+    w54 = 9.81;  /* -gravity[2], m/s^2 */
     w55 = w54*w11;
     w56 = w15*w55;
     w54 = w54*w10;
@@ -4665,10 +4665,10 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w85 = w75*w84;
     w85 = w103-w85;
     w64 = w64+w85;
-    w85 = 0.34;
+    w85 = 0.34;  /* joints[4].link.mass, kg */
     w55 = w71+w55;
     w55 = w85*w55;
-    w71 = 0.09;
+    w71 = 0.09;  /* joints[5].link.mass, kg */
     w74 = w71*w74;
     w90 = w97*w90;
     w74 = w74+w90;
@@ -4735,7 +4735,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w72 = w50*w69;
     w72 = w95-w72;
     w40 = w40+w72;
-    w72 = 0.82;
+    w72 = 0.82;  /* joints[3].link.mass, kg */
     w53 = w53+w56;
     w53 = w72*w53;
     w56 = w67*w80;
@@ -4814,7 +4814,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w33 = w15*w42;
     w30 = w30+w33;
     w24 = w24+w30;
-    w30 = 4.8;
+    w30 = 4.8;  /* joints[2].link.mass, kg */
     w33 = w30*w48;
     w40 = w45*w37;
     w33 = w33+w40;
@@ -4879,7 +4879,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w36 = w36+w71;
     w71 = (-0.028143753124999994);
     w36 = w36-w71;
-    w71 = (-0.15005);
+    w71 = (-0.15005);  /* -joints[2].dh.d, m */
     w78 = w97*w75;
     w83 = w50*w78;
     w85 = w71*w83;
@@ -4898,7 +4898,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w33 = w75*w33;
     w90 = w33*w50;
     w89 = w89+w90;
-    w90 = (-0.0203);
+    w90 = (-0.0203);  /* joints[2].link.com[0] = -joints[2].dh.a, m */
     w91 = w97*w76;
     w67 = w67+w91;
     w91 = 0.18567400000000003;
@@ -4950,7 +4950,7 @@ int puma560_forward_dynamics(const double *q, const double *qd, const double *ta
     w82 = w46*w14;
     w82 = w89-w82;
     w82 = w27+w82;
-    w89 = (-0.4318);
+    w89 = (-0.4318);  /* -joints[1].dh.a = -joints[3].dh.d, m */
     w91 = 0.025374999999999998;
     w91 = w91-w66;
     w92 = w14*w91;
@@ -5471,11 +5471,11 @@ int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
     double w36, w37, w38;
     w0 = q[0];
     puma560_sincos(w0, &w0, &w1);
-    w2 = 0.4318;
+    w2 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w3 = q[1];
     puma560_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.0203;
+    w6 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w7 = q[2];
     puma560_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -5489,7 +5489,7 @@ int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
     w11 = w2*w8;
     w11 = w10-w11;
     w12 = w1*w11;
-    w13 = (-0.15005);
+    w13 = (-0.15005);  /* -joints[2].dh.d, m */
     w14 = w13*w0;
     w12 = w12-w14;
     x[0] = w12;
@@ -5645,7 +5645,7 @@ int puma560_endpoint(const double *q, const double *qd, double *x, double *v) {
     w7 = w7+w12;
     w7 = w7*w27;
     x[6] = w7;
-    w7 = 0.15005;
+    w7 = 0.15005;  /* joints[2].dh.d, m */
     w12 = qd[0];
     w7 = w7*w12;
     w15 = qd[1];
@@ -5805,13 +5805,13 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     w6 = w6+w23;
     w23 = (-0.028143753124999994);
     w6 = w6-w23;
-    w23 = (-0.15005);
+    w23 = (-0.15005);  /* -joints[2].dh.d, m */
     w27 = 0.0028799999999999997;
     w29 = w27*w10;
     w31 = w7*w29;
     w32 = w23*w31;
     w6 = w6-w32;
-    w33 = 0.15005;
+    w33 = 0.15005;  /* joints[2].dh.d, m */
     w34 = w33*w31;
     w6 = w6+w34;
     w35 = w5*w6;
@@ -5826,7 +5826,7 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     w13 = w10*w13;
     w37 = w13*w7;
     w36 = w36+w37;
-    w37 = (-0.0203);
+    w37 = (-0.0203);  /* joints[2].link.com[0] = -joints[2].dh.a, m */
     w38 = 0.369656;
     w27 = w27*w11;
     w27 = w38+w27;
@@ -5846,7 +5846,7 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     w15 = w15*w10;
     w24 = w7*w15;
     w22 = w22+w24;
-    w24 = 0.0203;
+    w24 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w39 = w24*w27;
     w39 = w22-w39;
     w40 = w5*w39;
@@ -5883,7 +5883,7 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     w39 = w21*w4;
     w36 = w36-w39;
     w36 = w38+w36;
-    w39 = (-0.4318);
+    w39 = (-0.4318);  /* -joints[1].dh.a = -joints[3].dh.d, m */
     w40 = 0.025374999999999998;
     w40 = w40-w29;
     w43 = w4*w40;
@@ -5900,7 +5900,7 @@ int puma560_mass_matrix(const double *q, double *inertia) {
     w32 = w32*w5;
     w32 = w35+w32;
     w32 = w38+w32;
-    w35 = 0.4318;
+    w35 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w36 = w35*w43;
     w32 = w32-w36;
     w32 = w2*w32;
@@ -6190,7 +6190,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w25 = w25-w29;
     w22 = w22+w25;
     w25 = 0.336;
-    w29 = 0.4318;
+    w29 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w30 = w29*w9;
     w31 = w29*w5;
     w32 = w3*w31;
@@ -6205,7 +6205,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w34 = w3*w34;
     w36 = w17*w34;
     w35 = w35+w36;
-    w36 = 9.81;
+    w36 = 9.81;  /* -gravity[2], m/s^2 */
     w37 = w36*w0;
     w38 = w17*w37;
     w36 = w36*w1;
@@ -6241,7 +6241,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w34 = w16*w34;
     w31 = w17*w31;
     w31 = w34-w31;
-    w34 = 0.15005;
+    w34 = 0.15005;  /* joints[2].dh.d, m */
     w52 = w16*w6;
     w53 = w17*w9;
     w52 = w52+w53;
@@ -6249,7 +6249,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w21 = w52+w21;
     w52 = w34*w21;
     w52 = w31-w52;
-    w53 = 0.0203;
+    w53 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w54 = w53*w20;
     w55 = w20*w54;
     w56 = w53*w26;
@@ -6414,10 +6414,10 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w68 = w59*w61;
     w68 = w83-w68;
     w46 = w46+w68;
-    w68 = 0.34;
+    w68 = 0.34;  /* joints[4].link.mass, kg */
     w37 = w55+w37;
     w37 = w68*w37;
-    w55 = 0.09;
+    w55 = 0.09;  /* joints[5].link.mass, kg */
     w58 = w55*w58;
     w69 = w81*w74;
     w58 = w58+w69;
@@ -6484,7 +6484,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w56 = w32*w41;
     w56 = w74-w56;
     w22 = w22+w56;
-    w56 = 0.82;
+    w56 = 0.82;  /* joints[3].link.mass, kg */
     w35 = w35+w38;
     w35 = w56*w35;
     w38 = w49*w64;
@@ -6563,7 +6563,7 @@ int puma560_bias(const double *q, const double *qd, double *bias) {
     w11 = w17*w24;
     w8 = w8+w11;
     w5 = w5+w8;
-    w8 = 4.8;
+    w8 = 4.8;  /* joints[2].link.mass, kg */
     w11 = w8*w30;
     w13 = w25*w19;
     w11 = w11+w13;
@@ -6678,7 +6678,7 @@ int puma560_gravity(const double *q, double *S) {
     w4 = q[3];
     puma560_sincos(w4, &w4, &w5);
     w6 = 0.369656;
-    w7 = 9.81;
+    w7 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w7*w1;
     w9 = w3*w8;
     w7 = w7*w0;
@@ -6711,10 +6711,10 @@ int puma560_gravity(const double *q, double *S) {
     w20 = w20-w22;
     w22 = w13*w20;
     w11 = w11+w22;
-    w22 = 0.4318;
-    w23 = 0.34;
+    w22 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
+    w23 = 0.34;  /* joints[4].link.mass, kg */
     w24 = w23*w10;
-    w25 = 0.09;
+    w25 = 0.09;  /* joints[5].link.mass, kg */
     w18 = w25*w18;
     w26 = w15*w18;
     w21 = w25*w21;
@@ -6750,8 +6750,8 @@ int puma560_gravity(const double *q, double *S) {
     w19 = 0.78792;
     w21 = w19*w7;
     w18 = w18-w21;
-    w21 = 0.15005;
-    w23 = 0.82;
+    w21 = 0.15005;  /* joints[2].dh.d, m */
+    w23 = 0.82;  /* joints[3].link.mass, kg */
     w25 = w23*w7;
     w8 = w12*w8;
     w13 = w13*w15;
@@ -6771,7 +6771,7 @@ int puma560_gravity(const double *q, double *S) {
     w19 = w4*w10;
     w17 = w17+w19;
     w19 = w21*w17;
-    w20 = 0.0203;
+    w20 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w10 = w5*w10;
     w14 = w4*w14;
     w10 = w10-w14;
@@ -6808,7 +6808,7 @@ int puma560_gravity(const double *q, double *S) {
     w4 = w10+w4;
     w1 = w1-w4;
     w0 = w0+w1;
-    w4 = 4.8;
+    w4 = 4.8;  /* joints[2].link.mass, kg */
     w5 = w4*w9;
     w5 = w5+w17;
     w2 = w2*w5;
@@ -6859,15 +6859,15 @@ int puma560_jacobian(const double *q, double *J) {
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14;
-    w0 = 0.15005;
+    w0 = 0.15005;  /* joints[2].dh.d, m */
     w1 = q[0];
     puma560_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4318;
+    w4 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w5 = q[1];
     puma560_sincos(w5, &w5, &w6);
     w7 = w4*w6;
-    w8 = 0.0203;
+    w8 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w9 = q[2];
     puma560_sincos(w9, &w9, &w10);
     w11 = w6*w10;
@@ -7043,7 +7043,7 @@ int puma560_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w18 = w18-w20;
     w20 = qd[0];
     w2 = w2*w20;
-    w21 = 0.4318;
+    w21 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w3 = w3*w20;
     w20 = w21*w3;
     w22 = w2*w20;
@@ -7055,7 +7055,7 @@ int puma560_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w20 = w20+w26;
     w26 = w5*w20;
     w23 = w23-w26;
-    w26 = 0.15005;
+    w26 = 0.15005;  /* joints[2].dh.d, m */
     w27 = w3*w24;
     w28 = w4*w27;
     w29 = w2*w24;
@@ -7072,7 +7072,7 @@ int puma560_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w3 = w5*w3;
     w32 = w4*w2;
     w3 = w3-w32;
-    w32 = 0.0203;
+    w32 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w33 = w32*w3;
     w34 = w3*w33;
     w24 = w24+w31;

@@ -229,7 +229,7 @@ static int ur5_lu_solve6(const double *J, const double *b, double *x) {
   a5_6 -= l * a3_6;
   det *= a5_5;
   inv[5] = 1. / a5_5;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 6; ++i) x[i] = 0.;
     return 0;
@@ -251,13 +251,13 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -266,7 +266,7 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
     w9 = w5*w8;
     w10 = q[3];
     ur5_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -276,7 +276,7 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
     w13 = w12*w7;
     w14 = q[5];
     ur5_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -334,13 +334,13 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -352,7 +352,7 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -360,9 +360,9 @@ static int ur5_stiffness_hold(const double *q, double *tau, int status) {
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -408,11 +408,11 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58;
     int i0, i1, i2;
-    w0 = 0.425;
+    w0 = 0.425;  /* joints[2].origin.xyz[2], m */
     w1 = q[1];
     ur5_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.39225;
+    w4 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w5 = q[2];
     ur5_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -420,7 +420,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w9 = w7-w8;
     w10 = w4*w9;
     w10 = w3+w10;
-    w11 = 0.09465;
+    w11 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w12 = w1*w6;
     w13 = w2*w5;
     w14 = w12+w13;
@@ -431,7 +431,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w17 = w17+w18;
     w18 = w11*w17;
     w18 = w10-w18;
-    w19 = 0.0823;
+    w19 = 0.0823;  /* tool.xyz[1], m */
     w14 = w14*w15;
     w9 = w9*w16;
     w9 = w14-w9;
@@ -442,7 +442,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w22 = w18-w22;
     w23 = q[0];
     ur5_sincos(w23, &w23, &w24);
-    w25 = 800.0;
+    w25 = 800.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w26 = x0[1];
     w27 = w23*w22;
     w28 = 0.10915;
@@ -467,7 +467,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w26 = w30+w26;
     w28 = w28*w26;
     w28 = w31-w28;
-    w30 = 40.0;
+    w30 = 40.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w31 = 1e-06;
     w32 = x0[4];
     w33 = x0[3];
@@ -632,16 +632,16 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w31 = w13*w47;
     w31 = w30*w31;
     w28 = w28+w31;
-    w32 = 0.13585;
-    w35 = 2.275;
-    w36 = 9.81;
+    w32 = 0.13585;  /* joints[1].origin.xyz[1], m */
+    w35 = 2.275;  /* joints[2].link.mass, kg */
+    w36 = 9.81;  /* -gravity[2], m/s^2 */
     w37 = w36*w1;
     w38 = w5*w37;
     w36 = w36*w2;
     w39 = w6*w36;
     w38 = w38-w39;
     w39 = w35*w38;
-    w42 = 1.219;
+    w42 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w43 = w16*w38;
     w36 = w5*w36;
     w37 = w6*w37;
@@ -649,7 +649,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w37 = w15*w36;
     w37 = w43+w37;
     w43 = w42*w37;
-    w44 = 0.1879;
+    w44 = 0.1879;  /* joints[5].link.mass, kg */
     w46 = w16*w36;
     w47 = w15*w38;
     w46 = w46-w47;
@@ -705,7 +705,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w39 = w2*w39;
     w39 = w44+w39;
     w32 = w32*w39;
-    w39 = 0.093;
+    w39 = 0.093;  /* joints[4].origin.xyz[1], m */
     w41 = w39*w41;
     w43 = w15*w41;
     w44 = 0.017784735;
@@ -729,7 +729,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w15 = w15+w39;
     w39 = w6*w15;
     w39 = w46-w39;
-    w40 = (-0.1197);
+    w40 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w35 = w40*w35;
     w16 = w0*w16;
     w16 = w35+w16;
@@ -754,7 +754,7 @@ int ur5_stiffness(const double *q, const double *x0, double *tau) {
     w11 = w5-w11;
     w12 = w11*w26;
     w15 = x0[2];
-    w16 = 0.089159;
+    w16 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w16 = w16+w11;
     w15 = w15-w16;
     w15 = w25*w15;
@@ -937,11 +937,11 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32;
-    w0 = 0.425;
+    w0 = 0.425;  /* joints[2].origin.xyz[2], m */
     w1 = q[1];
     ur5_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.39225;
+    w4 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w5 = q[2];
     ur5_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -949,7 +949,7 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     w9 = w7-w8;
     w10 = w4*w9;
     w10 = w3+w10;
-    w11 = 0.09465;
+    w11 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w6 = w1*w6;
     w2 = w2*w5;
     w5 = w6+w2;
@@ -960,7 +960,7 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     w14 = w14+w15;
     w15 = w11*w14;
     w15 = w10-w15;
-    w16 = 0.0823;
+    w16 = 0.0823;  /* tool.xyz[1], m */
     w5 = w5*w12;
     w9 = w9*w13;
     w5 = w5-w9;
@@ -971,7 +971,7 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     w18 = w15-w18;
     w19 = q[0];
     ur5_sincos(w19, &w19, &w20);
-    w21 = 80.0;
+    w21 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w22 = v0[1];
     w7 = w8-w7;
     w8 = w7*w13;
@@ -1049,7 +1049,7 @@ int ur5_damping(const double *q, const double *qd, const double *v0, double *tau
     w11 = w11+w22;
     w12 = w12*w11;
     w12 = w29-w12;
-    w22 = 4.0;
+    w22 = 4.0;  /* impedance.B[3][3] = impedance.B[4][4] = impedance.B[5][5], N*m*s/rad */
     w29 = v0[5];
     w31 = w6*w25;
     w16 = w16+w31;
@@ -1180,13 +1180,13 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -1195,7 +1195,7 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
     w9 = w5*w8;
     w10 = q[3];
     ur5_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -1205,7 +1205,7 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
     w13 = w12*w7;
     w14 = q[5];
     ur5_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -1263,13 +1263,13 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -1281,7 +1281,7 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -1289,9 +1289,9 @@ static int ur5_stiffness_damping_hold(const double *q, const double *qd, double 
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -1361,11 +1361,11 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66, w67;
     int i0, i1, i2;
-    w0 = 0.425;
+    w0 = 0.425;  /* joints[2].origin.xyz[2], m */
     w1 = q[1];
     ur5_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.39225;
+    w4 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w5 = q[2];
     ur5_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1373,7 +1373,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w9 = w7-w8;
     w10 = w4*w9;
     w10 = w3+w10;
-    w11 = 0.09465;
+    w11 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w12 = w1*w6;
     w13 = w2*w5;
     w14 = w12+w13;
@@ -1384,7 +1384,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w17 = w17+w18;
     w18 = w11*w17;
     w18 = w10-w18;
-    w19 = 0.0823;
+    w19 = 0.0823;  /* tool.xyz[1], m */
     w14 = w14*w15;
     w9 = w9*w16;
     w9 = w14-w9;
@@ -1395,7 +1395,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w22 = w18-w22;
     w23 = q[0];
     ur5_sincos(w23, &w23, &w24);
-    w25 = 800.0;
+    w25 = 800.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w26 = x0[1];
     w27 = w23*w22;
     w28 = 0.10915;
@@ -1420,7 +1420,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w26 = w30+w26;
     w30 = w28*w26;
     w30 = w31-w30;
-    w31 = 40.0;
+    w31 = 40.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w32 = 1e-06;
     w33 = x0[4];
     w34 = x0[3];
@@ -1585,7 +1585,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w32 = w13*w48;
     w32 = w31*w32;
     w30 = w30+w32;
-    w33 = 80.0;
+    w33 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w36 = v0[1];
     w37 = w11*w7;
     w38 = w0*w1;
@@ -1651,7 +1651,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w36 = w40+w36;
     w28 = w28*w36;
     w28 = w53-w28;
-    w40 = 4.0;
+    w40 = 4.0;  /* impedance.B[3][3] = impedance.B[4][4] = impedance.B[5][5], N*m*s/rad */
     w53 = v0[5];
     w55 = w7*w48;
     w43 = w43+w55;
@@ -1661,16 +1661,16 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w43 = w40*w43;
     w28 = w28+w43;
     w28 = w30+w28;
-    w30 = 0.13585;
-    w53 = 2.275;
-    w55 = 9.81;
+    w30 = 0.13585;  /* joints[1].origin.xyz[1], m */
+    w53 = 2.275;  /* joints[2].link.mass, kg */
+    w55 = 9.81;  /* -gravity[2], m/s^2 */
     w56 = w55*w1;
     w57 = w5*w56;
     w55 = w55*w2;
     w58 = w6*w55;
     w57 = w57-w58;
     w58 = w53*w57;
-    w59 = 1.219;
+    w59 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w60 = w16*w57;
     w55 = w5*w55;
     w56 = w6*w56;
@@ -1678,7 +1678,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w56 = w15*w55;
     w56 = w60+w56;
     w60 = w59*w56;
-    w61 = 0.1879;
+    w61 = 0.1879;  /* joints[5].link.mass, kg */
     w62 = w16*w55;
     w63 = w15*w57;
     w62 = w62-w63;
@@ -1734,7 +1734,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w58 = w2*w58;
     w58 = w61+w58;
     w30 = w30*w58;
-    w58 = 0.093;
+    w58 = 0.093;  /* joints[4].origin.xyz[1], m */
     w56 = w58*w56;
     w60 = w15*w56;
     w61 = 0.017784735;
@@ -1758,7 +1758,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     w15 = w15+w41;
     w41 = w6*w15;
     w41 = w60-w41;
-    w42 = (-0.1197);
+    w42 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w53 = w42*w53;
     w16 = w0*w16;
     w16 = w53+w16;
@@ -1776,7 +1776,7 @@ int ur5_stiffness_damping(const double *q, const double *qd, const double *x0, c
     tau[0] = w1;
     w1 = w19*w26;
     w5 = x0[2];
-    w6 = 0.089159;
+    w6 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w6 = w6+w19;
     w5 = w5-w6;
     w5 = w25*w5;
@@ -1982,13 +1982,13 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -1997,7 +1997,7 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
     w9 = w5*w8;
     w10 = q[3];
     ur5_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -2007,7 +2007,7 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
     w13 = w12*w7;
     w14 = q[5];
     ur5_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -2065,13 +2065,13 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -2083,7 +2083,7 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -2091,9 +2091,9 @@ static int ur5_impedance_hold(const double *q, const double *qd, double *tau, in
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -2174,7 +2174,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w3 = w0*w2;
     w4 = qd[1];
     w5 = w3*w4;
-    w6 = 0.13585;
+    w6 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w7 = w6*w2;
     w7 = w2*w7;
     w8 = q[2];
@@ -2191,11 +2191,11 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w15 = w13*w14;
     w10 = w10+w15;
     w15 = w4+w14;
-    w16 = 0.425;
+    w16 = 0.425;  /* joints[2].origin.xyz[2], m */
     w17 = w16*w5;
     w17 = w7+w17;
     w18 = w16*w4;
-    w19 = (-0.1197);
+    w19 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w20 = w19*w3;
     w18 = w18+w20;
     w20 = w3*w18;
@@ -2279,7 +2279,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w57 = w44*w56;
     w58 = 0.5;
     w59 = f_int[3];
-    w60 = 40.0;
+    w60 = 40.0;  /* impedance.K[3][3] = impedance.K[4][4] = impedance.K[5][5], N*m/rad */
     w61 = 1e-06;
     w62 = x0[4];
     w63 = x0[3];
@@ -2468,15 +2468,15 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w61 = w61-w72;
     w61 = w66*w61;
     w60 = w60+w61;
-    w61 = 0.0823;
+    w61 = 0.0823;  /* tool.xyz[1], m */
     w72 = f_int[0];
-    w73 = 800.0;
+    w73 = 800.0;  /* impedance.K[0][0] = impedance.K[1][1] = impedance.K[2][2], N/m */
     w74 = x0[0];
     w75 = w16*w1;
-    w78 = 0.39225;
+    w78 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w52 = w78*w52;
     w52 = w75+w52;
-    w79 = 0.09465;
+    w79 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w80 = w79*w48;
     w80 = w52-w80;
     w83 = w61*w49;
@@ -2489,7 +2489,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w85 = w85-w88;
     w74 = w74-w85;
     w74 = w73*w74;
-    w85 = 80.0;
+    w85 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w88 = v0[0];
     w89 = w79*w50;
     w90 = w16*w0;
@@ -2551,7 +2551,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w2 = w95+w2;
     w92 = f_int[2];
     w95 = x0[2];
-    w97 = 0.089159;
+    w97 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w97 = w97+w91;
     w95 = w95-w97;
     w73 = w73*w95;
@@ -2581,7 +2581,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w85 = w85+w87;
     w42 = w85*w42;
     w42 = w73-w42;
-    w73 = 0.093;
+    w73 = 0.093;  /* joints[4].origin.xyz[1], m */
     w87 = w73*w26;
     w95 = w28*w87;
     w97 = w19*w12;
@@ -2944,13 +2944,13 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w51 = w67-w51;
     w23 = w23+w51;
     w51 = w93+w23;
-    w55 = 1.219;
+    w55 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w54 = w78*w54;
     w54 = w86-w54;
     w61 = w29*w54;
     w44 = w6*w44;
     w67 = w0*w44;
-    w68 = 9.81;
+    w68 = 9.81;  /* -gravity[2], m/s^2 */
     w70 = w68*w1;
     w67 = w67-w70;
     w70 = w16*w112;
@@ -2979,7 +2979,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w61 = w61-w76;
     w76 = w101+w61;
     w76 = w55*w76;
-    w82 = 0.1879;
+    w82 = 0.1879;  /* joints[5].link.mass, kg */
     w86 = w30*w114;
     w88 = w29*w110;
     w86 = w86-w88;
@@ -3109,7 +3109,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w28 = w8*w24;
     w28 = w34+w28;
     w5 = w5+w28;
-    w28 = 2.275;
+    w28 = 2.275;  /* joints[2].link.mass, kg */
     w18 = w18+w46;
     w18 = w28*w18;
     w34 = w75*w25;
@@ -3171,7 +3171,7 @@ int ur5_impedance(const double *q, const double *qd, const double *x0, const dou
     w9 = w0*w9;
     w5 = w5+w9;
     w5 = w27-w5;
-    w9 = 8.393;
+    w9 = 8.393;  /* joints[1].link.mass, kg */
     w12 = w9*w44;
     w14 = w49*w11;
     w15 = w11*w14;
@@ -3293,11 +3293,11 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     int i0;
     w0 = q[0];
     ur5_sincos(w0, &w1, &w0);
-    w2 = 0.425;
+    w2 = 0.425;  /* joints[2].origin.xyz[2], m */
     w3 = q[1];
     ur5_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.39225;
+    w6 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w7 = q[2];
     ur5_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -3305,7 +3305,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w11 = w9-w10;
     w12 = w6*w11;
     w12 = w5+w12;
-    w13 = 0.09465;
+    w13 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w14 = w3*w8;
     w15 = w4*w7;
     w16 = w14+w15;
@@ -3316,7 +3316,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w19 = w19+w20;
     w20 = w13*w19;
     w20 = w12-w20;
-    w21 = 0.0823;
+    w21 = 0.0823;  /* tool.xyz[1], m */
     w16 = w16*w17;
     w11 = w11*w18;
     w11 = w16-w11;
@@ -3426,7 +3426,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w41 = w30+w41;
     w50 = (-0.9554455987809999);
     w41 = w41-w50;
-    w50 = (-0.425);
+    w50 = (-0.425);  /* -joints[2].origin.xyz[2], m */
     w54 = 0.56875;
     w55 = 0.017784735;
     w56 = w55*w17;
@@ -3508,7 +3508,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w14 = w21*w9;
     w14 = w13-w14;
     w21 = w0*w14;
-    w40 = 0.13585;
+    w40 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w41 = 2.3500400000000004;
     w41 = w41+w57;
     w50 = 2.0828824999999997;
@@ -3534,11 +3534,11 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w36 = w35+w36;
     w52 = w7*w36;
     w52 = w50-w52;
-    w60 = (-0.1197);
+    w60 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w55 = w60*w55;
     w55 = w52-w55;
     w55 = w4*w55;
-    w62 = 0.1197;
+    w62 = 0.1197;  /* -joints[2].origin.xyz[1], m */
     w62 = w62*w57;
     w49 = w7*w49;
     w36 = w8*w36;
@@ -3577,7 +3577,7 @@ int ur5_mobility(const double *q, double *W, double *effective_mass) {
     w47 = w27*w47;
     w48 = w21*w47;
     w39 = w39+w48;
-    w48 = 0.089159;
+    w48 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w51 = w48+w14;
     w15 = w48-w15;
     w15 = w51-w15;
@@ -4492,11 +4492,11 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     double w96, w97, w98, w99, w100, w101, w102, w103;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.425;
+    w2 = 0.425;  /* joints[2].origin.xyz[2], m */
     w3 = q[1];
     ur5_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.39225;
+    w6 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w7 = q[2];
     ur5_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -4504,7 +4504,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w11 = w9-w10;
     w12 = w6*w11;
     w12 = w5+w12;
-    w13 = 0.09465;
+    w13 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w14 = w3*w8;
     w15 = w4*w7;
     w16 = w14+w15;
@@ -4515,7 +4515,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w19 = w19+w20;
     w20 = w13*w19;
     w20 = w12-w20;
-    w21 = 0.0823;
+    w21 = 0.0823;  /* tool.xyz[1], m */
     w16 = w16*w17;
     w11 = w11*w18;
     w11 = w16-w11;
@@ -4557,7 +4557,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w37 = w37-w40;
     w35 = w35+w37;
     w37 = 2.3500400000000004;
-    w40 = 0.13585;
+    w40 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w41 = w40*w30;
     w41 = w30*w41;
     w42 = w37*w41;
@@ -4587,7 +4587,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w53 = w2*w34;
     w41 = w41+w53;
     w53 = w2*w33;
-    w54 = (-0.1197);
+    w54 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w55 = w54*w32;
     w53 = w53+w55;
     w55 = w32*w53;
@@ -4689,8 +4689,8 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w82 = w84-w82;
     w61 = w61+w82;
     w65 = w65+w61;
-    w82 = 0.093;
-    w83 = 1.219;
+    w82 = 0.093;  /* joints[4].origin.xyz[1], m */
+    w83 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w84 = w82*w58;
     w88 = w63*w84;
     w89 = w54*w44;
@@ -4736,7 +4736,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w84 = w89+w84;
     w93 = w22*w84;
     w88 = w88-w93;
-    w93 = 9.81;
+    w93 = 9.81;  /* -gravity[2], m/s^2 */
     w94 = w93*w4;
     w95 = w7*w94;
     w93 = w93*w3;
@@ -4751,7 +4751,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w96 = w16*w94;
     w97 = w88+w96;
     w97 = w83*w97;
-    w98 = 0.1879;
+    w98 = 0.1879;  /* joints[5].link.mass, kg */
     w99 = w22*w60;
     w74 = w67*w74;
     w74 = w99-w74;
@@ -4882,7 +4882,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w49 = w7*w46;
     w49 = w71+w49;
     w35 = w35+w49;
-    w49 = 2.275;
+    w49 = 2.275;  /* joints[2].link.mass, kg */
     w34 = w34-w95;
     w34 = w49*w34;
     w60 = w50*w59;
@@ -5044,7 +5044,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w51 = w28+w51;
     w70 = (-0.9554455987809999);
     w51 = w51-w70;
-    w70 = (-0.425);
+    w70 = (-0.425);  /* -joints[2].origin.xyz[2], m */
     w75 = w68*w17;
     w80 = w50-w75;
     w82 = 1.030009275;
@@ -5132,7 +5132,7 @@ int ur5_forward_dynamics(const double *q, const double *qd, const double *tau, c
     w51 = w54*w80;
     w51 = w49-w51;
     w51 = w4*w51;
-    w57 = 0.1197;
+    w57 = 0.1197;  /* -joints[2].origin.xyz[1], m */
     w57 = w57*w82;
     w44 = w7*w44;
     w46 = w8*w46;
@@ -5581,11 +5581,11 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     double w36, w37, w38, w39;
     w0 = q[0];
     ur5_sincos(w0, &w0, &w1);
-    w2 = 0.425;
+    w2 = 0.425;  /* joints[2].origin.xyz[2], m */
     w3 = q[1];
     ur5_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.39225;
+    w6 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w7 = q[2];
     ur5_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -5593,7 +5593,7 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     w11 = w9-w10;
     w12 = w6*w11;
     w12 = w5+w12;
-    w13 = 0.09465;
+    w13 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w8 = w3*w8;
     w4 = w4*w7;
     w7 = w8+w4;
@@ -5604,7 +5604,7 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     w16 = w16+w17;
     w17 = w13*w16;
     w17 = w12-w17;
-    w18 = 0.0823;
+    w18 = 0.0823;  /* tool.xyz[1], m */
     w7 = w7*w14;
     w11 = w11*w15;
     w7 = w7-w11;
@@ -5624,7 +5624,7 @@ int ur5_endpoint(const double *q, const double *qd, double *x, double *v) {
     w25 = w1*w23;
     w22 = w22+w25;
     x[1] = w22;
-    w22 = 0.089159;
+    w22 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w9 = w10-w9;
     w10 = w9*w15;
     w4 = w4+w8;
@@ -5984,7 +5984,7 @@ int ur5_mass_matrix(const double *q, double *inertia) {
     w18 = w3+w18;
     w29 = (-0.9554455987809999);
     w18 = w18-w29;
-    w29 = (-0.425);
+    w29 = (-0.425);  /* -joints[2].origin.xyz[2], m */
     w33 = 0.56875;
     w34 = 0.017784735;
     w35 = w34*w7;
@@ -5999,7 +5999,7 @@ int ur5_mass_matrix(const double *q, double *inertia) {
     w39 = 0.01566175149;
     w40 = w38+w39;
     w18 = w18-w40;
-    w40 = 0.425;
+    w40 = 0.425;  /* joints[2].origin.xyz[2], m */
     w41 = w40*w36;
     w42 = w39-w41;
     w18 = w18-w42;
@@ -6047,7 +6047,7 @@ int ur5_mass_matrix(const double *q, double *inertia) {
     w0 = w0-w9;
     w0 = w0-w9;
     inertia[0] = w0;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w9 = 2.3500400000000004;
     w9 = w9+w36;
     w15 = 2.0828824999999997;
@@ -6073,11 +6073,11 @@ int ur5_mass_matrix(const double *q, double *inertia) {
     w13 = w12+w13;
     w17 = w4*w13;
     w17 = w16-w17;
-    w18 = (-0.1197);
+    w18 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w28 = w18*w34;
     w28 = w17-w28;
     w28 = w2*w28;
-    w29 = 0.1197;
+    w29 = 0.1197;  /* -joints[2].origin.xyz[1], m */
     w29 = w29*w36;
     w15 = w4*w15;
     w13 = w5*w13;
@@ -6262,7 +6262,7 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w9 = w9-w12;
     w7 = w7+w9;
     w9 = 2.3500400000000004;
-    w12 = 0.13585;
+    w12 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w13 = w12*w3;
     w13 = w3*w13;
     w14 = w9*w13;
@@ -6291,11 +6291,11 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w24 = w24-w27;
     w21 = w21+w24;
     w24 = 0.56875;
-    w27 = 0.425;
+    w27 = 0.425;  /* joints[2].origin.xyz[2], m */
     w28 = w27*w6;
     w13 = w13+w28;
     w28 = w27*w5;
-    w29 = (-0.1197);
+    w29 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w30 = w29*w4;
     w28 = w28+w30;
     w30 = w4*w28;
@@ -6401,8 +6401,8 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w61 = w63-w61;
     w38 = w38+w61;
     w42 = w42+w38;
-    w61 = 0.093;
-    w62 = 1.219;
+    w61 = 0.093;  /* joints[4].origin.xyz[1], m */
+    w62 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w63 = w61*w35;
     w65 = w40*w63;
     w67 = w29*w18;
@@ -6419,7 +6419,7 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w6 = w6-w28;
     w28 = w14*w6;
     w28 = w67-w28;
-    w67 = 0.39225;
+    w67 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w68 = w67*w36;
     w69 = w19*w68;
     w69 = w28-w69;
@@ -6449,7 +6449,7 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w63 = w68+w63;
     w72 = w44*w63;
     w65 = w65-w72;
-    w72 = 9.81;
+    w72 = 9.81;  /* -gravity[2], m/s^2 */
     w73 = w72*w1;
     w74 = w14*w73;
     w72 = w72*w0;
@@ -6464,8 +6464,8 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w75 = w45*w73;
     w76 = w65+w75;
     w76 = w62*w76;
-    w77 = 0.1879;
-    w78 = 0.09465;
+    w77 = 0.1879;  /* joints[5].link.mass, kg */
+    w78 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w79 = w44*w37;
     w53 = w46*w53;
     w53 = w79-w53;
@@ -6596,7 +6596,7 @@ int ur5_bias(const double *q, const double *qd, double *bias) {
     w23 = w14*w20;
     w23 = w46+w23;
     w7 = w7+w23;
-    w23 = 2.275;
+    w23 = 2.275;  /* joints[2].link.mass, kg */
     w6 = w6-w74;
     w6 = w23*w6;
     w25 = w24*w36;
@@ -6739,13 +6739,13 @@ int ur5_gravity(const double *q, double *S) {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -6754,7 +6754,7 @@ int ur5_gravity(const double *q, double *S) {
     w9 = w5*w8;
     w10 = q[3];
     ur5_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -6764,7 +6764,7 @@ int ur5_gravity(const double *q, double *S) {
     w13 = w12*w7;
     w14 = q[5];
     ur5_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -6822,13 +6822,13 @@ int ur5_gravity(const double *q, double *S) {
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -6840,7 +6840,7 @@ int ur5_gravity(const double *q, double *S) {
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -6848,9 +6848,9 @@ int ur5_gravity(const double *q, double *S) {
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -6921,17 +6921,17 @@ int ur5_jacobian(const double *q, double *J) {
     w0 = q[0];
     ur5_sincos(w0, &w0, &w1);
     w2 = 0.10915;
-    w3 = 0.0823;
+    w3 = 0.0823;  /* tool.xyz[1], m */
     w4 = q[4];
     ur5_sincos(w4, &w4, &w5);
     w6 = w3*w5;
     w2 = w2+w6;
     w7 = w1*w2;
-    w8 = 0.425;
+    w8 = 0.425;  /* joints[2].origin.xyz[2], m */
     w9 = q[1];
     ur5_sincos(w9, &w9, &w10);
     w11 = w8*w10;
-    w12 = 0.39225;
+    w12 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w13 = q[2];
     ur5_sincos(w13, &w13, &w14);
     w15 = w10*w14;
@@ -6939,7 +6939,7 @@ int ur5_jacobian(const double *q, double *J) {
     w17 = w15-w16;
     w18 = w12*w17;
     w18 = w11+w18;
-    w19 = 0.09465;
+    w19 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w14 = w9*w14;
     w10 = w10*w13;
     w13 = w14+w10;
@@ -7142,7 +7142,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w22 = w20+w21;
     w23 = qd[3];
     w24 = w22+w23;
-    w25 = 0.093;
+    w25 = 0.093;  /* joints[4].origin.xyz[1], m */
     w26 = qd[0];
     w2 = w2*w26;
     w27 = w4*w2;
@@ -7157,10 +7157,10 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w28 = w28-w30;
     w30 = w25*w28;
     w31 = w24*w30;
-    w32 = (-0.1197);
+    w32 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w33 = w2*w20;
     w34 = w32*w33;
-    w35 = 0.425;
+    w35 = 0.425;  /* joints[2].origin.xyz[2], m */
     w36 = w35*w2;
     w37 = w3*w36;
     w38 = w32*w2;
@@ -7179,7 +7179,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w20 = w40-w20;
     w36 = w4*w20;
     w36 = w37-w36;
-    w37 = 0.39225;
+    w37 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w40 = w37*w29;
     w41 = w27*w40;
     w36 = w36-w41;
@@ -7213,7 +7213,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w21 = w22+w21;
     w21 = w31-w21;
     w22 = w16*w21;
-    w31 = 0.13585;
+    w31 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w31 = w31*w26;
     w26 = w26*w31;
     w31 = w35*w39;
@@ -7236,7 +7236,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w2 = w2+w27;
     w27 = w15*w2;
     w22 = w22-w27;
-    w27 = 0.09465;
+    w27 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w29 = w10*w34;
     w4 = w9*w4;
     w4 = w29+w4;
@@ -7273,7 +7273,7 @@ int ur5_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w20 = w20-w25;
     w25 = w18*w20;
     w25 = w32-w25;
-    w28 = 0.0823;
+    w28 = 0.0823;  /* tool.xyz[1], m */
     w30 = w24*w30;
     w4 = w16*w4;
     w4 = w30-w4;

@@ -229,7 +229,7 @@ static int ur5_nonlinear_lu_solve6(const double *J, const double *b, double *x) 
   a5_6 -= l * a3_6;
   det *= a5_5;
   inv[5] = 1. / a5_5;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 6; ++i) x[i] = 0.;
     return 0;
@@ -251,13 +251,13 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_nonlinear_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -266,7 +266,7 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
     w9 = w5*w8;
     w10 = q[3];
     ur5_nonlinear_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -276,7 +276,7 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
     w13 = w12*w7;
     w14 = q[5];
     ur5_nonlinear_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_nonlinear_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -334,13 +334,13 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -352,7 +352,7 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -360,9 +360,9 @@ static int ur5_nonlinear_stiffness_hold(const double *q, double *tau, int status
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -408,11 +408,11 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57;
     int i0, i1, i2, i3, i4;
-    w0 = 0.425;
+    w0 = 0.425;  /* joints[2].origin.xyz[2], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.39225;
+    w4 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w5 = q[2];
     ur5_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -420,7 +420,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w9 = w7-w8;
     w10 = w4*w9;
     w10 = w3+w10;
-    w11 = 0.09465;
+    w11 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w12 = w1*w6;
     w13 = w2*w5;
     w14 = w12+w13;
@@ -431,7 +431,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w17 = w17+w18;
     w18 = w11*w17;
     w18 = w10-w18;
-    w19 = 0.0823;
+    w19 = 0.0823;  /* tool.xyz[1], m */
     w14 = w14*w15;
     w9 = w9*w16;
     w9 = w14-w9;
@@ -650,16 +650,16 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w31 = w31*w30;
     w29 = w29*w31;
     w27 = w27+w29;
-    w34 = 0.13585;
-    w35 = 2.275;
-    w36 = 9.81;
+    w34 = 0.13585;  /* joints[1].origin.xyz[1], m */
+    w35 = 2.275;  /* joints[2].link.mass, kg */
+    w36 = 9.81;  /* -gravity[2], m/s^2 */
     w37 = w36*w1;
     w38 = w5*w37;
     w36 = w36*w2;
     w41 = w6*w36;
     w38 = w38-w41;
     w41 = w35*w38;
-    w42 = 1.219;
+    w42 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w43 = w16*w38;
     w36 = w5*w36;
     w37 = w6*w37;
@@ -667,7 +667,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w37 = w15*w36;
     w37 = w43+w37;
     w43 = w42*w37;
-    w45 = 0.1879;
+    w45 = 0.1879;  /* joints[5].link.mass, kg */
     w46 = w16*w36;
     w47 = w15*w38;
     w46 = w46-w47;
@@ -723,7 +723,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w41 = w2*w41;
     w41 = w45+w41;
     w34 = w34*w41;
-    w41 = 0.093;
+    w41 = 0.093;  /* joints[4].origin.xyz[1], m */
     w40 = w41*w40;
     w43 = w15*w40;
     w45 = 0.017784735;
@@ -747,7 +747,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w15 = w15+w39;
     w39 = w6*w15;
     w39 = w46-w39;
-    w40 = (-0.1197);
+    w40 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w35 = w40*w35;
     w16 = w0*w16;
     w16 = w35+w16;
@@ -772,7 +772,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     w11 = w5-w11;
     w12 = w11*w25;
     w15 = x0[2];
-    w16 = 0.089159;
+    w16 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w16 = w16+w11;
     w15 = w15-w16;
     w15 = w15+w15;
@@ -878,7 +878,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     i1 = (i0!=0);
     i2 = (i1!=0?i0:0);
     i1 = (i1==0);
-    w4 = 0.1;
+    w4 = 0.1;  /* commands.k_scale.min */
     i3 = (w4<=w30);
     i4 = (w30<=w1);
     i3 = (i3!=0&&i4!=0);
@@ -970,11 +970,11 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32;
-    w0 = 0.425;
+    w0 = 0.425;  /* joints[2].origin.xyz[2], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.39225;
+    w4 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w5 = q[2];
     ur5_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -982,7 +982,7 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
     w9 = w7-w8;
     w10 = w4*w9;
     w10 = w3+w10;
-    w11 = 0.09465;
+    w11 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w6 = w1*w6;
     w2 = w2*w5;
     w5 = w6+w2;
@@ -993,7 +993,7 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
     w14 = w14+w15;
     w15 = w11*w14;
     w15 = w10-w15;
-    w16 = 0.0823;
+    w16 = 0.0823;  /* tool.xyz[1], m */
     w5 = w5*w12;
     w9 = w9*w13;
     w5 = w5-w9;
@@ -1004,7 +1004,7 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
     w18 = w15-w18;
     w19 = q[0];
     ur5_nonlinear_sincos(w19, &w19, &w20);
-    w21 = 80.0;
+    w21 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w22 = v0[1];
     w7 = w8-w7;
     w8 = w7*w13;
@@ -1082,7 +1082,7 @@ int ur5_nonlinear_damping(const double *q, const double *qd, const double *v0, d
     w11 = w11+w22;
     w12 = w12*w11;
     w12 = w29-w12;
-    w22 = 4.0;
+    w22 = 4.0;  /* impedance.B[3][3] = impedance.B[4][4] = impedance.B[5][5], N*m*s/rad */
     w29 = v0[5];
     w31 = w6*w25;
     w16 = w16+w31;
@@ -1213,13 +1213,13 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_nonlinear_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -1228,7 +1228,7 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
     w9 = w5*w8;
     w10 = q[3];
     ur5_nonlinear_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -1238,7 +1238,7 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
     w13 = w12*w7;
     w14 = q[5];
     ur5_nonlinear_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_nonlinear_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -1296,13 +1296,13 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -1314,7 +1314,7 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -1322,9 +1322,9 @@ static int ur5_nonlinear_stiffness_damping_hold(const double *q, const double *q
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -1394,11 +1394,11 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66, w67;
     int i0, i1, i2, i3, i4;
-    w0 = 0.425;
+    w0 = 0.425;  /* joints[2].origin.xyz[2], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.39225;
+    w4 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w5 = q[2];
     ur5_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1406,7 +1406,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w9 = w7-w8;
     w10 = w4*w9;
     w10 = w3+w10;
-    w11 = 0.09465;
+    w11 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w12 = w1*w6;
     w13 = w2*w5;
     w14 = w12+w13;
@@ -1417,7 +1417,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w17 = w17+w18;
     w18 = w11*w17;
     w18 = w10-w18;
-    w19 = 0.0823;
+    w19 = 0.0823;  /* tool.xyz[1], m */
     w14 = w14*w15;
     w9 = w9*w16;
     w9 = w14-w9;
@@ -1636,7 +1636,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w32 = w32*w30;
     w31 = w31*w32;
     w29 = w29+w31;
-    w35 = 80.0;
+    w35 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w36 = v0[1];
     w37 = w11*w7;
     w38 = w0*w1;
@@ -1702,7 +1702,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w36 = w42+w36;
     w27 = w27*w36;
     w27 = w53-w27;
-    w42 = 4.0;
+    w42 = 4.0;  /* impedance.B[3][3] = impedance.B[4][4] = impedance.B[5][5], N*m*s/rad */
     w53 = v0[5];
     w55 = w7*w48;
     w43 = w43+w55;
@@ -1712,16 +1712,16 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w43 = w42*w43;
     w27 = w27+w43;
     w27 = w29+w27;
-    w29 = 0.13585;
-    w53 = 2.275;
-    w55 = 9.81;
+    w29 = 0.13585;  /* joints[1].origin.xyz[1], m */
+    w53 = 2.275;  /* joints[2].link.mass, kg */
+    w55 = 9.81;  /* -gravity[2], m/s^2 */
     w56 = w55*w1;
     w57 = w5*w56;
     w55 = w55*w2;
     w58 = w6*w55;
     w57 = w57-w58;
     w58 = w53*w57;
-    w59 = 1.219;
+    w59 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w60 = w16*w57;
     w55 = w5*w55;
     w56 = w6*w56;
@@ -1729,7 +1729,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w56 = w15*w55;
     w56 = w60+w56;
     w60 = w59*w56;
-    w61 = 0.1879;
+    w61 = 0.1879;  /* joints[5].link.mass, kg */
     w62 = w16*w55;
     w63 = w15*w57;
     w62 = w62-w63;
@@ -1785,7 +1785,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w58 = w2*w58;
     w58 = w61+w58;
     w29 = w29*w58;
-    w58 = 0.093;
+    w58 = 0.093;  /* joints[4].origin.xyz[1], m */
     w56 = w58*w56;
     w60 = w15*w56;
     w61 = 0.017784735;
@@ -1809,7 +1809,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     w15 = w15+w40;
     w40 = w6*w15;
     w40 = w60-w40;
-    w41 = (-0.1197);
+    w41 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w53 = w41*w53;
     w16 = w0*w16;
     w16 = w53+w16;
@@ -1827,7 +1827,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     tau[0] = w1;
     w1 = w19*w25;
     w5 = x0[2];
-    w6 = 0.089159;
+    w6 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w6 = w6+w19;
     w5 = w5-w6;
     w5 = w5+w5;
@@ -1992,7 +1992,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     i1 = (i0!=0);
     i2 = (i1!=0?i0:0);
     i1 = (i1==0);
-    w4 = 0.1;
+    w4 = 0.1;  /* commands.k_scale.min */
     i3 = (w4<=w30);
     i4 = (w30<=w1);
     i3 = (i3!=0&&i4!=0);
@@ -2048,13 +2048,13 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_nonlinear_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -2063,7 +2063,7 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
     w9 = w5*w8;
     w10 = q[3];
     ur5_nonlinear_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -2073,7 +2073,7 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
     w13 = w12*w7;
     w14 = q[5];
     ur5_nonlinear_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_nonlinear_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -2131,13 +2131,13 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -2149,7 +2149,7 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -2157,9 +2157,9 @@ static int ur5_nonlinear_impedance_hold(const double *q, const double *qd, doubl
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -2241,7 +2241,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w3 = w0*w2;
     w4 = qd[1];
     w5 = w3*w4;
-    w6 = 0.13585;
+    w6 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w7 = w6*w2;
     w7 = w2*w7;
     w8 = q[2];
@@ -2258,11 +2258,11 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w15 = w13*w14;
     w10 = w10+w15;
     w15 = w4+w14;
-    w16 = 0.425;
+    w16 = 0.425;  /* joints[2].origin.xyz[2], m */
     w17 = w16*w5;
     w17 = w7+w17;
     w18 = w16*w4;
-    w19 = (-0.1197);
+    w19 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w20 = w19*w3;
     w18 = w18+w20;
     w20 = w3*w18;
@@ -2540,14 +2540,14 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w65 = w65-w73;
     w65 = w68*w65;
     w60 = w60+w65;
-    w65 = 0.0823;
+    w65 = 0.0823;  /* tool.xyz[1], m */
     w73 = f_int[0];
     w74 = x0[0];
     w77 = w16*w1;
-    w78 = 0.39225;
+    w78 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w52 = w78*w52;
     w52 = w77+w52;
-    w79 = 0.09465;
+    w79 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w82 = w79*w48;
     w82 = w52-w82;
     w84 = w65*w49;
@@ -2570,7 +2570,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w89 = w89*w66;
     w85 = w85*w89;
     w74 = w74+w85;
-    w85 = 80.0;
+    w85 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w90 = v0[0];
     w91 = w79*w50;
     w92 = w16*w0;
@@ -2638,7 +2638,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w2 = w88+w2;
     w88 = f_int[2];
     w89 = x0[2];
-    w94 = 0.089159;
+    w94 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w94 = w94+w93;
     w89 = w89-w94;
     w89 = w89+w89;
@@ -2671,7 +2671,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w87 = w87+w89;
     w42 = w87*w42;
     w42 = w85-w42;
-    w85 = 0.093;
+    w85 = 0.093;  /* joints[4].origin.xyz[1], m */
     w89 = w85*w26;
     w94 = w28*w89;
     w97 = w19*w12;
@@ -3034,13 +3034,13 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w51 = w71-w51;
     w23 = w23+w51;
     w51 = w95+w23;
-    w55 = 1.219;
+    w55 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w54 = w78*w54;
     w54 = w86-w54;
     w65 = w29*w54;
     w44 = w6*w44;
     w67 = w0*w44;
-    w69 = 9.81;
+    w69 = 9.81;  /* -gravity[2], m/s^2 */
     w71 = w69*w1;
     w67 = w67-w71;
     w71 = w16*w113;
@@ -3069,7 +3069,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w65 = w65-w75;
     w75 = w102+w65;
     w75 = w55*w75;
-    w81 = 0.1879;
+    w81 = 0.1879;  /* joints[5].link.mass, kg */
     w86 = w30*w115;
     w88 = w29*w111;
     w86 = w86-w88;
@@ -3199,7 +3199,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w28 = w8*w24;
     w28 = w34+w28;
     w5 = w5+w28;
-    w28 = 2.275;
+    w28 = 2.275;  /* joints[2].link.mass, kg */
     w18 = w18+w46;
     w18 = w28*w18;
     w34 = w77*w25;
@@ -3261,7 +3261,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     w9 = w0*w9;
     w5 = w5+w9;
     w5 = w27-w5;
-    w9 = 8.393;
+    w9 = 8.393;  /* joints[1].link.mass, kg */
     w12 = w9*w44;
     w14 = w49*w11;
     w15 = w11*w14;
@@ -3331,7 +3331,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     i1 = (i0!=0);
     i0 = (i1!=0?i0:0);
     i1 = (i1==0);
-    w3 = 0.1;
+    w3 = 0.1;  /* commands.k_scale.min */
     i2 = (w3<=w66);
     i3 = (w66<=w1);
     i2 = (i2!=0&&i3!=0);
@@ -3393,11 +3393,11 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     int i0;
     w0 = q[0];
     ur5_nonlinear_sincos(w0, &w1, &w0);
-    w2 = 0.425;
+    w2 = 0.425;  /* joints[2].origin.xyz[2], m */
     w3 = q[1];
     ur5_nonlinear_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.39225;
+    w6 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w7 = q[2];
     ur5_nonlinear_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -3405,7 +3405,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w11 = w9-w10;
     w12 = w6*w11;
     w12 = w5+w12;
-    w13 = 0.09465;
+    w13 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w14 = w3*w8;
     w15 = w4*w7;
     w16 = w14+w15;
@@ -3416,7 +3416,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w19 = w19+w20;
     w20 = w13*w19;
     w20 = w12-w20;
-    w21 = 0.0823;
+    w21 = 0.0823;  /* tool.xyz[1], m */
     w16 = w16*w17;
     w11 = w11*w18;
     w11 = w16-w11;
@@ -3526,7 +3526,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w41 = w30+w41;
     w50 = (-0.9554455987809999);
     w41 = w41-w50;
-    w50 = (-0.425);
+    w50 = (-0.425);  /* -joints[2].origin.xyz[2], m */
     w54 = 0.56875;
     w55 = 0.017784735;
     w56 = w55*w17;
@@ -3608,7 +3608,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w14 = w21*w9;
     w14 = w13-w14;
     w21 = w0*w14;
-    w40 = 0.13585;
+    w40 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w41 = 2.3500400000000004;
     w41 = w41+w57;
     w50 = 2.0828824999999997;
@@ -3634,11 +3634,11 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w36 = w35+w36;
     w52 = w7*w36;
     w52 = w50-w52;
-    w60 = (-0.1197);
+    w60 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w55 = w60*w55;
     w55 = w52-w55;
     w55 = w4*w55;
-    w62 = 0.1197;
+    w62 = 0.1197;  /* -joints[2].origin.xyz[1], m */
     w62 = w62*w57;
     w49 = w7*w49;
     w36 = w8*w36;
@@ -3677,7 +3677,7 @@ int ur5_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
     w47 = w27*w47;
     w48 = w21*w47;
     w39 = w39+w48;
-    w48 = 0.089159;
+    w48 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w51 = w48+w14;
     w15 = w48-w15;
     w15 = w51-w15;
@@ -4592,11 +4592,11 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     double w96, w97, w98, w99, w100, w101, w102, w103;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.425;
+    w2 = 0.425;  /* joints[2].origin.xyz[2], m */
     w3 = q[1];
     ur5_nonlinear_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.39225;
+    w6 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w7 = q[2];
     ur5_nonlinear_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -4604,7 +4604,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w11 = w9-w10;
     w12 = w6*w11;
     w12 = w5+w12;
-    w13 = 0.09465;
+    w13 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w14 = w3*w8;
     w15 = w4*w7;
     w16 = w14+w15;
@@ -4615,7 +4615,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w19 = w19+w20;
     w20 = w13*w19;
     w20 = w12-w20;
-    w21 = 0.0823;
+    w21 = 0.0823;  /* tool.xyz[1], m */
     w16 = w16*w17;
     w11 = w11*w18;
     w11 = w16-w11;
@@ -4657,7 +4657,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w37 = w37-w40;
     w35 = w35+w37;
     w37 = 2.3500400000000004;
-    w40 = 0.13585;
+    w40 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w41 = w40*w30;
     w41 = w30*w41;
     w42 = w37*w41;
@@ -4687,7 +4687,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w53 = w2*w34;
     w41 = w41+w53;
     w53 = w2*w33;
-    w54 = (-0.1197);
+    w54 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w55 = w54*w32;
     w53 = w53+w55;
     w55 = w32*w53;
@@ -4789,8 +4789,8 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w82 = w84-w82;
     w61 = w61+w82;
     w65 = w65+w61;
-    w82 = 0.093;
-    w83 = 1.219;
+    w82 = 0.093;  /* joints[4].origin.xyz[1], m */
+    w83 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w84 = w82*w58;
     w88 = w63*w84;
     w89 = w54*w44;
@@ -4836,7 +4836,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w84 = w89+w84;
     w93 = w22*w84;
     w88 = w88-w93;
-    w93 = 9.81;
+    w93 = 9.81;  /* -gravity[2], m/s^2 */
     w94 = w93*w4;
     w95 = w7*w94;
     w93 = w93*w3;
@@ -4851,7 +4851,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w96 = w16*w94;
     w97 = w88+w96;
     w97 = w83*w97;
-    w98 = 0.1879;
+    w98 = 0.1879;  /* joints[5].link.mass, kg */
     w99 = w22*w60;
     w74 = w67*w74;
     w74 = w99-w74;
@@ -4982,7 +4982,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w49 = w7*w46;
     w49 = w71+w49;
     w35 = w35+w49;
-    w49 = 2.275;
+    w49 = 2.275;  /* joints[2].link.mass, kg */
     w34 = w34-w95;
     w34 = w49*w34;
     w60 = w50*w59;
@@ -5144,7 +5144,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w51 = w28+w51;
     w70 = (-0.9554455987809999);
     w51 = w51-w70;
-    w70 = (-0.425);
+    w70 = (-0.425);  /* -joints[2].origin.xyz[2], m */
     w75 = w68*w17;
     w80 = w50-w75;
     w82 = 1.030009275;
@@ -5232,7 +5232,7 @@ int ur5_nonlinear_forward_dynamics(const double *q, const double *qd, const doub
     w51 = w54*w80;
     w51 = w49-w51;
     w51 = w4*w51;
-    w57 = 0.1197;
+    w57 = 0.1197;  /* -joints[2].origin.xyz[1], m */
     w57 = w57*w82;
     w44 = w7*w44;
     w46 = w8*w46;
@@ -5681,11 +5681,11 @@ int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double 
     double w36, w37, w38, w39;
     w0 = q[0];
     ur5_nonlinear_sincos(w0, &w0, &w1);
-    w2 = 0.425;
+    w2 = 0.425;  /* joints[2].origin.xyz[2], m */
     w3 = q[1];
     ur5_nonlinear_sincos(w3, &w3, &w4);
     w5 = w2*w4;
-    w6 = 0.39225;
+    w6 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w7 = q[2];
     ur5_nonlinear_sincos(w7, &w7, &w8);
     w9 = w4*w8;
@@ -5693,7 +5693,7 @@ int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double 
     w11 = w9-w10;
     w12 = w6*w11;
     w12 = w5+w12;
-    w13 = 0.09465;
+    w13 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w8 = w3*w8;
     w4 = w4*w7;
     w7 = w8+w4;
@@ -5704,7 +5704,7 @@ int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double 
     w16 = w16+w17;
     w17 = w13*w16;
     w17 = w12-w17;
-    w18 = 0.0823;
+    w18 = 0.0823;  /* tool.xyz[1], m */
     w7 = w7*w14;
     w11 = w11*w15;
     w7 = w7-w11;
@@ -5724,7 +5724,7 @@ int ur5_nonlinear_endpoint(const double *q, const double *qd, double *x, double 
     w25 = w1*w23;
     w22 = w22+w25;
     x[1] = w22;
-    w22 = 0.089159;
+    w22 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w9 = w10-w9;
     w10 = w9*w15;
     w4 = w4+w8;
@@ -6084,7 +6084,7 @@ int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
     w18 = w3+w18;
     w29 = (-0.9554455987809999);
     w18 = w18-w29;
-    w29 = (-0.425);
+    w29 = (-0.425);  /* -joints[2].origin.xyz[2], m */
     w33 = 0.56875;
     w34 = 0.017784735;
     w35 = w34*w7;
@@ -6099,7 +6099,7 @@ int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
     w39 = 0.01566175149;
     w40 = w38+w39;
     w18 = w18-w40;
-    w40 = 0.425;
+    w40 = 0.425;  /* joints[2].origin.xyz[2], m */
     w41 = w40*w36;
     w42 = w39-w41;
     w18 = w18-w42;
@@ -6147,7 +6147,7 @@ int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
     w0 = w0-w9;
     w0 = w0-w9;
     inertia[0] = w0;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w9 = 2.3500400000000004;
     w9 = w9+w36;
     w15 = 2.0828824999999997;
@@ -6173,11 +6173,11 @@ int ur5_nonlinear_mass_matrix(const double *q, double *inertia) {
     w13 = w12+w13;
     w17 = w4*w13;
     w17 = w16-w17;
-    w18 = (-0.1197);
+    w18 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w28 = w18*w34;
     w28 = w17-w28;
     w28 = w2*w28;
-    w29 = 0.1197;
+    w29 = 0.1197;  /* -joints[2].origin.xyz[1], m */
     w29 = w29*w36;
     w15 = w4*w15;
     w13 = w5*w13;
@@ -6362,7 +6362,7 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w9 = w9-w12;
     w7 = w7+w9;
     w9 = 2.3500400000000004;
-    w12 = 0.13585;
+    w12 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w13 = w12*w3;
     w13 = w3*w13;
     w14 = w9*w13;
@@ -6391,11 +6391,11 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w24 = w24-w27;
     w21 = w21+w24;
     w24 = 0.56875;
-    w27 = 0.425;
+    w27 = 0.425;  /* joints[2].origin.xyz[2], m */
     w28 = w27*w6;
     w13 = w13+w28;
     w28 = w27*w5;
-    w29 = (-0.1197);
+    w29 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w30 = w29*w4;
     w28 = w28+w30;
     w30 = w4*w28;
@@ -6501,8 +6501,8 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w61 = w63-w61;
     w38 = w38+w61;
     w42 = w42+w38;
-    w61 = 0.093;
-    w62 = 1.219;
+    w61 = 0.093;  /* joints[4].origin.xyz[1], m */
+    w62 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w63 = w61*w35;
     w65 = w40*w63;
     w67 = w29*w18;
@@ -6519,7 +6519,7 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w6 = w6-w28;
     w28 = w14*w6;
     w28 = w67-w28;
-    w67 = 0.39225;
+    w67 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w68 = w67*w36;
     w69 = w19*w68;
     w69 = w28-w69;
@@ -6549,7 +6549,7 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w63 = w68+w63;
     w72 = w44*w63;
     w65 = w65-w72;
-    w72 = 9.81;
+    w72 = 9.81;  /* -gravity[2], m/s^2 */
     w73 = w72*w1;
     w74 = w14*w73;
     w72 = w72*w0;
@@ -6564,8 +6564,8 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w75 = w45*w73;
     w76 = w65+w75;
     w76 = w62*w76;
-    w77 = 0.1879;
-    w78 = 0.09465;
+    w77 = 0.1879;  /* joints[5].link.mass, kg */
+    w78 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w79 = w44*w37;
     w53 = w46*w53;
     w53 = w79-w53;
@@ -6696,7 +6696,7 @@ int ur5_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w23 = w14*w20;
     w23 = w46+w23;
     w7 = w7+w23;
-    w23 = 2.275;
+    w23 = 2.275;  /* joints[2].link.mass, kg */
     w6 = w6-w74;
     w6 = w23*w6;
     w25 = w24*w36;
@@ -6839,13 +6839,13 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
-    w0 = 0.13585;
+    w0 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = q[1];
     ur5_nonlinear_sincos(w1, &w2, &w1);
     w3 = q[2];
     ur5_nonlinear_sincos(w3, &w3, &w4);
-    w5 = 2.275;
-    w6 = 9.81;
+    w5 = 2.275;  /* joints[2].link.mass, kg */
+    w6 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w6*w2;
     w8 = w3*w7;
     w6 = w6*w1;
@@ -6854,7 +6854,7 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     w9 = w5*w8;
     w10 = q[3];
     ur5_nonlinear_sincos(w10, &w10, &w11);
-    w12 = 1.219;
+    w12 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w13 = w11*w8;
     w6 = w3*w6;
     w7 = w4*w7;
@@ -6864,7 +6864,7 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     w13 = w12*w7;
     w14 = q[5];
     ur5_nonlinear_sincos(w14, &w14, &w15);
-    w16 = 0.1879;
+    w16 = 0.1879;  /* joints[5].link.mass, kg */
     w17 = q[4];
     ur5_nonlinear_sincos(w17, &w17, &w18);
     w19 = w11*w6;
@@ -6922,13 +6922,13 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     w9 = w1*w9;
     w9 = w16+w9;
     w0 = w0*w9;
-    w9 = 0.093;
+    w9 = 0.093;  /* joints[4].origin.xyz[1], m */
     w13 = w9*w15;
     w15 = w10*w13;
     w16 = 0.017784735;
     w16 = w16*w19;
     w19 = w18*w16;
-    w21 = 0.09465;
+    w21 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w7 = w21*w7;
     w21 = w17*w7;
     w19 = w19-w21;
@@ -6940,7 +6940,7 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     w9 = w10*w9;
     w10 = w11*w13;
     w9 = w9+w10;
-    w10 = 0.39225;
+    w10 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w11 = w17*w14;
     w12 = w18*w12;
     w11 = w11-w12;
@@ -6948,9 +6948,9 @@ int ur5_nonlinear_gravity(const double *q, double *S) {
     w9 = w9+w12;
     w12 = w4*w9;
     w12 = w19-w12;
-    w13 = (-0.1197);
+    w13 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w5 = w13*w5;
-    w14 = 0.425;
+    w14 = 0.425;  /* joints[2].origin.xyz[2], m */
     w11 = w14*w11;
     w5 = w5+w11;
     w5 = w12-w5;
@@ -7021,17 +7021,17 @@ int ur5_nonlinear_jacobian(const double *q, double *J) {
     w0 = q[0];
     ur5_nonlinear_sincos(w0, &w0, &w1);
     w2 = 0.10915;
-    w3 = 0.0823;
+    w3 = 0.0823;  /* tool.xyz[1], m */
     w4 = q[4];
     ur5_nonlinear_sincos(w4, &w4, &w5);
     w6 = w3*w5;
     w2 = w2+w6;
     w7 = w1*w2;
-    w8 = 0.425;
+    w8 = 0.425;  /* joints[2].origin.xyz[2], m */
     w9 = q[1];
     ur5_nonlinear_sincos(w9, &w9, &w10);
     w11 = w8*w10;
-    w12 = 0.39225;
+    w12 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w13 = q[2];
     ur5_nonlinear_sincos(w13, &w13, &w14);
     w15 = w10*w14;
@@ -7039,7 +7039,7 @@ int ur5_nonlinear_jacobian(const double *q, double *J) {
     w17 = w15-w16;
     w18 = w12*w17;
     w18 = w11+w18;
-    w19 = 0.09465;
+    w19 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w14 = w9*w14;
     w10 = w10*w13;
     w13 = w14+w10;
@@ -7242,7 +7242,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w22 = w20+w21;
     w23 = qd[3];
     w24 = w22+w23;
-    w25 = 0.093;
+    w25 = 0.093;  /* joints[4].origin.xyz[1], m */
     w26 = qd[0];
     w2 = w2*w26;
     w27 = w4*w2;
@@ -7257,10 +7257,10 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w28 = w28-w30;
     w30 = w25*w28;
     w31 = w24*w30;
-    w32 = (-0.1197);
+    w32 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w33 = w2*w20;
     w34 = w32*w33;
-    w35 = 0.425;
+    w35 = 0.425;  /* joints[2].origin.xyz[2], m */
     w36 = w35*w2;
     w37 = w3*w36;
     w38 = w32*w2;
@@ -7279,7 +7279,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w20 = w40-w20;
     w36 = w4*w20;
     w36 = w37-w36;
-    w37 = 0.39225;
+    w37 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w40 = w37*w29;
     w41 = w27*w40;
     w36 = w36-w41;
@@ -7313,7 +7313,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w21 = w22+w21;
     w21 = w31-w21;
     w22 = w16*w21;
-    w31 = 0.13585;
+    w31 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w31 = w31*w26;
     w26 = w26*w31;
     w31 = w35*w39;
@@ -7336,7 +7336,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w2 = w2+w27;
     w27 = w15*w2;
     w22 = w22-w27;
-    w27 = 0.09465;
+    w27 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w29 = w10*w34;
     w4 = w9*w4;
     w4 = w29+w4;
@@ -7373,7 +7373,7 @@ int ur5_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) 
     w20 = w20-w25;
     w25 = w18*w20;
     w25 = w32-w25;
-    w28 = 0.0823;
+    w28 = 0.0823;  /* tool.xyz[1], m */
     w30 = w24*w30;
     w4 = w16*w4;
     w4 = w30-w4;
