@@ -13,7 +13,7 @@ from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 
-from cases import ROOT, close  # noqa: E402
+from cases import ROOT, close, spec_text  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
@@ -110,7 +110,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
     checks inputs after computing; a missed element would leak NaNs or a wrong status),
     on a pose arm with run-time M, B, K; the outputs are zero, except a law's torque,
     which is the safe hold when q and qd are finite. The extreme finite doubles pass."""
-    text = (ROOT / "specs" / "ur5.yaml").read_text().replace(
+    text = spec_text("ur5").replace(
         "impedance:", "impedance:\n  runtime: [M, B, K]", 1).replace("name: ur5", "name: ur5rt", 1)
     path = tmp_path / "ur5rt.yaml"
     path.write_text(text)
@@ -208,15 +208,57 @@ def test_generator_id_covers_subpackages_and_templates(tmp_path):
 
     shutil.copytree(ROOT / "impgen", tmp_path / "impgen",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    probe = "from impgen.runtime import _generator_id; print(_generator_id())"
+    probe = "from impgen.runtime.controller import _generator_id; print(_generator_id())"
 
     def generator_id():
         return subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, check=True,
                               capture_output=True, text=True).stdout.strip()
 
     ids = [generator_id()]
-    for changed in ("codegen/templates/hold.c", "codegen/emit.py", "sim/cli.py"):
+    for changed in ("codegen/templates/hold.c", "codegen/emit.py", "sim/run.py",
+                    "contracts.py"):
         with open(tmp_path / "impgen" / changed, "a", encoding="utf-8") as fh:
             fh.write("\n")
         ids.append(generator_id())
     assert len(set(ids)) == len(ids), ids
+
+
+def test_functions_explain_themselves(planar2, tmp_path):
+    """help() and inspect.signature show each function's own arguments (shape, unit, frame),
+    outputs and statuses, read from the manifest; repr names arm, precision and functions."""
+    import inspect
+    import json
+    import pydoc
+
+    manifest = json.loads((ROOT / "generated" / "planar2" / "planar2.json").read_text())
+    docs = set()
+    for entry in manifest["functions"]:
+        fn = getattr(planar2, entry["law"])
+        sig = inspect.signature(fn)
+        assert list(sig.parameters) == [a["name"] for a in entry["inputs"]]
+        for arg in entry["inputs"]:
+            shape = "(" + ", ".join(map(str, arg["shape"])) + ("," if len(arg["shape"]) == 1
+                                                                else "") + ")"
+            assert sig.parameters[arg["name"]].annotation == f"{shape} float64, {arg['unit']}"
+        text = pydoc.render_doc(fn, renderer=pydoc.plaintext)
+        assert f"{entry['law']}{sig}" in text  # documented as a routine with its signature
+        flat = " ".join(text.split())
+        assert f"{entry['name']}: {entry['equation']}" in flat
+        for arg in entry["inputs"] + entry["outputs"]:
+            assert f"{arg['name']} : " in text and " ".join(arg["doc"].split()) in flat
+        for code, status in entry["status_codes"].items():
+            assert f"{code} {status['name']}: {' '.join(status['meaning'].split())}" in flat
+        docs.add(fn.__doc__)
+    assert len(docs) == len(manifest["functions"])  # no generic docstring shared
+    sig = inspect.signature(planar2.impedance)
+    assert "base frame" in planar2.impedance.__doc__ and str(sig.return_annotation).startswith(
+        "tau (2,) float64, N*m")
+    assert "W (2, 2) float64" in str(inspect.signature(planar2.mobility).return_annotation)
+    text = repr(planar2)
+    assert text.startswith("<impgen.Controller 'planar2': 2 joints, task planar, double "
+                           "precision; functions stiffness, ")
+    assert all(f["law"] in text for f in manifest["functions"])
+    assert repr(planar2.gravity) == "<impgen function planar2_gravity(q)>"
+    single = load(ROOT / "specs" / "planar2.yaml", out_dir=tmp_path / "f", precision="single")
+    assert "single precision" in repr(single)
+    assert "q: '(2,) float32, rad'" in str(inspect.signature(single.stiffness))

@@ -5,8 +5,10 @@ frame is kept."""
 
 import casadi as cs
 
+from .. import progress
 from ..contracts import REGISTRY
 from ..arm.kinematics import Arm
+from ..spec import sampling
 from . import (blocks, choice, impedance, arm_functions as plant, stiffness)  # noqa: F401  (each registers its builders)
 from .forces import Forces
 from .setting import Setting, arguments
@@ -24,14 +26,16 @@ def build_laws(spec, model):
     D = hold_damping(spec, model)
     entries = [REGISTRY[name] for name in spec.laws + spec.functions]
     forces = Forces(spec, sym)  # the expressions parsed once, for every frame
-    best = {}
-    for frame in _candidate_frames(model):
-        setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
-                          forces)
-        for entry in entries:
-            fn = entry.build(setting)
-            if entry.name not in best or fn.cost < best[entry.name].cost:
-                best[entry.name] = fn
+    best, frames = {}, _candidate_frames(model)
+    with progress.phase("build the laws", len(frames) * len(entries), "functions") as shown:
+        for k, frame in enumerate(frames):
+            setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
+                              forces)
+            for i, entry in enumerate(entries, 1):
+                fn = entry.build(setting)
+                if entry.name not in best or fn.cost < best[entry.name].cost:
+                    best[entry.name] = fn
+                shown.update(k * len(entries) + i)
     return [best[entry.name] for entry in entries]
 
 
@@ -48,17 +52,15 @@ def hold_damping(spec, model):
     """D (n numbers, N·m·s/rad or N·s/m per joint) of the safe hold S(q) − D·qd.
 
     The spec's ``hold_damping``, else D_jj = HOLD_RATE·I_jj(q_nom), rounded to three
-    significant digits, with q_nom the middle of each joint's limits (0 where the spec
-    does not give both): joint j moving alone under the hold then slows as
+    significant digits, with q_nom the middle of each joint's range
+    (:func:`impgen.spec.sampling.middle`): joint j moving alone under the hold then slows as
     exp(−HOLD_RATE·t), a time constant of 0.1 s (docs/spec.md). I(q_nom) is evaluated
     with CasADi's scalar arithmetic (no BLAS) and the rounding keeps the constants the
     same on every machine.
     """
     if spec.hold_damping is not None:
         return tuple(float(d) for d in spec.hold_damping)
-    q_nom = [0.5 * (j.limits.lower + j.limits.upper)
-             if j.limits.lower is not None and j.limits.upper is not None else 0.0
-             for j in spec.joints]
+    q_nom = sampling.middle(spec)
     q = cs.SX.sym("q", model.n)
     inertia = cs.Function("I", [q], [choice.inertia(Arm(model, q))])(q_nom)
     return tuple(float(f"{HOLD_RATE * float(inertia[j, j]):.3g}") for j in range(model.n))

@@ -1,7 +1,7 @@
 """Load generated C through ctypes and call it with numpy arrays.
 
-``load(path)`` takes a generated folder (with its ``<name>.json`` manifest) or a spec file
-(compiled first, into a cache folder), builds the shared library if needed (into the cache,
+``load(path)`` takes a generated folder (with its ``<name>.json`` manifest), a spec file or
+a :class:`~impgen.spec.Spec` already read (compiled first, into a cache folder), builds the shared library if needed (into the cache,
 :func:`impgen.runtime.compiler.cache_dir`: a generated folder is only read), and returns a
 :class:`Controller` with one method per generated function.
 """
@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import describe
 from .compiler import cache_dir, compile_shared
 from ..contracts import Precision, Status
 from ..errors import ImpgenError, StatusError
@@ -22,10 +23,17 @@ __all__ = ["Controller", "load"]
 
 class Function:
     """One generated C function: checks shapes, calls the C, returns outputs (float64
-    arrays for a double build, float32 for a single-precision one: ``dtype``)."""
+    arrays for a double build, float32 for a single-precision one: ``dtype``).
 
-    def __init__(self, lib, entry, dtype=np.float64):
-        self.dtype = np.dtype(dtype)
+    Its ``__doc__`` and ``__signature__`` are its own, from the manifest entry: ``help()``
+    and ``inspect.signature`` show its arguments with shapes, units and frames, and its
+    statuses (:mod:`impgen.runtime.describe`)."""
+
+    def __init__(self, lib, entry, precision=Precision.DOUBLE, arm=None):
+        self.dtype = np.dtype(precision.dtype)
+        self.__name__ = self.__qualname__ = entry["law"]
+        self.__doc__ = describe.docstring(entry, arm or entry["name"], precision)
+        self.__signature__ = describe.signature(entry, precision)
         self.name = entry["name"]
         self.law = entry["law"]
         self.inputs = entry["inputs"]
@@ -42,6 +50,14 @@ class Function:
         self._batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * (
             len(self.inputs) + len(self.outputs) + 1)
         self._batch.restype = ctypes.c_int
+
+    def __get__(self, obj, objtype=None):
+        """Itself: a descriptor that is not a data descriptor, which makes pydoc (``help``)
+        document it as a routine, with its signature and docstring."""
+        return self
+
+    def __repr__(self):
+        return f"<impgen function {self.name}({', '.join(a['name'] for a in self.inputs)})>"
 
     def _prepare(self, args, kwargs):
         names = [a["name"] for a in self.inputs]
@@ -145,7 +161,7 @@ class Controller:
         self._lib = ctypes.CDLL(str(self.library))
         self.functions = {}
         for entry in self.manifest["functions"]:
-            fn = Function(self._lib, entry, self.precision.dtype)
+            fn = Function(self._lib, entry, self.precision, name)
             self.functions[fn.law] = fn
             setattr(self, fn.law, fn)
 
@@ -153,13 +169,16 @@ class Controller:
     def name(self):
         return self.manifest["name"]
 
+    def __repr__(self):
+        return describe.controller_repr(self.manifest, self.precision, self.folder)
+
 
 def _generator_id():
     """Hash of impgen's own sources (modules and subpackages, the C templates too): a cached
     compile from another generator is not reused."""
     import hashlib
 
-    package = Path(__file__).parent
+    package = Path(__file__).resolve().parents[1]  # impgen/, not only impgen/runtime/
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*")):
         if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
@@ -167,21 +186,23 @@ def _generator_id():
     return digest.hexdigest()[:12]
 
 
-def load(path, out_dir=None, precision=None):
-    """A :class:`Controller` for a generated folder, or for a spec file (compiled first,
-    in ``precision`` if given, else the spec's)."""
-    path = Path(path)
-    if path.is_dir():
-        return Controller(path)
-    from ..pipeline import compile_spec
-    from ..spec.read import load as load_spec
+def load(source, out_dir=None, precision=None):
+    """A :class:`Controller` for a generated folder, or for a spec (a spec file's path,
+    read once, or a :class:`~impgen.spec.Spec`) compiled first into ``out_dir`` (default:
+    a cache folder of its hash) unless a compile of the same spec is there, in
+    ``precision`` if given, else the spec's."""
+    from ..pipeline import compile_spec, read
+    from ..spec import Spec
 
-    spec = load_spec(path)
+    if not isinstance(source, Spec) and Path(source).is_dir():
+        return Controller(source)
+    spec = read(source)
     precision = Precision(precision or spec.precision)
     out = Path(out_dir) if out_dir else (
         cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{precision}-{_generator_id()}")
     manifest = out / f"{spec.name}.json"
-    if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256 \
-            or json.loads(manifest.read_text()).get("precision", "double") != precision.value:
-        compile_spec(path, out, precision=precision)
+    built = json.loads(manifest.read_text()) if manifest.exists() else {}
+    if (built.get("spec_sha256"), built.get("precision", "double")) != (spec.sha256,
+                                                                        precision.value):
+        compile_spec(spec, out, precision=precision)
     return Controller(out)

@@ -7,7 +7,8 @@ import casadi as cs
 import numpy as np
 
 from ..verify import reference
-from ..contracts import JointKind, Task
+from ..contracts import Task
+from ..spec import sampling
 from ..errors import ImpgenError
 from ..arm.geometry import expm, planar_angle
 from .taskspace import lift, task_x
@@ -179,11 +180,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
                            push_width=push_width, push_shape=push_shape,
                            wall_normal=wall_normal, wall_gap=wall_gap, wall_depth=wall_depth,
                            k_wall=k_wall, b_wall=b_wall)
-        env = sc.force
-        force = _force_function(m, lambda t, p, tw: env(t, p, tw) + sampled.f_ext(t))
-        what = sampled.describe()
-        desc = what if name == "free" else f"{sc.description.split('; X0')[0]}; {what}"
-        return replace(sc, move=sampled, force=force, description=desc)
+        return _following(sc, sampled, m)
     if name == "free":
         return Scenario(name, q_init, Move(task, p, r, np.zeros(3), 0.0, axis, 0.0, 0.0),
                         _force_function(m, None), "X0 held at the start")
@@ -191,11 +188,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
         step = name == "step"
         move = Move(task, p, r, offset, angle, axis, 0.0 if step else move_start,
                     0.0 if step else move_time)
-        what = "a step of X0" if step else f"a {move_time:g} s minimum-jerk move of X0"
-        desc = f"{what} by {np.round(move.offset[:task.linear], 4).tolist()} m"
-        if task.angular:
-            desc += f" and {angle:g} rad"
-        return Scenario(name, q_init, move, _force_function(m, None), desc)
+        return Scenario(name, q_init, move, _force_function(m, None), _moved(move, step, angle))
     if name == "push":
         return _push(model, q_init, Move(task, p, r, np.zeros(3), 0.0, axis, 0.0, 0.0),
                      push, push_start, push_width, push_shape)
@@ -203,6 +196,24 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
         return _wall(model, q_init, p, r, axis, wall_normal, wall_gap, wall_depth, k_wall,
                      b_wall)
     raise ImpgenError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}")
+
+
+def _following(sc, sampled, m):
+    """Scenario ``sc`` (free, push or wall) with the X0 and V0 of ``sampled`` (a
+    :class:`Sampled` trajectory) and its f_ext added to the environment's F_int."""
+    env = sc.force
+    force = _force_function(m, lambda t, p, tw: env(t, p, tw) + sampled.f_ext(t))
+    what = sampled.describe()
+    desc = what if sc.name == "free" else f"{sc.description.split('; X0')[0]}; {what}"
+    return replace(sc, move=sampled, force=force, description=desc)
+
+
+def _moved(move, step, angle):
+    """The description of a ``step`` of X0 or a minimum-jerk ``move`` of it."""
+    task = move.task
+    what = "a step of X0" if step else f"a {move.duration:g} s minimum-jerk move of X0"
+    desc = f"{what} by {np.round(move.offset[:task.linear], 4).tolist()} m"
+    return desc + (f" and {angle:g} rad" if task.angular else "")
 
 
 def _push(model, q_init, move, push, t0, w, shape):
@@ -265,20 +276,15 @@ def _conditioning(model, q):
 def default_q_init(spec, model, samples=256):
     """A documented, deterministic, well-conditioned starting configuration (n,).
 
-    The middle of each joint's limits (0 where a joint has none); if J is poorly
-    conditioned there (score below half the best found), the best-conditioned of
-    ``samples`` configurations drawn (seed 0) within the middle half of the limits
-    (±π/2 for unlimited revolute joints, ±0.1 m for unlimited prismatic ones). The score
-    is σ_min/σ_max of J with its linear rows divided by the arm's reach.
+    The middle of each joint's range (:func:`impgen.spec.sampling.joint_ranges`: its
+    limits, 0 where a joint has none); if J is poorly conditioned there (score below half
+    the best found), the best-conditioned of ``samples`` configurations drawn (seed 0)
+    within the middle half of the ranges (±π/2 for unlimited revolute joints, ±0.1 m for
+    unlimited prismatic ones). The score is σ_min/σ_max of J with its linear rows divided
+    by the arm's reach.
     """
-    lo, hi = [], []
-    for joint, body in zip(spec.joints, model.bodies):
-        span = np.pi if body.kind is JointKind.REVOLUTE else 0.2
-        lim = joint.limits
-        lo.append(lim.lower if lim.lower is not None else -span)
-        hi.append(lim.upper if lim.upper is not None else span)
-    lo, hi = np.array(lo, float), np.array(hi, float)
-    mid, quarter = 0.5 * (lo + hi), 0.25 * (hi - lo)
+    lo, hi = sampling.joint_ranges(spec)
+    mid, quarter = sampling.middle(spec), 0.25 * (hi - lo)
     rng = np.random.default_rng(0)
     cands = mid + quarter * rng.uniform(-1.0, 1.0, (samples, model.n))
     scores = [_conditioning(model, q) for q in cands]
