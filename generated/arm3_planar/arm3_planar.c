@@ -77,10 +77,10 @@ static int arm3_planar_stiffness_hold(const double *q, double *tau, int status) 
 }
 
 int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -100,7 +100,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     w5 = w5*w8;
     w5 = w10-w5;
     w7 = w7+w5;
-    w10 = 300.0;
+    w10 = 300.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w11 = x0[1];
     w0 = w0*w1;
     w1 = w4+w2;
@@ -129,8 +129,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
     w1 = w1*w8;
     w0 = w0-w1;
     tau[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -146,7 +145,7 @@ int arm3_planar_stiffness(const double *q, const double *x0, double *tau) {
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_stiffness_hold(q, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -189,11 +188,11 @@ static int arm3_planar_damping_hold(const double *q, const double *qd, double *t
 }
 
 int arm3_planar_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -213,7 +212,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     w5 = w5*w8;
     w5 = w10-w5;
     w7 = w7+w5;
-    w10 = 30.0;
+    w10 = 30.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w11 = v0[1];
     w12 = qd[0];
     w13 = w7*w12;
@@ -255,8 +254,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
     w1 = w1*w4;
     w0 = w0-w1;
     tau[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -273,7 +271,7 @@ int arm3_planar_damping(const double *q, const double *qd, const double *v0, dou
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -316,11 +314,11 @@ static int arm3_planar_stiffness_damping_hold(const double *q, const double *qd,
 }
 
 int arm3_planar_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -340,7 +338,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w5 = w5*w8;
     w5 = w10-w5;
     w7 = w7+w5;
-    w10 = 300.0;
+    w10 = 300.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w11 = x0[1];
     w0 = w0*w1;
     w1 = w4+w2;
@@ -358,7 +356,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w8 = w10*w8;
     w9 = w2*w8;
     w6 = w6-w9;
-    w9 = 30.0;
+    w9 = 30.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w10 = v0[1];
     w11 = qd[0];
     w12 = w7*w11;
@@ -401,8 +399,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
     w1 = w2-w1;
     w0 = w0+w1;
     tau[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -420,7 +417,7 @@ int arm3_planar_stiffness_damping(const double *q, const double *qd, const doubl
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_stiffness_damping_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -463,14 +460,14 @@ static int arm3_planar_impedance_hold(const double *q, const double *qd, double 
 }
 
 int arm3_planar_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
-    w0 = 0.0001;
-    w1 = 3.0;
+    w0 = 0.0001;  /* singular_threshold */
+    w1 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w2 = q[0];
     arm3_planar_sincos(w2, &w3, &w4);
     w5 = w1*w3;
@@ -540,11 +537,11 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w0 = (w0<=w32);
     w0 = (w20!=0.&&w0!=0.);
     w20 = 9.0;
-    w32 = 300.0;
+    w32 = 300.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w33 = x0[0];
     w33 = w33-w21;
     w33 = w32*w33;
-    w34 = 30.0;
+    w34 = 30.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w35 = v0[0];
     w36 = qd[0];
     w37 = w12*w36;
@@ -641,15 +638,15 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w5 = w5-w30;
     w5 = w18*w5;
     w18 = w5*w23;
-    w23 = 20.0;
+    w23 = 20.0;  /* null_space.K[0][0] = null_space.K[1][1] = null_space.K[2][2], N*m/rad */
     w2 = w23*w2;
-    w30 = 5.0;
+    w30 = 5.0;  /* null_space.B[0][0] = null_space.B[1][1] = null_space.B[2][2], N*m*s/rad */
     w31 = w30*w36;
     w2 = w2+w31;
     w2 = w18*w2;
     w31 = w5*w26;
     w24 = w31-w24;
-    w31 = 1.2;
+    w31 = 1.2;  /* null_space.q_rest[1], rad */
     w6 = w31-w6;
     w6 = w23*w6;
     w31 = w30*w38;
@@ -658,7 +655,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     w2 = w2+w6;
     w5 = w5*w29;
     w5 = w28+w5;
-    w6 = 0.8;
+    w6 = 0.8;  /* null_space.q_rest[2], rad */
     w6 = w6-w13;
     w6 = w23*w6;
     w13 = w30*w39;
@@ -813,9 +810,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
     tau[0] = w0;
     tau[1] = w6;
     tau[2] = w5;
-    w0 = 4.0;
-    w0 = (w21!=0.?w0:0.);
-    st[0] = w0;
+    st = (w21!=0.?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -834,7 +829,7 @@ int arm3_planar_impedance(const double *q, const double *qd, const double *x0, c
   if (!arm3_planar_finite(tau, 3)) {
     return arm3_planar_impedance_hold(q, qd, tau, ARM3_PLANAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -851,11 +846,12 @@ int arm3_planar_impedance_packed(const double *in, double *out) {
 }
 
 int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24;
+    int i0;
     w0 = 3.0;
     w1 = q[0];
     arm3_planar_sincos(w1, &w2, &w1);
@@ -991,11 +987,9 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w2!=0.&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1011,7 +1005,7 @@ int arm3_planar_mobility(const double *q, double *W, double *effective_mass) {
     arm3_planar_zero(effective_mass, 2);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -1028,7 +1022,7 @@ int arm3_planar_mobility_packed(const double *in, double *out) {
 }
 
 int arm3_planar_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -1193,8 +1187,7 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
     qdd[0] = w2;
     qdd[1] = w1;
     qdd[2] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1210,7 +1203,7 @@ int arm3_planar_forward_dynamics(const double *q, const double *qd, const double
     arm3_planar_zero(qdd, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -1227,10 +1220,10 @@ int arm3_planar_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w1, &w2);
     w3 = w0*w2;
@@ -1278,8 +1271,7 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
     w1 = w5*w6;
     w0 = w0+w1;
     v[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1296,7 +1288,7 @@ int arm3_planar_endpoint(const double *q, const double *qd, double *x, double *v
     arm3_planar_zero(v, 2);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -1313,7 +1305,7 @@ int arm3_planar_endpoint_packed(const double *in, double *out) {
 }
 
 int arm3_planar_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
     w0 = 9.0;
@@ -1360,8 +1352,7 @@ int arm3_planar_mass_matrix(const double *q, double *inertia) {
     inertia[6] = w2;
     inertia[7] = w4;
     inertia[8] = w3;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1374,7 +1365,7 @@ int arm3_planar_mass_matrix(const double *q, double *inertia) {
     arm3_planar_zero(inertia, 9);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -1391,19 +1382,19 @@ int arm3_planar_mass_matrix_packed(const double *in, double *out) {
 }
 
 int arm3_planar_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14;
     w0 = q[1];
     arm3_planar_sincos(w0, &w1, &w0);
     w2 = qd[0];
-    w3 = 3.0;
+    w3 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w4 = w3*w2;
     w4 = w2*w4;
     w5 = w1*w4;
     w6 = w5+w5;
-    w7 = 0.5;
+    w7 = 0.5;  /* joints[2].link.com[0], m */
     w8 = q[2];
     arm3_planar_sincos(w8, &w9, &w8);
     w4 = w0*w4;
@@ -1446,8 +1437,7 @@ int arm3_planar_bias(const double *q, const double *qd, double *bias) {
     bias[0] = w0;
     bias[1] = w7;
     bias[2] = w13;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1461,7 +1451,7 @@ int arm3_planar_bias(const double *q, const double *qd, double *bias) {
     arm3_planar_zero(bias, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -1478,14 +1468,14 @@ int arm3_planar_bias_packed(const double *in, double *out) {
 }
 
 int arm3_planar_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0;
     w0 = 0.0;
     S[0] = w0;
     S[1] = w0;
     S[2] = w0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1498,7 +1488,7 @@ int arm3_planar_gravity(const double *q, double *S) {
     arm3_planar_zero(S, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -1515,10 +1505,10 @@ int arm3_planar_gravity_packed(const double *in, double *out) {
 }
 
 int arm3_planar_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    w0 = 3.0;
+    w0 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = q[0];
     arm3_planar_sincos(w1, &w2, &w1);
     w3 = w0*w2;
@@ -1557,8 +1547,7 @@ int arm3_planar_jacobian(const double *q, double *J) {
     w0 = w1-w0;
     J[4] = w0;
     J[5] = w2;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1571,7 +1560,7 @@ int arm3_planar_jacobian(const double *q, double *J) {
     arm3_planar_zero(J, 6);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -1588,7 +1577,7 @@ int arm3_planar_jacobian_packed(const double *in, double *out) {
 }
 
 int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12;
@@ -1608,7 +1597,7 @@ int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w9 = w8*w5;
     w9 = w7-w9;
     w10 = qd[0];
-    w11 = 3.0;
+    w11 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w11 = w11*w10;
     w11 = w10*w11;
     w2 = w2*w11;
@@ -1644,8 +1633,7 @@ int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w0 = w0*w2;
     w0 = w1+w0;
     G[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1659,7 +1647,7 @@ int arm3_planar_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     arm3_planar_zero(G, 2);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

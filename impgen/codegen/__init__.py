@@ -5,7 +5,9 @@ impgen emits the C itself from each CasADi Function's instruction list (straight
 over a fixed-size local work array): no CasADi runtime, no globals, no allocation, no
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
 straight-line bodies, :mod:`.source`, :mod:`.header`, :mod:`.manifest`, :mod:`.cmake` and
-:mod:`.cpp` the files (the last two from the manifest), and :mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``).
+:mod:`.cpp` the files (the last two from the manifest), :mod:`.text` the C text they share
+(with the fixed parts as C templates in ``templates/``), and :mod:`.provenance` the
+comments that name the spec entry a constant is.
 """
 
 import json
