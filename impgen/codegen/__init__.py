@@ -6,13 +6,15 @@ over a fixed-size local work array): no CasADi runtime, no globals, no allocatio
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
 straight-line bodies, :mod:`.source`, :mod:`.header`, :mod:`.manifest`, :mod:`.cmake` and
 :mod:`.cpp` the files (the last two from the manifest), :mod:`.text` the C text they share
-(with the fixed parts as C templates in ``templates/``), and :mod:`.provenance` the
-comments that name the spec entry a constant is.
+(with the fixed parts as C templates in ``templates/``), :mod:`.provenance` the comments
+that name the spec entry a constant is, and :mod:`.step` and :mod:`.stepdoc` the stateful
+step's C and its account in the header and the manifest.
 """
 
 import json
 from pathlib import Path
 
+from ..law.step import build_step
 from ..paths import replace_files
 from .cmake import cmake
 from .cpp import cpp_header
@@ -25,11 +27,13 @@ __all__ = ["render", "write", "c_function_body"]
 
 
 def render(spec, model, laws):
-    """All generated files of a spec as {file name: text}."""
-    c_text, works = source(spec, model, laws)
-    abi = manifest(spec, model, laws, works)
+    """All generated files of a spec as {file name: text}; with ``stages``, the stateful
+    step around its impedance law too (:func:`impgen.law.step.build_step`)."""
+    step = build_step(spec, model, laws)
+    c_text, works = source(spec, model, laws, step)
+    abi = manifest(spec, model, laws, works, step)
     return {
-        f"{spec.name}.h": header(spec, model, laws, works),
+        f"{spec.name}.h": header(spec, model, laws, works, step),
         f"{spec.name}.c": c_text,
         f"{spec.name}.json": json.dumps(abi, indent=2, ensure_ascii=False) + "\n",
         f"{spec.name}.mk": makefile(spec),

@@ -7,21 +7,25 @@ from pathlib import Path
 from ..contracts import REGISTRY, Precision, Status
 from ..version import __version__
 from .compiled_in import CALLING_RULES, compiled_in_lines
+from .stepdoc import step_header
 from .text import (batch_prototype, comment, layout, packed_prototype, prototype, shape_text,
                    status_macro, work_bytes)
 
 __all__ = ["header"]
 
 
-def header(spec, model, laws, works):
+def header(spec, model, laws, works, step=None):
     """The text of ``<name>.h``; ``works``: the work-array length of each function
-    (codegen.source)."""
+    (codegen.source); ``step`` the stateful step (impgen.law.step) or None."""
     P = spec.name.upper()
     out = [*_opening(spec, model), f"#ifndef {P}_H", f"#define {P}_H", "",
-           "#ifdef __cplusplus", 'extern "C" {', "#endif", "", *_macros(spec, model, laws),
+           "#ifdef __cplusplus", 'extern "C" {', "#endif", "",
+           *_macros(spec, model, laws, step),
            "", *_hold_comment(spec, model, laws), *_limits_comment(spec, model)]
     for law in laws:
         out += ["", *_function(spec, law, works[law.name])]
+    if step is not None:
+        out += step_header(spec, step, works)
     out += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {P}_H */", ""]
     return "\n".join(out)
 
@@ -74,7 +78,7 @@ def _numbers(spec):
         "with impgen precision SPEC (docs/precision.md).", " * ", " * ")
 
 
-def _macros(spec, model, laws):
+def _macros(spec, model, laws, step=None):
     """The sizes and the status codes the functions return."""
     P = spec.name.upper()
     out = [f"#define {P}_N {model.n}  /* joints */",
@@ -83,6 +87,8 @@ def _macros(spec, model, laws):
            "",
            "/* Status codes returned by every function (0 is success). */"]
     returned = {code for law in laws for code in law.statuses}
+    if step is not None:
+        returned |= set(step.statuses) | set(step.init_statuses)
     for st in Status:  # BAD_COMMAND (7) only where a function can return it
         if st <= Status.BAD_IMPEDANCE or st in returned:
             out.append(f"#define {P}_{st.name} {int(st)}  /* {st.text} */")

@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import exact
 from . import urdf, xacroopts
-from . import behaviour
+from . import behaviour, stages as stages_mod
 from ..contracts import JointKind, Precision, Task
 from .description import (DH, GAIN_MAX, GRAVITY_MAX, INERTIA_KEYS, LAWS, LENGTH_MAX, MASS_MAX,
                           MAX_JOINTS, OTHERS, Friction, Inertial, Joint, Limits, Placement,
@@ -148,7 +148,7 @@ def _frame_default():
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
         "tip", "hold_damping", "precision", "commands", "torque_limits", "lock",
-        "functions", "xacro_args", "packages"}
+        "functions", "xacro_args", "packages", "stages"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -370,12 +370,14 @@ def loads(text, file="<spec>"):
                                     "impedance" in laws and "laws" in value, commands)
     if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
         laws = tuple(law for law in laws if law != "impedance")  # by default only with an M
+    stages = (stages_mod.stages(top.child(value, "stages"), joints, impedance, laws)
+              if "stages" in value else None)
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws,
-                lines=lines, commands=commands, locked=locked,
+                lines=lines, commands=commands, locked=locked, stages=stages,
                 **_options(top, value, task.m, joints))
 
 
