@@ -11,6 +11,7 @@ from ..contracts import Status, builds
 from ..arm.kinematics import task_rows
 from ..arm.linalg import cheapest, householder, householder_q, ldl, ldl_solve, tree_sum
 from .choice import inertia
+from . import limits
 from .function import Hold, Kernel, Solve, hold_note
 
 __all__ = ["impedance"]
@@ -22,7 +23,7 @@ def impedance(s):
     hold = Hold(s.D, s.spec.gravity_compensation)
     return s.law("impedance", tau, status, (s.comp + s.brake, hold), kernel,
                  notes=[*_gravity(s.spec), hold_note(hold), *_notes(s.spec),
-                        *s.gain_notes("KB")])
+                        *limits.notes(s.spec), *s.gain_notes("KB")])
 
 
 def _gravity(spec):
@@ -123,6 +124,7 @@ def _torque(s):
                           + fric)
         # the same torque three ways (they share different parts of the law)
         tau = cheapest(candidates)
+    tau = limits.added(s, tau)  # the joint-limit potential (SINGULAR's fallback too)
     return tau, cs.if_else(regular, Status.OK, Status.SINGULAR), kernel
 
 

@@ -4,6 +4,7 @@ sum: T = Jᵀ·K·(X0 − L(q)) (+ S(q)), T = Jᵀ·B·(V0 − J·qd)."""
 import casadi as cs
 
 from ..contracts import builds
+from . import limits
 from .function import Hold, hold_note
 
 __all__ = ["stiffness", "damping", "stiffness_damping"]
@@ -17,21 +18,23 @@ def _gravity_note(spec):
 @builds("stiffness")
 def stiffness(s):
     hold = Hold((), s.spec.gravity_compensation)
-    return s.law("stiffness", s.stiff + s.comp, s.x_status,
+    return s.law("stiffness", limits.added(s, s.stiff + s.comp), s.x_status,
                  (s.comp + cs.SX.zeros(s.model.n, 1), hold),
-                 notes=[_gravity_note(s.spec), hold_note(hold), *s.gain_notes("K")])
+                 notes=[_gravity_note(s.spec), hold_note(hold), *limits.notes(s.spec),
+                        *s.gain_notes("K")])
 
 
 @builds("damping")
 def damping(s):
     hold = Hold(s.D, False)
-    return s.law("damping", s.damp, cs.SX(0), (s.brake, hold),
-                 notes=[hold_note(hold), *s.gain_notes("B")])
+    return s.law("damping", limits.added(s, s.damp), cs.SX(0), (s.brake, hold),
+                 notes=[hold_note(hold), *limits.notes(s.spec), *s.gain_notes("B")])
 
 
 @builds("stiffness_damping")
 def stiffness_damping(s):
     hold = Hold(s.D, s.spec.gravity_compensation)
-    return s.law("stiffness_damping", s.stiff + s.damp + s.comp, s.x_status,
+    return s.law("stiffness_damping", limits.added(s, s.stiff + s.damp + s.comp), s.x_status,
                  (s.comp + s.brake, hold),
-                 notes=[_gravity_note(s.spec), hold_note(hold), *s.gain_notes("KB")])
+                 notes=[_gravity_note(s.spec), hold_note(hold), *limits.notes(s.spec),
+                        *s.gain_notes("KB")])

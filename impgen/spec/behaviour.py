@@ -1,17 +1,17 @@
 """Reading a spec's desired behaviour: the impedance M, B, K (numbers, run-time inputs or
-expressions of the impedance language), the command set {c} and the null-space posture
-impedance, each checked where it sits (file, line, key)."""
+expressions of the impedance language), the command set {c}, the null-space posture
+impedance and the joint-limit potential, each checked where it sits (file, line, key)."""
 
 import numpy as np
 
 from ..contracts import Task
 from . import matrix
 from .expr import RESERVED
-from .description import (GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance, Nonlinear,
-                          NullSpace, is_identifier)
+from .description import (GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance,
+                          JointLimitPotential, Nonlinear, NullSpace, is_identifier)
 from .yamlsrc import Map, Seq
 
-__all__ = ["impedance", "null_space", "commands"]
+__all__ = ["impedance", "null_space", "commands", "joint_limit_potential"]
 
 
 def _spd_matrix(at, m, task=None, semidefinite=False):
@@ -154,3 +154,56 @@ def null_space(at, n):
     B = _spd_matrix(at.child(value, "B"), n, semidefinite=True)
     q_rest = at.child(value, "q_rest").vector(n, LENGTH_MAX)
     return NullSpace(K, B, q_rest)
+
+
+def _per_joint(at, joints, limit):
+    """One number for every joint, or a list of one per joint, each finite, > 0 and at
+    most ``limit``: n numbers."""
+    value, n = at.value(), len(joints)
+    if not isinstance(value, Seq):
+        return (at.number(lo=0.0, lo_open=True, limit=limit),) * n
+    if len(value) != n:
+        raise at.error(f"expected a number or a list of {n} numbers (one per joint: "
+                       f"{', '.join(j.name for j in joints)}), got a list of {len(value)}")
+    return tuple(at.child(value, i).number(lo=0.0, lo_open=True, limit=limit)
+                 for i in range(n))
+
+
+def joint_limit_potential(at, joints, m, joint_error):
+    """``joint_limit_potential: {margin, gain, null_space_only}`` (docs/spec.md): margin
+    (rad or m) and gain (N·m/rad or N/m), one number or one per joint, each > 0; the
+    margin at most half of each joint's range [lower, upper], which every joint must have;
+    ``null_space_only`` only on a redundant arm (more joints than the ``m`` task
+    coordinates). ``joint_error(i, message)`` is the SpecError at joint i's line."""
+    value = at.mapping({"margin", "gain", "null_space_only"}, required=("margin", "gain"))
+    n = len(joints)
+    margin = _per_joint(at.child(value, "margin"), joints, LENGTH_MAX)
+    gain = _per_joint(at.child(value, "gain"), joints, GAIN_MAX)
+    only = False
+    if "null_space_only" in value:
+        oat = at.child(value, "null_space_only")
+        only = oat.boolean()
+        if only and m >= n:
+            raise oat.error(
+                f"this arm has no null space: its {n} joints and {m} task coordinates make J "
+                "square (or tall), so every joint torque moves the end-point and a "
+                "projection into the null space of J would remove the whole potential; "
+                "null_space_only needs a redundant arm (more joints than task coordinates). "
+                "Leave it out (or false): the potential then acts on the whole torque")
+    lower, upper = [], []
+    for i, joint in enumerate(joints):
+        lo, hi = joint.limits.lower, joint.limits.upper
+        if lo is None or hi is None:
+            missing = " and ".join(k for k, v in (("lower", lo), ("upper", hi)) if v is None)
+            raise joint_error(i, f"joint {joint.name!r} has no {missing} position limit: "
+                                 "joint_limit_potential needs both limits of every joint "
+                                 "(<limit lower= upper=> in a URDF, limits: {lower, upper} "
+                                 "under joints)")
+        half = 0.5 * hi - 0.5 * lo
+        if margin[i] > half:
+            raise at.child(value, "margin").error(
+                f"margin {margin[i]:g} of joint {joint.name!r} is more than half its range "
+                f"[{lo:g}, {hi:g}] ({half:g}): the potential would act at every position")
+        lower.append(float(lo))
+        upper.append(float(hi))
+    return JointLimitPotential(margin, gain, tuple(lower), tuple(upper), only)

@@ -13,7 +13,8 @@ from ..contracts import LAWS, OTHERS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "Command", "Expression", "Nonlinear", "LAWS", "OTHERS", "MAX_JOINTS",
+    "NullSpace", "JointLimitPotential", "Command", "Expression", "Nonlinear", "LAWS", "OTHERS",
+    "MAX_JOINTS",
     "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
@@ -154,6 +155,21 @@ class NullSpace:
 
 
 @dataclass(frozen=True)
+class JointLimitPotential:
+    """The joint-limit potential U(q) = sum_i U_i(q_i) (docs/conventions.md, "Joint-limit
+    potential"): per joint (n numbers each) the ``margin`` (rad or m) inside each limit where
+    U_i rises, the ``gain`` (N·m/rad or N/m) that scales it, and the limits ``lower`` and
+    ``upper`` (rad or m) it keeps the joint from; ``null_space_only``: its torque projected
+    into the null space of J (redundant arms only)."""
+
+    margin: tuple
+    gain: tuple
+    lower: tuple
+    upper: tuple
+    null_space_only: bool = False
+
+
+@dataclass(frozen=True)
 class Spec:
     name: str
     file: str
@@ -175,6 +191,7 @@ class Spec:
     locked: tuple = ()  # (URDF joint, position rad or m, mimic leader or None) merged rigidly
     torque_limits: tuple = None  # n numbers > 0 (N·m or N per joint), or None: no clipping
     functions: tuple = OTHERS  # the functions beside the laws, registry order (`functions:`)
+    joint_limit_potential: object = None  # JointLimitPotential or None
 
     @property
     def n(self):

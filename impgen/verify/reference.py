@@ -41,6 +41,10 @@ object with attributes, for a spec for example::
 - ``torque_limits``: n positive numbers (N·m or N), or absent/None. Every torque a law
   returns (its own, the hold, the singular fallback) is clipped to ±limit; an OK status
   becomes SATURATED where a component was clipped, the others stay.
+- ``joint_limit_potential``: an object with ``margin``, ``gain``, ``lower``, ``upper`` (n
+  numbers each) and ``null_space_only`` (impgen.spec.description.JointLimitPotential), or
+  absent/None. Every law's torque (the singular fallback's too, not the hold) gets
+  :func:`joint_limit_torque`.
 
 ``c`` (len(commands),) is the command vector; None means the commands' defaults. A law reads
 ``c`` only when one of its K, B, M (stiffness: K; damping: B; the others all they use) names
@@ -63,7 +67,7 @@ __all__ = [
     "mass_matrix_dq", "coriolis_matrix", "bias", "gravity_torque", "friction",
     "forward_dynamics", "task_error", "stiffness", "damping", "stiffness_damping",
     "impedance", "stiffness_force", "damping_force", "local_stiffness", "local_damping",
-    "target_energy", "STATUS_OK", "STATUS_NONFINITE_INPUT", "STATUS_BAD_QUATERNION",
+    "target_energy", "joint_limit_energy", "joint_limit_torque", "STATUS_OK", "STATUS_NONFINITE_INPUT", "STATUS_BAD_QUATERNION",
     "STATUS_ORIENTATION_FLIP", "STATUS_SINGULAR", "STATUS_NONFINITE_OUTPUT",
     "STATUS_BAD_IMPEDANCE", "STATUS_BAD_COMMAND", "STATUS_SATURATED", "STATUS_MEANINGS",
 ]
@@ -565,6 +569,68 @@ def _singularity_measure(jac):
     return diag.min() / diag.max()
 
 
+# ---------------------------------------------------------------- joint-limit potential
+
+LIMIT_REACH = 0.99  # the barrier holds to this fraction of the margin, a quadratic beyond
+
+
+def _limit_energy(potential, q):
+    """U_i (n,; J) at q (n,, real or complex: the complex step differentiates it).
+
+    With d the depth of q_i into the margin at either limit and s = d/margin:
+    U_i = gain·margin²/6 · s³/(1 − s) up to s = LIMIT_REACH, beyond it the value, slope and
+    curvature there continued as a quadratic in d; 0 outside the margins."""
+    out = []
+    for qi, lo, hi, margin, gain in zip(q, potential.lower, potential.upper,
+                                        potential.margin, potential.gain):
+        if qi.real > hi - margin:
+            d = qi - (hi - margin)
+        elif qi.real < lo + margin:
+            d = (lo + margin) - qi
+        else:
+            out.append(0.0 * qi)
+            continue
+        s = d / margin
+        scale = gain * margin * margin / 6.0
+        if s.real <= LIMIT_REACH:
+            out.append(scale * s ** 3 / (1.0 - s))
+            continue
+        r = LIMIT_REACH  # U(s) = scale·(1/(1 − s) − 1 − s − s²): its derivatives at r
+        value = scale * r ** 3 / (1.0 - r)
+        slope = scale * (1.0 / (1.0 - r) ** 2 - 1.0 - 2.0 * r) / margin
+        curvature = scale * (2.0 / (1.0 - r) ** 3 - 2.0) / margin ** 2
+        e = d - r * margin
+        out.append(value + slope * e + 0.5 * curvature * e * e)
+    return np.array(out)
+
+
+def joint_limit_energy(params, q):
+    """The potential U(q) = Σ_i U_i (J) of ``params.joint_limit_potential`` at ``q`` (n,)."""
+    return float(np.sum(_limit_energy(_param(params, "joint_limit_potential"),
+                                      np.asarray(q, dtype=float))))
+
+
+def joint_limit_torque(model, params, q):
+    """−∂U/∂q (n,; N·m or N), by the complex step (exact to rounding: U_i depends on q_i
+    alone); with ``null_space_only`` projected as the posture torque is, (1 − Jᵀ·Λ·J·Y)·τ,
+    and zero where J is singular (the impedance law's measure below the threshold). Zeros
+    without ``params.joint_limit_potential``."""
+    potential = _param(params, "joint_limit_potential")
+    if potential is None:
+        return np.zeros(model.n)
+    step = 1e-100
+    q = np.asarray(q, dtype=float)
+    tau = -_limit_energy(potential, q + 1j * step).imag / step
+    if not _param(potential, "null_space_only", False):
+        return tau
+    jac = jacobian(model, q)
+    if not _singularity_measure(jac) >= float(_param(params, "singular_threshold", 1e-4)):
+        return np.zeros(model.n)
+    inertia = mass_matrix(model, q)
+    mobility = jac @ np.linalg.solve(inertia, jac.T)
+    return tau - jac.T @ np.linalg.solve(mobility, jac @ np.linalg.solve(inertia, tau))
+
+
 # inputs each law reads, and the parameters it reads
 _INPUTS = {"stiffness": ("q", "x0"), "damping": ("q", "qd", "v0"),
            "stiffness_damping": ("q", "qd", "x0", "v0"),
@@ -662,6 +728,7 @@ def _unlimited(law, model, params, inputs):
                 tau = tau + _damping_torque(model, params, q, qd, v0, env)
             if law != "damping" and _param(params, "gravity_compensation", True):
                 tau = tau + gravity_torque(model, q)
+        tau = tau + joint_limit_torque(model, params, q)
     if not np.all(np.isfinite(tau)):
         return hold, STATUS_NONFINITE_OUTPUT
     return tau, status
