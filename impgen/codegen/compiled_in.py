@@ -1,12 +1,13 @@
 """What a build has compiled in, stated once for the header comment and the manifest:
 gravity (base frame, m/s²), the tool frame (in the last joint's link frame), joint friction,
-the joints locked off the chain, the end-point impedance M, B, K and, on a redundant arm,
-the posture impedance. Numbers
+the joints locked off the chain, the end-point impedance M, B, K, on a redundant arm the
+posture impedance, and the joint-limit potential. Numbers
 are written with the shortest digits that read back to the same double (``repr``), so
 the text is the same on every machine."""
 
 import numpy as np
 
+from ..law.limits import DELTA, sides
 from ..spec.description import Nonlinear
 
 __all__ = ["compiled_in", "compiled_in_lines", "CALLING_RULES"]
@@ -87,7 +88,40 @@ def compiled_in(spec, model):
         ns = spec.null_space
         out["null_space"] = {"K": _matrix_json(ns.K), "B": _matrix_json(ns.B),
                              "q_rest": [float(v) for v in ns.q_rest]}
+    if spec.joint_limit_potential is not None:
+        lp = spec.joint_limit_potential
+        out["joint_limit_potential"] = {
+            "null_space_only": lp.null_space_only, "barrier_to": 1.0 - DELTA,
+            "joints": [{"joint": j.name, "lower": lo, "upper": hi, "margin": margin,
+                        "gain": gain, "torque_at_limit": side.at_limit,
+                        "stiffness_past_limit": side.stiffness}
+                       for j, lo, hi, margin, gain, side in zip(
+                           spec.joints, lp.lower, lp.upper, lp.margin, lp.gain, sides(lp))]}
     return out
+
+
+def _potential_text(spec):
+    """The header's sentence on the joint-limit potential."""
+    lp = spec.joint_limit_potential
+    units = [j.type.units for j in spec.joints]
+    limits = ", ".join(f"{j.name} [{_num(lo)}, {_num(hi)}] {u[0]}"
+                       for j, u, lo, hi in zip(spec.joints, units, lp.lower, lp.upper))
+    each = [f"margin {_num(margin)} {u[0]}, gain {_num(gain)} {u[3]}/{u[0]} "
+            f"({_num(side.at_limit)} {u[3]} at the limit, {_num(side.stiffness)} "
+            f"{u[3]}/{u[0]} beyond)"
+            for u, margin, gain, side in zip(units, lp.margin, lp.gain, sides(lp))]
+    per_joint = (each[0] + " for every joint" if len(set(each)) == 1 else
+                 "; ".join(f"{j.name} {e}" for j, e in zip(spec.joints, each)))
+    return ("Joint-limit potential (joint_limit_potential): U = sum_i U_i, with d the depth "
+            "of q_i into the margin next to either limit and s = d/margin, U_i = "
+            f"gain.margin^2/6 . s^3/(1 - s)^2 up to s = {_num(1.0 - DELTA)}, continued beyond "
+            "by its Taylor polynomial of degree 2, and 0 outside the margins (C2 "
+            "everywhere). Its torque -dU_i/dq_i pushes joint i away from the limit: "
+            "|dU_i/dq_i| = gain.margin/6 . s^2.(3 - s)/(1 - s)^3, which reaches "
+            "the torque below at the limit and grows linearly beyond. "
+            + ("It acts in the null space of J only (null_space_only, see the laws). "
+               if lp.null_space_only else "")
+            + f"Limits: {limits}; {per_joint}.")
 
 
 def compiled_in_lines(spec, model):
@@ -118,4 +152,6 @@ def compiled_in_lines(spec, model):
                      + "; B = " + _matrix_text(ns.B, ", ".join(u[4] for u in kinds))
                      + "; q_rest = ("
                      + ", ".join(map(_num, ns.q_rest)) + ").")
+    if spec.joint_limit_potential is not None:
+        lines.append(_potential_text(spec))
     return lines

@@ -2,7 +2,7 @@
 torque gets −∂U/∂q, U(q) = Σ_i U_i(d_i) with d_i the depth of q_i into the margin next to
 either of its limits (rad or m):
 
-    U_i = gain·margin²/6 · s³/(1 − s),  s = d/margin,  for 0 <= s <= 1 − DELTA,
+    U_i = gain·margin²/6 · s³/(1 − s)²,  s = d/margin,  for 0 <= s <= 1 − DELTA,
 
 zero outside the margin (d = 0), C² at its inner edge (U, U', U'' are 0 there) and a
 barrier that grows without bound towards the limit; from s = 1 − DELTA on it is continued
@@ -51,8 +51,8 @@ def sides(potential):
     for lo, hi, margin, gain in zip(potential.lower, potential.upper, potential.margin,
                                     potential.gain):
         s = 1.0 - DELTA
-        torque = gain * margin / 6.0 * s * s * (3.0 - 2.0 * s) / (DELTA * DELTA)
-        stiffness = gain / 3.0 * s * (3.0 - 3.0 * s + s * s) / (DELTA * DELTA * DELTA)
+        torque = gain * margin / 6.0 * s * s * (3.0 - s) / (DELTA * DELTA * DELTA)
+        stiffness = gain * s / (DELTA * DELTA * DELTA * DELTA)
         out.append(Side(0.5 * lo + 0.5 * hi, (0.5 * hi - 0.5 * lo) - margin, 1.0 / margin,
                         s * margin, gain / 6.0, torque, stiffness,
                         torque + stiffness * DELTA * margin))
@@ -65,7 +65,7 @@ def gradient(potential, q):
 
     Per joint, x = w − clamp(w, −half, half) (w = q − mid) is the signed depth (+0
     outside the margins), x_c its clamp to ±reach and s = |x_c|/margin:
-    ∂U/∂q = c·x_c·s·(3 − 2s)/(1 − s)² + stiffness·(x − x_c).
+    ∂U/∂q = c·x_c·s·(3 − s)/(1 − s)³ + stiffness·(x − x_c).
     """
     rows = []
     for i, side in enumerate(sides(potential)):
@@ -74,7 +74,7 @@ def gradient(potential, q):
         xc = cs.fmax(cs.fmin(x, side.reach), -side.reach)
         s = cs.fabs(xc) * side.scale
         t = 1 - s
-        rows.append(side.c * (xc * s) * (3 - 2 * s) / (t * t) + side.stiffness * (x - xc))
+        rows.append(side.c * (xc * s) * (3 - s) / (t * t * t) + side.stiffness * (x - xc))
     return cs.vertcat(*rows)
 
 
@@ -130,12 +130,12 @@ def notes(spec):
     if potential is None:
         return []
     if not potential.null_space_only:
-        return ["Joint-limit potential: tau gets -dU/dq (U: see Compiled in), whatever the "
-                "status but the safe hold; zero, bit for bit, where no joint is within its "
-                "margin of a limit."]
+        return ["Joint-limit potential: tau gets -dU/dq (U: see Compiled in; the safe hold "
+                "does not); where no joint is within its margin of a limit, tau is the law "
+                "without it, bit for bit."]
     return ["Joint-limit potential, null space only: tau gets P.(-dU/dq) (U: see Compiled "
             "in), P = 1 - J'.L.J.Y the posture impedance's projector (Y = I^-1, L = "
-            "(J.Y.J')^-1), which adds no end-point acceleration; zero where J is singular "
-            "(min|R_ii|/max|R_ii| of J' = Q.R below "
-            f"{spec.singular_threshold:g}) and, bit for bit, where no joint is within its "
-            "margin of a limit."]
+            "(J.Y.J')^-1), which adds no end-point acceleration (the safe hold does not); "
+            "none where J is singular (min|R_ii|/max|R_ii| of J' = Q.R below "
+            f"{spec.singular_threshold:g}); where no joint is within its margin of a limit, "
+            "tau is the law without it, bit for bit."]

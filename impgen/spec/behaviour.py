@@ -5,6 +5,7 @@ impedance and the joint-limit potential, each checked where it sits (file, line,
 import numpy as np
 
 from ..contracts import Task
+from ..errors import SpecError
 from . import matrix
 from .expr import RESERVED
 from .description import (GAIN_MAX, LENGTH_MAX, Command, Expression, Impedance,
@@ -169,12 +170,18 @@ def _per_joint(at, joints, limit):
                  for i in range(n))
 
 
-def joint_limit_potential(at, joints, m, joint_error):
+def joint_limit_potential(at, joints, m, joint_lines):
     """``joint_limit_potential: {margin, gain, null_space_only}`` (docs/spec.md): margin
     (rad or m) and gain (N·m/rad or N/m), one number or one per joint, each > 0; the
-    margin at most half of each joint's range [lower, upper], which every joint must have;
-    ``null_space_only`` only on a redundant arm (more joints than the ``m`` task
-    coordinates). ``joint_error(i, message)`` is the SpecError at joint i's line."""
+    margin at most half of each joint's range [lower, upper], which every joint must have
+    (a joint without is refused at its line ``joint_lines[i]`` under ``joints``, or, for a
+    URDF's joints, ``joint_lines`` None, at this key's line); ``null_space_only`` only on a
+    redundant arm (more joints than the ``m`` task coordinates)."""
+    def joint_error(i, message):
+        if joint_lines is None:
+            return at.error(message)
+        return SpecError(message, at.file, joint_lines[i], f"joints[{i}]")
+
     value = at.mapping({"margin", "gain", "null_space_only"}, required=("margin", "gain"))
     n = len(joints)
     margin = _per_joint(at.child(value, "margin"), joints, LENGTH_MAX)

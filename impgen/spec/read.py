@@ -257,17 +257,6 @@ def _functions(at):
     return tuple(name for name in OTHERS if name in names)
 
 
-def _potential(at, joints, m, joint_lines):
-    """``joint_limit_potential`` (:func:`impgen.spec.behaviour.joint_limit_potential`); a
-    joint without limits is refused at its line under ``joints``, or for a URDF at this
-    key's line (``joint_lines`` None)."""
-    def joint_error(i, message):
-        if joint_lines is None:
-            return at.error(message + f"; the URDF gives joint {joints[i].name!r}")
-        return SpecError(message, at.file, joint_lines[i], f"joints[{i}]")
-    return behaviour.joint_limit_potential(at, joints, m, joint_error)
-
-
 def loads(text, file="<spec>"):
     """Validate spec ``text`` (YAML, str or UTF-8 bytes) read from ``file``; returns a
     :class:`Spec`."""
@@ -360,9 +349,9 @@ def loads(text, file="<spec>"):
     torque_limits = (_torque_limits(top.child(value, "torque_limits"), joints)
                      if "torque_limits" in value else None)
     functions = _functions(top.child(value, "functions")) if "functions" in value else OTHERS
-    potential = (_potential(top.child(value, "joint_limit_potential"), joints, m,
-                            None if "urdf" in value else joint_lines)
-                 if "joint_limit_potential" in value else None)
+    potential = (behaviour.joint_limit_potential(
+        top.child(value, "joint_limit_potential"), joints, m,
+        None if "urdf" in value else joint_lines) if "joint_limit_potential" in value else None)
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes

@@ -578,7 +578,7 @@ def _limit_energy(potential, q):
     """U_i (n,; J) at q (n,, real or complex: the complex step differentiates it).
 
     With d the depth of q_i into the margin at either limit and s = d/margin:
-    U_i = gain·margin²/6 · s³/(1 − s) up to s = LIMIT_REACH, beyond it the value, slope and
+    U_i = gain·margin²/6 · s³/(1 − s)² up to s = LIMIT_REACH, beyond it the value, slope and
     curvature there continued as a quadratic in d; 0 outside the margins."""
     out = []
     for qi, lo, hi, margin, gain in zip(q, potential.lower, potential.upper,
@@ -593,13 +593,13 @@ def _limit_energy(potential, q):
         s = d / margin
         scale = gain * margin * margin / 6.0
         if s.real <= LIMIT_REACH:
-            out.append(scale * s ** 3 / (1.0 - s))
+            out.append(scale * s ** 3 / (1.0 - s) ** 2)
             continue
-        r = LIMIT_REACH  # U(s) = scale·(1/(1 − s) − 1 − s − s²): its derivatives at r
-        value = scale * r ** 3 / (1.0 - r)
-        slope = scale * (1.0 / (1.0 - r) ** 2 - 1.0 - 2.0 * r) / margin
-        curvature = scale * (2.0 / (1.0 - r) ** 3 - 2.0) / margin ** 2
-        e = d - r * margin
+        u = 1.0 - LIMIT_REACH  # U = scale·(1/u² − 3/u + 2 + s), u = 1 − s: its derivatives
+        value = scale * LIMIT_REACH ** 3 / u ** 2
+        slope = scale * (2.0 / u ** 3 - 3.0 / u ** 2 + 1.0) / margin
+        curvature = scale * (6.0 / u ** 4 - 6.0 / u ** 3) / margin ** 2
+        e = d - LIMIT_REACH * margin
         out.append(value + slope * e + 0.5 * curvature * e * e)
     return np.array(out)
 
