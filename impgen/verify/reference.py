@@ -612,9 +612,9 @@ def joint_limit_energy(params, q):
 
 def joint_limit_torque(model, params, q):
     """−∂U/∂q (n,; N·m or N), by the complex step (exact to rounding: U_i depends on q_i
-    alone); with ``null_space_only`` projected as the posture torque is, (1 − Jᵀ·Λ·J·Y)·τ,
-    and zero where J is singular (the impedance law's measure below the threshold). Zeros
-    without ``params.joint_limit_potential``."""
+    alone); with ``null_space_only`` projected as the posture torque is, (1 − Jᵀ·Λ·J·Y)·τ
+    (Y = I⁻¹, Λ = (J·Y·Jᵀ)⁻¹), and zero where J is singular (the impedance law's measure
+    below the threshold). Zeros without ``params.joint_limit_potential``."""
     potential = _param(params, "joint_limit_potential")
     if potential is None:
         return np.zeros(model.n)
@@ -626,9 +626,11 @@ def joint_limit_torque(model, params, q):
     jac = jacobian(model, q)
     if not _singularity_measure(jac) >= float(_param(params, "singular_threshold", 1e-4)):
         return np.zeros(model.n)
+    # (1 − Jᵀ·Λ·J·Y)·τ = I·N·(Nᵀ·I·N)⁻¹·Nᵀ·τ for any basis N of J's null space (here
+    # from the SVD); the Λ form would square J's condition number
+    null = np.linalg.svd(jac)[2][model.m:].T
     inertia = mass_matrix(model, q)
-    mobility = jac @ np.linalg.solve(inertia, jac.T)
-    return tau - jac.T @ np.linalg.solve(mobility, jac @ np.linalg.solve(inertia, tau))
+    return inertia @ null @ np.linalg.solve(null.T @ inertia @ null, null.T @ tau)
 
 
 # inputs each law reads, and the parameters it reads
