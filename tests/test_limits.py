@@ -353,3 +353,67 @@ def test_urdf_arms_against_the_reference(tmp_path, name, extra):
                 tau, status = call(arm.c, law, values)
                 got = getattr(ref, law)(arm.model, arm.params, **values)
                 assert status == got[1] and close(tau, got[0], RTOL), law
+
+
+# ---------------------------------------------------------------- closed loop
+
+# (arm, law, joint driven, its q_init, how X0 moves: "pan" rotates the whole pose by 1 rad
+# about base z, "tool" turns the tool by 1.5 rad about its own z), both beyond the joint's
+# upper limit; UR5 stiffness_damping without M (no target model to integrate: the law's
+# rates would need a 0.08 ms step there)
+CLOSED = [("ur5", "stiffness_damping", 0, 5.9, "pan"), ("ur5", "impedance", 0, 5.9, "pan"),
+          ("panda", "impedance", 6, 2.0, "tool")]
+
+
+def _drive(folder, name, law, joint, qj, how, extra, step=None):
+    """simulate() of ``law`` from q_init (``joint`` at ``qj``) under the trajectory
+    scenario: X0 moves by minimum jerk over 1 s as ``how`` says, 1 kHz; the run's q."""
+    from impgen.sim.run import simulate
+    from impgen.sim.scenario import default_q_init
+
+    text = limited(name, f"laws: [{law}]\nfunctions: []\n" + extra,
+                   rename="jl" if extra else "free")
+    if law != "impedance":
+        text = re.sub(r"(?m)^  M: .*\n", "", text)
+    path = write(folder, text)
+    spec = spec_mod.load(path)
+    model = model_mod.build(spec)
+    q0 = (np.array(spec.null_space.q_rest) if spec.null_space is not None
+          else default_q_init(spec, model))
+    q0[joint] = qj
+    frame = ref.tool_frame(model, q0)
+    if how == "pan":
+        c, s = np.cos(1.0), np.sin(1.0)
+        p = frame[:3, 3]
+        move = dict(offset=np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ p - p, angle=1.0,
+                    axis=(0.0, 0.0, 1.0))
+    else:
+        move = dict(offset=(0.0, 0.0, 0.0), angle=1.5, axis=tuple(frame[:3, 2]))
+    run = simulate(path, law=law, scenario="trajectory", q_init=q0, duration=2.0,
+                   rate=1000.0, move_start=0.0, move_time=1.0, step=step,
+                   out_dir=folder / f"gen-{spec.name}", **move)
+    return spec, run
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, law, joint, qj, how", CLOSED,
+                         ids=[f"{c[0]}-{c[1]}" for c in CLOSED])
+def test_driven_towards_a_limit_stops_before_it(tmp_path, name, law, joint, qj, how):
+    """A far X0 beyond a joint's upper limit: without the key the joint goes past the
+    limit; with the spec's joint_limit_potential {margin: 0.2, gain: 5.0} it stops before
+    it (at rest at the end, held in its margin, every joint within its limits all along),
+    and a plant step 10 times finer gives the same run (not an artefact of the step)."""
+    _, free = _drive(tmp_path, name, law, joint, qj, how, "")
+    spec, run = _drive(tmp_path, name, law, joint, qj, how, POTENTIAL)
+    lp = spec.joint_limit_potential
+    upper, margin = lp.upper[joint], lp.margin[joint]
+    assert free.arm.q[:, joint].max() > upper + 0.05
+    q = run.arm.q
+    assert q[:, joint].max() < upper - 1e-3, q[:, joint].max()
+    assert np.all(q >= np.array(lp.lower)) and np.all(q <= np.array(lp.upper))
+    assert upper - margin < q[-1, joint] and np.abs(run.arm.qd[-1]).max() < 0.05
+    assert set(run.arm.status_counts) == {Status.OK}
+    if law == "stiffness_damping":  # the cheap one: the same run at a 0.1 ms plant step
+        (tmp_path / "fine").mkdir()
+        _, fine = _drive(tmp_path / "fine", name, law, joint, qj, how, POTENTIAL, step=1e-4)
+        assert np.abs(fine.arm.q - q).max() < 1e-6
