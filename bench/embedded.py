@@ -1,11 +1,12 @@
 """``make bench-embedded`` (and the second half of ``make bench``): impgen's generated C on an
 emulated Cortex-M4F and M7, and the fair CasADi float peer on the same M4F.
 
-For planar2, arm3_planar, puma560, ur5 and panda, every generated function, single and
-double precision, both cores: executed instructions per call (exact, from the emulator;
+For planar2, arm3_planar, puma560, ur5 and panda, and ur5_jlp and panda_jlp (the UR5 and
+the Panda with ``joint_limit_potential: {margin: 0.2, gain: 5.0}``), every generated
+function, single and double precision, both cores: executed instructions per call (exact, from the emulator;
 median and max over random regular states, impgen precision's), the instructions of
 IT blocks that failed their condition and the FPU instructions (one traced state), stack
-high-water mark and ``.text`` bytes (impgen.firmware). Then, per arm, the impedance law of
+high-water mark and ``.text`` bytes (impgen.firmware). Then, per shipped arm, the impedance law of
 the straightforward CasADi route (bench/straightforward.py) as CasADi's float C
 (bench/float_peer.py), on the same core, flags and states, with its error against impgen's
 double build. Writes build/bench/embedded.{md,json} and prints the table.
@@ -13,6 +14,7 @@ double build. Writes build/bench/embedded.{md,json} and prints the table.
 
 import argparse
 import json
+import re
 import statistics
 import sys
 from pathlib import Path
@@ -35,7 +37,10 @@ from impgen.firmware.oncore import OnCore  # noqa: E402
 from impgen.pipeline import compile_spec  # noqa: E402
 from impgen.verify import precision  # noqa: E402
 
-ARMS = ("planar2", "arm3_planar", "puma560", "ur5", "panda")
+ARMS = ("planar2", "arm3_planar", "puma560", "ur5", "panda", "ur5_jlp", "panda_jlp")
+# a shipped spec with lines added: (spec, text appended); the peer is measured on the spec's
+VARIANTS = {"ur5_jlp": ("ur5", "joint_limit_potential: {margin: 0.2, gain: 5.0}\n"),
+            "panda_jlp": ("panda", "joint_limit_potential: {margin: 0.2, gain: 5.0}\n")}
 BUILDS = (("single", "m4f"), ("single", "m7"), ("double", "m4f"), ("double", "m7"))
 STATES, ACCURACY_STATES = 20, 500
 TARGETS = {"ur5": 3000, "panda": 6000}  # instructions per impedance call, single on the M4F
@@ -179,18 +184,35 @@ def ulps(a, b):
             "max_ulp": int(np.abs(ia - ib).max())}
 
 
+def spec_path(arm, folder):
+    """specs/<arm>.yaml, or the variant ``arm`` of :data:`VARIANTS` written into ``folder``
+    (named ``arm``, its relative urdf made absolute)."""
+    if arm not in VARIANTS:
+        return ROOT / "specs" / f"{arm}.yaml"
+    base, extra = VARIANTS[arm]
+    text = (ROOT / "specs" / f"{base}.yaml").read_text().replace(f"name: {base}",
+                                                                 f"name: {arm}", 1)
+    text = re.sub(r"^urdf: (?!pkg://|/)(\S+)$", lambda m: f"urdf: {ROOT / 'specs' / m[1]}",
+                  text, flags=re.M)
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    path = Path(folder) / f"{arm}.yaml"
+    path.write_text(text + extra)
+    return path
+
+
 def run_arm(arm, count, accuracy_states):
-    spec = spec_mod.load(ROOT / "specs" / f"{arm}.yaml")
+    path = spec_path(arm, OUT / arm)
+    spec = spec_mod.load(path)
     md = model_mod.build(spec)
     folders = {p: OUT / arm / p for p in ("single", "double")}
-    for precision, folder in folders.items():
-        compile_spec(ROOT / "specs" / f"{arm}.yaml", folder, precision=precision)
+    for kind, folder in folders.items():  # not `precision`: that is the module
+        compile_spec(path, folder, precision=kind)
     double = load(folders["double"])
     values = precision.inputs(spec, md, double, np.random.default_rng(2026),
                               max(count, accuracy_states))
     impgen, single_oc = impgen_arm(arm, folders, values, count)
     peers = {}
-    if "impedance" in single_oc.entries:
+    if "impedance" in single_oc.entries and arm not in VARIANTS:
         peers = peer_arm(arm, spec, md, {k: v[:accuracy_states] for k, v in values.items()},
                          count, double, single_oc, folders["single"])
     return {"impgen": {f"{p}-{c}": laws for (p, c), laws in impgen.items()}, "peers": peers}

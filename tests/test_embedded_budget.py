@@ -29,7 +29,8 @@ from impgen.verify import precision
 
 BUDGET = json.loads((ROOT / "tests" / "embedded_budget.json").read_text())
 SLACK = 0.10  # a 10 % change in instructions per call is a regression (or a gain to record)
-TARGETS = {"ur5": 3000, "panda": 6000}  # impedance, instructions per call (docs/benchmarks.md)
+TARGETS = {"ur5": 3000, "panda": 6000,  # impedance, instructions per call (docs/benchmarks.md)
+           "ur5_jlp": 3000, "panda_jlp": 6000}  # and with the joint-limit potential
 STACK = 2048  # bytes
 COUNT = 20  # random regular states per function
 
@@ -41,7 +42,10 @@ def on_m4f(request, tmp_path_factory):
     """(arm, OnCore of its single build on the M4F, host float Controller, states)."""
     arm = request.param
     folder = tmp_path_factory.mktemp(f"{arm}-single")
-    path = ROOT / "specs" / f"{arm}.yaml"
+    sys.path.insert(0, str(ROOT / "bench"))
+    from embedded import spec_path
+
+    path = spec_path(arm, folder)
     compile_spec(path, folder / "single", precision="single")
     host = load(folder / "single")
     spec = spec_mod.load(path)

@@ -19,7 +19,8 @@ __all__ = ["Setup", "Samples", "TargetSamples", "Deviation", "Result", "deviatio
 class Setup:
     """How the run was made: spec and law names, scenario, plant ("impgen" or "mujoco"),
     controller rate (Hz, 0 = continuous), integration, duration (s), q_init (n,), the joint
-    names and the task axes of the deviation."""
+    names, the task axes of the deviation and the spec's joint-limit potential (a
+    JointLimitPotential, or None)."""
 
     spec: str
     law: str
@@ -33,6 +34,7 @@ class Setup:
     q_init: np.ndarray
     joints: tuple
     axes: tuple
+    limits: object = None
 
     @property
     def step(self):
@@ -140,12 +142,29 @@ class Result:
         lines.append(f"controller calls {sum(counts.values())}, " + (
             "all status 0" if not bad else "non-zero statuses " + ", ".join(
                 f"{k} ({Status(k).name}): {v}" for k, v in sorted(bad.items()))))
+        if s.limits is not None:
+            lines.append(self._limits_line())
         if self.contact:
             c = self.contact
             lines.append(f"contact force along the wall normal: arm peak {c['peak']:.4g} N, "
                          f"final {c['final']:.4g} N; target peak {c['target_peak']:.4g} N, "
                          f"final {c['target_final']:.4g} N; static {c['static']:.4g} N")
         return "\n".join(lines)
+
+
+    def _limits_line(self):
+        """Where the joints went against their limits, for a spec with the potential."""
+        lp, q = self.setup.limits, self.arm.q
+        lower, upper, margin = (np.array(v) for v in (lp.lower, lp.upper, lp.margin))
+        within = np.any((q > upper - margin) | (q < lower + margin), axis=1)
+        gap = np.minimum(upper - q, q - lower)  # to the nearer limit, negative past it
+        k, j = np.unravel_index(np.argmin(gap), gap.shape)
+        unit = self.model.bodies[j].kind.units[0] if self.model is not None else "rad or m"
+        side = "upper" if upper[j] - q[k, j] < q[k, j] - lower[j] else "lower"
+        return (f"joint-limit potential: a joint within its margin on {int(within.sum())} "
+                f"of {len(q)} rows; closest to a limit: {self.setup.joints[j]}, "
+                f"{gap[k, j]:.4g} {unit} from its {side} limit at t = {self.arm.t[k]:.4g} s "
+                "(the target model leaves the potential out)")
 
 
 def _stats(values, axes):

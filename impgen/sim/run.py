@@ -205,7 +205,8 @@ def simulate(spec_path, law=None, scenario=None, duration=None, rate=1000.0, q_i
     samples = Samples(rec.t, rec.q, rec.qd, rec.tau, rec.status, dict(rec.counts), rec.f, x,
                       x0, p, R, v0)
     setup = Setup(model.name, law, sc.name, sc.description, plant, task, float(rate), st,
-                  float(rec.t[-1]), sc.q_init, tuple(b.name for b in model.bodies), axes(task))
+                  float(rec.t[-1]), sc.q_init, tuple(b.name for b in model.bodies), axes(task),
+                  spec.joint_limit_potential)
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
     per_row = int(round(1.0 / rate / st.target_h)) if rate > 0 else 1
