@@ -6,9 +6,10 @@ Exit status (:data:`EXIT_OK`, :data:`EXIT_INPUT`, :data:`EXIT_INTERNAL`): 0 succ
 problem with the input (spec, URDF, option, output path, file, C compiler), reported as
 one ``error: ...`` line; 3 an internal error of impgen, reported as one line asking for a
 report, with the traceback under ``--debug``. Long work shows its progress on stderr when
-stderr is a terminal (:mod:`impgen.progress`), unless ``--quiet``. Output options are
-declared with ``type=OutputFile`` or ``type=OutputDir`` (:mod:`impgen.paths`) and checked
-before any handler runs.
+stderr is a terminal (:mod:`impgen.progress`), unless ``--quiet``. Output files are
+declared with ``type=OutputFile`` (:mod:`impgen.paths`) and checked before any handler
+runs; the output folder of ``compile -o`` is checked by :func:`impgen.compile_spec`, once,
+before its work.
 """
 
 import argparse
@@ -27,7 +28,7 @@ from . import progress
 from .cli import analyze, simulate
 from .contracts import Precision
 from .errors import ImpgenError, SpecWarning
-from .paths import OutputDir, check_outputs
+from .paths import check_outputs
 from .spec import importer, links
 from .verify import precision
 from .version import __version__
@@ -51,9 +52,10 @@ def get_argument_parser():
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="validate a spec; exit 0, or print the error and exit 2")
     p.add_argument("spec")
-    p = sub.add_parser("compile", help="generate C, header, manifest and make fragment")
+    p = sub.add_parser("compile", help="generate C, header, manifest, make fragment, CMake "
+                                       "file and C++ header")
     p.add_argument("spec")
-    p.add_argument("-o", "--out", type=OutputDir,
+    p.add_argument("-o", "--out",
                    help="output folder (default: generated/<name>)")
     p.add_argument("--precision", choices=[p.value for p in Precision],
                    help="floating-point type of the generated C (default: the spec's "

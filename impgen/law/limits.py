@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as cs
 
 from ..arm import dynamics
-from ..arm.linalg import householder, householder_q, ldl, ldl_solve, tree_sum
+from ..arm.linalg import householder, householder_q, ldl, ldl_solve, qr_regular, tree_sum
 
 __all__ = ["DELTA", "Side", "sides", "gradient", "added", "notes"]
 
@@ -111,13 +111,7 @@ def _null_space(s, grad):
     z = ldl_solve(ldl(G), cs.vertcat(*[tree_sum(N[k][t] * grad[t] for t in range(n))
                                       for k in range(r)]))
     projected = cs.vertcat(*[tree_sum(IN[k][t] * z[k] for k in range(r)) for t in range(n)])
-    size = [cs.fabs(d) for d in diag]
-    big = size[0]
-    for d in size[1:]:
-        big = cs.fmax(big, d)
-    keep = size[0] >= s.spec.singular_threshold * big
-    for d in size[1:]:
-        keep = cs.logic_and(keep, d >= s.spec.singular_threshold * big)
+    keep = qr_regular(diag, s.spec.singular_threshold)
     inside = grad[0] != 0
     for i in range(1, n):
         inside = cs.logic_or(inside, grad[i] != 0)

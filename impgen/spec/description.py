@@ -13,8 +13,8 @@ from ..contracts import LAWS, OTHERS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "JointLimitPotential", "Command", "Expression", "Nonlinear", "LAWS", "OTHERS",
-    "MAX_JOINTS",
+    "NullSpace", "JointLimitPotential", "Command", "Expression", "Nonlinear", "ERROR", "LAWS",
+    "OTHERS", "MAX_JOINTS",
     "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
 ]
@@ -28,13 +28,25 @@ C_KEYWORDS = frozenset(
     "if inline int long register restrict return short signed sizeof static struct switch "
     "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split()
 )
+# ... and C++'s (with its alternative tokens), since <name>.hpp puts the spec's name and
+# command names in C++ code; std too, which namespace impgen::std would hide.
+CXX_KEYWORDS = frozenset(
+    "alignas alignof and and_eq asm bitand bitor bool catch char8_t char16_t char32_t class "
+    "compl concept consteval constexpr constinit const_cast co_await co_return co_yield "
+    "decltype delete dynamic_cast explicit export false friend mutable namespace new "
+    "noexcept not not_eq nullptr operator or or_eq private protected public "
+    "reinterpret_cast requires static_assert static_cast template this thread_local throw "
+    "true try typeid typename using virtual wchar_t xor xor_eq std".split()
+)
 
 
 
 
 def is_identifier(text):
-    """True if ``text`` may name generated C symbols (see :data:`IDENT`), keywords excluded."""
-    return bool(IDENT.fullmatch(text)) and text not in C_KEYWORDS and not keyword.iskeyword(text)
+    """True if ``text`` may name generated C symbols (see :data:`IDENT`), C, C++ and Python
+    keywords excluded."""
+    return (bool(IDENT.fullmatch(text)) and text not in C_KEYWORDS | CXX_KEYWORDS
+            and not keyword.iskeyword(text))
 
 
 # Magnitude bounds of spec numbers (docs/spec.md, "Ranges"), in the key's SI unit: far
@@ -123,15 +135,20 @@ class Expression:
     key: str = None  # dotted path in the spec, for messages
 
 
+ERROR = {"K": "e", "B": "de"}  # the variable of each force: task error, velocity error
+
+
 @dataclass(frozen=True)
 class Nonlinear:
     """A stiffness K[·] or damping B[·] given by expressions (eqs. 9-11): ``kind`` is
     "potential" (K: one P(e), F_K = dP/de), "dissipation" (B: one D(de), F_B = dD/dde),
     "force" (m expressions F(e) or F(de)) or "matrix" (m×m expressions of the commands,
-    row-major); ``exprs`` the Expressions."""
+    row-major); ``exprs`` the Expressions and ``parsed`` each one read and checked once,
+    when the spec is (:class:`impgen.spec.expr.Parsed`, the same order)."""
 
     kind: str
     exprs: tuple
+    parsed: tuple = field(default=(), compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -180,8 +197,9 @@ class Spec:
     task: Task
     impedance: Impedance
     laws: tuple
-    gravity_compensation: bool
+    gravity_compensation: bool = True
     null_space: object = None  # NullSpace or None
+    # flags cond(J) beyond about 1e3-1e4 on 6-joint arms (docs/spec.md)
     singular_threshold: float = 1e-4
     snap_angles: float = 0.0  # rad; 0 snaps only rounding-level differences from k·π/2
     lines: dict = field(default_factory=dict, compare=False, repr=False)
