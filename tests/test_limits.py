@@ -331,6 +331,51 @@ def test_finite_past_the_limit(arms):
     assert status == Status.NONFINITE_OUTPUT and not np.any(tau)  # the hold −D·qd, qd = 0
 
 
+def test_float_build(arms, tmp_path):
+    """The single-precision build with the potential: float only, strict flags, no libm;
+    against the double build at the same float inputs within the bound measured near the
+    limits (docs/precision.md, "Near a joint limit": 6e-4 for the potential alone, 1.5e-4
+    for the laws; held at twice that), same statuses."""
+    import subprocess
+
+    from impgen.pipeline import compile_spec
+
+    arm = arms["arm3_null"]
+    compile_spec(arm.path, tmp_path / "single", precision="single")
+    single = load(tmp_path / "single")
+    source = tmp_path / "single" / f"{arm.spec.name}.c"
+    assert not re.search(r"\bdouble\b", re.sub(r"/\*.*?\*/", "", source.read_text(), flags=re.S))
+    subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror",
+                    "-Wdouble-promotion", "-Wfloat-conversion", "-fno-math-errno", "-c",
+                    f"-I{source.parent}", "-o", str(tmp_path / "x.o"), str(source)], check=True)
+    rng, worst = np.random.default_rng(28), {"alone": 0.0, "laws": 0.0}
+    for _ in range(300):
+        q = arm.near(rng).astype(np.float32).astype(float)
+        values = {k: v.astype(np.float32).astype(float) for k, v in arm.inputs(rng, q).items()}
+        for law in arm.spec.laws:
+            (tau, status), (f, fs) = call(arm.c, law, values), call(single, law, values)
+            assert status == fs
+            worst["laws"] = max(worst["laws"], np.abs(f - tau).max() / (np.abs(tau).max() + 1e-3))
+        tau, f = arm.alone(q)[0], arm.alone(q, single)[0]
+        if np.any(tau):
+            worst["alone"] = max(worst["alone"], np.abs(f - tau).max() / np.abs(tau).max())
+    assert worst["alone"] <= 1.2e-3 and worst["laws"] <= 3e-4, worst
+
+
+def test_simulate_reports_the_margins(arms):
+    """simulate()'s summary says how many rows had a joint within its margin and the
+    closest approach to a limit."""
+    from impgen.sim.run import simulate
+
+    arm = arms["planar2"]
+    run = simulate(arm.path, law="stiffness_damping", duration=0.02,
+                   out_dir=arm.c.folder.parent / "sim")
+    line = run.summary().splitlines()[-1]
+    assert line.startswith("joint-limit potential: a joint within its margin on 0 of 21 rows; "
+                           "closest to a limit: "), line
+    assert "(the target model leaves the potential out)" in line
+
+
 # ---------------------------------------------------------------- URDF arms
 
 @pytest.mark.slow
@@ -413,6 +458,7 @@ def test_driven_towards_a_limit_stops_before_it(tmp_path, name, law, joint, qj, 
     assert np.all(q >= np.array(lp.lower)) and np.all(q <= np.array(lp.upper))
     assert upper - margin < q[-1, joint] and np.abs(run.arm.qd[-1]).max() < 0.05
     assert set(run.arm.status_counts) == {Status.OK}
+    assert "joint-limit potential: a joint within its margin on" in run.summary()
     if law == "stiffness_damping":  # the cheap one: the same run at a 0.1 ms plant step
         (tmp_path / "fine").mkdir()
         _, fine = _drive(tmp_path / "fine", name, law, joint, qj, how, POTENTIAL, step=1e-4)
