@@ -14,9 +14,10 @@ import numpy as np
 from .. import exact
 from ..contracts import JointKind
 from .kinematics import dm, forward_linear, skew, sum_passes, task_rows, task_wrench
-from .linalg import ldl, ldl_half, tree_sum
+from .linalg import householder_q, ldl, ldl_half, tree_sum
 
-__all__ = ["crba", "crba_forms", "mobility_forms", "rnea", "friction", "bias"]
+__all__ = ["crba", "crba_forms", "mobility_forms", "null_space_inertia", "rnea", "friction",
+           "bias"]
 
 
 def _origin_inertia(body):
@@ -170,6 +171,23 @@ def mobility_forms(arm, inertia, tau0=None, in_frame=True, rows=None):
     J = task_rows(arm.model.task, S)
     return [_mobility_crba(inertia, J if rows is None else cs.mtimes(rows, J), tau0),
             _mobility_aba(arm, R, p, P, S, tau0, rows)]
+
+
+def null_space_inertia(arm, reflectors, m):
+    """(N, IN, G) of a redundant arm, from the Householder ``reflectors`` of Jᵀ = Q·R (m
+    task rows): N, an orthonormal basis of J's null space, the last r = n − m columns of Q
+    (r lists of n SX); IN, the columns of I(q)·N, one Newton–Euler pass each at zero
+    velocity and without gravity; G = Nᵀ·I·N (r×r SX, symmetric positive definite)."""
+    n = arm.model.n
+    N = [householder_q(reflectors, [0] * (m + k) + [1] + [0] * (n - m - k - 1))
+         for k in range(n - m)]
+    IN = [rnea(arm, None, cs.vertcat(*col), gravity=False) for col in N]
+    r = len(N)
+    G = cs.SX(r, r)
+    for a in range(r):
+        for b in range(a, r):
+            G[a, b] = G[b, a] = tree_sum(N[a][t] * IN[b][t] for t in range(n))
+    return N, IN, G
 
 
 def _mobility_crba(inertia, J, tau0):

@@ -11,8 +11,9 @@ every status but OK and SINGULAR.
 Modules: ``function`` (what a generated function is), ``setting`` (the symbols and shared
 expressions), ``task`` and ``gains`` (the error and the parameters), one module per family
 of laws (``stiffness``: eqs. (4), (7); ``impedance``: eq. (15); ``plant``; ``blocks``, the
-plant's building blocks), ``choice`` (the cheapest of equivalent forms), ``build`` (the
-registry walk) and ``quantities``.
+plant's building blocks), ``limits`` (the joint-limit potential every law adds),
+``choice`` (the cheapest of equivalent forms), ``build`` (the registry walk) and
+``quantities``.
 """
 
 from .assemble import HOLD_RATE, build_laws, hold_damping

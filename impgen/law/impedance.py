@@ -184,14 +184,8 @@ def _null_space_qdd(arm, qr, rhs, tau0):
     m = len(R)
     y = _forward_substitution(R, rhs)  # Rᵀ·y = rhs
     x = householder_q(reflectors, [y[i] for i in range(m)] + [0] * (n - m))
-    N = [householder_q(reflectors, [0] * (m + k) + [1] + [0] * (n - m - k - 1))
-         for k in range(n - m)]
-    IN = [dynamics.rnea(arm, None, cs.vertcat(*col), gravity=False) for col in N]
+    N, IN, G = dynamics.null_space_inertia(arm, reflectors, m)
     r = len(N)
-    G = cs.SX(r, r)
-    for a in range(r):
-        for b in range(a, r):
-            G[a, b] = G[b, a] = tree_sum(N[a][t] * IN[b][t] for t in range(n))
     b = [tree_sum(IN[k][t] * x[t] for t in range(n)) for k in range(r)]
     if tau0 is not None:
         b = [tree_sum(N[k][t] * tau0[t] for t in range(n)) - b[k] for k in range(r)]

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as cs
 
 from ..arm import dynamics
-from ..arm.linalg import householder, householder_q, ldl, ldl_solve, qr_regular, tree_sum
+from ..arm.linalg import householder, ldl, ldl_solve, qr_regular, tree_sum
 
 __all__ = ["DELTA", "Side", "sides", "gradient", "added", "notes"]
 
@@ -98,16 +98,10 @@ def _null_space(s, grad):
     Zero where J is singular (the impedance law's measure min|R_ii|/max|R_ii| below the
     threshold, where it drops its posture torque too) and, exactly +0, where no joint is in
     its margin."""
-    arm, n, m = s.arm, s.model.n, s.model.m
-    reflectors, diag, _ = householder(arm.J_frame.T)
-    N = [householder_q(reflectors, [0] * (m + k) + [1] + [0] * (n - m - k - 1))
-         for k in range(n - m)]
-    IN = [dynamics.rnea(arm, None, cs.vertcat(*col), gravity=False) for col in N]
+    n = s.model.n
+    reflectors, diag, _ = householder(s.arm.J_frame.T)
+    N, IN, G = dynamics.null_space_inertia(s.arm, reflectors, s.model.m)
     r = len(N)
-    G = cs.SX(r, r)
-    for a in range(r):
-        for b in range(a, r):
-            G[a, b] = G[b, a] = tree_sum(N[a][t] * IN[b][t] for t in range(n))
     z = ldl_solve(ldl(G), cs.vertcat(*[tree_sum(N[k][t] * grad[t] for t in range(n))
                                       for k in range(r)]))
     projected = cs.vertcat(*[tree_sum(IN[k][t] * z[k] for k in range(r)) for t in range(n)])
@@ -129,7 +123,7 @@ def notes(spec):
                 "without it, bit for bit."]
     return ["Joint-limit potential, null space only: tau gets P.(-dU/dq) (U: see Compiled "
             "in), P = 1 - J'.L.J.Y the posture impedance's projector (Y = I^-1, L = "
-            "(J.Y.J')^-1), which adds no end-point acceleration (the safe hold does not); "
+            "(J.Y.J')^-1), which adds no end-point acceleration; not in the safe hold, and "
             "none where J is singular (min|R_ii|/max|R_ii| of J' = Q.R below "
             f"{spec.singular_threshold:g}); where no joint is within its margin of a limit, "
             "tau is the law without it, bit for bit."]
