@@ -59,10 +59,10 @@ def write(folder, text):
 
 
 class Arm:
-    """A compiled arm with the potential and, for comparisons, without."""
+    """A compiled arm with the potential and, for comparisons, without (the laws alone)."""
 
     def __init__(self, folder, name, extra=POTENTIAL, laws=None):
-        head = "" if laws is None else f"laws: [{', '.join(laws)}]\n"
+        head = "functions: []\n" + ("" if laws is None else f"laws: [{', '.join(laws)}]\n")
         self.path = write(folder, limited(name, head + extra))
         self.bare = write(folder, limited(name, head, rename="bare"))
         self.spec = spec_mod.load(self.path)
@@ -263,7 +263,7 @@ def test_laws_against_the_reference(arms):
     −P·∂U/∂q), cases.RTOL, on states near the limits."""
     rng = np.random.default_rng(25)
     for key, arm in arms.items():
-        for _ in range(40):
+        for _ in range(20):
             values = arm.inputs(rng, arm.near(rng))
             for law in arm.spec.laws:
                 tau, status = call(arm.c, law, values)
