@@ -10,7 +10,8 @@ Jacobian is solved by a pivoted LU in C instead (:class:`impgen.law.Kernel`).
 
 import casadi as cs
 
-__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder", "householder_q", "cheapest"]
+__all__ = ["tree_sum", "ldl", "ldl_solve", "ldl_half", "householder", "householder_q", "qr_regular",
+           "cheapest"]
 
 
 def tree_sum(terms):
@@ -120,6 +121,20 @@ def householder_q(reflectors, x):
         scale = beta2 * tree_sum(v[t] * x[j + t] for t in range(len(v)))
         x[j:] = [x[j + t] - scale * half[t] for t in range(len(v))]
     return x
+
+
+def qr_regular(diag, threshold):
+    """SX true when min_j |diag_j| >= ``threshold``·max_j |diag_j|, ``diag`` the R_jj of
+    :func:`householder` (for Jᵀ: a redundant arm's singularity measure, NaN-safe: false)."""
+    size = [cs.fabs(d) for d in diag]
+    big = size[0]
+    for d in size[1:]:
+        big = cs.fmax(big, d)
+    limit = threshold * big
+    regular = size[0] >= limit
+    for d in size[1:]:
+        regular = cs.logic_and(regular, d >= limit)
+    return regular
 
 
 def cheapest(candidates, also=()):
