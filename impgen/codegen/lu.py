@@ -17,12 +17,14 @@ from ..law.lu_plan import plan
 __all__ = ["c_kernel"]
 
 
-def c_kernel(P, n, threshold, pattern, real):
+def c_kernel(P, n, threshold, pattern, real, notes=None, threshold_note=None):
     """Lines of ``static int <P>_lu_solve<n>(const T *J, const T *b, T *x)``: J
     column-major n×n, b (n); returns 1 and x = J⁻¹·b when the Hadamard ratio
     |det J| / Π_j ‖J_j‖ is at least ``threshold``, else 0 and x = 0. ``real``: the
-    :class:`impgen.codegen.real.Real` of the numbers, T its C type."""
-    w = _Kernel(P, n, pattern, real)
+    :class:`impgen.codegen.real.Real` of the numbers, T its C type. ``notes``:
+    {(row, column) of J: text} of constant entries, ``threshold_note`` the threshold's
+    (codegen.provenance), written as comments."""
+    w = _Kernel(P, n, pattern, real, notes or {})
     w.opening(threshold)
     head = len(w.out)
     w.declare()
@@ -33,8 +35,8 @@ def c_kernel(P, n, threshold, pattern, real):
             break
         rows = w.pivot(k, rows)
         w.eliminate(k, rows)
-    w.solve(threshold)
-    body = "\n".join(w.out)
+    w.solve(threshold, threshold_note)
+    body = re.sub(r"/\*.*?\*/", "", "\n".join(w.out), flags=re.S)  # the code, not comments
     scratch = "".join(f", {v}" for v in "mtulcd" if re.search(rf"\b{v}\b", body))
     w.out.insert(head, f"  {w.T} det = {w.one}, colsq = {w.one}, inv[{n}]{scratch};")
     return w.out
@@ -45,8 +47,8 @@ class _Kernel:
     kernel column k (J's column ``cols[k]``; column n is b); ``value`` names each cell that
     is not an exact zero, ``slot[s]`` the original row whose cells slot s holds now."""
 
-    def __init__(self, P, n, pattern, real):
-        self.n, self.pattern = n, pattern
+    def __init__(self, P, n, pattern, real, notes):
+        self.n, self.pattern, self.notes = n, pattern, notes
         self.T, self.zero, self.one, self.real = real.type, real.zero, real.one, real
         self.fabs, self.fmax = real.call("fabs", P), real.call("fmax", P)
         self.P, self.cols = P, plan(pattern)
@@ -89,10 +91,11 @@ class _Kernel:
         ]
 
     def declare(self):
-        """The cells read from J (constant ones as literals) and b, and colsq = Π_j ‖J_j‖²."""
+        """The cells read from J (constant ones as literals, with their comments) and b,
+        and colsq = Π_j ‖J_j‖²."""
         n, cols = self.n, self.cols
         for r in range(n):
-            row = []
+            row, said = [], []
             for k in range(n + 1):
                 c = None if k == n else self.pattern[r][cols[k]]
                 if c == 0.0:
@@ -101,7 +104,10 @@ class _Kernel:
                 src = f"b[{r}]" if k == n else (
                     f"J[{r + n * cols[k]}]" if c is None else self.lit(c))
                 row.append(f"a{r}_{k} = {src}")
-            self.out.append(f"  {self.T} {', '.join(row)};")
+                if c is not None and (r, cols[k]) in self.notes:
+                    said.append(f"a{r}_{k}: {self.notes[(r, cols[k])]}")
+            self.out.append(f"  {self.T} {', '.join(row)};"
+                            + (f"  /* {'; '.join(said)} */" if said else ""))
         for k in range(n):
             terms = [f"{self.value[(r, k)]} * {self.value[(r, k)]}" for r in range(n)
                      if (r, k) in self.value]
@@ -139,11 +145,13 @@ class _Kernel:
             self.out.append(f"  l = {self.cell(s, k)} * inv[{k}];")
             self.out += [f"  {self.define(s, j)} -= l * {self.cell(k, j)};" for j in right]
 
-    def solve(self, threshold):
-        """The regularity test (x = 0 and 0 when it fails), back substitution, return 1."""
+    def solve(self, threshold, note):
+        """The regularity test (x = 0 and 0 when it fails; ``note``: the threshold's
+        comment), back substitution, return 1."""
         n, zero, bound = self.n, self.zero, self.lit(threshold * threshold)
+        said = f"  /* the square of {note} */" if note else ""
         self.out += [
-            f"  if (!(det != {zero} && det * det >= {bound} * colsq)) {{",
+            f"  if (!(det != {zero} && det * det >= {bound} * colsq)) {{{said}",
             "    int i;",
             f"    for (i = 0; i < {n}; ++i) x[i] = {zero};",
             "    return 0;",

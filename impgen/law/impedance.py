@@ -9,8 +9,10 @@ from .. import exact
 from ..spec.description import Nonlinear
 from ..contracts import Status, builds
 from ..arm.kinematics import task_rows
-from ..arm.linalg import cheapest, householder, householder_q, ldl, ldl_solve, tree_sum
+from ..arm.linalg import (cheapest, householder, householder_q, ldl, ldl_solve, qr_regular,
+                          tree_sum)
 from .choice import inertia
+from . import limits
 from .function import Hold, Kernel, Solve, hold_note
 
 __all__ = ["impedance", "torque"]
@@ -22,7 +24,7 @@ def impedance(s):
     hold = Hold(s.D, s.spec.gravity_compensation)
     return s.law("impedance", tau, status, (s.comp + s.brake, hold), kernel,
                  notes=[*_gravity(s.spec), hold_note(hold), *_notes(s.spec),
-                        *s.gain_notes("KB")])
+                        *limits.notes(s.spec), *s.gain_notes("KB")])
 
 
 def _gravity(spec):
@@ -79,7 +81,7 @@ def torque(s):
         regular = regular > 0.5
     else:
         qr = householder(J.T)
-        regular = _qr_regular(qr, spec.singular_threshold)
+        regular = qr_regular(qr[1], spec.singular_threshold)
     # Where J is singular the same Newton–Euler pass runs with zero commanded acceleration
     # and the eq. (4)+(7) wrench in place of -f_int: tau = C + V + S + Jᵀ(K e + B(V0 − V)).
     wrench = cs.if_else(regular, sym["f_int"], -spring_damper)
@@ -87,6 +89,7 @@ def torque(s):
         tau = dynamics.rnea(arm, qd, qdd, gravity=gc, wrench=wrench) + fric
     else:
         tau = _redundant_torque(s, qr, rhs, regular, wrench, fric)
+    tau = limits.added(s, tau)  # the joint-limit potential (SINGULAR's fallback too)
     return tau, cs.if_else(regular, Status.OK, Status.SINGULAR), kernel
 
 
@@ -96,20 +99,6 @@ def _commanded_acceleration(s, force):
     if "M" in s.spec.impedance.runtime:
         return ldl_solve(ldl(s.sym["M"]), force)
     return cs.mtimes(cs.DM(exact.inv(s.spec.impedance.M)), force)
-
-
-def _qr_regular(qr, threshold):
-    """The redundant arm's regularity: the singularity measure min|R_ii|/max|R_ii| of the
-    unpivoted QR ``qr`` of Jᵀ at least ``threshold`` (an SX boolean)."""
-    diag = [cs.fabs(d) for d in qr[1]]
-    big = diag[0]
-    for d in diag[1:]:
-        big = cs.fmax(big, d)
-    limit = threshold * big
-    regular = diag[0] >= limit
-    for d in diag[1:]:
-        regular = cs.logic_and(regular, d >= limit)
-    return regular
 
 
 def _redundant_torque(s, qr, rhs, regular, wrench, fric):
@@ -197,14 +186,8 @@ def _null_space_qdd(arm, qr, rhs, tau0):
     m = len(R)
     y = _forward_substitution(R, rhs)  # Rᵀ·y = rhs
     x = householder_q(reflectors, [y[i] for i in range(m)] + [0] * (n - m))
-    N = [householder_q(reflectors, [0] * (m + k) + [1] + [0] * (n - m - k - 1))
-         for k in range(n - m)]
-    IN = [dynamics.rnea(arm, None, cs.vertcat(*col), gravity=False) for col in N]
+    N, IN, G = dynamics.null_space_inertia(arm, reflectors, m)
     r = len(N)
-    G = cs.SX(r, r)
-    for a in range(r):
-        for b in range(a, r):
-            G[a, b] = G[b, a] = tree_sum(N[a][t] * IN[b][t] for t in range(n))
     b = [tree_sum(IN[k][t] * x[t] for t in range(n)) for k in range(r)]
     if tau0 is not None:
         b = [tree_sum(N[k][t] * tau0[t] for t in range(n)) - b[k] for k in range(r)]

@@ -149,7 +149,7 @@ def simulate(spec, law=None, scenario=None, duration=None, rate=1000.0, q_init=N
     arm = _plant(run.plant, model, qs, sc, st, substeps)
     _check_budget(arm, ctl, sc, run, st, substeps, rows, log)
     rec, p, R = _record(arm, ctl, sc, run, st.h, rows, progress)
-    return _result(model, run, sc, st, rec, p, R, target, qs)
+    return _result(model, run, sc, st, rec, p, R, target, qs, spec.joint_limit_potential)
 
 
 def _settings(spec, law, duration, rate, step, plant, budget, trajectory):
@@ -249,9 +249,10 @@ def _record(arm, ctl, sc, run, h, rows, progress):
     return rec, np.array([a for a, _ in poses]), np.array([b for _, b in poses])
 
 
-def _result(model, run, sc, st, rec, p, R, target, qs):
+def _result(model, run, sc, st, rec, p, R, target, qs, limits=None):
     """The :class:`Result` of a recorded run: the arm's samples and, with a target model,
-    the target's run beside it, the deviation and (with a wall) the contact."""
+    the target's run beside it, the deviation and (with a wall) the contact; ``limits``
+    the spec's joint-limit potential (for the summary), or None."""
     task, rows = model.task, len(rec.t)
     x = np.array([task_x(task, p[k], R[k]) for k in range(rows)])
     x0 = np.array([sc.x0(t) for t in rec.t])
@@ -260,7 +261,7 @@ def _result(model, run, sc, st, rec, p, R, target, qs):
                       x0, p, R, v0)
     setup = Setup(model.name, run.law, sc.name, sc.description, run.plant, task,
                   float(run.rate), st, float(rec.t[-1]), sc.q_init,
-                  tuple(b.name for b in model.bodies), axes(task))
+                  tuple(b.name for b in model.bodies), axes(task), limits)
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
     per_row = int(round(1.0 / run.rate / st.target_h)) if run.rate > 0 else 1

@@ -148,7 +148,7 @@ def _frame_default():
 _TOP = {"name", "description", "gravity", "joints", "tool", "task", "impedance", "laws",
         "gravity_compensation", "null_space", "singular_threshold", "snap_angles", "urdf", "base",
         "tip", "hold_damping", "precision", "commands", "torque_limits", "lock",
-        "functions", "xacro_args", "packages", "stages"}
+        "functions", "xacro_args", "packages", "stages", "joint_limit_potential"}
 
 
 def _urdf_chain(top, value, tool, file):
@@ -334,9 +334,10 @@ def _hold_damping(at, n):
     return (at.number(lo=0.0),) * n
 
 
-def _options(top, value, m, joints):
+def _options(top, value, m, joints, joint_lines):
     """The optional keys of the spec given, as :class:`Spec` keywords (a key not given
-    keeps the Spec's default, docs/spec.md)."""
+    keeps the Spec's default, docs/spec.md); ``joint_lines`` the line of each joint under
+    ``joints``, None for a URDF's."""
     n = len(joints)
     readers = {
         "gravity_compensation": lambda at: at.boolean(),
@@ -348,6 +349,8 @@ def _options(top, value, m, joints):
         "precision": lambda at: Precision(at.string(tuple(p.value for p in Precision))),
         "torque_limits": lambda at: _torque_limits(at, joints),
         "functions": _functions,
+        "joint_limit_potential": lambda at: behaviour.joint_limit_potential(
+            at, joints, m, joint_lines),
     }
     return {key: read(top.child(value, key)) for key, read in readers.items() if key in value}
 
@@ -378,7 +381,8 @@ def loads(text, file="<spec>"):
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws,
                 lines=lines, commands=commands, locked=locked, stages=stages,
-                **_options(top, value, task.m, joints))
+                **_options(top, value, task.m, joints,
+                           None if "urdf" in value else joint_lines))
 
 
 def load(path):
