@@ -127,7 +127,7 @@ def _step(spec, step, real):
     core = step.core
     in_names, out_names = list(core.name_in()), list(core.name_out())
     out_names[out_names.index("law")] = "tau"  # the law's torque straight into tau
-    locals_ = [f"  {T} st[1], ok[1], next[{S}];"]
+    locals_ = ["  int st;", f"  {T} ok[1], next[{S}];"]
     kernel, extra = None, 0
     if step.kernel is not None:
         k = step.kernel.n
@@ -137,11 +137,11 @@ def _step(spec, step, real):
                   [f"lu_regular[0] = ({T}){P}_lu_solve{k}(lu_J, lu_b, lu_x);"])
         extra = step.kernel.work
     body, work = c_function_body(core, in_names, out_names, kernel=kernel, prefix=P,
-                                 precision=spec.precision)
+                                 precision=spec.precision, status=out_names.index("st"))
     lines = [step_prototype(P, step, T) + " {", *locals_, "  int status, held = 1, i;", "  {",
              *["  " + line for line in body], "  }", *_choice(spec, step, real),
              *_written(spec, step, real), "  return status;", "}"]
-    return lines, work + extra + 2 + S
+    return lines, work + extra + 1 + S
 
 
 def _choice(spec, step, real):
@@ -162,7 +162,7 @@ def _choice(spec, step, real):
     lines = ["  /* the state and the inputs are checked after the computation, which is plain",
              "   * IEEE arithmetic (a NaN or infinite value yields NaNs, never undefined",
              "   * behaviour), in the order of the statuses' ranks */",
-             "  status = (int)st[0];",
+             "  status = st;",
              f"  if (!{P}_finite(state, {S}) || ok[0] == {real.zero}) "
              f"status = {mac(Status.BAD_STATE)};",
              f"  else if ({_finite(P, state_args, '           ')}) status = "
