@@ -7552,7 +7552,8 @@ int ur5_nonlinear_step_init(const double *q, double *state) {
 }
 
 int ur5_nonlinear_step(double *state, const double *dt, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau) {
-  double st[1], ok[1], next[19];
+  int st;
+  double ok[1], next[19];
   double lu_J[36], lu_b[6], lu_x[6], lu_regular[1];
   int status, held = 1, i;
   {
@@ -7569,6 +7570,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     double w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131;
     double w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143;
     double w144, w145, w146, w147, w148;
+    int i0, i1, i2, i3, i4, i5;
     w0 = q[1];
     ur5_nonlinear_sincos(w0, &w0, &w1);
     w2 = qd[0];
@@ -8738,38 +8740,34 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w0 = 0.001;
     w1 = w63-w76;
     w1 = fabs(w1);
-    w0 = (w0<w1);
-    w1 = (w0!=0.?w101:0.);
-    w0 = (w0==0.);
+    i0 = (w0<w1);
+    i1 = (i0!=0?2:0);
+    i0 = (i0==0);
     w3 = 3.1405926535897932;
-    w3 = (w3<w61);
-    w4 = 3.0;
-    w3 = (w3!=0.?w4:0.);
-    w0 = (w0!=0.?w3:0.);
-    w0 = w1+w0;
-    w1 = (w0!=w68);
-    w0 = (w1!=0.?w0:0.);
-    w1 = (w1==0.);
-    w3 = (w100<=w99);
-    w3 = (w76!=0.&&w3!=0.);
-    w4 = (w99<=w101);
-    w3 = (w3!=0.&&w4!=0.);
-    w4 = (w146!=0.?w102:0.);
-    w5 = (w4==w68);
-    w6 = 9.0;
-    w6 = (w104!=0.?w6:0.);
-    w6 = (w5!=0.?w6:0.);
-    w5 = (w5==0.);
-    w4 = (w5!=0.?w4:0.);
-    w4 = w6+w4;
-    w4 = (w3!=0.?w4:0.);
-    w3 = (w3==0.);
-    w5 = 7.0;
-    w3 = (w3!=0.?w5:0.);
-    w3 = w4+w3;
-    w1 = (w1!=0.?w3:0.);
-    w0 = w0+w1;
-    st[0] = w0;
+    i2 = (w3<w61);
+    i2 = (i2!=0?3:0);
+    i0 = (i0!=0?i2:0);
+    i0 = i1+i0;
+    i1 = (i0!=0);
+    i0 = (i1!=0?i0:0);
+    i1 = (i1==0);
+    i2 = (w100<=w99);
+    i2 = (1!=0&&i2!=0);
+    i3 = (w99<=w101);
+    i2 = (i2!=0&&i3!=0);
+    i3 = (w146!=0.?4:0);
+    i4 = (i3==0);
+    i5 = (w104!=0.?9:0);
+    i5 = (i4!=0?i5:0);
+    i4 = (i4==0);
+    i3 = (i4!=0?i3:0);
+    i3 = i5+i3;
+    i3 = (i2!=0?i3:0);
+    i2 = (i2==0);
+    i2 = (i2!=0?7:0);
+    i2 = i3+i2;
+    i1 = (i1!=0?i2:0);
+    st = i0+i1;
     w0 = state[0];
     w0 = (w0==w76);
     w1 = (w68<=w105);
@@ -8839,7 +8837,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
   /* the state and the inputs are checked after the computation, which is plain
    * IEEE arithmetic (a NaN or infinite value yields NaNs, never undefined
    * behaviour), in the order of the statuses' ranks */
-  status = (int)st[0];
+  status = st;
   if (!ur5_nonlinear_finite(state, 19) || ok[0] == 0.) status = UR5_NONLINEAR_BAD_STATE;
   else if (!ur5_nonlinear_finite(q, 6) ||
            !ur5_nonlinear_finite(qd, 6)) status = UR5_NONLINEAR_NONFINITE_INPUT;

@@ -419,7 +419,7 @@ int ur5_nonlinear_step_init(const double *q, double *state);
  *   UR5_NONLINEAR_ORIENTATION_FLIP, UR5_NONLINEAR_SINGULAR, UR5_NONLINEAR_NONFINITE_OUTPUT,
  *   UR5_NONLINEAR_BAD_COMMAND, UR5_NONLINEAR_TANK_LIMITED, UR5_NONLINEAR_RATE_LIMITED,
  *   UR5_NONLINEAR_BAD_DT, UR5_NONLINEAR_BAD_STATE.
- * Stack: at most 2208 bytes of intermediates (work_bytes).
+ * Stack: at most 2200 bytes of intermediates (work_bytes).
  */
 int ur5_nonlinear_step(double *state, const double *dt, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau);
 
