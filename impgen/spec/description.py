@@ -13,7 +13,8 @@ from ..contracts import LAWS, OTHERS, JointKind, Precision, Task
 
 __all__ = [
     "Spec", "Joint", "Placement", "DH", "Inertial", "Friction", "Limits", "Impedance",
-    "NullSpace", "Command", "Expression", "Nonlinear", "Tank", "Stages", "LAWS", "OTHERS",
+    "NullSpace", "Command", "Expression", "Nonlinear", "Tank", "Observer", "Stages", "LAWS",
+    "OTHERS",
     "MAX_JOINTS",
     "LENGTH_MAX", "MASS_MAX", "GRAVITY_MAX", "GAIN_MAX",
     "is_identifier", "INERTIA_KEYS", "inertia_matrix", "check_inertia",
@@ -165,6 +166,16 @@ class Tank:
 
 
 @dataclass(frozen=True)
+class Observer:
+    """The stateful step's generalized-momentum observer (docs/conventions.md, "The
+    momentum observer"): ``gain`` K_O per joint (1/s), and whether the step feeds its
+    estimate f_ext to the law as F_int (``feed``) or only reports it."""
+
+    gain: tuple
+    feed: bool = False
+
+
+@dataclass(frozen=True)
 class Stages:
     """What the stateful step ``<name>_step`` adds around the impedance law (docs/spec.md,
     "Stages"); None where the spec leaves a stage out."""
@@ -173,6 +184,7 @@ class Stages:
     torque_rate_limit: tuple = None  # n numbers > 0, N·m/s or N/s per joint
     command_filter: float = None  # s, time constant of the first-order filter
     max_dt: float = None  # s, the largest dt the step accepts
+    observer: object = None  # Observer: the momentum observer's tau_ext and f_ext, or None
 
 
 @dataclass(frozen=True)

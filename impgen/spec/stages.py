@@ -1,8 +1,9 @@
 """Reading a spec's ``stages:``, what the stateful step ``<name>_step`` adds around the
 impedance law (docs/spec.md, "Stages"): the energy tank, the torque-rate limit, the command
-filter and the largest dt, each checked where it sits (file, line, key)."""
+filter, the largest dt and the momentum observer, each checked where it sits (file, line,
+key)."""
 
-from .description import GAIN_MAX, Nonlinear, Stages, Tank
+from .description import GAIN_MAX, Nonlinear, Observer, Stages, Tank
 from .yamlsrc import Seq
 
 __all__ = ["stages", "ENERGY_MAX", "TIME_MAX"]
@@ -10,7 +11,7 @@ __all__ = ["stages", "ENERGY_MAX", "TIME_MAX"]
 ENERGY_MAX = 1e9  # J: the tank's bounds (a 1 kg mass at 45 km/s)
 TIME_MAX = 1e3  # s: the filter's time constant and max_dt
 
-_KEYS = ("energy_tank", "torque_rate_limit", "command_filter", "max_dt")
+_KEYS = ("energy_tank", "torque_rate_limit", "command_filter", "max_dt", "observer")
 
 
 def _tank(at):
@@ -27,7 +28,8 @@ def _tank(at):
 
 
 def _rates(at, joints):
-    """One rate (N·m/s or N/s) for every joint, or a list of one per joint; each > 0."""
+    """One number for every joint, or a list of one per joint; each > 0 (a torque rate,
+    N·m/s or N/s; the observer's gain, 1/s)."""
     value = at.value()
     if not isinstance(value, Seq):
         return (at.number(lo=0.0, lo_open=True, limit=GAIN_MAX),) * len(joints)
@@ -36,6 +38,14 @@ def _rates(at, joints):
                        f"{', '.join(j.name for j in joints)}), got a list of {len(value)}")
     return tuple(at.child(value, i).number(lo=0.0, lo_open=True, limit=GAIN_MAX)
                  for i in range(len(joints)))
+
+
+def _observer(at, joints):
+    """The momentum observer ``{gain: K_O, feed: false}`` (gain in 1/s, required)."""
+    value = at.mapping({"gain", "feed"}, required=("gain",))
+    gain = _rates(at.child(value, "gain"), joints)
+    feed = at.child(value, "feed").boolean() if "feed" in value else False
+    return Observer(gain, feed)
 
 
 def stages(at, joints, impedance, laws):
@@ -63,4 +73,5 @@ def stages(at, joints, impedance, laws):
         "torque_rate_limit" in value) else None
     times = {k: at.child(value, k).number(lo=0.0, lo_open=True, limit=TIME_MAX)
              for k in ("command_filter", "max_dt") if k in value}
-    return Stages(tank, rates, times.get("command_filter"), times.get("max_dt"))
+    observer = _observer(at.child(value, "observer"), joints) if "observer" in value else None
+    return Stages(tank, rates, times.get("command_filter"), times.get("max_dt"), observer)
