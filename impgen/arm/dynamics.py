@@ -2,8 +2,8 @@
 
 Recursive algorithms in link-local frames on an :class:`~impgen.arm.kinematics.Arm`: recursive
 Newton–Euler inverse dynamics (RNEA), the composite rigid-body algorithm (CRBA) for I(q),
-the end-point mobility J·I⁻¹·Jᵀ (also by the articulated-body recursion in one frame) and
-joint friction. Everything is a plain expression of the symbols it is given, so the laws
+the end-point mobility J·I⁻¹·Jᵀ (also by the articulated-body recursion in one frame), the
+generalized momentum and Cᵀ·qd by two momentum passes, and joint friction. Everything is a plain expression of the symbols it is given, so the laws
 in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
 ``I(q)·qdd + C(q, qd) + V(qd) + S(q) = tau + J(q)ᵀ·f_int``.
 """
@@ -16,7 +16,7 @@ from ..contracts import JointKind
 from .kinematics import dm, forward_linear, skew, sum_passes, task_rows, task_wrench
 from .linalg import ldl, ldl_half, tree_sum
 
-__all__ = ["crba", "crba_forms", "mobility_forms", "rnea", "friction", "bias"]
+__all__ = ["crba", "crba_forms", "mobility_forms", "momentum", "rnea", "friction", "bias"]
 
 
 def _origin_inertia(body):
@@ -275,3 +275,55 @@ def bias(arm, model, qd):
     """C(q, qd)·qd + V(qd) + S(q) (n×1): the joint forces at qdd = 0, friction included
     (the plant's side of I·qdd + C + V + S = tau + Jᵀ·f_int)."""
     return rnea(arm, qd, None) + friction(model, qd)
+
+
+def momentum(arm, qd):
+    """(p, Cᵀ(q, qd)·qd) (n×1 each): the generalized momentum p = I(q)·qd and the Coriolis
+    matrix's transpose times qd, the terms of ṗ = tau + Cᵀ·qd − S − V + tau_ext (the
+    momentum observer's, :mod:`impgen.law.observer`), without forming I or C.
+
+    Two O(n) passes in link frames. Forward: each link's spatial velocity V_i = (ω_i, v_i
+    at its origin). Backward: the momentum of the subtree from link i to the tip,
+    h_i = (L_i, K_i about link i's origin), carried down as rnea carries forces. Then
+    p_i = S_iᵀ·h_i and (Cᵀ·qd)_i = ∂T/∂q_i = h_iᵀ·(V_i × S_i), T = ½·qdᵀ·I·qd, S_i the
+    joint's axis as a spatial motion (revolute (ax, 0), prismatic (0, ax)): turning the
+    subtree about axis i at fixed joint rates changes T only through the parent's velocity
+    seen from the subtree, −S_i × V_(i−1), and V_(i−1) × S_i = V_i × S_i. Half the
+    instructions, or fewer, of the gradient of T by reverse-mode AD or of İ·qd − C·qd with
+    İ·qd by forward-mode AD, on random 2- to 7-joint arms.
+    """
+    model = arm.model
+    n = model.n
+    ws, vs = [], []
+    w_p, v_p = cs.SX.zeros(3, 1), cs.SX.zeros(3, 1)
+    for i, body in enumerate(model.bodies):
+        Et, ax = arm.E[i].T, dm(body.axis)
+        w = cs.mtimes(Et, w_p)
+        v = cs.mtimes(Et, v_p + cs.cross(w_p, arm.r[i]))
+        if body.kind is JointKind.REVOLUTE:
+            w = w + ax * qd[i]
+        else:
+            v = v + ax * qd[i]
+        ws.append(w)
+        vs.append(v)
+        w_p, v_p = w, v
+    p, ct = [None] * n, [None] * n
+    L_c = K_c = None
+    for i in reversed(range(n)):
+        body = model.bodies[i]
+        mass, h, io = _origin_inertia(body)
+        h, io, w, v, ax = dm(h), dm(io), ws[i], vs[i], dm(body.axis)
+        L = mass * v + cs.cross(w, h)
+        K = cs.mtimes(io, w) + cs.cross(h, v)
+        if L_c is not None:
+            EL = cs.mtimes(arm.E[i + 1], L_c)
+            L = L + EL
+            K = K + cs.mtimes(arm.E[i + 1], K_c) + cs.cross(arm.r[i + 1], EL)
+        if body.kind is JointKind.REVOLUTE:
+            p[i] = cs.dot(ax, K)
+            ct[i] = cs.dot(K, cs.cross(w, ax)) + cs.dot(L, cs.cross(v, ax))
+        else:
+            p[i] = cs.dot(ax, L)
+            ct[i] = cs.dot(L, cs.cross(w, ax))
+        L_c, K_c = L, K
+    return cs.vertcat(*p), cs.vertcat(*ct)
