@@ -247,6 +247,8 @@ FUNCTIONS = tuple(Function(*args, **kw) for args, kw in (
     (("jacobian", "eq. (2)", "task Jacobian J(q) of the tool point, V = J.qd", ("q",)), {}),
     (("jacobian_dot_qd", "G = Jdot.qd", "velocity-product end-point acceleration "
       "G = Jdot(q, qd).qd", ("q", "qd")), {}),
+    (("momentum_terms", "eq. (14)", "generalized momentum p = I(q).qd and the rest of its "
+      "rate, C'(q, qd).qd - S(q) - V(qd)", ("q", "qd")), {}),
 ))
 REGISTRY = {f.name: f for f in FUNCTIONS}
 LAWS = tuple(f.name for f in FUNCTIONS if f.law)  # what a spec's `laws:` may list

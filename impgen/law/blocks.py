@@ -1,6 +1,6 @@
 """The plant's building blocks as functions of their own, for controller writers who compose
-a law themselves: I(q), the bias C + V + S, the gravity S, the task Jacobian J and
-G = J̇·qd, with the signs of eq. (14), I·qdd + C(q, qd) + V(qd) + S(q) = tau + Jᵀ·f_int.
+a law themselves: I(q), the bias C + V + S, the gravity S, the task Jacobian J,
+G = J̇·qd and the momentum observer's terms p and Cᵀ·qd − S − V, with the signs of eq. (14), I·qdd + C(q, qd) + V(qd) + S(q) = tau + Jᵀ·f_int.
 Task quantities are in the base frame, rows and units as the laws' V; of the forms
 :mod:`impgen.arm.dynamics` and :mod:`impgen.arm.kinematics` give, the cheapest is kept."""
 
@@ -13,7 +13,8 @@ from ..arm.linalg import cheapest
 from . import choice
 from .function import Arg, make
 
-__all__ = ["mass_matrix", "bias", "gravity", "jacobian", "jacobian_dot_qd"]
+__all__ = ["mass_matrix", "bias", "gravity", "jacobian", "jacobian_dot_qd", "momentum_terms",
+           "momentum_unit"]
 
 _SIGNS = ("Signs as in forward_dynamics: I.qdd + C + V + S = tau + J'.f_int, so S(q) is the "
           "torque that holds the arm still against the spec's gravity.")
@@ -104,3 +105,31 @@ def jacobian_dot_qd(s):
     doc = Arg("G", (m,), unit, f"Jdot(q, qd).qd, the velocity-product part of dV/dt = J.qdd "
               f"+ G, V the {_velocity_doc(s)}")
     return make(s.spec, "jacobian_dot_qd", ins, docs, [G], [doc], cs.SX(Status.OK))
+
+
+def momentum_unit(model):
+    """Unit of p_i, per joint: N*m*s (revolute) or N*s (prismatic)."""
+    units = [f"{b.kind.units[3]}*s" for b in model.bodies]
+    return units[0] if len(set(units)) == 1 else ", ".join(units)
+
+
+@builds("momentum_terms")
+def momentum_terms(s):
+    """p = I(q)·qd and Cᵀ(q, qd)·qd − S(q) − V(qd) (n each), by the momentum passes of
+    :func:`impgen.arm.dynamics.momentum`: what a momentum observer integrates,
+    ṗ = tau + (Cᵀ·qd − S − V) + tau_ext."""
+    n = s.model.n
+    ins, docs = _state(s, "q", "qd")
+    p, ctqd = dynamics.momentum(s.arm, s.sym["qd"])
+    rest = ctqd - s.S - dynamics.friction(s.model, s.sym["qd"])
+    p_doc = Arg("p", (n,), momentum_unit(s.model), "generalized momentum I(q).qd, base to tip")
+    rate_doc = Arg("p_rate", (n,), s.docs["tau"].unit, "C'(q, qd).qd - S(q) - V(qd), base to "
+                   "tip: the rate of p but for the torques applied, dp/dt = tau + p_rate + "
+                   "tau_ext (tau_ext = J'.f_int, the environment's)")
+    note = ("For a momentum observer (De Luca and Mattone 2003): r = K_O.(p - p(0) - "
+            "integral of (tau + p_rate + r) dt) tends to tau_ext with time constant 1/K_O. "
+            "C' is the transpose of the Coriolis matrix (C(q, qd) = C.qd of eq. (14), "
+            "Idot = C + C'); neither C nor I is formed. S and V whatever "
+            "gravity_compensation says. " + _SIGNS)
+    return make(s.spec, "momentum_terms", ins, docs, [p, rest], [p_doc, rate_doc],
+                cs.SX(Status.OK), notes=[note])
