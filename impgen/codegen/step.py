@@ -18,7 +18,8 @@ def state_macro(P, name):
 
 
 def step_prototype(P, step, T):
-    params = [f"{T} *state"] + [f"const {T} *{a.name}" for a in step.inputs] + [f"{T} *tau"]
+    params = ([f"{T} *state"] + [f"const {T} *{a.name}" for a in step.inputs] + [f"{T} *tau"]
+              + [f"{T} *{a.name}" for a in step.observed])
     return f"int {P}_step({', '.join(params)})"
 
 
@@ -185,6 +186,21 @@ def _step(spec, step, real):
     if step.has("x_valid"):
         lines += [f"  else if (status != {mac(Status.BAD_STATE)}) "
                   f"state[{state_macro(P, 'x_valid')}] = {real.zero};  /* no refill next */"]
-    lines += [f"  for (i = 0; i < {n}; ++i) state[{tau} + i] = tau[i];", "  return status;",
-              "}"]
+    lines += [f"  for (i = 0; i < {n}; ++i) state[{tau} + i] = tau[i];", *_observed(P, step, real),
+              "  return status;", "}"]
     return lines, work + extra + 2 + S
+
+
+def _observed(P, step, real):
+    """The momentum observer's lines at the end of the step: after a hold its next step
+    starts the integral afresh; tau_ext and f_ext are the state's estimate (the one just
+    computed, or the last one where the step held), 0 for BAD_STATE."""
+    if not step.observed:
+        return []
+    bad = status_macro(P, Status.BAD_STATE)
+    lines = [f"  if (held && status != {bad}) state[{state_macro(P, 'observer_valid')}] = "
+             f"{real.zero};"]
+    for out, field in zip(step.observed, ("observer_r", "observer_f")):
+        lines.append(f"  for (i = 0; i < {out.size}; ++i) {out.name}[i] = status != {bad} ? "
+                     f"state[{state_macro(P, field)} + i] : {real.zero};")
+    return lines

@@ -24,6 +24,11 @@ def stages_text(spec, model):
         parts.append(f"command filter time constant {st.command_filter!r} s")
     if st.max_dt is not None:
         parts.append(f"max_dt {st.max_dt!r} s")
+    if st.observer is not None:
+        parts.append("momentum observer gain K_O " + ", ".join(
+            f"{b.name} {k!r} 1/s" for b, k in zip(model.bodies, st.observer.gain))
+            + (", its f_ext fed to the law as F_int (no f_int input)" if st.observer.feed
+               else ", reported only (the law uses the f_int input)"))
     return (f"Stages of {spec.name}_step (the spec's stages): "
             + ("; ".join(parts) if parts else "none (the state and the dt check only)") + ".")
 
@@ -35,7 +40,9 @@ def stages_json(spec):
                             if tank is not None else None),
             "torque_rate_limit": (list(st.torque_rate_limit)
                                   if st.torque_rate_limit is not None else None),
-            "command_filter": st.command_filter, "max_dt": st.max_dt}
+            "command_filter": st.command_filter, "max_dt": st.max_dt,
+            "observer": ({"gain": list(st.observer.gain), "feed": st.observer.feed}
+                         if st.observer is not None else None)}
 
 
 def state_json(step):
@@ -61,6 +68,17 @@ _NOTES = (
     "law once the inputs are good again. BAD_STATE: the state is not one the step wrote; "
     "only its tau changes; {P}_step_init recovers it.",
 )
+
+
+_OBSERVER = (
+    "The momentum observer (stages.observer): r = K_O.(p - p(0) - integral of (tau + "
+    "C'.qd - S - V + r) dt) with p = I(q).qd tends to the external joint torque tau_ext "
+    "with time constant 1/K_O; per tick the mean of tau_ext is measured from the change "
+    "of p, the torque the last step returned (held over the tick) and the trapezoid of "
+    "C'.qd - S - V, and r follows the first-order filter's exact discretization, so a "
+    "constant tau_ext is recovered exactly at rest. f_ext solves J'.f_ext = tau_ext in "
+    "least squares (0 where J is singular). After a step that returns the hold the "
+    "estimate is kept and the next step starts the integral afresh.")
 
 
 def step_header(spec, step, works):
@@ -95,12 +113,12 @@ def step_header(spec, step, works):
     out += _returns(P, spec, step.init_statuses, works["step_init"])
     out += [" */", init_prototype(P, step, T) + ";", ""]
     out += comment(f"{P}_step: one tick of the impedance law with its stages.", "/* ", " * ")
-    for note in _NOTES:
+    for note in _NOTES + (_OBSERVER,) * bool(step.observed):
         out += comment(note.format(P=P), " * ", " * ")
     out.append(" *")
     out += comment(f"state [{size}] vector, read and written: as set up by {P}_step_init "
                    "and left by the last step.", " *   ", " *     ")
-    for a in (*step.inputs, step.tau):
+    for a in (*step.inputs, step.tau, *step.observed):
         out += comment(f"{a.name} {shape_text(a)} {layout(a)}, {a.unit}: {a.doc}.",
                        " *   ", " *     ")
     out += _returns(P, spec, step.statuses, works["step"])
@@ -136,7 +154,8 @@ def step_manifest(spec, step, works):
          "work_bytes": work_bytes(spec.precision, works["step_init"])},
         {"name": f"{P}_step", "law": "step", "equation": "stages", "wraps": f"{P}_impedance",
          "inputs": [dict(state, inout=True)] + [_arg(a, f"const {T} *") for a in step.inputs],
-         "outputs": [_arg(step.tau, f"{T} *")], "status_codes": codes(step.statuses),
+         "outputs": [_arg(a, f"{T} *") for a in (step.tau, *step.observed)],
+         "status_codes": codes(step.statuses),
          "work_bytes": work_bytes(spec.precision, works["step"]),
          "n_instructions": step.core.n_instructions()},
     ]

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..contracts import Task
 from ..spec.description import Nonlinear
+from . import observer
 
 __all__ = ["Field", "layout", "refill_rows"]
 
@@ -49,7 +50,8 @@ def layout(spec, model, params, tau_unit):
     """The state's fields, in order, for a step whose law reads the run-time ``params``
     (names among "c", "M", "B", "K"), its torque in ``tau_unit``: ``ready``, ``tau``, the applied parameters, the tank
     (``tank_energy`` and the last step's account, ``energy``, ``energy_change``,
-    ``refill``) and what the refill measures from (``x_valid``, ``x_last``, ``v0_last``)."""
+    ``refill``), the momentum observer's (:func:`.observer.fields`) and what the refill
+    measures from (``x_valid``, ``x_last``, ``v0_last``)."""
     n, m, task = model.n, model.m, model.task
     units = task.units()
     specs = [("ready", (1,), "1", "1 once step_init has set the state up; 0 after a "
@@ -73,6 +75,8 @@ def layout(spec, model, params, tau_unit):
                                                "from the tank (negative: released into it)"),
                   ("refill", (1,), "J", "what the damper returned to the tank at the last "
                                         "step (a lower bound of its dissipation)")]
+    if spec.stages.observer is not None:
+        specs += observer.fields(spec, model, tau_unit)
     rows = refill_rows(spec)
     if rows is not None:
         x_doc = ("tool point (x, y) and (cos, sin) of the tool angle" if

@@ -28,7 +28,7 @@ from .. import exact
 from ..arm.kinematics import Arm
 from ..arm.linalg import ldl, ldl_half
 from ..contracts import Status, Task
-from . import impedance as impedance_law
+from . import impedance as impedance_law, observer
 from .assemble import hold_damping
 from .forces import Forces
 from .function import Arg, Kernel, pattern
@@ -48,8 +48,9 @@ class Step:
     ``tau``; the ``core`` Function (module docstring) with its LU ``kernel``; the
     ``statuses`` the step returns; step_init's ``init_inputs``, ``init_statuses`` and
     ``init_check`` (a Function of the run-time M, B, K giving 1 where they pass, or None);
-    the spec's ``stages``, the wrapped impedance ``law``, and whether the tank's fraction
-    is in closed form (``affine``)."""
+    the spec's ``stages``, the wrapped impedance ``law``, whether the tank's fraction
+    is in closed form (``affine``), and the outputs after ``tau`` (``observed``: the
+    momentum observer's tau_ext and f_ext, copied from the state it leaves)."""
 
     fields: tuple
     size: int
@@ -64,6 +65,7 @@ class Step:
     stages: object
     law: object
     affine: bool
+    observed: tuple = ()
 
     def field(self, name):
         return next(f for f in self.fields if f.name == name)
@@ -254,8 +256,9 @@ def _state_ok(spec, read, params, m, precision):
     gains = [k for k in params if k != "c"]
     if gains:
         ok = cs.logic_and(ok, gains_ok({k: _mat(read(k), m) for k in gains}, gains, precision))
-    if refill_rows(spec) is not None:
-        v = read("x_valid")[0]
+    for flag in ("x_valid",) * (refill_rows(spec) is not None) + (
+            "observer_valid",) * (spec.stages.observer is not None):
+        v = read(flag)[0]
         ok = cs.logic_and(ok, cs.logic_or(v == 0, v == 1))
     return ok
 
@@ -294,10 +297,13 @@ def build_step(spec, model, laws):
     need, applied = cs.SX(0), filt
     if stages.energy_tank is not None:
         applied, need, T_new, dHa = _tank(spec, energy, filt, old, read("tank_energy"), refill)
+    observed, f_ext = observer.observe(s, read, dt) if stages.observer else ({}, None)
+    feed = stages.observer is not None and stages.observer.feed  # f_ext as F_int
     # the law at the applied parameters: its kinematics stay shared with the tank's e and ṽ
     late = [solve.J, solve.b] if solve is not None else []
-    tau, status, *late = cs.substitute([tau, status, *late], [runtime[k] for k in params],
-                                       [applied[k] for k in params])
+    tau, status, *late = cs.substitute(
+        [tau, status, *late], [runtime[k] for k in params] + [sym["f_int"]] * feed,
+        [applied[k] for k in params] + [f_ext] * feed)
     status = cs.if_else(status == Status.OK, cs.if_else(need, Status.TANK_LIMITED, Status.OK),
                         status)
     gains = [k for k in params if k != "c"]
@@ -313,9 +319,11 @@ def build_step(spec, model, laws):
                       refill=refill)
     if x is not None:
         pieces.update(x_valid=cs.SX(1), x_last=x, v0_last=sym["v0"][0:at["v0_last"].size])
+    pieces.update(observed)
     nxt = cs.vertcat(*[pieces[f.name] for f in fields])
-    ins = [state, dt] + [sym[k] for k in names if k not in params] + [req[k] for k in params]
-    in_names = ["state", "dt"] + [k for k in names if k not in params] + params
+    measured = [k for k in names if k not in params and not (feed and k == "f_int")]
+    ins = [state, dt] + [sym[k] for k in measured] + [req[k] for k in params]
+    in_names = ["state", "dt"] + measured + params
     outs = [tau, status, _state_ok(spec, read, params, m, spec.precision), nxt]
     out_names = ["law", "st", "ok", "next"]
     kernel = None
@@ -339,8 +347,9 @@ def _step(spec, model, s, law, fields, size, core, kernel, affine, params):
                       "applied one (state B) toward it",
                  "K": "the requested K, row-major, checked as the law's; the step moves the "
                       "applied one (state K) toward it"}
+    feed = stages.observer is not None and stages.observer.feed  # no f_int: f_ext instead
     law_args = [Arg(a.name, a.shape, a.unit, requested[a.name]) if a.name in requested else a
-                for a in law.inputs]
+                for a in law.inputs if not (feed and a.name == "f_int")]
     dt = Arg("dt", (1,), "s", "time since the last step" + (
         f", in (0, {stages.max_dt!r}] (max_dt)" if stages.max_dt is not None else ", > 0")
         + ", else BAD_DT")
@@ -363,4 +372,5 @@ def _step(spec, model, s, law, fields, size, core, kernel, affine, params):
                                      "checked as the law's") for k in gains]
     return Step(fields, size, (dt, *law_args), docs["tau"], core, kernel,
                 tuple(int(c) for c in sorted(codes)), tuple(init_inputs),
-                tuple(int(c) for c in sorted(init_codes)), init_check, stages, law, affine)
+                tuple(int(c) for c in sorted(init_codes)), init_check, stages, law, affine,
+                observer.outputs(spec, model, docs) if stages.observer is not None else ())

@@ -73,7 +73,9 @@ class StepFunction:
         return state
 
     def call(self, *args, **kwargs):
-        """step_init: (state, status); step (state first, updated in place): (tau, status)."""
+        """step_init: (state, status); step (state first, updated in place): (tau, status),
+        or (tau, tau_ext, f_ext, status) with the momentum observer: its outputs, then the
+        status."""
         if self.law == "step_init":
             names = [a["name"] for a in self.inputs]
             arrays = self._arrays(args, kwargs, names)
@@ -85,16 +87,18 @@ class StepFunction:
         state = self._state(args[0])
         names = [a["name"] for a in self.inputs[1:]]
         arrays = self._arrays(args[1:], kwargs, names)
-        tau = np.zeros(int(np.prod(self.outputs[0]["shape"])), dtype=self.dtype)
-        status = self._fn(state.ctypes.data, *[a.ctypes.data for a in arrays], tau.ctypes.data)
-        return tau, status
+        outs = [np.zeros(int(np.prod(o["shape"])), dtype=self.dtype) for o in self.outputs]
+        status = self._fn(state.ctypes.data, *[a.ctypes.data for a in arrays],
+                          *[o.ctypes.data for o in outs])
+        return (*outs, status)
 
     def __call__(self, *args, **kwargs):
-        out, status = self.call(*args, **kwargs)
+        *outs, status = self.call(*args, **kwargs)
+        out = outs[0] if len(outs) == 1 else tuple(outs)
         if status != Status.OK:
             meaning = self.status_codes.get(status, {"meaning": "unknown status"})["meaning"]
             err = StatusError(self.name, status, meaning)
-            err.outputs = [out]
+            err.outputs = list(outs)
             raise err
         return out
 
@@ -124,10 +128,11 @@ class Stepper:
 
     def step(self, dt, *args, **kwargs):
         """One tick: (tau, status) for ``dt`` (s) and the law's inputs (q, qd, x0, v0,
-        f_int, then c and the run-time M, B, K where the spec has them)."""
-        tau, self.status = self._step.call(self.state, np.array([dt], dtype=self.state.dtype),
-                                           *args, **kwargs)
-        return tau, self.status
+        f_int, then c and the run-time M, B, K where the spec has them; no f_int where the
+        observer feeds its f_ext), or (tau, tau_ext, f_ext, status) with the observer."""
+        *outs, self.status = self._step.call(self.state, np.array([dt], dtype=self.state.dtype),
+                                             *args, **kwargs)
+        return (*outs, self.status)
 
     def __getitem__(self, name):
         return self._step.field(self.state, name).copy()
