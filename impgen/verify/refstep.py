@@ -2,8 +2,9 @@
 the tests: the command filter, the energy tank, the torque-rate limit and the statuses as
 docs/conventions.md ("The stateful step") states them, around :func:`reference.impedance`.
 
-It imports nothing of impgen but :mod:`impgen.verify.reference` and its expression
-interpreter :mod:`impgen.verify.refexpr`, and keeps its own status codes, its own state (a
+It imports nothing of impgen but :mod:`impgen.verify.reference`, its expression
+interpreter :mod:`impgen.verify.refexpr` and the momentum observer of
+:mod:`impgen.verify.refobserver`, and keeps its own status codes, its own state (a
 dict of named numpy arrays, compared with the C's fields by name), and its own ways to
 the quantities: the parameters' change of energy from the potential's values (the
 commands' slopes by differences of the potential where it is affine in them), whether it
@@ -13,7 +14,8 @@ ratios of leading principal minors.
 ``params`` is the reference's (M, B, K, runtime, commands, gravity_compensation,
 singular_threshold, hold_damping, torque_limits; a run-time gain is overwritten per call);
 ``stages`` has ``energy_tank`` (``initial``, ``low``, ``high`` or None),
-``torque_rate_limit`` (n numbers or None), ``command_filter`` and ``max_dt`` (s or None).
+``torque_rate_limit`` (n numbers or None), ``command_filter`` and ``max_dt`` (s or None),
+and may have ``observer`` (``gain``, n numbers in 1/s, and ``feed``; or None).
 """
 
 import ast
@@ -21,7 +23,7 @@ import math
 
 import numpy as np
 
-from . import reference, refexpr
+from . import reference, refexpr, refobserver
 
 __all__ = ["RefStep", "OK", "NONFINITE_INPUT", "SINGULAR", "NONFINITE_OUTPUT", "SATURATED",
            "TANK_LIMITED", "RATE_LIMITED", "BAD_DT", "BAD_STATE", "BISECTIONS"]
@@ -91,6 +93,11 @@ class RefStep:
         self.refills = stages.energy_tank is not None and not (
             hasattr(B, "kind") and B.kind != "matrix")
         self.defaults = np.array([c.default for c in self.commands], dtype=float)
+        obs = getattr(stages, "observer", None)
+        self.observer = None if obs is None else refobserver.RefObserver(
+            model, obs.gain, _get(params, "gravity_compensation", True),
+            float(_get(params, "singular_threshold", 1e-4)))
+        self.feed = obs is not None and obs.feed
 
     # ------------------------------------------------------------ pieces
     def _params(self, gains):
@@ -211,6 +218,8 @@ class RefStep:
         if tank is not None:
             state.update(tank_energy=np.array([tank.initial]), energy=np.zeros(1),
                          energy_change=np.zeros(1), refill=np.zeros(1))
+        if self.observer is not None:
+            state.update(self.observer.start())
         if self.refills:
             rows = 4 if self.model.task == "planar_pose" else len(self._x(np.zeros(n)))
             state.update(x_valid=np.zeros(1), x_last=np.zeros(rows),
@@ -227,11 +236,15 @@ class RefStep:
             return False
         if self.refills and state["x_valid"][0] not in (0.0, 1.0):
             return False
+        if self.observer is not None and state["observer_valid"][0] not in (0.0, 1.0):
+            return False
         return all(self._gain_ok(k, state[k]) for k in self.gains)
 
-    def step(self, state, dt, q, qd, x0, v0, f_int, c=None, **gains):
-        """One tick: (tau, status, the new state); ``state`` is not changed."""
+    def step(self, state, dt, q, qd, x0, v0, f_int=None, c=None, **gains):
+        """One tick: (tau, status, the new state); ``state`` is not changed. ``f_int`` is
+        not read where the observer feeds its estimate (None there)."""
         m = self.model.m
+        f_int = np.zeros(m) if f_int is None else f_int
         q, qd, x0, v0, f_int = (np.asarray(a, dtype=float) for a in (q, qd, x0, v0, f_int))
         c = self.defaults if c is None else np.asarray(c, dtype=float)
         req = {"c": c, **{k: np.asarray(gains[k], dtype=float).reshape(m, m)
@@ -249,6 +262,8 @@ class RefStep:
         tau, status = self._rate(state, tau, dt, status)
         if held and status != BAD_STATE and self.refills:
             new["x_valid"] = np.zeros(1)
+        if held and status != BAD_STATE and self.observer is not None:
+            new["observer_valid"] = np.zeros(1)  # the next step starts the integral afresh
         new["tau"] = tau
         return tau, status, new
 
@@ -312,6 +327,10 @@ class RefStep:
             out.update(tank_energy=np.array([min(tank.high, max(T1 - dHa, floor))]),
                        energy=np.array([reference.target_energy(params, e, vt, applied["c"])]),
                        energy_change=np.array([dHa]), refill=np.array([refill]))
+        if self.observer is not None:
+            with np.errstate(all="ignore"):
+                out.update(self.observer.update(state, dt, q, qd))
+            f_int = out["observer_f"] if self.feed else f_int
         tau, status = self.law(self.model, self._params(applied), q, qd, x0, v0, f_int,
                                c=applied["c"] if self.reads_c else None)
         out.update(applied)
