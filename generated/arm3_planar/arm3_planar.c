@@ -1674,3 +1674,107 @@ int arm3_planar_jacobian_dot_qd_batch(int count, const double *q, const double *
 int arm3_planar_jacobian_dot_qd_packed(const double *in, double *out) {
   return arm3_planar_jacobian_dot_qd(in + 0, in + 3, out + 0);
 }
+
+int arm3_planar_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15, w16;
+    w0 = 9.0;
+    w1 = qd[0];
+    w0 = w0*w1;
+    w2 = 2.6666666666666665;
+    w3 = qd[1];
+    w3 = w1+w3;
+    w2 = w2*w3;
+    w4 = q[1];
+    arm3_planar_sincos(w4, &w4, &w5);
+    w6 = 3.0;
+    w1 = w6*w1;
+    w7 = w5*w1;
+    w8 = w7+w7;
+    w2 = w2+w8;
+    w9 = 0.3333333333333333;
+    w10 = qd[2];
+    w10 = w3+w10;
+    w9 = w9*w10;
+    w11 = 0.5;
+    w12 = q[2];
+    arm3_planar_sincos(w12, &w12, &w13);
+    w3 = w3+w3;
+    w14 = w7+w3;
+    w15 = w13*w14;
+    w1 = w4*w1;
+    w16 = w12*w1;
+    w15 = w15-w16;
+    w16 = w11*w15;
+    w9 = w9+w16;
+    w2 = w2+w9;
+    w16 = w13*w1;
+    w14 = w12*w14;
+    w14 = w16+w14;
+    w16 = w12*w14;
+    w10 = w11*w10;
+    w10 = w15+w10;
+    w11 = w13*w10;
+    w11 = w16+w11;
+    w16 = w11+w11;
+    w2 = w2+w16;
+    w0 = w0+w2;
+    w16 = w1+w1;
+    w13 = w13*w14;
+    w12 = w12*w10;
+    w12 = w13-w12;
+    w12 = w16+w12;
+    w4 = w4*w12;
+    w3 = w8+w3;
+    w3 = w3+w11;
+    w5 = w5*w3;
+    w4 = w4+w5;
+    w4 = w6*w4;
+    w0 = w0+w4;
+    p[0] = w0;
+    p[1] = w2;
+    p[2] = w9;
+    w0 = 0.0;
+    p_rate[0] = w0;
+    w2 = w12*w7;
+    w1 = w3*w1;
+    w1 = w2-w1;
+    p_rate[1] = w1;
+    w1 = w14*w15;
+    w2 = w10*w14;
+    w1 = w1-w2;
+    p_rate[2] = w1;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!arm3_planar_finite(q, 3) ||
+      !arm3_planar_finite(qd, 3)) {
+    arm3_planar_zero(p, 3);
+    arm3_planar_zero(p_rate, 3);
+    return ARM3_PLANAR_NONFINITE_INPUT;
+  }
+  if (!arm3_planar_finite(p, 3) ||
+      !arm3_planar_finite(p_rate, 3)) {
+    arm3_planar_zero(p, 3);
+    arm3_planar_zero(p_rate, 3);
+    return ARM3_PLANAR_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int arm3_planar_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = arm3_planar_momentum_terms(q + (long)k * 3, qd + (long)k * 3, p + (long)k * 3, p_rate + (long)k * 3);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int arm3_planar_momentum_terms_packed(const double *in, double *out) {
+  return arm3_planar_momentum_terms(in + 0, in + 3, out + 0, out + 3);
+}

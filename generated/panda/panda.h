@@ -66,8 +66,8 @@ extern "C" {
  * NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of that status; OK: the
  * law.
  * The other functions (mobility, forward_dynamics, endpoint, mass_matrix, bias,
- * gravity, jacobian, jacobian_dot_qd) return zero outputs on any status but OK and
- * SINGULAR.
+ * gravity, jacobian, jacobian_dot_qd, momentum_terms) return zero outputs on any
+ * status but OK and SINGULAR.
  * D (default: 10/s times I_jj(q), q at the middle of the joint limits or 0):
  * panda_joint1 14.4 N*m*s/rad, panda_joint2 27.8 N*m*s/rad, panda_joint3 14.1
  * N*m*s/rad, panda_joint4 9.92 N*m*s/rad, panda_joint5 0.353 N*m*s/rad, panda_joint6
@@ -324,6 +324,31 @@ int panda_jacobian_dot_qd_batch(int count, const double *q, const double *qd, do
 /* panda_jacobian_dot_qd_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
 int panda_jacobian_dot_qd_packed(const double *in, double *out);
+
+/* panda_momentum_terms: eq. (14), generalized momentum p = I(q).qd and the rest of its rate, C'(q,
+ * qd).qd - S(q) - V(qd).
+ * For a momentum observer (De Luca and Mattone 2003): r = K_O.(p - p(0) - integral of (tau +
+ * p_rate + r) dt) tends to tau_ext with time constant 1/K_O. C' is the transpose of the Coriolis
+ * matrix (C(q, qd) = C.qd of eq. (14), Idot = C + C'); neither C nor I is formed. S and V whatever
+ * gravity_compensation says. Signs as in forward_dynamics: I.qdd + C + V + S = tau + J'.f_int, so
+ * S(q) is the torque that holds the arm still against the spec's gravity.
+ *
+ *   q [7] vector, rad: joint positions, base to tip.
+ *   qd [7] vector, rad/s: joint velocities, base to tip.
+ *   p [7] vector, N*m*s: generalized momentum I(q).qd, base to tip.
+ *   p_rate [7] vector, N*m: C'(q, qd).qd - S(q) - V(qd), base to tip: the rate of p but for the
+ *     torques applied, dp/dt = tau + p_rate + tau_ext (tau_ext = J'.f_int, the environment's).
+ * Returns PANDA_OK, PANDA_NONFINITE_INPUT, PANDA_NONFINITE_OUTPUT.
+ * Stack: at most 840 bytes of intermediates (work_bytes).
+ */
+int panda_momentum_terms(const double *q, const double *qd, double *p, double *p_rate);
+/* panda_momentum_terms_batch: the same for count states stored one after another: each argument
+ * holds count arrays of its own size, so state i reads and writes q + i*7, qd + i*7, p + i*7,
+ * p_rate + i*7; status[i] is state i's status; returns how many states were not OK. */
+int panda_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status);
+/* panda_momentum_terms_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int panda_momentum_terms_packed(const double *in, double *out);
 
 #ifdef __cplusplus
 }

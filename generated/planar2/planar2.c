@@ -1360,3 +1360,105 @@ int planar2_jacobian_dot_qd_batch(int count, const double *q, const double *qd, 
 int planar2_jacobian_dot_qd_packed(const double *in, double *out) {
   return planar2_jacobian_dot_qd(in + 0, in + 2, out + 0);
 }
+
+int planar2_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
+  double st[1];
+  {
+    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
+    double w12, w13, w14, w15;
+    w0 = 0.16666666666666666;
+    w1 = qd[0];
+    w0 = w0*w1;
+    w2 = 0.064;
+    w3 = qd[1];
+    w4 = w1+w3;
+    w2 = w2*w4;
+    w5 = 0.24;
+    w6 = q[1];
+    planar2_sincos(w6, &w6, &w7);
+    w8 = 0.5;
+    w9 = w8*w1;
+    w10 = w7*w9;
+    w11 = w5*w10;
+    w2 = w2+w11;
+    w0 = w0+w2;
+    w11 = 1.2;
+    w9 = w6*w9;
+    w12 = w11*w9;
+    w13 = w6*w12;
+    w14 = w11*w10;
+    w4 = w5*w4;
+    w4 = w14+w4;
+    w14 = w7*w4;
+    w13 = w13+w14;
+    w13 = w8*w13;
+    w0 = w0+w13;
+    p[0] = w0;
+    p[1] = w2;
+    w0 = 4.905;
+    w2 = q[0];
+    planar2_sincos(w2, &w2, &w13);
+    w0 = w0*w13;
+    w14 = 9.81;
+    w13 = w14*w13;
+    w15 = w7*w13;
+    w2 = w14*w2;
+    w14 = w6*w2;
+    w14 = w15-w14;
+    w5 = w5*w14;
+    w0 = w0+w5;
+    w2 = w7*w2;
+    w13 = w6*w13;
+    w2 = w2+w13;
+    w2 = w11*w2;
+    w2 = w6*w2;
+    w6 = w11*w14;
+    w6 = w7*w6;
+    w2 = w2+w6;
+    w2 = w8*w2;
+    w0 = w0+w2;
+    w2 = 0.1;
+    w1 = w2*w1;
+    w0 = w0+w1;
+    w0 = -w0;
+    p_rate[0] = w0;
+    w0 = w12*w10;
+    w1 = w4*w9;
+    w0 = w0-w1;
+    w0 = w0-w5;
+    w1 = w2*w3;
+    w0 = w0-w1;
+    p_rate[1] = w0;
+    w0 = 0.0;
+    st[0] = w0;
+  }
+  /* inputs are checked after the computation, which is plain IEEE arithmetic
+   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
+   * first, the check would hold back the whole law in the processor */
+  if (!planar2_finite(q, 2) ||
+      !planar2_finite(qd, 2)) {
+    planar2_zero(p, 2);
+    planar2_zero(p_rate, 2);
+    return PLANAR2_NONFINITE_INPUT;
+  }
+  if (!planar2_finite(p, 2) ||
+      !planar2_finite(p_rate, 2)) {
+    planar2_zero(p, 2);
+    planar2_zero(p_rate, 2);
+    return PLANAR2_NONFINITE_OUTPUT;
+  }
+  return (int)st[0];
+}
+
+int planar2_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {
+  int k, failed = 0;
+  for (k = 0; k < count; ++k) {
+    status[k] = planar2_momentum_terms(q + (long)k * 2, qd + (long)k * 2, p + (long)k * 2, p_rate + (long)k * 2);
+    failed += status[k] != 0;
+  }
+  return failed;
+}
+
+int planar2_momentum_terms_packed(const double *in, double *out) {
+  return planar2_momentum_terms(in + 0, in + 2, out + 0, out + 2);
+}

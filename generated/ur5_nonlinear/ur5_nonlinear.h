@@ -69,8 +69,8 @@ extern "C" {
  * BAD_IMPEDANCE, NONFINITE_OUTPUT: the hold; SINGULAR: the fallback torque of that
  * status; OK: the law.
  * The other functions (mobility, forward_dynamics, endpoint, mass_matrix, bias,
- * gravity, jacobian, jacobian_dot_qd) return zero outputs on any status but OK and
- * SINGULAR.
+ * gravity, jacobian, jacobian_dot_qd, momentum_terms) return zero outputs on any
+ * status but OK and SINGULAR.
  * D (default: 10/s times I_jj(q), q at the middle of the joint limits or 0):
  * shoulder_pan_joint 43.8 N*m*s/rad, shoulder_lift_joint 39.7 N*m*s/rad, elbow_joint
  * 8.37 N*m*s/rad, wrist_1_joint 2.41 N*m*s/rad, wrist_2_joint 2.53 N*m*s/rad,
@@ -344,6 +344,31 @@ int ur5_nonlinear_jacobian_dot_qd_batch(int count, const double *q, const double
 /* ur5_nonlinear_jacobian_dot_qd_packed: the same with the inputs one after the other
  * in `in` and the outputs in `out` (for language bindings). */
 int ur5_nonlinear_jacobian_dot_qd_packed(const double *in, double *out);
+
+/* ur5_nonlinear_momentum_terms: eq. (14), generalized momentum p = I(q).qd and the rest of its
+ * rate, C'(q, qd).qd - S(q) - V(qd).
+ * For a momentum observer (De Luca and Mattone 2003): r = K_O.(p - p(0) - integral of (tau +
+ * p_rate + r) dt) tends to tau_ext with time constant 1/K_O. C' is the transpose of the Coriolis
+ * matrix (C(q, qd) = C.qd of eq. (14), Idot = C + C'); neither C nor I is formed. S and V whatever
+ * gravity_compensation says. Signs as in forward_dynamics: I.qdd + C + V + S = tau + J'.f_int, so
+ * S(q) is the torque that holds the arm still against the spec's gravity.
+ *
+ *   q [6] vector, rad: joint positions, base to tip.
+ *   qd [6] vector, rad/s: joint velocities, base to tip.
+ *   p [6] vector, N*m*s: generalized momentum I(q).qd, base to tip.
+ *   p_rate [6] vector, N*m: C'(q, qd).qd - S(q) - V(qd), base to tip: the rate of p but for the
+ *     torques applied, dp/dt = tau + p_rate + tau_ext (tau_ext = J'.f_int, the environment's).
+ * Returns UR5_NONLINEAR_OK, UR5_NONLINEAR_NONFINITE_INPUT, UR5_NONLINEAR_NONFINITE_OUTPUT.
+ * Stack: at most 616 bytes of intermediates (work_bytes).
+ */
+int ur5_nonlinear_momentum_terms(const double *q, const double *qd, double *p, double *p_rate);
+/* ur5_nonlinear_momentum_terms_batch: the same for count states stored one after another: each
+ * argument holds count arrays of its own size, so state i reads and writes q + i*6, qd + i*6, p +
+ * i*6, p_rate + i*6; status[i] is state i's status; returns how many states were not OK. */
+int ur5_nonlinear_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status);
+/* ur5_nonlinear_momentum_terms_packed: the same with the inputs one after the other
+ * in `in` and the outputs in `out` (for language bindings). */
+int ur5_nonlinear_momentum_terms_packed(const double *in, double *out);
 
 /* The state of ur5_nonlinear_step: double state[UR5_NONLINEAR_STATE_SIZE], owned by the caller
  * (the step keeps nothing else between calls), set up by ur5_nonlinear_step_init and then read and
