@@ -1,0 +1,426 @@
+"""The momentum observer of the stateful step (docs/conventions.md, "The momentum observer")
+and the building block momentum_terms.
+
+- The spec key ``stages.observer``: every bad value a SpecError at its line.
+- momentum_terms (p = I·qd and Cᵀ·qd − S − V by impgen.arm.dynamics.momentum's two
+  passes) against the reference's link-by-link I and Christoffel C, on random arms and in
+  the generated C of the example arms, to 1e-9 (cases.py: different algorithms).
+- The step's C against impgen.verify.refobserver (the update again in numpy, on the
+  reference's own p, Cᵀ·qd, S, V and an SVD least squares) inside refstep, over traces of
+  good and bad inputs (tests/steps.py): tau, tau_ext, f_ext and every state field within
+  RTOL, the same statuses, the state finite after every bad input. RTOL = 1e-12 relative
+  (floored at one SI unit) as tests/test_step.py: the update divides a difference of
+  momenta by dt (1e-3 s), which turns the rounding of p (1e-16 relative) into 1e-13 of r,
+  and the filter does not accumulate it (a convex combination per tick).
+- Closed loop, the step on a plant (tests/observers.py; impgen's eq. 14, and MuJoCo with
+  the push applied by xfrc_applied and the truth from MuJoCo's own site Jacobian): after
+  5/K_O s of a constant push tau_ext and f_ext within 1 % of the truth (the filter leaves
+  e^-5 = 0.67 % of a step; the variants' stiff target keeps J'.F within 1e-4 of constant, so
+  that the lag of a moving truth does not add); the step push's time constant within 5 % of
+  1/K_O; with no push |tau_ext_i| below the discretization's bound (dt²/12)·max|β̈_i|; with
+  friction the model lacks, tau_ext that friction, filtered; with ``feed: true``, the wall's
+  contact force without a sensor within 2 % of the sensed run's.
+"""
+
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+from cases import ROOT, close, states
+from impgen import SpecError, load
+from impgen.arm import dynamics, model as model_mod
+from impgen.arm.kinematics import Arm
+from impgen.spec import read as spec_mod
+from impgen.spec.read import loads
+from impgen.verify import reference
+from impgen.sim.scenario import default_q_init
+import observers as obs_mod
+from observers import GAIN, RATE, Observed
+from randarm import random_model
+from steps import ARM3, PLANAR2, Stepped, stages_text, trace
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+RTOL = 1e-12  # module docstring
+OBSERVER_FIELDS = ("observer_valid", "observer_p", "observer_beta", "observer_r",
+                   "observer_f")
+
+# ---------------------------------------------------------------- the spec key
+
+BAD = [  # (id, observer entry under stages:, message regex, text marking the line)
+    ("not-mapping", "  observer: 50.0\n", r"expected a mapping, got float 50", "observer"),
+    ("no-gain", "  observer: {feed: true}\n", r"missing required key 'gain'", "observer"),
+    ("unknown", "  observer: {gain: 50.0, gian: 3}\n", r"unknown key 'gian'", "observer"),
+    ("zero", "  observer:\n    gain: 0.0\n", r"must be > 0, got 0", "gain: 0.0"),
+    ("negative", "  observer:\n    gain: -5.0\n", r"must be > 0, got -5", "gain: -5.0"),
+    ("nan", "  observer:\n    gain: .nan\n", r"finite", "gain: .nan"),
+    ("inf", "  observer:\n    gain: .inf\n", r"finite", "gain: .inf"),
+    ("huge", "  observer:\n    gain: 1.0e+12\n", r"at most 1e\+09", "gain: 1.0e+12"),
+    ("string", "  observer:\n    gain: fast\n", r"expected a number, got str", "gain: fast"),
+    ("length", "  observer:\n    gain: [50.0, 50.0, 50.0]\n",
+     r"a list of 2 numbers \(one per joint: shoulder, elbow\), got a list of 3", "gain: ["),
+    ("element", "  observer:\n    gain:\n      - 50.0\n      - -1.0\n", r"must be > 0",
+     "- -1.0"),
+    ("feed", "  observer:\n    gain: 50.0\n    feed: yes please\n", r"expected true or false",
+     "feed: yes"),
+]
+
+
+@pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
+def test_bad_observer_is_a_spec_error_at_its_line(case):
+    _, entry, message, marker = case
+    text = PLANAR2 + "stages:\n" + entry
+    with pytest.raises(SpecError) as err:
+        loads(text, "arm.yaml")
+    assert re.search(message, str(err.value)), str(err.value)
+    assert err.value.line == text.count("\n", 0, text.index(marker)) + 1, str(err.value)
+    assert err.value.file == "arm.yaml"
+
+
+def test_observer_key_read():
+    spec = loads(PLANAR2 + "stages:\n  observer: {gain: [40.0, 60.0], feed: true}\n", "a.yaml")
+    assert spec.stages.observer.gain == (40.0, 60.0) and spec.stages.observer.feed
+    spec = loads(PLANAR2 + "stages:\n  observer: {gain: 50}\n", "a.yaml")
+    assert spec.stages.observer.gain == (50.0, 50.0) and not spec.stages.observer.feed
+
+
+# ---------------------------------------------------------------- momentum_terms
+
+@pytest.mark.parametrize("n, task", [(1, "planar"), (3, "planar_pose"), (4, "position"),
+                                     (6, "pose"), (7, "pose")])
+def test_momentum_passes_match_the_reference(n, task):
+    """dynamics.momentum on random arms (prismatic joints among them): p = I·qd and Cᵀ·qd
+    against the reference's I (link by link) and Christoffel C, transposed."""
+    import casadi as cs
+
+    rng = np.random.default_rng(n * 7 + len(task))
+    md = random_model(rng, n, task)
+    q, qd = cs.SX.sym("q", n), cs.SX.sym("qd", n)
+    fn = cs.Function("m", [q, qd], list(dynamics.momentum(Arm(md, q), qd)))
+    for qn, qdn in states(rng, n):
+        p, ct = (np.array(x).ravel() for x in fn(qn, qdn))
+        assert close(p, reference.mass_matrix(md, qn) @ qdn)
+        assert close(ct, reference.coriolis_matrix(md, qn, qdn).T @ qdn)
+
+
+@pytest.mark.parametrize("name", ["planar2", "arm3_planar", pytest.param(
+    "puma560", marks=pytest.mark.slow), pytest.param("panda", marks=pytest.mark.slow)])
+def test_momentum_terms_in_c(name):
+    """The committed C's momentum_terms: p and Cᵀ·qd − S − V (friction and gravity
+    whatever gravity_compensation says) against the reference."""
+    md = model_mod.build(spec_mod.load(ROOT / "specs" / f"{name}.yaml"))
+    ctl = load(ROOT / "generated" / name)
+    for q, qd in states(np.random.default_rng(23), md.n, count=8):
+        p, rate, status = ctl.momentum_terms.call(q, qd)
+        assert status == 0
+        assert close(p, reference.mass_matrix(md, q) @ qd)
+        assert close(rate, reference.coriolis_matrix(md, q, qd).T @ qd
+                     - reference.gravity_torque(md, q) - reference.friction(md, qd))
+    _, _, status = ctl.momentum_terms.call(np.full(md.n, np.nan), np.zeros(md.n))
+    assert status == 1
+
+
+# ---------------------------------------------------------------- C against refobserver
+
+VARIANTS = {  # name: spec text (tests/steps.py's arms with an observer)
+    # every stage beside it: the observer integrates the rate-limited torque
+    "p2obs": PLANAR2 + stages_text() + "  observer: {gain: [50.0, 80.0]}\n",
+    # redundant (m < n, the QR's singular rule), f_ext fed to the law
+    "a3feed": ARM3 + stages_text(tank=None, tau=None) + "  observer: {gain: 30.0, feed: true}\n",
+}
+
+
+@pytest.fixture(scope="module")
+def stepped(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("observed")
+    out = {}
+    for name, text in VARIANTS.items():
+        text = re.sub(r"^name: .*$", f"name: {name}", text, count=1, flags=re.M)
+        (folder / f"{name}.yaml").write_text(text)
+        out[name] = Stepped(folder / f"{name}.yaml", folder / name)
+    return out
+
+
+def _close(a, b):
+    a, b = np.ravel(a).astype(float), np.ravel(b).astype(float)
+    return bool(np.abs(a - b).max(initial=0.0) <= RTOL * max(np.abs(b).max(initial=0.0), 1.0))
+
+
+def run_trace(arm, ref, rng, steps, bad=0.03):
+    """The C and ``ref`` over one trace of tests/steps.py: statuses equal, tau, tau_ext,
+    f_ext and every field within RTOL on every tick, the state finite after a bad input;
+    now and then an observer field of both states corrupted (BAD_STATE) and step_init
+    recovering them. Returns ({status: count}, the largest |tau_ext| seen)."""
+    ctl = arm.ctl
+    q0 = next(trace(arm, np.random.default_rng(rng.integers(1 << 30)), 1))[1]["q"]
+    state = ctl.step_init(q0)
+    rstate, _ = ref.init(q0)
+    counts, biggest = {}, 0.0
+    for k, (dt, values, kind) in enumerate(trace(arm, rng, steps, bad)):
+        if rng.random() < 0.003:
+            name = OBSERVER_FIELDS[rng.integers(len(OBSERVER_FIELDS))]
+            value = 0.5 if name == "observer_valid" else np.nan
+            arm.fields(state)[name].flat[0] = value
+            rstate[name] = np.array(rstate[name], dtype=float)
+            rstate[name].flat[0] = value
+        tau, tau_ext, f_ext, status = ctl.step.call(
+            state, dt, **{key: np.ravel(v) for key, v in values.items()})
+        rtau, rstatus, rstate = ref.step(rstate, dt, **values)
+        counts[status] = counts.get(status, 0) + 1
+        assert status == rstatus, (k, kind, status, rstatus)
+        assert _close(tau, rtau), (k, kind, tau, rtau)
+        good = status != 12
+        assert _close(tau_ext, rstate["observer_r"] if good else 0), (k, kind, tau_ext)
+        assert _close(f_ext, rstate["observer_f"] if good else 0), (k, kind, f_ext)
+        for name, v in arm.fields(state).items():
+            if good:
+                assert _close(v, rstate[name]), (k, kind, status, name, v, rstate[name])
+        assert not good or np.all(np.isfinite(state)), (k, kind)
+        biggest = max(biggest, np.abs(tau_ext).max())
+        if not good and rng.random() < 0.3:  # step_init recovers a corrupted state
+            q = values["q"] if np.all(np.isfinite(values["q"])) else q0
+            state[:] = ctl.step_init(q)
+            rstate, _ = ref.init(q)
+    return counts, biggest
+
+
+@pytest.mark.parametrize("ticks", [1000, pytest.param(10_000, marks=pytest.mark.slow)])
+def test_trace_against_refobserver(stepped, ticks):
+    """Planar2 with every stage and a per-joint gain; the law is the C's stateless
+    impedance (tests/test_law.py checks it against the reference), the observer
+    refobserver's: p, Cᵀ·qd, S, V from the reference's algorithms (about 8 ms a tick in
+    numpy: 10^4 ticks in the slow tier)."""
+    arm = stepped["p2obs"]
+    counts, biggest = run_trace(arm, arm.compiled_law(), np.random.default_rng(23), ticks)
+    assert counts.get(0, 0) + counts.get(9, 0) + counts.get(10, 0) > 0.8 * ticks, counts
+    for code in (1, 11, 12):  # NONFINITE_INPUT, BAD_DT, BAD_STATE: bad inputs seen
+        assert counts.get(code, 0) > 0, counts
+    assert biggest > 1.0  # the traces are not physical: tau_ext is what the motion needs
+
+
+def test_redundant_fed_trace_through_the_reference_law(stepped):
+    """The redundant arm with f_ext fed as F_int, 80 ticks through the reference's own
+    impedance law (nothing of the C's in the reference), then 400 through the C's."""
+    arm = stepped["a3feed"]
+    assert "f_int" not in arm.names
+    counts, _ = run_trace(arm, arm.ref, np.random.default_rng(3), 80, bad=0.05)
+    assert counts.get(0, 0) + counts.get(10, 0) > 50, counts
+    counts, _ = run_trace(arm, arm.compiled_law(), np.random.default_rng(4), 400)
+    assert counts.get(0, 0) + counts.get(10, 0) > 300, counts
+
+
+def test_outputs_header_and_manifest(stepped):
+    """The step's outputs after tau, in the prototype, the manifest and Python; the state
+    fields; a held step keeps the estimate and restarts the integral."""
+    arm = stepped["p2obs"]
+    ctl, folder = arm.ctl, arm.ctl.folder
+    entry = next(e for e in ctl.manifest["functions"] if e["law"] == "step")
+    assert [o["name"] for o in entry["outputs"]] == ["tau", "tau_ext", "f_ext"]
+    assert ctl.manifest["stages"]["observer"] == {"gain": [50.0, 80.0], "feed": False}
+    names = [f["name"] for f in ctl.manifest["state"]["fields"]]
+    assert [f for f in names if f.startswith("observer")] == list(OBSERVER_FIELDS)
+    header = (folder / "p2obs.h").read_text()
+    assert "double *tau, double *tau_ext, double *f_ext);" in header
+    fed = stepped["a3feed"].ctl.manifest
+    step = next(e for e in fed["functions"] if e["law"] == "step")
+    assert "f_int" not in [a["name"] for a in step["inputs"]]
+    # Python: the Stepper's outputs; a NaN qd holds: the estimate kept, the integral anew
+    q = np.array([0.3, 1.2])
+    stepper = ctl.stepper(q)
+    x0 = reference.task_x(arm.model, q)
+    for _ in range(3):
+        tau, tau_ext, f_ext, status = stepper.step(1e-3, q, np.zeros(2), x0, np.zeros(2),
+                                                   np.zeros(2))
+        assert status in (0, 10) and tau_ext.shape == (2,) and f_ext.shape == (2,)
+    kept = stepper["observer_r"]
+    _, tau_ext, _, status = stepper.step(1e-3, q, [np.nan, 0.0], x0, np.zeros(2), np.zeros(2))
+    assert status == 1 and np.array_equal(tau_ext, kept)
+    assert stepper["observer_valid"][0] == 0
+
+
+# ---------------------------------------------------------------- closed loop
+
+T0 = 0.0505  # s, the push's start: mid-tick, so no tick sees it at its end point alone
+
+
+def _push_run(arm_obs, plant_name, duration=T0 + 6 / GAIN):
+    q0 = default_q_init(arm_obs.spec, arm_obs.model)
+    sc = obs_mod.scenario(arm_obs, "push", q0, push_start=T0, push_width=10.0,
+                          push_shape="rect")
+    plant = (obs_mod.impgen_plant(arm_obs, sc) if plant_name == "impgen"
+             else obs_mod.mujoco_plant(arm_obs, sc))
+    return obs_mod.run(arm_obs, plant, sc, duration)
+
+
+def check_push(run):
+    """The constant push's estimate (1 %) and the step's time constant (5 %); returns the
+    numbers."""
+    assert set(run.status.astype(int)) == {0}
+    assert np.abs(run.tau_ext[run.t < T0 - 1e-3]).max() < 1e-9  # nothing before the push
+    late = run.t >= T0 + 5 / GAIN
+    tau_err = np.abs(run.tau_ext[late] - run.truth[late]).max() / np.abs(run.truth[late]).max()
+    f_err = np.abs(run.f_ext[late] - run.f[late]).max() / np.abs(run.f[late]).max()
+    drift = np.abs(run.truth[late] - run.truth[late][0]).max() / np.abs(run.truth[late]).max()
+    assert tau_err <= 0.01 and f_err <= 0.01, (tau_err, f_err)
+    assert drift < 1e-3, drift  # the stiff target: the truth holds still
+    taus = []
+    for est, tru in ((run.tau_ext, run.truth), (run.f_ext, run.f)):
+        u = tru[-1] / np.linalg.norm(tru[-1])
+        e = 1 - (est @ u) / (tru[-1] @ u)  # the part of the step still to come
+        sel = (run.t > T0 + 1e-3) & (e > 0.02) & (e < 0.8)
+        taus.append(-1 / np.polyfit(run.t[sel], np.log(e[sel]), 1)[0])
+    assert all(abs(t * GAIN - 1) <= 0.05 for t in taus), taus
+    return tau_err, f_err, taus
+
+
+@pytest.fixture(scope="module")
+def planar(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("planar-obs")
+    return {"obs": Observed(folder, "planar2"), "feed": Observed(folder, "planar2", feed=True),
+            "soft": Observed(folder, "planar2", stiff=False),
+            "soft_feed": Observed(folder, "planar2", stiff=False, feed=True)}
+
+
+def test_planar2_push_impgen_plant(planar):
+    check_push(_push_run(planar["obs"], "impgen"))
+
+
+def test_planar2_push_mujoco_xfrc(planar):
+    pytest.importorskip("mujoco")
+    check_push(_push_run(planar["obs"], "mujoco"))
+
+
+def no_push_bound(run, dt=1.0 / RATE):
+    """Per joint, the discretization's bound on |tau_ext| without an external torque:
+    w_k − tau_ext = (∫β − dt·(β_(k−1) + β_k)/2)/dt (the torque is held, so only the
+    trapezoid of β errs), at most (dt²/12)·max|β̈| by the trapezoid rule's error, and r is
+    a convex combination of the w (r_0 = 0), so |r_k| ≤ max_j |w_j − tau_ext|. max|β̈| is
+    taken from the ticks' second differences of β, doubled: they average β̈ over two
+    ticks."""
+    second = np.abs(np.diff(run.beta[1:], 2, axis=0)).max(axis=0) / dt ** 2
+    return 2 * dt ** 2 / 12 * second + 1e-9
+
+
+def test_planar2_no_push_below_the_bound(planar):
+    """A step of X0 and no environment: the arm moves fast, β changes, no torque enters."""
+    arm = planar["obs"]
+    q0 = default_q_init(arm.spec, arm.model)
+    sc = obs_mod.scenario(arm, "step", q0)
+    run = obs_mod.run(arm, obs_mod.impgen_plant(arm, sc), sc, 0.5)
+    bound = no_push_bound(run)
+    assert np.all(np.abs(run.tau_ext) <= bound), (np.abs(run.tau_ext).max(axis=0), bound)
+    assert np.abs(run.qd).max() > 0.5  # it did move
+
+
+def test_planar2_unmodelled_friction_is_estimated(planar):
+    """A plant with 0.3 N·m·s/rad more viscous friction per joint than the model: tau_ext
+    is that friction torque −0.3·qd, through the observer's own filter, within the no-push
+    bound (the friction is reported apart from the push's estimate)."""
+    import dataclasses
+
+    arm = planar["obs"]
+    extra = 0.3
+    plant_model = dataclasses.replace(arm.model, bodies=tuple(
+        dataclasses.replace(b, viscous=b.viscous + extra) for b in arm.model.bodies))
+    q0 = default_q_init(arm.spec, arm.model)
+    sc = obs_mod.scenario(arm, "step", q0)
+    run = obs_mod.run(arm, obs_mod.impgen_plant(arm, sc, model=plant_model), sc, 0.5)
+    friction = -extra * run.qd
+    a, want = -np.expm1(-GAIN / RATE), np.zeros_like(friction)
+    for k in range(1, len(friction)):  # the tick's mean (trapezoid), filtered as the step does
+        want[k] = want[k - 1] + a * (0.5 * (friction[k - 1] + friction[k]) - want[k - 1])
+    err = np.abs(run.tau_ext - want).max(axis=0)
+    assert np.all(err <= no_push_bound(run) + 1e-3 * np.abs(friction).max()), err
+    assert np.abs(run.tau_ext).max() > 0.1  # the friction is there and seen
+
+
+@pytest.mark.parametrize("sensed, fed", [("soft", "soft_feed"), ("obs", "feed")])
+def test_planar2_wall_fed_estimate_as_sensed(planar, sensed, fed):
+    """The wall scenario: the step fed its own f_ext (no sensor) ends at the contact force
+    of the step given the wall's force as f_int, within 2 %; with the spec's own target
+    (soft) and the stiff one."""
+    runs = []
+    for arm in (planar[sensed], planar[fed]):
+        q0 = default_q_init(arm.spec, arm.model)
+        sc = obs_mod.scenario(arm, "wall", q0)
+        runs.append(obs_mod.run(arm, obs_mod.impgen_plant(arm, sc), sc, 1.2))
+    sensed, fed = (r.f[-1] for r in runs)
+    assert np.linalg.norm(sensed) > 5.0
+    assert np.linalg.norm(fed - sensed) <= 0.02 * np.linalg.norm(sensed), (sensed, fed)
+
+
+# ---------------------------------------------------------------- the larger arms (slow)
+
+@pytest.fixture(scope="module")
+def big(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("big-obs")
+    return {"ur5": Observed(folder, "ur5"), "panda": Observed(folder, "panda"),
+            "ur5_feed": Observed(folder, "ur5", feed=True)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant", ["impgen", "mujoco"])
+@pytest.mark.parametrize("arm", ["ur5", "panda"])
+def test_push_ur5_panda(big, arm, plant):
+    """UR5 (square, pose, the LU kernel's Jacobian frame) and Panda (redundant, a posture
+    impedance in the null space)."""
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    check_push(_push_run(big[arm], plant))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant", ["impgen", "mujoco"])
+@pytest.mark.parametrize("arm", ["ur5", "panda"])
+def test_no_push_ur5_panda(big, arm, plant):
+    """No environment, a step of X0 (position and orientation): |tau_ext| under the bound;
+    in MuJoCo plus 1e-6 of the torque (its model is the arm's with masses floored at 1e-9,
+    impgen.sim.mjcf.realisable)."""
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    arm = big[arm]
+    sc = obs_mod.scenario(arm, "step", default_q_init(arm.spec, arm.model))
+    run = obs_mod.run(arm, obs_mod.impgen_plant(arm, sc) if plant == "impgen"
+                      else obs_mod.mujoco_plant(arm, sc), sc, 0.4)
+    bound = no_push_bound(run) + (1e-6 * np.abs(run.beta).max() if plant == "mujoco" else 0)
+    assert np.all(np.abs(run.tau_ext) <= bound), (np.abs(run.tau_ext).max(axis=0), bound)
+
+
+@pytest.mark.slow
+def test_ur5_wall_fed_estimate_as_sensed(big):
+    runs = []
+    for arm in (big["ur5"], big["ur5_feed"]):
+        sc = obs_mod.scenario(arm, "wall", default_q_init(arm.spec, arm.model))
+        runs.append(obs_mod.run(arm, obs_mod.impgen_plant(arm, sc), sc, 1.2))
+    sensed, fed = (r.f[-1] for r in runs)
+    assert np.linalg.norm(sensed) > 5.0
+    assert np.linalg.norm(fed - sensed) <= 0.02 * np.linalg.norm(sensed), (sensed, fed)
+
+
+@pytest.mark.slow
+def test_mujoco_unmodelled_friction(planar):
+    """MuJoCo with 0.3 N·m·s/rad of joint damping the model lacks (qfrc_applied): tau_ext
+    is that friction, filtered, as on impgen's plant."""
+    pytest.importorskip("mujoco")
+    arm, extra = planar["obs"], 0.3
+    sc = obs_mod.scenario(arm, "step", default_q_init(arm.spec, arm.model))
+    run = obs_mod.run(arm, obs_mod.mujoco_plant(arm, sc, extra_damping=extra), sc, 0.5)
+    friction = -extra * run.qd
+    a, want = -np.expm1(-GAIN / RATE), np.zeros_like(friction)
+    for k in range(1, len(friction)):
+        want[k] = want[k - 1] + a * (0.5 * (friction[k - 1] + friction[k]) - want[k - 1])
+    err = np.abs(run.tau_ext - want).max(axis=0)
+    assert np.all(err <= no_push_bound(run) + 1e-3 * np.abs(friction).max()), err
+
+
+@pytest.mark.slow
+def test_ur5_trace_against_refobserver(tmp_path):
+    """A pose arm whose law solves J by the LU kernel in a link frame: 500 ticks."""
+    name, text = obs_mod.variant_text("ur5", gain=[40.0, 40.0, 50.0, 60.0, 60.0, 60.0],
+                                      feed=True)
+    text = text.replace("  max_dt: 0.01\n", stages_text(tank=None).split("\n", 1)[1])
+    (tmp_path / f"{name}.yaml").write_text(text)
+    arm = Stepped(tmp_path / f"{name}.yaml", tmp_path / name)
+    counts, _ = run_trace(arm, arm.compiled_law(), np.random.default_rng(9), 500)
+    assert counts.get(0, 0) + counts.get(10, 0) > 350, counts
