@@ -126,7 +126,9 @@ def test_reference_imports_nothing_of_impgen():
 def test_refstep_imports_only_the_reference():
     """The independent stateful step checks impgen's: it may build on the reference alone."""
     assert _graph()["impgen.verify.refstep"] <= {"impgen.verify.reference",
-                                                 "impgen.verify.refexpr"}
+                                                 "impgen.verify.refexpr",
+                                                 "impgen.verify.refobserver"}
+    assert _graph()["impgen.verify.refobserver"] <= {"impgen.verify.reference"}
 
 
 def test_graph_sees_deferred_and_package_imports():

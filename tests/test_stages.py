@@ -164,7 +164,7 @@ def test_manifest_and_header_give_the_same_state(tmp_path):
     assert set(step["status_codes"]) == {"0", "1", "4", "5", "9", "10", "11", "12"}
     assert manifest["stages"] == {"energy_tank": {"initial": 0.5, "min": 0.1, "max": 1.0},
                                   "torque_rate_limit": [1000.0, 1000.0],
-                                  "command_filter": 0.05, "max_dt": 0.01}
+                                  "command_filter": 0.05, "max_dt": 0.01, "observer": None}
     assert ("int planar2_step(double *state, const double *dt, const double *q, const double "
             "*qd, const double *x0, const double *v0, const double *f_int, double *tau);"
             in header)
