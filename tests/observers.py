@@ -152,3 +152,43 @@ def run(obs, plant, sc, duration, rate=RATE, sensed=None):
             rec[key].append(np.array(v, dtype=float))
         x = plant.advance(t, x, tau)
     return Run(**{k: np.array(v) for k, v in rec.items()})
+
+
+BAD_KINDS = ("q_nan", "qd_inf", "x0_nan", "v0_nan", "f_nan", "dt_nan", "dt_zero",
+             "dt_negative", "dt_big")
+
+
+def closed_trace(arm, rng, steps, bad=0.03, rate=RATE):
+    """Ticks (dt, {input: value}, bad kind or None) as tests/steps.py's trace gives them,
+    but of a closed loop: a push (a sin² pulse from 20 ms, 0.3 s) on impgen's plant of
+    ``arm`` (a tests/steps.Stepped) at its default_q_init, the plant advanced by the torque
+    sent back for each tick (``generator.send(tau)``); with probability ``bad`` per tick
+    one input made bad (the plant keeps its own state and period)."""
+    from impgen.sim.scenario import default_q_init
+
+    md, n, period = arm.model, arm.model.n, 1.0 / rate
+    q0 = default_q_init(arm.spec, md)
+    sc = make_scenario("push", md, q0, push_start=0.02, push_width=0.3)
+    plant = impgen_plant(arm, sc, rate)
+    x = plant.start(q0)
+    max_dt = arm.spec.stages.max_dt
+    for k in range(steps):
+        t = k * period
+        values = {"q": x[:n].copy(), "qd": x[n:].copy(), "x0": sc.x0(t), "v0": sc.v0(t),
+                  "f_int": plant.sense(t, x)}
+        values = {key: v for key, v in values.items() if key in arm.names}
+        dt, kind = period, None
+        if k and rng.random() < bad:
+            kind = BAD_KINDS[rng.integers(len(BAD_KINDS))]
+            key = kind.split("_")[0].replace("f", "f_int")
+            if key == "dt":
+                dt = {"dt_nan": np.nan, "dt_zero": 0.0, "dt_negative": -period,
+                      "dt_big": 2.5 * (max_dt or 1.0)}[kind]
+            elif key in values:
+                values[key] = values[key].copy()
+                values[key][rng.integers(values[key].size)] = (np.inf if "inf" in kind
+                                                               else np.nan)
+            else:
+                kind = None
+        tau = yield dt, values, kind
+        x = plant.advance(t, x, tau)

@@ -147,17 +147,21 @@ def _close(a, b):
     return bool(np.abs(a - b).max(initial=0.0) <= RTOL * max(np.abs(b).max(initial=0.0), 1.0))
 
 
-def run_trace(arm, ref, rng, steps, bad=0.03):
-    """The C and ``ref`` over one trace of tests/steps.py: statuses equal, tau, tau_ext,
+def run_trace(arm, ref, rng, steps, bad=0.03, source=trace):
+    """The C and ``ref`` over one trace (tests/steps.py's ``trace``, or a closed loop,
+    observers.closed_trace, which gets the C's torque back): statuses equal, tau, tau_ext,
     f_ext and every field within RTOL on every tick, the state finite after a bad input;
     now and then an observer field of both states corrupted (BAD_STATE) and step_init
     recovering them. Returns ({status: count}, the largest |tau_ext| seen)."""
     ctl = arm.ctl
-    q0 = next(trace(arm, np.random.default_rng(rng.integers(1 << 30)), 1))[1]["q"]
+    q0 = next(source(arm, np.random.default_rng(rng.integers(1 << 30)), 1, 0.0))[1]["q"]
     state = ctl.step_init(q0)
     rstate, _ = ref.init(q0)
     counts, biggest = {}, 0.0
-    for k, (dt, values, kind) in enumerate(trace(arm, rng, steps, bad)):
+    ticks = source(arm, rng, steps, bad)
+    item, k = next(ticks), 0
+    while item is not None:
+        dt, values, kind = item
         if rng.random() < 0.003:
             name = OBSERVER_FIELDS[rng.integers(len(OBSERVER_FIELDS))]
             value = 0.5 if name == "observer_valid" else np.nan
@@ -182,7 +186,16 @@ def run_trace(arm, ref, rng, steps, bad=0.03):
             q = values["q"] if np.all(np.isfinite(values["q"])) else q0
             state[:] = ctl.step_init(q)
             rstate, _ = ref.init(q)
+        k += 1
+        item = _send(ticks, tau)
     return counts, biggest
+
+
+def _send(ticks, tau):
+    try:
+        return ticks.send(tau)
+    except StopIteration:
+        return None
 
 
 @pytest.mark.parametrize("ticks", [1000, pytest.param(10_000, marks=pytest.mark.slow)])
@@ -200,14 +213,19 @@ def test_trace_against_refobserver(stepped, ticks):
 
 
 def test_redundant_fed_trace_through_the_reference_law(stepped):
-    """The redundant arm with f_ext fed as F_int, 80 ticks through the reference's own
-    impedance law (nothing of the C's in the reference), then 400 through the C's."""
+    """The redundant arm with f_ext fed as F_int, in closed loop under a push (a fed law on
+    made-up motion feeds its own torque back as an external one, without the arm's
+    response that would balance it): 80 ticks through the reference's own impedance law
+    (nothing of the C's in the reference), then 400 through the C's."""
     arm = stepped["a3feed"]
     assert "f_int" not in arm.names
-    counts, _ = run_trace(arm, arm.ref, np.random.default_rng(3), 80, bad=0.05)
+    counts, biggest = run_trace(arm, arm.ref, np.random.default_rng(3), 80, 0.05,
+                                obs_mod.closed_trace)
     assert counts.get(0, 0) + counts.get(10, 0) > 50, counts
-    counts, _ = run_trace(arm, arm.compiled_law(), np.random.default_rng(4), 400)
+    counts, biggest = run_trace(arm, arm.compiled_law(), np.random.default_rng(4), 400,
+                                source=obs_mod.closed_trace)
     assert counts.get(0, 0) + counts.get(10, 0) > 300, counts
+    assert 1.0 < biggest < 100.0, biggest  # the push's torque, and no runaway
 
 
 def test_outputs_header_and_manifest(stepped):
@@ -422,5 +440,63 @@ def test_ur5_trace_against_refobserver(tmp_path):
     text = text.replace("  max_dt: 0.01\n", stages_text(tank=None).split("\n", 1)[1])
     (tmp_path / f"{name}.yaml").write_text(text)
     arm = Stepped(tmp_path / f"{name}.yaml", tmp_path / name)
-    counts, _ = run_trace(arm, arm.compiled_law(), np.random.default_rng(9), 500)
+    counts, biggest = run_trace(arm, arm.compiled_law(), np.random.default_rng(9), 500,
+                                source=obs_mod.closed_trace)
     assert counts.get(0, 0) + counts.get(10, 0) > 350, counts
+    assert 1.0 < biggest < 100.0, biggest
+
+
+# ---------------------------------------------------------------- the float step on the M4F
+
+@pytest.mark.slow
+def test_ur5_observer_step_on_the_m4f(tmp_path):
+    """The float step with the observer (UR5) on the emulated M4F: tau, tau_ext, f_ext,
+    the status and the whole state equal the host float build's bit for bit on every tick
+    of a trace of good and bad inputs (why exactly: tests/test_embedded_budget.py); tau
+    within the single build's bound of the double build's (docs/precision.md); the
+    instructions per tick that ran the law within 10 % of the budget recorded in
+    tests/embedded_budget.json (step_m4f), the stack within 2 KiB."""
+    import json
+
+    from impgen.firmware.oncore import OnCore
+    from impgen.pipeline import compile_spec
+
+    budget = json.loads((ROOT / "tests" / "embedded_budget.json").read_text())
+    name, text = obs_mod.variant_text("ur5")  # not fed: made-up motion (steps.trace)
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    arm = Stepped(path, tmp_path / "double")
+    compile_spec(path, tmp_path / "single", precision="single")
+    single = load(tmp_path / "single")
+    oncore = OnCore(tmp_path / "single", "m4f", tmp_path / "fw")
+    entry = next(e for e in oncore.manifest["functions"] if e["law"] == "step")
+    names = [a["name"] for a in entry["inputs"][1:]]
+    q0 = next(trace(arm, np.random.default_rng(1), 1))[1]["q"].astype(np.float32)
+    host, status = single.step_init.call(q0)
+    assert status == 0
+    core, dbl = host.copy(), arm.ctl.step_init(q0.astype(np.float64))
+    counts, stack, worst = [], 0, 0.0
+    for k, (dt, values, kind) in enumerate(trace(arm, np.random.default_rng(6), 60, bad=0.1)):
+        ins = {"dt": np.array([dt], np.float32),
+               **{key: np.ravel(v).astype(np.float32) for key, v in values.items()}}
+        *want, st_h = single.step.call(host, *[ins[n] for n in names])
+        got = [np.zeros_like(w) for w in want]
+        call = oncore.emulator.call(entry["name"], core, *[ins[n] for n in names], *got,
+                                    result="int", measure=True)
+        assert call.value == st_h, (k, kind, call.value, st_h)
+        assert all(np.array_equal(g, w) for g, w in zip(got, want)), (k, kind)
+        assert np.array_equal(core, host), (k, kind)
+        tau_d, *_, st_d = arm.ctl.step.call(dbl, *[ins[n].astype(np.float64) for n in names])
+        assert st_d == st_h, (k, kind, st_d, st_h)
+        err = np.abs(want[0] - tau_d).max() / (np.abs(tau_d).max() + 1e-3)
+        worst = max(worst, err)
+        if st_h in (0, 4, 10):
+            counts.append(call.instructions)
+        stack = max(stack, call.stack)
+    assert worst <= 1e-4, worst
+    median = float(np.median(counts))
+    expected = budget["step_m4f"]["ur5_observer"]
+    assert abs(median - expected) <= 0.10 * expected, (
+        f"ur5 observer step: {median:.0f} instructions per tick on the M4F, budget {expected} "
+        "(±10 %); if intended, record it in tests/embedded_budget.json")
+    assert stack <= 2048, stack
