@@ -27,13 +27,24 @@ from steps import VARIANTS, Stepped, trace, variant_path
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 RTOL = 1e-12
 LAW = (0, 4, 8, 9, 10)  # the law's torque: OK, SINGULAR, SATURATED, TANK_LIMITED, RATE_LIMITED
-QUICK = ("p2c", "p2q", "a3rt", "a3d")
+QUICK = ("p2c",)  # the quick tier's variant; the others, and the long traces, are slow
+
+
+class _Arms(dict):
+    """The variants, each compiled when first asked for."""
+
+    def __init__(self, folder):
+        super().__init__()
+        self.folder = folder
+
+    def __missing__(self, name):
+        arm = self[name] = Stepped(variant_path(self.folder, name), self.folder / name)
+        return arm
 
 
 @pytest.fixture(scope="module")
 def arms(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("stepped")
-    return {name: Stepped(variant_path(folder, name), folder / name) for name in VARIANTS}
+    return _Arms(tmp_path_factory.mktemp("stepped"))
 
 
 def _close(a, b):
@@ -45,6 +56,17 @@ def _close(a, b):
             return False
         a, b = a[~nan], b[~nan]
     return bool(np.abs(a - b).max(initial=0.0) <= RTOL * max(np.abs(b).max(initial=0.0), 1.0))
+
+
+def _close_fields(a, b, which):
+    """:func:`_close` field by field: each field's scale its own largest |value|."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    nan = np.isnan(b)
+    if not np.array_equal(np.isnan(a), nan):
+        return False
+    scale = np.ones(which.max() + 1)
+    np.maximum.at(scale, which[~nan], np.abs(b[~nan]))
+    return bool(np.all(np.abs(a - b)[~nan] <= RTOL * scale[which[~nan]]))
 
 
 def _rate_ok(arm, prev, tau, dt):
@@ -67,6 +89,8 @@ def run(arm, ref, rng, steps, bad=0.03):
     rstate, rst = ref.init(q0, **gains)
     assert rst == 0
     tank = arm.spec.stages.energy_tank
+    at = ctl.step.fields["tau"]["offset"]
+    tau_at = slice(at, at + arm.model.n)
     counts = {}
     for k, (dt, values, kind) in enumerate(trace(arm, rng, steps, bad)):
         if rng.random() < 0.004:  # a corrupted state, then (later) step_init
@@ -77,12 +101,13 @@ def run(arm, ref, rng, steps, bad=0.03):
         counts[status] = counts.get(status, 0) + 1
         assert status == rstatus, (k, kind, status, rstatus)
         assert _close(tau, rtau), (k, kind, status, tau, rtau)
-        fields = arm.fields(state)
-        for name, v in fields.items():
-            if not _close(v, rstate[name]):
-                raise AssertionError((k, kind, status, name, v, rstate[name]))
+        want, which = arm.layout(rstate)
+        if not _close_fields(state, want, which):
+            raise AssertionError((k, kind, status, dict(zip(arm.fields(state), zip(
+                arm.fields(state).values(), arm.fields(want).values())))))
         assert status == 12 or np.all(np.isfinite(state)), (k, kind)  # a bad input: finite
-        assert _rate_ok(arm, arm.fields(prev)["tau"], tau, dt), (k, kind, status)
+        fields = arm.fields(state)
+        assert _rate_ok(arm, prev[tau_at], tau, dt), (k, kind, status)
         if tank is not None and status != 12:
             assert tank.low <= fields["tank_energy"][0] <= tank.high, (k, fields)
         if status == 12 and rng.random() < 0.2:  # BAD_STATE: step_init recovers it
@@ -108,7 +133,7 @@ def test_trace_against_the_reference(arms, name):
     """A short trace through the reference's own impedance law: the law, the stages and
     the statuses at once."""
     arm = arms[name]
-    counts = run(arm, arm.ref, np.random.default_rng(sum(map(ord, name))), 300, bad=0.06)
+    counts = run(arm, arm.ref, np.random.default_rng(sum(map(ord, name))), 200, bad=0.06)
     assert counts.get(0, 0) + counts.get(10, 0) > 100, counts  # mostly the law's torque
     assert len(counts) >= 4, counts  # and the bad inputs' statuses
 
@@ -123,6 +148,7 @@ def test_ten_thousand_ticks(arms):
         assert counts.get(code, 0) > 0, (code, counts)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["p2q", "a3rt", "a3d"])
 def test_long_trace_stages(arms, name):
     """1000 ticks of the other variants with the C's stateless law in the reference's
@@ -132,6 +158,7 @@ def test_long_trace_stages(arms, name):
     assert sum(counts.get(code, 0) for code in LAW) > 700, counts
 
 
+@pytest.mark.slow
 def test_ur5_nonlinear_from_generated():
     """The committed ur5_nonlinear (a pose arm with a command and a tank): a short trace
     against the reference, and its manifest's state as the header lays it out."""

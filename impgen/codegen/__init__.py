@@ -1,10 +1,13 @@
-"""C99 sources, header, JSON manifest and make fragment for a spec's laws.
+"""C99 sources, header, JSON manifest, make fragment, CMake file and C++ layer for a spec's
+laws.
 
 impgen emits the C itself from each CasADi Function's instruction list (straight-line code
 over a fixed-size local work array): no CasADi runtime, no globals, no allocation, no
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
-straight-line bodies, :mod:`.source`, :mod:`.header` and :mod:`.manifest` the files, and
-:mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``).
+straight-line bodies, :mod:`.source`, :mod:`.header`, :mod:`.manifest`, :mod:`.cmake` and
+:mod:`.cpp` the files (the last two from the manifest), and :mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``);
+:mod:`.step` and :mod:`.stepdoc` the stateful step's C and its account in the header and
+the manifest.
 """
 
 import json
@@ -12,6 +15,8 @@ from pathlib import Path
 
 from ..law.step import build_step
 from ..paths import replace_files
+from .cmake import cmake
+from .cpp import cpp_header
 from .emit import c_function_body
 from .header import header
 from .manifest import makefile, manifest
@@ -25,12 +30,14 @@ def render(spec, model, laws):
     step around its impedance law too (:func:`impgen.law.step.build_step`)."""
     step = build_step(spec, model, laws)
     c_text, works = source(spec, model, laws, step)
-    abi = json.dumps(manifest(spec, model, laws, works, step), indent=2, ensure_ascii=False)
+    abi = manifest(spec, model, laws, works, step)
     return {
         f"{spec.name}.h": header(spec, model, laws, works, step),
         f"{spec.name}.c": c_text,
-        f"{spec.name}.json": abi + "\n",
+        f"{spec.name}.json": json.dumps(abi, indent=2, ensure_ascii=False) + "\n",
         f"{spec.name}.mk": makefile(spec),
+        f"{spec.name}.cmake": cmake(abi),
+        f"{spec.name}.hpp": cpp_header(abi),
     }
 
 
