@@ -54,6 +54,8 @@ inline constexpr std::size_t S_size = 3;  // S [3], N*m
 // J [2x3] row-major, (m/s) per (rad/s)
 inline constexpr std::size_t J_rows = 2, J_cols = 3, J_size = 6;
 inline constexpr std::size_t G_size = 2;  // G [2], m/s^2
+inline constexpr std::size_t p_size = 3;  // p [3], N*m*s
+inline constexpr std::size_t p_rate_size = 3;  // p_rate [3], N*m
 
 // The statuses this build's functions return (ARM3_PLANAR_* in the C header).
 enum class Status : int {
@@ -324,6 +326,28 @@ inline int jacobian_dot_qd_batch(int count, const real *q, const real *qd, real 
                                  int *status) noexcept
 {
     return arm3_planar_jacobian_dot_qd_batch(count, q, qd, G, status);
+}
+
+// momentum_terms: eq. (14), generalized momentum p = I(q).qd and the rest of its rate, C'(q,
+// qd).qd - S(q) - V(qd). Returns OK, NONFINITE_INPUT, NONFINITE_OUTPUT (arm3_planar_momentum_terms
+// in arm3_planar.h).
+inline Status momentum_terms(const real *q, const real *qd, real *p, real *p_rate) noexcept
+{
+    return static_cast<Status>(arm3_planar_momentum_terms(q, qd, p, p_rate));
+}
+inline Status momentum_terms(const std::array<real, q_size> &q,
+                             const std::array<real, qd_size> &qd, std::array<real, p_size> &p,
+                             std::array<real, p_rate_size> &p_rate) noexcept
+{
+    return static_cast<Status>(arm3_planar_momentum_terms(q.data(), qd.data(), p.data(),
+                                                          p_rate.data()));
+}
+// momentum_terms_batch: count states one after another, status[i] the status of state i;
+// returns how many are not OK.
+inline int momentum_terms_batch(int count, const real *q, const real *qd, real *p, real *p_rate,
+                                int *status) noexcept
+{
+    return arm3_planar_momentum_terms_batch(count, q, qd, p, p_rate, status);
 }
 
 }  // namespace impgen::arm3_planar

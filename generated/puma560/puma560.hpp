@@ -55,6 +55,8 @@ inline constexpr std::size_t S_size = 6;  // S [6], N*m
 // J [6x6] row-major, (m/s, m/s, m/s, rad/s, rad/s, rad/s) per (rad/s)
 inline constexpr std::size_t J_rows = 6, J_cols = 6, J_size = 36;
 inline constexpr std::size_t G_size = 6;  // G [6], m/s^2, m/s^2, m/s^2, rad/s^2, rad/s^2, rad/s^2
+inline constexpr std::size_t p_size = 6;  // p [6], N*m*s
+inline constexpr std::size_t p_rate_size = 6;  // p_rate [6], N*m
 
 // The statuses this build's functions return (PUMA560_* in the C header).
 enum class Status : int {
@@ -337,6 +339,28 @@ inline int jacobian_dot_qd_batch(int count, const real *q, const real *qd, real 
                                  int *status) noexcept
 {
     return puma560_jacobian_dot_qd_batch(count, q, qd, G, status);
+}
+
+// momentum_terms: eq. (14), generalized momentum p = I(q).qd and the rest of its rate, C'(q,
+// qd).qd - S(q) - V(qd). Returns OK, NONFINITE_INPUT, NONFINITE_OUTPUT (puma560_momentum_terms in
+// puma560.h).
+inline Status momentum_terms(const real *q, const real *qd, real *p, real *p_rate) noexcept
+{
+    return static_cast<Status>(puma560_momentum_terms(q, qd, p, p_rate));
+}
+inline Status momentum_terms(const std::array<real, q_size> &q,
+                             const std::array<real, qd_size> &qd, std::array<real, p_size> &p,
+                             std::array<real, p_rate_size> &p_rate) noexcept
+{
+    return static_cast<Status>(puma560_momentum_terms(q.data(), qd.data(), p.data(),
+                                                      p_rate.data()));
+}
+// momentum_terms_batch: count states one after another, status[i] the status of state i;
+// returns how many are not OK.
+inline int momentum_terms_batch(int count, const real *q, const real *qd, real *p, real *p_rate,
+                                int *status) noexcept
+{
+    return puma560_momentum_terms_batch(count, q, qd, p, p_rate, status);
 }
 
 }  // namespace impgen::puma560
