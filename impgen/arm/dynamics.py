@@ -3,8 +3,9 @@
 Recursive algorithms in link-local frames on an :class:`~impgen.arm.kinematics.Arm`: recursive
 Newton–Euler inverse dynamics (RNEA), the composite rigid-body algorithm (CRBA) for I(q),
 the end-point mobility J·I⁻¹·Jᵀ (also by the articulated-body recursion in one frame), the
-generalized momentum and Cᵀ·qd by two momentum passes, and joint friction. Everything is a plain expression of the symbols it is given, so the laws
-in :mod:`impgen.law` share subexpressions. Plant (eq. 14):
+generalized momentum and Cᵀ·qd by two momentum passes, and joint friction. Everything is a
+plain expression of the symbols it is given, so the laws in :mod:`impgen.law` share
+subexpressions. Plant (eq. 14):
 ``I(q)·qdd + C(q, qd) + V(qd) + S(q) = tau + J(q)ᵀ·f_int``.
 """
 

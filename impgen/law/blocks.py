@@ -1,8 +1,9 @@
 """The plant's building blocks as functions of their own, for controller writers who compose
-a law themselves: I(q), the bias C + V + S, the gravity S, the task Jacobian J,
-G = J̇·qd and the momentum observer's terms p and Cᵀ·qd − S − V, with the signs of eq. (14), I·qdd + C(q, qd) + V(qd) + S(q) = tau + Jᵀ·f_int.
-Task quantities are in the base frame, rows and units as the laws' V; of the forms
-:mod:`impgen.arm.dynamics` and :mod:`impgen.arm.kinematics` give, the cheapest is kept."""
+a law themselves: I(q), the bias C + V + S, the gravity S, the task Jacobian J, G = J̇·qd
+and the momentum observer's terms p and Cᵀ·qd − S − V, with the signs of eq. (14),
+I·qdd + C(q, qd) + V(qd) + S(q) = tau + Jᵀ·f_int. Task quantities are in the base frame,
+rows and units as the laws' V; of the forms :mod:`impgen.arm.dynamics` and
+:mod:`impgen.arm.kinematics` give, the cheapest is kept."""
 
 import casadi as cs
 
