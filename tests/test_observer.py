@@ -500,3 +500,20 @@ def test_ur5_observer_step_on_the_m4f(tmp_path):
         f"ur5 observer step: {median:.0f} instructions per tick on the M4F, budget {expected} "
         "(±10 %); if intended, record it in tests/embedded_budget.json")
     assert stack <= 2048, stack
+
+
+def test_singular_j_gives_no_wrench(stepped):
+    """planar2 stretched (q2 = 0, J singular): the step says SINGULAR, tau_ext is the
+    estimate all the same, f_ext is 0 (no wrench explains it), as in the reference."""
+    arm = stepped["p2obs"]
+    q = np.array([0.3, 0.0])
+    ref = arm.compiled_law()
+    state, (rstate, _) = arm.ctl.step_init(q), ref.init(q)
+    x0 = reference.task_x(arm.model, q)
+    for qd in ([0.0, 0.0], [0.2, -0.1]):
+        values = dict(q=q, qd=np.array(qd), x0=x0, v0=np.zeros(2), f_int=np.zeros(2))
+        tau, tau_ext, f_ext, status = arm.ctl.step.call(state, 1e-3, **values)
+        _, rstatus, rstate = ref.step(rstate, 1e-3, **values)
+        assert status == rstatus == 4
+    assert np.abs(tau_ext).max() > 1e-3 and np.array_equal(f_ext, np.zeros(2))
+    assert _close(tau_ext, rstate["observer_r"]) and not rstate["observer_f"].any()

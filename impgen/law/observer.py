@@ -61,7 +61,7 @@ def outputs(spec, model, docs):
 
 
 def _solve_transposed(J, r, threshold):
-    """(f, regular): the least-squares f of Jᵀ·f = r (J m×n SX, m ≤ n) by the Householder
+    """The least-squares f of Jᵀ·f = r (J m×n SX, m ≤ n) by the Householder
     QR Jᵀ = Q₁·R, f = R⁻¹·Q₁ᵀ·r, 0 where J is singular by the laws' measure: for a square J
     the Hadamard ratio |det J| / Π_j ‖J_j‖ (|det J| = Π|R_ii|), else min|R_ii| / max|R_ii|,
     below ``threshold`` (or J zero)."""
@@ -87,14 +87,13 @@ def _solve_transposed(J, r, threshold):
         regular = cs.logic_and(big > 0, size[0] >= threshold * big)
         for d in size[1:]:
             regular = cs.logic_and(regular, d >= threshold * big)
-    return cs.if_else(regular, cs.vertcat(*f), cs.SX.zeros(m, 1)), regular
+    return cs.if_else(regular, cs.vertcat(*f), cs.SX.zeros(m, 1))
 
 
 def wrench(s, r):
     """f_ext (m×1 SX, base frame) with J(q)ᵀ·f_ext = ``r`` in least squares, 0 where J is
     singular (:func:`_solve_transposed`), on the setting ``s``'s Jacobian."""
-    f, _ = _solve_transposed(s.arm.J_frame, r, s.spec.singular_threshold)
-    return s.arm.from_frame(f)
+    return s.arm.from_frame(_solve_transposed(s.arm.J_frame, r, s.spec.singular_threshold))
 
 
 def observe(s, read, dt):
