@@ -453,7 +453,8 @@ def test_ur5_observer_step_on_the_m4f(tmp_path):
     """The float step with the observer (UR5) on the emulated M4F: tau, tau_ext, f_ext,
     the status and the whole state equal the host float build's bit for bit on every tick
     of a trace of good and bad inputs (why exactly: tests/test_embedded_budget.py); tau
-    within the single build's bound of the double build's (docs/precision.md); the
+    within the single build's bound of the double build's, tau_ext within 1e-5 of the
+    torques |tau|∞ + |tau_ext|∞ (docs/precision.md); the
     instructions per tick that ran the law within 10 % of the budget recorded in
     tests/embedded_budget.json (step_m4f), the stack within 2 KiB."""
     import json
@@ -475,7 +476,7 @@ def test_ur5_observer_step_on_the_m4f(tmp_path):
     host, status = single.step_init.call(q0)
     assert status == 0
     core, dbl = host.copy(), arm.ctl.step_init(q0.astype(np.float64))
-    counts, stack, worst = [], 0, 0.0
+    counts, stack, worst, worst_ext = [], 0, 0.0, 0.0
     for k, (dt, values, kind) in enumerate(trace(arm, np.random.default_rng(6), 60, bad=0.1)):
         ins = {"dt": np.array([dt], np.float32),
                **{key: np.ravel(v).astype(np.float32) for key, v in values.items()}}
@@ -486,14 +487,18 @@ def test_ur5_observer_step_on_the_m4f(tmp_path):
         assert call.value == st_h, (k, kind, call.value, st_h)
         assert all(np.array_equal(g, w) for g, w in zip(got, want)), (k, kind)
         assert np.array_equal(core, host), (k, kind)
-        tau_d, *_, st_d = arm.ctl.step.call(dbl, *[ins[n].astype(np.float64) for n in names])
+        tau_d, ext_d, _, st_d = arm.ctl.step.call(dbl, *[ins[n].astype(np.float64)
+                                                          for n in names])
         assert st_d == st_h, (k, kind, st_d, st_h)
-        err = np.abs(want[0] - tau_d).max() / (np.abs(tau_d).max() + 1e-3)
-        worst = max(worst, err)
+        scale = np.abs(tau_d).max() + 1e-3
+        worst = max(worst, np.abs(want[0] - tau_d).max() / scale)
+        worst_ext = max(worst_ext, np.abs(want[1] - ext_d).max()
+                        / (scale + np.abs(ext_d).max()))
         if st_h in (0, 4, 10):
             counts.append(call.instructions)
         stack = max(stack, call.stack)
     assert worst <= 1e-4, worst
+    assert worst_ext <= 1e-5, worst_ext  # docs/precision.md: relative to the torques
     median = float(np.median(counts))
     expected = budget["step_m4f"]["ur5_observer"]
     assert abs(median - expected) <= 0.10 * expected, (
