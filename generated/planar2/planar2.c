@@ -71,14 +71,14 @@ static inline void planar2_sincos(double x, double *s, double *c) {
 static int planar2_lu_solve2(const double *J, const double *b, double *x) {
   double det = 1., colsq = 1., inv[2];
   double a0_1 = J[0], a0_2 = b[0];
-  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];
+  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];  /* a1_0: tool.xyz[0], m */
   colsq *= a1_0 * a1_0;
   colsq *= a0_1 * a0_1 + a1_1 * a1_1;
   det *= a1_0;
   inv[0] = 1. / a1_0;
   det *= a0_1;
   inv[1] = 1. / a0_1;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;
@@ -101,7 +101,7 @@ static int planar2_stiffness_hold(const double *q, double *tau, int status) {
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -109,8 +109,8 @@ static int planar2_stiffness_hold(const double *q, double *tau, int status) {
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -128,15 +128,15 @@ static int planar2_stiffness_hold(const double *q, double *tau, int status) {
 }
 
 int planar2_stiffness(const double *q, const double *x0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -144,7 +144,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 400.0;
+    w8 = 400.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w9 = x0[1];
     w10 = w0*w1;
     w11 = w1*w6;
@@ -163,7 +163,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w10 = 4.905;
     w10 = w10*w2;
     w11 = 0.24;
-    w12 = 9.81;
+    w12 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w12*w2;
     w13 = w6*w2;
     w1 = w12*w1;
@@ -171,7 +171,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w12 = w13-w12;
     w11 = w11*w12;
     w10 = w10+w11;
-    w13 = 1.2;
+    w13 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -189,8 +189,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
     w0 = w0-w1;
     w0 = w0+w11;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -206,7 +205,7 @@ int planar2_stiffness(const double *q, const double *x0, double *tau) {
   if (!planar2_finite(tau, 2)) {
     return planar2_stiffness_hold(q, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_stiffness_batch(int count, const double *q, const double *x0, double *tau, int *status) {
@@ -244,15 +243,15 @@ static int planar2_damping_hold(const double *q, const double *qd, double *tau, 
 }
 
 int planar2_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -260,7 +259,7 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 20.0;
+    w8 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w9 = v0[1];
     w10 = qd[0];
     w11 = w3*w10;
@@ -289,8 +288,7 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
     w1 = w1*w2;
     w0 = w0-w1;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -307,7 +305,7 @@ int planar2_damping(const double *q, const double *qd, const double *v0, double 
   if (!planar2_finite(tau, 2)) {
     return planar2_damping_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -337,7 +335,7 @@ static int planar2_stiffness_damping_hold(const double *q, const double *qd, dou
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -345,8 +343,8 @@ static int planar2_stiffness_damping_hold(const double *q, const double *qd, dou
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -372,15 +370,15 @@ static int planar2_stiffness_damping_hold(const double *q, const double *qd, dou
 }
 
 int planar2_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -388,7 +386,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 400.0;
+    w8 = 400.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w9 = x0[1];
     w10 = w0*w1;
     w11 = w1*w6;
@@ -404,7 +402,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w8 = w8*w12;
     w12 = w10*w8;
     w11 = w11-w12;
-    w12 = 20.0;
+    w12 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w13 = v0[1];
     w14 = qd[0];
     w15 = w3*w14;
@@ -426,7 +424,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w10 = 4.905;
     w10 = w10*w2;
     w11 = 0.24;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w14*w2;
     w15 = w6*w2;
     w1 = w14*w1;
@@ -434,7 +432,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w14 = w15-w14;
     w11 = w11*w14;
     w10 = w10+w11;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -456,8 +454,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
     w0 = w0+w1;
     w0 = w0+w11;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -475,7 +472,7 @@ int planar2_stiffness_damping(const double *q, const double *qd, const double *x
   if (!planar2_finite(tau, 2)) {
     return planar2_stiffness_damping_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, double *tau, int *status) {
@@ -505,7 +502,7 @@ static int planar2_impedance_hold(const double *q, const double *qd, double *tau
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -513,8 +510,8 @@ static int planar2_impedance_hold(const double *q, const double *qd, double *tau
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -540,7 +537,7 @@ static int planar2_impedance_hold(const double *q, const double *qd, double *tau
 }
 
 int planar2_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau) {
-  double st[1];
+  int st;
   double lu_J[4], lu_b[2], lu_x[2], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
@@ -555,12 +552,12 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w6 = w5*w4;
     w6 = w4*w6;
     w7 = w3*w6;
-    w8 = 0.4;
+    w8 = 0.4;  /* tool.xyz[0], m */
     w9 = w1*w2;
     w10 = w0*w3;
     w9 = w9-w10;
     w10 = f_int[1];
-    w11 = 400.0;
+    w11 = 400.0;  /* impedance.K[0][0] = impedance.K[1][1], N/m */
     w12 = x0[1];
     w13 = w5*w0;
     w14 = w0*w2;
@@ -570,7 +567,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w13 = w13+w17;
     w12 = w12-w13;
     w12 = w11*w12;
-    w13 = 20.0;
+    w13 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w17 = v0[1];
     w18 = w5*w3;
     w19 = w18*w4;
@@ -638,7 +635,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w20 = w18+w20;
     w19 = w19*w20;
     w21 = 0.24;
-    w22 = 9.81;
+    w22 = 9.81;  /* -gravity[1], m/s^2 */
     w1 = w22*w1;
     w18 = w5*w18;
     w1 = w1+w18;
@@ -666,7 +663,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w8 = w8*w12;
     w8 = w18-w8;
     w14 = w17+w8;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w0 = w2*w0;
     w1 = w3*w1;
     w0 = w0+w1;
@@ -688,16 +685,14 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
     w0 = w0+w1;
     w0 = w5*w0;
     w0 = w14+w0;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w2 = w1*w4;
     w0 = w0+w2;
     tau[0] = w0;
     w0 = w1*w23;
     w0 = w8+w0;
     tau[1] = w0;
-    w0 = 4.0;
-    w0 = (w22!=0.?w0:0.);
-    st[0] = w0;
+    st = (w22!=0.?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -716,7 +711,7 @@ int planar2_impedance(const double *q, const double *qd, const double *x0, const
   if (!planar2_finite(tau, 2)) {
     return planar2_impedance_hold(q, qd, tau, PLANAR2_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, double *tau, int *status) {
@@ -733,15 +728,16 @@ int planar2_impedance_packed(const double *in, double *out) {
 }
 
 int planar2_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
+    int i0;
     w0 = 0.5;
     w1 = q[0];
     planar2_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -808,11 +804,9 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w2!=0.&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -828,7 +822,7 @@ int planar2_mobility(const double *q, double *W, double *effective_mass) {
     planar2_zero(effective_mass, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -845,13 +839,13 @@ int planar2_mobility_packed(const double *in, double *out) {
 }
 
 int planar2_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.4;
+    w2 = 0.4;  /* tool.xyz[0], m */
     w3 = q[1];
     planar2_sincos(w3, &w3, &w4);
     w5 = w2*w4;
@@ -878,7 +872,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w12 = w0*w11;
     w12 = w11*w12;
     w13 = w3*w12;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w8 = w14*w8;
     w15 = w4*w8;
     w7 = w14*w7;
@@ -887,7 +881,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w13 = w13+w14;
     w14 = w9*w13;
     w6 = w6+w14;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w7 = w4*w7;
     w8 = w3*w8;
     w7 = w7+w8;
@@ -905,7 +899,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w3 = w3+w7;
     w3 = w0*w3;
     w3 = w6+w3;
-    w6 = 0.1;
+    w6 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w7 = w6*w11;
     w3 = w3+w7;
     w1 = w1-w3;
@@ -942,8 +936,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     w1 = w7-w1;
     qdd[0] = w1;
     qdd[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -959,7 +952,7 @@ int planar2_forward_dynamics(const double *q, const double *qd, const double *ta
     planar2_zero(qdd, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -976,14 +969,14 @@ int planar2_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1010,8 +1003,7 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     w1 = w7*w4;
     w0 = w0+w1;
     v[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1028,7 +1020,7 @@ int planar2_endpoint(const double *q, const double *qd, double *x, double *v) {
     planar2_zero(v, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -1045,7 +1037,7 @@ int planar2_endpoint_packed(const double *in, double *out) {
 }
 
 int planar2_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3;
     w0 = 0.5306666666666666;
@@ -1063,8 +1055,7 @@ int planar2_mass_matrix(const double *q, double *inertia) {
     inertia[1] = w1;
     inertia[2] = w1;
     inertia[3] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1077,7 +1068,7 @@ int planar2_mass_matrix(const double *q, double *inertia) {
     planar2_zero(inertia, 4);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -1094,7 +1085,7 @@ int planar2_mass_matrix_packed(const double *in, double *out) {
 }
 
 int planar2_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 4.905;
@@ -1105,11 +1096,11 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w4 = q[1];
     planar2_sincos(w4, &w5, &w4);
     w6 = qd[0];
-    w7 = 0.5;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
     w8 = w7*w6;
     w8 = w6*w8;
     w9 = w5*w8;
-    w10 = 9.81;
+    w10 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w10*w2;
     w11 = w4*w2;
     w1 = w10*w1;
@@ -1118,7 +1109,7 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w9 = w9+w10;
     w10 = w3*w9;
     w0 = w0+w10;
-    w11 = 1.2;
+    w11 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w4*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -1136,15 +1127,14 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     w1 = w1+w3;
     w1 = w7*w1;
     w0 = w0+w1;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w3 = w1*w6;
     w0 = w0+w3;
     bias[0] = w0;
     w0 = w1*w2;
     w0 = w10+w0;
     bias[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1158,7 +1148,7 @@ int planar2_bias(const double *q, const double *qd, double *bias) {
     planar2_zero(bias, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -1175,7 +1165,7 @@ int planar2_bias_packed(const double *in, double *out) {
 }
 
 int planar2_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 4.905;
@@ -1185,7 +1175,7 @@ int planar2_gravity(const double *q, double *S) {
     w3 = 0.24;
     w4 = q[1];
     planar2_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -1193,8 +1183,8 @@ int planar2_gravity(const double *q, double *S) {
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -1207,8 +1197,7 @@ int planar2_gravity(const double *q, double *S) {
     w0 = w0+w1;
     S[0] = w0;
     S[1] = w3;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1221,7 +1210,7 @@ int planar2_gravity(const double *q, double *S) {
     planar2_zero(S, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -1238,14 +1227,14 @@ int planar2_gravity_packed(const double *in, double *out) {
 }
 
 int planar2_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1265,8 +1254,7 @@ int planar2_jacobian(const double *q, double *J) {
     w0 = w0+w1;
     J[2] = w0;
     J[3] = w1;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1279,7 +1267,7 @@ int planar2_jacobian(const double *q, double *J) {
     planar2_zero(J, 4);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -1296,7 +1284,7 @@ int planar2_jacobian_packed(const double *in, double *out) {
 }
 
 int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7;
     w0 = q[0];
@@ -1304,13 +1292,13 @@ int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w2 = q[1];
     planar2_sincos(w2, &w2, &w3);
     w4 = qd[0];
-    w5 = 0.5;
+    w5 = 0.5;  /* joints[1].origin.xyz[0], m */
     w5 = w5*w4;
     w5 = w4*w5;
     w6 = w3*w5;
     w7 = qd[1];
     w4 = w4+w7;
-    w7 = 0.4;
+    w7 = 0.4;  /* tool.xyz[0], m */
     w7 = w7*w4;
     w4 = w4*w7;
     w4 = w6+w4;
@@ -1330,8 +1318,7 @@ int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     w0 = w0*w6;
     w0 = w1-w0;
     G[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1345,7 +1332,7 @@ int planar2_jacobian_dot_qd(const double *q, const double *qd, double *G) {
     planar2_zero(G, 2);
     return PLANAR2_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

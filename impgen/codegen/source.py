@@ -4,7 +4,7 @@ torque limits where the spec sets them), and the batch and packed entry points."
 
 from pathlib import Path
 
-from . import lu
+from . import lu, provenance
 from ..contracts import Status
 from ..version import __version__
 from .emit import c_function_body
@@ -83,11 +83,9 @@ def source(spec, model, laws, step=None):
             else [])
     if spec.torque_limits is not None:
         hold += ["", *_saturate(P, spec.torque_limits, real)]
-    code = []  # the kernels and the functions; the helpers before them are what they call
-    kernels = sorted({law.kernel for law in laws if law.kernel}, key=lambda k: k.n)
-    for kern in kernels:
-        code += ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real)]
-    works = {}
+    notes = provenance.notes(spec, laws)
+    # the kernels and the functions; the helpers before them are what they call
+    code, works = _kernels(P, laws, notes, real), {}
     for law in laws:
         fn = law.function
         in_names = [a.name for a in law.inputs]
@@ -102,17 +100,18 @@ def source(spec, model, laws, step=None):
             kernel = ([len(law.inputs), len(law.inputs) + 1], [at, at + 1],
                       [f"lu_regular[0] = ({T}){P}_lu_solve{n}(lu_J, lu_b, lu_x);"])
         body, work = c_function_body(fn, in_names, out_names, kernel=kernel, prefix=P,
-                                     precision=spec.precision)
+                                     precision=spec.precision, status=len(law.outputs),
+                                     notes=notes[law.name].function)
         if law.kernel:
             work += law.kernel.work
         if law.hold:  # counted on top of the law's: it may run in a frame of its own
-            hold_lines, hold_work = _hold_function(P, law, spec.precision)
+            hold_lines, hold_work = _hold_function(P, law, spec.precision, notes[law.name].hold)
             code += ["", *hold_lines]
             work += hold_work
         if law.torque_limits is not None:  # the clip's frame: its limits and locals
             work += len(law.torque_limits) + 3
         works[law.name] = work
-        code += ["", prototype(P, law, T) + " {", f"  {T} st[1];", *locals_, "  {",
+        code += ["", prototype(P, law, T) + " {", "  int st;", *locals_, "  {",
                 *["  " + line for line in body], "  }",
                 "  /* inputs are checked after the computation, which is plain IEEE arithmetic",
                 "   * (a NaN or infinite input yields NaNs, never undefined behaviour): checked",
@@ -133,6 +132,18 @@ def source(spec, model, laws, step=None):
     return "\n".join([*out, *code, ""]), works
 
 
+def _kernels(P, laws, notes, real):
+    """The LU kernels of ``laws``, each once, with the comments of the first law that has
+    it (``notes``: codegen.provenance)."""
+    kernels = {}
+    for law in laws:
+        if law.kernel and law.kernel not in kernels:
+            kernels[law.kernel] = notes[law.name]
+    return [line for kern in sorted(kernels, key=lambda k: k.n)
+            for line in ["", *lu.c_kernel(P, kern.n, kern.threshold, kern.pattern, real,
+                                          kernels[kern].kernel, kernels[kern].threshold)]]
+
+
 def _any_not_finite(P, args, indent):
     return (" ||\n" + indent).join(f"!{P}_finite({a.name}, {a.size})" for a in args)
 
@@ -144,7 +155,7 @@ def _plain_returns(P, law):
             f"    return {status_macro(P, Status.NONFINITE_INPUT)};", "  }",
             f"  if ({_any_not_finite(P, law.outputs, '      ')}) {{", *zero,
             f"    return {status_macro(P, Status.NONFINITE_OUTPUT)};", "  }",
-            "  return (int)st[0];"]
+            "  return st;"]
 
 
 def _saturate(P, limits, real):
@@ -160,15 +171,16 @@ def _clipped(P, law, code):
     return code if law.torque_limits is None else f"{P}_saturate(tau, {code})"
 
 
-def _hold_function(P, law, precision):
+def _hold_function(P, law, precision, notes):
     """``static int <P>_<law>_hold(q[, qd], tau, status)``: the law's safe hold into tau
     (zero where it is not finite; clipped to the torque limits, status unchanged),
     returning ``status``; the law calls it only on the statuses that return the hold, so
     the OK path does not compute it. Returns (lines, work in numbers: its locals and the
-    hold array)."""
+    hold array). ``notes``: the comments of the hold's constants (codegen.provenance)."""
     fn, T, n = law.hold_function, REAL[precision].type, law.outputs[0].size
     state = fn.name_in()
-    body, work = c_function_body(fn, state, ["hold"], prefix=P, precision=precision)
+    body, work = c_function_body(fn, state, ["hold"], prefix=P, precision=precision,
+                                 notes=notes)
     params = [f"const {T} *{a}" for a in state] + [f"{T} *tau", "int status"]
     return [f"/* The safe hold of {P}_{law.name}, computed only when that law returns it. */",
             f"static int {P}_{law.name}_hold({', '.join(params)}) {{", f"  {T} hold[{n}];",
@@ -194,9 +206,9 @@ def _law_returns(P, law):
                   hold(status_macro(P, Status.NONFINITE_INPUT)), "  }"]
     if set(law.statuses) - {Status.OK, Status.NONFINITE_INPUT, Status.SINGULAR,
                             Status.NONFINITE_OUTPUT, Status.SATURATED}:
-        lines += [f"  if (st[0] != {status_macro(P, Status.OK)} && "
-                  f"st[0] != {status_macro(P, Status.SINGULAR)}) {{",
-                  hold("(int)st[0]"), "  }"]
+        lines += [f"  if (st != {status_macro(P, Status.OK)} && "
+                  f"st != {status_macro(P, Status.SINGULAR)}) {{",
+                  hold("st"), "  }"]
     return lines + [f"  if ({_any_not_finite(P, [tau], '      ')}) {{",
                     hold(status_macro(P, Status.NONFINITE_OUTPUT)), "  }",
-                    f"  return {_clipped(P, law, '(int)st[0]')};"]
+                    f"  return {_clipped(P, law, 'st')};"]
