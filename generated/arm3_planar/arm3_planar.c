@@ -1664,7 +1664,7 @@ int arm3_planar_jacobian_dot_qd_packed(const double *in, double *out) {
 }
 
 int arm3_planar_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16;
@@ -1677,7 +1677,7 @@ int arm3_planar_momentum_terms(const double *q, const double *qd, double *p, dou
     w2 = w2*w3;
     w4 = q[1];
     arm3_planar_sincos(w4, &w4, &w5);
-    w6 = 3.0;
+    w6 = 3.0;  /* joints[0].link.mass (kg) = joints[1].origin.xyz[0] (m) */
     w1 = w6*w1;
     w7 = w5*w1;
     w8 = w7+w7;
@@ -1686,7 +1686,7 @@ int arm3_planar_momentum_terms(const double *q, const double *qd, double *p, dou
     w10 = qd[2];
     w10 = w3+w10;
     w9 = w9*w10;
-    w11 = 0.5;
+    w11 = 0.5;  /* joints[2].link.com[0], m */
     w12 = q[2];
     arm3_planar_sincos(w12, &w12, &w13);
     w3 = w3+w3;
@@ -1734,7 +1734,7 @@ int arm3_planar_momentum_terms(const double *q, const double *qd, double *p, dou
     w2 = w10*w14;
     w1 = w1-w2;
     p_rate[2] = w1;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1751,7 +1751,7 @@ int arm3_planar_momentum_terms(const double *q, const double *qd, double *p, dou
     arm3_planar_zero(p_rate, 3);
     return ARM3_PLANAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int arm3_planar_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {

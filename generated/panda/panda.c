@@ -12872,7 +12872,7 @@ int panda_jacobian_dot_qd_packed(const double *in, double *out) {
 }
 
 int panda_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -12918,7 +12918,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w19 = w16*w18;
     w12 = w12+w19;
     w19 = (-0.214708623208);
-    w20 = (-0.316);
+    w20 = (-0.316);  /* joints[2].origin.xyz[1], m */
     w21 = w20*w5;
     w22 = w7*w21;
     w23 = w20*w8;
@@ -12945,7 +12945,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w33 = w30*w32;
     w26 = w26+w33;
     w33 = 0.374644408005;
-    w34 = 0.0825;
+    w34 = 0.0825;  /* joints[3].origin.xyz[0] = -joints[4].origin.xyz[0], m */
     w35 = w34*w18;
     w35 = w22+w35;
     w36 = w33*w35;
@@ -12979,7 +12979,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w47 = w44*w46;
     w40 = w40+w47;
     w47 = 0.05034347249;
-    w48 = (-0.0825);
+    w48 = (-0.0825);  /* joints[4].origin.xyz[0] = -joints[3].origin.xyz[0], m */
     w49 = w48*w32;
     w49 = w23+w49;
     w50 = w47*w49;
@@ -12987,7 +12987,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w52 = w25*w21;
     w38 = w24*w38;
     w38 = w52+w38;
-    w52 = 0.384;
+    w52 = 0.384;  /* joints[4].origin.xyz[1], m */
     w53 = w52*w32;
     w53 = w38+w53;
     w54 = w36*w53;
@@ -13053,7 +13053,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w77 = w56*w53;
     w76 = w76-w77;
     w77 = w65*w76;
-    w78 = 0.088;
+    w78 = 0.088;  /* joints[6].origin.xyz[0], m */
     w79 = w78*w60;
     w79 = w54+w79;
     w80 = w67*w79;
@@ -13108,7 +13108,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w83 = w83+w86;
     w72 = w72-w83;
     w59 = w59-w72;
-    w83 = 1.465522;
+    w83 = 1.465522;  /* joints[6].link.mass, kg */
     w86 = w83*w79;
     w88 = w75*w71;
     w89 = w81*w74;
@@ -13165,7 +13165,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w84 = w36*w42;
     w80 = w80-w84;
     w26 = w26+w80;
-    w80 = 1.666555;
+    w80 = 1.666555;  /* joints[5].link.mass, kg */
     w84 = w80*w76;
     w90 = w66*w60;
     w92 = w64*w63;
@@ -13184,7 +13184,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w63 = w63-w82;
     w82 = w50*w63;
     w82 = w90-w82;
-    w90 = 1.225946;
+    w90 = 1.225946;  /* joints[4].link.mass, kg */
     w92 = w90*w53;
     w93 = w51*w43;
     w94 = w47*w46;
@@ -13285,7 +13285,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w93 = w37*w29;
     w96 = w33*w32;
     w93 = w93-w96;
-    w96 = 3.587895;
+    w96 = 3.587895;  /* joints[3].link.mass, kg */
     w97 = w96*w38;
     w93 = w93-w97;
     w93 = w93+w94;
@@ -13307,7 +13307,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w49 = 0.126729164208;
     w94 = w49*w18;
     w46 = w46-w94;
-    w94 = 3.228604;
+    w94 = 3.228604;  /* joints[2].link.mass, kg */
     w97 = w94*w21;
     w46 = w46-w97;
     w97 = w25*w93;
@@ -13384,7 +13384,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     p[6] = w72;
     w0 = 0.0221804724897;
     w4 = w0*w3;
-    w16 = 9.81;
+    w16 = 9.81;  /* -gravity[2], m/s^2 */
     w18 = w16*w3;
     w30 = w7*w18;
     w35 = w99*w30;
@@ -13576,7 +13576,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w0 = w0+w18;
     w0 = w3*w0;
     w0 = w4-w0;
-    w4 = 0.003;
+    w4 = 0.003;  /* joints[0].friction.viscous = joints[1].friction.viscous = joints[2].friction.viscous and 4 more, N*m*s/rad */
     w1 = w4*w1;
     w0 = w0+w1;
     w0 = -w0;
@@ -13657,8 +13657,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     w1 = w4*w73;
     w0 = w0-w1;
     p_rate[6] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -13675,7 +13674,7 @@ int panda_momentum_terms(const double *q, const double *qd, double *p, double *p
     panda_zero(p_rate, 7);
     return PANDA_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int panda_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {

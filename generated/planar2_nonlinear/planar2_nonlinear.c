@@ -1429,7 +1429,7 @@ int planar2_nonlinear_jacobian_dot_qd_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
@@ -1443,13 +1443,13 @@ int planar2_nonlinear_momentum_terms(const double *q, const double *qd, double *
     w5 = 0.24;
     w6 = q[1];
     planar2_nonlinear_sincos(w6, &w6, &w7);
-    w8 = 0.5;
+    w8 = 0.5;  /* joints[1].origin.xyz[0], m */
     w9 = w8*w1;
     w10 = w7*w9;
     w11 = w5*w10;
     w2 = w2+w11;
     w0 = w0+w2;
-    w11 = 1.2;
+    w11 = 1.2;  /* joints[1].link.mass, kg */
     w9 = w6*w9;
     w12 = w11*w9;
     w13 = w6*w12;
@@ -1466,7 +1466,7 @@ int planar2_nonlinear_momentum_terms(const double *q, const double *qd, double *
     w2 = q[0];
     planar2_nonlinear_sincos(w2, &w2, &w13);
     w0 = w0*w13;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w13 = w14*w13;
     w15 = w7*w13;
     w2 = w14*w2;
@@ -1484,7 +1484,7 @@ int planar2_nonlinear_momentum_terms(const double *q, const double *qd, double *
     w2 = w2+w6;
     w2 = w8*w2;
     w0 = w0+w2;
-    w2 = 0.1;
+    w2 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w1 = w2*w1;
     w0 = w0+w1;
     w0 = -w0;
@@ -1496,8 +1496,7 @@ int planar2_nonlinear_momentum_terms(const double *q, const double *qd, double *
     w1 = w2*w3;
     w0 = w0-w1;
     p_rate[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1514,7 +1513,7 @@ int planar2_nonlinear_momentum_terms(const double *q, const double *qd, double *
     planar2_nonlinear_zero(p_rate, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {

@@ -7295,7 +7295,7 @@ int puma560_jacobian_dot_qd_packed(const double *in, double *out) {
 }
 
 int puma560_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7329,7 +7329,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w13 = 0.1450848;
     w13 = w13*w1;
     w14 = 0.78792;
-    w15 = 0.4318;
+    w15 = 0.4318;  /* joints[1].dh.a = joints[3].dh.d, m */
     w16 = w15*w8;
     w17 = w10*w16;
     w18 = w14*w17;
@@ -7346,7 +7346,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w22 = w19*w20;
     w23 = 0.369656;
     w24 = w15*w1;
-    w25 = 0.0203;
+    w25 = 0.0203;  /* joints[2].dh.a = -joints[2].link.com[0], m */
     w26 = w10*w1;
     w27 = w9*w5;
     w26 = w26-w27;
@@ -7354,7 +7354,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w24 = w24+w27;
     w27 = w18*w24;
     w16 = w9*w16;
-    w28 = 0.15005;
+    w28 = 0.15005;  /* joints[2].dh.d, m */
     w29 = w28*w26;
     w29 = w16+w29;
     w30 = w13*w29;
@@ -7428,9 +7428,9 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w53 = w30*w32;
     w48 = w48-w53;
     w22 = w22+w48;
-    w48 = 0.34;
+    w48 = 0.34;  /* joints[4].link.mass, kg */
     w44 = w48*w44;
-    w53 = 0.09;
+    w53 = 0.09;  /* joints[5].link.mass, kg */
     w54 = w53*w49;
     w55 = w43*w51;
     w54 = w54-w55;
@@ -7473,7 +7473,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w60 = w13*w19;
     w55 = w55-w60;
     w11 = w11+w55;
-    w55 = 0.82;
+    w55 = 0.82;  /* joints[3].link.mass, kg */
     w47 = w55*w47;
     w60 = w30*w57;
     w61 = w31*w59;
@@ -7560,7 +7560,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w8 = w25*w47;
     w7 = w7+w8;
     w0 = w0+w7;
-    w8 = 4.8;
+    w8 = 4.8;  /* joints[2].link.mass, kg */
     w60 = w8*w16;
     w62 = w14*w26;
     w21 = w66*w21;
@@ -7581,7 +7581,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     p[3] = w34;
     p[4] = w41;
     p[5] = w52;
-    w0 = 9.81;
+    w0 = 9.81;  /* -gravity[2], m/s^2 */
     w7 = w0*w3;
     w34 = w10*w7;
     w0 = w0*w2;
@@ -7748,8 +7748,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     w1 = w1+w2;
     w0 = w0-w1;
     p_rate[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7766,7 +7765,7 @@ int puma560_momentum_terms(const double *q, const double *qd, double *p, double 
     puma560_zero(p_rate, 6);
     return PUMA560_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int puma560_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {

@@ -7420,7 +7420,7 @@ int ur5_jacobian_dot_qd_packed(const double *in, double *out) {
 }
 
 int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_rate) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -7491,19 +7491,19 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     w30 = w30-w33;
     w14 = w14+w30;
     w17 = w17+w14;
-    w30 = 0.093;
-    w33 = 1.219;
-    w34 = 0.425;
+    w30 = 0.093;  /* joints[4].origin.xyz[1], m */
+    w33 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
+    w34 = 0.425;  /* joints[2].origin.xyz[2], m */
     w35 = w34*w10;
-    w36 = 0.39225;
+    w36 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w37 = w36*w9;
     w35 = w35-w37;
     w37 = w22*w35;
-    w38 = 0.13585;
+    w38 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w1 = w38*w1;
     w39 = w3*w1;
     w40 = w34*w26;
-    w41 = (-0.1197);
+    w41 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w42 = w41*w5;
     w40 = w40+w42;
     w40 = w39+w40;
@@ -7526,8 +7526,8 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     w46 = w23*w45;
     w37 = w37-w46;
     w46 = w33*w37;
-    w47 = 0.1879;
-    w48 = 0.09465;
+    w47 = 0.1879;  /* joints[5].link.mass, kg */
+    w48 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w49 = w23*w28;
     w50 = w22*w24;
     w49 = w49-w50;
@@ -7612,7 +7612,7 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     w64 = w6*w62;
     w59 = w59+w64;
     w4 = w4+w59;
-    w59 = 2.275;
+    w59 = 2.275;  /* joints[2].link.mass, kg */
     w64 = w59*w42;
     w65 = 0.56875;
     w66 = w65*w27;
@@ -7657,7 +7657,7 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     w70 = w2*w35;
     w69 = w69-w70;
     w0 = w0+w69;
-    w69 = 8.393;
+    w69 = 8.393;  /* joints[1].link.mass, kg */
     w70 = w69*w1;
     w70 = w72-w70;
     w72 = w2*w70;
@@ -7693,7 +7693,7 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     p[3] = w26;
     p[4] = w14;
     p[5] = w31;
-    w0 = 9.81;
+    w0 = 9.81;  /* -gravity[2], m/s^2 */
     w8 = w0*w3;
     w14 = w7*w8;
     w0 = w0*w2;
@@ -7854,8 +7854,7 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     w1 = w1-w2;
     w0 = w0+w1;
     p_rate[5] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -7872,7 +7871,7 @@ int ur5_momentum_terms(const double *q, const double *qd, double *p, double *p_r
     ur5_zero(p_rate, 6);
     return UR5_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int ur5_momentum_terms_batch(int count, const double *q, const double *qd, double *p, double *p_rate, int *status) {
