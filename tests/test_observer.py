@@ -292,12 +292,25 @@ def check_push(run):
     return tau_err, f_err, taus
 
 
+class _Lazy(dict):
+    """Variants compiled when first used: {key: Observed} from {key: (arm, options)}."""
+
+    def __init__(self, folder, kinds):
+        super().__init__()
+        self.folder, self.kinds = folder, kinds
+
+    def __missing__(self, key):
+        arm, options = self.kinds[key]
+        self[key] = Observed(self.folder, arm, **options)
+        return self[key]
+
+
 @pytest.fixture(scope="module")
 def planar(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("planar-obs")
-    return {"obs": Observed(folder, "planar2"), "feed": Observed(folder, "planar2", feed=True),
-            "soft": Observed(folder, "planar2", stiff=False),
-            "soft_feed": Observed(folder, "planar2", stiff=False, feed=True)}
+    return _Lazy(tmp_path_factory.mktemp("planar-obs"), {
+        "obs": ("planar2", {}), "feed": ("planar2", {"feed": True}),
+        "soft": ("planar2", {"stiff": False}),
+        "soft_feed": ("planar2", {"stiff": False, "feed": True})})
 
 
 def test_planar2_push_impgen_plant(planar):
@@ -353,7 +366,9 @@ def test_planar2_unmodelled_friction_is_estimated(planar):
     assert np.abs(run.tau_ext).max() > 0.1  # the friction is there and seen
 
 
-@pytest.mark.parametrize("sensed, fed", [("soft", "soft_feed"), ("obs", "feed")])
+@pytest.mark.parametrize("sensed, fed", [pytest.param("soft", "soft_feed",
+                                                      marks=pytest.mark.slow),
+                                         ("obs", "feed")])
 def test_planar2_wall_fed_estimate_as_sensed(planar, sensed, fed):
     """The wall scenario: the step fed its own f_ext (no sensor) ends at the contact force
     of the step given the wall's force as f_int, within 2 %; with the spec's own target
@@ -372,9 +387,8 @@ def test_planar2_wall_fed_estimate_as_sensed(planar, sensed, fed):
 
 @pytest.fixture(scope="module")
 def big(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("big-obs")
-    return {"ur5": Observed(folder, "ur5"), "panda": Observed(folder, "panda"),
-            "ur5_feed": Observed(folder, "ur5", feed=True)}
+    return _Lazy(tmp_path_factory.mktemp("big-obs"), {
+        "ur5": ("ur5", {}), "ur5_feed": ("ur5", {"feed": True}), "panda": ("panda", {})})
 
 
 @pytest.mark.slow
