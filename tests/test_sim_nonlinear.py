@@ -117,14 +117,16 @@ def test_cli_command_errors(capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("path,duration", [(PLANAR, 2.0), (UR5, 1.0)])
 def test_closed_loop_follows_the_nonlinear_target(path, duration):
-    """Continuous control: arm = target to RK4 accuracy; 1 kHz: the hold's deviation."""
+    """Continuous control: arm = target to RK4 accuracy; 1 kHz: the hold's deviation. The
+    stateless law (ur5_nonlinear has stages, whose step simulate runs by default: its rate
+    limit is not the hold's deviation, tests/test_sim_pump.py runs it)."""
     r = simulate(path, scenario="step", rate=0.0, duration=duration,
-                 commands={"k_scale": 2.0})
+                 commands={"k_scale": 2.0}, law="impedance")
     assert r.arm.status_counts.keys() == {0}
     for block, rel in r.deviation.relative.items():
         assert rel < 1e-6, (block, rel)
     assert r.deviation.excursion["position"] > 0.03
-    r = simulate(path, scenario="step", rate=1000.0, duration=duration)
+    r = simulate(path, scenario="step", rate=1000.0, duration=duration, law="impedance")
     assert r.arm.status_counts.keys() == {0}
     for sl in blocks(r):
         pred = worst(r.deviation.predicted, sl)
@@ -216,7 +218,7 @@ def test_target_energy_never_increases(tmp_path):
         _, tgt = impedance(spec, commands={"k_scale": k})
         sc = make_scenario("step", model, np.array([0.3, 1.2]), offset=(0.08, -0.06, 0.0))
         t = np.arange(0.0, 2.0 + 1e-9, 1e-3)
-        p, r, V, f = run_target(model, tgt, sc, t, 1e-3, 1)
+        p, r, V, f = run_target(model, tgt, sc, t, 1e-3, 1)[:4]
         assert not np.any(f)
         e = sc.x0(t[-1])[None, :2] - p[:, :2]
         E = potential(e, k) + 0.5 * 1.5 * np.sum(V * V, axis=1)

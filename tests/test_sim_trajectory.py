@@ -179,12 +179,13 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
             (["--trajectory", str(tmp_path / "none.csv")], "No such file"),
             (["--trajectory", str(good), "--scenario", "step"], "the step scenario moves X0 "
              "itself; with a trajectory the scenario is free, push or wall"),
-            (["--trajectory", str(good), "--offset", "0.1,0"], "--offset applies to the step "
-             "and trajectory scenarios only, not here with --trajectory (it gives X0)"),
+            (["--trajectory", str(good), "--offset", "0.1,0"], "--offset applies to the step, "
+             "trajectory and pump scenarios only, not here with --trajectory (it gives X0)"),
             (["--scenario", "wall", "--trajectory", str(good), "--wall-depth", "0.1"],
-             "--wall-depth applies to the wall scenario only, not here with --trajectory"),
-            (["--wall-gap", "0.1"], "--wall-gap applies to the wall scenario only, not here "
-             "(scenario step)"),
+             "--wall-depth applies to the wall and pump_wall scenarios only, not here with "
+             "--trajectory"),
+            (["--wall-gap", "0.1"], "--wall-gap applies to the wall and pump_wall scenarios "
+             "only, not here (scenario step)"),
             (["--scenario", "wall", "--wall-stiffness", "0"],
              "k_wall (the wall stiffness) must be positive (N/m), not 0"),
             (["--scenario", "wall", "--wall-damping", "-1"],

@@ -12,21 +12,25 @@ from ..sim.scenario import ANGLE, OFFSET, SCENARIOS, WALL
 
 # scenario flags: (option, make_scenario keyword, scenarios it applies to, help)
 _SCENARIO_FLAGS = (
-    ("--offset", "offset", ("step", "trajectory"), "DX,DY[,DZ]",
+    ("--offset", "offset", ("step", "trajectory", "pump"), "DX,DY[,DZ]",
      "m, displacement of X0 in the base frame (default "
      + ",".join(f"{v:g}" for v in OFFSET) + "; planar tasks use DX,DY)"),
-    ("--angle", "angle", ("step", "trajectory"), "RAD",
+    ("--angle", "angle", ("step", "trajectory", "pump", "pump_wall"), "RAD",
      f"rad, rotation of X0 for orientation tasks (default {ANGLE:g})"),
     ("--push", "push", ("push",), "F1,...",
      "N then N*m, peak wrench on the end-point in task rows (default: docs/simulate.md)"),
-    ("--wall-gap", "wall_gap", ("wall",), "M",
+    ("--wall-gap", "wall_gap", ("wall", "pump_wall"), "M",
      f"m >= 0, distance of the wall from the start (default {WALL['gap']:g})"),
-    ("--wall-depth", "wall_depth", ("wall",), "M",
+    ("--wall-depth", "wall_depth", ("wall", "pump_wall"), "M",
      f"m, how far beyond the wall surface X0 goes (default {WALL['depth']:g})"),
-    ("--wall-stiffness", "k_wall", ("wall",), "N/M",
+    ("--wall-stiffness", "k_wall", ("wall", "pump_wall"), "N/M",
      f"N/m > 0, stiffness of the wall (default {WALL['k']:g})"),
-    ("--wall-damping", "b_wall", ("wall",), "NS/M",
+    ("--wall-damping", "b_wall", ("wall", "pump_wall"), "NS/M",
      f"N*s/m >= 0, damping of the wall (default {WALL['b']:g})"),
+    ("--pump-low", "pump_low", ("pump", "pump_wall"), "VALUE",
+     "the pumped command's value while the spring stores energy (default its min)"),
+    ("--pump-high", "pump_high", ("pump", "pump_wall"), "VALUE",
+     "its value while the spring gives energy back (default its max)"),
 )
 
 __all__ = ["add_cli"]
@@ -63,12 +67,13 @@ def add_cli(subparsers):
         description="Simulate the arm (eq. 14) under the generated C law and compare "
                     "its end-point with the target model (eq. 11). See docs/simulate.md.")
     p.add_argument("spec")
-    p.add_argument("--law", help="law to run (default: impedance if generated)")
+    p.add_argument("--law", help="law to run, or step: the stateful step (default: step "
+                   "where the spec has stages, else impedance if generated)")
     p.add_argument("--scenario", choices=SCENARIOS,
                    help="default step, or free with --trajectory (see docs/simulate.md)")
     p.add_argument("--trajectory", metavar="FILE.csv",
-                   help="X0(t), optionally V0(t) and f_ext(t), as CSV columns named in "
-                        "docs/simulate.md; replaces the scenario's X0 and V0")
+                   help="X0(t), optionally V0(t), f_ext(t) and the commands c(t), as CSV "
+                        "columns named in docs/simulate.md; replaces the scenario's X0 and V0")
     p.add_argument("--duration", type=float,
                    help="s (default: the trajectory's last time, else 2)")
     p.add_argument("--rate", type=float, default=1000.0,
@@ -104,7 +109,8 @@ def _scenario_options(args):
         if scenario not in scenarios or (args.trajectory and key in _X0_KEYS):
             where = (" with --trajectory (it gives X0)" if args.trajectory and key in _X0_KEYS
                      else f" (scenario {scenario})")
-            raise ImpgenError(f"{flag} applies to the {' and '.join(scenarios)} scenario"
+            names = (", ".join(scenarios[:-1]) + " and " if len(scenarios) > 1 else "")
+            raise ImpgenError(f"{flag} applies to the {names}{scenarios[-1]} scenario"
                               f"{'s' if len(scenarios) > 1 else ''} only, not here{where}")
         options[key] = value
     return options

@@ -18,13 +18,16 @@ __all__ = ["Target", "impedance"]
 class Target:
     """The target model's impedance at this run's commands: ``M`` (m×m); ``force(e, de)``
     = F_K(e) + F_B(de) (m,); ``stiffness(e)`` = ∂F_K/∂e and ``damping(de)`` = ∂F_B/∂de
-    (m×m). A linear spec keeps its matrices ``K`` and ``B`` and computes K·e + B·de as
+    (m×m); ``energy(e, vt)`` = H = ½·ṽᵀ·M·ṽ + P(e) (J), None where K is a force form
+    (no potential). Each takes the commands ``c`` (k,) to evaluate at, default the run's
+    ``c``. A linear spec keeps its matrices ``K`` and ``B`` and computes K·e + B·de as
     before; a nonlinear one evaluates :class:`impgen.law.forces.Forces`, the laws' own
     expressions, through one CasADi Function built here."""
 
     def __init__(self, spec, M, B, K, c):
         self.M, self.B, self.K, self.c = M, B, K, np.asarray(c, dtype=float)
         self.linear = not any(isinstance(v, Nonlinear) for v in (B, K))
+        self.has_potential = not (isinstance(K, Nonlinear) and K.kind == "force")
         if self.linear:
             return
         from ..law.forces import Forces
@@ -37,27 +40,48 @@ class Target:
         forces = Forces(spec, sym)
         e, de = cs.SX.sym("e", m), cs.SX.sym("de", m)
         FK, FB = forces.force("K", e), forces.force("B", de)
+        P = (forces.potential(e, sym["c"], sym.get("K")) if self.has_potential
+             else cs.SX(0.0))
         fn = cs.Function("target_forces", [e, de, sym["c"]],
-                         [FK + FB, cs.jacobian(FK, e), cs.jacobian(FB, de)])
+                         [FK + FB, cs.jacobian(FK, e), cs.jacobian(FB, de), FK, P])
         self._fn, self.m = Fast(fn), m
 
-    def force(self, e, de):
+    def _c(self, c):
+        return self.c if c is None else c
+
+    def force(self, e, de, c=None):
         """F_K(e) + F_B(de) (m,), N or N·m."""
         if self.linear:
             return self.K @ e + self.B @ de
-        return self._fn(e, de, self.c)[0]
+        return self._fn(e, de, self._c(c))[0]
 
-    def stiffness(self, e):
+    def spring(self, e, c=None):
+        """F_K(e) (m,), N or N·m: the spring's force alone."""
+        if self.linear:
+            return self.K @ e
+        return self._fn(e, np.zeros(self.m), self._c(c))[3]
+
+    def stiffness(self, e, c=None):
         """∂F_K/∂e at e (m×m): K for a linear spec."""
         if self.linear:
             return self.K
-        return self._fn(e, np.zeros(self.m), self.c)[1].reshape(self.m, self.m, order="F")
+        return self._fn(e, np.zeros(self.m), self._c(c))[1].reshape(self.m, self.m, order="F")
 
-    def damping(self, de):
+    def damping(self, de, c=None):
         """∂F_B/∂de at de (m×m): B for a linear spec."""
         if self.linear:
             return self.B
-        return self._fn(np.zeros(self.m), de, self.c)[2].reshape(self.m, self.m, order="F")
+        return self._fn(np.zeros(self.m), de, self._c(c))[2].reshape(self.m, self.m, order="F")
+
+    def energy(self, e, vt, c=None):
+        """H = ½·ṽᵀ·M·ṽ + P(e; c) (J) at the task error e and velocity error ṽ = V − V0 (the
+        stateful step's storage, docs/conventions.md); None without a potential."""
+        if not self.has_potential:
+            return None
+        kinetic = 0.5 * vt @ self.M @ vt
+        if self.linear:
+            return kinetic + 0.5 * e @ self.K @ e
+        return kinetic + float(self._fn(e, np.zeros(self.m), self._c(c))[4][0])
 
 
 def _gain(key, value, m):

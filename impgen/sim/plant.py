@@ -28,28 +28,55 @@ __all__ = ["Law", "Recorder", "ImpgenPlant", "run_sampled", "run_continuous"]
 
 
 class Law:
-    """The generated C law with this run's fixed inputs (run-time gains) filled in:
-    ``law(q, qd, x0, v0, f_int) -> (tau, status)``."""
+    """The generated C law with this run's fixed inputs (run-time gains, commands) filled
+    in: ``law(q, qd, x0, v0, f_int[, c]) -> (tau, status)``, ``c`` (k,) the commands of this
+    call where they vary over the run. A stateless law: ``start(q)`` does nothing, and
+    ``applied()`` is (the commands of the last call, None: no tank); see
+    :class:`~impgen.sim.stepped.StepLaw` for the stateful step."""
 
     def __init__(self, function, gains):
         self.fn = function
         self.names = [a["name"] for a in function.inputs]
         self.fixed = {k: v for k, v in gains.items() if k in self.names}
+        self._c = self.fixed.get("c")
 
-    def __call__(self, q, qd, x0, v0, f):
+    def start(self, q):
+        """Set up for a run from rest at q (nothing to set up: the law keeps no state)."""
+
+    def applied(self):
+        """(the commands c the last call applied, the tank T in J or None)."""
+        return self._c, None
+
+    def __call__(self, q, qd, x0, v0, f, c=None):
         values = {"q": q, "qd": qd, "x0": x0, "v0": v0, "f_int": f}
         args = {k: values[k] for k in self.names if k in values}
-        return self.fn.call(**args, **self.fixed)
+        fixed = self.fixed if c is None else dict(self.fixed, c=c)
+        self._c = fixed.get("c")
+        return self.fn.call(**args, **fixed)
 
 
 class Recorder:
-    """Rows of (t, q, qd, tau, status, f_int) and a count of every status seen; raises
-    :class:`ImpgenError` when the state stops being finite (a diverged run)."""
+    """Rows of (t, q, qd, tau, status, f_int), a count of every status seen and, where the
+    run gives the law commands or a tank, per row the commands requested (``c_request``)
+    and applied (``c``) and the tank (``tank``, J); raises :class:`ImpgenError` when the
+    state stops being finite (a diverged run)."""
 
-    def __init__(self, n, m, rows):
+    def __init__(self, n, m, rows, commands=0):
         self.t, self.q, self.qd = np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n))
         self.tau, self.f = np.zeros((rows, n)), np.zeros((rows, m))
         self.status, self.counts = np.zeros(rows, int), {}
+        self.c_request, self.c = np.zeros((rows, commands)), np.zeros((rows, commands))
+        self.tank = np.full(rows, np.nan)
+
+    def commands(self, k, request, law):
+        """Row k's requested commands and what ``law`` applied (its commands and tank)."""
+        c, tank = law.applied()
+        if request is not None:
+            self.c_request[k] = request
+        if c is not None:
+            self.c[k] = c
+        if tank is not None:
+            self.tank[k] = tank
 
     def seen(self, status):
         self.counts[status] = self.counts.get(status, 0) + 1
@@ -64,18 +91,23 @@ class Recorder:
             t, q, qd, tau, status, f)
 
 
-def run_sampled(plant, law, scenario, rows, rate, rec, progress=None, on_row=None):
-    """The loop of firmware: every 1/rate s the law gets q, qd, X0, V0 and the measured
-    F_int, and its torque is held over the period. ``on_row(k, x)`` sees each sampled state."""
+def run_sampled(plant, law, scenario, rows, rate, rec, progress=None, on_row=None,
+                request=None):
+    """The loop of firmware: every 1/rate s the law gets q, qd, X0, V0, the measured F_int
+    and, with ``request(t, q, qd)``, the commands c it returns, and its torque is held over
+    the period. ``on_row(k, x)`` sees each sampled state."""
     n = len(scenario.q_init)
     x = plant.start(scenario.q_init)
+    law.start(scenario.q_init)
     period, last = 1.0 / rate, rows - 1
     for k in range(rows):
         t = k * period
         f = plant.sense(t, x)
-        tau, status = law(x[:n], x[n:], scenario.x0(t), scenario.v0(t), f)
+        c = None if request is None else request(t, x[:n], x[n:])
+        tau, status = law(x[:n], x[n:], scenario.x0(t), scenario.v0(t), f, c)
         rec.seen(status)
         rec.row(k, t, x[:n], x[n:], tau, status, f)
+        rec.commands(k, c, law)
         if on_row:
             on_row(k, x)
         if k < last:

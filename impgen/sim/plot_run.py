@@ -104,6 +104,42 @@ def _wrench(ax, result, colors, angular):
     _legend(ax)
 
 
+def _commands(ax, result, colors):
+    """The commands applied (after the stateful step's filter and tank), and requested."""
+    r = result
+    for i, name in enumerate(r.command_names):
+        c = colors[i % len(colors)]
+        ax.plot(r.arm.t, r.arm.c[:, i], color=c, lw=1.5, label=f"{name} applied")
+        if r.arm.c_request is not None:
+            ax.plot(r.arm.t, r.arm.c_request[:, i], ":", color=c, lw=1,
+                    label=f"{name} requested")
+    ax.set(title="commands c", xlabel="t [s]", ylabel="as declared")
+    _legend(ax, 2)
+
+
+def _energy(ax, result, colors):
+    """The arm's budget: H, T, H + T and what it may reach, H(0) + T(0) + port + motion."""
+    b, t = result.budget, result.arm.t
+    ax.plot(t, b.H, color=colors[0], lw=1.5, label="H")
+    ax.plot(t, b.T, color=colors[1], lw=1.5, label="T (tank)")
+    ax.plot(t, b.H + b.T, color=colors[2], lw=1.5, label="H + T")
+    ax.plot(t, b.allowed, ":", color="k", lw=1, label="H(0) + T(0) + in")
+    ax.set(title="energy at the arm's measured state\n(in: through the port, and the "
+           "commanded motion)", xlabel="t [s]", ylabel="J")
+    _legend(ax, 2)
+
+
+def _excess(ax, result, colors):
+    """H + T − (H(0) + T(0) + in) of the arm (thick) and of the target model (thin)."""
+    t = result.arm.t
+    ax.plot(t, result.budget.excess, color=colors[3], label="arm", **_ARM)
+    ax.plot(t, result.target_budget.excess, color=colors[3], label="target", **_TARGET)
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    ax.set(title="excess H + T - (H(0) + T(0) + in)\n(thick: arm, thin: target; at most 0 "
+           "for a passive target)", xlabel="t [s]", ylabel="J")
+    _legend(ax)
+
+
 def _snapshots(p, count=5):
     """Row indices at equal shares of the end-point's path length (first and last row)."""
     path = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
@@ -164,7 +200,8 @@ def plot(result, path):
     """PNG of the run at ``path``: end-point motion of arm and target (position, and
     orientation apart), the deviation with its prediction, the interface force (and
     torque), joint torques and positions, and the arm drawn at a few instants (planar tasks)
-    or the end-point path in 3-D."""
+    or the end-point path in 3-D; with an energy budget, the commands, the arm's energies
+    and the excess of the arm and of the target model."""
     from matplotlib import rcParams
     from matplotlib.figure import Figure
 
@@ -183,6 +220,9 @@ def plot(result, path):
         panels.append(lambda ax: _wrench(ax, r, colors, True))
     panels.append(lambda ax: _joints(ax, r, r.arm.tau, "joint torques T_act", ("N*m", "N")))
     panels.append(lambda ax: _joints(ax, r, r.arm.q, "joint positions q", ("rad", "m")))
+    if r.budget is not None:
+        panels += [lambda ax: _commands(ax, r, colors), lambda ax: _energy(ax, r, colors),
+                   lambda ax: _excess(ax, r, colors)]
     rows = -(-len(panels) // 3)
     fig = Figure(figsize=(15, 4.2 * rows), layout="constrained")
     fig.suptitle(f"{r.setup.spec}: law {r.setup.law}, scenario {r.setup.scenario}, "

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..contracts import Status
+from .budget import summary_lines
 from .integrate import Stepping
 from .taskspace import coords, difference, forces, is_angular, velocities
 
@@ -33,6 +34,7 @@ class Setup:
     q_init: np.ndarray
     joints: tuple
     axes: tuple
+    commands: tuple = ()  # the names of the spec's commands, in the order of c
 
     @property
     def step(self):
@@ -44,7 +46,10 @@ class Setup:
 class Samples:
     """The arm: joint state q, qd (rad or m, per joint kind), torque tau (N·m or N), C status
     per sample and counts of each, F_int (m,), task coordinates x (task.nx,), commanded X0
-    (task.nx,), tool position p (3,) and orientation R (3×3), commanded V0 (m,)."""
+    (task.nx,), tool position p (3,) and orientation R (3×3), commanded V0 (m,); the
+    commands c (k,) the law applied (after the stateful step's filter and tank), those it
+    was given where they vary over the run (``c_request``, else None) and the step's tank
+    T (J; NaN without one)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -58,18 +63,24 @@ class Samples:
     p: np.ndarray
     R: np.ndarray
     v0: np.ndarray = None
+    c: np.ndarray = None
+    c_request: np.ndarray = None
+    tank: np.ndarray = None
 
 
 @dataclass(frozen=True)
 class TargetSamples:
     """The target model (eq. 11) on the same rows: x (task.nx,), p (3,), R (3×3), V (m,),
-    and the environment's F_int (m,) on it."""
+    the environment's F_int (m,) on it, the commands c (k,) it held from each row on and,
+    where its own stateful step ran, its tank (J; else None)."""
 
     x: np.ndarray
     p: np.ndarray
     R: np.ndarray
     V: np.ndarray
     f_int: np.ndarray
+    c: np.ndarray = None
+    tank: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -96,7 +107,10 @@ class Deviation:
 class Result:
     """One closed-loop run. ``target`` and ``deviation`` are None when the spec gives no M;
     ``contact`` (N: arm and target peak and final normal force, static estimate) and
-    ``wall`` (its point, normal, k, b) only for the wall scenario."""
+    ``wall`` (its point, normal, k, b) only for the wall scenarios; ``budget`` and
+    ``target_budget`` (:class:`~impgen.sim.budget.Budget`, J) the energy budget at the arm's
+    measured state and at the target model's, where the stateful step ran or the commands
+    varied (and K has a potential), else None."""
 
     setup: Setup
     arm: Samples
@@ -105,6 +119,8 @@ class Result:
     contact: dict = None
     wall: dict = None
     model: object = None
+    budget: object = None
+    target_budget: object = None
 
     def summary(self):
         """A printable report: set-up, the deviation table, statuses, contact forces."""
@@ -145,7 +161,34 @@ class Result:
             lines.append(f"contact force along the wall normal: arm peak {c['peak']:.4g} N, "
                          f"final {c['final']:.4g} N; target peak {c['target_peak']:.4g} N, "
                          f"final {c['target_final']:.4g} N; static {c['static']:.4g} N")
+        if self.budget is not None:
+            lines += self._commands() + summary_lines(self.budget, self.target_budget,
+                                                      self.arm.t)
         return "\n".join(lines)
+
+    def _commands(self):
+        """Lines on the commands applied (their range, and the values requested) and the
+        tank's range over the run."""
+        arm, names = self.arm, self.command_names
+        out = []
+        for i, name in enumerate(names):
+            text = f"command {name} applied: {arm.c[:, i].min():.4g} to {arm.c[:, i].max():.4g}"
+            if arm.c_request is not None:
+                asked = np.unique(arm.c_request[:, i])
+                text += (f" (requested: {', '.join(f'{v:g}' for v in asked)})" if len(asked) <= 4
+                         else f" (requested: {asked.min():.4g} to {asked.max():.4g})")
+            out.append(text)
+        if arm.tank is not None and not np.all(np.isnan(arm.tank)):
+            tanks = [("arm", arm.tank)] + ([("target model", self.target.tank)]
+                                           if self.target.tank is not None else [])
+            out.append("tank T: " + "; ".join(f"{who} {np.nanmin(T):.4g} to {np.nanmax(T):.4g} J"
+                                              for who, T in tanks))
+        return out
+
+    @property
+    def command_names(self):
+        """The names of the spec's commands, in the order of ``c``."""
+        return self.setup.commands
 
 
 def _stats(values, axes):
@@ -179,7 +222,10 @@ def write_csv(result, path):
     header: ``t``, ``q_<joint>``, ``qd_<joint>``, ``tau_<joint>``, ``x0_<c>``, ``v0_<v>``,
     ``x_<c>``, ``x_target_<c>``, ``f_int_<f>``, c, v, f the names of
     :func:`~impgen.sim.taskspace.coords`, ``velocities`` and ``forces`` (x_target NaN
-    without a target model)."""
+    without a target model). A run with an energy budget adds ``c_<command>`` (applied),
+    ``c_request_<command>`` (requested, where the commands vary) and the budget's
+    ``H``, ``T``, ``port``, ``motion``, ``excess`` (J, at the arm's measured state) and the
+    same of the target model, ``H_target`` to ``excess_target``."""
     joints, task, arm = result.setup.joints, result.setup.task, result.arm
     names = coords(task)
     header = (["t"] + [f"q_{j}" for j in joints] + [f"qd_{j}" for j in joints]
@@ -187,8 +233,17 @@ def write_csv(result, path):
               + [f"v0_{c}" for c in velocities(task)] + [f"x_{c}" for c in names]
               + [f"x_target_{c}" for c in names] + [f"f_int_{c}" for c in forces(task)])
     target = result.target.x if result.target is not None else np.full_like(arm.x, np.nan)
-    data = np.column_stack([arm.t, arm.q, arm.qd, arm.tau, arm.x0, arm.v0, arm.x, target,
-                            arm.f_int])
+    columns = [arm.t, arm.q, arm.qd, arm.tau, arm.x0, arm.v0, arm.x, target, arm.f_int]
+    if result.budget is not None:
+        header += [f"c_{c}" for c in result.command_names]
+        columns.append(arm.c)
+        if arm.c_request is not None:
+            header += [f"c_request_{c}" for c in result.command_names]
+            columns.append(arm.c_request)
+        for suffix, b in (("", result.budget), ("_target", result.target_budget)):
+            header += [name + suffix for name in ("H", "T", "port", "motion", "excess")]
+            columns += [b.H, b.T, b.port, b.motion, b.excess]
+    data = np.column_stack(columns)
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)

@@ -1,6 +1,7 @@
 """``simulate()``: set up a closed-loop run (spec, law, gains and commands, scenario, plant,
 stepping), run it within a time budget, and collect its :class:`~impgen.sim.result.Result`."""
 
+import copy
 import time
 from dataclasses import dataclass
 
@@ -12,7 +13,10 @@ from ..errors import ImpgenError
 from . import target as target_model
 from .parameters import impedance
 from .integrate import companion_rate, stepping
+from .budget import budget as energy_budget
+from .fast import Fast
 from .plant import ImpgenPlant, Law, Recorder, run_continuous, run_sampled
+from .stepped import Requests, StepLaw, TargetStep
 from .result import Result, Samples, Setup, TargetSamples, deviation_of
 from .scenario import Scenario, default_q_init, make_scenario
 from .taskspace import axes, lift, task_x
@@ -22,6 +26,7 @@ __all__ = ["BUDGET", "PLANTS", "Run", "simulate", "loop_rates"]
 
 BUDGET = 600.0  # s of computing a run may take before simulate() refuses it
 PLANTS = ("impgen", "mujoco")
+IMPEDANCE = ("impedance", "step")  # eq. (15), alone or in the stateful step
 
 
 def loop_rates(model, law, target, scenario, quantities, rate, errors=()):
@@ -38,7 +43,7 @@ def loop_rates(model, law, target, scenario, quantities, rate, errors=()):
             nn = lift(model.task).T @ np.concatenate([scenario.wall["normal"], np.zeros(3)])
             Kw, Bw = scenario.wall["k"] * np.outer(nn, nn), scenario.wall["b"] * np.outer(nn, nn)
         lam = None
-        if law != "impedance":
+        if law not in IMPEDANCE:
             J = np.array(quantities["J"](q))
             lam = np.linalg.inv(J @ np.linalg.solve(Iq, J.T))
         for e in [np.zeros(m)] + ([] if target.linear else list(errors)):
@@ -68,6 +73,7 @@ def _estimate(plant, law, sc, continuous):
     """Seconds per row of ``plant`` under ``law``: a control period (sampled) or an RK4
     step of four law calls (continuous), timed on a few of them from q_init."""
     n, x = len(sc.q_init), plant.start(sc.q_init)
+    law.start(sc.q_init)
     begin, done = time.perf_counter(), 0
     while done < 50 and (done < 1 or time.perf_counter() - begin < 0.2):
         f = plant.sense(0.0, x)
@@ -106,7 +112,9 @@ def simulate(spec, law=None, scenario=None, duration=None, rate=1000.0, q_init=N
     ----------
     spec : the spec, a :class:`~impgen.spec.Spec` or the path of its YAML (read once);
         compiled into a cache folder (or ``out_dir``) by :func:`impgen.load`.
-    law : a law of the spec; default ``impedance`` if the spec has it, else its last law.
+    law : a law of the spec, or ``step`` (the stateful step around ``impedance``, where the
+        spec has ``stages``); default ``step`` where it has them, else ``impedance`` if the
+        spec has it, else its last law.
     scenario : a name in :data:`SCENARIOS` (options in ``scenario_options``, see
         :func:`make_scenario`) or a :class:`Scenario`; default ``step``, or ``free`` with a
         trajectory.
@@ -122,7 +130,14 @@ def simulate(spec, law=None, scenario=None, duration=None, rate=1000.0, q_init=N
     gains : values of the spec's run-time M, B, K (a number, m diagonal values or m×m).
     commands : values of the spec's commands {c} (name -> number; the others at their
         defaults), checked against the declared ranges; every law call gets them as ``c``
-        and the target model's F_K, F_B are evaluated at them.
+        and the target model's F_K, F_B are evaluated at them. A trajectory's command
+        columns and the pump scenarios vary them over the run (each tick's ``c``).
+
+    With law ``step`` the controller is the stateful step ``<name>_step``
+    (:class:`~impgen.sim.stepped.StepLaw`, dt = 1/rate; sampled control only), and the
+    target model runs the same step on its own state
+    (:class:`~impgen.sim.stepped.TargetStep`). Such a run, and one whose commands vary,
+    has the energy budgets ``Result.budget`` (the arm's) and ``Result.target_budget``.
     plant : ``"impgen"`` (eq. 14 with CasADi) or ``"mujoco"`` (:mod:`impgen.sim.mjcf`).
     progress : optional callable(fraction in [0, 1]).
     budget : s; a run estimated (from a few timed periods) to take longer is refused.
@@ -139,26 +154,54 @@ def simulate(spec, law=None, scenario=None, duration=None, rate=1000.0, q_init=N
     # compiles (a cached build was checked by the same generator)
     spec = read(spec)
     model = model_mod.build(spec)
-    trajectory = _trajectory(trajectory, model.task)
+    trajectory = _trajectory(trajectory, model.task, spec.commands)
     run = _settings(spec, law, duration, rate, step, plant, budget, trajectory)
     inputs, target = impedance(spec, gains, commands)
-    ctl = Law(load(spec, out_dir).functions[run.law], inputs)
     qs = build_quantities(model)
     sc = _scenario(spec, model, scenario, q_init, trajectory, scenario_options)
+    controller = load(spec, out_dir)
+    ctl, requests = _control(spec, controller, run, inputs, target, sc, qs, commands)
     st, substeps, rows = _stepping(model, run, target, sc, qs)
     arm = _plant(run.plant, model, qs, sc, st, substeps)
     _check_budget(arm, ctl, sc, run, st, substeps, rows, log)
-    rec, p, R = _record(arm, ctl, sc, run, st.h, rows, progress)
-    return _result(model, run, sc, st, rec, p, R, target, qs)
+    rec, p, R = _record(arm, ctl, sc, run, st.h, rows, progress, requests)
+    control = (controller, inputs, requests is not None, isinstance(ctl, StepLaw))
+    return _result(spec, model, run, sc, st, rec, p, R, target, qs, control)
+
+
+def _control(spec, controller, run, inputs, target, sc, qs, commands):
+    """(the loop's law, the :class:`~impgen.sim.stepped.Requests` or None): the stateful
+    step for law ``step``, else the stateless law; the
+    requests where the commands vary (a pump, a trajectory's command columns). Refuses
+    continuous control with either, and a command given twice."""
+    given = dict(commands or {})
+    varying = set(getattr(sc.move, "commands", lambda t: {})(0.0))
+    if sc.pump is not None:
+        if target is None:
+            raise ImpgenError("the pump switches the target's stiffness: the spec gives no M")
+        varying.add(sc.pump["name"])
+    twice = sorted(varying & set(given))
+    if twice:
+        raise ImpgenError(f"command {twice[0]} is given twice: by --command (commands=) and "
+                          f"by the {'pump' if sc.pump else 'trajectory'}")
+    stepped = run.law == "step"
+    if run.rate == 0 and (stepped or varying):
+        what = "the stateful step (the spec's stages)" if stepped else "commands that vary"
+        raise ImpgenError(f"{what} runs at the control ticks, dt = 1/rate: give a rate > 0 "
+                          "(--rate 1000); continuous control (rate 0) has no ticks")
+    law = (StepLaw(controller, inputs, run.rate) if stepped
+           else Law(controller.functions[run.law], inputs))
+    return law, (Requests(spec, inputs["c"], sc, target, qs) if varying else None)
 
 
 def _settings(spec, law, duration, rate, step, plant, budget, trajectory):
     """The checked :class:`Run` of :func:`simulate`'s arguments, with their defaults."""
+    laws = spec.laws + (("step",) if spec.stages is not None else ())
     if law is None:
-        law = "impedance" if "impedance" in spec.laws else spec.laws[-1]
-    if law not in spec.laws:
+        law = "step" if "step" in laws else "impedance" if "impedance" in laws else laws[-1]
+    if law not in laws:
         raise ImpgenError(f"law {law!r} is not generated for {spec.name} "
-                          f"(laws: {', '.join(spec.laws)})")
+                          f"(laws: {', '.join(laws)})")
     if duration is None:
         duration = 2.0 if trajectory is None else trajectory.end
         if duration <= 0:
@@ -174,13 +217,14 @@ def _settings(spec, law, duration, rate, step, plant, budget, trajectory):
     return Run(law, duration, rate, step, plant, budget)
 
 
-def _trajectory(trajectory, task):
-    """``trajectory`` (None, a CSV path or a Trajectory) as a checked Trajectory or None."""
+def _trajectory(trajectory, task, declared):
+    """``trajectory`` (None, a CSV path or a Trajectory) as a Trajectory checked for
+    ``task`` and the ``declared`` commands, or None."""
     if trajectory is None:
         return None
     if isinstance(trajectory, Trajectory):
-        return trajectory.checked(task)
-    return read_trajectory(trajectory, task)
+        return trajectory.checked(task, declared=declared)
+    return read_trajectory(trajectory, task, declared)
 
 
 def _scenario(spec, model, scenario, q_init, trajectory, options):
@@ -196,7 +240,8 @@ def _scenario(spec, model, scenario, q_init, trajectory, options):
         raise ImpgenError(f"q_init must have {model.n} values")
     if scenario is None:
         scenario = "step" if trajectory is None else "free"
-    return make_scenario(scenario, model, q0, trajectory=trajectory, **options)
+    return make_scenario(scenario, model, q0, trajectory=trajectory, commands=spec.commands,
+                         **options)
 
 
 def _stepping(model, run, target, sc, qs):
@@ -226,10 +271,12 @@ def _check_budget(arm, ctl, sc, run, st, substeps, rows, log):
                           "duration, set a larger step, or raise the budget (--budget)")
 
 
-def _record(arm, ctl, sc, run, h, rows, progress):
-    """Run the loop (plant step ``h`` s when continuous): the :class:`Recorder` of ``rows``
-    samples and the tool positions p (rows, 3) and orientations R (rows, 3, 3) at them."""
-    rec = Recorder(arm.model.n, arm.model.m, rows)
+def _record(arm, ctl, sc, run, h, rows, progress, requests=None):
+    """Run the loop (plant step ``h`` s when continuous; the commands of ``requests``):
+    the :class:`Recorder` of ``rows`` samples and the tool positions p (rows, 3) and
+    orientations R (rows, 3, 3) at them."""
+    rec = Recorder(arm.model.n, arm.model.m, rows, len(ctl.applied()[0] if ctl.applied()[0]
+                                                       is not None else ()))
     poses = []
     with progress_mod.phase(f"closed loop, {rows - 1} periods" if run.rate > 0 else
                             f"closed loop, {rows - 1} steps", 1.0) as shown:
@@ -240,7 +287,7 @@ def _record(arm, ctl, sc, run, h, rows, progress):
 
         if run.rate > 0:
             run_sampled(arm, ctl, sc, rows, run.rate, rec, tick,
-                        on_row=lambda k, x: poses.append(arm.tool(x)))
+                        on_row=lambda k, x: poses.append(arm.tool(x)), request=requests)
         else:
             run_continuous(arm, ctl, sc, rows, h, rec, tick)
             poses = [arm.tool(np.concatenate([q, qd])) for q, qd in zip(rec.q, rec.qd)]
@@ -249,31 +296,75 @@ def _record(arm, ctl, sc, run, h, rows, progress):
     return rec, np.array([a for a, _ in poses]), np.array([b for _, b in poses])
 
 
-def _result(model, run, sc, st, rec, p, R, target, qs):
+def _result(spec, model, run, sc, st, rec, p, R, target, qs, control):
     """The :class:`Result` of a recorded run: the arm's samples and, with a target model,
-    the target's run beside it, the deviation and (with a wall) the contact."""
+    the target's run beside it, the deviation, (with a wall) the contact and (where the
+    step runs or the commands vary) the energy budgets. ``control``: (the controller, the
+    law's fixed inputs, whether the commands varied, whether the step ran)."""
     task, rows = model.task, len(rec.t)
     x = np.array([task_x(task, p[k], R[k]) for k in range(rows)])
     x0 = np.array([sc.x0(t) for t in rec.t])
     v0 = np.array([sc.v0(t) for t in rec.t])
     samples = Samples(rec.t, rec.q, rec.qd, rec.tau, rec.status, dict(rec.counts), rec.f, x,
-                      x0, p, R, v0)
+                      x0, p, R, v0, rec.c, rec.c_request if control[2] else None, rec.tank)
     setup = Setup(model.name, run.law, sc.name, sc.description, run.plant, task,
                   float(run.rate), st, float(rec.t[-1]), sc.q_init,
-                  tuple(b.name for b in model.bodies), axes(task))
+                  tuple(b.name for b in model.bodies), axes(task),
+                  tuple(c.name for c in spec.commands))
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
     per_row = int(round(1.0 / run.rate / st.target_h)) if run.rate > 0 else 1
+    tick = _target_tick(model, qs, sc, run, rec, control)
     with progress_mod.phase("target model", 1.0) as shown:
-        pt, rt, vt, ft = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row,
-                                                 shown.update)
-    xt = np.array([task_x(task, pt[k], rt[k]) for k in range(rows)])
-    tgt = TargetSamples(xt, pt, rt, vt, ft)
+        tr = target_model.run_target(model, target, sc, rec.t, st.target_h, per_row,
+                                     shown.update, tick)
+    xt = np.array([task_x(task, tr.p[k], tr.R[k]) for k in range(rows)])
+    tgt = TargetSamples(xt, tr.p, tr.R, tr.V, tr.f_int, tr.c, getattr(tick, "tank", None))
     predicted = None
-    if run.rate > 0 and run.law == "impedance":
+    if run.rate > 0 and run.law in IMPEDANCE:
         predicted = target_model.hold_prediction(model, qs, target, sc, run.rate, rec.t,
-                                                 rec.q, rec.tau, pt, rt, vt)
+                                                 rec.q, rec.tau, tr.p, tr.R, tr.V, tr.c)
     dev = deviation_of(task, setup.axes, samples, tgt, predicted)
-    contact = (target_model.contact(model, target, sc, rec.t[-1], rec.f, ft)
-               if sc.wall is not None else None)
-    return Result(setup, samples, tgt, dev, contact, sc.wall, model)
+    contact = None
+    if sc.wall is not None:
+        final = copy.copy(target)
+        final.c = tr.c[-1]
+        contact = target_model.contact(model, final, sc, rec.t[-1], rec.f, tr.f_int)
+    budgets = (_budgets(spec, model, qs, sc, target, samples, tgt, tr.port, control[3])
+               if tick is not None and target.has_potential else (None, None))
+    return Result(setup, samples, tgt, dev, contact, sc.wall, model, *budgets)
+
+
+def _target_tick(model, qs, sc, run, rec, control):
+    """The target model's tick (:func:`~impgen.sim.target.run_target`): the step on its own
+    state (a :class:`TargetStep`) where the arm ran the step, the arm's commands of each
+    row where they varied, else None (the run's commands throughout)."""
+    controller, inputs, varied, stepped = control
+    requests = rec.c_request if varied else None
+    if stepped:
+        return TargetStep(StepLaw(controller, inputs, run.rate), model, qs, sc, len(rec.t),
+                          requests)
+    if varied:
+        return lambda k, *state: requests[k]
+    return None
+
+
+def _budgets(spec, model, qs, sc, target, arm, tgt, port, stepped):
+    """(the arm's :class:`~impgen.sim.budget.Budget`, the target model's): H at the arm's
+    measured state and at the target's, each with the commands and tank its own step
+    applied; the arm's port energy by the trapezoid rule, the target's integrated. They
+    start from the step_init's commands (the defaults) and tank where the step ran, else
+    from the first tick's commands."""
+    J = Fast(qs["J"])
+    m, n = model.m, model.n
+    V = np.array([J(q)[0].reshape(m, n, order="F") @ qd for q, qd in zip(arm.q, arm.qd)])
+    c0, T0 = arm.c[0], np.nan
+    if stepped:
+        c0 = np.array([c.default for c in spec.commands])
+        tank = spec.stages.energy_tank
+        T0 = tank.initial if tank is not None else np.nan
+    none = np.full(len(arm.t), np.nan)
+    return (energy_budget(target, model.task, sc, arm.t, arm.p, arm.R, V, arm.c, arm.tank,
+                          c0, T0, f=arm.f_int),
+            energy_budget(target, model.task, sc, arm.t, tgt.p, tgt.R, tgt.V, tgt.c,
+                          none if tgt.tank is None else tgt.tank, c0, T0, port=port))

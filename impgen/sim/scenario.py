@@ -10,6 +10,7 @@ from ..verify import reference
 from ..contracts import Task
 from ..spec import sampling
 from ..errors import ImpgenError
+from ..spec.commands import outside
 from ..arm.geometry import expm, planar_angle
 from .taskspace import lift, task_x
 from .trajectory import Sampled
@@ -18,8 +19,8 @@ __all__ = ["SCENARIOS", "OFFSET", "ANGLE", "AXIS", "MOVE_START", "MOVE_TIME", "P
            "PUSH_START", "PUSH_WIDTH", "WALL", "Move", "Scenario", "make_scenario",
            "default_q_init"]
 
-SCENARIOS = ("step", "trajectory", "push", "wall", "free")
-MOVES = ("step", "trajectory")  # the scenarios that are only a motion of X0
+SCENARIOS = ("step", "trajectory", "push", "wall", "free", "pump", "pump_wall")
+MOVES = ("step", "trajectory", "pump", "pump_wall")  # they make X0 themselves
 # planar tasks use the first two position components
 OFFSET = (0.05, -0.04, 0.03)  # m, step / trajectory displacement of X0
 ANGLE = 0.2  # rad, step / trajectory rotation of X0 (about AXIS; about z for planar_pose)
@@ -94,7 +95,8 @@ class Scenario:
     force: cs.Function
     description: str
     rate_hint: float = 0.0  # rad/s, fastest rate the inputs introduce (bounds the step)
-    wall: dict = None  # {"point", "normal", "k", "b", "x0_depth"} for the wall scenario
+    wall: dict = None  # {"point", "normal", "k", "b", "x0_depth"} for the wall scenarios
+    pump: dict = None  # {"index", "name", "low", "high"}: the command the pump switches
 
     def x0(self, t):
         return self.move.x0(t)
@@ -141,7 +143,8 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
                   move_start=MOVE_START, move_time=MOVE_TIME, push=None, push_start=PUSH_START,
                   push_width=PUSH_WIDTH, push_shape="smooth", wall_normal=None,
                   wall_gap=WALL["gap"], wall_depth=WALL["depth"], k_wall=WALL["k"],
-                  b_wall=WALL["b"], trajectory=None):
+                  b_wall=WALL["b"], trajectory=None, commands=(), pump_low=None,
+                  pump_high=None):
     """The scenario ``name`` (one of :data:`SCENARIOS`) for ``model`` starting at ``q_init``.
 
     - ``step``: X0 jumps at t = 0 from the initial end-point by ``offset`` (m) and, for
@@ -156,6 +159,12 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
       with ``F = n·max(0, k_wall·d + b_wall·ḋ)`` at penetration d > 0; X0 moves by
       minimum jerk over [0.1, 0.6] s to ``wall_depth`` m beyond the wall surface.
     - ``free``: X0 held at the start, no environment.
+    - ``pump``: X0 as for ``step``, held; the first of the spec's ``commands``
+      (:class:`~impgen.spec.description.Command`) is switched to ``pump_high`` while the
+      spring gives energy back and to ``pump_low`` while it stores it (parametric pumping;
+      defaults the command's max and min).
+    - ``pump_wall``: the same against the ``wall`` scenario's wall, X0 stepped at t = 0 to
+      ``wall_depth`` beyond it (and by ``angle`` for orientation tasks).
 
     With a ``trajectory`` (a checked :class:`~impgen.sim.trajectory.Trajectory`), X0 and V0
     are the trajectory's instead of the scenario's (``free``, ``push`` or ``wall``; the
@@ -184,7 +193,7 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
     if name == "free":
         return Scenario(name, q_init, Move(task, p, r, np.zeros(3), 0.0, axis, 0.0, 0.0),
                         _force_function(m, None), "X0 held at the start")
-    if name in MOVES:
+    if name in ("step", "trajectory"):
         step = name == "step"
         move = Move(task, p, r, offset, angle, axis, 0.0 if step else move_start,
                     0.0 if step else move_time)
@@ -195,6 +204,14 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
     if name == "wall":
         return _wall(model, q_init, p, r, axis, wall_normal, wall_gap, wall_depth, k_wall,
                      b_wall)
+    if name == "pump":
+        move = Move(task, p, r, offset, angle, axis, 0.0, 0.0)
+        sc = Scenario(name, q_init, move, _force_function(m, None), _moved(move, True, angle))
+        return _pumped(sc, commands, pump_low, pump_high)
+    if name == "pump_wall":
+        sc = _wall(model, q_init, p, r, axis, wall_normal, wall_gap, wall_depth, k_wall,
+                   b_wall, angle)
+        return _pumped(replace(sc, name=name), commands, pump_low, pump_high)
     raise ImpgenError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}")
 
 
@@ -235,7 +252,32 @@ def _push(model, q_init, move, push, t0, w, shape):
                     rate_hint=2 * np.pi / w)
 
 
-def _wall(model, q_init, p, r, axis, wall_normal, gap, depth, k_wall, b_wall):
+def _pumped(sc, commands, low, high):
+    """``sc`` with the pump on the first of ``commands``: low and high checked (finite,
+    low < high, within the command's range; the range's ends by default)."""
+    if not commands:
+        raise ImpgenError("the pump switches the spec's first command, and the spec declares "
+                          "none (docs/spec.md, commands)")
+    cmd = commands[0]
+    low = cmd.low if low is None else float(low)
+    high = cmd.high if high is None else float(high)
+    if low is None or high is None:
+        raise ImpgenError(f"command {cmd.name} has an open range: give the pump's values "
+                          "(--pump-low, --pump-high)")
+    for value in (low, high):
+        if outside(cmd, value):
+            raise ImpgenError(f"pump: {outside(cmd, value)}")
+    if not low <= high:
+        raise ImpgenError(f"pump: the low value {low:g} is above the high one {high:g}")
+    desc = (f"{sc.description}; {cmd.name} pumped: {high:g} while the spring gives energy "
+            f"back, {low:g} while it stores it")
+    return replace(sc, description=desc, pump={"index": 0, "name": cmd.name, "low": low,
+                                               "high": high})
+
+
+def _wall(model, q_init, p, r, axis, wall_normal, gap, depth, k_wall, b_wall, angle=None):
+    """The wall scenario (``angle`` None), or the pump's: X0 stepped at t = 0 to ``depth``
+    beyond the wall and by ``angle`` about ``axis``."""
     task = model.task
     normal = np.zeros(3)
     default = (0.0, 1.0, 0.0) if task.planar else (0.0, 0.0, 1.0)
@@ -243,7 +285,11 @@ def _wall(model, q_init, p, r, axis, wall_normal, gap, depth, k_wall, b_wall):
     normal[:len(given)] = given
     normal /= np.linalg.norm(normal)
     point = p - gap * normal
-    move = Move(task, p, r, -(gap + depth) * normal, 0.0, axis, WALL["start"], WALL["time"])
+    if angle is None:
+        move = Move(task, p, r, -(gap + depth) * normal, 0.0, axis, WALL["start"],
+                    WALL["time"])
+    else:
+        move = Move(task, p, r, -(gap + depth) * normal, angle, axis, 0.0, 0.0)
     n_dm, pt, P = cs.DM(normal), cs.DM(point), cs.DM(lift(task))
 
     def spring(t, p_, tw):
@@ -253,7 +299,10 @@ def _wall(model, q_init, p, r, axis, wall_normal, gap, depth, k_wall, b_wall):
                                          cs.DM.zeros(3, 1)))
 
     desc = (f"a wall {gap:g} m away (normal {np.round(normal, 4).tolist()}, "
-            f"k = {k_wall:g} N/m, b = {b_wall:g} N*s/m); X0 moves {depth:g} m beyond it")
+            f"k = {k_wall:g} N/m, b = {b_wall:g} N*s/m); X0 "
+            + (f"moves {depth:g} m beyond it" if angle is None else
+               f"steps {depth:g} m beyond it" + (f" and {angle:g} rad" if task.angular
+                                                 else "")))
     wall = {"point": point, "normal": normal, "k": float(k_wall), "b": float(b_wall),
             "x0_depth": float(depth)}
     return Scenario("wall", q_init, move, _force_function(model.m, spring), desc, wall=wall)

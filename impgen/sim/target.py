@@ -3,6 +3,8 @@ what it predicts: the deviation the zero-order hold adds, and the wall's contact
 K[·] and B[·] are a :class:`~impgen.sim.parameters.Target`'s forces (linear or not).
 Base frame, SI units; the orientation of a pose target lives on SO(3)."""
 
+from typing import NamedTuple
+
 import casadi as cs
 import numpy as np
 
@@ -13,7 +15,7 @@ from .fast import Fast
 from .integrate import rk4
 from .taskspace import difference, lift
 
-__all__ = ["task_error", "run_target", "hold_prediction", "contact"]
+__all__ = ["TargetRun", "task_error", "run_target", "hold_prediction", "contact"]
 
 
 def task_error(task, scenario, t, p, r):
@@ -26,66 +28,86 @@ def task_error(task, scenario, t, p, r):
     return e
 
 
-def run_target(model, target, scenario, t_rows, h, substeps, progress=None):
+class TargetRun(NamedTuple):
+    """The target model per row: tool position p (3,), orientation R (3×3), V (m,), the
+    environment's F_int on it (m,), the energy that entered through the port up to the row,
+    ∫(V − V0)ᵀ·F_int dt (J), and the commands c (k,) held from the row on."""
+
+    p: np.ndarray
+    R: np.ndarray
+    V: np.ndarray
+    f_int: np.ndarray
+    port: np.ndarray
+    c: np.ndarray
+
+
+def run_target(model, target, scenario, t_rows, h, substeps, progress=None, tick=None):
     """Eq. (11) alone, from the arm's initial end-point at rest, integrated by RK4 with step
     ``h`` (``substeps`` per row): the position part directly, R on SO(3) for pose by
     Runge–Kutta–Munthe-Kaas (RK4 on the local coordinate Θ, R(t + s) = exp(Θ(s))·R,
-    Θ̇ = dexp⁻¹_Θ(ω)); a planar angle unwrapped. Returns per row p (3,), R (3×3), V (m,),
-    F_int (m,). ``progress``: optional callable(fraction in [0, 1]), told every 50 rows."""
+    Θ̇ = dexp⁻¹_Θ(ω)); a planar angle unwrapped; the port's energy ∫(V − V0)ᵀ·F_int dt
+    integrated with the state. ``tick(k, t, p, R, V, f_int)``, where given, returns the
+    commands c (k,) held over row k's interval (a controller's tick); else the target's own.
+    ``progress``: optional callable(fraction in [0, 1]), told every 50 rows. Returns a
+    :class:`TargetRun`."""
     task, m, sc = model.task, model.m, scenario
     Minv, P, lin = np.linalg.inv(target.M), lift(task), task.linear
     force = Fast(sc.force)
     frame = reference.tool_frame(model, sc.q_init)
     p_start, r_start = frame[:3, 3].copy(), frame[:3, :3].copy()
 
-    def accel(t, p_, r_, V_):
+    def accel(t, p_, r_, V_, c):
         f = force(t, p_, P @ V_)[0]
         e = task_error(task, sc, t, p_, r_)
-        return Minv @ (target.force(e, sc.v0(t) - V_) + f), f
+        return Minv @ (target.force(e, sc.v0(t) - V_, c) + f), f
 
-    # the state: y = (position rows, angle or Θ, V); planar tasks keep the tool's z
+    # the state: y = (position rows, angle or Θ, V, port energy); planar tasks keep the
+    # tool's z
     def unpack(y, r_base):
         p_ = p_start.copy()
         p_[:lin] = y[:lin]
         if task is Task.POSE:
-            return p_, expm(y[3:6]) @ r_base, y[6:]
+            return p_, expm(y[3:6]) @ r_base, y[6:6 + m]
         if task.angular:
-            return p_, rot_z(y[lin]), y[lin + 1:]
-        return p_, r_start, y[lin:]
+            return p_, rot_z(y[lin]), y[lin + 1:lin + 1 + m]
+        return p_, r_start, y[lin:lin + m]
 
-    def deriv(tt, y, r_base):
+    def deriv(tt, y, r_base, c):
         p_, r_, V_ = unpack(y, r_base)
-        a = accel(tt, p_, r_, V_)[0]
+        a, f = accel(tt, p_, r_, V_, c)
         turn = dexpinv(y[3:6], V_[3:]) if task is Task.POSE else V_[lin:]
-        return np.concatenate([V_[:lin], turn, a])
+        return np.concatenate([V_[:lin], turn, a, [(V_ - sc.v0(tt)) @ f]])
 
     if task is Task.POSE:
         turned = np.zeros(3)  # Θ, relative to r
     else:
         turned = np.full(task.angular, planar_angle(r_start))  # φ, or nothing
-    y = np.concatenate([p_start[:lin], turned, np.zeros(m)])
+    y = np.concatenate([p_start[:lin], turned, np.zeros(m), [0.0]])
     r = r_start
     rows = len(t_rows)
-    out_p, out_r = np.zeros((rows, 3)), np.zeros((rows, 3, 3))
-    out_v, out_f = np.zeros((rows, m)), np.zeros((rows, m))
+    out = TargetRun(np.zeros((rows, 3)), np.zeros((rows, 3, 3)), np.zeros((rows, m)),
+                    np.zeros((rows, m)), np.zeros(rows), np.zeros((rows, len(target.c))))
     for k in range(rows):
         t = t_rows[k]
-        out_p[k], out_r[k], out_v[k] = unpack(y, r)
-        out_f[k] = force(t, out_p[k], P @ out_v[k])[0]
+        out.p[k], out.R[k], out.V[k] = unpack(y, r)
+        out.f_int[k], out.port[k] = force(t, out.p[k], P @ out.V[k])[0], y[-1]
+        c = target.c if tick is None else tick(k, t, out.p[k], out.R[k], out.V[k],
+                                                out.f_int[k])
+        out.c[k] = c
         if k == rows - 1:
             break
         if progress and k % 50 == 0:
             progress(k / (rows - 1))
         for i in range(substeps):
-            y = rk4(lambda tt, yy: deriv(tt, yy, r), t + i * h, y, h)
+            y = rk4(lambda tt, yy: deriv(tt, yy, r, c), t + i * h, y, h)
             if task is Task.POSE:  # re-base R, restart Θ at 0
                 r = expm(y[3:6]) @ r
                 y[3:6] = 0.0
-    return out_p, out_r, out_v, out_f
+    return out
 
 
 def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_target, r_target,
-                    v_target):
+                    v_target, c=None):
     """First-order prediction of the deviation due to the zero-order hold, (rows, m).
 
     Between samples the C's torque is held: tau_k − tau(t) ≈ −(t − t_k)·τ̇, which adds
@@ -96,7 +118,8 @@ def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_targ
     stiffness and damping (−∂F_int/∂p, −∂F_int/∂V) and K, B the target's local stiffness
     and damping (∂F_K/∂e, ∂F_B/∂de: K and B when linear) along the target trajectory; integrated
     by RK4 over the rows, the drive interpolated linearly between them (zero-mean ripple
-    of the hold neglected: O(T²)). Returns −e (target ⊖ arm, like the deviation).
+    of the hold neglected: O(T²)); at the commands ``c`` (rows, k) of each row, where
+    given. Returns −e (target ⊖ arm, like the deviation).
     """
     M, task, m, n, T = target.M, model.task, model.m, model.n, 1.0 / rate
     P, lin = lift(task), task.linear
@@ -115,8 +138,9 @@ def hold_prediction(model, quantities, target, scenario, rate, t, q, tau, p_targ
         Ke = np.zeros((m, m))
         Ke[:, :lin] = -dp.reshape(m, 3, order="F")[:, :lin]
         e = task_error(task, scenario, t[k], p_target[k], r_target[k])
-        Kt.append(target.stiffness(e) + Ke)
-        Bt.append(target.damping(scenario.v0(t[k]) - v_target[k])
+        ck = None if c is None else c[k]
+        Kt.append(target.stiffness(e, ck) + Ke)
+        Bt.append(target.damping(scenario.v0(t[k]) - v_target[k], ck)
                   - dtw.reshape(m, 6, order="F") @ P)
     Minv = np.linalg.inv(M)
     y = np.zeros(2 * m)

@@ -1,11 +1,13 @@
-"""A trajectory given as samples: the desired motion X0(t), optionally V0(t), and an external
-force f_ext(t) on the end-point, from a CSV file (:func:`read_trajectory`) or from arrays
-(:class:`Trajectory`), and :class:`Sampled`, its interpolation (the interface of
-:class:`~impgen.sim.scenario.Move`). Base frame, SI units, task rows (docs/simulate.md).
+"""A trajectory given as samples: the desired motion X0(t), optionally V0(t), an external
+force f_ext(t) on the end-point and the spec's commands c(t), from a CSV file
+(:func:`read_trajectory`) or from arrays (:class:`Trajectory`), and :class:`Sampled`, its
+interpolation (the interface of :class:`~impgen.sim.scenario.Move`). Base frame, SI units,
+task rows (docs/simulate.md).
 
-Interpolation is linear in t for positions, a planar angle, V0 and f_ext, and slerp for the
-quaternion of a pose (consecutive samples aligned to one hemisphere); before the first sample
-and after the last, the first and last sample hold. Without V0 columns V0 = 0.
+Interpolation is linear in t for positions, a planar angle, V0, f_ext and the commands, and
+slerp for the quaternion of a pose (consecutive samples aligned to one hemisphere); before
+the first sample and after the last, the first and last sample hold. Without V0 columns
+V0 = 0; a command without a column keeps the run's value.
 """
 
 import csv
@@ -18,6 +20,7 @@ from ..contracts import Task
 from ..errors import ImpgenError
 from ..arm.geometry import quaternion_matrix, rot_z, slerp
 from ..law.task import QUAT_TOL
+from ..spec.commands import outside
 from .taskspace import coords, forces, velocities
 
 __all__ = ["Trajectory", "Sampled", "columns", "read_trajectory"]
@@ -35,7 +38,8 @@ class Trajectory:
     ``t`` (N,) s, strictly increasing; ``x0`` (N, task.nx): X0 as the C takes it (for pose,
     position then the unit quaternion w, x, y, z); ``v0`` (N, m) m/s and rad/s, or None for
     V0 = 0; ``f_ext`` (N, m) N and N·m, an external wrench on the end-point (task rows,
-    added to the environment's F_int), or None. ``source`` names it in messages.
+    added to the environment's F_int), or None; ``commands`` {name: (N,)} the requested
+    values of some of the spec's commands {c}, or None. ``source`` names it in messages.
     """
 
     t: np.ndarray
@@ -43,16 +47,19 @@ class Trajectory:
     v0: np.ndarray = None
     f_ext: np.ndarray = None
     source: str = "trajectory"
+    commands: dict = None
 
     @property
     def end(self):
         """Time of the last sample (s)."""
         return float(np.asarray(self.t, dtype=float)[-1])
 
-    def checked(self, task, where=None):
-        """This trajectory validated for ``task``, as float arrays, quaternions normalised
-        and each aligned to the previous one's hemisphere. ``where(i)`` names sample i in
-        messages (default: ``source, sample i``)."""
+    def checked(self, task, where=None, declared=()):
+        """This trajectory validated for ``task`` and the spec's ``declared`` commands
+        (:class:`~impgen.spec.description.Command`: each given one declared, every value
+        within its range), as float arrays, quaternions normalised and each aligned to the
+        previous one's hemisphere. ``where(i)`` names sample i in messages (default:
+        ``source, sample i``)."""
         where = where or (lambda i: f"{self.source}, sample {i}")
         m, nx = task.m, task.nx
         t = np.asarray(self.t, dtype=float).reshape(-1)
@@ -91,7 +98,28 @@ class Trajectory:
                 x0[i, 3:] /= norm
                 if i and x0[i, 3:] @ x0[i - 1, 3:] < 0:  # the same rotation, nearer
                     x0[i, 3:] = -x0[i, 3:]
-        return replace(self, t=t, x0=x0, v0=arrays.get("v0"), f_ext=arrays.get("f_ext"))
+        return replace(self, t=t, x0=x0, v0=arrays.get("v0"), f_ext=arrays.get("f_ext"),
+                       commands=self._commands(t.size, where, declared))
+
+    def _commands(self, count, where, declared):
+        """The checked ``commands`` {name: (count,) floats}, or None when none is given."""
+        if not self.commands:
+            return None
+        known = {c.name: c for c in declared}
+        out = {}
+        for name, values in self.commands.items():
+            if name not in known:
+                raise ImpgenError(f"{self.source}: the spec declares no command {name!r} "
+                                  f"(commands: {', '.join(known) or 'none'})")
+            values = np.asarray(values, dtype=float).reshape(-1)
+            if values.size != count:
+                raise ImpgenError(f"{self.source}: command {name} needs {count} values (one "
+                                  f"per sample), got {values.size}")
+            for i, v in enumerate(values):
+                if outside(known[name], v):
+                    raise ImpgenError(f"{where(i)}: {outside(known[name], v)}")
+            out[name] = values
+        return out
 
 
 class Sampled:
@@ -149,6 +177,16 @@ class Sampled:
         i, s = self._segment(t)
         return self._lerp(self.traj.v0, i, s)
 
+    def commands(self, t):
+        """{name: value} of the commands the trajectory gives, at t: linear between samples
+        (so within the range of its samples), held outside them; {} without command
+        columns."""
+        given = self.traj.commands or {}
+        if not given:
+            return {}
+        i, s = self._segment(t)
+        return {name: float(self._lerp(v, i, s)) for name, v in given.items()}
+
     def f_ext(self, t):
         """f_ext(t) (m, 1) for a ``casadi.SX`` t: a linear interpolant, held outside the
         samples; zero without f_ext columns."""
@@ -168,7 +206,8 @@ class Sampled:
                 if len(traj.t) > 1 else f"one sample at {traj.t[0]:g} s")
         return (f"X0 from {traj.source} ({span}), V0 "
                 + ("given" if traj.v0 is not None else "zero")
-                + (", f_ext given" if traj.f_ext is not None else ""))
+                + (", f_ext given" if traj.f_ext is not None else "")
+                + (f", commands {', '.join(traj.commands)} given" if traj.commands else ""))
 
 
 def _number(text, path, line, name):
@@ -182,19 +221,22 @@ def _number(text, path, line, name):
     return value
 
 
-def _header(names, path, line, task):
-    """Column indices of t, X0 and (or None) V0 and f_ext in the header ``names``."""
+def _header(names, path, line, task, commands):
+    """Column indices of t, X0 and (or None) V0 and f_ext in the header ``names``, and
+    {command name: index} of the ``commands`` (names) it gives."""
     x0, v0, f = columns(task)
     known = ("t",) + x0 + v0 + f
+    commands = tuple(c for c in commands if c not in known)  # a task column wins
     seen = set()
     for name in names:
         if name in seen:
             raise ImpgenError(f"{path}:{line}: column {name!r} appears twice")
         seen.add(name)
-        if name not in known:
+        if name not in known + commands:
+            also = f", and the commands {', '.join(commands)}" if commands else ""
             raise ImpgenError(f"{path}:{line}: unknown column {name!r} for a {task} task; "
                               f"the columns are t, {', '.join(x0)} (X0), optionally "
-                              f"{', '.join(v0)} (V0) and {', '.join(f)} (f_ext)")
+                              f"{', '.join(v0)} (V0) and {', '.join(f)} (f_ext){also}")
     missing = [c for c in ("t",) + x0 if c not in seen]
     if missing:
         raise ImpgenError(f"{path}:{line}: missing column{'s' if len(missing) > 1 else ''} "
@@ -207,14 +249,17 @@ def _header(names, path, line, task):
             raise ImpgenError(f"{path}:{line}: {what} needs all of {', '.join(group)}, or "
                               f"none (got {', '.join(given)})")
         groups.append([names.index(c) for c in group] if given else None)
-    return names.index("t"), [names.index(c) for c in x0], groups[0], groups[1]
+    given = {c: names.index(c) for c in commands if c in seen}
+    return names.index("t"), [names.index(c) for c in x0], groups[0], groups[1], given
 
 
-def read_trajectory(path, task):
-    """The :class:`Trajectory` in the CSV file ``path`` for ``task``: a header row of column
-    names (docs/simulate.md: ``t``, the X0 columns, optionally V0's and f_ext's, any order),
-    then one row of numbers per sample; blank lines and lines starting with ``#`` are
-    skipped. Every problem is an :class:`ImpgenError` naming the file and line."""
+def read_trajectory(path, task, declared=()):
+    """The :class:`Trajectory` in the CSV file ``path`` for ``task`` and the spec's
+    ``declared`` commands: a header row of column names (docs/simulate.md: ``t``, the X0
+    columns, optionally V0's, f_ext's and one per command, any order), then one row of
+    numbers per sample; blank lines and lines starting with ``#`` are skipped. Every
+    problem, a command value outside its range too, is an :class:`ImpgenError` naming the
+    file and line."""
     path = str(path)
     header, rows, lines = None, [], []
     with open(path, newline="", encoding="utf-8") as fh:
@@ -225,7 +270,8 @@ def read_trajectory(path, task):
             if not any(cells) or cells[0].startswith("#"):
                 continue
             if header is None:
-                header = (line, _header(cells, path, line, task), cells)
+                header = (line, _header(cells, path, line, task,
+                                        tuple(c.name for c in declared)), cells)
                 continue
             if len(cells) != len(header[2]):
                 raise ImpgenError(f"{path}:{line}: {len(cells)} value"
@@ -240,7 +286,8 @@ def read_trajectory(path, task):
         raise ImpgenError(f"{path}:{header[0]}: a header but no samples")
     values = np.array([[_number(c, path, line, n) for c, n in zip(r, header[2])]
                        for r, line in zip(rows, lines)])
-    it, ix, iv, i_f = header[1]
+    it, ix, iv, i_f, ic = header[1]
     traj = Trajectory(values[:, it], values[:, ix], None if iv is None else values[:, iv],
-                      None if i_f is None else values[:, i_f], source=path)
-    return traj.checked(task, where=lambda i: f"{path}:{lines[i]}")
+                      None if i_f is None else values[:, i_f], source=path,
+                      commands={name: values[:, j] for name, j in ic.items()} or None)
+    return traj.checked(task, where=lambda i: f"{path}:{lines[i]}", declared=declared)

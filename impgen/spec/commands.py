@@ -8,13 +8,22 @@ import numpy as np
 
 from ..errors import ImpgenError
 
-__all__ = ["command_vector", "parse_command"]
+__all__ = ["command_vector", "parse_command", "outside"]
 
 
 def _range(command):
     low = "-inf" if command.low is None else f"{command.low:g}"
     high = "inf" if command.high is None else f"{command.high:g}"
     return f"[{low}, {high}]"
+
+
+def outside(command, value):
+    """The message for a ``value`` of ``command`` that is not finite or outside its declared
+    range, else None."""
+    if not math.isfinite(value) or (command.low is not None and value < command.low) or (
+            command.high is not None and value > command.high):
+        return f"command {command.name} = {value:g} is outside its range {_range(command)}"
+    return None
 
 
 def command_vector(spec, commands=None):
@@ -34,9 +43,8 @@ def command_vector(spec, commands=None):
         except (TypeError, ValueError):
             raise ImpgenError(f"command {c.name} must be a number, not "
                               f"{commands[c.name]!r}") from None
-        if not math.isfinite(v) or (c.low is not None and v < c.low) or (
-                c.high is not None and v > c.high):
-            raise ImpgenError(f"command {c.name} = {v:g} is outside its range {_range(c)}")
+        if outside(c, v):
+            raise ImpgenError(outside(c, v))
         out.append(v)
     return np.array(out, dtype=float)
 
