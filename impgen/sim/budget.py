@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .fast import Fast
 from .target import task_error
 
-__all__ = ["Budget", "budget", "summary_lines"]
+__all__ = ["Budget", "budget", "hold_excess", "summary_lines"]
 
 
 @dataclass(frozen=True)
@@ -21,13 +22,16 @@ class Budget:
     ``T`` the tank (0 without one), ``port`` = ∫(V − V0)ᵀ·F_int dt from the start (the
     energy that entered through the port; ∫F_int·V dt where V0 = 0) and ``motion`` the
     energy the commanded X0 and V0 put in by moving; ``start`` = H(0) + T(0) before the first
-    tick (with the step_init's commands and tank; without stages, the first tick's)."""
+    tick (with the step_init's commands and tank; without stages, the first tick's). For
+    the arm, ``hold`` (rows,) is the excess the zero-order hold predicts
+    (:func:`hold_excess`); None for the target model."""
 
     H: np.ndarray
     T: np.ndarray
     port: np.ndarray
     motion: np.ndarray
     start: float
+    hold: np.ndarray = None
 
     @property
     def allowed(self):
@@ -83,6 +87,37 @@ def budget(target, task, scenario, t, p, R, V, c, T, c_start, T_start, port=None
     return Budget(energy, tank, np.asarray(port, dtype=float), motion, float(start))
 
 
+def hold_excess(law, quantities, arm, M, rate):
+    """The excess the zero-order hold adds to the arm's budget, predicted (rows,), J.
+
+    Between ticks the arm gets the torque τ_k of its tick where the law, at the tick's
+    commands, would give τ_k + (t − t_k)·τ̇: the end-point acceleration is off by
+    δa = J·I⁻¹·(τ_k − τ(t)), and the storage H grows by ṽᵀ·M·δa beyond the target's, a mean of
+    −(T/2)·ṽᵀ·M·J·I⁻¹·τ̇ over the period T = 1/rate (first order in T: a delay of half a
+    period, as :func:`~impgen.sim.target.hold_prediction`). τ̇ is the law's (``law``, a
+    :class:`~impgen.sim.plant.Law`) at the row's applied commands, by the mean of the
+    differences to the neighbouring rows' states (so a change of the commands, paid for at
+    the tick, is not counted); integrated by the trapezoid rule. Where a torque-rate limit
+    held τ_k away from the law's, the torque is not the law's and this is not its effect."""
+    rows, T = len(arm.t), 1.0 / rate
+    J, I = Fast(quantities["J"]), Fast(quantities["I"])
+    m, n = M.shape[0], arm.q.shape[1]
+
+    def tau(k, c):
+        return law(arm.q[k], arm.qd[k], arm.x0[k], arm.v0[k], arm.f_int[k], c)[0]
+
+    power = np.zeros(rows)
+    for k in range(rows):
+        c = arm.c[k] if arm.c.size else None
+        slopes = [(tau(j, c) - arm.tau[k]) / (j - k) / T for j in (k - 1, k + 1)
+                  if 0 <= j < rows]
+        Jq = J(arm.q[k])[0].reshape(m, n, order="F")
+        vt = Jq @ arm.qd[k] - arm.v0[k]
+        power[k] = -0.5 * T * vt @ M @ Jq @ np.linalg.solve(
+            I(arm.q[k])[0].reshape(n, n, order="F"), np.mean(slopes, axis=0))
+    return _trapezoid(power, arm.t)
+
+
 def summary_lines(arm, target, t, count=6):
     """The text of the budgets of a run: the arm's and the target model's at ``count``
     instants of ``t`` (rows,), then the largest excess of each, absolute and relative."""
@@ -99,4 +134,7 @@ def summary_lines(arm, target, t, count=6):
     for name, b in (("arm", arm), ("target model", target)):
         lines.append(f"largest excess, {name}: {np.max(b.excess):.3e} J, {b.relative:.3e} of "
                      f"the largest energy allowed (H(0) + T(0) = {b.start:.4g} J)")
+    if arm.hold is not None:
+        lines.append(f"the zero-order hold's share of the arm's (predicted, docs/simulate.md): "
+                     f"{np.max(arm.hold):.3e} J")
     return lines

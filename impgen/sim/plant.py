@@ -50,7 +50,7 @@ class Law:
     def __call__(self, q, qd, x0, v0, f, c=None):
         values = {"q": q, "qd": qd, "x0": x0, "v0": v0, "f_int": f}
         args = {k: values[k] for k in self.names if k in values}
-        fixed = self.fixed if c is None else dict(self.fixed, c=c)
+        fixed = self.fixed if c is None or "c" not in self.names else dict(self.fixed, c=c)
         self._c = fixed.get("c")
         return self.fn.call(**args, **fixed)
 

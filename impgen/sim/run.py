@@ -3,7 +3,7 @@ stepping), run it within a time budget, and collect its :class:`~impgen.sim.resu
 
 import copy
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -13,7 +13,7 @@ from ..errors import ImpgenError
 from . import target as target_model
 from .parameters import impedance
 from .integrate import companion_rate, stepping
-from .budget import budget as energy_budget
+from .budget import budget as energy_budget, hold_excess
 from .fast import Fast
 from .plant import ImpgenPlant, Law, Recorder, run_continuous, run_sampled
 from .stepped import Requests, StepLaw, TargetStep
@@ -330,8 +330,12 @@ def _result(spec, model, run, sc, st, rec, p, R, target, qs, control):
         final = copy.copy(target)
         final.c = tr.c[-1]
         contact = target_model.contact(model, final, sc, rec.t[-1], rec.f, tr.f_int)
-    budgets = (_budgets(spec, model, qs, sc, target, samples, tgt, tr.port, control[3])
-               if tick is not None and target.has_potential else (None, None))
+    budgets = (None, None)
+    if tick is not None and target.has_potential:
+        controller, inputs, _, stepped = control
+        law = Law(controller.functions["impedance" if stepped else run.law], inputs)
+        budgets = _budgets(spec, model, qs, sc, target, samples, tgt, tr.port, stepped, law,
+                           run.rate)
     return Result(setup, samples, tgt, dev, contact, sc.wall, model, *budgets)
 
 
@@ -349,12 +353,13 @@ def _target_tick(model, qs, sc, run, rec, control):
     return None
 
 
-def _budgets(spec, model, qs, sc, target, arm, tgt, port, stepped):
+def _budgets(spec, model, qs, sc, target, arm, tgt, port, stepped, law, rate):
     """(the arm's :class:`~impgen.sim.budget.Budget`, the target model's): H at the arm's
     measured state and at the target's, each with the commands and tank its own step
     applied; the arm's port energy by the trapezoid rule, the target's integrated. They
     start from the step_init's commands (the defaults) and tank where the step ran, else
-    from the first tick's commands."""
+    from the first tick's commands. ``law``: the stateless law (the step's impedance) for
+    the hold's share of the arm's excess at ``rate`` Hz."""
     J = Fast(qs["J"])
     m, n = model.m, model.n
     V = np.array([J(q)[0].reshape(m, n, order="F") @ qd for q, qd in zip(arm.q, arm.qd)])
@@ -364,7 +369,8 @@ def _budgets(spec, model, qs, sc, target, arm, tgt, port, stepped):
         tank = spec.stages.energy_tank
         T0 = tank.initial if tank is not None else np.nan
     none = np.full(len(arm.t), np.nan)
-    return (energy_budget(target, model.task, sc, arm.t, arm.p, arm.R, V, arm.c, arm.tank,
-                          c0, T0, f=arm.f_int),
+    held = hold_excess(law, qs, arm, target.M, rate)
+    return (replace(energy_budget(target, model.task, sc, arm.t, arm.p, arm.R, V, arm.c,
+                                  arm.tank, c0, T0, f=arm.f_int), hold=held),
             energy_budget(target, model.task, sc, arm.t, tgt.p, tgt.R, tgt.V, tgt.c,
                           none if tgt.tank is None else tgt.tank, c0, T0, port=port))

@@ -1,0 +1,219 @@
+"""The pump in the closed loop (docs/simulate.md, "The pump and the energy budget"):
+`impgen simulate`'s pump scenarios on lightly damped targets with a commanded stiffness
+(tests/pumps.py), the stateful step in the loop, and the energy budget.
+
+- The target model with its own step, integrated with the state (RK4 at its accuracy step,
+  the port's energy with it): with the tank, H + T never exceeds H(0) + T(0) + port by more
+  than EXCESS = 1e-9 of the energies (measured: at most 0, the refill's Jensen gap being
+  negative), free and against a wall; without it the same pump grows H severalfold.
+- The closed loop (impgen's plant and MuJoCo): the arm's budget, at its measured state, has
+  the excess the zero-order hold predicts (budget.hold_excess, first order in 1/rate) and
+  no more: within HOLD = 10 % of the hold's largest (measured on planar2 within 0.5 %, the
+  pump and constant commands alike); the UR5's is lower than the hold's (its rotational
+  damping is not refilled: docs/conventions.md), never higher.
+- T within [min, max] on every tick of every run, the arm's and the target's.
+- Commands from a trajectory's columns: interpolated, range-checked at the file's line.
+
+tests/test_step_tank.py runs the randomized switching runs on the target model; `make
+bench-tank` their 10^4 and the closed-loop table of the measured excesses."""
+
+import shutil
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+import pumps
+from impgen.__main__ import main
+from impgen.contracts import Status
+from impgen.errors import ImpgenError
+from impgen.sim import simulate
+from cases import ROOT
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+EXCESS = 1e-9
+HOLD = 0.10
+FOLDER = None
+
+
+@pytest.fixture(scope="module", autouse=True)
+def folder(tmp_path_factory):
+    global FOLDER
+    FOLDER = tmp_path_factory.mktemp("pump")
+    yield FOLDER
+    _run.cache_clear()
+
+
+def run(name, tank=True, scenario="pump", plant="impgen", pump=None, **options):
+    """simulate() of variant ``name`` of tests/pumps.py (``pump``: (low, high) or None),
+    cached per module."""
+    return _run(name, tank, scenario, plant, pump, tuple(sorted(options.items())))
+
+
+@lru_cache(maxsize=None)
+def _run(name, tank, scenario, plant, pump, options):
+    path = pumps.write(FOLDER, name, tank)
+    low, high = pump or (None, None)
+    return simulate(path, scenario=scenario, plant=plant, pump_low=low, pump_high=high,
+                    out_dir=FOLDER / f"{path.stem}_out", **dict(options))
+
+
+def check_tank(r, name):
+    """T within [min, max] on every tick, the arm's and the target's."""
+    _, low, high = pumps.TANKS[name]
+    for T in (r.arm.tank, r.target.tank):
+        assert np.all((T >= low) & (T <= high)), (T.min(), T.max())
+
+
+P2 = dict(duration=1.0)
+U5 = dict(duration=0.5, offset=(0.01, -0.01, 0.01), angle=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["pump", "pump_wall"])
+def test_the_tank_keeps_the_target_passive(scenario):
+    r = run("planar2", scenario=scenario, **P2)
+    assert r.setup.law == "step"
+    assert r.target_budget.relative <= EXCESS, r.target_budget.relative
+    assert r.arm.status_counts.get(Status.TANK_LIMITED, 0) > 100  # the tank did limit
+    assert set(r.arm.status_counts) <= {Status.OK, Status.TANK_LIMITED}
+    check_tank(r, "planar2")
+    assert np.ptp(r.arm.c[:, 0]) > 1.0  # the pump did switch k
+    if scenario == "pump_wall":
+        assert r.contact["peak"] > 10.0  # it did hit the wall
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario,plant,pump", [
+    ("pump", "impgen", None), ("pump", "impgen", (4.0, 4.0)), ("pump_wall", "impgen", None),
+    ("pump", "mujoco", None)])
+def test_the_closed_loop_excess_is_the_holds(scenario, plant, pump):
+    """The arm's excess is the zero-order hold's, as predicted, with the pump and with
+    constant commands (pump 4, 4: k held at its high value after the first, tank-limited
+    ticks); and the pump's is below that constant run's. Against the wall the hold's
+    prediction is an upper bound (the wall's damper force jumps at contact, which the
+    first-order prediction does not follow: measured excess 1.1e-2 J, predicted 2.1e-2)."""
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    r = run("planar2", scenario=scenario, plant=plant, pump=pump, **P2)
+    b = r.budget
+    scale = np.max(np.abs(b.hold))
+    assert scale > 1e-3 * b.start  # the hold's share is there to be seen
+    assert np.all(b.excess <= b.hold + HOLD * scale), np.max(b.excess - b.hold)
+    if scenario == "pump":
+        assert np.max(np.abs(b.excess - b.hold)) <= HOLD * scale, (
+            np.max(np.abs(b.excess - b.hold)), scale)
+    check_tank(r, "planar2")
+    if pump is None:
+        constant = run("planar2", scenario=scenario, plant=plant, pump=(4.0, 4.0), **P2)
+        assert b.relative <= constant.budget.relative, (b.relative,
+                                                         constant.budget.relative)
+
+
+@pytest.mark.slow
+def test_mujoco_runs_the_same_step():
+    pytest.importorskip("mujoco")
+    mj, ours = run("planar2", scenario="pump", plant="mujoco", **P2), run("planar2",
+                                                                           scenario="pump", **P2)
+    assert np.max(np.abs(mj.arm.p - ours.arm.p)) < 1e-9 * mj.deviation.excursion["position"]
+    assert np.max(np.abs(mj.budget.excess - ours.budget.excess)) < 1e-9 * mj.budget.start
+    assert np.array_equal(mj.arm.status, ours.arm.status)
+
+
+@pytest.mark.slow
+def test_without_the_tank_the_pump_grows_the_energy():
+    """planar2 from a 1.3 cm step, k between 0.8 and 1.25: the target's H + T − H(0)
+    reaches more than three times H(0) within 1 s (measured 4.8 times), the arm's too."""
+    r = run("planar2", tank=False, scenario="pump", pump=(0.8, 1.25), offset=(0.01, -0.008),
+            duration=1.0)
+    assert r.target.tank is None or np.all(np.isnan(r.target.tank))
+    assert r.target_budget.relative > 3.0, r.target_budget.relative
+    assert r.budget.relative > 3.0, r.budget.relative
+
+
+@pytest.mark.slow
+def test_ur5_the_tank_keeps_the_target_passive():
+    """ur5_nonlinear, lightly damped, its stages; measured: target excess 0, the arm's
+    below the hold's share (some ticks RATE_LIMITED: a torque step the rate limit cuts)."""
+    r = run("ur5", scenario="pump", **U5)
+    assert r.target_budget.relative <= EXCESS, r.target_budget.relative
+    check_tank(r, "ur5")
+    b = r.budget
+    assert np.all(b.excess <= b.hold + HOLD * np.max(np.abs(b.hold))), np.max(b.excess - b.hold)
+    assert np.ptp(r.arm.c[:, 0]) > 1.0
+
+
+@pytest.mark.slow
+def test_ur5_mujoco_and_without_the_tank():
+    pytest.importorskip("mujoco")
+    mj = run("ur5", scenario="pump", plant="mujoco", **U5)
+    b = mj.budget
+    assert np.all(b.excess <= b.hold + HOLD * np.max(np.abs(b.hold)))
+    check_tank(mj, "ur5")
+    # without the tank: H grows by 0.89 of H(0) in 1 s (the 50 ms filter lags the switching
+    # of the z swing, 0.11 s per half period), against a target excess of 0 with it
+    grown = run("ur5", tank=False, scenario="pump", **dict(U5, duration=1.0))
+    assert grown.target_budget.relative > 0.5, grown.target_budget.relative
+
+
+def test_commands_from_a_trajectory(tmp_path):
+    """A k column: linear between samples, the controller's request at each tick, the
+    filter's output applied; an out-of-range value names its line; --command of the same
+    command is refused."""
+    path = pumps.write(tmp_path, "planar2")
+    csv = tmp_path / "k.csv"
+    csv.write_text("t, x, y, k\n0, 0.3639, -0.5272, 1\n0.02, 0.3639, -0.5272, 3\n")
+    r = simulate(path, trajectory=csv, duration=0.04, out_dir=tmp_path / "out")
+    t = r.arm.t
+    assert np.allclose(r.arm.c_request[:, 0], np.interp(t, [0.0, 0.02], [1.0, 3.0]),
+                       rtol=0, atol=1e-12)
+    assert np.all(r.arm.c[1:, 0] < r.arm.c_request[1:, 0])  # filtered (5 ms), behind
+    assert r.budget is not None and r.target_budget.relative <= EXCESS
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t, x, y, k\n0, 0.3639, -0.5272, 1\n# next\n1, 0.3639, -0.5272, 9\n")
+    with pytest.raises(ImpgenError, match=f"{bad}:4: command k = 9 is outside its range "
+                                          r"\[0.25, 4\]"):
+        simulate(path, trajectory=bad, out_dir=tmp_path / "out")
+    with pytest.raises(ImpgenError, match="command k is given twice"):
+        simulate(path, trajectory=csv, commands={"k": 2.0}, out_dir=tmp_path / "out")
+    unknown = tmp_path / "unknown.csv"
+    unknown.write_text("t, x, y, kk\n0, 0.3639, -0.5272, 1\n")
+    with pytest.raises(ImpgenError, match=r"unknown column 'kk'.*and the commands k$"):
+        simulate(path, trajectory=unknown, out_dir=tmp_path / "out")
+
+
+def test_refusals(tmp_path):
+    path = pumps.write(tmp_path, "planar2")
+    out = tmp_path / "out"
+    with pytest.raises(ImpgenError, match=r"the stateful step \(the spec's stages\) runs at "
+                                          "the control ticks, dt = 1/rate: give a rate > 0"):
+        simulate(path, rate=0.0, duration=0.01, out_dir=out)
+    with pytest.raises(ImpgenError, match="commands that vary runs at the control ticks"):
+        simulate(path, law="impedance", scenario="pump", rate=0.0, duration=0.01, out_dir=out)
+    with pytest.raises(ImpgenError, match="the spec declares none"):
+        simulate(ROOT / "specs" / "planar2.yaml", scenario="pump", duration=0.01)
+    with pytest.raises(ImpgenError, match="pump: command k = 5 is outside its range"):
+        simulate(path, scenario="pump", pump_high=5.0, duration=0.01, out_dir=out)
+    with pytest.raises(ImpgenError, match="low value 2 is above the high one 1"):
+        simulate(path, scenario="pump", pump_low=2.0, pump_high=1.0, duration=0.01,
+                 out_dir=out)
+    with pytest.raises(ImpgenError, match="command k is given twice"):
+        simulate(path, scenario="pump", commands={"k": 2.0}, duration=0.01, out_dir=out)
+
+
+def test_cli_prints_and_writes_the_budget(tmp_path, capsys):
+    path = pumps.write(tmp_path, "planar2")
+    csv = tmp_path / "run.csv"
+    assert main(["simulate", str(path), "--scenario", "pump", "--duration", "0.1",
+                 "--pump-low", "0.5", "--csv", str(csv), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "k pumped: 4 while the spring gives energy back, 0.5 while it stores it" in out
+    assert "command k applied: " in out and "(requested: 0.5, 4)" in out
+    assert "largest excess, target model: " in out and "energy budget, J:" in out
+    header = csv.read_text().splitlines()[0].split(",")
+    for name in ("c_k", "c_request_k", "H", "T", "port", "motion", "excess", "H_target",
+                 "T_target", "excess_target"):
+        assert name in header, name
+    assert main(["simulate", str(path), "--scenario", "pump", "--wall-gap", "0.1"]) == 2
+    assert "--wall-gap applies to the wall and pump_wall scenarios only" in (
+        capsys.readouterr().err)
