@@ -58,8 +58,8 @@ def default_out_dir(spec):
 
 
 def compile_spec(source, out_dir=None, precision=None):
-    """Generate the C, header, manifest and make fragment of ``source`` (a Spec or a spec
-    file's path); returns the list of written files.
+    """Generate the C, header, manifest, make fragment, CMake file and C++ header of
+    ``source`` (a Spec or a spec file's path); returns the list of written files.
 
     ``out_dir`` defaults to :func:`default_out_dir`; it is checked once, as soon as the spec
     is read and before the long work, and written only once everything is rendered, all or

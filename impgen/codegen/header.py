@@ -78,8 +78,8 @@ def _numbers(spec):
         "with impgen precision SPEC (docs/precision.md).", " * ", " * ")
 
 
-def _macros(spec, model, laws, step):
-    """The sizes and the status codes the functions return (the stateful ``step``'s too)."""
+def _macros(spec, model, laws, step=None):
+    """The sizes and the status codes the functions return."""
     P = spec.name.upper()
     out = [f"#define {P}_N {model.n}  /* joints */",
            f"#define {P}_M {model.m}  /* task coordinates */",

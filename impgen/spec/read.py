@@ -50,7 +50,7 @@ def _identifier(at):
     if not is_identifier(value):
         raise at.error(f"{value!r} is not a valid C identifier here: letters and digits "
                        "with single _ between them (CasADi refuses leading, trailing and "
-                       "double _), not starting with a digit, not a keyword")
+                       "double _), not starting with a digit, not a C, C++ or Python keyword")
     if len(value) > 40:
         raise at.error(f"{value!r} is longer than 40 characters")
     return value
@@ -370,16 +370,15 @@ def loads(text, file="<spec>"):
                                     "impedance" in laws and "laws" in value, commands)
     if "laws" not in value and impedance.M is None and "M" not in impedance.runtime:
         laws = tuple(law for law in laws if law != "impedance")  # by default only with an M
+    stages = (stages_mod.stages(top.child(value, "stages"), joints, impedance, laws)
+              if "stages" in value else None)
     lines = {key: value.line_of(key) for key in value}
     lines["joints[]"] = joint_lines
     # with 'urdf', the hash covers the spec's bytes followed by the URDF's bytes
     sha = hashlib.sha256((text.encode() if isinstance(text, str) else text) + extra).hexdigest()
-    options = _options(top, value, task.m, joints)
-    if "stages" in value:
-        options["stages"] = stages_mod.stages(top.child(value, "stages"), joints, impedance,
-                                              laws)
     return Spec(name, str(file), sha, gravity, joints, tool, task, impedance, laws,
-                lines=lines, commands=commands, locked=locked, **options)
+                lines=lines, commands=commands, locked=locked, stages=stages,
+                **_options(top, value, task.m, joints))
 
 
 def load(path):
