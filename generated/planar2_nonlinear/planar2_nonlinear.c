@@ -71,14 +71,14 @@ static inline void planar2_nonlinear_sincos(double x, double *s, double *c) {
 static int planar2_nonlinear_lu_solve2(const double *J, const double *b, double *x) {
   double det = 1., colsq = 1., inv[2];
   double a0_1 = J[0], a0_2 = b[0];
-  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];
+  double a1_0 = 0.4, a1_1 = J[1], a1_2 = b[1];  /* a1_0: tool.xyz[0], m */
   colsq *= a1_0 * a1_0;
   colsq *= a0_1 * a0_1 + a1_1 * a1_1;
   det *= a1_0;
   inv[0] = 1. / a1_0;
   det *= a0_1;
   inv[1] = 1. / a0_1;
-  if (!(det != 0. && det * det >= 1e-08 * colsq)) {
+  if (!(det != 0. && det * det >= 1e-08 * colsq)) {  /* the square of singular_threshold */
     int i;
     for (i = 0; i < 2; ++i) x[i] = 0.;
     return 0;
@@ -101,7 +101,7 @@ static int planar2_nonlinear_stiffness_hold(const double *q, double *tau, int st
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -109,8 +109,8 @@ static int planar2_nonlinear_stiffness_hold(const double *q, double *tau, int st
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -128,15 +128,16 @@ static int planar2_nonlinear_stiffness_hold(const double *q, double *tau, int st
 }
 
 int planar2_nonlinear_stiffness(const double *q, const double *x0, const double *c, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
-    w0 = 0.5;
+    int i0, i1;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -172,7 +173,7 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     w12 = 4.905;
     w12 = w12*w2;
     w13 = 0.24;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w14*w2;
     w15 = w6*w2;
     w1 = w14*w1;
@@ -180,7 +181,7 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     w14 = w15-w14;
     w13 = w13*w14;
     w12 = w12+w13;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -199,20 +200,18 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
     w0 = w0+w13;
     tau[1] = w0;
     w0 = 0.0;
-    w0 = (w0<=w10);
-    w1 = 4.0;
-    w1 = (w10<=w1);
-    w0 = (w0!=0.&&w1!=0.);
+    i0 = (w0<=w10);
+    w1 = 4.0;  /* commands.k_scale.max */
+    i1 = (w10<=w1);
+    i0 = (i0!=0&&i1!=0);
     w1 = 1.0;
-    w1 = (w1<=w8);
-    w0 = (w0!=0.&&w1!=0.);
-    w1 = 200.0;
-    w1 = (w8<=w1);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 7.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i1 = (w1<=w8);
+    i0 = (i0!=0&&i1!=0);
+    w1 = 200.0;  /* commands.f_max.max */
+    i1 = (w8<=w1);
+    i0 = (i0!=0&&i1!=0);
+    i0 = (i0==0);
+    st = (i0!=0?7:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -226,13 +225,13 @@ int planar2_nonlinear_stiffness(const double *q, const double *x0, const double 
       !planar2_nonlinear_finite(c, 2)) {
     return planar2_nonlinear_stiffness_hold(q, tau, PLANAR2_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != PLANAR2_NONLINEAR_OK && st[0] != PLANAR2_NONLINEAR_SINGULAR) {
-    return planar2_nonlinear_stiffness_hold(q, tau, (int)st[0]);
+  if (st != PLANAR2_NONLINEAR_OK && st != PLANAR2_NONLINEAR_SINGULAR) {
+    return planar2_nonlinear_stiffness_hold(q, tau, st);
   }
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_stiffness_hold(q, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_stiffness_batch(int count, const double *q, const double *x0, const double *c, double *tau, int *status) {
@@ -270,15 +269,15 @@ static int planar2_nonlinear_damping_hold(const double *q, const double *qd, dou
 }
 
 int planar2_nonlinear_damping(const double *q, const double *qd, const double *v0, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -286,7 +285,7 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
     w7 = w7-w8;
     w7 = w4*w7;
     w3 = w3+w7;
-    w8 = 20.0;
+    w8 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w9 = v0[1];
     w10 = qd[0];
     w11 = w3*w10;
@@ -315,8 +314,7 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
     w1 = w1*w2;
     w0 = w0-w1;
     tau[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -333,7 +331,7 @@ int planar2_nonlinear_damping(const double *q, const double *qd, const double *v
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_damping_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_damping_batch(int count, const double *q, const double *qd, const double *v0, double *tau, int *status) {
@@ -363,7 +361,7 @@ static int planar2_nonlinear_stiffness_damping_hold(const double *q, const doubl
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -371,8 +369,8 @@ static int planar2_nonlinear_stiffness_damping_hold(const double *q, const doubl
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -398,15 +396,16 @@ static int planar2_nonlinear_stiffness_damping_hold(const double *q, const doubl
 }
 
 int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19;
-    w0 = 0.5;
+    int i0, i1;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -439,7 +438,7 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w9 = w8*w9;
     w14 = w12*w9;
     w13 = w13-w14;
-    w14 = 20.0;
+    w14 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w15 = v0[1];
     w16 = qd[0];
     w17 = w3*w16;
@@ -461,7 +460,7 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w12 = 4.905;
     w12 = w12*w2;
     w13 = 0.24;
-    w16 = 9.81;
+    w16 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w16*w2;
     w17 = w6*w2;
     w1 = w16*w1;
@@ -469,7 +468,7 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w16 = w17-w16;
     w13 = w13*w16;
     w12 = w12+w13;
-    w17 = 1.2;
+    w17 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w6*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -492,20 +491,18 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
     w0 = w0+w13;
     tau[1] = w0;
     w0 = 0.0;
-    w0 = (w0<=w10);
-    w1 = 4.0;
-    w1 = (w10<=w1);
-    w0 = (w0!=0.&&w1!=0.);
+    i0 = (w0<=w10);
+    w1 = 4.0;  /* commands.k_scale.max */
+    i1 = (w10<=w1);
+    i0 = (i0!=0&&i1!=0);
     w1 = 1.0;
-    w1 = (w1<=w8);
-    w0 = (w0!=0.&&w1!=0.);
-    w1 = 200.0;
-    w1 = (w8<=w1);
-    w0 = (w0!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 7.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i1 = (w1<=w8);
+    i0 = (i0!=0&&i1!=0);
+    w1 = 200.0;  /* commands.f_max.max */
+    i1 = (w8<=w1);
+    i0 = (i0!=0&&i1!=0);
+    i0 = (i0==0);
+    st = (i0!=0?7:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -521,13 +518,13 @@ int planar2_nonlinear_stiffness_damping(const double *q, const double *qd, const
       !planar2_nonlinear_finite(c, 2)) {
     return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != PLANAR2_NONLINEAR_OK && st[0] != PLANAR2_NONLINEAR_SINGULAR) {
-    return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, (int)st[0]);
+  if (st != PLANAR2_NONLINEAR_OK && st != PLANAR2_NONLINEAR_SINGULAR) {
+    return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, st);
   }
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_stiffness_damping_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_stiffness_damping_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *c, double *tau, int *status) {
@@ -557,7 +554,7 @@ static int planar2_nonlinear_impedance_hold(const double *q, const double *qd, d
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -565,8 +562,8 @@ static int planar2_nonlinear_impedance_hold(const double *q, const double *qd, d
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -592,12 +589,13 @@ static int planar2_nonlinear_impedance_hold(const double *q, const double *qd, d
 }
 
 int planar2_nonlinear_impedance(const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau) {
-  double st[1];
+  int st;
   double lu_J[4], lu_b[2], lu_x[2], lu_regular[1];
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26;
+    int i0, i1;
     w0 = q[0];
     planar2_nonlinear_sincos(w0, &w0, &w1);
     w2 = q[1];
@@ -607,7 +605,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w6 = w5*w4;
     w6 = w4*w6;
     w7 = w3*w6;
-    w8 = 0.4;
+    w8 = 0.4;  /* tool.xyz[0], m */
     w9 = w1*w2;
     w10 = w0*w3;
     w9 = w9-w10;
@@ -628,7 +626,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w14 = w14/w11;
     w14 = tanh(w14);
     w14 = w11*w14;
-    w15 = 20.0;
+    w15 = 20.0;  /* impedance.B[0][0] = impedance.B[1][1], N*s/m */
     w19 = v0[1];
     w20 = w5*w3;
     w21 = w20*w4;
@@ -699,7 +697,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w23 = w21+w23;
     w22 = w22*w23;
     w24 = 0.24;
-    w26 = 9.81;
+    w26 = 9.81;  /* -gravity[1], m/s^2 */
     w1 = w26*w1;
     w21 = w5*w21;
     w1 = w1+w21;
@@ -727,7 +725,7 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w8 = w8*w14;
     w8 = w21-w8;
     w16 = w20+w8;
-    w17 = 1.2;
+    w17 = 1.2;  /* joints[1].link.mass, kg */
     w0 = w2*w0;
     w1 = w3*w1;
     w0 = w0+w1;
@@ -749,30 +747,28 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
     w0 = w0+w1;
     w0 = w5*w0;
     w0 = w16+w0;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w2 = w1*w4;
     w0 = w0+w2;
     tau[0] = w0;
     w0 = w1*w25;
     w0 = w8+w0;
     tau[1] = w0;
-    w0 = (w19<=w13);
+    i0 = (w19<=w13);
     w1 = 4.0;
-    w2 = (w13<=w1);
-    w0 = (w0!=0.&&w2!=0.);
+    i1 = (w13<=w1);
+    i0 = (i0!=0&&i1!=0);
     w2 = 1.0;
-    w2 = (w2<=w11);
-    w0 = (w0!=0.&&w2!=0.);
-    w2 = 200.0;
-    w2 = (w11<=w2);
-    w0 = (w0!=0.&&w2!=0.);
-    w1 = (w26!=0.?w1:0.);
-    w1 = (w0!=0.?w1:0.);
-    w0 = (w0==0.);
-    w2 = 7.0;
-    w0 = (w0!=0.?w2:0.);
-    w0 = w1+w0;
-    st[0] = w0;
+    i1 = (w2<=w11);
+    i0 = (i0!=0&&i1!=0);
+    w2 = 200.0;  /* commands.f_max.max */
+    i1 = (w11<=w2);
+    i0 = (i0!=0&&i1!=0);
+    i1 = (w26!=0.?4:0);
+    i1 = (i0!=0?i1:0);
+    i0 = (i0==0);
+    i0 = (i0!=0?7:0);
+    st = i1+i0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -789,13 +785,13 @@ int planar2_nonlinear_impedance(const double *q, const double *qd, const double 
       !planar2_nonlinear_finite(c, 2)) {
     return planar2_nonlinear_impedance_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_INPUT);
   }
-  if (st[0] != PLANAR2_NONLINEAR_OK && st[0] != PLANAR2_NONLINEAR_SINGULAR) {
-    return planar2_nonlinear_impedance_hold(q, qd, tau, (int)st[0]);
+  if (st != PLANAR2_NONLINEAR_OK && st != PLANAR2_NONLINEAR_SINGULAR) {
+    return planar2_nonlinear_impedance_hold(q, qd, tau, st);
   }
   if (!planar2_nonlinear_finite(tau, 2)) {
     return planar2_nonlinear_impedance_hold(q, qd, tau, PLANAR2_NONLINEAR_NONFINITE_OUTPUT);
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_impedance_batch(int count, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau, int *status) {
@@ -812,15 +808,16 @@ int planar2_nonlinear_impedance_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mass) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
+    int i0;
     w0 = 0.5;
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -887,11 +884,9 @@ int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mas
     w0 = 1./w0;
     w0 = (w1!=0.?w0:0.);
     effective_mass[1] = w0;
-    w0 = (w2!=0.&&w1!=0.);
-    w0 = (w0==0.);
-    w1 = 4.0;
-    w0 = (w0!=0.?w1:0.);
-    st[0] = w0;
+    i0 = (w2!=0.&&w1!=0.);
+    i0 = (i0==0);
+    st = (i0!=0?4:0);
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -907,7 +902,7 @@ int planar2_nonlinear_mobility(const double *q, double *W, double *effective_mas
     planar2_nonlinear_zero(effective_mass, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_mobility_batch(int count, const double *q, double *W, double *effective_mass, int *status) {
@@ -924,13 +919,13 @@ int planar2_nonlinear_mobility_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const double *tau, const double *f_int, double *qdd) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15;
     w0 = 0.5;
     w1 = tau[0];
-    w2 = 0.4;
+    w2 = 0.4;  /* tool.xyz[0], m */
     w3 = q[1];
     planar2_nonlinear_sincos(w3, &w3, &w4);
     w5 = w2*w4;
@@ -957,7 +952,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w12 = w0*w11;
     w12 = w11*w12;
     w13 = w3*w12;
-    w14 = 9.81;
+    w14 = 9.81;  /* -gravity[1], m/s^2 */
     w8 = w14*w8;
     w15 = w4*w8;
     w7 = w14*w7;
@@ -966,7 +961,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w13 = w13+w14;
     w14 = w9*w13;
     w6 = w6+w14;
-    w15 = 1.2;
+    w15 = 1.2;  /* joints[1].link.mass, kg */
     w7 = w4*w7;
     w8 = w3*w8;
     w7 = w7+w8;
@@ -984,7 +979,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w3 = w3+w7;
     w3 = w0*w3;
     w3 = w6+w3;
-    w6 = 0.1;
+    w6 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w7 = w6*w11;
     w3 = w3+w7;
     w1 = w1-w3;
@@ -1021,8 +1016,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     w1 = w7-w1;
     qdd[0] = w1;
     qdd[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1038,7 +1032,7 @@ int planar2_nonlinear_forward_dynamics(const double *q, const double *qd, const 
     planar2_nonlinear_zero(qdd, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_forward_dynamics_batch(int count, const double *q, const double *qd, const double *tau, const double *f_int, double *qdd, int *status) {
@@ -1055,14 +1049,14 @@ int planar2_nonlinear_forward_dynamics_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, double *v) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w1, &w2);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1089,8 +1083,7 @@ int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, dou
     w1 = w7*w4;
     w0 = w0+w1;
     v[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1107,7 +1100,7 @@ int planar2_nonlinear_endpoint(const double *q, const double *qd, double *x, dou
     planar2_nonlinear_zero(v, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_endpoint_batch(int count, const double *q, const double *qd, double *x, double *v, int *status) {
@@ -1124,7 +1117,7 @@ int planar2_nonlinear_endpoint_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3;
     w0 = 0.5306666666666666;
@@ -1142,8 +1135,7 @@ int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
     inertia[1] = w1;
     inertia[2] = w1;
     inertia[3] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1156,7 +1148,7 @@ int planar2_nonlinear_mass_matrix(const double *q, double *inertia) {
     planar2_nonlinear_zero(inertia, 4);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_mass_matrix_batch(int count, const double *q, double *inertia, int *status) {
@@ -1173,7 +1165,7 @@ int planar2_nonlinear_mass_matrix_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     w0 = 4.905;
@@ -1184,11 +1176,11 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w5, &w4);
     w6 = qd[0];
-    w7 = 0.5;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
     w8 = w7*w6;
     w8 = w6*w8;
     w9 = w5*w8;
-    w10 = 9.81;
+    w10 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w10*w2;
     w11 = w4*w2;
     w1 = w10*w1;
@@ -1197,7 +1189,7 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w9 = w9+w10;
     w10 = w3*w9;
     w0 = w0+w10;
-    w11 = 1.2;
+    w11 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w4*w1;
     w2 = w5*w2;
     w1 = w1+w2;
@@ -1215,15 +1207,14 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     w1 = w1+w3;
     w1 = w7*w1;
     w0 = w0+w1;
-    w1 = 0.1;
+    w1 = 0.1;  /* joints[0].friction.viscous = joints[1].friction.viscous, N*m*s/rad */
     w3 = w1*w6;
     w0 = w0+w3;
     bias[0] = w0;
     w0 = w1*w2;
     w0 = w10+w0;
     bias[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1237,7 +1228,7 @@ int planar2_nonlinear_bias(const double *q, const double *qd, double *bias) {
     planar2_nonlinear_zero(bias, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_bias_batch(int count, const double *q, const double *qd, double *bias, int *status) {
@@ -1254,7 +1245,7 @@ int planar2_nonlinear_bias_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_gravity(const double *q, double *S) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
     w0 = 4.905;
@@ -1264,7 +1255,7 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     w3 = 0.24;
     w4 = q[1];
     planar2_nonlinear_sincos(w4, &w4, &w5);
-    w6 = 9.81;
+    w6 = 9.81;  /* -gravity[1], m/s^2 */
     w2 = w6*w2;
     w7 = w5*w2;
     w1 = w6*w1;
@@ -1272,8 +1263,8 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     w6 = w7-w6;
     w3 = w3*w6;
     w0 = w0+w3;
-    w7 = 0.5;
-    w8 = 1.2;
+    w7 = 0.5;  /* joints[1].origin.xyz[0], m */
+    w8 = 1.2;  /* joints[1].link.mass, kg */
     w1 = w5*w1;
     w2 = w4*w2;
     w1 = w1+w2;
@@ -1286,8 +1277,7 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     w0 = w0+w1;
     S[0] = w0;
     S[1] = w3;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1300,7 +1290,7 @@ int planar2_nonlinear_gravity(const double *q, double *S) {
     planar2_nonlinear_zero(S, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_gravity_batch(int count, const double *q, double *S, int *status) {
@@ -1317,14 +1307,14 @@ int planar2_nonlinear_gravity_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_jacobian(const double *q, double *J) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8;
-    w0 = 0.5;
+    w0 = 0.5;  /* joints[1].origin.xyz[0], m */
     w1 = q[0];
     planar2_nonlinear_sincos(w1, &w2, &w1);
     w3 = w0*w2;
-    w4 = 0.4;
+    w4 = 0.4;  /* tool.xyz[0], m */
     w5 = q[1];
     planar2_nonlinear_sincos(w5, &w5, &w6);
     w7 = w2*w6;
@@ -1344,8 +1334,7 @@ int planar2_nonlinear_jacobian(const double *q, double *J) {
     w0 = w0+w1;
     J[2] = w0;
     J[3] = w1;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1358,7 +1347,7 @@ int planar2_nonlinear_jacobian(const double *q, double *J) {
     planar2_nonlinear_zero(J, 4);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_jacobian_batch(int count, const double *q, double *J, int *status) {
@@ -1375,7 +1364,7 @@ int planar2_nonlinear_jacobian_packed(const double *in, double *out) {
 }
 
 int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double *G) {
-  double st[1];
+  int st;
   {
     double w0, w1, w2, w3, w4, w5, w6, w7;
     w0 = q[0];
@@ -1383,13 +1372,13 @@ int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double 
     w2 = q[1];
     planar2_nonlinear_sincos(w2, &w2, &w3);
     w4 = qd[0];
-    w5 = 0.5;
+    w5 = 0.5;  /* joints[1].origin.xyz[0], m */
     w5 = w5*w4;
     w5 = w4*w5;
     w6 = w3*w5;
     w7 = qd[1];
     w4 = w4+w7;
-    w7 = 0.4;
+    w7 = 0.4;  /* tool.xyz[0], m */
     w7 = w7*w4;
     w4 = w4*w7;
     w4 = w6+w4;
@@ -1409,8 +1398,7 @@ int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double 
     w0 = w0*w6;
     w0 = w1-w0;
     G[1] = w0;
-    w0 = 0.0;
-    st[0] = w0;
+    st = 0;
   }
   /* inputs are checked after the computation, which is plain IEEE arithmetic
    * (a NaN or infinite input yields NaNs, never undefined behaviour): checked
@@ -1424,7 +1412,7 @@ int planar2_nonlinear_jacobian_dot_qd(const double *q, const double *qd, double 
     planar2_nonlinear_zero(G, 2);
     return PLANAR2_NONLINEAR_NONFINITE_OUTPUT;
   }
-  return (int)st[0];
+  return st;
 }
 
 int planar2_nonlinear_jacobian_dot_qd_batch(int count, const double *q, const double *qd, double *G, int *status) {

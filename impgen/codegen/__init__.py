@@ -5,9 +5,10 @@ impgen emits the C itself from each CasADi Function's instruction list (straight
 over a fixed-size local work array): no CasADi runtime, no globals, no allocation, no
 unused parameters, and the same spec always gives the same bytes. :mod:`.emit` writes the
 straight-line bodies, :mod:`.source`, :mod:`.header`, :mod:`.manifest`, :mod:`.cmake` and
-:mod:`.cpp` the files (the last two from the manifest), and :mod:`.text` the C text they share (with the fixed parts as C templates in ``templates/``);
-:mod:`.step` and :mod:`.stepdoc` the stateful step's C and its account in the header and
-the manifest.
+:mod:`.cpp` the files (the last two from the manifest), :mod:`.text` the C text they share
+(with the fixed parts as C templates in ``templates/``), :mod:`.provenance` the comments
+that name the spec entry a constant is, and :mod:`.step` and :mod:`.stepdoc` the stateful
+step's C and its account in the header and the manifest.
 """
 
 import json

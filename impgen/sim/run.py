@@ -310,7 +310,7 @@ def _result(spec, model, run, sc, st, rec, p, R, target, qs, control):
     setup = Setup(model.name, run.law, sc.name, sc.description, run.plant, task,
                   float(run.rate), st, float(rec.t[-1]), sc.q_init,
                   tuple(b.name for b in model.bodies), axes(task),
-                  tuple(c.name for c in spec.commands))
+                  spec.joint_limit_potential, tuple(c.name for c in spec.commands))
     if target is None:
         return Result(setup, samples, wall=sc.wall, model=model)
     per_row = int(round(1.0 / run.rate / st.target_h)) if run.rate > 0 else 1
