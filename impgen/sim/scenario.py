@@ -159,12 +159,10 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
       with ``F = n·max(0, k_wall·d + b_wall·ḋ)`` at penetration d > 0; X0 moves by
       minimum jerk over [0.1, 0.6] s to ``wall_depth`` m beyond the wall surface.
     - ``free``: X0 held at the start, no environment.
-    - ``pump``: X0 as for ``step``, held; the first of the spec's ``commands``
-      (:class:`~impgen.spec.description.Command`) is switched to ``pump_high`` while the
-      spring gives energy back and to ``pump_low`` while it stores it (parametric pumping;
-      defaults the command's max and min).
-    - ``pump_wall``: the same against the ``wall`` scenario's wall, X0 stepped at t = 0 to
-      ``wall_depth`` beyond it (and by ``angle`` for orientation tasks).
+    - ``pump``: X0 as for ``step``; the first of the spec's ``commands`` (Command) switched
+      to ``pump_high`` while the spring gives energy back, to ``pump_low`` while it stores
+      it (default the command's max and min). ``pump_wall``: against the wall's wall, X0
+      stepped at t = 0 to ``wall_depth`` beyond it (and by ``angle``).
 
     With a ``trajectory`` (a checked :class:`~impgen.sim.trajectory.Trajectory`), X0 and V0
     are the trajectory's instead of the scenario's (``free``, ``push`` or ``wall``; the
@@ -204,14 +202,10 @@ def make_scenario(name, model, q_init, offset=OFFSET, angle=ANGLE, axis=AXIS,
     if name == "wall":
         return _wall(model, q_init, p, r, axis, wall_normal, wall_gap, wall_depth, k_wall,
                      b_wall)
-    if name == "pump":
-        move = Move(task, p, r, offset, angle, axis, 0.0, 0.0)
-        sc = Scenario(name, q_init, move, _force_function(m, None), _moved(move, True, angle))
-        return _pumped(sc, commands, pump_low, pump_high)
-    if name == "pump_wall":
-        sc = _wall(model, q_init, p, r, axis, wall_normal, wall_gap, wall_depth, k_wall,
-                   b_wall, angle)
-        return _pumped(replace(sc, name=name), commands, pump_low, pump_high)
+    if name in ("pump", "pump_wall"):
+        wall = (wall_normal, wall_gap, wall_depth, k_wall, b_wall)
+        return _pumped(_pump_move(name, model, q_init, p, r, offset, angle, axis, wall),
+                       commands, pump_low, pump_high)
     raise ImpgenError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}")
 
 
@@ -250,6 +244,16 @@ def _push(model, q_init, move, push, t0, w, shape):
     desc = f"a {shape} {w:g} s pulse of F_int = {peak.tolist()} from t = {t0:g} s"
     return Scenario("push", q_init, move, _force_function(m, pulse), desc,
                     rate_hint=2 * np.pi / w)
+
+
+def _pump_move(name, model, q_init, p, r, offset, angle, axis, wall):
+    """The pump's X0 and environment: a step (``pump``) or the wall's (``pump_wall``,
+    ``wall`` its normal, gap, depth, k and b)."""
+    if name == "pump":
+        move = Move(model.task, p, r, offset, angle, axis, 0.0, 0.0)
+        return Scenario(name, q_init, move, _force_function(model.m, None),
+                        _moved(move, True, angle))
+    return replace(_wall(model, q_init, p, r, axis, *wall, angle), name=name)
 
 
 def _pumped(sc, commands, low, high):
