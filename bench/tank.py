@@ -6,8 +6,14 @@ form, and one in k², its bisection), lightly damped, the target model integrate
 between ticks with the parameters the C step applied; half the runs switch the requests at
 random, half pump (k raised at each displacement peak, lowered at each zero crossing). Per
 variant: the worst relative excess of H + T over its start, the range T kept, the share of
-ticks the tank limited; and the same pump without a tank. Writes build/bench/tank.md and
-prints it (a few minutes on one core).
+ticks the tank limited; and the same pump without a tank.
+
+Then the closed loop (``impgen simulate``'s pump scenarios, tests/pumps.py's lightly damped
+planar2 and ur5_nonlinear): per spec, scenario (free, against the wall), plant (impgen's,
+MuJoCo's where installed) and commands (pumped, or held at the pump's high value), with and
+without the tank: the largest excess of the arm's budget and the zero-order hold's
+predicted share of it, the target model's, the tank's range. Writes
+build/bench/tank/tank.md and prints it (a few minutes on one core).
 """
 
 import argparse
@@ -22,16 +28,62 @@ for _p in (ROOT, ROOT / "tests"):
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
+import pumps  # noqa: E402
 import test_step_tank as tank  # noqa: E402
 from steps import Stepped  # noqa: E402
 
 OUT = ROOT / "build" / "bench" / "tank"
 
 
+# (spec, scenario, options) of the closed-loop runs; the UR5's from a smaller step, which its
+# torque-rate limit follows
+CLOSED = [("planar2", "pump", dict(duration=1.0)), ("planar2", "pump_wall", dict(duration=1.0)),
+          ("ur5", "pump", dict(duration=1.0, offset=(0.01, -0.01, 0.01), angle=0.05))]
+
+
+def closed_loop():
+    """The closed-loop table's rows (markdown) and the worst relative excess of a target
+    model with its tank."""
+    from impgen.sim import simulate
+    from impgen.spec import read as spec_mod
+
+    try:
+        import mujoco  # noqa: F401
+        plants = ("impgen", "mujoco")
+    except ImportError:
+        plants = ("impgen",)
+    rows = ["| spec | scenario | plant | tank | commands | arm: largest excess (J, relative) | "
+            "the hold's share (J) | target model: largest excess (relative) | T seen (J) | "
+            "time (s) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    worst = -np.inf
+    for name, scenario, options in CLOSED:
+        for tank_on, plant in [(True, p) for p in plants] + [(False, "impgen")]:
+            path = pumps.write(OUT, name, tank_on)
+            for pump in ((None, None), "high") if tank_on else ((None, None),):
+                begin = time.time()
+                if pump == "high":  # the pumped command's max, held
+                    high = spec_mod.load(path).commands[0].high
+                    pump = (high, high)
+                r = simulate(path, scenario=scenario, plant=plant, pump_low=pump[0],
+                             pump_high=pump[1], out_dir=OUT / path.stem, **options)
+                b, tb = r.budget, r.target_budget
+                T = (f"{np.nanmin(r.arm.tank):.3g} to {np.nanmax(r.arm.tank):.3g}" if tank_on
+                     else "no tank")
+                rows.append(f"| {name} | {scenario} | {plant} | {'yes' if tank_on else 'no'} | "
+                            + ("pumped" if pump[0] is None else f"held at {pump[0]:g}")
+                            + f" | {b.excess.max():.2e}, {b.relative:.2e} | {b.hold.max():.2e}"
+                            f" | {tb.relative:.2e} | {T} | {time.time() - begin:.0f} |")
+                if tank_on:
+                    worst = max(worst, tb.relative)
+    return rows, worst
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10_000, help="runs in all (default 10^4)")
     parser.add_argument("--ticks", type=int, default=tank.TICKS, help="ticks per run")
+    parser.add_argument("--no-closed-loop", action="store_true",
+                        help="the target model's runs only")
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     rows = ["| spring | runs | ticks | worst excess of H + T (relative) | T seen (J) | "
@@ -52,9 +104,14 @@ def main(argv=None):
     none = Stepped(tank._spec(OUT, "tank_none", "affine", tank=None), OUT / "none")
     grown, _ = tank.run(none, np.random.default_rng(9), 2000, tank.SPRINGS["affine"][1],
                         pump=True, size=1e-3)
-    text = "\n".join(["# The energy tank over randomized switching runs", "", *rows, "",
-                      f"Without the tank, the same pump from |e| <= 1 mm: H grew to "
-                      f"{grown + 1:.3g} times its start.", ""])
+    lines = ["# The energy tank over randomized switching runs", "", *rows, "",
+             f"Without the tank, the same pump from |e| <= 1 mm: H grew to "
+             f"{grown + 1:.3g} times its start.", ""]
+    if not args.no_closed_loop:
+        closed, target_worst = closed_loop()
+        overall = max(overall, target_worst)
+        lines += ["## The closed loop: the pump scenarios of impgen simulate", "", *closed, ""]
+    text = "\n".join(lines)
     (OUT / "tank.md").write_text(text)
     print(text)
     return 0 if overall <= tank.EXCESS else 1

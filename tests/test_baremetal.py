@@ -1,10 +1,12 @@
 """The bare-metal UR5 loop (examples/firmware/ur5_m4f.c, run by examples/firmware/run.py,
-`make firmware`): single precision on the emulated Cortex-M4F against the same source in
-double on the host, 1 s at 1 kHz from a pose 54 mm and 0.1 rad away from X0.
+`make firmware`): ur5_nonlinear's stateful step, k_scale switched to 2 from 20 ms to 0.6 s,
+single precision on the emulated Cortex-M4F against the same source in double on the host,
+1 s at 1 kHz from a pose 54 mm and 0.1 rad away from X0.
 
 The bound on the float trajectory's deviation is run.py's POSITION_BOUND and
-ORIENTATION_BOUND (2e-5 m, 1e-4 rad; measured 2.9e-6 m and 1.9e-5 rad; derived in run.py
-and docs/firmware.md). A wrong law, plant or pose handling is off by millimetres.
+ORIENTATION_BOUND (2e-5 m, 1e-4 rad; measured 4.3e-6 m and 7.2e-6 rad; derived in run.py
+and docs/firmware.md), the tank's TANK_BOUND (5e-4 J, measured 5.8e-5 J). A wrong law,
+plant or pose handling is off by millimetres.
 """
 
 import importlib.util
@@ -40,12 +42,28 @@ def loop(tmp_path_factory):
     return firmware, emulator, core, host
 
 
-def test_every_status_ok(loop):
+def test_no_fault(loop):
+    """Every tick returned the law's torque: OK, or RATE_LIMITED while the torque ramps up
+    from step_init's hold at 1 N*m per tick (measured 33 ticks); the plant never failed."""
     _, _, core, host = loop
-    assert core.law.value == 0
+    assert core.law.value in (run.OK, run.RATE_LIMITED)
     for r in (core, host):
         assert len(r.law_status) == TICKS and len(r.trace) == TICKS // run.TRACE_EVERY + 1
-        assert not np.any(r.law_status) and not np.any(r.plant_status)
+        assert run.faults(r) == 0 and not np.any(r.plant_status)
+        assert 0 < np.count_nonzero(r.law_status == run.RATE_LIMITED) < 100
+    assert np.array_equal(core.law_status, host.law_status)
+
+
+def test_command_switch_and_tank(loop):
+    """k_scale follows the request through the 50 ms filter (2 by 0.2 s, 1 again by 0.9 s);
+    the tank stays within [min, max] = [0.1, 5] J, float within TANK_BOUND of double."""
+    _, _, core, host = loop
+    every = 100 // run.TRACE_EVERY  # trace entries per 100 ms
+    assert core.tank[0] == 2.0 and core.k[0] == 1.0  # step_init: the initial tank, the default
+    assert core.k[2 * every] > 1.95 and abs(core.k[-1] - 1.0) < 1e-3
+    for r in (core, host):
+        assert np.all((r.tank >= 0.1) & (r.tank <= 5.0)), (r.tank.min(), r.tank.max())
+    assert np.max(np.abs(core.tank - host.tank)) <= run.TANK_BOUND
 
 
 def test_float_on_core_matches_double_on_host(loop):
@@ -65,9 +83,9 @@ def test_arm_moves_to_x0(loop):
         # the start is OFFSET (30, -20, 40) mm and 0.1 rad away, as ur5_m4f.c sets X0
         assert abs(position[0] - np.sqrt(0.03**2 + 0.02**2 + 0.04**2)) < 1e-6
         assert abs(orientation[0] - 0.1) < 1e-5
-        # after 1 s under K, B of the spec (damping ratios 0.63 and 0.45): measured 0.04 %
-        # and 0.6 % of the offset left
-        assert position[-1] < 0.005 * position[0] and orientation[-1] < 0.02 * orientation[0]
+        # after 1 s under the spec's K (k_scale 2, then 1 from 0.6 s) and B: measured 0.11 %
+        # and 2.0 % of the offset left
+        assert position[-1] < 0.005 * position[0] and orientation[-1] < 0.04 * orientation[0]
 
 
 def test_run_is_the_ticks(loop):
@@ -93,7 +111,7 @@ def test_real_follows_the_header(tmp_path):
     """The float source compiles against the single header with the strict float warnings;
     with -DLOOP_DOUBLE against it (a precision mismatch) it does not compile."""
     single = tmp_path / "ur5f"
-    run.compile_spec(run.SPEC, single, precision="single")
+    run.compile_spec(run.SPEC, single, precision="single")  # ur5_nonlinear
     cmd = ["cc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wdouble-promotion",
            "-Wfloat-conversion", "-fsyntax-only", f"-I{single}", str(run.SOURCE)]
     assert subprocess.run(cmd, capture_output=True).returncode == 0
