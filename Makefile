@@ -70,11 +70,13 @@ bench-embedded: $(BIN)/.test
 	$(BIN)/python bench/embedded.py
 
 # The energy tank of the stateful step over 10^4 randomized switching runs of planar2's
-# target model (make test runs 200): build/bench/tank/tank.md (a few minutes).
+# target model (make test runs 200), then the closed loop's pump scenarios (impgen's plant
+# and MuJoCo, with and without the tank): build/bench/tank/tank.md (a few minutes).
 bench-tank: $(BIN)/.test
 	$(BIN)/python bench/tank.py
 
-# The bare-metal UR5 loop (examples/firmware/ur5_m4f.c): 1 s at 1 kHz on an emulated
+# The bare-metal UR5 loop (examples/firmware/ur5_m4f.c: ur5_nonlinear's stateful step, a
+# command switched during the loop, the tank printed): 1 s at 1 kHz on an emulated
 # Cortex-M4F in single precision, against the same source on the host in double
 # (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
 firmware: $(BIN)/.test

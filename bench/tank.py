@@ -35,18 +35,49 @@ from steps import Stepped  # noqa: E402
 OUT = ROOT / "build" / "bench" / "tank"
 
 
-# (spec, scenario, options) of the closed-loop runs; the UR5's from a smaller step, which its
-# torque-rate limit follows
-CLOSED = [("planar2", "pump", dict(duration=1.0)), ("planar2", "pump_wall", dict(duration=1.0)),
-          ("ur5", "pump", dict(duration=1.0, offset=(0.01, -0.01, 0.01), angle=0.05))]
+# The closed-loop runs: (spec, scenario, tank, pump (low, high), "held": the pumped
+# command held at its max, or None: its range, options); the UR5's from a smaller step
+# (its torque-rate limit follows), the gentle pumps from smaller ones (a full one diverges)
+P2, U5 = dict(duration=1.0), dict(duration=1.0, offset=(0.01, -0.01, 0.01), angle=0.05)
+CLOSED = [("planar2", "pump", True, None, P2), ("planar2", "pump", True, "held", P2),
+          ("planar2", "pump_wall", True, None, P2), ("planar2", "pump_wall", True, "held", P2),
+          ("planar2", "pump", False, None, P2),
+          ("planar2", "pump", False, (0.8, 1.25), dict(P2, offset=(0.01, -0.008))),
+          ("ur5", "pump", True, None, U5), ("ur5", "pump", True, "held", U5),
+          ("ur5", "pump", False, None, U5)]
+
+
+def _row(name, scenario, plant, tank_on, pump, options):
+    """One row of the closed-loop table, and the target's relative excess (None if the run
+    diverged)."""
+    from impgen.errors import ImpgenError
+    from impgen.sim import simulate
+    from impgen.spec import read as spec_mod
+
+    path = pumps.write(OUT, name, tank_on)
+    if pump == "held":
+        high = spec_mod.load(path).commands[0].high
+        pump = (high, high)
+    low, high = pump or (None, None)
+    what = "pumped" if pump is None else (f"held at {low:g}" if low == high
+                                          else f"pumped {low:g} to {high:g}")
+    head = f"| {name} | {scenario} | {plant} | {'yes' if tank_on else 'no'} | {what} | "
+    begin = time.time()
+    try:
+        r = simulate(path, scenario=scenario, plant=plant, pump_low=low, pump_high=high,
+                     out_dir=OUT / path.stem, **options)
+    except ImpgenError as exc:
+        return head + f"{str(exc).split(' (')[0]} | | | | {time.time() - begin:.0f} |", None
+    b, tb = r.budget, r.target_budget
+    T = (f"{np.nanmin(r.arm.tank):.3g} to {np.nanmax(r.arm.tank):.3g}" if tank_on
+         else "no tank")
+    return (head + f"{b.excess.max():.2e}, {b.relative:.2e} | {b.hold.max():.2e} | "
+            f"{tb.relative:.2e} | {T} | {time.time() - begin:.0f} |"), tb.relative
 
 
 def closed_loop():
     """The closed-loop table's rows (markdown) and the worst relative excess of a target
     model with its tank."""
-    from impgen.sim import simulate
-    from impgen.spec import read as spec_mod
-
     try:
         import mujoco  # noqa: F401
         plants = ("impgen", "mujoco")
@@ -56,25 +87,12 @@ def closed_loop():
             "the hold's share (J) | target model: largest excess (relative) | T seen (J) | "
             "time (s) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     worst = -np.inf
-    for name, scenario, options in CLOSED:
-        for tank_on, plant in [(True, p) for p in plants] + [(False, "impgen")]:
-            path = pumps.write(OUT, name, tank_on)
-            for pump in ((None, None), "high") if tank_on else ((None, None),):
-                begin = time.time()
-                if pump == "high":  # the pumped command's max, held
-                    high = spec_mod.load(path).commands[0].high
-                    pump = (high, high)
-                r = simulate(path, scenario=scenario, plant=plant, pump_low=pump[0],
-                             pump_high=pump[1], out_dir=OUT / path.stem, **options)
-                b, tb = r.budget, r.target_budget
-                T = (f"{np.nanmin(r.arm.tank):.3g} to {np.nanmax(r.arm.tank):.3g}" if tank_on
-                     else "no tank")
-                rows.append(f"| {name} | {scenario} | {plant} | {'yes' if tank_on else 'no'} | "
-                            + ("pumped" if pump[0] is None else f"held at {pump[0]:g}")
-                            + f" | {b.excess.max():.2e}, {b.relative:.2e} | {b.hold.max():.2e}"
-                            f" | {tb.relative:.2e} | {T} | {time.time() - begin:.0f} |")
-                if tank_on:
-                    worst = max(worst, tb.relative)
+    for name, scenario, tank_on, pump, options in CLOSED:
+        for plant in plants if tank_on else plants[:1]:
+            row, target = _row(name, scenario, plant, tank_on, pump, options)
+            rows.append(row)
+            if tank_on:
+                worst = max(worst, np.inf if target is None else target)
     return rows, worst
 
 
