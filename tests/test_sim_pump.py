@@ -212,7 +212,7 @@ def test_cli_prints_and_writes_the_budget(tmp_path, capsys):
     assert "largest excess, target model: " in out and "energy budget, J:" in out
     header = csv.read_text().splitlines()[0].split(",")
     for name in ("c_k", "c_request_k", "H", "T", "port", "motion", "excess", "H_target",
-                 "T_target", "excess_target"):
+                 "T_target", "excess_target", "hold"):
         assert name in header, name
     assert main(["simulate", str(path), "--scenario", "pump", "--wall-gap", "0.1"]) == 2
     assert "--wall-gap applies to the wall and pump_wall scenarios only" in (

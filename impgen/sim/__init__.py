@@ -9,14 +9,20 @@ scenario is run on the target model alone, eq. (11) ``M·dV/dt = K[X0 − X] + B
 F_int`` in task space (:mod:`impgen.sim.target`; K[·], B[·] linear or the nonlinear
 F_K, F_B at the run's commands {c}, :mod:`impgen.sim.parameters`), with the same
 environment, and the end-point deviation between the two is reported per task axis. The
-integrator and its step are chosen in :mod:`impgen.sim.integrate`. See docs/simulate.md.
+integrator and its step are chosen in :mod:`impgen.sim.integrate`. A spec with stages runs
+its stateful step (:mod:`impgen.sim.stepped`), on the arm and on the target model, and
+such a run, or one whose commands vary (a trajectory's command columns, the pump
+scenarios), has the energy budget of :mod:`impgen.sim.budget`. See docs/simulate.md.
 
 Modules: ``scenario`` (X0, V0, F_int, q_init), ``trajectory`` (X0, V0, f_ext as samples), ``integrate`` (RK4, the ros2 W-method, the
 step), ``plant`` (the loop and impgen's plant), ``mjcf`` (MJCF and MuJoCo's plant),
-``parameters`` (the run's gains and commands, the target's forces), ``target``, ``result``,
-``plot_run``; ``taskspace`` and ``fast`` help them.
+``parameters`` (the run's gains and commands, the target's forces), ``target``,
+``stepped`` (the commands over a run, the stateful step in the loop), ``budget`` (H, T, the
+port's and the motion's energy, the excess), ``result``, ``plot_run``; ``taskspace`` and
+``fast`` help them.
 """
 
+from .budget import Budget
 from .integrate import Stepping, stepping
 from .plot_run import plot
 from .result import Deviation, Result, Samples, Setup, TargetSamples, write_csv
@@ -24,6 +30,6 @@ from .run import BUDGET, simulate
 from .scenario import SCENARIOS, Scenario, default_q_init, make_scenario
 from .trajectory import Trajectory, read_trajectory
 
-__all__ = ["SCENARIOS", "Scenario", "Result", "Setup", "Samples", "TargetSamples",
+__all__ = ["SCENARIOS", "Scenario", "Result", "Setup", "Samples", "TargetSamples", "Budget",
            "Deviation", "Stepping", "BUDGET", "simulate", "make_scenario", "default_q_init",
            "stepping", "write_csv", "plot", "Trajectory", "read_trajectory"]

@@ -242,8 +242,9 @@ def write_csv(result, path):
     :func:`~impgen.sim.taskspace.coords`, ``velocities`` and ``forces`` (x_target NaN
     without a target model). A run with an energy budget adds ``c_<command>`` (applied),
     ``c_request_<command>`` (requested, where the commands vary) and the budget's
-    ``H``, ``T``, ``port``, ``motion``, ``excess`` (J, at the arm's measured state) and the
-    same of the target model, ``H_target`` to ``excess_target``."""
+    ``H``, ``T``, ``port``, ``motion``, ``excess`` (J, at the arm's measured state), the
+    same of the target model, ``H_target`` to ``excess_target``, and ``hold``, the
+    hold's predicted share of the arm's excess."""
     joints, task, arm = result.setup.joints, result.setup.task, result.arm
     names = coords(task)
     header = (["t"] + [f"q_{j}" for j in joints] + [f"qd_{j}" for j in joints]
@@ -261,6 +262,8 @@ def write_csv(result, path):
         for suffix, b in (("", result.budget), ("_target", result.target_budget)):
             header += [name + suffix for name in ("H", "T", "port", "motion", "excess")]
             columns += [b.H, b.T, b.port, b.motion, b.excess]
+        header.append("hold")  # the arm's: the zero-order hold's share of its excess
+        columns.append(result.budget.hold)
     data = np.column_stack(columns)
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
