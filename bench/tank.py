@@ -13,7 +13,8 @@ planar2 and ur5_nonlinear): per spec, scenario (free, against the wall), plant (
 MuJoCo's where installed) and commands (pumped, or held at the pump's high value), with and
 without the tank: the largest excess of the arm's budget and the zero-order hold's
 predicted share of it, the target model's, the tank's range. Writes
-build/bench/tank/tank.md and prints it (a few minutes on one core).
+build/bench/tank/tank.md and prints it (about ten minutes on an idle core, then a few
+minutes more for the closed loop).
 """
 
 import argparse

@@ -67,6 +67,7 @@ class StepLaw:
         names = [a["name"] for a in controller.step.inputs]
         self.gains = {k: v for k, v in inputs.items() if k in ("M", "B", "K") and k in names}
         self.c = inputs.get("c") if "c" in names else None
+        self.f_int = "f_int" in names  # not where a momentum observer feeds its estimate
         self.stepper = None
 
     def start(self, q):
@@ -76,10 +77,14 @@ class StepLaw:
                               f"{self.stepper.status} ({Status(self.stepper.status).name})")
 
     def __call__(self, q, qd, x0, v0, f, c=None):
-        args = dict(q=q, qd=qd, x0=x0, v0=v0, f_int=f, **self.gains)
+        """(tau, status) of one tick (an observer's tau_ext and f_ext are left out)."""
+        args = dict(q=q, qd=qd, x0=x0, v0=v0, **self.gains)
+        if self.f_int:
+            args["f_int"] = f
         if self.c is not None:
             args["c"] = self.c if c is None else c
-        return self.stepper.step(self.dt, **args)
+        out = self.stepper.step(self.dt, **args)
+        return out[0], out[-1]
 
     def applied(self):
         fields = self.stepper.fields
