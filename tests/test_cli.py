@@ -222,8 +222,8 @@ def test_non_utf8_file_names(tmp_path):
     out = os.fsencode(tmp_path) + b"/gen\xfe"
     proc = _impgen("compile", raw, "-o", out)
     assert proc.returncode == 0 and b"Traceback" not in proc.stderr, proc.stderr
-    assert sorted(os.listdir(out)) == [b"planar2.c", b"planar2.h", b"planar2.json",
-                                       b"planar2.mk"]
+    assert sorted(os.listdir(out)) == [b"planar2.c", b"planar2.cmake", b"planar2.h",
+                                       b"planar2.hpp", b"planar2.json", b"planar2.mk"]
     proc = _impgen("check", os.fsencode(tmp_path) + b"/missing\xfe.yaml")
     assert proc.returncode == 2 and proc.stderr.count(b"\n") == 1, proc.stderr
     assert proc.stderr.startswith(b"error: ") and b"missing\\udcfe.yaml" in proc.stderr

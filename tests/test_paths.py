@@ -125,7 +125,7 @@ def test_failed_compile_keeps_earlier_output_and_leaves_no_folder(tmp_path, monk
     out = tmp_path / "gen"
     written = pipeline.compile_spec(PLANAR2, out)
     assert sorted(p.name for p in written) == [
-        "planar2.c", "planar2.h", "planar2.json", "planar2.mk"]
+        "planar2.c", "planar2.cmake", "planar2.h", "planar2.hpp", "planar2.json", "planar2.mk"]
     before = _contents(out)
 
     def late_failure(*args, **kwargs):

@@ -45,8 +45,10 @@ def _render(path):
 
 
 def _without_provenance(text):
-    """Generated text without the lines naming the spec file and its hash."""
-    return [line for line in text.splitlines() if "sha256" not in line and ".yaml" not in line]
+    """Generated text without the lines naming the spec file and its hash (the .hpp wraps
+    the hash onto a line of its own)."""
+    return [line for line in text.splitlines() if "sha256" not in line and ".yaml" not in line
+            and not re.search(r"[0-9a-f]{64}", line)]
 
 
 def _same_model(a, b):
@@ -82,8 +84,11 @@ def test_spec_gives_the_same_model_and_c_as_the_flat_urdf():
     _same_model(md, flat_md)
     assert spec.joints == flat_spec.joints and spec.tool == flat_spec.tool
     assert spec.lines["joints[]"] == [_line(DATA / "arm.yaml", "urdf:")] * 3
-    for name in files:  # the C, header, manifest and make fragment; the hash aside
-        assert _without_provenance(files[name]) == _without_provenance(flat_files[name]), name
+    for name in files:  # every generated file; the hash aside
+        mine, flat = _without_provenance(files[name]), _without_provenance(flat_files[name])
+        if name.endswith(".hpp"):  # its opening paragraph wraps the spec's name and hash
+            mine, flat = mine[mine.index("//"):], flat[flat.index("//"):]
+        assert mine == flat, name
     assert files["xarm.c"].splitlines()[2:] == flat_files["xarm.c"].splitlines()[2:]
 
 
