@@ -26,9 +26,9 @@ ROBOTS = {  # name: (URDF under example-robot-data's robots/, base link, tip lin
     "tiago_arm": ("tiago_description/robots/tiago.urdf", "base_footprint", "arm_tool_link"),
 }
 # "In seconds" as a count, not a clock (a loaded or slow host must not fail the test): the
-# W-method's step stays at or above MIN_STEP (measured 1.25e-4 s for both arms, 16000 steps
-# for 2 s, a few seconds of computing), where explicit RK4 needed sub-µs steps.
-MIN_STEP = 1e-4  # s
+# W-method's step stays at or above MIN_STEP (measured 1.25e-4 s for the step scenario and
+# 3.8e-5 s for the wall's contact, docs/simulate.md), where explicit RK4 needed sub-µs steps.
+MIN_STEP = 1e-5  # s
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
