@@ -184,7 +184,10 @@ def test_status_is_an_int_throughout(path):
     name = spec_mod.load(path).name
     source = (ROOT / "generated" / name / f"{name}.c").read_text()
     manifest = json.loads((ROOT / "generated" / name / f"{name}.json").read_text())
-    assert source.count("\n  int st;\n") == len(manifest["functions"])
+    # every function but step_init, which computes no law (it sets the state and returns
+    # the input check's status)
+    kernels = [f for f in manifest["functions"] if not f["name"].endswith("_step_init")]
+    assert source.count("\n  int st;\n") == len(kernels)
     assert re.search(r"\bst\[|\(int\) *st\b", source) is None
     assert re.search(r"\(int\) *w\d", source) is None
     assert re.search(r"\bint st;(?:(?!\n}).)*\n  return st;\n}", source, re.S)

@@ -109,13 +109,18 @@ def test_compile_shows_its_phases_on_a_terminal(monkeypatch, tmp_path):
     assert status == 0
     shown = [line for line in _lines(err) if line]
     # the compile's line, closed when its first phase starts; its phases, each ended
-    # with its time; the compile's time
+    # with its time, a phase with phases inside opened with "..." and closed with its time
+    # (generating the C names the constants' sources, from a second build of the laws:
+    # codegen.provenance); the compile's time
     assert shown[0] == f"compile {PLANAR2} ..."
-    names = ("read the spec, build the model", "build the laws", "check the nominal states",
-             "generate the C")
-    assert len(shown) == len(names) + 2
-    for name, line in zip(names, shown[1:]):
-        assert line.startswith(f"  {name}: ") and line.endswith(" s"), line
+    expected = [("  read the spec, build the model", ": "), ("  build the laws", ": "),
+                ("  check the nominal states", ": "), ("  generate the C", " ..."),
+                ("    trace the constants to the spec", " ..."), ("      build the laws", ": "),
+                ("    trace the constants to the spec", ": "), ("  generate the C", ": ")]
+    assert len(shown) == len(expected) + 2, shown
+    for (name, end), line in zip(expected, shown[1:]):
+        assert line.startswith(name + end), line
+        assert line.endswith(" s" if end == ": " else " ..."), line
     assert shown[-1].startswith(f"compile {PLANAR2}: ") and shown[-1].endswith(" s")
 
 

@@ -54,7 +54,7 @@ BAD = [
     ("tag-refused", "mass: 2.0", "mass: !!python/object:os.system 2.0", r"invalid YAML", None),
     ("functions-unknown", "task: planar", "task: planar\nfunctions:\n  - gravity\n  - jacobian_dot",
      r"must be one of mobility, forward_dynamics, endpoint, mass_matrix, bias, gravity, jacobian, "
-     r"jacobian_dot_qd; got 'jacobian_dot'", "  - jacobian_dot"),
+     r"jacobian_dot_qd, momentum_terms; got 'jacobian_dot'", "  - jacobian_dot"),
     ("functions-law", "task: planar", "task: planar\nfunctions: [bias, impedance]",
      r"'impedance' is a law: list it under 'laws'", "functions:"),
     ("functions-repeat", "task: planar", "task: planar\nfunctions:\n  - bias\n  - gravity\n  - bias ",

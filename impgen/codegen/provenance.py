@@ -31,6 +31,7 @@ from typing import NamedTuple
 import casadi as cs
 import numpy as np
 
+from .. import progress
 from ..arm import model as model_mod
 from ..law import build_laws
 from ..spec.description import DH, Nonlinear
@@ -250,8 +251,9 @@ def notes(spec, laws):
             named.setdefault(v, []).append((name, unit))
         return shifted(v)
 
-    shadow = _entries(spec, move)
-    twins = {law.name: law for law in build_laws(shadow, model_mod.build(shadow))}
+    with progress.phase("trace the constants to the spec"):
+        shadow = _entries(spec, move)
+        twins = {law.name: law for law in build_laws(shadow, model_mod.build(shadow))}
     out = {}
     for law in laws:
         twin = twins.get(law.name)
