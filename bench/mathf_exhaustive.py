@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from mathf_measure import build, measure  # noqa: E402
+from support.mathf_measure import build, measure  # noqa: E402
 
 RUNS = ("sincos", "tan", "atan", "atan2", "tanh", "exp", "log")
 

@@ -309,7 +309,7 @@ def scaling(rng, rounds, counted=COUNTED_MAX):
     tool), so each step adds one joint and nothing else changes. Chains of 2..12 joints
     are compiled and timed; up to ``counted`` (at most 24) only generated and counted.
     For redundant chains, also the instructions of the law with each of its forms alone."""
-    from arms import random_spec, write_spec
+    from support.arms import random_spec, write_spec
 
     for task in ("position", "pose"):
         m = {"position": 3, "pose": 6}[task]

@@ -1,12 +1,12 @@
 """The redundant impedance law just above its singularity threshold, against a 40-digit
-reference (tests/mpref.py): every form the law may be built with, and the generated C.
+reference (tests/support/mpref.py): every form the law may be built with, and the generated C.
 
 Near a singularity the law's measure μ = min|R_ii|/max|R_ii| (QR of Jᵀ) is small and
 κ(J) ≈ 1/μ: a form that went through J·I⁻¹·Jᵀ squared that (κ² ≈ 1e7–1e8 at
 μ = 1.2e-4..1e-3) and lost up to 5e-7 of |tau|; the forms on an orthonormal basis of J's
 rows lose about κ·ε ≈ 1e-12 (measured: within 3e-11 on these arms).
 
-Tolerance: 1e-9 of max(|tau|∞, 1 N·m), as in tests/cases.py: the reference is exact to
+Tolerance: 1e-9 of max(|tau|∞, 1 N·m), as in tests/support/cases.py: the reference is exact to
 far below double rounding, so what is left is the law's own rounding, κ(J)·κ(I)·ε at most
 (about 1e-10 here); the floor of one SI unit judges a torque that is small in exact
 arithmetic against the rounding of the terms it is made of, not against itself.
@@ -19,8 +19,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import mpref
-from arms import random_spec, random_x0, write_spec
+from support import mpref
+from support.arms import random_spec, random_x0, write_spec
 from impgen import law as law_mod, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref

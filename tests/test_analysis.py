@@ -23,9 +23,9 @@ from impgen.errors import ImpgenError
 from impgen.arm.geometry import wrap
 from impgen.arm.model import rot_z, transform
 from impgen.pipeline import check
-from randarm import random_model
+from support.randarm import random_model
 
-from cases import ROOT, close  # noqa: E402
+from support.cases import ROOT, close  # noqa: E402
 TASKS = ("planar", "planar_pose", "position", "pose")
 SQRT18 = 3 * math.sqrt(2)  # Fig. 2's end-point height above the shoulder (see below)
 

@@ -14,7 +14,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen.errors import EmulatorError
 from impgen.firmware import Emulator
 from impgen.firmware.elf import read_image

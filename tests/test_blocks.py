@@ -17,7 +17,7 @@ import shutil
 import numpy as np
 import pytest
 
-from cases import ROOT, close, states, tiered
+from support.cases import ROOT, close, states, tiered
 from impgen import codegen, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from conftest import needs_cc, tree_state
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 
 # A representative use: load a committed generated folder (builds its library), load a spec
 # (compiles it, builds), call both, check a spec from the command line.

@@ -19,7 +19,7 @@ from impgen import BuildError, ImpgenError, SpecError
 from impgen.cli import simulate as simulate_cli
 from impgen.__main__ import EXIT_INPUT, EXIT_INTERNAL, main
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 PLANAR2 = str(ROOT / "specs" / "planar2.yaml")
 
 

@@ -13,9 +13,9 @@ from impgen.spec import read as spec_mod
 from impgen.codegen import text as ctext
 from impgen.runtime.compiler import CFLAGS
 
-from cases import tiered
+from support.cases import tiered
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 

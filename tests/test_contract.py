@@ -21,7 +21,7 @@ from impgen.arm import model
 from impgen.spec import read as spec_mod
 from impgen.spec.sources import resolve
 
-from cases import ROOT, tiered
+from support.cases import ROOT, tiered
 
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 

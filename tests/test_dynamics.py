@@ -5,7 +5,7 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, vec
+from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, vec
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod

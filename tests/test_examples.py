@@ -9,7 +9,7 @@ import pytest
 
 from impgen.runtime.compiler import compile_program
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 pytestmark = [pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler"),
               pytest.mark.slow]  # builds and runs the demo programs (make demo does too)
 

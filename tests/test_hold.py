@@ -18,15 +18,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import holdref
-from cases import close
+from support import holdref
+from support.cases import close
 from impgen import SpecError, StatusError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 from impgen.law import GAIN_TOL, build_laws, hold_damping
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 

@@ -18,7 +18,7 @@ from impgen.spec.sources import MAX_FILE_BYTES, resolve
 from impgen.spec.read import loads
 from impgen.spec.urdf import load_chain
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 ARM3 = (ROOT / "specs" / "arm3_planar.yaml").read_text()
 URDF_GOOD = (Path(__file__).parent / "test_urdf.py").read_text().split('GOOD = """', 1)[1]

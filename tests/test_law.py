@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from arms import random_gains, random_x0
-from cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, tiered
+from support.arms import random_gains, random_x0
+from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, tiered
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -177,7 +177,7 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     A 12-joint position chain (where the articulated-body form wins) and a 7-joint pose
     arm (one null-space direction), both with a posture impedance, and an 8-joint pose
     arm without one."""
-    from arms import random_spec, write_spec
+    from support.arms import random_spec, write_spec
     from impgen.law import impedance as law_mod
 
     null = {"K": 10.0, "B": 2.0, "q_rest": [0.1] * n} if posture else None

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cases import ROOT, states, vec
+from support.cases import ROOT, states, vec
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference

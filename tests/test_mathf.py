@@ -13,8 +13,8 @@ import pytest
 
 from impgen.codegen import mathf
 
-from mathf_fit import derive
-from mathf_measure import FLAGS, build, measure, thumb
+from support.mathf_fit import derive
+from support.mathf_measure import FLAGS, build, measure, thumb
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 

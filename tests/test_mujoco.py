@@ -4,7 +4,7 @@ The MJCF is built from the Model's data only, and MuJoCo's dynamics share no cod
 impgen's symbolic path or its reference, so agreement here rules out an error common to
 both. Tolerances:
 - MJCF vs reference (mass matrix, bias C + S, tool pose, site velocity): 1e-9 relative, the
-  norm floored at one SI unit, as in tests/cases.py (measured ~1e-15).
+  norm floored at one SI unit, as in tests/support/cases.py (measured ~1e-15).
 - closed loop, MuJoCo vs impgen's own plant at the same RK4 step and controller rate:
   1e-9 of the excursion (same RK4 scheme, same held torque; measured ~1e-14).
 - closed loop, MuJoCo vs the target model at 1 kHz: the deviation is the hold delay's, so
@@ -27,7 +27,7 @@ from impgen.spec import read as spec_mod
 from impgen.sim import mjcf, simulate  # noqa: E402
 from impgen.sim.taskspace import lift  # noqa: E402
 
-from cases import ROOT, close  # noqa: E402
+from support.cases import ROOT, close  # noqa: E402
 SPECS = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
 LOOP = [s for s in ("planar2", "puma560", "ur5") if (ROOT / "specs" / f"{s}.yaml").exists()]
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")

@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -186,8 +186,8 @@ def test_redundant_panda_nonlinear_against_reference(tmp_path):
     interpreter and derivatives), 1e-9 relative as every law test."""
     from types import SimpleNamespace
 
-    from arms import random_x0
-    from cases import close, states
+    from support.arms import random_x0
+    from support.cases import close, states
 
     text = (ROOT / "specs" / "panda.yaml").read_text().replace("name: panda", "name: pandanl")
     text = text.replace(

@@ -8,7 +8,7 @@ import pytest
 from impgen import ImpgenError, codegen, pipeline
 from impgen.paths import check_output_dir, check_output_file, replace_files
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 PLANAR2 = ROOT / "specs" / "planar2.yaml"
 
 

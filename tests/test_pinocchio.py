@@ -14,7 +14,7 @@ in numpy on Pinocchio's quantities, plus the generated plant functions (mobility
 forward dynamics) and building blocks (I, C + V + S, S, J, J̇·qd) where present.
 
 Tolerance: 1e-9 relative, the error's norm over the norm of Pinocchio's value floored at
-one SI unit (as in tests/cases.py), so a quantity that is zero in exact arithmetic is
+one SI unit (as in tests/support/cases.py), so a quantity that is zero in exact arithmetic is
 judged against the rounding of its neighbours. Pinocchio and impgen use different
 algorithms (spatial-algebra ABA/CRBA/RNEA vs impgen's SX recursions, the reference's
 link-by-link sums), so they agree to rounding times the conditioning of the state, up to
@@ -33,7 +33,7 @@ import yaml
 pinocchio = pytest.importorskip("pinocchio")
 pytestmark = pytest.mark.slow  # building each Pinocchio and CasADi model takes seconds
 
-from cases import states, vec  # noqa: E402
+from support.cases import states, vec  # noqa: E402
 from impgen import load  # noqa: E402
 from impgen.arm import model as model_mod
 from impgen.verify import reference
@@ -41,7 +41,7 @@ from impgen.spec import read as spec_mod
 from impgen.law import quantities  # noqa: E402
 from impgen.spec.sources import resolve  # noqa: E402
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 RTOL = 1e-9
 LWA = pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ERRORS = {}  # (arm, quantity) -> largest relative error seen

@@ -16,16 +16,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import holdref
-from cases import close
+from support import holdref
+from support.cases import close
 from impgen.verify import reference as ref
 from impgen.arm.model import Body, Model
 from impgen.contracts import Task
 
-try:
-    from randarm import random_model, random_state
-except ImportError:  # tests/ imported as a package
-    from tests.randarm import random_model, random_state
+from support.randarm import random_model, random_state
 
 TASKS = ("planar", "planar_pose", "position", "pose")
 ARMS = [(n, task) for task in TASKS for n in range(1, 9)]
@@ -327,7 +324,7 @@ def _all_laws():
 
 
 def _hold(law, model, params, q, qd):
-    """The safe hold as DESIGN.md states it (tests/holdref.py)."""
+    """The safe hold as DESIGN.md states it (tests/support/holdref.py)."""
     return holdref.expected(law.__name__, params["gravity_compensation"],
                             params["hold_damping"], ref.gravity_torque(model, q), qd)
 

@@ -15,9 +15,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import holdref
-from cases import ROOT, close, states
-from arms import random_x0
+from support import holdref
+from support.cases import ROOT, close, states
+from support.arms import random_x0
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref, refexpr
 from impgen.spec import read as spec_mod

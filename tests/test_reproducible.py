@@ -15,7 +15,7 @@ import sympy
 
 from impgen import exact
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 # OpenBLAS kernels with different dgemm/ddot code (SSE3, AVX2, AVX-512, Zen's AVX2 tuning)
 CORES = ("Prescott", "Haswell", "SkylakeX", "Zen")

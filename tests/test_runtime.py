@@ -7,13 +7,13 @@ import shutil
 import numpy as np
 import pytest
 
-import holdref
+from support import holdref
 from impgen import StatusError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 
-from cases import ROOT, close  # noqa: E402
+from support.cases import ROOT, close  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 

@@ -31,7 +31,7 @@ from impgen.spec.commands import command_vector
 from impgen.sim.parameters import impedance
 from impgen.sim.target import run_target
 
-from cases import ROOT
+from support.cases import ROOT
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 PLANAR = ROOT / "specs" / "planar2_nonlinear.yaml"

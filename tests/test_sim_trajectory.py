@@ -32,7 +32,7 @@ from impgen.arm.geometry import expm, quaternion
 from impgen.sim import Trajectory, default_q_init, read_trajectory, simulate
 from impgen.sim.trajectory import Sampled
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 PLANAR2, UR5 = ROOT / "specs" / "planar2.yaml", ROOT / "specs" / "ur5.yaml"

@@ -25,7 +25,7 @@ from impgen.verify import reference
 from impgen.__main__ import main
 from impgen.sim import default_q_init, simulate
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 SPECS = [s for s in ("planar2", "puma560", "ur5", "panda")
          if (ROOT / "specs" / f"{s}.yaml").exists()]
 DURATION = {"panda": 1.0}  # 7 joints: a shorter run keeps the file under ~90 s

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cases import ROOT, tiered
+from support.cases import ROOT, tiered
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.verify import reference

@@ -11,7 +11,7 @@ instructions (its fused multiply-adds, its compiler)."""
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.spec import read as spec_mod

@@ -9,7 +9,7 @@ from impgen.__main__ import main
 from impgen.pipeline import check
 from impgen.spec.read import loads
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 GOOD = (ROOT / "specs" / "planar2.yaml").read_text()
 
 # (id, old text, new text, message regex, text that marks the expected line)

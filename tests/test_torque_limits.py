@@ -22,9 +22,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import holdref
-from arms import random_x0
-from cases import ROOT, close, states
+from support import holdref
+from support.arms import random_x0
+from support.cases import ROOT, close, states
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref

@@ -17,7 +17,7 @@ from impgen.spec.urdf import chain, load_chain, rpy_of
 from impgen.spec.xmlsrc import parse
 from impgen.exact import rpy_matrix
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 
 # Each element on its own line, so that a test can name the line of any of them.
 GOOD = """<?xml version="1.0"?>

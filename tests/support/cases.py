@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from arms import random_spec, write_spec
+from .arms import random_spec, write_spec
 from impgen.arm import model as model_mod
 from impgen.verify import reference
 from impgen.spec import read as spec_mod
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 RTOL = 1e-9
 QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` tier

@@ -2,7 +2,7 @@
 (impgen/codegen/mathf.py): minimax polynomials by the Remez exchange in mpmath, the
 splits of pi/2, ln 2 and pi/4 for exact Cody-Waite reduction, and the bits of 2/pi for the
 large-argument reduction. Everything is exact or mpmath arithmetic at ``BITS`` bits, so
-the constants are the same on every machine. ``python tests/mathf_fit.py`` prints them."""
+the constants are the same on every machine. ``python tests/support/mathf_fit.py`` prints them."""
 
 import mpmath
 

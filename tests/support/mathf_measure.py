@@ -1,4 +1,4 @@
-"""Build and run tests/mathf_ulp.c, the ulp sweep of the single-precision math functions,
+"""Build and run tests/support/mathf_ulp.c, the ulp sweep of the single-precision math functions,
 on the host: ``build(folder)`` compiles it, ``measure(exe, step, grid)`` runs it and
 returns {name: Result}."""
 

@@ -1,8 +1,9 @@
 /* Single-precision sin, cos, tan, atan, atan2, tanh, exp and log: float arithmetic only
  * (no double, no C library, no errno), bounded time, no table but the bits of 2/pi for
  * huge sin/cos arguments. The file including them includes <stdint.h>.
- * Polynomials are minimax fits, coefficients rounded to float (tests/mathf_fit.py
- * derives every constant; their measured errors in ulp are in docs/precision.md). */
+ * Polynomials are minimax fits, coefficients rounded to float
+ * (tests/support/mathf_fit.py derives every constant; their measured errors in ulp are in
+ * docs/precision.md). */
 //@ fbits
 /* The bits of a float and back, through a union (C99 6.5.2.3: the bytes reinterpreted;
  * no memcpy, which a freestanding build would call). */
