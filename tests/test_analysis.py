@@ -23,7 +23,7 @@ from impgen.errors import ImpgenError
 from impgen.arm.geometry import wrap
 from impgen.arm.model import rot_z, transform
 from impgen.pipeline import check
-from support.randarm import random_model
+from support.arms import random_model
 
 from support.cases import ROOT, close  # noqa: E402
 TASKS = ("planar", "planar_pose", "position", "pose")

@@ -17,7 +17,8 @@ import shutil
 import numpy as np
 import pytest
 
-from support.cases import ROOT, close, states, tiered
+from support.arms import states
+from support.cases import ROOT, close, tiered
 from impgen import codegen, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref

@@ -5,7 +5,8 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, vec
+from support.arms import states
+from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, vec
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod

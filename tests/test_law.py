@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from support.arms import random_gains, random_x0
-from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, states, tiered
+from support.arms import random_gains, random_x0, states
+from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, tiered
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref

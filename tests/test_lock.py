@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 import yaml
 
-from support.cases import ROOT, states, vec
+from support.arms import states
+from support.cases import ROOT, vec
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference

@@ -186,8 +186,8 @@ def test_redundant_panda_nonlinear_against_reference(tmp_path):
     interpreter and derivatives), 1e-9 relative as every law test."""
     from types import SimpleNamespace
 
-    from support.arms import random_x0
-    from support.cases import close, states
+    from support.arms import random_x0, states
+    from support.cases import close
 
     text = (ROOT / "specs" / "panda.yaml").read_text().replace("name: panda", "name: pandanl")
     text = text.replace(

@@ -33,7 +33,8 @@ import yaml
 pinocchio = pytest.importorskip("pinocchio")
 pytestmark = pytest.mark.slow  # building each Pinocchio and CasADi model takes seconds
 
-from support.cases import states, vec  # noqa: E402
+from support.arms import states  # noqa: E402
+from support.cases import vec  # noqa: E402
 from impgen import load  # noqa: E402
 from impgen.arm import model as model_mod
 from impgen.verify import reference

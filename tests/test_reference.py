@@ -22,7 +22,7 @@ from impgen.verify import reference as ref
 from impgen.arm.model import Body, Model
 from impgen.contracts import Task
 
-from support.randarm import random_model, random_state
+from support.arms import random_model, random_state
 
 TASKS = ("planar", "planar_pose", "position", "pose")
 ARMS = [(n, task) for task in TASKS for n in range(1, 9)]

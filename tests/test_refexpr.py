@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from support import holdref
-from support.cases import ROOT, close, states
-from support.arms import random_x0
+from support.cases import ROOT, close
+from support.arms import random_x0, states
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref, refexpr
 from impgen.spec import read as spec_mod

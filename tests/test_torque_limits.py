@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from support import holdref
-from support.arms import random_x0
-from support.cases import ROOT, close, states
+from support.arms import random_x0, states
+from support.cases import ROOT, close
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref

@@ -12,10 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .arms import random_spec, write_spec
-from impgen.arm import model as model_mod
-from impgen.verify import reference
-from impgen.spec import read as spec_mod
+from .arms import random_arm, write_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
@@ -45,14 +42,8 @@ def random_case_spec(index, folder):
     n, task, runtime, ns = RANDOM[index]
     rng = np.random.default_rng(1000 + index)
     null = {"K": 10.0, "B": 2.0, "q_rest": [0.1] * n} if ns else None
-    while True:  # redraw arms that are singular everywhere (e.g. parallel prismatic joints)
-        spec = random_spec(rng, n, task, name=f"rand{index}", runtime=runtime, null_space=null)
-        path = write_spec(Path(folder) / f"rand{index}.yaml", spec)
-        md = model_mod.build(spec_mod.load(path))
-        J = reference.jacobian(md, rng.uniform(-np.pi, np.pi, n))
-        sv = np.linalg.svd(J, compute_uv=False)
-        if sv[min(J.shape) - 1] > 1e-3 * sv[0]:
-            return path
+    spec, _ = random_arm(rng, n, task, name=f"rand{index}", runtime=runtime, null_space=null)
+    return write_spec(Path(folder) / f"rand{index}.yaml", spec)
 
 
 class Closeness:
@@ -86,11 +77,6 @@ def close(actual, expected, rtol=RTOL):
     at = f"[{', '.join(map(str, worst))}]" if worst else ""
     return Closeness(False, f"not close: |error| {err:.3g} > {tol:.3g} (rtol {rtol:g}); "
                             f"worst element{at} {a[worst]:.17g} vs expected {b[worst]:.17g}")
-
-
-def states(rng, n, count=5):
-    """``count`` random (q, qd) pairs: q in [−π, π], qd in [−2, 2] (rad, rad/s or m, m/s)."""
-    return [(rng.uniform(-np.pi, np.pi, n), rng.uniform(-2, 2, n)) for _ in range(count)]
 
 
 def vec(value):
