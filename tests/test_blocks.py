@@ -19,6 +19,7 @@ import pytest
 
 from support.arms import states
 from support.cases import ROOT, close, tiered
+from support.specs import variant
 from impgen import codegen, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -125,21 +126,12 @@ def test_nonfinite_input_gives_status_and_zero_outputs(bad):
         assert set(fn.status_codes) == {0, 1, 5}
 
 
-def _variant(tmp_path, name, extra, old=None, new=None):
-    text = (ROOT / "specs" / "planar2.yaml").read_text().replace("name: planar2", f"name: {name}")
-    if old is not None:
-        assert old in text
-        text = text.replace(old, new)
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(text + extra)
-    return path
-
-
 def test_functions_selects_what_is_generated(tmp_path):
     """`functions: [bias, gravity]` generates the laws and those two, nothing else, and the
     header and manifest say so; with gravity compensation off the bias still holds S(q)."""
-    path = _variant(tmp_path, "sel", "functions: [gravity, bias]\n",
-                    "gravity_compensation: true", "gravity_compensation: false")
+    path = variant(tmp_path, "planar2", "sel",
+                   [("gravity_compensation: true", "gravity_compensation: false")],
+                   append="functions: [gravity, bias]\n")
     spec, model, laws = validate(path)
     assert spec.functions == ("bias", "gravity")  # registry order
     files = codegen.render(spec, model, laws)
@@ -164,7 +156,7 @@ def test_functions_selects_what_is_generated(tmp_path):
 
 
 def test_functions_empty_generates_the_laws_alone(tmp_path, capsys):
-    path = _variant(tmp_path, "bare", "functions: []\n")
+    path = variant(tmp_path, "planar2", "bare", append="functions: []\n")
     assert main(["check", str(path)]) == 0  # the nominal check needs no endpoint
     assert capsys.readouterr().out.rstrip().endswith("; other functions none")
     spec, model, laws = validate(path)

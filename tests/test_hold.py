@@ -13,55 +13,37 @@ Also: the run-time checks of M, B and K, the default hold damping, bad hold_damp
 
 import re
 import shutil
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from support import holdref
-from support.cases import close
+from support.cases import ROOT, close
+from support.compiled import Arm
+from support.specs import edited, variant
 from impgen import SpecError, StatusError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
-from impgen.law import GAIN_TOL, build_laws, hold_damping
+from impgen.law import GAIN_TOL, hold_damping
 
-from support.cases import ROOT  # noqa: E402
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
-def _runtime_variant(name, folder, edits=()):
-    """The shipped spec ``name`` with run-time M, B, K, renamed, with ``edits`` (old, new)
-    applied, in ``folder``; returns (path, compile-time M, B, K of the shipped spec)."""
-    text = (ROOT / "specs" / f"{name}.yaml").read_text()
-    shipped = spec_mod.loads(text, str(ROOT / "specs" / f"{name}.yaml")).impedance
-    text = re.sub(r"^impedance:.*$", "impedance:\n  runtime: [M, B, K]", text, count=1,
-                  flags=re.M)
-    text = text.replace(f"name: {name}", f"name: {name}hold", 1)
-    for old, new in edits:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    path = folder / f"{name}hold.yaml"
-    path.write_text(text)
-    return path, {"M": shipped.M, "B": shipped.B, "K": shipped.K}
+class HoldArm(Arm):
+    """A shipped spec with run-time M, B, K (:func:`_hold_arm`), the shipped compile-time
+    gains (``gains``) and an independent S(q): Pinocchio's (``pin``) for the URDF arms."""
 
-
-class Arm:
-    """A compiled run-time-gain variant and an independent S(q)."""
-
-    def __init__(self, name, folder, edits=()):
-        self.path, self.gains = _runtime_variant(name, folder, edits)
-        self.spec = spec_mod.load(self.path)
-        self.model = model_mod.build(self.spec)
-        self.c = load(self.path, out_dir=folder / "gen")
-        self.name = name
+    def __init__(self, path, c, name):
+        super().__init__(path, c, name)
+        shipped = spec_mod.load(ROOT / "specs" / f"{name}.yaml").impedance
+        self.gains = {"M": shipped.M, "B": shipped.B, "K": shipped.K}
+        self.pin = None
         if name in ("ur5", "panda"):
             pytest.importorskip("pinocchio")
-            from test_pinocchio import Pin
+            from support.pinref import Pin
 
             self.pin = Pin(self.path)
-        else:
-            self.pin = None
 
     def S(self, q):
         """Gravity torque S(q) (n,), N·m: Pinocchio's for URDF arms, else the reference's."""
@@ -74,8 +56,8 @@ class Arm:
     def hold(self, law, q, qd):
         return holdref.of_spec(law, self.spec, self.model, self.S(q), qd)
 
-    def inputs(self, rng):
-        """A state and inputs at which every law returns OK."""
+    def ok_inputs(self, rng):
+        """A state and inputs at which every law returns OK, the gains the shipped ones."""
         n, m = self.model.n, self.model.m
         while True:
             q, qd = rng.uniform(-1.5, 1.5, n), rng.uniform(-1, 1, n)
@@ -87,9 +69,12 @@ class Arm:
         return dict(q=q, qd=qd, x0=x0, v0=rng.normal(size=m), f_int=rng.normal(size=m),
                     **{k: np.array(v, dtype=float).ravel() for k, v in self.gains.items()})
 
-    def call(self, law, values):
-        fn = self.c.functions[law]
-        return fn.call(**{a["name"]: values[a["name"]] for a in fn.inputs})
+
+def _hold_arm(name, folder, edits=()):
+    """The shipped spec ``name`` as <name>hold with run-time M, B, K and ``edits`` (old,
+    new), compiled into ``folder``."""
+    path = variant(folder, name, f"{name}hold", edits, runtime=("M", "B", "K"))
+    return HoldArm.compiled(path, folder / "gen", name=name)
 
 
 def _flipped(model, q):
@@ -150,7 +135,7 @@ def _cases(arm, law, base):
 
 @pytest.fixture(scope="module", params=["planar2", "ur5", "panda"])
 def arm(request, tmp_path_factory):
-    return Arm(request.param, tmp_path_factory.mktemp(f"hold_{request.param}"))
+    return _hold_arm(request.param, tmp_path_factory.mktemp(f"hold_{request.param}"))
 
 
 @needs_cc
@@ -160,7 +145,7 @@ def test_every_status_of_every_law_returns_the_hold(arm):
     rng = np.random.default_rng(41)
     seen = set()
     for _ in range(3):
-        base = arm.inputs(rng)
+        base = arm.ok_inputs(rng)
         for law in arm.spec.laws:
             tau, status = arm.call(law, base)
             assert status == 0, (arm.name, law, status)
@@ -185,8 +170,8 @@ def test_every_status_of_every_law_returns_the_hold(arm):
 def test_casadi_evaluate_returns_the_hold(arm):
     """Law.evaluate (the CasADi path tests compare against) selects the hold as the C does
     on the statuses it computes itself (2, 3, 6); the same instruction list: 1e-12."""
-    laws = {law.name: law for law in build_laws(replace(arm.spec, functions=()), arm.model)}
-    base = arm.inputs(np.random.default_rng(42))
+    laws = arm.laws
+    base = arm.ok_inputs(np.random.default_rng(42))
     for law in arm.spec.laws:
         for label, change, want_status, _ in _cases(arm, law, base):
             if want_status not in (2, 3, 6):
@@ -203,8 +188,8 @@ def test_casadi_evaluate_returns_the_hold(arm):
 def test_runtime_gain_checks_accept_what_they_should(tmp_path):
     """Run-time M, B, K: symmetric within GAIN_TOL·max A_ii passes, beyond it not; B and
     K may be singular (zero damping or stiffness), M may not."""
-    arm = Arm("planar2", tmp_path)
-    base = arm.inputs(np.random.default_rng(43))
+    arm = _hold_arm("planar2", tmp_path)
+    base = arm.ok_inputs(np.random.default_rng(43))
     for law in arm.spec.laws:
         names = {a["name"] for a in arm.c.functions[law].inputs}
         for key in "MBK":
@@ -225,10 +210,10 @@ def test_runtime_gain_checks_accept_what_they_should(tmp_path):
 def test_hold_without_gravity_compensation_and_explicit_damping(tmp_path):
     """gravity_compensation false: every law holds without S (the robot's own controller
     holds the arm up); hold_damping given per joint."""
-    arm = Arm("planar2", tmp_path, [("gravity_compensation: true", "gravity_compensation: "
+    arm = _hold_arm("planar2", tmp_path, [("gravity_compensation: true", "gravity_compensation: "
                                      "false\nhold_damping: [3.0, 0.25]")])
     assert arm.spec.hold_damping == (3.0, 0.25) and not arm.spec.gravity_compensation
-    base = arm.inputs(np.random.default_rng(44))
+    base = arm.ok_inputs(np.random.default_rng(44))
     bad_K = np.array([[400.0, 1.0], [0.0, 400.0]]).ravel()
     D = np.array([3.0, 0.25])
     want = {"stiffness": np.zeros(2), "damping": -D * base["qd"],
@@ -287,7 +272,7 @@ BAD = [
 @pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
 def test_bad_hold_damping_message_and_line(case):
     _, new, message, marker = case
-    text = GOOD.replace(END, new, 1)
+    text = edited(GOOD, [(END, new)])
     with pytest.raises(SpecError) as info:
         spec_mod.loads(text, "arm.yaml")
     err = info.value
@@ -333,10 +318,8 @@ def test_impedance_without_gravity_compensation(tmp_path):
     from impgen import load
     from impgen.verify import reference as ref
 
-    text = (ROOT / "specs" / "planar2.yaml").read_text()
-    path = tmp_path / "nogc.yaml"
-    path.write_text(text.replace("name: planar2", "name: nogc").replace(
-        "gravity_compensation: true", "gravity_compensation: false"))
+    path = variant(tmp_path, "planar2", "nogc",
+                   [("gravity_compensation: true", "gravity_compensation: false")])
     ctl, full = load(path, out_dir=tmp_path / "gen"), load(ROOT / "generated" / "planar2")
     spec = spec_mod.load(path)
     md = model_mod.build(spec)

@@ -19,17 +19,12 @@ from impgen.spec.read import loads
 from impgen.spec.urdf import load_chain
 
 from support.cases import ROOT  # noqa: E402
+from support.specs import ROBOT_URDF, edited  # noqa: E402
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 ARM3 = (ROOT / "specs" / "arm3_planar.yaml").read_text()
-URDF_GOOD = (Path(__file__).parent / "test_urdf.py").read_text().split('GOOD = """', 1)[1]
-URDF_GOOD = URDF_GOOD.split('"""', 1)[0]
+URDF_GOOD = ROBOT_URDF
 URDF_SPEC = ("name: bot\nurdf: robot.urdf\nbase: base\ntip: tip\ngravity: [0, 0, -9.81]\n"
              "task: position\nimpedance: {B: 10.0, K: 100.0}\n")
-
-
-def _edit(text, old, new):
-    assert text.count(old) == 1, old
-    return text.replace(old, new)
 
 
 def _line(text, marker):
@@ -48,54 +43,54 @@ def _cases():
     deep = PLANAR2 + "nested: " + "[" * 20000 + "\n"
     return [
         # YAML the reader or the composer refuses
-        ("nul-byte", _edit(PLANAR2, "task: planar", "task: plan\x00ar"), "task: plan",
+        ("nul-byte", edited(PLANAR2, [("task: planar", "task: plan\x00ar")]), "task: plan",
          r"U\+0000 is not allowed"),
-        ("control-char", _edit(PLANAR2, "name: planar2", "name: planar2\x07"), "name: planar2",
+        ("control-char", edited(PLANAR2, [("name: planar2", "name: planar2\x07")]), "name: planar2",
          r"U\+0007 is not allowed"),
         ("deep-nesting", deep, "nested:", r"nested too deeply"),
-        ("huge-integer", _edit(PLANAR2, "mass: 2.0", "mass: 1" + "0" * 400), "mass: 1000",
+        ("huge-integer", edited(PLANAR2, [("mass: 2.0", "mass: 1" + "0" * 400)]), "mass: 1000",
          r"integer too large for a double"),
-        ("not-utf8", _edit(PLANAR2, "task: planar", "task: planar  # caf@").encode().replace(b"@", b"\xe9"),
+        ("not-utf8", edited(PLANAR2, [("task: planar", "task: planar  # caf@")]).encode().replace(b"@", b"\xe9"),
          "task: planar", r"not UTF-8 text: byte 0xe9"),
         # values that would overflow later: refused at the field
-        ("B-huge", _edit(PLANAR2, "B: 20.0", "B: 1.0e+308"), "B: 1.0e", r"at most 1e\+09"),
-        ("K-huge", _edit(PLANAR2, "K: 400.0", "K: 1.0e+308"), "K: 1.0e", r"at most 1e\+09"),
-        ("K-full-huge", _edit(PLANAR2, "K: 400.0", "K: [[1.0e+308, 1.0e+308], [1.0e+308, 1.0e+308]]"),
+        ("B-huge", edited(PLANAR2, [("B: 20.0", "B: 1.0e+308")]), "B: 1.0e", r"at most 1e\+09"),
+        ("K-huge", edited(PLANAR2, [("K: 400.0", "K: 1.0e+308")]), "K: 1.0e", r"at most 1e\+09"),
+        ("K-full-huge", edited(PLANAR2, [("K: 400.0", "K: [[1.0e+308, 1.0e+308], [1.0e+308, 1.0e+308]]")]),
          "K: [[", r"\[impedance.K\[0\]\[0\]\] magnitude must be at most"),
-        ("null-space-K-huge", _edit(ARM3, "  K: 20.0", "  K: [[1.0e+308, 0, 0], [0, 1.0e+308, 0], [0, 0, -1.0e+308]]"),
+        ("null-space-K-huge", edited(ARM3, [("  K: 20.0", "  K: [[1.0e+308, 0, 0], [0, 1.0e+308, 0], [0, 0, -1.0e+308]]")]),
          "  K: [[", r"at most 1e\+09"),
-        ("gravity-huge", _edit(PLANAR2, "gravity: [0.0, -9.81, 0.0]", "gravity: [0.0, -1.0e+308, 0.0]"),
+        ("gravity-huge", edited(PLANAR2, [("gravity: [0.0, -9.81, 0.0]", "gravity: [0.0, -1.0e+308, 0.0]")]),
          "gravity:", r"\[gravity\[1\]\] magnitude must be at most 1000"),
-        ("friction-huge", _edit(PLANAR2, "friction: {viscous: 0.1}\n    link:\n      mass: 2.0",
-                                "friction: {viscous: 1.0e+308}\n    link:\n      mass: 2.0"),
+        ("friction-huge", edited(PLANAR2, [("friction: {viscous: 0.1}\n    link:\n      mass: 2.0",
+                                            "friction: {viscous: 1.0e+308}\n    link:\n      mass: 2.0")]),
          "viscous: 1.0e", r"at most 1e\+09"),
-        ("tool-huge", _edit(PLANAR2, "tool: {xyz: [0.4, 0.0, 0.0]}", "tool: {xyz: [1.0e+308, 0.0, 0.0]}"),
+        ("tool-huge", edited(PLANAR2, [("tool: {xyz: [0.4, 0.0, 0.0]}", "tool: {xyz: [1.0e+308, 0.0, 0.0]}")]),
          "tool:", r"\[tool.xyz\[0\]\] magnitude must be at most 1000"),
-        ("tool-subnormal", _edit(PLANAR2, "tool: {xyz: [0.4, 0.0, 0.0]}", "tool: {xyz: [0.4, 4.9e-324, 0.0]}"),
+        ("tool-subnormal", edited(PLANAR2, [("tool: {xyz: [0.4, 0.0, 0.0]}", "tool: {xyz: [0.4, 4.9e-324, 0.0]}")]),
          "tool:", r"subnormal.*write 0"),
-        ("q-rest-huge", _edit(ARM3, "q_rest: [0.0, 1.2, 0.8]", "q_rest: [0.0, 1.0e+308, 0.8]"),
+        ("q-rest-huge", edited(ARM3, [("q_rest: [0.0, 1.2, 0.8]", "q_rest: [0.0, 1.0e+308, 0.8]")]),
          "q_rest:", r"\[null_space.q_rest\[1\]\] magnitude"),
-        ("mass-huge", _edit(PLANAR2, "mass: 2.0", "mass: 1.0e+308"), "mass: 1.0e", r"at most 1e\+06"),
-        ("yaml11-float", _edit(PLANAR2, "mass: 2.0", "mass: 4e2"), "mass: 4e2",
+        ("mass-huge", edited(PLANAR2, [("mass: 2.0", "mass: 1.0e+308")]), "mass: 1.0e", r"at most 1e\+06"),
+        ("yaml11-float", edited(PLANAR2, [("mass: 2.0", "mass: 4e2")]), "mass: 4e2",
          r"got string '4e2': YAML 1.1 reads it as text.*write 4\.0e\+2"),
         # within every field's range, but the impedance law overflows at a nominal state
-        ("nominal-overflow", _edit(_edit(PLANAR2, "M: 1.5", "M: 1.0e-305"), "K: 400.0", "K: 1.0e+9"),
+        ("nominal-overflow", edited(edited(PLANAR2, [("M: 1.5", "M: 1.0e-305")]), [("K: 400.0", "K: 1.0e+9")]),
          "impedance:", r"law 'impedance' would be NaN or infinite .*nominal state q = \[0\.5, 0\.5\]"),
         # names
-        ("name-newline-escape", _edit(PLANAR2, "name: planar2", 'name: "planar2\\n"'), "name:",
+        ("name-newline-escape", edited(PLANAR2, [("name: planar2", 'name: "planar2\\n"')]), "name:",
          r"not a valid C identifier"),
-        ("name-newline-block", _edit(PLANAR2, "name: planar2", "name: |\n  planar2"), "name:",
+        ("name-newline-block", edited(PLANAR2, [("name: planar2", "name: |\n  planar2")]), "name:",
          r"not a valid C identifier"),
-        ("name-leading-underscore", _edit(PLANAR2, "name: planar2", "name: _planar2"), "name:",
+        ("name-leading-underscore", edited(PLANAR2, [("name: planar2", "name: _planar2")]), "name:",
          r"not a valid C identifier.*CasADi"),
-        ("name-double-underscore", _edit(PLANAR2, "name: planar2", "name: pl__anar2"), "name:",
+        ("name-double-underscore", edited(PLANAR2, [("name: planar2", "name: pl__anar2")]), "name:",
          r"not a valid C identifier"),
-        ("name-trailing-underscore", _edit(PLANAR2, "name: planar2", "name: planar2_"), "name:",
+        ("name-trailing-underscore", edited(PLANAR2, [("name: planar2", "name: planar2_")]), "name:",
          r"not a valid C identifier"),
-        ("joint-name-newline", _edit(PLANAR2, "name: elbow", 'name: "elbow\\n"'), 'name: "elbow',
+        ("joint-name-newline", edited(PLANAR2, [("name: elbow", 'name: "elbow\\n"')]), 'name: "elbow',
          r"not a valid C identifier"),
         # minor
-        ("description-not-string", _edit(PLANAR2, "name: planar2", "name: planar2\ndescription: [a]"),
+        ("description-not-string", edited(PLANAR2, [("name: planar2", "name: planar2\ndescription: [a]")]),
          "description:", r"expected a string, got a list"),
         ("too-many-joints", _big_chain(33), "joints:", r"33 joints: impgen supports at most 32"),
     ]
@@ -200,7 +195,7 @@ BAD_URDF = [
 @pytest.mark.parametrize("case", BAD_URDF, ids=[c[0] for c in BAD_URDF])
 def test_urdf_numbers_in_range(case, tmp_path):
     _, old, new, message, marker = case
-    text = _edit(URDF_GOOD, old, new)
+    text = edited(URDF_GOOD, [(old, new)])
     (tmp_path / "robot.urdf").write_text(text)
     spec = tmp_path / "arm.yaml"
     spec.write_text(URDF_SPEC)
@@ -237,8 +232,8 @@ LIMITS_EQUAL = '<limit lower="0" upper="0" effort="10" velocity="2"/>\n    <dyna
 
 
 def test_equal_limits_are_no_limits_with_a_warning(tmp_path):
-    text = _edit(URDF_GOOD, '<limit lower="-1" upper="1" effort="10" velocity="2"/>\n    <dynamics',
-                 LIMITS_EQUAL)
+    text = edited(URDF_GOOD, [('<limit lower="-1" upper="1" effort="10" velocity="2"/>\n    <dynamics',
+                 LIMITS_EQUAL)])
     path = tmp_path / "robot.urdf"
     path.write_text(text)
     with pytest.warns(SpecWarning, match=r"joint 'j2': lower = upper = 0 read as no position "

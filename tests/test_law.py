@@ -8,58 +8,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from support.arms import random_gains, random_x0, states
+from support.arms import states
 from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, tiered
-from impgen import load
-from impgen.arm import model as model_mod
+from support.compiled import ARGS, Arm
 from impgen.verify import reference as ref
-from impgen.spec import read as spec_mod
 from impgen.law import build_laws
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
-ARGS = ("q", "qd", "x0", "v0", "f_int")
-
-
-class Arm:
-    """A compiled spec: spec, model, CasADi laws, the loaded C and a reference-param maker."""
-
-    def __init__(self, path, out):
-        self.spec = spec_mod.load(path)
-        self.model = model_mod.build(self.spec)
-        # the laws' CasADi Functions only (the other functions are checked in C)
-        self.laws = {law.name: law for law in build_laws(replace(self.spec, functions=()),
-                                                          self.model)}
-        self.c = load(path, out_dir=out)
-
-    def params(self, gains):
-        imp = self.spec.impedance
-        return SimpleNamespace(
-            M=gains.get("M", imp.M), B=gains.get("B", imp.B), K=gains.get("K", imp.K),
-            gravity_compensation=self.spec.gravity_compensation, commands=self.spec.commands,
-            null_space=self.spec.null_space, singular_threshold=self.spec.singular_threshold)
-
-    def sample(self, rng, q, qd):
-        """Inputs of every law at (q, qd): x0 near X(q), v0, f_int, run-time gains."""
-        md = self.model
-        x0 = random_x0(rng, md.task, ref.task_x(md, q))
-        M, B, K = random_gains(rng, md.m)
-        gains = {k: v for k, v in zip("MBK", (M, B, K)) if k in self.spec.impedance.runtime}
-        # commands uniform in their ranges (an open side: up to twice the default, or 1)
-        c = np.array([rng.uniform(cmd.low if cmd.low is not None else cmd.default - 1.0,
-                                  cmd.high if cmd.high is not None
-                                  else cmd.default + max(abs(cmd.default), 1.0))
-                      for cmd in self.spec.commands])
-        return dict(q=q, qd=qd, x0=x0, v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m),
-                    c=c, **gains), gains
-
-    def call(self, law, inputs):
-        fn = self.c.functions[law]
-        args = {a["name"]: inputs[a["name"]] for a in fn.inputs}
-        return fn.call(**args)
-
-    def casadi(self, law, inputs):
-        tau, status = self.laws[law].evaluate(**inputs)
-        return tau, status
 
 
 @pytest.fixture(params=[pytest.param(("ex", p.values[0]), id=p.id, marks=p.marks)
@@ -71,19 +26,17 @@ def arm(request, tmp_path_factory):
     kind, what = request.param
     folder = tmp_path_factory.mktemp("law")
     path = what if kind == "ex" else random_case_spec(what, folder)
-    return Arm(path, folder / "gen")
+    return Arm.compiled(path, folder / "gen")
 
 
 def test_c_equals_casadi_equals_reference(arm):
     rng = np.random.default_rng(11)
     for q, qd in states(rng, arm.model.n, count=6):
-        inputs, gains = arm.sample(rng, q, qd)
-        params = arm.params(gains)
+        inputs = arm.inputs(rng, q, qd)
         for law in arm.spec.laws:
             tau_c, status_c = arm.call(law, inputs)
             tau_s, status_s = arm.casadi(law, inputs)
-            tau_r, status_r = getattr(ref, law)(arm.model, params, *(inputs[k] for k in ARGS),
-                                                c=inputs["c"])
+            tau_r, status_r = arm.reference(law, inputs)
             assert status_c == status_s == status_r, (law, status_c, status_s, status_r)
             # C and CasADi evaluate the same instruction list, up to the C's own sin/cos
             # (within 2 ulp of libm's) and, for impedance, its pivoted solve against
@@ -100,8 +53,8 @@ def test_closed_loop_identity(arm):
     rng = np.random.default_rng(12)
     checked = 0
     for q, qd in states(rng, md.n, count=8):
-        inputs, gains = arm.sample(rng, q, qd)
-        params = arm.params(gains)
+        inputs = arm.inputs(rng, q, qd)
+        params = arm.params(inputs)
         tau, status = arm.call("impedance", inputs)
         if status == 4:
             continue  # near-singular: the documented fallback, checked elsewhere
@@ -109,7 +62,7 @@ def test_closed_loop_identity(arm):
         qdd = ref.forward_dynamics(md, q, qd, tau, inputs["f_int"])
         J = ref.jacobian(md, q)
         lhs = J @ qdd + ref.jdot_qd(md, q, qd)
-        c = inputs["c"]  # F_K(e) + F_B(de): K·e + B·de for a linear spec
+        c = inputs.get("c")  # F_K(e) + F_B(de): K·e + B·de for a linear spec
         force = (ref.stiffness_force(params, ref.task_error(md, inputs["x0"], q), c)
                  + ref.damping_force(params, inputs["v0"] - J @ qd, c) + inputs["f_int"])
         assert close(lhs, np.linalg.solve(params.M, force)), (lhs,)
@@ -130,7 +83,7 @@ def test_stiffness_static_equilibrium(arm):
     rng = np.random.default_rng(13)
     for q, _ in states(rng, md.n, count=4):
         x0 = ref.task_x(md, q)
-        inputs, _ = arm.sample(rng, q, np.zeros(md.n))
+        inputs = arm.inputs(rng, q, np.zeros(md.n))
         inputs["x0"] = x0
         tau, status = arm.call("stiffness", inputs)
         assert status == 0
@@ -184,7 +137,7 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     spec = random_spec(np.random.default_rng(0), n, task, name=f"long{n}", runtime=("K",),
                        null_space=null)
     path = write_spec(tmp_path / f"long{n}.yaml", spec)
-    arm = Arm(path, tmp_path / "gen")
+    arm = Arm.compiled(path, tmp_path / "gen")
     laws = []
     for pick in range(3):
         monkeypatch.setattr(law_mod, "cheapest", lambda c, p=pick: c[p])
@@ -196,8 +149,8 @@ def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheap
     assert cheapest is None or counts.index(min(counts)) == cheapest, counts
     rng = np.random.default_rng(15)
     for q, qd in states(rng, arm.model.n, count=4):
-        inputs, gains = arm.sample(rng, q, qd)
-        tau_r, status_r = ref.impedance(arm.model, arm.params(gains), *(inputs[k] for k in ARGS))
+        inputs = arm.inputs(rng, q, qd)
+        tau_r, status_r = arm.reference("impedance", inputs)
         assert status_r == 0
         for law in laws:
             tau, status = law.evaluate(**inputs)

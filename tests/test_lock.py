@@ -1,7 +1,7 @@
 """``lock:`` (and ``impgen import --lock``): movable joints off the base–tip chain fixed at a
 position, their subtrees merged as rigid bodies into the moving link they hang from.
 
-Checked against Pinocchio's ``buildReducedModel`` (tests/test_pinocchio.py's ``Pin``: the
+Checked against Pinocchio's ``buildReducedModel`` (tests/support/pinref.py's ``Pin``: the
 full URDF model with every joint off the chain locked, at the spec's positions, the
 unlocked ones' bodies zeroed as impgen leaves them out): a small arm whose locks cover a
 revolute joint about an oblique axis, a prismatic and a fixed joint below it, a continuous
@@ -21,6 +21,7 @@ import yaml
 
 from support.arms import states
 from support.cases import ROOT, vec
+from support.specs import variant
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference
@@ -225,10 +226,11 @@ def lockbot(tmp_path):
 
 @pytest.fixture(scope="module")
 def tp():
-    """tests/test_pinocchio.py (its Pin, Arm and checks), or a skip without Pinocchio."""
+    """support.pinref (Pinocchio's model, PinArm and the checks of test_pinocchio), or a
+    skip without Pinocchio."""
     pytest.importorskip("pinocchio")
-    import test_pinocchio
-    return test_pinocchio
+    from support import pinref
+    return pinref
 
 
 def _err(a, b):
@@ -463,34 +465,18 @@ def _panda_spec(folder, opening, name="panda_locked", fingers=FINGERS):
         resolve(PANDA_URDF, ".")
     except ValueError:
         pytest.skip("example-robot-data is not installed")
-    text = (ROOT / "specs" / "panda.yaml").read_text()
     lock = "lock: {" + ", ".join(f"{f}: {opening!r}" for f in fingers) + "}\n"
-    text = text.replace("name: panda\n", f"name: {name}\n").replace(
-        "tip: panda_hand\n", "tip: panda_hand\n" + lock)
-    assert lock in text and f"name: {name}\n" in text
-    path = folder / f"{name}.yaml"
-    path.write_text(text)
-    return path
+    return variant(folder, "panda", name, [("tip: panda_hand\n", "tip: panda_hand\n" + lock)])
 
 
 @pytest.fixture(scope="module")
 def locked_panda(tmp_path_factory, tp):
-    """test_pinocchio's Arm for the Panda with both fingers locked open (0.04 m), its
-    generated C compiled into a temporary folder."""
+    """The PinArm of the Panda with both fingers locked open (0.04 m), its generated C
+    compiled into a temporary folder; named panda for the Panda's near-singular states."""
     folder = tmp_path_factory.mktemp("panda_locked")
     path = _panda_spec(folder, 0.04)
     compile_spec(path, folder / "gen")
-
-    class LockedPanda(tp.Arm):
-        def __init__(self):  # tp.Arm's, on this spec and its generated C
-            self.name = "panda"  # the Panda's near-singular states of test_pinocchio
-            self.pin = tp.Pin(path)
-            self.spec = self.pin.spec
-            self.model = model_mod.build(self.spec)
-            self.fns = quantities(self.model)
-            self.c = load(folder / "gen")
-            self.path = path
-    return LockedPanda()
+    return tp.PinArm(path, load(folder / "gen"), name="panda")
 
 
 @pytest.mark.slow
@@ -499,7 +485,7 @@ def test_locked_panda_quantities_match_pinocchio(locked_panda, tp):
     reference on the same model, against the reduced model, at random and near-singular
     states."""
     arm = locked_panda
-    tp.test_quantities_match_pinocchio(arm)
+    tp.check_quantities(arm)
     _compare(arm.path, arm.pin, seed=44)
     # the fingers are in: the hand's link carries panda_link7 + hand + 2 x 0.015 kg
     assert np.isclose(arm.spec.joints[-1].inertial.mass, 0.735522 + 0.73 + 0.03)
@@ -508,9 +494,9 @@ def test_locked_panda_quantities_match_pinocchio(locked_panda, tp):
 @pytest.mark.slow
 def test_locked_panda_laws_match_pinocchio(locked_panda, tp):
     """Every generated law (impedance with its null space included, through the C) against
-    the law written out on Pinocchio's reduced model (test_pinocchio.pin_law), with the
+    the law written out on Pinocchio's reduced model (pinref.pin_law), with the
     generated mobility and forward dynamics."""
-    tp.test_generated_laws_match_pinocchio(locked_panda)
+    tp.check_laws(locked_panda)
 
 
 @pytest.mark.slow

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from support.cases import ROOT
+from support.specs import variant
 from impgen import SpecError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -19,19 +20,7 @@ from impgen.spec import read as spec_mod
 from impgen.errors import SpecWarning
 from impgen.pipeline import check, compile_spec
 
-PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
-IMPEDANCE = "impedance:\n  M: 1.5     # kg\n  B: 20.0    # N·s/m\n  K: 400.0   # N/m\n"
-assert IMPEDANCE in PLANAR2
-
-
-def variant(tmp_path, impedance, commands=None, name="nl"):
-    """planar2 with ``impedance`` (YAML text of the impedance section) and commands."""
-    text = PLANAR2.replace("name: planar2", f"name: {name}").replace(IMPEDANCE, impedance)
-    if commands:
-        text += "commands:\n" + commands
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(text)
-    return path
+IMPEDANCE = "impedance:\n  M: 1.5     # kg\n  B: 20.0    # N·s/m\n  K: 400.0   # N/m\n"  # planar2's
 
 
 def cli(*args):
@@ -63,8 +52,9 @@ def test_bad_stiffness_is_one_line_at_its_line(tmp_path, K, message, capsys):
     case also in a subprocess, as a user runs it."""
     from impgen.__main__ import main
 
-    path = variant(tmp_path, f"impedance:\n  M: 1.5\n  B: 20.0\n  K: {K}\n",
-                   "  k_scale: {default: 1.0, min: 0.0, max: 4.0}\n")
+    path = variant(tmp_path, "planar2", "nl",
+                   [(IMPEDANCE, f"impedance:\n  M: 1.5\n  B: 20.0\n  K: {K}\n")],
+                   append="commands:\n  k_scale: {default: 1.0, min: 0.0, max: 4.0}\n")
     if K == BAD[0][0]:
         out = cli("check", path)
         code, err = out.returncode, out.stderr
@@ -83,14 +73,15 @@ def test_bad_commands(tmp_path):
                               ("  k: {default: 5.0, max: 4.0}\n", "outside"),
                               ("  k: {min: 0.0}\n", "default"),
                               ("  k: 1.0\n", "mapping")):
-        path = variant(tmp_path, IMPEDANCE, commands)
+        path = variant(tmp_path, "planar2", "nl", append="commands:\n" + commands)
         with pytest.raises(SpecError, match=message):
             check(path)
 
 
 def test_non_conservative_force_is_a_warning(tmp_path):
-    path = variant(tmp_path, 'impedance:\n  M: 1.5\n  B: 20.0\n  K:\n'
-                   '    force: ["400*e[0] + 100*e[1]", "400*e[1]"]\n')
+    path = variant(tmp_path, "planar2", "nl",
+                   [(IMPEDANCE, 'impedance:\n  M: 1.5\n  B: 20.0\n  K:\n'
+                                '    force: ["400*e[0] + 100*e[1]", "400*e[1]"]\n')])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check(path)
@@ -104,8 +95,10 @@ def test_non_conservative_force_is_a_warning(tmp_path):
 def test_commands_input_order_statuses_and_hold(tmp_path):
     """c comes after f_int and before the run-time gains; out of range: BAD_COMMAND with the
     safe hold; NaN: NONFINITE_INPUT; a law whose K and B read no command has no c."""
-    path = variant(tmp_path, 'impedance:\n  M: 1.5\n  B: 20.0\n  K: ["400*k_scale", 400]\n'
-                   '  runtime: [M]\n', "  k_scale: {default: 1.0, min: 0.0, max: 4.0}\n")
+    path = variant(tmp_path, "planar2", "nl",
+                   [(IMPEDANCE, 'impedance:\n  M: 1.5\n  B: 20.0\n  K: ["400*k_scale", 400]\n'
+                                '  runtime: [M]\n')],
+                   append="commands:\n  k_scale: {default: 1.0, min: 0.0, max: 4.0}\n")
     ctl = load(path, out_dir=tmp_path / "gen")
     names = {law: [a["name"] for a in fn.inputs] for law, fn in ctl.functions.items()}
     assert names["impedance"] == ["q", "qd", "x0", "v0", "f_int", "c", "M"]
@@ -189,16 +182,14 @@ def test_redundant_panda_nonlinear_against_reference(tmp_path):
     from support.arms import random_x0, states
     from support.cases import close
 
-    text = (ROOT / "specs" / "panda.yaml").read_text().replace("name: panda", "name: pandanl")
-    text = text.replace(
+    path = variant(tmp_path, "panda", "pandanl", [(
         "  B: [80.0, 80.0, 80.0, 4.0, 4.0, 4.0]        # N·s/m x3, N·m·s/rad x3\n"
         "  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]  # N/m x3, N·m/rad x3\n",
         '  B: {dissipation: "40*(de[0]**2 + de[1]**2 + de[2]**2) + 2*(de[3]**2 + de[4]**2'
         ' + de[5]**2) + 5*de[2]**4"}\n'
         '  K: {potential: "k*(400*(e[0]**2 + e[1]**2) + 2000*e[2]**2 + 3000*e[0]**4)'
-        ' + 20*(e[3]**2 + e[4]**2 + e[5]**2)"}\n') + "commands:\n  k: {default: 1.0, min: 0.5, max: 2.0}\n"
-    path = tmp_path / "pandanl.yaml"
-    path.write_text(text)
+        ' + 20*(e[3]**2 + e[4]**2 + e[5]**2)"}\n')],
+        append="commands:\n  k: {default: 1.0, min: 0.5, max: 2.0}\n")
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
     ctl = load(path, out_dir=tmp_path / "gen")

@@ -14,6 +14,7 @@ from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 
 from support.cases import ROOT, close  # noqa: E402
+from support.specs import edited, variant  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
@@ -110,10 +111,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
     checks inputs after computing; a missed element would leak NaNs or a wrong status),
     on a pose arm with run-time M, B, K; the outputs are zero, except a law's torque,
     which is the safe hold when q and qd are finite. The extreme finite doubles pass."""
-    text = (ROOT / "specs" / "ur5.yaml").read_text().replace(
-        "impedance:", "impedance:\n  runtime: [M, B, K]", 1).replace("name: ur5", "name: ur5rt", 1)
-    path = tmp_path / "ur5rt.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "ur5", "ur5rt", runtime=("M", "B", "K"))
     ctl = load(path, out_dir=tmp_path / "gen")
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
@@ -144,10 +142,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
 
 
 def test_runtime_impedance_not_positive_definite(tmp_path):
-    text = (ROOT / "specs" / "planar2.yaml").read_text().replace(
-        "K: 400.0   # N/m", "K: 400.0\n  runtime: [M]").replace("name: planar2", "name: rt")
-    path = tmp_path / "rt.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "planar2", "rt", runtime=("M",))
     ctl = load(path, out_dir=tmp_path / "gen")
     args = ([0.3, 0.8], [0.0, 0.0], [0.5, 0.3], [0, 0], [0, 0])
     tau, status = ctl.functions["impedance"].call(*args, M=np.diag([1.5, 1.5]))
@@ -189,12 +184,10 @@ def test_batch_entry_point_matches_single_calls(puma):
 
 
 def test_load_recompiles_a_changed_spec(tmp_path):
-    text = (ROOT / "specs" / "planar2.yaml").read_text()
-    path = tmp_path / "arm.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "planar2")
     args = ([0.3, 0.8], [0.5, 0.3])
     first = load(path, out_dir=tmp_path / "gen").stiffness(*args)
-    path.write_text(text.replace("K: 400.0", "K: 800.0"))
+    path.write_text(edited(path.read_text(), [("K: 400.0", "K: 800.0")]))
     second = load(path, out_dir=tmp_path / "gen").stiffness(*args)
     assert not np.allclose(first, second)
 

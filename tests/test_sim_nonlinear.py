@@ -32,6 +32,7 @@ from impgen.sim.parameters import impedance
 from impgen.sim.target import run_target
 
 from support.cases import ROOT
+from support.specs import variant
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 PLANAR = ROOT / "specs" / "planar2_nonlinear.yaml"
@@ -77,12 +78,9 @@ def test_matrix_of_commands(tmp_path):
     K(c)·e + B·de, its stiffness K(c); analyze reports K(c) as the local stiffness."""
     from impgen.analysis import local_stiffness
 
-    text = (ROOT / "specs" / "planar2.yaml").read_text()
-    text = text.replace("name: planar2", "name: planar2_matrix").replace(
-        "  K: 400.0   # N/m", '  K: ["400*k_scale", 100]').replace(
-        "impedance:", "commands:\n  k_scale: {default: 1.0, min: 0.5, max: 3.0}\nimpedance:")
-    path = tmp_path / "planar2_matrix.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "planar2", "planar2_matrix",
+                   [("  K: 400.0   # N/m", '  K: ["400*k_scale", 100]')],
+                   append="commands:\n  k_scale: {default: 1.0, min: 0.5, max: 3.0}\n")
     spec = spec_mod.load(path)
     _, tgt = impedance(spec, commands={"k_scale": 2.0})
     assert not tgt.linear

@@ -26,6 +26,7 @@ from impgen.__main__ import main
 from impgen.sim import default_q_init, simulate
 
 from support.cases import ROOT  # noqa: E402
+from support.specs import variant  # noqa: E402
 SPECS = [s for s in ("planar2", "puma560", "ur5", "panda")
          if (ROOT / "specs" / f"{s}.yaml").exists()]
 DURATION = {"panda": 1.0}  # 7 joints: a shorter run keeps the file under ~90 s
@@ -168,11 +169,7 @@ def test_other_law_reports_deviation():
 
 @pytest.mark.slow
 def test_runtime_gains(tmp_path):
-    text = spec_path("planar2").read_text().replace(
-        "  K: 400.0   # N/m", "  K: 400.0   # N/m\n  runtime: [K]")
-    assert "runtime" in text
-    path = tmp_path / "planar2_rt.yaml"
-    path.write_text(text.replace("name: planar2", "name: planar2_rt"))
+    path = variant(tmp_path, "planar2", "planar2_rt", runtime=("K",))
     with pytest.raises(ImpgenError, match="run-time input"):
         simulate(path, duration=0.1, out_dir=tmp_path / "gen")
     with pytest.raises(ImpgenError, match="compiled into the controller"):
@@ -223,10 +220,7 @@ def test_cli_error_exit(capsys):
 def test_gain_errors_say_what_is_wrong(tmp_path, capsys):
     """--gain messages (issue 15, item 7): an unreadable value, a wrong count in words,
     every missing run-time gain named at once, and a gain that is no impedance refused."""
-    text = spec_path("planar2").read_text().replace(
-        "  K: 400.0   # N/m", "  K: 400.0   # N/m\n  runtime: [M, K]")
-    path = tmp_path / "rt2.yaml"
-    path.write_text(text.replace("name: planar2", "name: rt2"))
+    path = variant(tmp_path, "planar2", "rt2", runtime=("M", "K"))
     base = ["simulate", str(path), "--duration", "0.05"]
     with pytest.raises(SystemExit) as exc:  # argparse: one usage line, status 2
         main([*base, "--gain", "K=abc"])

@@ -17,9 +17,9 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
 
 from support.cases import ROOT, tiered
+from support.specs import variant
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.verify import reference
@@ -120,16 +120,6 @@ def errors(double, single, values):
     return err, mismatched
 
 
-def _runtime_variant(path, folder):
-    """The spec at ``path`` with M, B and K read at run time, written into ``folder``."""
-    data = yaml.safe_load(path.read_text())
-    data["impedance"]["runtime"] = ["M", "B", "K"]
-    data["name"] = data["name"] + "_rt"
-    out = folder / f"{data['name']}.yaml"
-    out.write_text(yaml.safe_dump(data, sort_keys=False))
-    return out
-
-
 @pytest.fixture(scope="module", params=tiered(ARMS))
 def builds(request, tmp_path_factory):
     """(spec, model, double Controller, single Controller) of one shipped arm."""
@@ -156,7 +146,7 @@ def test_error_against_double(builds):
 @pytest.mark.slow
 def test_error_with_runtime_gains(tmp_path):
     """UR5 with M, B and K at run time: random SPD gains, the same bound."""
-    path = _runtime_variant(ROOT / "specs" / "ur5.yaml", tmp_path)
+    path = variant(tmp_path, "ur5", "ur5_rt", runtime=("M", "B", "K"))
     compile_spec(path, tmp_path / "double")
     compile_spec(path, tmp_path / "single", precision="single")
     spec = spec_mod.load(path)
@@ -226,14 +216,12 @@ def test_spec_key_and_cli_flag(tmp_path):
     """``precision: single`` in the spec gives the float build; ``--precision`` wins."""
     from impgen.__main__ import main
 
-    spec = tmp_path / "planar2.yaml"
-    spec.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: single\n")
+    spec = variant(tmp_path, "planar2", append="precision: single\n")
     assert main(["compile", str(spec), "-o", str(tmp_path / "a")]) == 0
     assert "float *q" in (tmp_path / "a" / "planar2.h").read_text()
     assert main(["compile", str(spec), "-o", str(tmp_path / "b"), "--precision", "double"]) == 0
     assert "double *q" in (tmp_path / "b" / "planar2.h").read_text()
-    bad = tmp_path / "bad.yaml"
-    bad.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: half\n")
+    bad = variant(tmp_path, "planar2", "bad", append="precision: half\n")
     assert main(["compile", str(bad), "-o", str(tmp_path / "c")]) == 2
 
 

@@ -10,6 +10,7 @@ from impgen.pipeline import check
 from impgen.spec.read import loads
 
 from support.cases import ROOT  # noqa: E402
+from support.specs import edited  # noqa: E402
 GOOD = (ROOT / "specs" / "planar2.yaml").read_text()
 
 # (id, old text, new text, message regex, text that marks the expected line)
@@ -73,13 +74,6 @@ BAD_MODEL = [
 ]
 
 
-def _variant(old, new):
-    if old is None:
-        return new
-    assert old in GOOD, old
-    return GOOD.replace(old, new, 1)
-
-
 def _line_of(text, marker):
     index = text.index(marker)
     return text.count("\n", 0, index) + 1
@@ -88,7 +82,7 @@ def _line_of(text, marker):
 @pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
 def test_bad_spec_message_and_line(case):
     _, old, new, message, marker = case
-    text = _variant(old, new)
+    text = edited(GOOD, [(old, new)])
     with pytest.raises(SpecError) as info:
         loads(text, "arm.yaml")
     err = info.value
@@ -104,7 +98,7 @@ def test_bad_spec_message_and_line(case):
 @pytest.mark.parametrize("case", BAD_MODEL, ids=[c[0] for c in BAD_MODEL])
 def test_bad_model_message_and_line(case, tmp_path):
     _, old, new, message, marker = case
-    text = _variant(old, new)
+    text = edited(GOOD, [(old, new)])
     path = tmp_path / "arm.yaml"
     path.write_text(text)
     loads(text, "arm.yaml")  # passes the schema
@@ -116,7 +110,7 @@ def test_bad_model_message_and_line(case, tmp_path):
 
 def test_cli_check_reports_error_without_traceback(tmp_path, capsys):
     path = tmp_path / "arm.yaml"
-    path.write_text(_variant("mass: 2.0", "mass: -2.0"))
+    path.write_text(edited(GOOD, [("mass: 2.0", "mass: -2.0")]))
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {path}:{_line_of(path.read_text(), 'mass: -2.0')}:")

@@ -17,24 +17,22 @@ import json
 import re
 import shutil
 import xml.etree.ElementTree as ET
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from support import holdref
-from support.arms import random_x0, states
+from support.arms import states
 from support.cases import ROOT, close
+from support.compiled import Arm
+from support.specs import variant
 from impgen import SpecError, load
-from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 from impgen.__main__ import main
-from impgen.law import build_laws
 from impgen.spec.sources import resolve
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
-ARGS = ("q", "qd", "x0", "v0", "f_int")
 SATURATED, OK, SINGULAR = 8, 0, 4  # the documented codes (docs/conventions.md)
 NONFINITE_INPUT, NONFINITE_OUTPUT, BAD_QUATERNION = 1, 5, 2
 # Limits (N·m) below the median |tau_i| of some laws at the random states and above that
@@ -42,59 +40,25 @@ NONFINITE_INPUT, NONFINITE_OUTPUT, BAD_QUATERNION = 1, 5, 2
 LIMITS = {"planar2": [15.0, 8.0], "ur5": [60.0, 80.0, 40.0, 15.0, 12.0, 8.0]}
 
 
-def _variant(name, folder, limits, rename="tl"):
-    """The shipped spec ``name`` renamed, with ``torque_limits: limits`` (text) added."""
-    text = (ROOT / "specs" / f"{name}.yaml").read_text()
-    text = text.replace(f"name: {name}", f"name: {name}{rename}", 1)
-    path = folder / f"{name}{rename}.yaml"
-    path.write_text(text + f"torque_limits: {limits}\n")
-    return path
-
-
-class Arm:
-    """A compiled limited variant, its CasADi laws and reference parameters."""
-
-    def __init__(self, name, folder, precision=None):
-        self.name = name
-        self.path = _variant(name, folder, LIMITS[name])
-        self.spec = spec_mod.load(self.path)
-        self.model = model_mod.build(self.spec)
-        self.limits = np.array(LIMITS[name])
-        self.c = load(self.path, out_dir=folder / f"gen-{precision or 'double'}",
-                      precision=precision)
-        self._laws = None
+class LimitedArm(Arm):
+    """A shipped spec with its LIMITS (:func:`_limited`)."""
 
     @property
-    def laws(self):
-        if self._laws is None:
-            self._laws = {law.name: law for law in build_laws(self.spec, self.model)}
-        return self._laws
+    def limits(self):
+        return np.array(self.spec.torque_limits)
 
-    def params(self, limited=True):
-        imp = self.spec.impedance
-        return SimpleNamespace(
-            M=imp.M, B=imp.B, K=imp.K, gravity_compensation=self.spec.gravity_compensation,
-            null_space=None, singular_threshold=self.spec.singular_threshold,
-            hold_damping=holdref.damping(self.spec, self.model),
-            torque_limits=self.limits if limited else None)
 
-    def call(self, law, inputs):
-        fn = self.c.functions[law]
-        return fn.call(**{a["name"]: inputs[a["name"]] for a in fn.inputs})
-
-    def reference(self, law, inputs, limited=True):
-        return getattr(ref, law)(self.model, self.params(limited),
-                                 *(inputs[k] for k in ARGS))
-
-    def inputs(self, rng, q, qd):
-        md = self.model
-        return dict(q=q, qd=qd, x0=random_x0(rng, md.task, ref.task_x(md, q)),
-                    v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m))
+def _limited(name, folder, precision=None):
+    """The shipped spec ``name`` as <name>tl with ``torque_limits: LIMITS[name]``, compiled
+    into ``folder`` in ``precision`` (the spec's if None) and loaded."""
+    path = variant(folder, name, f"{name}tl", append=f"torque_limits: {LIMITS[name]}\n")
+    return LimitedArm.compiled(path, folder / f"gen-{precision or 'double'}", precision,
+                               name=name)
 
 
 @pytest.fixture(scope="module", params=["planar2", "ur5"])
 def arm(request, tmp_path_factory):
-    return Arm(request.param, tmp_path_factory.mktemp(request.param))
+    return _limited(request.param, tmp_path_factory.mktemp(request.param))
 
 
 def _check_clip(arm, tau, unclipped):
@@ -113,8 +77,8 @@ def test_c_equals_reference_and_saturates_exactly_when_over(arm):
         for law in arm.spec.laws:
             tau_c, status_c = arm.call(law, inputs)
             tau_r, status_r = arm.reference(law, inputs)
-            tau_u, status_u = arm.reference(law, inputs, limited=False)
-            tau_s, status_s = arm.laws[law].evaluate(**inputs)
+            tau_u, status_u = arm.reference(law, inputs, torque_limits=None)
+            tau_s, status_s = arm.casadi(law, inputs)
             margin = np.min(np.abs(np.abs(tau_u) - arm.limits) / arm.limits)
             assert margin > 1e-6, "a torque within rounding of its limit: pick another seed"
             assert status_c == status_r == status_s, (law, status_c, status_r, status_s)
@@ -133,11 +97,11 @@ def test_c_equals_reference_and_saturates_exactly_when_over(arm):
 
 
 def test_singular_fallback_is_clipped_and_stays_singular(tmp_path):
-    arm = Arm("planar2", tmp_path)
+    arm = _limited("planar2", tmp_path)
     q, qd = np.array([0.3, 0.0]), np.array([1.5, -1.0])  # arm stretched: J singular
     inputs = dict(q=q, qd=qd, x0=ref.task_x(arm.model, q) + [0.1, -0.2], v0=[0.5, 0.5],
                   f_int=[3.0, -2.0])
-    tau_u, status_u = arm.reference("impedance", inputs, limited=False)
+    tau_u, status_u = arm.reference("impedance", inputs, torque_limits=None)
     assert status_u == SINGULAR and np.any(np.abs(tau_u) > arm.limits), tau_u
     tau_c, status_c = arm.call("impedance", inputs)
     assert status_c == SINGULAR
@@ -183,7 +147,7 @@ def test_hold_is_clipped_and_keeps_its_status(arm):
 
 
 def test_bad_quaternion_hold_is_clipped(tmp_path):
-    arm = Arm("ur5", tmp_path)
+    arm = _limited("ur5", tmp_path)
     q, qd = np.full(6, 0.4), np.full(6, 3.0)
     x0 = np.array(ref.task_x(arm.model, q))
     x0[3:] *= 2.0
@@ -201,7 +165,7 @@ def test_single_precision(tmp_path):
     """The float build clips to the float nearest each limit and saturates where the double
     build does (states whose torque is within 1e-3 of a limit are left out: the float
     rounding may decide those either way)."""
-    single = Arm("planar2", tmp_path, precision="single")
+    single = _limited("planar2", tmp_path, precision="single")
     double = load(single.path, out_dir=tmp_path / "double")
     limits32 = single.limits.astype(np.float32)
     rng = np.random.default_rng(8)
@@ -212,7 +176,7 @@ def test_single_precision(tmp_path):
         for law in single.spec.laws:
             tau_f, status_f = single.call(law, inputs)
             fn = double.functions[law]
-            tau_u = single.reference(law, inputs, limited=False)[0]
+            tau_u = single.reference(law, inputs, torque_limits=None)[0]
             if np.min(np.abs(np.abs(tau_u) - single.limits)) < 1e-3 * np.max(single.limits):
                 continue
             tau_d, status_d = fn.call(**{a["name"]: inputs[a["name"]] for a in fn.inputs})
@@ -238,7 +202,7 @@ def _urdf_efforts(spec):
 
 
 def test_effort_from_the_urdf_and_the_cli(tmp_path, capsys):
-    path = _variant("ur5", tmp_path, "effort", rename="eff")
+    path = variant(tmp_path, "ur5", "ur5eff", append="torque_limits: effort\n")
     spec = spec_mod.load(path)
     expected = _urdf_efforts(spec)
     assert len(expected) == 6 and spec.torque_limits == tuple(expected)
@@ -270,7 +234,7 @@ def test_simulate_counts_saturated(tmp_path):
     """A saturating run goes on: SATURATED is a valid torque; the summary counts it."""
     from impgen.sim import simulate
 
-    path = _variant("planar2", tmp_path, "[3.0, 1.5]", rename="sim")
+    path = variant(tmp_path, "planar2", "planar2sim", append="torque_limits: [3.0, 1.5]\n")
     result = simulate(path, duration=0.3, out_dir=tmp_path / "gen")
     counts = result.arm.status_counts
     assert counts.get(SATURATED, 0) > 0, counts

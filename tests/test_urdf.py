@@ -18,58 +18,9 @@ from impgen.spec.xmlsrc import parse
 from impgen.exact import rpy_matrix
 
 from support.cases import ROOT  # noqa: E402
+from support.specs import ROBOT_URDF, edited  # noqa: E402
 
-# Each element on its own line, so that a test can name the line of any of them.
-GOOD = """<?xml version="1.0"?>
-<robot name="test-bot">
-  <link name="world"/>
-  <link name="base"/>
-  <link name="l1">
-    <inertial>
-      <mass value="1.0"/>
-      <inertia ixx="0.01" iyy="0.01" izz="0.01"/>
-    </inertial>
-    <visual><geometry><mesh filename="package://x/l1.dae"/></geometry></visual>
-  </link>
-  <link name="l2">
-    <inertial>
-      <origin xyz="0.1 0 0"/>
-      <mass value="0.5"/>
-      <inertia ixx="0.001" iyy="0.002" izz="0.002"/>
-    </inertial>
-  </link>
-  <link name="tip"/>
-  <link name="side"/>
-  <joint name="mount" type="fixed">
-    <parent link="world"/>
-    <child link="base"/>
-  </joint>
-  <joint name="j1" type="revolute">
-    <parent link="base"/>
-    <child link="l1"/>
-    <origin xyz="0 0 0.1" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="10" velocity="2"/>
-  </joint>
-  <joint name="j2" type="revolute">
-    <parent link="l1"/>
-    <child link="l2"/>
-    <origin xyz="0.3 0 0" rpy="1.570796325 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-1" upper="1" effort="10" velocity="2"/>
-    <dynamics damping="0.2" friction="0.1"/>
-  </joint>
-  <joint name="tool_fixed" type="fixed">
-    <parent link="l2"/>
-    <child link="tip"/>
-    <origin xyz="0.2 0 0"/>
-  </joint>
-  <joint name="side_joint" type="floating">
-    <parent link="base"/>
-    <child link="side"/>
-  </joint>
-</robot>
-"""
+GOOD = ROBOT_URDF
 
 # (id, old text, new text, message regex, element path regex, text that marks the line)
 BAD = [
@@ -134,13 +85,6 @@ BAD = [
 ]
 
 
-def _variant(old, new):
-    if old is None:
-        return new
-    assert GOOD.count(old) == 1, old
-    return GOOD.replace(old, new)
-
-
 def _line_of(text, marker):
     return text.count("\n", 0, text.index(marker)) + 1
 
@@ -152,7 +96,7 @@ def _chain(text, base="base", tip="tip", tool=None):
 @pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
 def test_bad_urdf_message_element_and_line(case):
     _, old, new, message, element, marker = case
-    text = _variant(old, new)
+    text = edited(GOOD, [(old, new)])
     with pytest.raises(SpecError) as info:
         _chain(text)
     err = info.value
@@ -247,11 +191,11 @@ def test_fixed_joint_merge_against_hand_computation():
 
 
 def test_default_axis_tool_offset_and_off_chain_links():
-    text = _variant('    <axis xyz="0 1 0"/>\n', "").replace(
-        '<link name="side"/>', '<link name="side"><inertial><mass value="0.3"/></inertial></link>'
-    ).replace('type="floating"', 'type="prismatic"').replace(
-        '<parent link="base"/>\n    <child link="side"/>',
-        '<parent link="l2"/>\n    <child link="side"/>')
+    text = edited(GOOD, [
+        ('    <axis xyz="0 1 0"/>\n', ""),
+        ('<link name="side"/>', '<link name="side"><inertial><mass value="0.3"/></inertial></link>'),
+        ('type="floating"', 'type="prismatic"'),
+        ('<parent link="base"/>\n    <child link="side"/>', '<parent link="l2"/>\n    <child link="side"/>')])
     tool = spec_mod.Placement((0.0, 0.0, 0.05), (0.0, 0.0, 0.3), (0.0, 0.0, 1.0))
     ch = _chain(text, tool=tool)
     assert ch.joints[1].placement.axis == (1.0, 0.0, 0.0)  # URDF's default axis
@@ -314,7 +258,8 @@ def test_bad_urdf_spec_keys(folder, old, new, message, marker):
 
 
 def test_urdf_errors_name_the_urdf_file(folder):
-    (folder / "robot.urdf").write_text(_variant('rpy="1.570796325 0 0"', 'rpy="1.570796325 0"'))
+    (folder / "robot.urdf").write_text(edited(GOOD, [('rpy="1.570796325 0 0"',
+                                                      'rpy="1.570796325 0"')]))
     err, _ = _spec_error(folder, SPEC)
     assert err.file == str(folder / "robot.urdf") and "expected 3 numbers" in err.message
 
