@@ -18,6 +18,9 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 RTOL = 1e-9
 QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` tier
+# The single-precision build's documented bound (docs/precision.md): the error measure of
+# impgen.verify.precision, its median and its max over random regular states.
+MEDIAN, MAX = 1e-6, 1e-4
 
 
 def tiered(paths):

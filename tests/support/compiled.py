@@ -6,12 +6,10 @@ from functools import cached_property
 from pathlib import Path
 from types import SimpleNamespace
 
-import numpy as np
-
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.law import build_laws
-from impgen.spec import read as spec_mod
+from impgen.spec import read as spec_mod, sampling
 from impgen.verify import reference as ref
 
 from . import holdref
@@ -86,17 +84,12 @@ class Arm:
     def inputs(self, rng, q, qd):
         """The inputs of every function at (q, qd): x0 near X(q) (:func:`random_x0`), the
         run-time M, B, K the spec reads (:func:`random_gains`), v0 and f_int standard
-        normal, and ``c`` where the spec has commands (uniform in each command's range;
-        an open side up to its default + max(|default|, 1), or default − 1 below)."""
+        normal, and c uniform in the commands' ranges (impgen.spec.sampling)."""
         md = self.model
         values = {"q": q, "qd": qd, "x0": random_x0(rng, md.task, ref.task_x(md, q))}
         runtime = self.spec.impedance.runtime
         if runtime:
             values.update((k, v) for k, v in zip("MBK", random_gains(rng, md.m)) if k in runtime)
-        values.update(v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m))
-        if self.spec.commands:
-            values["c"] = np.array([rng.uniform(
-                cmd.low if cmd.low is not None else cmd.default - 1.0,
-                cmd.high if cmd.high is not None else cmd.default + max(abs(cmd.default), 1.0))
-                for cmd in self.spec.commands])
+        values.update(v0=rng.normal(size=md.m), f_int=rng.normal(size=md.m),
+                      c=sampling.random_commands(self.spec, rng))
         return values

@@ -6,7 +6,15 @@ from pathlib import Path
 
 from .cases import ROOT
 
-__all__ = ["ROBOT_URDF", "edited", "variant"]
+__all__ = ["ROBOT_URDF", "edited", "spec_text", "variant"]
+
+
+def spec_text(name):
+    """The text of specs/<name>.yaml with a relative ``urdf:`` (specs/urdf/...) made
+    absolute, for a variant of the spec written into another folder."""
+    text = (ROOT / "specs" / f"{name}.yaml").read_text()
+    return re.sub(r"^urdf: (?!pkg://|/)(\S+)$", lambda m: f"urdf: {ROOT / 'specs' / m[1]}",
+                  text, flags=re.M)
 
 
 def edited(text, edits=()):
@@ -23,21 +31,20 @@ def edited(text, edits=()):
 
 
 def variant(folder, base, name=None, edits=(), append="", runtime=()):
-    """Write a variant of the spec ``base`` (a file name in specs/ without .yaml, or a path)
-    into ``folder`` as ``<name>.yaml`` and return its path: its top-level ``name:``
-    changed to ``name`` (None: kept), ``runtime`` (names among M, B, K) declared as the
-    first key of its impedance section, ``edits`` applied as by :func:`edited` and
-    ``append`` (YAML text, top-level keys) added at the end."""
-    path = Path(base) if isinstance(base, Path) else ROOT / "specs" / f"{base}.yaml"
-    text = path.read_text()
+    """Write a variant of the shipped spec ``base`` (specs/<base>.yaml) into ``folder`` as
+    ``<name>.yaml`` and return its path: its ``urdf:`` made absolute (:func:`spec_text`), its top-level ``name:`` changed to
+    ``name`` (None: kept), ``runtime`` (names among M, B, K) declared as the first key of
+    its impedance section, ``edits`` applied as by :func:`edited` and ``append`` (YAML
+    text, top-level keys) added at the end."""
+    text = spec_text(base)
     if name is not None:
         text, count = re.subn(r"^name: .*$", f"name: {name}", text, count=1, flags=re.M)
-        assert count == 1, f"{path} has no top-level name"
+        assert count == 1, f"specs/{base}.yaml has no top-level name"
     if runtime:
         text, count = re.subn(r"^impedance:.*$", rf"\g<0>\n  runtime: [{', '.join(runtime)}]",
                               text, count=1, flags=re.M)
-        assert count == 1, f"{path} has no block impedance section"
-    out = Path(folder) / f"{name or path.stem}.yaml"
+        assert count == 1, f"specs/{base}.yaml has no block impedance section"
+    out = Path(folder) / f"{name or base}.yaml"
     out.write_text(edited(text, edits) + append)
     return out
 
