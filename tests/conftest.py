@@ -1,42 +1,63 @@
-"""Session set-up: a compiled-controller cache in a temporary folder, and a check that the
-suite leaves the working tree as it found it. Shared paths and helpers are in cases.py."""
+"""Session set-up: a compiled-controller cache in a temporary folder, a check that the
+suite leaves the working tree as it found it, and the skip of a test whose marker names a
+tool that is missing (markers declared in pyproject.toml). Shared helpers are in
+support/."""
 
+import functools
+import importlib
 import os
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from support.tree import tree_state
+
+
+def _have_cc():
+    """The C compiler impgen.runtime builds with: $CC, else cc."""
+    return shutil.which(os.environ.get("CC", "cc")) is not None
+
+
+def _importable(*names):
+    def check():
+        try:
+            for name in names:
+                importlib.import_module(name)
+        except ImportError:
+            return False
+        return True
+    return check
+
+
+# marker: (is the tool there, the skip reason without it)
+NEEDS = {
+    "cc": (_have_cc, "no C compiler (cc, or $CC)"),
+    "zig": (_importable("ziglang"), "no zig (the test extra: pip install ziglang)"),
+    "pinocchio": (_importable("pinocchio"), "no Pinocchio (the test extra: pip install pin)"),
+    "mujoco": (_importable("mujoco"), "no MuJoCo (the test extra: pip install mujoco)"),
+}
+
+
+@functools.cache
+def _missing(marker):
+    present, reason = NEEDS[marker]
+    return None if present() else reason
 
 
 def pytest_configure(config):
-    if shutil.which("cc") is None and shutil.which("gcc") is None:
+    if _missing("cc"):
         config.issue_config_time_warning(pytest.PytestWarning("no C compiler: C tests skip"), 1)
 
 
-def tree_state(root=ROOT):
-    """Every changed, untracked or ignored file of the git work tree at ``root`` (a
-    ``.build/`` is ignored, so ignored files count) with its size and modification time,
-    without the interpreter's and pytest's own caches; None outside git."""
-    try:
-        out = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--ignored",
-                              "--untracked-files=all"], capture_output=True, text=True)
-    except OSError:
-        return None
-    if out.returncode != 0:
-        return None
-    skip = ("__pycache__", ".pytest_cache", ".egg-info", ".venv")
-    state = []
-    for line in out.stdout.splitlines():
-        if not any(part in line for part in skip):
-            path = Path(root) / line[3:]
-            stat = path.stat() if path.is_file() else None
-            state.append(line + (f" ({stat.st_size} bytes, mtime {stat.st_mtime_ns})"
-                                 if stat else ""))
-    return sorted(state)
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Skip a test marked cc, zig, pinocchio or mujoco where that tool is missing (before
+    its fixtures, which may compile)."""
+    for marker in NEEDS:
+        if item.get_closest_marker(marker) is not None and _missing(marker):
+            pytest.skip(_missing(marker))
 
 
 _TREE_AT_START = []
@@ -77,7 +98,3 @@ def temporary_cache(tmp_path_factory):
         mp.setenv("XDG_CACHE_HOME", str(cache))
         mp.setenv("MPLCONFIGDIR", str(tmp_path_factory.mktemp("matplotlib")))
         yield cache
-
-
-def needs_cc():
-    return pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")

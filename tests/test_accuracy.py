@@ -12,7 +12,6 @@ far below double rounding, so what is left is the law's own rounding, κ(J)·κ(
 arithmetic against the rounding of the terms it is made of, not against itself.
 """
 
-import shutil
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -92,7 +91,7 @@ def forms(spec, md, monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+@pytest.mark.cc
 @pytest.mark.parametrize("index", range(len(ARMS)),
                          ids=[f"{n}{task}{'_ns' if ns else ''}" for n, task, ns in ARMS])
 def test_redundant_law_near_singular(index, tmp_path, monkeypatch):
@@ -126,8 +125,9 @@ def test_redundant_law_near_singular(index, tmp_path, monkeypatch):
         assert status == 0 and err <= RTOL, ("C", err)
 
 
-@pytest.mark.parametrize("n, task, posture", [(3, "position", False), (7, "pose", True),
-                                              (5, "planar_pose", True), (6, "pose", False)])
+@pytest.mark.parametrize("n, task, posture", [
+    (3, "position", False), (7, "pose", True), (5, "planar_pose", True),
+    pytest.param(6, "pose", False, marks=pytest.mark.slow)])
 def test_mpref_agrees_with_reference(tmp_path, n, task, posture):
     """The 40-digit reference itself against the double reference (different algorithms
     for C and for the redundant law) on regular states, square and redundant arms."""

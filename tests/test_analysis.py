@@ -28,14 +28,19 @@ TASKS = ("planar", "planar_pose", "position", "pose")
 SQRT18 = 3 * math.sqrt(2)  # Fig. 2's end-point height above the shoulder (see below)
 
 
+class _Arms(dict):
+    """(model, Evaluator) of an example spec by name, built on first use."""
+
+    def __missing__(self, name):
+        _, model = check(ROOT / "specs" / f"{name}.yaml")
+        self[name] = (model, analysis.Evaluator(model))
+        return self[name]
+
+
 @pytest.fixture(scope="module")
 def arms():
-    """(model, Evaluator) of each example spec, by name."""
-    out = {}
-    for name in ("planar2", "arm3_planar", "puma560"):
-        _, model = check(ROOT / "specs" / f"{name}.yaml")
-        out[name] = (model, analysis.Evaluator(model))
-    return out
+    """(model, Evaluator) of each example spec, by name (the quick tier builds no Puma)."""
+    return _Arms()
 
 
 def ref_mobility(model, q):
@@ -65,7 +70,8 @@ def test_mobility_matches_reference_on_random_arms(task):
             assert close(res["manipulability"], expect, 1e-7)
 
 
-@pytest.mark.parametrize("name", ["planar2", "arm3_planar", "puma560"])
+@pytest.mark.parametrize("name", ["planar2", "arm3_planar",
+                                  pytest.param("puma560", marks=pytest.mark.slow)])
 def test_mobility_is_the_acceleration_response_to_a_force_at_rest(arms, name):
     """W·F = end-point acceleration at zero velocity (Appendix II): difference the forward
     dynamics with F and with 0 (gravity and friction cancel; G = 0 at rest)."""
@@ -153,7 +159,7 @@ def _spd(rng, n):
     return A @ A.T + n * np.eye(n)
 
 
-@pytest.mark.parametrize("name", ["planar2", "puma560"])
+@pytest.mark.parametrize("name", ["planar2", pytest.param("puma560", marks=pytest.mark.slow)])
 def test_square_stiffness_solves_Ko_equals_JtKxJ(arms, name):
     model, ev = arms[name]
     rng = np.random.default_rng(13)
@@ -275,6 +281,7 @@ def _actuator_columns(model, q):
     return [np.diag([1.0, 0.0]), np.diag([0.0, 1.0]), np.outer(b, b)]
 
 
+@pytest.mark.slow  # a grid of states, brute force
 @pytest.mark.parametrize("which", ["planar2", "random"])
 def test_feasibility_matches_brute_force(arms, which):
     if which == "planar2":
@@ -310,6 +317,7 @@ def test_feasibility_matches_brute_force(arms, which):
             assert _nnls_residual(K_o, cols)[0] > 1e-6 * np.linalg.norm(K_o)
 
 
+@pytest.mark.slow  # a grid of states
 def test_feasibility_regions_of_planar2_in_closed_form(arms):
     """L1 = 0.5, L2 = 0.4, K_x = k·1: with Kt, −L2/L1 ≤ cos q2 ≤ 0; without, cos q2 = −L2/L1;
     the same for every k > 0."""
@@ -369,7 +377,8 @@ def run(capsys, *argv):
 
 @pytest.mark.parametrize("spec, q, stiff", [
     ("planar2", "0.3,1.2", None), ("planar2", "0.3,0", "10,5"),
-    ("arm3_planar", "45,90,0", "20"), ("puma560", "0,45,-135,0,45,0", "100,100,50,5,5,5")])
+    ("arm3_planar", "45,90,0", "20"),
+    pytest.param("puma560", "0,45,-135,0,45,0", "100,100,50,5,5,5", marks=pytest.mark.slow)])
 def test_cli_json_keys(capsys, arms, spec, q, stiff):
     argv = [str(ROOT / "specs" / f"{spec}.yaml"), "--q", q, "--json"]
     argv += ["--deg"] if spec != "planar2" else []
@@ -437,6 +446,7 @@ def test_cli_sweeps_json(capsys):
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow  # matplotlib draws each
 @pytest.mark.parametrize("spec, argv", [
     ("planar2", ["--q", "0.3,1.2"]), ("puma560", ["--q", "0,45,-135,0,45,0", "--deg"]),
     ("arm3_planar", ["--redundancy", "--x", f"0,{SQRT18}", "--phi-step", "5",
@@ -476,6 +486,7 @@ def _plots(arms, tmp_path):
     return out
 
 
+@pytest.mark.slow  # draws every plot kind, the Puma's too
 def test_plots_label_units_and_keep_legends_off_the_data(arms, tmp_path):
     """Every axis names its unit; every legend lies outside every axes' data area; the arm
     fills the view (even at a singularity, where a mass is infinite); the caller's backend

@@ -8,20 +8,23 @@ and docs/firmware.md). A wrong law, plant or pose handling is off by millimetres
 """
 
 import importlib.util
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 
-from support.cases import ROOT
-from impgen.errors import EmulatorError
-from impgen.firmware import Emulator
-from impgen.firmware.elf import read_image
-from impgen.firmware.toolchain import LIBM
+# impgen.firmware's emulator and ELF reader (the test extra; the zig marker skips the rest)
+pytest.importorskip("unicorn")
+pytest.importorskip("elftools")
 
-pytestmark = [pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler"),
-              pytest.mark.slow]  # about 10 s: builds, 2 x 1000 emulated ticks
+from support.cases import ROOT  # noqa: E402
+from impgen.errors import EmulatorError  # noqa: E402
+from impgen.firmware import Emulator  # noqa: E402
+from impgen.firmware.elf import read_image  # noqa: E402
+from impgen.firmware.toolchain import LIBM  # noqa: E402
+
+# about 10 s: builds (zig for the core, cc for the host), 2 x 1000 emulated ticks
+pytestmark = [pytest.mark.zig, pytest.mark.cc, pytest.mark.slow]
 
 _spec = importlib.util.spec_from_file_location("baremetal_run",
                                                ROOT / "examples" / "firmware" / "run.py")

@@ -12,7 +12,6 @@ quantities, which are all polynomial in sin, cos and qd).
 """
 
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -28,7 +27,7 @@ from impgen.__main__ import main
 from impgen.contracts import OTHERS
 from impgen.pipeline import validate
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 BLOCKS = ("mass_matrix", "bias", "gravity", "jacobian", "jacobian_dot_qd")
 NEAR_SINGULAR = {  # joints (0-based) set to each value, the rest random
     "planar2": [([1], 0.0), ([1], 1e-4), ([1], np.pi - 1e-4)],  # stretched, folded

@@ -7,9 +7,10 @@ import sys
 import textwrap
 from pathlib import Path
 
-from conftest import needs_cc, tree_state
+import pytest
 
-from support.cases import ROOT  # noqa: E402
+from support.cases import ROOT
+from support.tree import tree_state
 
 # A representative use: load a committed generated folder (builds its library), load a spec
 # (compiles it, builds), call both, check a spec from the command line.
@@ -47,7 +48,8 @@ def _run(tmp_path, **env_changes):
     return home, [Path(line) for line in proc.stdout.splitlines()[-2:]]
 
 
-@needs_cc()
+@pytest.mark.slow  # an interpreter compiles and loads
+@pytest.mark.cc
 def test_default_cache_is_home_cache_and_nothing_else_is_written(tmp_path):
     home, libraries = _run(tmp_path)
     cache = home / ".cache" / "impgen"
@@ -59,7 +61,8 @@ def test_default_cache_is_home_cache_and_nothing_else_is_written(tmp_path):
                for f in written), written
 
 
-@needs_cc()
+@pytest.mark.slow  # an interpreter compiles and loads
+@pytest.mark.cc
 def test_xdg_cache_home_moves_the_cache(tmp_path):
     xdg = tmp_path / "xdg"
     home, libraries = _run(tmp_path, XDG_CACHE_HOME=str(xdg))

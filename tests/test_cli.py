@@ -210,6 +210,7 @@ def _impgen(*argv, cwd=ROOT):
                           capture_output=True)
 
 
+@pytest.mark.slow  # four interpreters
 def test_non_utf8_file_names(tmp_path):
     spec = tmp_path / os.fsdecode(b"arm\xff.yaml")
     spec.write_bytes(Path(PLANAR2).read_bytes())
@@ -252,6 +253,8 @@ def test_spec_warning_is_one_line_with_file_and_line(monkeypatch, capsys):
                        "position limits\n")
 
 
+@pytest.mark.slow  # compiles and simulates
+@pytest.mark.cc
 def test_a_list_may_start_negative(capsys):
     """``--q-init -0.3,1.2`` and ``--q -0.5,1`` without '=' (issue 15, item 6): argparse
     alone takes such a token for an option."""

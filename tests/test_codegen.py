@@ -17,7 +17,6 @@ from support.cases import tiered
 
 from support.cases import ROOT  # noqa: E402
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
-needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
 def _render(path):
@@ -37,6 +36,7 @@ def test_committed_generated_is_current(path):
             f"{committed} is stale: run `make generated` and commit the result")
 
 
+@pytest.mark.slow  # two interpreters compile planar2
 def test_byte_identical_across_processes(tmp_path):
     """Two fresh interpreters (different hash seeds) write the same bytes."""
     spec = ROOT / "specs" / "planar2.yaml"
@@ -50,8 +50,8 @@ def test_byte_identical_across_processes(tmp_path):
     assert outs[0] == outs[1] and len(outs[0]) == 4
 
 
-@needs_cc
-@pytest.mark.parametrize("path", tiered(SPECS))
+@pytest.mark.cc
+@pytest.mark.parametrize("path", tiered(SPECS, quick=("planar2",)))
 def test_strict_c99_no_state_bounded_stack(path, tmp_path):
     name = spec_mod.load(path).name
     folder = ROOT / "generated" / name
@@ -108,9 +108,8 @@ def test_manifest_and_header_document_every_argument(path):
             assert f"#define {spec.name.upper()}_{info['name']} {code} " in header
 
 
+@pytest.mark.cc
 def test_makefile_fragment_builds_a_program(tmp_path):
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
     folder = ROOT / "generated" / "planar2"
     (tmp_path / "main.c").write_text(
         '#include "planar2.h"\nint main(void) { double q[2] = {0.1, 0.2}, x0[2] = {0.5, 0.3},'
@@ -143,7 +142,7 @@ def test_sincos_constants_are_derived():
         assert (mantissa * 2 ** 33).is_integer()
 
 
-@needs_cc
+@pytest.mark.cc
 def test_sincos_accuracy(tmp_path):
     """Within 2 ulp-ish (3e-16 absolute) of the C library over the range joints use."""
     src = tmp_path / "sc.c"

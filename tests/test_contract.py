@@ -168,6 +168,7 @@ def test_header_states_the_contract(path):
         assert f"state i reads and writes {strides};" in batch, fn["name"]
 
 
+@pytest.mark.cc
 def test_batch_strides_are_what_the_header_says(tmp_path):
     """Three states through planar2_impedance_batch, laid out as the header's strides
     say, give the three single calls' results (so the comment is the layout)."""

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from support.arms import states
-from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, vec
+from support.cases import arm_cases, close, random_case_spec, vec
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
@@ -17,8 +17,7 @@ def _load(path):
     return model_mod.build(spec_mod.load(path))
 
 
-@pytest.fixture(params=[("ex", p) for p in EXAMPLES] + [("rand", i) for i in range(len(RANDOM))],
-                ids=[p.stem for p in EXAMPLES] + RANDOM_IDS, scope="module")
+@pytest.fixture(params=arm_cases(), scope="module")
 def arm(request, tmp_path_factory):
     kind, what = request.param
     path = what if kind == "ex" else random_case_spec(what, tmp_path_factory.mktemp("dyn"))

@@ -19,19 +19,24 @@ import sys
 import numpy as np
 import pytest
 
-from support.cases import ROOT
-from impgen import load
-from impgen.arm import model as model_mod
-from impgen.spec import read as spec_mod
-from impgen.firmware.oncore import OnCore
-from impgen.pipeline import compile_spec
-from impgen.verify import precision
+# impgen.firmware's emulator and ELF reader (the test extra; the zig marker skips the rest)
+pytest.importorskip("unicorn")
+pytest.importorskip("elftools")
+
+from support.cases import ROOT  # noqa: E402
+from impgen import load  # noqa: E402
+from impgen.arm import model as model_mod  # noqa: E402
+from impgen.spec import read as spec_mod  # noqa: E402
+from impgen.firmware.oncore import OnCore  # noqa: E402
+from impgen.pipeline import compile_spec  # noqa: E402
+from impgen.verify import precision  # noqa: E402
 
 BUDGET = json.loads((ROOT / "tests" / "embedded_budget.json").read_text())
 SLACK = 0.10  # a 10 % change in instructions per call is a regression (or a gain to record)
 TARGETS = {"ur5": 3000, "panda": 6000}  # impedance, instructions per call (docs/benchmarks.md)
 STACK = 2048  # bytes
 COUNT = 20  # random regular states per function
+pytestmark = [pytest.mark.zig, pytest.mark.cc]  # the core's build and the host's
 
 
 @pytest.fixture(scope="module", params=[

@@ -2,7 +2,6 @@
 the firmware-style loop follows the target impedance."""
 
 import re
-import shutil
 import subprocess
 
 import pytest
@@ -10,8 +9,7 @@ import pytest
 from impgen.runtime.compiler import compile_program
 
 from support.cases import ROOT  # noqa: E402
-pytestmark = [pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler"),
-              pytest.mark.slow]  # builds and runs the demo programs (make demo does too)
+pytestmark = [pytest.mark.cc, pytest.mark.slow]  # builds and runs the demo programs (make demo does too)
 
 
 def _build(name, tmp_path):

@@ -14,14 +14,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, needs_cc
-from impgen.errors import BuildError, EmulatorError
-from impgen.firmware import CORES, Emulator, cross_compile, emulator
-from impgen.firmware.thumb import instruction_count, is_fpu, it_block
-from impgen.runtime.controller import Controller
+# impgen.firmware's emulator and ELF reader (the test extra; the zig marker skips the rest)
+pytest.importorskip("unicorn")
+pytest.importorskip("elftools")
+
+from support.cases import ROOT  # noqa: E402
+from impgen.errors import BuildError, EmulatorError  # noqa: E402
+from impgen.firmware import CORES, Emulator, cross_compile, emulator  # noqa: E402
+from impgen.firmware.thumb import instruction_count, is_fpu, it_block  # noqa: E402
+from impgen.runtime.controller import Controller  # noqa: E402
 
 FIXTURES = ROOT / "tests" / "firmware"
 EXACT = ["-ffp-contract=off"]
+pytestmark = pytest.mark.zig  # the fixtures are cross-compiled (test_thumb_decoding is not)
 
 
 def _aeabi(firmware, prefix):
@@ -223,7 +228,8 @@ def test_thumb_decoding():
     assert it_block(bytes.fromhex("00bf"), b"") == []  # nop: not an IT
 
 
-@needs_cc()
+@pytest.mark.slow  # the quick tier runs generated C on the M4F in test_embedded_budget
+@pytest.mark.cc
 @pytest.mark.parametrize("core", ["m4f", "m7"])
 def test_generated_double_c_on_the_core_matches_the_host(core, tmp_path):
     """The committed planar2 C (double, libm allowed) on the emulated core against the

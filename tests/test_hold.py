@@ -12,7 +12,6 @@ Also: the run-time checks of M, B and K, the default hold damping, bad hold_damp
 """
 
 import re
-import shutil
 
 import numpy as np
 import pytest
@@ -27,7 +26,6 @@ from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 from impgen.law import GAIN_TOL, hold_damping
 
-needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
 class HoldArm(Arm):
@@ -39,8 +37,7 @@ class HoldArm(Arm):
         shipped = spec_mod.load(ROOT / "specs" / f"{name}.yaml").impedance
         self.gains = {"M": shipped.M, "B": shipped.B, "K": shipped.K}
         self.pin = None
-        if name in ("ur5", "panda"):
-            pytest.importorskip("pinocchio")
+        if name in ("ur5", "panda"):  # the tests of these are marked pinocchio
             from support.pinref import Pin
 
             self.pin = Pin(self.path)
@@ -133,12 +130,13 @@ def _cases(arm, law, base):
     return cases
 
 
-@pytest.fixture(scope="module", params=["planar2", "ur5", "panda"])
+@pytest.fixture(scope="module", params=["planar2", pytest.param("ur5", marks=pytest.mark.pinocchio),
+                                        pytest.param("panda", marks=pytest.mark.pinocchio)])
 def arm(request, tmp_path_factory):
     return _hold_arm(request.param, tmp_path_factory.mktemp(f"hold_{request.param}"))
 
 
-@needs_cc
+@pytest.mark.cc
 @pytest.mark.slow
 def test_every_status_of_every_law_returns_the_hold(arm):
     """Each status of each law: the hold against an independent S(q) − D·qd, or zero."""
@@ -165,7 +163,7 @@ def test_every_status_of_every_law_returns_the_hold(arm):
         assert codes <= {s for w, s in seen if w == law}, (law, codes, seen)
 
 
-@needs_cc
+@pytest.mark.cc
 @pytest.mark.slow
 def test_casadi_evaluate_returns_the_hold(arm):
     """Law.evaluate (the CasADi path tests compare against) selects the hold as the C does
@@ -184,7 +182,7 @@ def test_casadi_evaluate_returns_the_hold(arm):
             assert np.allclose(tau_s, tau_c, rtol=1e-12, atol=1e-12), (law, label)
 
 
-@needs_cc
+@pytest.mark.cc
 def test_runtime_gain_checks_accept_what_they_should(tmp_path):
     """Run-time M, B, K: symmetric within GAIN_TOL·max A_ii passes, beyond it not; B and
     K may be singular (zero damping or stiffness), M may not."""
@@ -206,7 +204,8 @@ def test_runtime_gain_checks_accept_what_they_should(tmp_path):
             assert arm.call(law, dict(base, **{key: np.zeros(4)}))[1] == want, (law, key)
 
 
-@needs_cc
+@pytest.mark.slow  # compiles a variant
+@pytest.mark.cc
 def test_hold_without_gravity_compensation_and_explicit_damping(tmp_path):
     """gravity_compensation false: every law holds without S (the robot's own controller
     holds the arm up); hold_damping given per joint."""
@@ -289,7 +288,7 @@ def test_hold_damping_forms():
     assert spec_mod.loads(GOOD, "a.yaml").hold_damping is None
 
 
-@needs_cc
+@pytest.mark.cc
 def test_python_runtime_returns_the_hold(tmp_path):
     """Controller: ``.call`` returns the hold with the status; calling the function raises
     StatusError, which carries the hold in ``outputs``."""
@@ -308,6 +307,8 @@ def test_python_runtime_returns_the_hold(tmp_path):
     assert all(close(t, want) for t in taus) and list(statuses) == [1, 1, 1]
 
 
+@pytest.mark.slow  # compiles a variant
+@pytest.mark.cc
 def test_impedance_without_gravity_compensation(tmp_path):
     """gravity_compensation: false removes S(q) from the impedance law too (issue 15: a
     robot whose firmware compensates gravity must not get it twice): the torque is the

@@ -99,7 +99,9 @@ def _cases():
 CASES = _cases()
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("case", [  # 20000 nested brackets take the YAML reader seconds
+    pytest.param(c, id=c[0], marks=pytest.mark.slow if c[0] == "deep-nesting" else ())
+    for c in CASES])
 def test_hostile_spec_check_and_cli(case, tmp_path, capsys):
     _, text, marker, message = case
     path = tmp_path / "arm.yaml"

@@ -1,7 +1,6 @@
 """The laws: generated C == CasADi Function == numpy reference, the closed-loop identity
 of eq. (15), the static equilibrium of eq. (4), and the run-time status codes."""
 
-import shutil
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -9,19 +8,15 @@ import numpy as np
 import pytest
 
 from support.arms import states
-from support.cases import EXAMPLES, RANDOM, RANDOM_IDS, close, random_case_spec, tiered
+from support.cases import arm_cases, close, random_case_spec
 from support.compiled import ARGS, Arm
 from impgen.verify import reference as ref
 from impgen.law import build_laws
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 
 
-@pytest.fixture(params=[pytest.param(("ex", p.values[0]), id=p.id, marks=p.marks)
-                        for p in tiered(EXAMPLES)]
-                + [pytest.param(("rand", i), id=RANDOM_IDS[i],
-                                marks=() if RANDOM[i][0] <= 2 else pytest.mark.slow)
-                   for i in range(len(RANDOM))], scope="module")
+@pytest.fixture(params=arm_cases(), scope="module")
 def arm(request, tmp_path_factory):
     kind, what = request.param
     folder = tmp_path_factory.mktemp("law")

@@ -226,9 +226,8 @@ def lockbot(tmp_path):
 
 @pytest.fixture(scope="module")
 def tp():
-    """support.pinref (Pinocchio's model, PinArm and the checks of test_pinocchio), or a
-    skip without Pinocchio."""
-    pytest.importorskip("pinocchio")
+    """support.pinref (Pinocchio's model, PinArm and the checks of test_pinocchio), for
+    the tests marked pinocchio."""
     from support import pinref
     return pinref
 
@@ -268,6 +267,7 @@ def _compare(spec_path, pin, seed, count=8):
 # ---------------------------------------------------------------- the small arm
 
 
+@pytest.mark.pinocchio
 def test_lockbot_matches_pinocchio_reduced_model(lockbot, tp):
     _compare(lockbot(LOCK), tp.Pin(lockbot(LOCK)), seed=41)
     # other positions, the continuous joint past π, the slide at its lower limit
@@ -275,6 +275,7 @@ def test_lockbot_matches_pinocchio_reduced_model(lockbot, tp):
     _compare(lockbot(other, "other.yaml"), tp.Pin(lockbot(other, "other.yaml")), seed=42)
 
 
+@pytest.mark.pinocchio
 def test_lockbot_locks_change_the_dynamics(lockbot, tp):
     """The locks move mass that Pinocchio sees: without them (or with other positions)
     I(q) and S(q) differ from the locked model's by far more than the tolerance."""
@@ -480,6 +481,8 @@ def locked_panda(tmp_path_factory, tp):
 
 
 @pytest.mark.slow
+@pytest.mark.pinocchio
+@pytest.mark.cc
 def test_locked_panda_quantities_match_pinocchio(locked_panda, tp):
     """fk, J, J̇·qd, I(q), C + S, friction (test_pinocchio's checks) and S(q), and the
     reference on the same model, against the reduced model, at random and near-singular
@@ -492,6 +495,8 @@ def test_locked_panda_quantities_match_pinocchio(locked_panda, tp):
 
 
 @pytest.mark.slow
+@pytest.mark.pinocchio
+@pytest.mark.cc
 def test_locked_panda_laws_match_pinocchio(locked_panda, tp):
     """Every generated law (impedance with its null space included, through the C) against
     the law written out on Pinocchio's reduced model (pinref.pin_law), with the
@@ -500,6 +505,8 @@ def test_locked_panda_laws_match_pinocchio(locked_panda, tp):
 
 
 @pytest.mark.slow
+@pytest.mark.pinocchio
+@pytest.mark.cc
 def test_locked_fingers_change_the_panda(locked_panda, tp, tmp_path):
     """The locked fingers (2 x 0.015 kg) change I(q) and S(q) by far more than the
     tolerance, so a model that dropped them would fail above; and the finger opening

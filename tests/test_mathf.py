@@ -4,7 +4,6 @@ measured against the C library's double results on a sweep of every float range 
 exhaustive run over all 2^32 inputs is ``make mathf-exhaustive``)."""
 
 import re
-import shutil
 import struct
 import subprocess
 from fractions import Fraction
@@ -16,7 +15,6 @@ from impgen.codegen import mathf
 from support.mathf_fit import derive
 from support.mathf_measure import FLAGS, build, measure, thumb
 
-needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 # The documented bounds (docs/precision.md), ulp of the correctly rounded float result:
 # the largest error over all 2^32 inputs (make mathf-exhaustive: sin 1.58, cos 1.59, both
@@ -37,6 +35,7 @@ def _is_f32(value):
     return struct.unpack("<f", struct.pack("<f", value))[0] == value
 
 
+@pytest.mark.slow  # the Remez fits at 128 bits
 def test_constants_are_derived():
     """Every constant is the float32 the derivation gives (Remez fits in mpmath, rounded
     once to float; exact splits; the bits of 2/pi)."""
@@ -90,7 +89,7 @@ def test_only_what_is_asked(names):
     assert defined == used | set(names)
 
 
-@needs_cc
+@pytest.mark.cc
 def test_links_with_no_library(tmp_path):
     """Float-only C99, warning-free under the float build's flags, and the object refers
     to no symbol at all: no libm, no memcpy, no soft-float helper."""
@@ -107,7 +106,8 @@ def test_links_with_no_library(tmp_path):
     assert undefined == [], undefined
 
 
-@needs_cc
+@pytest.mark.slow  # a sweep of every float range
+@pytest.mark.cc
 def test_ulp_bounds(tmp_path):
     """The measured error of every function within its documented bound, and every
     special result right (NaN in, NaN out; infinities; signed zeros where kept)."""
@@ -119,7 +119,8 @@ def test_ulp_bounds(tmp_path):
         assert r.count > 1_000_000, (name, r)
 
 
-@needs_cc
+@pytest.mark.slow
+@pytest.mark.cc
 def test_no_undefined_behaviour(tmp_path):
     """A coarser sweep (the specials, the boundaries, the huge arguments of the integer
     reduction included) under the undefined-behaviour sanitizer: no shift past the width,
@@ -133,12 +134,12 @@ def test_no_undefined_behaviour(tmp_path):
     assert all(r.bad == 0 for r in results.values()), results
 
 
+@pytest.mark.zig
 @pytest.mark.parametrize("name", mathf.FUNCTIONS)
 def test_cortex_m4f_code(tmp_path, name):
     """Each function alone, cross-compiled for the Cortex-M4F (single-precision FPU), is
     single-precision hardware code calling nothing (no soft double, no library), and
     small: the static instruction count stays within its recorded size."""
-    pytest.importorskip("ziglang")
     count, suspect = thumb(tmp_path, name)
     assert suspect == [], suspect
     assert count <= THUMB_SIZE[name] * 1.1, count

@@ -13,12 +13,12 @@ both. Tolerances:
 """
 
 import dataclasses
-import shutil
 
 import numpy as np
 import pytest
 
 mujoco = pytest.importorskip("mujoco")
+pytestmark = pytest.mark.mujoco
 
 from impgen.arm import model as model_mod  # noqa: E402
 from impgen import pipeline
@@ -30,7 +30,6 @@ from impgen.sim.taskspace import lift  # noqa: E402
 from support.cases import ROOT, close  # noqa: E402
 SPECS = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
 LOOP = [s for s in ("planar2", "puma560", "ur5") if (ROOT / "specs" / f"{s}.yaml").exists()]
-needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
 def states(model, count=4, seed=0):
@@ -103,7 +102,7 @@ def relative_gap(a, b, excursion):
 
 
 @pytest.mark.slow
-@needs_cc
+@pytest.mark.cc
 @pytest.mark.parametrize("name,scenario,duration", [(n, "step", 2.0 if n == "planar2" else 1.0)
                                                     for n in LOOP]
                          + [("planar2", "wall", 1.0), ("puma560", "push", 1.0)])
@@ -126,7 +125,7 @@ def test_closed_loop_mujoco(name, scenario, duration):
 
 
 @pytest.mark.slow
-@needs_cc
+@pytest.mark.cc
 def test_closed_loop_coulomb_friction(tmp_path):
     """Coulomb friction (tanh, through qfrc_applied in MuJoCo) in both plants."""
     text = (ROOT / "specs" / "planar2.yaml").read_text()

@@ -92,6 +92,7 @@ def test_non_conservative_force_is_a_warning(tmp_path):
     assert main(["check", str(path)]) == 0
 
 
+@pytest.mark.cc
 def test_commands_input_order_statuses_and_hold(tmp_path):
     """c comes after f_int and before the run-time gains; out of range: BAD_COMMAND with the
     safe hold; NaN: NONFINITE_INPUT; a law whose K and B read no command has no c."""
@@ -126,6 +127,7 @@ def test_commands_input_order_statuses_and_hold(tmp_path):
                                      "max": 4.0}]
 
 
+@pytest.mark.cc
 def test_linear_spec_has_no_commands_and_no_bad_command():
     ctl = load(ROOT / "generated" / "planar2")
     assert "commands" not in ctl.manifest
@@ -133,6 +135,8 @@ def test_linear_spec_has_no_commands_and_no_bad_command():
     assert "BAD_COMMAND" not in (ROOT / "generated" / "planar2" / "planar2.h").read_text()
 
 
+@pytest.mark.slow
+@pytest.mark.cc
 def test_single_precision_nonlinear_build(tmp_path):
     """The float build of the force-limited spring (tanh: the file's own tanhf) compiles
     strictly and agrees with the double build."""
@@ -155,6 +159,7 @@ def test_single_precision_nonlinear_build(tmp_path):
         assert np.abs(ts - td).max() <= 1e-5 * (np.abs(td).max() + 1e-3)
 
 
+@pytest.mark.cc
 def test_saturating_spring_in_the_law():
     """planar2_nonlinear's spring force never exceeds f_max: stiffness torque minus
     gravity, mapped back through J^-T, is f_max·tanh(...) per axis."""
@@ -173,6 +178,7 @@ def test_saturating_spring_in_the_law():
 
 
 @pytest.mark.slow
+@pytest.mark.cc
 def test_redundant_panda_nonlinear_against_reference(tmp_path):
     """The Panda (7 joints, pose task, posture impedance) with a potential K, a dissipation
     B and a command: every law's C against the independent reference (impgen.verify.refexpr's own

@@ -28,7 +28,8 @@ with ``-s``).
 import pytest
 
 pytest.importorskip("pinocchio")
-pytestmark = pytest.mark.slow  # building each Pinocchio and CasADi model takes seconds
+# building each Pinocchio and CasADi model takes seconds; the committed C is compiled
+pytestmark = [pytest.mark.slow, pytest.mark.pinocchio, pytest.mark.cc]
 
 from support.cases import ROOT  # noqa: E402
 from support.pinref import ERRORS, PinArm, check_blocks, check_laws, check_quantities  # noqa: E402

@@ -129,6 +129,7 @@ def test_quiet_and_pipes_show_no_progress(monkeypatch, tmp_path, where):
     assert main(argv) == 0 and sys.stderr.getvalue() == ""
 
 
+@pytest.mark.cc
 def test_simulate_shows_the_closed_loop_and_its_eta(monkeypatch, capsys):
     monkeypatch.setattr(progress, "_ETA_AFTER", 0.0)  # an ETA at the first redraw
     monkeypatch.setattr(progress, "REDRAW", 0.0)

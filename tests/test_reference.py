@@ -29,7 +29,12 @@ ARMS = [(n, task) for task in TASKS for n in range(1, 9)]
 EXACT, SOLVED, FD = 1e-10, 1e-8, 1e-6
 
 
-SLOW = pytest.mark.slow  # three-joint sympy derivations take seconds each
+SLOW = pytest.mark.slow  # sympy on three joints, identities on arms past four: seconds each
+
+
+def tiered_arms(arms):
+    """(n, task) pairs as params, the arms of more than 4 joints marked slow."""
+    return [pytest.param(n, task, marks=SLOW if n > 4 else ()) for n, task in arms]
 
 
 def arm(n, task, seed=0, **kw):
@@ -162,7 +167,8 @@ ROWS = {"planar": [0, 1], "planar_pose": [0, 1, 5], "position": [0, 1, 2], "pose
 
 @pytest.mark.parametrize("n, task, kinds", [
     (1, "planar", "R"), (2, "planar_pose", "RP"), pytest.param(3, "planar", "RRR", marks=SLOW),
-    (1, "position", "P"), pytest.param(3, "position", "RPR", marks=SLOW), (2, "pose", "RR"),
+    (1, "position", "P"), pytest.param(3, "position", "RPR", marks=SLOW),
+    pytest.param(2, "pose", "RR", marks=SLOW),
     pytest.param(3, "pose", "PRR", marks=SLOW),
 ])
 def test_against_sympy_euler_lagrange(n, task, kinds):
@@ -182,7 +188,7 @@ def test_against_sympy_euler_lagrange(n, task, kinds):
 
 # ---------------------------------------------------------------- identities
 
-@pytest.mark.parametrize("n, task", ARMS)
+@pytest.mark.parametrize("n, task", tiered_arms(ARMS))
 def test_inertia_spd_and_skew(n, task):
     model, rng = arm(n, task, massless_some=(n % 2 == 0))
     for _ in range(3):
@@ -195,7 +201,7 @@ def test_inertia_spd_and_skew(n, task):
         assert close(skew + skew.T, np.zeros((n, n)), EXACT * max(1.0, np.linalg.norm(idot)))
 
 
-@pytest.mark.parametrize("n, task", ARMS)
+@pytest.mark.parametrize("n, task", tiered_arms(ARMS))
 def test_forward_dynamics_satisfies_eq14(n, task):
     model, rng = arm(n, task)
     q, qd, _ = random_state(rng, n)
@@ -233,7 +239,7 @@ def test_impedance_square_follows_target(task):
         _check_closed_loop(model, params, rng)
 
 
-@pytest.mark.parametrize("n, task", [(n, t) for n, t in ARMS if n > Task(t).m])
+@pytest.mark.parametrize("n, task", tiered_arms([(n, t) for n, t in ARMS if n > Task(t).m]))
 def test_impedance_redundant_follows_target_and_null_space_is_silent(n, task):
     model, rng = arm(n, task)
     null = SimpleNamespace(K=spd(rng, n, 3.0), B=spd(rng, n, 0.5),
@@ -250,7 +256,7 @@ def test_impedance_redundant_follows_target_and_null_space_is_silent(n, task):
         assert close(accel, np.zeros(model.m), SOLVED)
 
 
-@pytest.mark.parametrize("n, task", ARMS)
+@pytest.mark.parametrize("n, task", tiered_arms(ARMS))
 def test_stiffness_is_zero_at_target_without_gravity(n, task):
     model, rng = arm(n, task, gravity=False)
     params = random_params(rng, model)

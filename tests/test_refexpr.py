@@ -166,7 +166,7 @@ def test_names_and_variables():
 
 # ---------------------------------------------------------------- the reference's laws
 
-ARMS = ("planar2", "ur5", "panda")
+ARMS = ("planar2", "ur5", "panda")  # the quick tier: planar2
 LAWS = ("stiffness", "damping", "stiffness_damping", "impedance")
 ARGS = ("q", "qd", "x0", "v0", "f_int")
 AGREE = 1e-12
@@ -188,7 +188,8 @@ def _linear(matrix, var):
     return [" + ".join(f"{float(matrix[i, j])!r}*{var}[{j}]" for j in range(m)) for i in range(m)]
 
 
-@pytest.fixture(scope="module", params=ARMS)
+@pytest.fixture(scope="module", params=[ARMS[0]] + [pytest.param(a, marks=pytest.mark.slow)
+                                                      for a in ARMS[1:]])
 def arm(request):
     spec = spec_mod.load(ROOT / "specs" / f"{request.param}.yaml")
     return SimpleNamespace(name=request.param, spec=spec, model=model_mod.build(spec))

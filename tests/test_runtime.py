@@ -15,7 +15,7 @@ from impgen.spec import read as spec_mod
 
 from support.cases import ROOT, close  # noqa: E402
 from support.specs import edited, variant  # noqa: E402
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 
 
 @pytest.fixture(scope="module")
@@ -183,6 +183,7 @@ def test_batch_entry_point_matches_single_calls(puma):
     assert status[7] == 2 and close(tau[7], hold) and np.count_nonzero(status) == 1
 
 
+@pytest.mark.slow  # compiles planar2 twice
 def test_load_recompiles_a_changed_spec(tmp_path):
     path = variant(tmp_path, "planar2")
     args = ([0.3, 0.8], [0.5, 0.3])
@@ -192,6 +193,7 @@ def test_load_recompiles_a_changed_spec(tmp_path):
     assert not np.allclose(first, second)
 
 
+@pytest.mark.slow  # four interpreters on a copy of the package
 def test_generator_id_covers_subpackages_and_templates(tmp_path):
     """A cached compile is keyed by every source impgen generates from, not only the
     top-level modules: a changed C template or subpackage module gives a new id."""

@@ -17,7 +17,6 @@ Tolerances:
   as tests/test_mujoco.py (measured ~1e-14).
 """
 
-import shutil
 
 import numpy as np
 import pytest
@@ -34,7 +33,7 @@ from impgen.sim.target import run_target
 from support.cases import ROOT
 from support.specs import variant
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 PLANAR = ROOT / "specs" / "planar2_nonlinear.yaml"
 UR5 = ROOT / "specs" / "ur5_nonlinear.yaml"
 RTOL = 1e-12
@@ -166,8 +165,8 @@ def test_force_limited_spring_saturates_on_the_wall():
 
 
 @pytest.mark.slow
+@pytest.mark.mujoco
 def test_mujoco_plant_runs_the_nonlinear_law():
-    pytest.importorskip("mujoco")
     kw = dict(scenario="step", duration=1.0, rate=1000.0, commands={"f_max": 10.0})
     mj = simulate(PLANAR, plant="mujoco", **kw)
     ours = simulate(PLANAR, plant="impgen", **kw)

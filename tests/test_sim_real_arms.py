@@ -9,7 +9,6 @@ impedance. Tolerances: halving the step moves the end-point by < 1e-4 of the exc
 deviation, ~3e-3 of it, which the test asks to be reported and finite.
 """
 
-import shutil
 import time
 import warnings
 
@@ -28,8 +27,7 @@ ROBOTS = {  # name: (URDF under example-robot-data's robots/, base link, tip lin
 }
 WALL_CLOCK = 60.0  # s, per scenario, the issue's limit
 
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
+pytestmark = [pytest.mark.slow, pytest.mark.cc]
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,6 @@ Measures and tolerances:
 """
 
 import csv
-import shutil
 
 import numpy as np
 import pytest
@@ -34,7 +33,7 @@ from impgen.sim.trajectory import Sampled
 
 from support.cases import ROOT  # noqa: E402
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 PLANAR2, UR5 = ROOT / "specs" / "planar2.yaml", ROOT / "specs" / "ur5.yaml"
 EXAMPLE = ROOT / "examples" / "trajectory_planar2.csv"
 M, B, K = 1.5, 20.0, 400.0  # planar2's target, per axis
@@ -168,6 +167,7 @@ def test_array_errors():
         Trajectory([], np.zeros((0, 2))).checked(Task.PLANAR)
 
 
+@pytest.mark.slow  # fifteen refused simulate commands, each reading the spec first
 def test_cli_errors_are_one_line(tmp_path, capsys):
     """Bad files, flags and combinations: exit 2 and one 'error:' line, before any run."""
     good = write(tmp_path / "good.csv", "t,x,y\n0,0.36,-0.52\n1,0.37,-0.52\n")
@@ -211,6 +211,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 
 # --- closed-loop runs ------------------------------------------------------------------------
 
+@pytest.mark.slow  # two closed-loop runs
 def test_constant_trajectory_is_the_step():
     """X0 held at the step's target from t = 0 is the step scenario: the same run."""
     offset = (0.03, -0.02, 0.0)

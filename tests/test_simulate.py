@@ -15,7 +15,6 @@ Measures and tolerances:
 """
 
 import csv
-import shutil
 
 import numpy as np
 import pytest
@@ -31,7 +30,7 @@ SPECS = [s for s in ("planar2", "puma560", "ur5", "panda")
          if (ROOT / "specs" / f"{s}.yaml").exists()]
 DURATION = {"panda": 1.0}  # 7 joints: a shorter run keeps the file under ~90 s
 CONTINUOUS_RTOL = 1e-6
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 
 
 def spec_path(name):

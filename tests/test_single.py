@@ -52,7 +52,7 @@ def errors(double, single, values):
     return precision.compare(double, single, values)
 
 
-@pytest.fixture(scope="module", params=tiered(ARMS))
+@pytest.fixture(scope="module", params=tiered(ARMS, quick=("planar2",)))
 def builds(request, tmp_path_factory):
     """(spec, model, double Controller, single Controller) of one shipped arm."""
     path = request.param
@@ -64,6 +64,7 @@ def builds(request, tmp_path_factory):
     return spec, model_mod.build(spec), double, load(folder / "single")
 
 
+@pytest.mark.cc
 def test_error_against_double(builds):
     spec, model, double, single = builds
     values = precision.inputs(spec, model, double, np.random.default_rng(13), STATES, SIGMA_MIN)
@@ -76,6 +77,7 @@ def test_error_against_double(builds):
 
 
 @pytest.mark.slow
+@pytest.mark.cc
 def test_error_with_runtime_gains(tmp_path):
     """UR5 with M, B and K at run time: random SPD gains, the same bound."""
     path = variant(tmp_path, "ur5", "ur5_rt", runtime=("M", "B", "K"))
@@ -93,6 +95,7 @@ def test_error_with_runtime_gains(tmp_path):
         assert np.median(e) <= MEDIAN and e.max() <= MAX, (key, np.median(e), e.max())
 
 
+@pytest.mark.cc
 def test_float_only_and_no_math_library(builds, tmp_path):
     """No double in the C or the header; compiles with -Wdouble-promotion
     -Wfloat-conversion -Werror; an executable calling every function links without -lm."""
@@ -117,6 +120,8 @@ def test_float_only_and_no_math_library(builds, tmp_path):
     subprocess.run([str(exe)], check=True)
 
 
+@pytest.mark.cc
+@pytest.mark.zig
 def test_clang_strict_both_precisions(builds, tmp_path):
     """clang (zig's) is stricter than gcc: a float used as a condition is a
     -Wfloat-conversion warning, an unused static inline function a -Wunused-function one.
@@ -129,6 +134,7 @@ def test_clang_strict_both_precisions(builds, tmp_path):
                         str(tmp_path / f"{build.precision}.o")], check=True)
 
 
+@pytest.mark.cc
 def test_manifest_and_runtime_say_single(builds):
     spec, model, double, single = builds
     assert single.manifest["precision"] == "single"
@@ -145,6 +151,7 @@ def test_manifest_and_runtime_say_single(builds):
     assert np.allclose(x, xd, rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.slow  # three impgen compile commands
 def test_spec_key_and_cli_flag(tmp_path):
     """``precision: single`` in the spec gives the float build; ``--precision`` wins."""
     from impgen.__main__ import main
@@ -158,6 +165,8 @@ def test_spec_key_and_cli_flag(tmp_path):
     assert main(["compile", str(bad), "-o", str(tmp_path / "c")]) == 2
 
 
+@pytest.mark.slow  # compiles planar2 in both precisions
+@pytest.mark.cc
 def test_precision_command(capsys):
     """``impgen precision`` measures a spec's float build against its double build: one
     row per function output, figures in the range test_error_against_double holds."""
@@ -175,6 +184,7 @@ def test_precision_command(capsys):
     assert exc.value.code == 2
 
 
+@pytest.mark.cc
 def test_runtime_loads_a_spec_in_either_precision():
     double = load(ROOT / "specs" / "planar2.yaml")
     single = load(ROOT / "specs" / "planar2.yaml", precision="single")

@@ -11,16 +11,21 @@ instructions (its fused multiply-adds, its compiler)."""
 import numpy as np
 import pytest
 
-from support.cases import MAX, MEDIAN, ROOT
-from impgen import load
-from impgen.arm import model as model_mod
-from impgen.spec import read as spec_mod
-from impgen.firmware.oncore import OnCore
-from impgen.pipeline import compile_spec
-from impgen.verify import precision
+# impgen.firmware's emulator and ELF reader (the test extra; the zig marker skips the rest)
+pytest.importorskip("unicorn")
+pytest.importorskip("elftools")
+
+from support.cases import MAX, MEDIAN, ROOT  # noqa: E402
+from impgen import load  # noqa: E402
+from impgen.arm import model as model_mod  # noqa: E402
+from impgen.spec import read as spec_mod  # noqa: E402
+from impgen.firmware.oncore import OnCore  # noqa: E402
+from impgen.pipeline import compile_spec  # noqa: E402
+from impgen.verify import precision  # noqa: E402
 
 COUNT = 40  # states per function and core: the emulator runs each call separately
-pytestmark = pytest.mark.slow  # the quick tier runs planar2 on the M4F (test_embedded_budget)
+# the host's double build needs cc; the quick tier runs planar2 on the M4F (test_embedded_budget)
+pytestmark = [pytest.mark.zig, pytest.mark.cc, pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,6 @@ float build, ``effort`` read from the UR5's URDF (parsed here with xml.etree), t
 
 import json
 import re
-import shutil
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -32,7 +31,7 @@ from impgen.spec import read as spec_mod
 from impgen.__main__ import main
 from impgen.spec.sources import resolve
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 SATURATED, OK, SINGULAR = 8, 0, 4  # the documented codes (docs/conventions.md)
 NONFINITE_INPUT, NONFINITE_OUTPUT, BAD_QUATERNION = 1, 5, 2
 # Limits (N·m) below the median |tau_i| of some laws at the random states and above that
@@ -56,7 +55,7 @@ def _limited(name, folder, precision=None):
                                name=name)
 
 
-@pytest.fixture(scope="module", params=["planar2", "ur5"])
+@pytest.fixture(scope="module", params=["planar2", pytest.param("ur5", marks=pytest.mark.slow)])
 def arm(request, tmp_path_factory):
     return _limited(request.param, tmp_path_factory.mktemp(request.param))
 
@@ -146,6 +145,7 @@ def test_hold_is_clipped_and_keeps_its_status(arm):
     assert clipped_holds  # some hold was beyond the limits
 
 
+@pytest.mark.slow  # compiles the UR5
 def test_bad_quaternion_hold_is_clipped(tmp_path):
     arm = _limited("ur5", tmp_path)
     q, qd = np.full(6, 0.4), np.full(6, 3.0)
@@ -161,6 +161,7 @@ def test_bad_quaternion_hold_is_clipped(tmp_path):
         assert np.all(np.abs(tau) <= arm.limits)
 
 
+@pytest.mark.slow  # compiles planar2 in float and in double
 def test_single_precision(tmp_path):
     """The float build clips to the float nearest each limit and saturates where the double
     build does (states whose torque is within 1e-3 of a limit are left out: the float
@@ -201,6 +202,7 @@ def _urdf_efforts(spec):
     return [efforts[j.name] for j in spec.joints]
 
 
+@pytest.mark.slow  # compiles the UR5
 def test_effort_from_the_urdf_and_the_cli(tmp_path, capsys):
     path = variant(tmp_path, "ur5", "ur5eff", append="torque_limits: effort\n")
     spec = spec_mod.load(path)
@@ -230,6 +232,7 @@ def test_effort_from_the_urdf_and_the_cli(tmp_path, capsys):
     assert status == SATURATED and np.array_equal(np.abs(tau), expected)
 
 
+@pytest.mark.slow  # compiles and simulates
 def test_simulate_counts_saturated(tmp_path):
     """A saturating run goes on: SATURATED is a valid torque; the summary counts it."""
     from impgen.sim import simulate

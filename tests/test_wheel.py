@@ -28,7 +28,7 @@ from impgen import load
 from support.cases import ROOT  # noqa: E402
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
+              pytest.mark.cc]
 
 PROBE = """
 import sys

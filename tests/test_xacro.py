@@ -76,6 +76,7 @@ def _fail(capsys, argv):
 
 # ------------------------------------------------------------- the same arm, three ways
 
+@pytest.mark.slow  # generates the C of both
 def test_spec_gives_the_same_model_and_c_as_the_flat_urdf():
     spec, md, files = _render(DATA / "arm.yaml")
     flat_spec, flat_md, flat_files = _render(DATA / "arm_flat.yaml")

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from . import ROOT
 from .arms import random_arm, write_spec
 
-ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 RTOL = 1e-9
 QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` tier
@@ -23,9 +23,10 @@ QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` t
 MEDIAN, MAX = 1e-6, 1e-4
 
 
-def tiered(paths):
-    """``paths`` (spec files) as pytest params named by stem, the larger arms marked slow."""
-    return [pytest.param(p, id=p.stem, marks=() if p.stem in QUICK else pytest.mark.slow)
+def tiered(paths, quick=QUICK):
+    """``paths`` (spec files) as pytest params named by stem, those not in ``quick`` (the
+    larger arms) marked slow."""
+    return [pytest.param(p, id=p.stem, marks=() if p.stem in quick else pytest.mark.slow)
             for p in paths]
 
 # (n joints, task, run-time gains, null-space posture impedance)
@@ -38,6 +39,17 @@ RANDOM = [
 ]
 RANDOM_IDS = [f"rand{n}_{task}{'_rt' if rt else ''}{'_ns' if ns else ''}"
               for n, task, rt, ns in RANDOM]
+QUICK_RANDOM = ("rand2_planar_rt",)  # the random arm of the quick tier
+
+
+def arm_cases():
+    """Every example spec and every RANDOM spec as pytest params ("ex", path) or ("rand",
+    index), named by stem or RANDOM_IDS; the example specs tiered, the random arms but
+    QUICK_RANDOM marked slow."""
+    return ([pytest.param(("ex", p.values[0]), id=p.id, marks=p.marks) for p in tiered(EXAMPLES)]
+            + [pytest.param(("rand", i), id=name,
+                            marks=() if name in QUICK_RANDOM else pytest.mark.slow)
+               for i, name in enumerate(RANDOM_IDS)])
 
 
 def random_case_spec(index, folder):

@@ -4,7 +4,7 @@ number not edited stays as written (and a spec error still points at its line)."
 import re
 from pathlib import Path
 
-from .cases import ROOT
+from . import ROOT
 
 __all__ = ["ROBOT_URDF", "edited", "spec_text", "variant"]
 
