@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test bench bench-scaling bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test test-quick bench bench-scaling bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -49,6 +49,13 @@ demo: $(BIN)/.installed
 # own C; the session checks run in every worker).
 test: $(BIN)/.test
 	$(BIN)/python -m pytest -n auto
+
+# The quick tier: every stage on the two smallest example arms and one small random arm,
+# without the slow tests and the Pinocchio and MuJoCo comparisons (about 90 s of CPU: under
+# a minute on two cores). One test file per worker, so that a file's compiled arms are
+# built once.
+test-quick: $(BIN)/.test
+	$(BIN)/python -m pytest -n auto --dist loadfile -m "not slow and not pinocchio and not mujoco"
 
 # Benchmarks (not part of the tests): impgen against Pinocchio C++, adam's CasADi route and
 # the straightforward CasADi route, then a scaling run (bench/run.py), then the embedded
