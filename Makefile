@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test test-quick bench bench-scaling bench-embedded firmware mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test test-quick bench bench-scaling bench-embedded bench-tank firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -41,7 +41,7 @@ demo: $(BIN)/.installed
 	    examples/firmware_loop_planar2.c generated/planar2/planar2.c -lm
 	./build/demo/firmware_loop_planar2
 	@echo
-	@echo "Generated C, header, manifest and make fragment: generated/planar2/"
+	@echo "Generated C, header, manifest, make fragment, CMake file and C++ header: generated/planar2/"
 	@echo "Demo programs: examples/demo_planar2.c (scripted trajectory, time per call) and"
 	@echo "examples/firmware_loop_planar2.c (closed loop on a simulated plant), in build/demo/"
 
@@ -76,7 +76,15 @@ bench-scaling: $(BIN)/.bench
 bench-embedded: $(BIN)/.test
 	$(BIN)/python bench/embedded.py
 
-# The bare-metal UR5 loop (examples/firmware/ur5_m4f.c): 1 s at 1 kHz on an emulated
+# The energy tank of the stateful step over 10^4 randomized switching runs of planar2's
+# target model (make test runs 200; about ten minutes on an idle core), then the closed
+# loop's pump scenarios (impgen's plant and MuJoCo, with and without the tank, a few
+# minutes more): build/bench/tank/tank.md.
+bench-tank: $(BIN)/.test
+	$(BIN)/python bench/tank.py
+
+# The bare-metal UR5 loop (examples/firmware/ur5_m4f.c: ur5_nonlinear's stateful step, a
+# command switched during the loop, the tank printed): 1 s at 1 kHz on an emulated
 # Cortex-M4F in single precision, against the same source on the host in double
 # (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
 firmware: $(BIN)/.test

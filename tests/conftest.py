@@ -34,6 +34,7 @@ def _importable(*names):
 # marker: (is the tool there, the skip reason without it)
 NEEDS = {
     "cc": (_have_cc, "no C compiler (cc, or $CC)"),
+    "cxx": (lambda: all(shutil.which(c) for c in ("c++", "g++")), "no C++ compiler (c++, g++)"),
     "zig": (_importable("ziglang"), "no zig (the test extra: pip install ziglang)"),
     "pinocchio": (_importable("pinocchio"), "no Pinocchio (the test extra: pip install pin)"),
     "mujoco": (_importable("mujoco"), "no MuJoCo (the test extra: pip install mujoco)"),
@@ -53,7 +54,7 @@ def pytest_configure(config):
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
-    """Skip a test marked cc, zig, pinocchio or mujoco where that tool is missing (before
+    """Skip a test marked cc, cxx, zig, pinocchio or mujoco where that tool is missing (before
     its fixtures, which may compile)."""
     for marker in NEEDS:
         if item.get_closest_marker(marker) is not None and _missing(marker):

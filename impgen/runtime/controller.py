@@ -1,7 +1,7 @@
 """Load generated C through ctypes and call it with numpy arrays.
 
-``load(path)`` takes a generated folder (with its ``<name>.json`` manifest) or a spec file
-(compiled first, into a cache folder), builds the shared library if needed (into the cache,
+``load(path)`` takes a generated folder (with its ``<name>.json`` manifest), a spec file or
+a :class:`~impgen.spec.Spec` already read (compiled first, into a cache folder), builds the shared library if needed (into the cache,
 :func:`impgen.runtime.compiler.cache_dir`: a generated folder is only read), and returns a
 :class:`Controller` with one method per generated function.
 """
@@ -15,6 +15,7 @@ import numpy as np
 
 from . import describe
 from .compiler import cache_dir, compile_shared
+from .stepper import StepFunction, Stepper
 from ..contracts import Precision, Status
 from ..errors import ImpgenError, StatusError
 
@@ -144,7 +145,10 @@ class Function:
 
 
 class Controller:
-    """A loaded generated folder: ``manifest`` and one :class:`Function` per law."""
+    """A loaded generated folder: ``manifest`` and one :class:`Function` per law and
+    function in ``functions``; for a spec with ``stages``, also ``step_init`` and ``step``
+    (:class:`~impgen.runtime.stepper.StepFunction`, not in ``functions``: they carry a
+    state) and :meth:`stepper`."""
 
     def __init__(self, folder):
         folder = Path(folder)
@@ -161,9 +165,20 @@ class Controller:
         self._lib = ctypes.CDLL(str(self.library))
         self.functions = {}
         for entry in self.manifest["functions"]:
-            fn = Function(self._lib, entry, self.precision, name)
-            self.functions[fn.law] = fn
+            if entry["law"] in ("step", "step_init"):
+                fn = StepFunction(self._lib, entry, self.manifest["state"], self.precision,
+                                  name)
+            else:
+                fn = self.functions[entry["law"]] = Function(self._lib, entry,
+                                                             self.precision, name)
             setattr(self, fn.law, fn)
+
+    def stepper(self, q, **gains):
+        """A :class:`~impgen.runtime.stepper.Stepper` of this spec's step, set up from
+        ``q`` (and the run-time M, B, K where the spec has them)."""
+        if "state" not in self.manifest:
+            raise ImpgenError(f"{self.name} has no stateful step (the spec has no 'stages')")
+        return Stepper(self, q, **gains)
 
     @property
     def name(self):
@@ -186,21 +201,23 @@ def _generator_id():
     return digest.hexdigest()[:12]
 
 
-def load(path, out_dir=None, precision=None):
-    """A :class:`Controller` for a generated folder, or for a spec file (compiled first,
-    in ``precision`` if given, else the spec's)."""
-    path = Path(path)
-    if path.is_dir():
-        return Controller(path)
-    from ..pipeline import compile_spec
-    from ..spec.read import load as load_spec
+def load(source, out_dir=None, precision=None):
+    """A :class:`Controller` for a generated folder, or for a spec (a spec file's path,
+    read once, or a :class:`~impgen.spec.Spec`) compiled first into ``out_dir`` (default:
+    a cache folder of its hash) unless a compile of the same spec is there, in
+    ``precision`` if given, else the spec's."""
+    from ..pipeline import compile_spec, read
+    from ..spec import Spec
 
-    spec = load_spec(path)
+    if not isinstance(source, Spec) and Path(source).is_dir():
+        return Controller(source)
+    spec = read(source)
     precision = Precision(precision or spec.precision)
     out = Path(out_dir) if out_dir else (
         cache_dir() / f"{spec.name}-{spec.sha256[:16]}-{precision}-{_generator_id()}")
     manifest = out / f"{spec.name}.json"
-    if not manifest.exists() or json.loads(manifest.read_text())["spec_sha256"] != spec.sha256 \
-            or json.loads(manifest.read_text()).get("precision", "double") != precision.value:
-        compile_spec(path, out, precision=precision)
+    built = json.loads(manifest.read_text()) if manifest.exists() else {}
+    if (built.get("spec_sha256"), built.get("precision", "double")) != (spec.sha256,
+                                                                        precision.value):
+        compile_spec(spec, out, precision=precision)
     return Controller(out)
