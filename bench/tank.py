@@ -8,7 +8,7 @@ random, half pump (k raised at each displacement peak, lowered at each zero cros
 variant: the worst relative excess of H + T over its start, the range T kept, the share of
 ticks the tank limited; and the same pump without a tank.
 
-Then the closed loop (``impgen simulate``'s pump scenarios, tests/pumps.py's lightly damped
+Then the closed loop (``impgen simulate``'s pump scenarios, tests/support/pumps.py's lightly damped
 planar2 and ur5_nonlinear): per spec, scenario (free, against the wall), plant (impgen's,
 MuJoCo's where installed) and commands (pumped, or held at the pump's high value), with and
 without the tank: the largest excess of the arm's budget and the zero-order hold's
@@ -29,9 +29,9 @@ for _p in (ROOT, ROOT / "tests"):
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
-import pumps  # noqa: E402
+from support import pumps  # noqa: E402
 import test_step_tank as tank  # noqa: E402
-from steps import Stepped  # noqa: E402
+from support.steps import Stepped  # noqa: E402
 
 OUT = ROOT / "build" / "bench" / "tank"
 

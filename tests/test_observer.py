@@ -7,12 +7,12 @@ and the building block momentum_terms.
   the generated C of the example arms, to 1e-9 (cases.py: different algorithms).
 - The step's C against impgen.verify.refobserver (the update again in numpy, on the
   reference's own p, Cᵀ·qd, S, V and an SVD least squares) inside refstep, over traces of
-  good and bad inputs (tests/steps.py): tau, tau_ext, f_ext and every state field within
+  good and bad inputs (tests/support/steps.py): tau, tau_ext, f_ext and every state field within
   RTOL, the same statuses, the state finite after every bad input. RTOL = 1e-12 relative
   (floored at one SI unit) as tests/test_step.py: the update divides a difference of
   momenta by dt (1e-3 s), which turns the rounding of p (1e-16 relative) into 1e-13 of r,
   and the filter does not accumulate it (a convex combination per tick).
-- Closed loop, the step on a plant (tests/observers.py; impgen's eq. 14, and MuJoCo with
+- Closed loop, the step on a plant (tests/support/observers.py; impgen's eq. 14, and MuJoCo with
   the push applied by xfrc_applied and the truth from MuJoCo's own site Jacobian): after
   5/K_O s of a constant push tau_ext and f_ext within 1 % of the truth (the filter leaves
   e^-5 = 0.67 % of a step; the variants' stiff target keeps J'.F within 1e-4 of constant, so
@@ -36,10 +36,10 @@ from impgen.spec import read as spec_mod
 from impgen.spec.read import loads
 from impgen.verify import reference
 from impgen.sim.scenario import default_q_init
-import observers as obs_mod
-from observers import GAIN, RATE, Observed
+from support import observers as obs_mod
+from support.observers import GAIN, RATE, Observed
 from support.arms import random_model
-from steps import ARM3, PLANAR2, Stepped, stages_text, trace
+from support.steps import ARM3, PLANAR2, Stepped, stages_text, trace
 
 pytestmark = pytest.mark.cc
 RTOL = 1e-12  # module docstring
@@ -123,7 +123,7 @@ def test_momentum_terms_in_c(name):
 
 # ---------------------------------------------------------------- C against refobserver
 
-VARIANTS = {  # name: spec text (tests/steps.py's arms with an observer)
+VARIANTS = {  # name: spec text (tests/support/steps.py's arms with an observer)
     # every stage beside it: the observer integrates the rate-limited torque
     "p2obs": PLANAR2 + stages_text() + "  observer: {gain: [50.0, 80.0]}\n",
     # redundant (m < n, the QR's singular rule), f_ext fed to the law
@@ -148,7 +148,7 @@ def _close(a, b):
 
 
 def run_trace(arm, ref, rng, steps, bad=0.03, source=trace):
-    """The C and ``ref`` over one trace (tests/steps.py's ``trace``, or a closed loop,
+    """The C and ``ref`` over one trace (tests/support/steps.py's ``trace``, or a closed loop,
     observers.closed_trace, which gets the C's torque back): statuses equal, tau, tau_ext,
     f_ext and every field within RTOL on every tick, the state finite after a bad input;
     now and then an observer field of both states corrupted (BAD_STATE) and step_init

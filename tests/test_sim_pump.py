@@ -1,6 +1,6 @@
 """The pump in the closed loop (docs/simulate.md, "The pump and the energy budget"):
 `impgen simulate`'s pump scenarios on lightly damped targets with a commanded stiffness
-(tests/pumps.py), the stateful step in the loop, and the energy budget.
+(tests/support/pumps.py), the stateful step in the loop, and the energy budget.
 
 - The target model with its own step, integrated with the state (RK4 at its accuracy step,
   the port's energy with it): with the tank, H + T never exceeds H(0) + T(0) + port by more
@@ -22,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-import pumps
+from support import pumps
 from impgen.__main__ import main
 from impgen.contracts import Status
 from impgen.errors import ImpgenError
@@ -44,7 +44,7 @@ def folder(tmp_path_factory):
 
 
 def run(name, tank=True, scenario="pump", plant="impgen", pump=None, **options):
-    """simulate() of variant ``name`` of tests/pumps.py (``pump``: (low, high) or None),
+    """simulate() of variant ``name`` of tests/support/pumps.py (``pump``: (low, high) or None),
     cached per module."""
     return _run(name, tank, scenario, plant, pump, tuple(sorted(options.items())))
 

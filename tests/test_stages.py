@@ -13,7 +13,7 @@ from impgen import SpecError
 from impgen.__main__ import main
 from impgen.pipeline import compile_spec
 from impgen.spec.read import loads
-from steps import PLANAR2, stages_text
+from support.steps import PLANAR2, stages_text
 
 GOOD = PLANAR2 + stages_text()
 

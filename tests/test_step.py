@@ -21,7 +21,7 @@ are compared over a long run.
 import numpy as np
 import pytest
 
-from steps import VARIANTS, Stepped, trace, variant_path
+from support.steps import VARIANTS, Stepped, trace, variant_path
 
 pytestmark = pytest.mark.cc
 RTOL = 1e-12

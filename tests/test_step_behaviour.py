@@ -12,12 +12,12 @@ import pytest
 
 from support.cases import ROOT
 from impgen import ImpgenError, StatusError, load
-from steps import Stepped, stages_text, variant_path
+from support.steps import Stepped, stages_text, variant_path
 
 pytestmark = pytest.mark.cc
 OK, NONFINITE_INPUT, BAD_COMMAND, TANK_LIMITED, RATE_LIMITED, BAD_DT, BAD_STATE = (
     0, 1, 7, 9, 10, 11, 12)
-RATE, DT, TAU = 1000.0, 1e-3, 0.05  # p2c's stages (tests/steps.py)
+RATE, DT, TAU = 1000.0, 1e-3, 0.05  # p2c's stages (tests/support/steps.py)
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,5 @@
 """The single-precision stateful step on the emulated Cortex-M4F: over a trace of good and
-bad inputs (tests/steps.py), the core's tau, status and whole state equal the host float
+bad inputs (tests/support/steps.py), the core's tau, status and whole state equal the host float
 build's bit for bit on every tick (why exactly: tests/test_embedded_budget.py), and the
 float build's tau is within the single build's bound of the double build's
 (docs/precision.md: |tau_f − tau_d|∞ ≤ 1e-4·(|tau_d|∞ + 1e-3), here on every tick) with the
@@ -17,7 +17,7 @@ from support.cases import ROOT
 from impgen import load
 from impgen.firmware.oncore import OnCore
 from impgen.pipeline import compile_spec
-from steps import Stepped, trace, variant_path
+from support.steps import Stepped, trace, variant_path
 
 pytestmark = pytest.mark.cc
 BUDGET = json.loads((ROOT / "tests" / "embedded_budget.json").read_text())

@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from steps import PLANAR2, IMPEDANCE, Stepped, stages_text
+from support.steps import PLANAR2, IMPEDANCE, Stepped, stages_text
 
 pytestmark = pytest.mark.cc
 EXCESS = 1e-9

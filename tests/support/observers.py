@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from support.specs import spec_text
+from .specs import spec_text
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.law import quantities
@@ -159,7 +159,7 @@ BAD_KINDS = ("q_nan", "qd_inf", "x0_nan", "v0_nan", "f_nan", "dt_nan", "dt_zero"
 
 
 def closed_trace(arm, rng, steps, bad=0.03, rate=RATE):
-    """Ticks (dt, {input: value}, bad kind or None) as tests/steps.py's trace gives them,
+    """Ticks (dt, {input: value}, bad kind or None) as tests/support/steps.py's trace gives them,
     but of a closed loop: a push (a sin² pulse from 20 ms, 0.3 s) on impgen's plant of
     ``arm`` (a tests/steps.Stepped) at its default_q_init, the plant advanced by the torque
     sent back for each tick (``generator.send(tau)``); with probability ``bad`` per tick

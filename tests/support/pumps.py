@@ -12,7 +12,7 @@ targets with a commanded stiffness and stages, with and without the energy tank.
 ``write(folder, name, tank=True)`` writes one into ``folder``; without the tank the stages
 keep the rest."""
 
-from support.cases import ROOT
+from . import ROOT
 
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 UR5 = (ROOT / "specs" / "ur5_nonlinear.yaml").read_text()

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from support.cases import ROOT
+from . import ROOT
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.law import hold_damping
