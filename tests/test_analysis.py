@@ -235,6 +235,7 @@ def test_radial_mass_changes_sixfold_over_ninety_degrees(arms):
         assert len(b["phi"]) > 200
 
 
+@pytest.mark.slow  # sweeps of four arms
 def test_self_motion_keeps_the_end_point_on_random_planar_arms():
     rng = np.random.default_rng(23)
     for _ in range(4):
@@ -407,6 +408,7 @@ def test_cli_text_and_errors(capsys):
     assert run(capsys, str(ROOT / "specs" / "arm3_planar.yaml"), "--feasibility")[0] == 2
 
 
+@pytest.mark.slow
 def test_cli_matrices_as_simulate_spells_them(capsys):
     """--joint-stiffness and --kx take a number, a diagonal or n*n values row-major (as
     impgen simulate's --gain); rows separated by ';' give the same result with one warning
@@ -431,6 +433,7 @@ def test_cli_matrices_as_simulate_spells_them(capsys):
         run(capsys, spec, "--feasibility", "--grid", "5", "--kx", "2,1", "--json")[1])
 
 
+@pytest.mark.slow  # both sweeps
 def test_cli_sweeps_json(capsys):
     status, out, _ = run(capsys, str(ROOT / "specs" / "arm3_planar.yaml"), "--redundancy",
                          "--x", f"0,{SQRT18}", "--phi-step", "5", "--json")

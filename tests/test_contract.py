@@ -95,7 +95,7 @@ def _gain(value, m, task=None):
     return np.diag(a).tolist() if a.ndim == 1 else a.tolist()
 
 
-@pytest.mark.parametrize("path", tiered(SPECS))
+@pytest.mark.parametrize("path", tiered(SPECS, quick=("planar2",)))
 def test_manifest_states_the_compiled_in_constants(path):
     spec, manifest, _ = _files(path)
     doc = yaml.safe_load(path.read_text())
@@ -142,7 +142,7 @@ def test_manifest_states_the_compiled_in_constants(path):
         assert "null_space" not in manifest
 
 
-@pytest.mark.parametrize("path", tiered(SPECS))
+@pytest.mark.parametrize("path", tiered(SPECS, quick=("planar2",)))
 def test_header_states_the_contract(path):
     spec, manifest, header = _files(path)
     top = header[:header.index("*/")]

@@ -326,6 +326,7 @@ TOKENS = ["e", "de", "[", "]", "(", ")", "0", "1", "2", "-1", ".", ",", "+", "-"
           "not", "and", "@", "%", "*e", "f'", "\\", "\t", "~", "..."]
 
 
+@pytest.mark.slow  # thousands of random texts
 def test_random_text_is_accepted_or_refused_cleanly():
     """Any string of the grammar's tokens and hostile ones, alone or spliced into valid
     expressions, either parses, and then translates, or is a SpecError: no other exception

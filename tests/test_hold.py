@@ -183,6 +183,7 @@ def test_casadi_evaluate_returns_the_hold(arm):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles a variant
 def test_runtime_gain_checks_accept_what_they_should(tmp_path):
     """Run-time M, B, K: symmetric within GAIN_TOL·max A_ii passes, beyond it not; B and
     K may be singular (zero damping or stiffness), M may not."""

@@ -5,11 +5,13 @@ Every ``import`` and ``from ... import`` in impgen's modules counts, those insid
 too (a deferred import still ties the two modules together)."""
 
 import ast
+import functools
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "impgen"
 
 
+@functools.cache  # read once per session: the tests below only read what it returns
 def _modules():
     """{dotted module name: path} of every module of the package, subpackages included."""
     out = {}
@@ -76,6 +78,7 @@ def _cycles(graph):
     return out
 
 
+@functools.cache
 def _graph():
     modules = _modules()
     return {name: _imports(name, path, modules) for name, path in modules.items()}

@@ -195,6 +195,7 @@ def test_read_per_joint(tmp_path):
 
 # ---------------------------------------------------------------- header and manifest
 
+@pytest.mark.slow
 def test_header_and_manifest_state_the_constants(arms):
     """Each at-limit torque in the manifest is the documented closed form
     gain·margin·(1 − δ)·(8 − δ − δ²)/(6·δ³), and the header states U and each law's term."""
@@ -221,6 +222,7 @@ def test_header_and_manifest_state_the_constants(arms):
 
 # ---------------------------------------------------------------- zero inside, bit for bit
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_no_effect_inside_the_margins_bit_for_bit(arms):
     """Where no joint is in its margin, every law's torque and status are those of the same
     spec without the key, bit for bit (signed zeros too: qd = 0 and V0 = 0 give them)."""
@@ -241,6 +243,7 @@ def test_no_effect_inside_the_margins_bit_for_bit(arms):
 
 # ---------------------------------------------------------------- against the reference
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_potential_against_the_reference(arms):
     """−P·∂U/∂q of the C against the reference's complex-step gradient of its own U, to
     ALONE (whole torque) or PROJECTED (null space only) relative, on states with joints in
@@ -259,6 +262,7 @@ def test_potential_against_the_reference(arms):
             assert np.linalg.norm(tau - want) <= tol * np.linalg.norm(want), (key, q, tau, want)
 
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_laws_against_the_reference(arms):
     """Every law with the potential against the reference law (which adds its own
     −P·∂U/∂q), cases.RTOL, on states near the limits."""
@@ -273,6 +277,7 @@ def test_laws_against_the_reference(arms):
                 assert close(tau, want, RTOL), (key, law)
 
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_null_space_torque_moves_no_end_point(arms):
     """null_space_only: the potential's torque adds no end-point acceleration,
     J·I⁻¹·Δτ = 0 (reference J and I), and none at all where J is singular (arm3_planar
@@ -291,6 +296,7 @@ def test_null_space_torque_moves_no_end_point(arms):
 
 # ---------------------------------------------------------------- the function's shape
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_c2_at_both_ends_of_the_barrier(arms):
     """U is C²: the C's torque and its slope (central differences) are 0 at the margin's
     inner edge, and continuous where the barrier hands over to its quadratic, at depth
@@ -315,6 +321,7 @@ def test_c2_at_both_ends_of_the_barrier(arms):
     assert abs(torque(dc + 1e-12) - torque(dc - 1e-12)) < 1e-6 * abs(torque(dc))
 
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_finite_past_the_limit(arms):
     """Past a limit the torque pushes back with the documented at-limit torque plus the
     stiffness past the limit times the excess (finite for any q); where that overflows,
@@ -332,6 +339,7 @@ def test_finite_past_the_limit(arms):
     assert status == Status.NONFINITE_OUTPUT and not np.any(tau)  # the hold −D·qd, qd = 0
 
 
+@pytest.mark.slow  # compiles in float
 def test_float_build(arms, tmp_path):
     """The single-precision build with the potential: float only, strict flags, no libm;
     against the double build at the same float inputs within the bound measured near the
@@ -363,6 +371,7 @@ def test_float_build(arms, tmp_path):
     assert worst["alone"] <= 1.2e-3 and worst["laws"] <= 3e-4, worst
 
 
+@pytest.mark.slow  # the arms fixture compiles three arms
 def test_simulate_reports_the_margins(arms):
     """simulate()'s summary says how many rows had a joint within its margin and the
     closest approach to a limit."""

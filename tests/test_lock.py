@@ -558,6 +558,7 @@ def test_panda_import_lock_round_trip(tmp_path):
     assert imported.joints == hand.joints and imported.tool == hand.tool
 
 
+@pytest.mark.slow  # compiles the lockbot
 def test_header_and_manifest_state_the_locks(lockbot, tmp_path):
     """The generated header and manifest name every locked joint and its position, the
     mimic follower with its leader (the model they were compiled with)."""

@@ -59,7 +59,8 @@ def matrix(rng, pattern, scale=None):
                      for i in range(n)])
 
 
-@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("seed", [*range(4), *(pytest.param(s, marks=pytest.mark.slow)
+                                                for s in range(4, 12))])
 def test_random_structures_match_numpy(tmp_path, seed):
     # backward-stable solve: |x - x_np| / |x_np| within a few ulps times cond(J)
     rng = np.random.default_rng(seed)

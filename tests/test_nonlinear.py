@@ -161,6 +161,7 @@ def test_single_precision_nonlinear_build(tmp_path):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles a variant
 def test_saturating_spring_in_the_law():
     """planar2_nonlinear's spring force never exceeds f_max: stiffness torque minus
     gravity, mapped back through J^-T, is f_max·tanh(...) per axis."""

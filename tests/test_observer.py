@@ -198,7 +198,8 @@ def _send(ticks, tau):
         return None
 
 
-@pytest.mark.parametrize("ticks", [1000, pytest.param(10_000, marks=pytest.mark.slow)])
+@pytest.mark.slow  # compiles both variants, long traces
+@pytest.mark.parametrize("ticks", [1000, 10_000])
 def test_trace_against_refobserver(stepped, ticks):
     """Planar2 with every stage and a per-joint gain; the law is the C's stateless
     impedance (tests/test_law.py checks it against the reference), the observer
@@ -212,6 +213,7 @@ def test_trace_against_refobserver(stepped, ticks):
     assert biggest > 1.0  # the traces are not physical: tau_ext is what the motion needs
 
 
+@pytest.mark.slow
 def test_redundant_fed_trace_through_the_reference_law(stepped):
     """The redundant arm with f_ext fed as F_int, in closed loop under a push (a fed law on
     made-up motion feeds its own torque back as an external one, without the arm's
@@ -228,6 +230,7 @@ def test_redundant_fed_trace_through_the_reference_law(stepped):
     assert 1.0 < biggest < 100.0, biggest  # the push's torque, and no runaway
 
 
+@pytest.mark.slow  # the stepped fixture compiles both variants
 def test_outputs_header_and_manifest(stepped):
     """The step's outputs after tau, in the prototype, the manifest and Python; the state
     fields; a held step keeps the estimate and restarts the integral."""
@@ -313,6 +316,7 @@ def planar(tmp_path_factory):
         "soft_feed": ("planar2", {"stiff": False, "feed": True})})
 
 
+@pytest.mark.slow  # a closed-loop run
 def test_planar2_push_impgen_plant(planar):
     check_push(_push_run(planar["obs"], "impgen"))
 
@@ -333,6 +337,7 @@ def no_push_bound(run, dt=1.0 / RATE):
     return 2 * dt ** 2 / 12 * second + 1e-9
 
 
+@pytest.mark.slow  # a closed-loop run
 def test_planar2_no_push_below_the_bound(planar):
     """A step of X0 and no environment: the arm moves fast, β changes, no torque enters."""
     arm = planar["obs"]
@@ -344,6 +349,7 @@ def test_planar2_no_push_below_the_bound(planar):
     assert np.abs(run.qd).max() > 0.5  # it did move
 
 
+@pytest.mark.slow  # a closed-loop run
 def test_planar2_unmodelled_friction_is_estimated(planar):
     """A plant with 0.3 N·m·s/rad more viscous friction per joint than the model: tau_ext
     is that friction torque −0.3·qd, through the observer's own filter, within the no-push
@@ -369,6 +375,7 @@ def test_planar2_unmodelled_friction_is_estimated(planar):
 @pytest.mark.parametrize("sensed, fed", [pytest.param("soft", "soft_feed",
                                                       marks=pytest.mark.slow),
                                          ("obs", "feed")])
+@pytest.mark.slow  # closed-loop runs
 def test_planar2_wall_fed_estimate_as_sensed(planar, sensed, fed):
     """The wall scenario: the step fed its own f_ext (no sensor) ends at the contact force
     of the step given the wall's force as f_int, within 2 %; with the spec's own target
@@ -517,6 +524,7 @@ def test_ur5_observer_step_on_the_m4f(tmp_path):
     assert stack <= 2048, stack
 
 
+@pytest.mark.slow  # the stepped fixture compiles both variants
 def test_singular_j_gives_no_wrench(stepped):
     """planar2 stretched (q2 = 0, J singular): the step says SINGULAR, tau_ext is the
     estimate all the same, f_ext is 0 (no wrench explains it), as in the reference."""

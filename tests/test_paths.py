@@ -121,6 +121,7 @@ def test_write_keeps_other_files_of_the_folder(tmp_path):
     assert (out / "notes.txt").read_text() == "mine\n"
 
 
+@pytest.mark.slow  # compiles twice
 def test_failed_compile_keeps_earlier_output_and_leaves_no_folder(tmp_path, monkeypatch):
     out = tmp_path / "gen"
     written = pipeline.compile_spec(PLANAR2, out)

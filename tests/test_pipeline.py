@@ -71,6 +71,7 @@ def test_a_spec_read_is_not_read_again(tmp_path, monkeypatch):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles
 def test_load_of_a_spec_reads_it_once(tmp_path, counts):
     ctl = impgen.load(str(NONLINEAR), out_dir=tmp_path / "gen")  # compiled: a fresh folder
     reads, parses, out_checks = counts
@@ -83,6 +84,7 @@ def test_load_of_a_spec_reads_it_once(tmp_path, counts):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles
 def test_simulate_reads_once(counts, capsys):
     assert main(["simulate", str(NONLINEAR), "--duration", "0.01"]) == 0
     reads, parses, _ = counts
@@ -90,6 +92,7 @@ def test_simulate_reads_once(counts, capsys):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles
 def test_precision_reads_once(counts, capsys):
     """Two builds (double and single) of the one Spec read."""
     assert main(["precision", str(PLANAR2), "--states", "10"]) == 0

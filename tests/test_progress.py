@@ -119,7 +119,7 @@ def test_compile_shows_its_phases_on_a_terminal(monkeypatch, tmp_path):
     assert shown[-1].startswith(f"compile {PLANAR2}: ") and shown[-1].endswith(" s")
 
 
-@pytest.mark.parametrize("where", ["before", "after"])
+@pytest.mark.parametrize("where", ["before", pytest.param("after", marks=pytest.mark.slow)])
 def test_quiet_and_pipes_show_no_progress(monkeypatch, tmp_path, where):
     status, err = _compile(monkeypatch, tmp_path, io.StringIO())
     assert status == 0 and err == ""
@@ -130,6 +130,7 @@ def test_quiet_and_pipes_show_no_progress(monkeypatch, tmp_path, where):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles and simulates
 def test_simulate_shows_the_closed_loop_and_its_eta(monkeypatch, capsys):
     monkeypatch.setattr(progress, "_ETA_AFTER", 0.0)  # an ETA at the first redraw
     monkeypatch.setattr(progress, "REDRAW", 0.0)

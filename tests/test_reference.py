@@ -29,12 +29,12 @@ ARMS = [(n, task) for task in TASKS for n in range(1, 9)]
 EXACT, SOLVED, FD = 1e-10, 1e-8, 1e-6
 
 
-SLOW = pytest.mark.slow  # sympy on three joints, identities on arms past four: seconds each
+SLOW = pytest.mark.slow  # sympy on three joints, identities on arms past three: seconds each
 
 
 def tiered_arms(arms):
-    """(n, task) pairs as params, the arms of more than 4 joints marked slow."""
-    return [pytest.param(n, task, marks=SLOW if n > 4 else ()) for n, task in arms]
+    """(n, task) pairs as params, the arms of more than 3 joints marked slow."""
+    return [pytest.param(n, task, marks=SLOW if n > 3 else ()) for n, task in arms]
 
 
 def arm(n, task, seed=0, **kw):

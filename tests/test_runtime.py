@@ -75,6 +75,7 @@ def test_singular_jacobian_falls_back(planar2):
     assert status2 == 0 and np.all(np.abs(tau2) < 1e6)
 
 
+@pytest.mark.slow  # builds the Puma's C
 def test_pose_statuses(puma):
     q = np.array([0.1, 0.4, -0.3, 0.2, 0.5, -0.1])
     fn = puma.functions["stiffness"]
@@ -141,6 +142,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
             assert fn.call(*args)[-1] != 1, (fn.name, extreme)
 
 
+@pytest.mark.slow  # compiles a variant
 def test_runtime_impedance_not_positive_definite(tmp_path):
     path = variant(tmp_path, "planar2", "rt", runtime=("M",))
     ctl = load(path, out_dir=tmp_path / "gen")
@@ -167,6 +169,7 @@ def test_reentrant_from_threads(planar2):
     assert all(np.array_equal(a, b) for a, b in zip(serial, par))
 
 
+@pytest.mark.slow  # builds the Puma's C
 def test_batch_entry_point_matches_single_calls(puma):
     rng = np.random.default_rng(5)
     fn = puma.functions["stiffness_damping"]
@@ -218,6 +221,7 @@ def test_generator_id_covers_subpackages_and_templates(tmp_path):
     assert len(set(ids)) == len(ids), ids
 
 
+@pytest.mark.slow  # compiles planar2 in float
 def test_functions_explain_themselves(planar2, tmp_path):
     """help() and inspect.signature show each function's own arguments (shape, unit, frame),
     outputs and statuses, read from the manifest; repr names arm, precision and functions."""

@@ -153,6 +153,7 @@ def test_ur5_mujoco_and_without_the_tank():
     assert grown.target_budget.relative > 0.5, grown.target_budget.relative
 
 
+@pytest.mark.slow  # closed-loop runs
 def test_commands_from_a_trajectory(tmp_path):
     """A k column: linear between samples, the controller's request at each tick, the
     filter's output applied; an out-of-range value names its line; --command of the same
@@ -179,6 +180,7 @@ def test_commands_from_a_trajectory(tmp_path):
         simulate(path, trajectory=unknown, out_dir=tmp_path / "out")
 
 
+@pytest.mark.slow
 def test_refusals(tmp_path):
     path = pumps.write(tmp_path, "planar2")
     out = tmp_path / "out"
@@ -198,6 +200,7 @@ def test_refusals(tmp_path):
         simulate(path, scenario="pump", commands={"k": 2.0}, duration=0.01, out_dir=out)
 
 
+@pytest.mark.slow  # compiles and simulates
 def test_cli_prints_and_writes_the_budget(tmp_path, capsys):
     path = pumps.write(tmp_path, "planar2")
     csv = tmp_path / "run.csv"

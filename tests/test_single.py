@@ -64,6 +64,7 @@ def builds(request, tmp_path_factory):
     return spec, model_mod.build(spec), double, load(folder / "single")
 
 
+@pytest.mark.slow  # 10^4 states in both builds
 @pytest.mark.cc
 def test_error_against_double(builds):
     spec, model, double, single = builds
@@ -185,6 +186,7 @@ def test_precision_command(capsys):
 
 
 @pytest.mark.cc
+@pytest.mark.slow  # compiles planar2 in both precisions
 def test_runtime_loads_a_spec_in_either_precision():
     double = load(ROOT / "specs" / "planar2.yaml")
     single = load(ROOT / "specs" / "planar2.yaml", precision="single")

@@ -78,6 +78,7 @@ def test_nothing_changes_nothing_is_paid(p2c):
     assert math.isclose(f["energy"][0], 200.0 * e @ e, rel_tol=1e-12)  # H = P at rest
 
 
+@pytest.mark.slow
 def test_tank_pays_what_it_can(nofilter):
     """k: 1 → 4 at the measured e costs ΔH = 3·200·|e|², more than T − min: the change is
     scaled back to (T − min)/ΔH of the way (closed form, P affine in k), T ends at min,

@@ -56,6 +56,7 @@ def _run(arm, single, double, oncore, rng):
     return counts, stack
 
 
+@pytest.mark.slow
 def test_planar_step_on_the_m4f(tmp_path):
     arm = Stepped(variant_path(tmp_path, "p2c"), tmp_path / "double")
     compile_spec(variant_path(tmp_path, "p2c"), tmp_path / "single", precision="single")

@@ -124,8 +124,8 @@ def run(arm, rng, ticks, stiffness, pump, size=0.04):
     return worst, limited
 
 
-@pytest.mark.parametrize("spring", [pytest.param(s, marks=() if s == "affine" else
-                                                  pytest.mark.slow) for s in SPRINGS])
+@pytest.mark.slow  # many runs of the step
+@pytest.mark.parametrize("spring", list(SPRINGS))
 def test_the_tank_keeps_the_target_passive(arms, spring):
     arm, stiffness = arms[spring], SPRINGS[spring][1]
     rng = np.random.default_rng(len(spring))
@@ -137,6 +137,7 @@ def test_the_tank_keeps_the_target_passive(arms, spring):
     assert limited > RUNS * TICKS // 20, limited  # the tank did limit, often
 
 
+@pytest.mark.slow
 def test_without_the_tank_the_pump_grows_the_energy(arms):
     """The same pump on the same target without energy_tank: from |e| ≤ 1 mm the energy
     grows more than a hundredfold before 2000 ticks (or it leaves the workspace)."""

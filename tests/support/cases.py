@@ -39,7 +39,7 @@ RANDOM = [
 ]
 RANDOM_IDS = [f"rand{n}_{task}{'_rt' if rt else ''}{'_ns' if ns else ''}"
               for n, task, rt, ns in RANDOM]
-QUICK_RANDOM = ("rand2_planar_rt",)  # the random arm of the quick tier
+QUICK_RANDOM = ("rand1_planar",)  # the random arm of the quick tier
 
 
 def arm_cases():
