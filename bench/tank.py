@@ -30,7 +30,7 @@ for _p in (ROOT, ROOT / "tests"):
         sys.path.insert(0, str(_p))
 
 from support import pumps  # noqa: E402
-import test_step_tank as tank  # noqa: E402
+from support import tanks  # noqa: E402
 from support.steps import Stepped  # noqa: E402
 
 OUT = ROOT / "build" / "bench" / "tank"
@@ -100,7 +100,7 @@ def closed_loop():
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10_000, help="runs in all (default 10^4)")
-    parser.add_argument("--ticks", type=int, default=tank.TICKS, help="ticks per run")
+    parser.add_argument("--ticks", type=int, default=tanks.TICKS, help="ticks per run")
     parser.add_argument("--no-closed-loop", action="store_true",
                         help="the target model's runs only")
     args = parser.parse_args(argv)
@@ -108,20 +108,20 @@ def main(argv=None):
     rows = ["| spring | runs | ticks | worst excess of H + T (relative) | T seen (J) | "
             "tank-limited ticks | time (s) |", "| --- | --- | --- | --- | --- | --- | --- |"]
     overall = -np.inf
-    for spring, (_, stiffness) in tank.SPRINGS.items():
-        arm = Stepped(tank._spec(OUT, f"tank_{spring}", spring), OUT / spring)
+    for spring, (_, stiffness) in tanks.SPRINGS.items():
+        arm = Stepped(tanks.tank_spec(OUT, f"tank_{spring}", spring), OUT / spring)
         low, high = arm.spec.stages.energy_tank.low, arm.spec.stages.energy_tank.high
         rng, worst, limited, start = np.random.default_rng(2026), -np.inf, 0, time.time()
-        runs = args.runs // len(tank.SPRINGS)
+        runs = args.runs // len(tanks.SPRINGS)
         for i in range(runs):
-            w, n = tank.run(arm, rng, args.ticks, stiffness, pump=i % 2 == 1)
+            w, n = tanks.run(arm, rng, args.ticks, stiffness, pump=i % 2 == 1)
             worst, limited = max(worst, w), limited + n
         rows.append(f"| {spring} | {runs} | {args.ticks} | {worst:.2e} | within [{low:g}, "
                     f"{high:g}] | {limited / (runs * args.ticks):.1%} | "
                     f"{time.time() - start:.0f} |")
         overall = max(overall, worst)
-    none = Stepped(tank._spec(OUT, "tank_none", "affine", tank=None), OUT / "none")
-    grown, _ = tank.run(none, np.random.default_rng(9), 2000, tank.SPRINGS["affine"][1],
+    none = Stepped(tanks.tank_spec(OUT, "tank_none", "affine", tank=None), OUT / "none")
+    grown, _ = tanks.run(none, np.random.default_rng(9), 2000, tanks.SPRINGS["affine"][1],
                         pump=True, size=1e-3)
     lines = ["# The energy tank over randomized switching runs", "", *rows, "",
              f"Without the tank, the same pump from |e| <= 1 mm: H grew to "
@@ -133,7 +133,7 @@ def main(argv=None):
     text = "\n".join(lines)
     (OUT / "tank.md").write_text(text)
     print(text)
-    return 0 if overall <= tank.EXCESS else 1
+    return 0 if overall <= tanks.EXCESS else 1
 
 
 if __name__ == "__main__":

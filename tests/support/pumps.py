@@ -12,40 +12,28 @@ targets with a commanded stiffness and stages, with and without the energy tank.
 ``write(folder, name, tank=True)`` writes one into ``folder``; without the tank the stages
 keep the rest."""
 
-from . import ROOT
+from .specs import variant
 
-PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
-UR5 = (ROOT / "specs" / "ur5_nonlinear.yaml").read_text()
 _P2_IMPEDANCE = "impedance:\n  M: 1.5     # kg\n  B: 20.0    # N·s/m\n  K: 400.0   # N/m\n"
 _UR5_B = "  B: [80.0, 80.0, 80.0, 4.0, 4.0, 4.0]        # N·s/m x3, N·m·s/rad x3\n"
 _UR5_TANK = "  energy_tank: {initial: 2.0, min: 0.1, max: 5.0}  # J\n"
-assert _P2_IMPEDANCE in PLANAR2 and _UR5_B in UR5 and _UR5_TANK in UR5
 
 TANKS = {"planar2": (0.5, 0.05, 1.0), "ur5": (2.0, 0.1, 5.0)}  # initial, min, max (J)
 
 
-def _planar2(tank):
-    text = PLANAR2.replace(_P2_IMPEDANCE, (
-        "commands:\n  k: {default: 1.0, min: 0.25, max: 4.0}\n"
-        "impedance:\n  M: 1.5\n  B: 1.0\n  K: {potential: \"k*200*(e[0]**2 + e[1]**2)\"}\n"))
-    lines = ["stages:"]
-    if tank:
-        lines.append("  energy_tank: {initial: %r, min: %r, max: %r}" % TANKS["planar2"])
-    return text + "\n".join(lines + ["  command_filter: 0.005", "  max_dt: 0.01", ""])
-
-
-def _ur5(tank):
-    text = UR5.replace(_UR5_B, "  B: [8.0, 8.0, 8.0, 0.4, 0.4, 0.4]\n").replace(
-        "urdf: urdf/", f"urdf: {ROOT / 'specs' / 'urdf'}/")
-    return text if tank else text.replace(_UR5_TANK, "")
-
-
 def write(folder, name, tank=True):
-    """Write variant ``name`` ("planar2" or "ur5") into ``folder``; returns its path."""
-    text = {"planar2": _planar2, "ur5": _ur5}[name](tank)
+    """Write variant ``name`` ("planar2" or "ur5") into ``folder`` (support.specs.variant);
+    returns its path."""
     spec = f"pump_{name}" + ("" if tank else "_no_tank")
-    first = text.index("name: ")
-    text = text[:first] + f"name: {spec}" + text[text.index("\n", first):]
-    path = folder / f"{spec}.yaml"
-    path.write_text(text)
-    return path
+    if name == "planar2":
+        lines = ["stages:"]
+        if tank:
+            lines.append("  energy_tank: {initial: %r, min: %r, max: %r}" % TANKS["planar2"])
+        return variant(folder, "planar2", spec, [(_P2_IMPEDANCE, (
+            "commands:\n  k: {default: 1.0, min: 0.25, max: 4.0}\n"
+            "impedance:\n  M: 1.5\n  B: 1.0\n  K: {potential: \"k*200*(e[0]**2 + e[1]**2)\"}\n"))],
+            append="\n".join(lines + ["  command_filter: 0.005", "  max_dt: 0.01", ""]))
+    assert name == "ur5", name
+    return variant(folder, "ur5_nonlinear", spec,
+                   [(_UR5_B, "  B: [8.0, 8.0, 8.0, 0.4, 0.4, 0.4]\n")]
+                   + ([] if tank else [(_UR5_TANK, "")]))

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import ROOT
+from .specs import variant
 from impgen import load
 from impgen.arm import model as model_mod
 from impgen.law import hold_damping
@@ -16,7 +17,6 @@ from impgen.verify import refstep
 
 PLANAR2 = (ROOT / "specs" / "planar2.yaml").read_text()
 ARM3 = (ROOT / "specs" / "arm3_planar.yaml").read_text()
-UR5 = (ROOT / "specs" / "ur5.yaml").read_text()
 IMPEDANCE = "impedance:\n  M: 1.5     # kg\n  B: 20.0    # N·s/m\n  K: 400.0   # N/m\n"
 assert IMPEDANCE in PLANAR2
 
@@ -35,51 +35,43 @@ def stages_text(tank=(0.5, 0.1, 1.0), rate=1000.0, tau=0.05, max_dt=0.01):
     return "\n".join(lines) + "\n"
 
 
-# The variants the traces run on: (base text, name, replacements, text added)
+# The variants the traces run on: name: (shipped spec, edits, text added)
 VARIANTS = {
     # planar2, a potential affine in its command: the tank's closed form
-    "p2c": (PLANAR2, [(IMPEDANCE, "commands:\n  k: {default: 1.0, min: 0.1, max: 4.0}\n"
-                                  "impedance:\n  M: 1.5\n  B: 20.0\n"
-                                  "  K: {potential: \"k*200*(e[0]**2 + e[1]**2)\"}\n")],
+    "p2c": ("planar2", [(IMPEDANCE, "commands:\n  k: {default: 1.0, min: 0.1, max: 4.0}\n"
+                                    "impedance:\n  M: 1.5\n  B: 20.0\n"
+                                    "  K: {potential: \"k*200*(e[0]**2 + e[1]**2)\"}\n")],
             stages_text()),
     # not affine in k (the bisection), B a matrix of a second command (the refill reads it)
-    "p2q": (PLANAR2, [(IMPEDANCE, "commands:\n  k: {default: 1.0, min: 0.1, max: 4.0}\n"
-                                  "  b: {default: 1.0, min: 0.2, max: 2.0}\n"
-                                  "impedance:\n  M: 1.5\n  B: \"20*b\"\n"
-                                  "  K: {potential: \"k**2*200*(e[0]**2 + e[1]**2)\"}\n")],
+    "p2q": ("planar2", [(IMPEDANCE, "commands:\n  k: {default: 1.0, min: 0.1, max: 4.0}\n"
+                                    "  b: {default: 1.0, min: 0.2, max: 2.0}\n"
+                                    "impedance:\n  M: 1.5\n  B: \"20*b\"\n"
+                                    "  K: {potential: \"k**2*200*(e[0]**2 + e[1]**2)\"}\n")],
             stages_text(tank=(0.2, 0.05, 0.4), rate=500.0)),
     # square planar_pose arm, run-time M, B, K, torque limits: the angle in the refill
-    "a3rt": (ARM3, [("task: planar", "task: planar_pose"),
-                    ("null_space:\n  K: 20.0\n  B: 5.0\n  q_rest: [0.0, 1.2, 0.8]\n", ""),
-                    ("  M: 2.0\n  B: 30.0\n  K: 300.0\n",
-                     "  M: 2.0\n  B: 30.0\n  K: 300.0\n  runtime: [M, B, K]\n")],
+    "a3rt": ("arm3_planar", [
+        ("task: planar", "task: planar_pose"),
+        ("null_space:\n  K: 20.0\n  B: 5.0\n  q_rest: [0.0, 1.2, 0.8]\n", ""),
+        ("  M: 2.0\n  B: 30.0\n  K: 300.0\n",
+         "  M: 2.0\n  B: 30.0\n  K: 300.0\n  runtime: [M, B, K]\n")],
              stages_text(tank=(1.0, 0.2, 2.0), rate=2000.0, tau=0.02, max_dt=0.005)
              + "torque_limits: [400.0, 300.0, 60.0]\n"),
     # a pose arm with a run-time B that couples the rows: the refill's Schur complement
-    "u5b": (UR5, [("\nurdf: urdf/ur5_robot.urdf",
-                   f"\nurdf: {ROOT / 'specs' / 'urdf' / 'ur5_robot.urdf'}"),
-                  ("  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]",
-                   "  runtime: [B]\n  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]")],
+    "u5b": ("ur5", [("  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]",
+                     "  runtime: [B]\n  K: [800.0, 800.0, 800.0, 40.0, 40.0, 40.0]")],
             stages_text(tank=(2.0, 0.1, 5.0))),
     # redundant (no LU kernel), a dissipation-form B (no refill), no filter, no max_dt
-    "a3d": (ARM3, [("  B: 30.0\n", "  B: {dissipation: \"15*(de[0]**2 + de[1]**2)\"}\n")],
+    "a3d": ("arm3_planar",
+            [("  B: 30.0\n", "  B: {dissipation: \"15*(de[0]**2 + de[1]**2)\"}\n")],
             stages_text(tau=None, max_dt=None)),
 }
 
 
 def variant_path(folder, name):
-    """Write variant ``name`` of VARIANTS into ``folder``; returns its path."""
-    base, replacements, extra = VARIANTS[name]
-    text = base
-    for old, new in replacements:
-        assert old in text, old
-        text = text.replace(old, new, 1)
-    first = text.index("name: ")
-    end = text.index("\n", first)
-    text = text[:first] + f"name: {name}" + text[end:]
-    path = folder / f"{name}.yaml"
-    path.write_text(text.rstrip("\n") + "\n" + extra)
-    return path
+    """Write variant ``name`` of VARIANTS into ``folder`` (support.specs.variant); returns
+    its path."""
+    base, edits, extra = VARIANTS[name]
+    return variant(folder, base, name, edits, append=extra)
 
 
 class Stepped:
