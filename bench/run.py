@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from cases import spec_text  # noqa: E402
+from support.specs import spec_text  # noqa: E402
 from harness import write_harness  # noqa: E402
 from straightforward import straightforward_law  # noqa: E402
 
@@ -310,7 +310,7 @@ def scaling(rng, rounds, counted=COUNTED_MAX):
     tool), so each step adds one joint and nothing else changes. Chains of 2..12 joints
     are compiled and timed; up to ``counted`` (at most 24) only generated and counted.
     For redundant chains, also the instructions of the law with each of its forms alone."""
-    from arms import random_spec, write_spec
+    from support.arms import random_spec, write_spec
 
     for task in ("position", "pose"):
         m = {"position": 3, "pose": 6}[task]

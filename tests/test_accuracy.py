@@ -1,26 +1,25 @@
 """The redundant impedance law just above its singularity threshold, against a 40-digit
-reference (tests/mpref.py): every form the law may be built with, and the generated C.
+reference (tests/support/mpref.py): every form the law may be built with, and the generated C.
 
 Near a singularity the law's measure μ = min|R_ii|/max|R_ii| (QR of Jᵀ) is small and
 κ(J) ≈ 1/μ: a form that went through J·I⁻¹·Jᵀ squared that (κ² ≈ 1e7–1e8 at
 μ = 1.2e-4..1e-3) and lost up to 5e-7 of |tau|; the forms on an orthonormal basis of J's
 rows lose about κ·ε ≈ 1e-12 (measured: within 3e-11 on these arms).
 
-Tolerance: 1e-9 of max(|tau|∞, 1 N·m), as in tests/cases.py: the reference is exact to
+Tolerance: 1e-9 of max(|tau|∞, 1 N·m), as in tests/support/cases.py: the reference is exact to
 far below double rounding, so what is left is the law's own rounding, κ(J)·κ(I)·ε at most
 (about 1e-10 here); the floor of one SI unit judges a torque that is small in exact
 arithmetic against the rounding of the terms it is made of, not against itself.
 """
 
-import shutil
 from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-import mpref
-from arms import random_spec, random_x0, write_spec
+from support import mpref
+from support.arms import random_spec, random_x0, write_spec
 from impgen import law as law_mod, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
@@ -92,7 +91,7 @@ def forms(spec, md, monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+@pytest.mark.cc
 @pytest.mark.parametrize("index", range(len(ARMS)),
                          ids=[f"{n}{task}{'_ns' if ns else ''}" for n, task, ns in ARMS])
 def test_redundant_law_near_singular(index, tmp_path, monkeypatch):
@@ -126,8 +125,9 @@ def test_redundant_law_near_singular(index, tmp_path, monkeypatch):
         assert status == 0 and err <= RTOL, ("C", err)
 
 
-@pytest.mark.parametrize("n, task, posture", [(3, "position", False), (7, "pose", True),
-                                              (5, "planar_pose", True), (6, "pose", False)])
+@pytest.mark.parametrize("n, task, posture", [
+    (3, "position", False), (7, "pose", True), (5, "planar_pose", True),
+    pytest.param(6, "pose", False, marks=pytest.mark.slow)])
 def test_mpref_agrees_with_reference(tmp_path, n, task, posture):
     """The 40-digit reference itself against the double reference (different algorithms
     for C and for the redundant law) on regular states, square and redundant arms."""

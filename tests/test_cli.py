@@ -19,7 +19,7 @@ from impgen import BuildError, ImpgenError, SpecError
 from impgen.cli import simulate as simulate_cli
 from impgen.__main__ import EXIT_INPUT, EXIT_INTERNAL, main
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 PLANAR2 = str(ROOT / "specs" / "planar2.yaml")
 
 
@@ -212,6 +212,7 @@ def _impgen(*argv, cwd=ROOT):
                           capture_output=True)
 
 
+@pytest.mark.slow  # four interpreters
 def test_non_utf8_file_names(tmp_path):
     spec = tmp_path / os.fsdecode(b"arm\xff.yaml")
     spec.write_bytes(Path(PLANAR2).read_bytes())
@@ -254,6 +255,8 @@ def test_spec_warning_is_one_line_with_file_and_line(monkeypatch, capsys):
                        "position limits\n")
 
 
+@pytest.mark.slow  # compiles and simulates
+@pytest.mark.cc
 def test_a_list_may_start_negative(capsys):
     """``--q-init -0.3,1.2`` and ``--q -0.5,1`` without '=' (issue 15, item 6): argparse
     alone takes such a token for an option."""

@@ -16,17 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import load
-from impgen.firmware.toolchain import CORES
 from impgen.pipeline import compile_spec
 
 cmake_pkg = pytest.importorskip("cmake")
 CMAKE = str(Path(cmake_pkg.CMAKE_BIN_DIR) / "cmake")
 EXAMPLE = ROOT / "examples" / "cmake"
 TOOLCHAINS = EXAMPLE / "toolchains"
-pytestmark = [pytest.mark.skipif(shutil.which("cc") is None or shutil.which("c++") is None,
-                                 reason="no C or C++ compiler"),
+pytestmark = [pytest.mark.cc, pytest.mark.cxx,
               pytest.mark.slow]  # each configure detects the compilers: seconds
 
 
@@ -123,7 +121,7 @@ def _check_m4f_objects(build):
     """The objects of the cross build: FPv4-SP code in single precision (the M4F's
     Tag_FP_arch), no math library, no software floating point."""
     from impgen.firmware.elf import read_object
-    from impgen.firmware.toolchain import LIBM
+    from impgen.firmware.toolchain import CORES, LIBM
 
     objects = {p.name: read_object(p) for p in build.rglob("*.c.o*")
                if p.suffix in (".o", ".obj")}
@@ -136,8 +134,8 @@ def _check_m4f_objects(build):
         assert info.undefined - {"memset", "memcpy", "planar2_impedance"} == set(), info.undefined
 
 
+@pytest.mark.zig
 def test_cross_compile_m4f_with_zig(planar2_float, tmp_path):
-    pytest.importorskip("ziglang")
     build = tmp_path / "m4f"
     _configure_and_build(build, f"-DPLANAR2_DIR={planar2_float}", "-DCMAKE_BUILD_TYPE=Release",
                          f"-DCMAKE_TOOLCHAIN_FILE={TOOLCHAINS / 'zig-m4f.cmake'}",

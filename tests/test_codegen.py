@@ -16,11 +16,10 @@ from impgen.spec import read as spec_mod
 from impgen.codegen import text as ctext
 from impgen.runtime.compiler import CFLAGS
 
-from cases import tiered
+from support.cases import tiered
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
-needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
 def _render(path):
@@ -40,6 +39,7 @@ def test_committed_generated_is_current(path):
             f"{committed} is stale: run `make generated` and commit the result")
 
 
+@pytest.mark.slow  # two interpreters compile planar2
 def test_byte_identical_across_processes(tmp_path):
     """Two fresh interpreters (different hash seeds) write the same bytes."""
     spec = ROOT / "specs" / "planar2.yaml"
@@ -53,8 +53,8 @@ def test_byte_identical_across_processes(tmp_path):
     assert outs[0] == outs[1] and len(outs[0]) == 6
 
 
-@needs_cc
-@pytest.mark.parametrize("path", tiered(SPECS))
+@pytest.mark.cc
+@pytest.mark.parametrize("path", tiered(SPECS, quick=("planar2",)))
 def test_strict_c99_no_state_bounded_stack(path, tmp_path):
     name = spec_mod.load(path).name
     folder = ROOT / "generated" / name
@@ -113,9 +113,8 @@ def test_manifest_and_header_document_every_argument(path):
             assert f"#define {spec.name.upper()}_{info['name']} {code} " in header
 
 
+@pytest.mark.cc
 def test_makefile_fragment_builds_a_program(tmp_path):
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
     folder = ROOT / "generated" / "planar2"
     (tmp_path / "main.c").write_text(
         '#include "planar2.h"\nint main(void) { double q[2] = {0.1, 0.2}, x0[2] = {0.5, 0.3},'
@@ -148,7 +147,7 @@ def test_sincos_constants_are_derived():
         assert (mantissa * 2 ** 33).is_integer()
 
 
-@needs_cc
+@pytest.mark.cc
 def test_sincos_accuracy(tmp_path):
     """Within 2 ulp-ish (3e-16 absolute) of the C library over the range joints use."""
     src = tmp_path / "sc.c"
@@ -223,7 +222,7 @@ def test_status_ints_leave_the_number_statements_as_they_were():
                                     status=1)
 
 
-@needs_cc
+@pytest.mark.cc
 def test_status_ints_compute_the_status(tmp_path):
     """The int status of :func:`_status_function` equals CasADi's on states that reach
     each branch (floats, so that both builds compare the same numbers), double and float."""

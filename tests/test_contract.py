@@ -21,7 +21,7 @@ from impgen.arm import model
 from impgen.spec import read as spec_mod
 from impgen.spec.sources import resolve
 
-from cases import ROOT, tiered
+from support.cases import ROOT, tiered
 
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 
@@ -95,7 +95,7 @@ def _gain(value, m, task=None):
     return np.diag(a).tolist() if a.ndim == 1 else a.tolist()
 
 
-@pytest.mark.parametrize("path", tiered(SPECS))
+@pytest.mark.parametrize("path", tiered(SPECS, quick=("planar2",)))
 def test_manifest_states_the_compiled_in_constants(path):
     spec, manifest, _ = _files(path)
     doc = yaml.safe_load(path.read_text())
@@ -142,7 +142,7 @@ def test_manifest_states_the_compiled_in_constants(path):
         assert "null_space" not in manifest
 
 
-@pytest.mark.parametrize("path", tiered(SPECS))
+@pytest.mark.parametrize("path", tiered(SPECS, quick=("planar2",)))
 def test_header_states_the_contract(path):
     spec, manifest, header = _files(path)
     top = header[:header.index("*/")]
@@ -170,6 +170,7 @@ def test_header_states_the_contract(path):
         assert f"state i reads and writes {strides};" in batch, fn["name"]
 
 
+@pytest.mark.cc
 def test_batch_strides_are_what_the_header_says(tmp_path):
     """Three states through planar2_impedance_batch, laid out as the header's strides
     say, give the three single calls' results (so the comment is the layout)."""

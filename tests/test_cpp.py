@@ -7,21 +7,19 @@ against the C header's own prototypes and the manifest's status names."""
 
 import json
 import math
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import load
 from impgen.contracts import REGISTRY
 from impgen.pipeline import compile_spec
 from impgen.spec import read as spec_mod
 from impgen.spec import sampling
 
-pytestmark = pytest.mark.skipif(shutil.which("g++") is None or shutil.which("cc") is None,
-                                reason="no g++ or cc")
+pytestmark = [pytest.mark.cc, pytest.mark.cxx]
 # The flags the issue names, then the ones a ros2_control package adds (ros2_controllers:
 # conversion and shadowing as errors), and no exceptions or RTTI as in firmware.
 CXXFLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion",

@@ -6,7 +6,7 @@ deprecated ';' alias."""
 import numpy as np
 import pytest
 
-from cases import close
+from support.cases import close
 from impgen.errors import ImpgenError
 from impgen.spec import matrix
 from impgen.spec.matrix import DEFINITE, SEMIDEFINITE

@@ -7,12 +7,12 @@ and the building block momentum_terms.
   the generated C of the example arms, to 1e-9 (cases.py: different algorithms).
 - The step's C against impgen.verify.refobserver (the update again in numpy, on the
   reference's own p, Cᵀ·qd, S, V and an SVD least squares) inside refstep, over traces of
-  good and bad inputs (tests/steps.py): tau, tau_ext, f_ext and every state field within
+  good and bad inputs (tests/support/steps.py): tau, tau_ext, f_ext and every state field within
   RTOL, the same statuses, the state finite after every bad input. RTOL = 1e-12 relative
   (floored at one SI unit) as tests/test_step.py: the update divides a difference of
   momenta by dt (1e-3 s), which turns the rounding of p (1e-16 relative) into 1e-13 of r,
   and the filter does not accumulate it (a convex combination per tick).
-- Closed loop, the step on a plant (tests/observers.py; impgen's eq. 14, and MuJoCo with
+- Closed loop, the step on a plant (tests/support/observers.py; impgen's eq. 14, and MuJoCo with
   the push applied by xfrc_applied and the truth from MuJoCo's own site Jacobian): after
   5/K_O s of a constant push tau_ext and f_ext within 1 % of the truth (the filter leaves
   e^-5 = 0.67 % of a step; the variants' stiff target keeps J'.F within 1e-4 of constant, so
@@ -23,12 +23,12 @@ and the building block momentum_terms.
 """
 
 import re
-import shutil
 
 import numpy as np
 import pytest
 
-from cases import ROOT, close, states
+from support.arms import states
+from support.cases import ROOT, close
 from impgen import SpecError, load
 from impgen.arm import dynamics, model as model_mod
 from impgen.arm.kinematics import Arm
@@ -36,12 +36,12 @@ from impgen.spec import read as spec_mod
 from impgen.spec.read import loads
 from impgen.verify import reference
 from impgen.sim.scenario import default_q_init
-import observers as obs_mod
-from observers import GAIN, RATE, Observed
-from randarm import random_model
-from steps import ARM3, PLANAR2, Stepped, stages_text, trace
+from support import observers as obs_mod
+from support.observers import GAIN, RATE, Observed
+from support.arms import random_model
+from support.steps import ARM3, PLANAR2, Stepped, stages_text, trace
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 RTOL = 1e-12  # module docstring
 OBSERVER_FIELDS = ("observer_valid", "observer_p", "observer_beta", "observer_r",
                    "observer_f")
@@ -123,7 +123,7 @@ def test_momentum_terms_in_c(name):
 
 # ---------------------------------------------------------------- C against refobserver
 
-VARIANTS = {  # name: spec text (tests/steps.py's arms with an observer)
+VARIANTS = {  # name: spec text (tests/support/steps.py's arms with an observer)
     # every stage beside it: the observer integrates the rate-limited torque
     "p2obs": PLANAR2 + stages_text() + "  observer: {gain: [50.0, 80.0]}\n",
     # redundant (m < n, the QR's singular rule), f_ext fed to the law
@@ -148,7 +148,7 @@ def _close(a, b):
 
 
 def run_trace(arm, ref, rng, steps, bad=0.03, source=trace):
-    """The C and ``ref`` over one trace (tests/steps.py's ``trace``, or a closed loop,
+    """The C and ``ref`` over one trace (tests/support/steps.py's ``trace``, or a closed loop,
     observers.closed_trace, which gets the C's torque back): statuses equal, tau, tau_ext,
     f_ext and every field within RTOL on every tick, the state finite after a bad input;
     now and then an observer field of both states corrupted (BAD_STATE) and step_init
@@ -198,7 +198,8 @@ def _send(ticks, tau):
         return None
 
 
-@pytest.mark.parametrize("ticks", [1000, pytest.param(10_000, marks=pytest.mark.slow)])
+@pytest.mark.slow  # compiles both variants, long traces
+@pytest.mark.parametrize("ticks", [1000, 10_000])
 def test_trace_against_refobserver(stepped, ticks):
     """Planar2 with every stage and a per-joint gain; the law is the C's stateless
     impedance (tests/test_law.py checks it against the reference), the observer
@@ -212,6 +213,7 @@ def test_trace_against_refobserver(stepped, ticks):
     assert biggest > 1.0  # the traces are not physical: tau_ext is what the motion needs
 
 
+@pytest.mark.slow
 def test_redundant_fed_trace_through_the_reference_law(stepped):
     """The redundant arm with f_ext fed as F_int, in closed loop under a push (a fed law on
     made-up motion feeds its own torque back as an external one, without the arm's
@@ -228,6 +230,7 @@ def test_redundant_fed_trace_through_the_reference_law(stepped):
     assert 1.0 < biggest < 100.0, biggest  # the push's torque, and no runaway
 
 
+@pytest.mark.slow  # the stepped fixture compiles both variants
 def test_outputs_header_and_manifest(stepped):
     """The step's outputs after tau, in the prototype, the manifest and Python; the state
     fields; a held step keeps the estimate and restarts the integral."""
@@ -313,12 +316,13 @@ def planar(tmp_path_factory):
         "soft_feed": ("planar2", {"stiff": False, "feed": True})})
 
 
+@pytest.mark.slow  # a closed-loop run
 def test_planar2_push_impgen_plant(planar):
     check_push(_push_run(planar["obs"], "impgen"))
 
 
+@pytest.mark.mujoco
 def test_planar2_push_mujoco_xfrc(planar):
-    pytest.importorskip("mujoco")
     check_push(_push_run(planar["obs"], "mujoco"))
 
 
@@ -333,6 +337,7 @@ def no_push_bound(run, dt=1.0 / RATE):
     return 2 * dt ** 2 / 12 * second + 1e-9
 
 
+@pytest.mark.slow  # a closed-loop run
 def test_planar2_no_push_below_the_bound(planar):
     """A step of X0 and no environment: the arm moves fast, β changes, no torque enters."""
     arm = planar["obs"]
@@ -344,6 +349,7 @@ def test_planar2_no_push_below_the_bound(planar):
     assert np.abs(run.qd).max() > 0.5  # it did move
 
 
+@pytest.mark.slow  # a closed-loop run
 def test_planar2_unmodelled_friction_is_estimated(planar):
     """A plant with 0.3 N·m·s/rad more viscous friction per joint than the model: tau_ext
     is that friction torque −0.3·qd, through the observer's own filter, within the no-push
@@ -369,6 +375,7 @@ def test_planar2_unmodelled_friction_is_estimated(planar):
 @pytest.mark.parametrize("sensed, fed", [pytest.param("soft", "soft_feed",
                                                       marks=pytest.mark.slow),
                                          ("obs", "feed")])
+@pytest.mark.slow  # closed-loop runs
 def test_planar2_wall_fed_estimate_as_sensed(planar, sensed, fed):
     """The wall scenario: the step fed its own f_ext (no sensor) ends at the contact force
     of the step given the wall's force as f_int, within 2 %; with the spec's own target
@@ -392,25 +399,21 @@ def big(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("plant", ["impgen", "mujoco"])
+@pytest.mark.parametrize("plant", ["impgen", pytest.param("mujoco", marks=pytest.mark.mujoco)])
 @pytest.mark.parametrize("arm", ["ur5", "panda"])
 def test_push_ur5_panda(big, arm, plant):
     """UR5 (square, pose, the LU kernel's Jacobian frame) and Panda (redundant, a posture
     impedance in the null space)."""
-    if plant == "mujoco":
-        pytest.importorskip("mujoco")
     check_push(_push_run(big[arm], plant))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("plant", ["impgen", "mujoco"])
+@pytest.mark.parametrize("plant", ["impgen", pytest.param("mujoco", marks=pytest.mark.mujoco)])
 @pytest.mark.parametrize("arm", ["ur5", "panda"])
 def test_no_push_ur5_panda(big, arm, plant):
     """No environment, a step of X0 (position and orientation): |tau_ext| under the bound;
     in MuJoCo plus 1e-6 of the torque (its model is the arm's with masses floored at 1e-9,
     impgen.sim.mjcf.realisable)."""
-    if plant == "mujoco":
-        pytest.importorskip("mujoco")
     arm = big[arm]
     sc = obs_mod.scenario(arm, "step", default_q_init(arm.spec, arm.model))
     run = obs_mod.run(arm, obs_mod.impgen_plant(arm, sc) if plant == "impgen"
@@ -431,10 +434,10 @@ def test_ur5_wall_fed_estimate_as_sensed(big):
 
 
 @pytest.mark.slow
+@pytest.mark.mujoco
 def test_mujoco_unmodelled_friction(planar):
     """MuJoCo with 0.3 N·m·s/rad of joint damping the model lacks (qfrc_applied): tau_ext
     is that friction, filtered, as on impgen's plant."""
-    pytest.importorskip("mujoco")
     arm, extra = planar["obs"], 0.3
     sc = obs_mod.scenario(arm, "step", default_q_init(arm.spec, arm.model))
     run = obs_mod.run(arm, obs_mod.mujoco_plant(arm, sc, extra_damping=extra), sc, 0.5)
@@ -521,6 +524,7 @@ def test_ur5_observer_step_on_the_m4f(tmp_path):
     assert stack <= 2048, stack
 
 
+@pytest.mark.slow  # the stepped fixture compiles both variants
 def test_singular_j_gives_no_wrench(stepped):
     """planar2 stretched (q2 = 0, J singular): the step says SINGULAR, tau_ext is the
     estimate all the same, f_ext is 0 (no wrench explains it), as in the reference."""

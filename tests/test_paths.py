@@ -8,7 +8,7 @@ import pytest
 from impgen import ImpgenError, codegen, pipeline
 from impgen.paths import check_output_dir, check_output_file, replace_files
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 PLANAR2 = ROOT / "specs" / "planar2.yaml"
 
 
@@ -121,6 +121,7 @@ def test_write_keeps_other_files_of_the_folder(tmp_path):
     assert (out / "notes.txt").read_text() == "mine\n"
 
 
+@pytest.mark.slow  # compiles twice
 def test_failed_compile_keeps_earlier_output_and_leaves_no_folder(tmp_path, monkeypatch):
     out = tmp_path / "gen"
     written = pipeline.compile_spec(PLANAR2, out)

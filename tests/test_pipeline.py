@@ -5,13 +5,12 @@ output folder once. Counted by wrapping the one function that does each."""
 import pytest
 
 import impgen
-from conftest import needs_cc
 from impgen import paths, pipeline
 from impgen.__main__ import main
 from impgen.spec import Spec, expr
 from impgen.spec import read as spec_read
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT
 
 PLANAR2 = ROOT / "specs" / "planar2.yaml"
 NONLINEAR = ROOT / "specs" / "planar2_nonlinear.yaml"  # K: a force of 2 expressions
@@ -71,7 +70,8 @@ def test_a_spec_read_is_not_read_again(tmp_path, monkeypatch):
     assert isinstance(pipeline.read(NONLINEAR), Spec) and len(reads) == 1
 
 
-@needs_cc()
+@pytest.mark.cc
+@pytest.mark.slow  # compiles
 def test_load_of_a_spec_reads_it_once(tmp_path, counts):
     ctl = impgen.load(str(NONLINEAR), out_dir=tmp_path / "gen")  # compiled: a fresh folder
     reads, parses, out_checks = counts
@@ -83,14 +83,16 @@ def test_load_of_a_spec_reads_it_once(tmp_path, counts):
     assert len(reads) == 2
 
 
-@needs_cc()
+@pytest.mark.cc
+@pytest.mark.slow  # compiles
 def test_simulate_reads_once(counts, capsys):
     assert main(["simulate", str(NONLINEAR), "--duration", "0.01"]) == 0
     reads, parses, _ = counts
     assert (len(reads), len(parses)) == (1, EXPRESSIONS)
 
 
-@needs_cc()
+@pytest.mark.cc
+@pytest.mark.slow  # compiles
 def test_precision_reads_once(counts, capsys):
     """Two builds (double and single) of the one Spec read."""
     assert main(["precision", str(PLANAR2), "--states", "10"]) == 0

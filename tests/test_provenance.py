@@ -11,7 +11,7 @@ from impgen.arm import model
 from impgen.codegen import provenance
 from impgen.spec import read as spec_mod
 
-from cases import ROOT, tiered
+from support.cases import ROOT, tiered
 
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 

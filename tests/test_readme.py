@@ -10,7 +10,7 @@ import pytest
 
 from impgen.__main__ import get_argument_parser
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 
 _SPEC = importlib.util.spec_from_file_location("ci_readme", ROOT / ".ci" / "readme.py")
 ci_readme = importlib.util.module_from_spec(_SPEC)

@@ -7,14 +7,15 @@ import shutil
 import numpy as np
 import pytest
 
-import holdref
+from support import holdref
 from impgen import StatusError, load
 from impgen.arm import model as model_mod
 from impgen.verify import reference as ref
 from impgen.spec import read as spec_mod
 
-from cases import ROOT, close, spec_text  # noqa: E402
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+from support.cases import ROOT, close  # noqa: E402
+from support.specs import edited, variant  # noqa: E402
+pytestmark = pytest.mark.cc
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +75,7 @@ def test_singular_jacobian_falls_back(planar2):
     assert status2 == 0 and np.all(np.abs(tau2) < 1e6)
 
 
+@pytest.mark.slow  # builds the Puma's C
 def test_pose_statuses(puma):
     q = np.array([0.1, 0.4, -0.3, 0.2, 0.5, -0.1])
     fn = puma.functions["stiffness"]
@@ -110,10 +112,7 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
     checks inputs after computing; a missed element would leak NaNs or a wrong status),
     on a pose arm with run-time M, B, K; the outputs are zero, except a law's torque,
     which is the safe hold when q and qd are finite. The extreme finite doubles pass."""
-    text = spec_text("ur5").replace(
-        "impedance:", "impedance:\n  runtime: [M, B, K]", 1).replace("name: ur5", "name: ur5rt", 1)
-    path = tmp_path / "ur5rt.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "ur5", "ur5rt", runtime=("M", "B", "K"))
     ctl = load(path, out_dir=tmp_path / "gen")
     spec = spec_mod.load(path)
     md = model_mod.build(spec)
@@ -143,11 +142,9 @@ def test_every_nonfinite_input_element_is_caught(tmp_path):
             assert fn.call(*args)[-1] != 1, (fn.name, extreme)
 
 
+@pytest.mark.slow  # compiles a variant
 def test_runtime_impedance_not_positive_definite(tmp_path):
-    text = (ROOT / "specs" / "planar2.yaml").read_text().replace(
-        "K: 400.0   # N/m", "K: 400.0\n  runtime: [M]").replace("name: planar2", "name: rt")
-    path = tmp_path / "rt.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "planar2", "rt", runtime=("M",))
     ctl = load(path, out_dir=tmp_path / "gen")
     args = ([0.3, 0.8], [0.0, 0.0], [0.5, 0.3], [0, 0], [0, 0])
     tau, status = ctl.functions["impedance"].call(*args, M=np.diag([1.5, 1.5]))
@@ -172,6 +169,7 @@ def test_reentrant_from_threads(planar2):
     assert all(np.array_equal(a, b) for a, b in zip(serial, par))
 
 
+@pytest.mark.slow  # builds the Puma's C
 def test_batch_entry_point_matches_single_calls(puma):
     rng = np.random.default_rng(5)
     fn = puma.functions["stiffness_damping"]
@@ -188,17 +186,17 @@ def test_batch_entry_point_matches_single_calls(puma):
     assert status[7] == 2 and close(tau[7], hold) and np.count_nonzero(status) == 1
 
 
+@pytest.mark.slow  # compiles planar2 twice
 def test_load_recompiles_a_changed_spec(tmp_path):
-    text = (ROOT / "specs" / "planar2.yaml").read_text()
-    path = tmp_path / "arm.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "planar2")
     args = ([0.3, 0.8], [0.5, 0.3])
     first = load(path, out_dir=tmp_path / "gen").stiffness(*args)
-    path.write_text(text.replace("K: 400.0", "K: 800.0"))
+    path.write_text(edited(path.read_text(), [("K: 400.0", "K: 800.0")]))
     second = load(path, out_dir=tmp_path / "gen").stiffness(*args)
     assert not np.allclose(first, second)
 
 
+@pytest.mark.slow  # four interpreters on a copy of the package
 def test_generator_id_covers_subpackages_and_templates(tmp_path):
     """A cached compile is keyed by every source impgen generates from, not only the
     top-level modules: a changed C template or subpackage module gives a new id."""
@@ -223,6 +221,7 @@ def test_generator_id_covers_subpackages_and_templates(tmp_path):
     assert len(set(ids)) == len(ids), ids
 
 
+@pytest.mark.slow  # compiles planar2 in float
 def test_functions_explain_themselves(planar2, tmp_path):
     """help() and inspect.signature show each function's own arguments (shape, unit, frame),
     outputs and statuses, read from the manifest; repr names arm, precision and functions."""

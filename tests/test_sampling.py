@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen.contracts import JointKind, Task
 from impgen.errors import ImpgenError
 from impgen.spec import read as spec_mod, sampling

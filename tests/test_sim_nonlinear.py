@@ -17,7 +17,6 @@ Tolerances:
   as tests/test_mujoco.py (measured ~1e-14).
 """
 
-import shutil
 
 import numpy as np
 import pytest
@@ -31,9 +30,10 @@ from impgen.spec.commands import command_vector
 from impgen.sim.parameters import impedance
 from impgen.sim.target import run_target
 
-from cases import ROOT
+from support.cases import ROOT
+from support.specs import variant
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 PLANAR = ROOT / "specs" / "planar2_nonlinear.yaml"
 UR5 = ROOT / "specs" / "ur5_nonlinear.yaml"
 RTOL = 1e-12
@@ -77,12 +77,9 @@ def test_matrix_of_commands(tmp_path):
     K(c)·e + B·de, its stiffness K(c); analyze reports K(c) as the local stiffness."""
     from impgen.analysis import local_stiffness
 
-    text = (ROOT / "specs" / "planar2.yaml").read_text()
-    text = text.replace("name: planar2", "name: planar2_matrix").replace(
-        "  K: 400.0   # N/m", '  K: ["400*k_scale", 100]').replace(
-        "impedance:", "commands:\n  k_scale: {default: 1.0, min: 0.5, max: 3.0}\nimpedance:")
-    path = tmp_path / "planar2_matrix.yaml"
-    path.write_text(text)
+    path = variant(tmp_path, "planar2", "planar2_matrix",
+                   [("  K: 400.0   # N/m", '  K: ["400*k_scale", 100]')],
+                   append="commands:\n  k_scale: {default: 1.0, min: 0.5, max: 3.0}\n")
     spec = spec_mod.load(path)
     _, tgt = impedance(spec, commands={"k_scale": 2.0})
     assert not tgt.linear
@@ -170,8 +167,8 @@ def test_force_limited_spring_saturates_on_the_wall():
 
 
 @pytest.mark.slow
+@pytest.mark.mujoco
 def test_mujoco_plant_runs_the_nonlinear_law():
-    pytest.importorskip("mujoco")
     kw = dict(scenario="step", duration=1.0, rate=1000.0, commands={"f_max": 10.0})
     mj = simulate(PLANAR, plant="mujoco", **kw)
     ours = simulate(PLANAR, plant="impgen", **kw)

@@ -1,6 +1,6 @@
 """The pump in the closed loop (docs/simulate.md, "The pump and the energy budget"):
 `impgen simulate`'s pump scenarios on lightly damped targets with a commanded stiffness
-(tests/pumps.py), the stateful step in the loop, and the energy budget.
+(tests/support/pumps.py), the stateful step in the loop, and the energy budget.
 
 - The target model with its own step, integrated with the state (RK4 at its accuracy step,
   the port's energy with it): with the tank, H + T never exceeds H(0) + T(0) + port by more
@@ -17,20 +17,19 @@
 tests/test_step_tank.py runs the randomized switching runs on the target model; `make
 bench-tank` their 10^4 and the closed-loop table of the measured excesses."""
 
-import shutil
 from functools import lru_cache
 
 import numpy as np
 import pytest
 
-import pumps
+from support import pumps
 from impgen.__main__ import main
 from impgen.contracts import Status
 from impgen.errors import ImpgenError
 from impgen.sim import simulate
-from cases import ROOT
+from support.cases import ROOT
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 EXCESS = 1e-9
 HOLD = 0.10
 FOLDER = None
@@ -45,7 +44,7 @@ def folder(tmp_path_factory):
 
 
 def run(name, tank=True, scenario="pump", plant="impgen", pump=None, **options):
-    """simulate() of variant ``name`` of tests/pumps.py (``pump``: (low, high) or None),
+    """simulate() of variant ``name`` of tests/support/pumps.py (``pump``: (low, high) or None),
     cached per module."""
     return _run(name, tank, scenario, plant, pump, tuple(sorted(options.items())))
 
@@ -86,15 +85,13 @@ def test_the_tank_keeps_the_target_passive(scenario):
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario,plant,pump", [
     ("pump", "impgen", None), ("pump", "impgen", (4.0, 4.0)), ("pump_wall", "impgen", None),
-    ("pump", "mujoco", None)])
+    pytest.param("pump", "mujoco", None, marks=pytest.mark.mujoco)])
 def test_the_closed_loop_excess_is_the_holds(scenario, plant, pump):
     """The arm's excess is the zero-order hold's, as predicted, with the pump and with
     constant commands (pump 4, 4: k held at its high value after the first, tank-limited
     ticks); and the pump's is below that constant run's. Against the wall the hold's
     prediction is an upper bound (the wall's damper force jumps at contact, which the
     first-order prediction does not follow: measured excess 1.1e-2 J, predicted 2.1e-2)."""
-    if plant == "mujoco":
-        pytest.importorskip("mujoco")
     r = run("planar2", scenario=scenario, plant=plant, pump=pump, **P2)
     b = r.budget
     scale = np.max(np.abs(b.hold))
@@ -111,8 +108,8 @@ def test_the_closed_loop_excess_is_the_holds(scenario, plant, pump):
 
 
 @pytest.mark.slow
+@pytest.mark.mujoco
 def test_mujoco_runs_the_same_step():
-    pytest.importorskip("mujoco")
     mj, ours = run("planar2", scenario="pump", plant="mujoco", **P2), run("planar2",
                                                                            scenario="pump", **P2)
     assert np.max(np.abs(mj.arm.p - ours.arm.p)) < 1e-9 * mj.deviation.excursion["position"]
@@ -144,8 +141,8 @@ def test_ur5_the_tank_keeps_the_target_passive():
 
 
 @pytest.mark.slow
+@pytest.mark.mujoco
 def test_ur5_mujoco_and_without_the_tank():
-    pytest.importorskip("mujoco")
     mj = run("ur5", scenario="pump", plant="mujoco", **U5)
     b = mj.budget
     assert np.all(b.excess <= b.hold + HOLD * np.max(np.abs(b.hold)))
@@ -156,6 +153,7 @@ def test_ur5_mujoco_and_without_the_tank():
     assert grown.target_budget.relative > 0.5, grown.target_budget.relative
 
 
+@pytest.mark.slow  # closed-loop runs
 def test_commands_from_a_trajectory(tmp_path):
     """A k column: linear between samples, the controller's request at each tick, the
     filter's output applied; an out-of-range value names its line; --command of the same
@@ -182,6 +180,7 @@ def test_commands_from_a_trajectory(tmp_path):
         simulate(path, trajectory=unknown, out_dir=tmp_path / "out")
 
 
+@pytest.mark.slow
 def test_refusals(tmp_path):
     path = pumps.write(tmp_path, "planar2")
     out = tmp_path / "out"
@@ -201,6 +200,7 @@ def test_refusals(tmp_path):
         simulate(path, scenario="pump", commands={"k": 2.0}, duration=0.01, out_dir=out)
 
 
+@pytest.mark.slow  # compiles and simulates
 def test_cli_prints_and_writes_the_budget(tmp_path, capsys):
     path = pumps.write(tmp_path, "planar2")
     csv = tmp_path / "run.csv"

@@ -9,7 +9,6 @@ impedance. Tolerances: halving the step moves the end-point by < 1e-4 of the exc
 deviation, ~3e-3 of it, which the test asks to be reported and finite.
 """
 
-import shutil
 import warnings
 
 import numpy as np
@@ -30,8 +29,7 @@ ROBOTS = {  # name: (URDF under example-robot-data's robots/, base link, tip lin
 # 3.8e-5 s for the wall's contact, docs/simulate.md), where explicit RK4 needed sub-µs steps.
 MIN_STEP = 1e-5  # s
 
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
+pytestmark = [pytest.mark.slow, pytest.mark.cc]
 
 
 @pytest.fixture(scope="module")

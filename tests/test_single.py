@@ -10,7 +10,7 @@ uniform within the joint ranges (docs/spec.md) with the smallest singular value 
 least 0.05, qd ±1, x0 the tool pose moved by up to 5 % of the arm's reach along each axis
 (5 cm for a 1 m arm) and 0.3 rad, v0 ±0.2, f_int ±10, tau ±10, and for run-time gains
 random symmetric positive definite M, B, K around the spec's. The bounds held: MEDIAN and
-MAX below.
+MAX (tests/support/cases.py).
 """
 
 import re
@@ -19,11 +19,10 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
 
-from cases import ROOT, tiered
+from support.cases import MAX, MEDIAN, ROOT, tiered
+from support.specs import variant
 from impgen import load
-from impgen.spec.sources import resolve
 from impgen.arm import model as model_mod
 from impgen.verify import precision
 from impgen.spec import read as spec_mod
@@ -33,7 +32,6 @@ ARMS = [ROOT / "specs" / f"{name}.yaml"
         for name in ("planar2", "arm3_planar", "puma560", "ur5", "panda")]
 STATES = 10_000
 SIGMA_MIN = 0.05
-MEDIAN, MAX = 1e-6, 1e-4  # the documented bound (docs/precision.md)
 # Where the max bound is missed (docs/precision.md, "Where the bound is missed"): the two
 # planar demo arms' laws with a stiffness, at the rare states where the torque is small
 # against K·|X|·ε (the rounding of the tool position to float alone gives up to 6e-5
@@ -54,19 +52,7 @@ def errors(double, single, values):
     return precision.compare(double, single, values)
 
 
-def _runtime_variant(path, folder):
-    """The spec at ``path`` with M, B and K read at run time, written into ``folder``."""
-    data = yaml.safe_load(path.read_text())
-    if "urdf" in data:  # relative to the spec's own folder
-        data["urdf"] = str(resolve(data["urdf"], path.parent))
-    data["impedance"]["runtime"] = ["M", "B", "K"]
-    data["name"] = data["name"] + "_rt"
-    out = folder / f"{data['name']}.yaml"
-    out.write_text(yaml.safe_dump(data, sort_keys=False))
-    return out
-
-
-@pytest.fixture(scope="module", params=tiered(ARMS))
+@pytest.fixture(scope="module", params=tiered(ARMS, quick=("planar2",)))
 def builds(request, tmp_path_factory):
     """(spec, model, double Controller, single Controller) of one shipped arm."""
     path = request.param
@@ -78,6 +64,8 @@ def builds(request, tmp_path_factory):
     return spec, model_mod.build(spec), double, load(folder / "single")
 
 
+@pytest.mark.slow  # 10^4 states in both builds
+@pytest.mark.cc
 def test_error_against_double(builds):
     spec, model, double, single = builds
     values = precision.inputs(spec, model, double, np.random.default_rng(13), STATES, SIGMA_MIN)
@@ -90,9 +78,10 @@ def test_error_against_double(builds):
 
 
 @pytest.mark.slow
+@pytest.mark.cc
 def test_error_with_runtime_gains(tmp_path):
     """UR5 with M, B and K at run time: random SPD gains, the same bound."""
-    path = _runtime_variant(ROOT / "specs" / "ur5.yaml", tmp_path)
+    path = variant(tmp_path, "ur5", "ur5_rt", runtime=("M", "B", "K"))
     compile_spec(path, tmp_path / "double")
     compile_spec(path, tmp_path / "single", precision="single")
     spec = spec_mod.load(path)
@@ -107,6 +96,7 @@ def test_error_with_runtime_gains(tmp_path):
         assert np.median(e) <= MEDIAN and e.max() <= MAX, (key, np.median(e), e.max())
 
 
+@pytest.mark.cc
 def test_float_only_and_no_math_library(builds, tmp_path):
     """No double in the C or the header; compiles with -Wdouble-promotion
     -Wfloat-conversion -Werror; an executable calling every function links without -lm."""
@@ -131,6 +121,8 @@ def test_float_only_and_no_math_library(builds, tmp_path):
     subprocess.run([str(exe)], check=True)
 
 
+@pytest.mark.cc
+@pytest.mark.zig
 def test_clang_strict_both_precisions(builds, tmp_path):
     """clang (zig's) is stricter than gcc: a float used as a condition is a
     -Wfloat-conversion warning, an unused static inline function a -Wunused-function one.
@@ -143,6 +135,7 @@ def test_clang_strict_both_precisions(builds, tmp_path):
                         str(tmp_path / f"{build.precision}.o")], check=True)
 
 
+@pytest.mark.cc
 def test_manifest_and_runtime_say_single(builds):
     spec, model, double, single = builds
     assert single.manifest["precision"] == "single"
@@ -159,21 +152,22 @@ def test_manifest_and_runtime_say_single(builds):
     assert np.allclose(x, xd, rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.slow  # three impgen compile commands
 def test_spec_key_and_cli_flag(tmp_path):
     """``precision: single`` in the spec gives the float build; ``--precision`` wins."""
     from impgen.__main__ import main
 
-    spec = tmp_path / "planar2.yaml"
-    spec.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: single\n")
+    spec = variant(tmp_path, "planar2", append="precision: single\n")
     assert main(["compile", str(spec), "-o", str(tmp_path / "a")]) == 0
     assert "float *q" in (tmp_path / "a" / "planar2.h").read_text()
     assert main(["compile", str(spec), "-o", str(tmp_path / "b"), "--precision", "double"]) == 0
     assert "double *q" in (tmp_path / "b" / "planar2.h").read_text()
-    bad = tmp_path / "bad.yaml"
-    bad.write_text((ROOT / "specs" / "planar2.yaml").read_text() + "precision: half\n")
+    bad = variant(tmp_path, "planar2", "bad", append="precision: half\n")
     assert main(["compile", str(bad), "-o", str(tmp_path / "c")]) == 2
 
 
+@pytest.mark.slow  # compiles planar2 in both precisions
+@pytest.mark.cc
 def test_precision_command(capsys):
     """``impgen precision`` measures a spec's float build against its double build: one
     row per function output, figures in the range test_error_against_double holds."""
@@ -191,6 +185,8 @@ def test_precision_command(capsys):
     assert exc.value.code == 2
 
 
+@pytest.mark.cc
+@pytest.mark.slow  # compiles planar2 in both precisions
 def test_runtime_loads_a_spec_in_either_precision():
     double = load(ROOT / "specs" / "planar2.yaml")
     single = load(ROOT / "specs" / "planar2.yaml", precision="single")

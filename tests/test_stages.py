@@ -8,12 +8,12 @@ import re
 
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import SpecError
 from impgen.__main__ import main
 from impgen.pipeline import compile_spec
 from impgen.spec.read import loads
-from steps import PLANAR2, stages_text
+from support.steps import PLANAR2, stages_text
 
 GOOD = PLANAR2 + stages_text()
 

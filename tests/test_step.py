@@ -17,14 +17,13 @@ place (tests/test_law.py checks that law against the reference), so that the sta
 are compared over a long run.
 """
 
-import shutil
 
 import numpy as np
 import pytest
 
-from steps import VARIANTS, Stepped, trace, variant_path
+from support.steps import VARIANTS, Stepped, trace, variant_path
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 RTOL = 1e-12
 LAW = (0, 4, 8, 9, 10)  # the law's torque: OK, SINGULAR, SATURATED, TANK_LIMITED, RATE_LIMITED
 QUICK = ("p2c",)  # the quick tier's variant; the others, and the long traces, are slow
@@ -163,7 +162,7 @@ def test_long_trace_stages(arms, name):
 def test_ur5_nonlinear_from_generated():
     """The committed ur5_nonlinear (a pose arm with a command and a tank): a short trace
     against the reference, and its manifest's state as the header lays it out."""
-    from cases import ROOT
+    from support.cases import ROOT
 
     arm = Stepped(ROOT / "generated" / "ur5_nonlinear")
     counts = run(arm, arm.compiled_law(), np.random.default_rng(3), 400, bad=0.05)

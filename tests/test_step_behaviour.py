@@ -6,19 +6,18 @@ torque rate, every bad input and every corruption of the state gets its status a
 a state the next good call continues from; and the Python API (ctl.step, Stepper)."""
 
 import math
-import shutil
 
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import ImpgenError, StatusError, load
-from steps import Stepped, stages_text, variant_path
+from support.steps import Stepped, stages_text, variant_path
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 OK, NONFINITE_INPUT, BAD_COMMAND, TANK_LIMITED, RATE_LIMITED, BAD_DT, BAD_STATE = (
     0, 1, 7, 9, 10, 11, 12)
-RATE, DT, TAU = 1000.0, 1e-3, 0.05  # p2c's stages (tests/steps.py)
+RATE, DT, TAU = 1000.0, 1e-3, 0.05  # p2c's stages (tests/support/steps.py)
 
 
 @pytest.fixture(scope="module")
@@ -79,6 +78,7 @@ def test_nothing_changes_nothing_is_paid(p2c):
     assert math.isclose(f["energy"][0], 200.0 * e @ e, rel_tol=1e-12)  # H = P at rest
 
 
+@pytest.mark.slow
 def test_tank_pays_what_it_can(nofilter):
     """k: 1 → 4 at the measured e costs ΔH = 3·200·|e|², more than T − min: the change is
     scaled back to (T − min)/ΔH of the way (closed form, P affine in k), T ends at min,

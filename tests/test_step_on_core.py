@@ -1,5 +1,5 @@
 """The single-precision stateful step on the emulated Cortex-M4F: over a trace of good and
-bad inputs (tests/steps.py), the core's tau, status and whole state equal the host float
+bad inputs (tests/support/steps.py), the core's tau, status and whole state equal the host float
 build's bit for bit on every tick (why exactly: tests/test_embedded_budget.py), and the
 float build's tau is within the single build's bound of the double build's
 (docs/precision.md: |tau_f − tau_d|∞ ≤ 1e-4·(|tau_d|∞ + 1e-3), here on every tick) with the
@@ -9,18 +9,17 @@ in tests/embedded_budget.json and at most 1.3 times those of the stateless UR5 i
 law there; its stack within 2 KiB."""
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
-from cases import ROOT
+from support.cases import ROOT
 from impgen import load
 from impgen.firmware.oncore import OnCore
 from impgen.pipeline import compile_spec
-from steps import Stepped, trace, variant_path
+from support.steps import Stepped, trace, variant_path
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+pytestmark = pytest.mark.cc
 BUDGET = json.loads((ROOT / "tests" / "embedded_budget.json").read_text())
 BOUND = 1e-4  # docs/precision.md: the single build's max error, relative to |y|inf + 1e-3
 SLACK, RATIO, STACK = 0.10, 1.3, 2048
@@ -57,6 +56,7 @@ def _run(arm, single, double, oncore, rng):
     return counts, stack
 
 
+@pytest.mark.slow
 def test_planar_step_on_the_m4f(tmp_path):
     arm = Stepped(variant_path(tmp_path, "p2c"), tmp_path / "double")
     compile_spec(variant_path(tmp_path, "p2c"), tmp_path / "single", precision="single")

@@ -25,10 +25,10 @@ import pytest
 
 from impgen import load
 
-from cases import ROOT  # noqa: E402
+from support.cases import ROOT  # noqa: E402
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")]
+              pytest.mark.cc]
 
 PROBE = """
 import sys

@@ -7,34 +7,26 @@ rounding of its neighbours, not against itself. The two paths use different algo
 condition numbers; 1e-9 leaves room for that and nothing else.
 """
 
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from arms import random_spec, write_spec
-from impgen.arm import model as model_mod
-from impgen.verify import reference
-from impgen.spec import read as spec_mod
+from . import ROOT
+from .arms import random_arm, write_spec
 
-ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 RTOL = 1e-9
 QUICK = ("planar2", "arm3_planar")  # the example specs of the `-m "not slow"` tier
+# The single-precision build's documented bound (docs/precision.md): the error measure of
+# impgen.verify.precision, its median and its max over random regular states.
+MEDIAN, MAX = 1e-6, 1e-4
 
 
-def spec_text(name):
-    """The text of specs/<name>.yaml with a relative ``urdf:`` (specs/urdf/...) made
-    absolute, for a variant of the spec written into another folder."""
-    text = (ROOT / "specs" / f"{name}.yaml").read_text()
-    return re.sub(r"^urdf: (?!pkg://|/)(\S+)$", lambda m: f"urdf: {ROOT / 'specs' / m[1]}",
-                  text, flags=re.M)
-
-
-def tiered(paths):
-    """``paths`` (spec files) as pytest params named by stem, the larger arms marked slow."""
-    return [pytest.param(p, id=p.stem, marks=() if p.stem in QUICK else pytest.mark.slow)
+def tiered(paths, quick=QUICK):
+    """``paths`` (spec files) as pytest params named by stem, those not in ``quick`` (the
+    larger arms) marked slow."""
+    return [pytest.param(p, id=p.stem, marks=() if p.stem in quick else pytest.mark.slow)
             for p in paths]
 
 # (n joints, task, run-time gains, null-space posture impedance)
@@ -47,6 +39,17 @@ RANDOM = [
 ]
 RANDOM_IDS = [f"rand{n}_{task}{'_rt' if rt else ''}{'_ns' if ns else ''}"
               for n, task, rt, ns in RANDOM]
+QUICK_RANDOM = ("rand1_planar",)  # the random arm of the quick tier
+
+
+def arm_cases():
+    """Every example spec and every RANDOM spec as pytest params ("ex", path) or ("rand",
+    index), named by stem or RANDOM_IDS; the example specs tiered, the random arms but
+    QUICK_RANDOM marked slow."""
+    return ([pytest.param(("ex", p.values[0]), id=p.id, marks=p.marks) for p in tiered(EXAMPLES)]
+            + [pytest.param(("rand", i), id=name,
+                            marks=() if name in QUICK_RANDOM else pytest.mark.slow)
+               for i, name in enumerate(RANDOM_IDS)])
 
 
 def random_case_spec(index, folder):
@@ -54,14 +57,8 @@ def random_case_spec(index, folder):
     n, task, runtime, ns = RANDOM[index]
     rng = np.random.default_rng(1000 + index)
     null = {"K": 10.0, "B": 2.0, "q_rest": [0.1] * n} if ns else None
-    while True:  # redraw arms that are singular everywhere (e.g. parallel prismatic joints)
-        spec = random_spec(rng, n, task, name=f"rand{index}", runtime=runtime, null_space=null)
-        path = write_spec(Path(folder) / f"rand{index}.yaml", spec)
-        md = model_mod.build(spec_mod.load(path))
-        J = reference.jacobian(md, rng.uniform(-np.pi, np.pi, n))
-        sv = np.linalg.svd(J, compute_uv=False)
-        if sv[min(J.shape) - 1] > 1e-3 * sv[0]:
-            return path
+    spec, _ = random_arm(rng, n, task, name=f"rand{index}", runtime=runtime, null_space=null)
+    return write_spec(Path(folder) / f"rand{index}.yaml", spec)
 
 
 class Closeness:
@@ -95,11 +92,6 @@ def close(actual, expected, rtol=RTOL):
     at = f"[{', '.join(map(str, worst))}]" if worst else ""
     return Closeness(False, f"not close: |error| {err:.3g} > {tol:.3g} (rtol {rtol:g}); "
                             f"worst element{at} {a[worst]:.17g} vs expected {b[worst]:.17g}")
-
-
-def states(rng, n, count=5):
-    """``count`` random (q, qd) pairs: q in [−π, π], qd in [−2, 2] (rad, rad/s or m, m/s)."""
-    return [(rng.uniform(-np.pi, np.pi, n), rng.uniform(-2, 2, n)) for _ in range(count)]
 
 
 def vec(value):
