@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 CC ?= cc
 CFLAGS_STRICT := -std=c99 -O2 -Wall -Wextra -pedantic -Werror
 
-.PHONY: all demo test test-quick bench bench-scaling bench-embedded bench-tank firmware mathf-exhaustive generated firmware-gcc clean
+.PHONY: all demo test test-quick test-campaign bench bench-scaling bench-embedded bench-tank firmware mathf-exhaustive generated firmware-gcc clean
 
 all: test
 
@@ -45,10 +45,18 @@ demo: $(BIN)/.installed
 	@echo "Demo programs: examples/demo_planar2.c (scripted trajectory, time per call) and"
 	@echo "examples/firmware_loop_planar2.c (closed loop on a simulated plant), in build/demo/"
 
-# The suite on every core (pytest-xdist: about 1000 independent tests, each compiling its
-# own C; the session checks run in every worker).
+# The suite on every core (pytest-xdist: about 1400 independent tests, each compiling its
+# own C; the session checks run in every worker), under ten minutes on two cores: all but
+# the campaign (below).
 test: $(BIN)/.test
-	$(BIN)/python -m pytest -n auto
+	$(BIN)/python -m pytest -n auto -m "not campaign"
+
+# The long campaigns left out of make test: the same checks on the largest arms (8 to 12
+# joints), 10^4-tick observer traces, every OpenBLAS kernel on one and two threads, the
+# 7-DOF real arms against a wall, the UR5 pump in MuJoCo (about ten minutes on two cores;
+# CI runs it after make test).
+test-campaign: $(BIN)/.test
+	$(BIN)/python -m pytest -n auto -m campaign
 
 # The quick tier: every stage on the two smallest example arms and one small random arm,
 # without the slow tests and the Pinocchio and MuJoCo comparisons (about 90 s of CPU: under

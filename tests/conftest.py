@@ -91,7 +91,14 @@ def temporary_cache(tmp_path_factory):
     addressed, so safe to share between runs) is impgen-zig-cache in the system's
     temporary folder (neither the home directory nor the checkout), unless
     ZIG_GLOBAL_CACHE_DIR says otherwise."""
-    cache = tmp_path_factory.mktemp("xdg-cache")
+    # one cache for every xdist worker of the run (their base folders share a parent), so
+    # that a spec compiled by one worker is loaded by the others: impgen.load's folders
+    # and libraries are content-addressed and written by atomic renames
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent
+    cache = shared / "xdg-cache"
+    cache.mkdir(exist_ok=True)
     zig_cache = os.environ.get("ZIG_GLOBAL_CACHE_DIR") or str(
         Path(tempfile.gettempdir()) / "impgen-zig-cache")
     with pytest.MonkeyPatch.context() as mp:

@@ -416,7 +416,8 @@ def test_urdf_arms_against_the_reference(tmp_path, name, extra):
 # about base z, "tool" turns the tool by 1.5 rad about its own z), both beyond the joint's
 # upper limit; UR5 stiffness_damping without M (no target model to integrate: the law's
 # rates would need a 0.08 ms step there)
-CLOSED = [("ur5", "stiffness_damping", 0, 5.9, "pan"), ("ur5", "impedance", 0, 5.9, "pan"),
+CLOSED = [("ur5", "stiffness_damping", 0, 5.9, "pan"),
+          pytest.param("ur5", "impedance", 0, 5.9, "pan", marks=pytest.mark.campaign),
           ("panda", "impedance", 6, 2.0, "tool")]
 
 
@@ -452,7 +453,7 @@ def _drive(folder, name, law, joint, qj, how, extra, step=None):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, law, joint, qj, how", CLOSED,
-                         ids=[f"{c[0]}-{c[1]}" for c in CLOSED])
+                         ids=["ur5-stiffness_damping", "ur5-impedance", "panda-impedance"])
 def test_driven_towards_a_limit_stops_before_it(tmp_path, name, law, joint, qj, how):
     """A far X0 beyond a joint's upper limit: without the key the joint goes past the
     limit; with the spec's joint_limit_potential {margin: 0.2, gain: 5.0} it stops before

@@ -199,7 +199,7 @@ def _send(ticks, tau):
 
 
 @pytest.mark.slow  # compiles both variants, long traces
-@pytest.mark.parametrize("ticks", [1000, 10_000])
+@pytest.mark.parametrize("ticks", [1000, pytest.param(10_000, marks=pytest.mark.campaign)])
 def test_trace_against_refobserver(stepped, ticks):
     """Planar2 with every stage and a per-joint gain; the law is the C's stateless
     impedance (tests/test_law.py checks it against the reference), the observer
@@ -451,15 +451,16 @@ def test_mujoco_unmodelled_friction(planar):
 
 @pytest.mark.slow
 def test_ur5_trace_against_refobserver(tmp_path):
-    """A pose arm whose law solves J by the LU kernel in a link frame: 500 ticks."""
+    """A pose arm whose law solves J by the LU kernel in a link frame: 200 ticks (the
+    reference's observer takes about 0.1 s a tick on the UR5)."""
     name, text = obs_mod.variant_text("ur5", gain=[40.0, 40.0, 50.0, 60.0, 60.0, 60.0],
                                       feed=True)
     text = text.replace("  max_dt: 0.01\n", stages_text(tank=None).split("\n", 1)[1])
     (tmp_path / f"{name}.yaml").write_text(text)
     arm = Stepped(tmp_path / f"{name}.yaml", tmp_path / name)
-    counts, biggest = run_trace(arm, arm.compiled_law(), np.random.default_rng(9), 500,
+    counts, biggest = run_trace(arm, arm.compiled_law(), np.random.default_rng(9), 200,
                                 source=obs_mod.closed_trace)
-    assert counts.get(0, 0) + counts.get(10, 0) > 350, counts
+    assert counts.get(0, 0) + counts.get(10, 0) > 140, counts
     assert 1.0 < biggest < 100.0, biggest
 
 

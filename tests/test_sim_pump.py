@@ -141,6 +141,7 @@ def test_ur5_the_tank_keeps_the_target_passive():
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.mujoco
 def test_ur5_mujoco_and_without_the_tank():
     mj = run("ur5", scenario="pump", plant="mujoco", **U5)

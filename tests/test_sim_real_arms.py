@@ -52,7 +52,7 @@ def specs(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
-@pytest.mark.parametrize("scenario", ["step", "wall"])
+@pytest.mark.parametrize("scenario", ["step", pytest.param("wall", marks=pytest.mark.campaign)])
 def test_real_arm_finishes(specs, name, scenario, tmp_path):
     lines = []
     r = simulate(specs[name], scenario=scenario, out_dir=tmp_path / "gen", log=lines.append)

@@ -253,7 +253,9 @@ def notes(spec, laws):
 
     with progress.phase("trace the constants to the spec"):
         shadow = _entries(spec, move)
-        twins = {law.name: law for law in build_laws(shadow, model_mod.build(shadow))}
+        frames = {law.name: law.frame for law in laws}
+        twins = {law.name: law
+                 for law in build_laws(shadow, model_mod.build(shadow), frames)}
     out = {}
     for law in laws:
         twin = twins.get(law.name)

@@ -21,23 +21,28 @@ __all__ = ["HOLD_RATE", "build_laws", "hold_damping"]
 HOLD_RATE = 10.0
 
 
-def build_laws(spec, model):
+def build_laws(spec, model, frames=None):
     """The laws ``spec.laws`` asks for, then the other functions ``spec.functions`` asks
-    for, both in registry order, as :class:`~impgen.law.Law` objects."""
+    for, both in registry order, as :class:`~impgen.law.Law` objects, each at the
+    cheapest of the candidate Jacobian frames; ``frames`` ({name: frame}) builds each at
+    the frame given instead (the shadow build of :mod:`impgen.codegen.provenance`, which
+    must pair the same instructions)."""
     sym, gain_in, docs = arguments(spec, model)
     D = hold_damping(spec, model)
     entries = [REGISTRY[name] for name in spec.laws + spec.functions]
     forces = Forces(spec, sym)  # the expressions parsed once, for every frame
-    best, frames = {}, _candidate_frames(model)
-    with progress.phase("build the laws", len(frames) * len(entries), "functions") as shown:
-        for k, frame in enumerate(frames):
-            setting = Setting(spec, model, Arm(model, sym["q"], frame), sym, gain_in, docs, D,
-                              forces)
-            for i, entry in enumerate(entries, 1):
-                fn = dataclasses.replace(entry.build(setting), frame=frame)
-                if entry.name not in best or fn.cost < best[entry.name].cost:
-                    best[entry.name] = fn
-                shown.update(k * len(entries) + i)
+    tries = [(entry, frame) for frame in _candidate_frames(model) for entry in entries
+             if frames is None or frames[entry.name] == frame]
+    settings, best = {}, {}
+    with progress.phase("build the laws", len(tries), "functions") as shown:
+        for i, (entry, frame) in enumerate(tries, 1):
+            if frame not in settings:
+                settings[frame] = Setting(spec, model, Arm(model, sym["q"], frame), sym,
+                                          gain_in, docs, D, forces)
+            fn = dataclasses.replace(entry.build(settings[frame]), frame=frame)
+            if entry.name not in best or fn.cost < best[entry.name].cost:
+                best[entry.name] = fn
+            shown.update(i)
     return [best[entry.name] for entry in entries]
 
 
