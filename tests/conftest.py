@@ -52,6 +52,21 @@ def pytest_configure(config):
         config.issue_config_time_warning(pytest.PytestWarning("no C compiler: C tests skip"), 1)
 
 
+# Arms whose parametrized tests are the campaign's (make test-campaign), left out of make
+# test: puma560 (a second 6-joint pose arm beside the UR5), the 8-joint random arms (the
+# 7-joint ones stay) and TIAGo's arm (TALOS's stays).
+CAMPAIGN_ARMS = {"puma560", "rand8_pose", "rand8_position_ns", "tiago_arm"}
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m selects on the markers
+def pytest_collection_modifyitems(items):
+    """Mark campaign every test parametrized with one of CAMPAIGN_ARMS."""
+    for item in items:
+        spec = getattr(item, "callspec", None)
+        if spec is not None and CAMPAIGN_ARMS & set(spec.id.split("-")):
+            item.add_marker(pytest.mark.campaign)
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
     """Skip a test marked cc, cxx, zig, pinocchio or mujoco where that tool is missing (before

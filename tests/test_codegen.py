@@ -90,8 +90,9 @@ def test_strict_c99_no_state_bounded_stack(path, tmp_path):
 
 @pytest.mark.parametrize("path", tiered(SPECS))
 def test_manifest_and_header_document_every_argument(path):
-    files = _render(path)
     spec = spec_mod.load(path)
+    folder = ROOT / "generated" / spec.name  # current: test_committed_generated_is_current
+    files = {p.name: p.read_text(encoding="utf-8") for p in folder.iterdir() if p.is_file()}
     manifest = json.loads(files[f"{spec.name}.json"])
     for key in ("name", "spec_sha256", "generator", "functions"):
         assert key in manifest

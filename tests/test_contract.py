@@ -16,8 +16,6 @@ import numpy as np
 import pytest
 import yaml
 
-from impgen import codegen, law
-from impgen.arm import model
 from impgen.spec import read as spec_mod
 from impgen.spec.sources import resolve
 
@@ -27,10 +25,12 @@ SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 
 
 def _files(path):
+    """The spec, manifest and header of the committed generated/ (which
+    tests/test_codegen.py::test_committed_generated_is_current proves current)."""
     spec = spec_mod.load(path)
-    md = model.build(spec)
-    files = codegen.render(spec, md, law.build_laws(spec, md))
-    return spec, json.loads(files[f"{spec.name}.json"]), files[f"{spec.name}.h"]
+    folder = ROOT / "generated" / spec.name
+    return (spec, json.loads((folder / f"{spec.name}.json").read_text(encoding="utf-8")),
+            (folder / f"{spec.name}.h").read_text(encoding="utf-8"))
 
 
 def _rot(axis, a):
