@@ -8,7 +8,7 @@ from ..paths import OutputFile
 from ..sim.plot_run import plot
 from ..sim.result import write_csv
 from ..sim.run import BUDGET, PLANTS, simulate
-from ..sim.scenario import ANGLE, OFFSET, SCENARIOS, WALL
+from ..sim.scenario import ANGLE, OFFSET, PUSH_START, PUSH_WIDTH, SCENARIOS, WALL
 
 # scenario flags: (option, make_scenario keyword, scenarios it applies to, help)
 _SCENARIO_FLAGS = (
@@ -19,6 +19,12 @@ _SCENARIO_FLAGS = (
      f"rad, rotation of X0 for orientation tasks (default {ANGLE:g})"),
     ("--push", "push", ("push",), "F1,...",
      "N then N*m, peak wrench on the end-point in task rows (default: docs/simulate.md)"),
+    ("--push-start", "push_start", ("push",), "S",
+     f"s, when the push begins (default {PUSH_START:g})"),
+    ("--push-width", "push_width", ("push",), "S",
+     f"s > 0, how long it lasts (default {PUSH_WIDTH:g})"),
+    ("--push-shape", "push_shape", ("push",), "SHAPE",
+     "smooth (a sin^2 pulse, the default) or rect (constant over its width)"),
     ("--wall-gap", "wall_gap", ("wall", "pump_wall"), "M",
      f"m >= 0, distance of the wall from the start (default {WALL['gap']:g})"),
     ("--wall-depth", "wall_depth", ("wall", "pump_wall"), "M",
@@ -88,7 +94,7 @@ def add_cli(subparsers):
                    "e.g. f_max=10 (the others at their defaults)")
     for flag, key, _, metavar, text in _SCENARIO_FLAGS:
         p.add_argument(flag, dest=key, metavar=metavar, help=text,
-                       type=_floats if "," in metavar else float)
+                       type=_floats if "," in metavar else str if metavar == "SHAPE" else float)
     p.add_argument("--plant", default="impgen", choices=PLANTS)
     p.add_argument("--budget", type=float, default=BUDGET,
                    help=f"s of computing allowed; a longer run is refused (default {BUDGET:g})")

@@ -47,6 +47,10 @@ class Law:
         """(the commands c the last call applied, the tank T in J or None)."""
         return self._c, None
 
+    def estimate(self):
+        """None: no momentum observer (the stateful step's)."""
+        return None
+
     def __call__(self, q, qd, x0, v0, f, c=None):
         values = {"q": q, "qd": qd, "x0": x0, "v0": v0, "f_int": f}
         args = {k: values[k] for k in self.names if k in values}
@@ -58,8 +62,9 @@ class Law:
 class Recorder:
     """Rows of (t, q, qd, tau, status, f_int), a count of every status seen and, where the
     run gives the law commands or a tank, per row the commands requested (``c_request``)
-    and applied (``c``) and the tank (``tank``, J); raises :class:`ImpgenError` when the
-    state stops being finite (a diverged run)."""
+    and applied (``c``), the tank (``tank``, J) and a momentum observer's estimates
+    (``tau_ext``, ``f_ext``; None without one); raises :class:`ImpgenError` when the state
+    stops being finite (a diverged run)."""
 
     def __init__(self, n, m, rows, commands=0):
         self.t, self.q, self.qd = np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n))
@@ -67,9 +72,18 @@ class Recorder:
         self.status, self.counts = np.zeros(rows, int), {}
         self.c_request, self.c = np.zeros((rows, commands)), np.zeros((rows, commands))
         self.tank = np.full(rows, np.nan)
+        self.tau_ext = self.f_ext = None
 
     def commands(self, k, request, law):
-        """Row k's requested commands and what ``law`` applied (its commands and tank)."""
+        """Row k's requested commands and what ``law`` applied (its commands and tank) and
+        estimated (its observer's tau_ext and f_ext)."""
+        estimate = law.estimate()
+        if estimate is not None:
+            if self.tau_ext is None:
+                rows = len(self.t)
+                self.tau_ext = np.zeros((rows, len(estimate[0])))
+                self.f_ext = np.zeros((rows, len(estimate[1])))
+            self.tau_ext[k], self.f_ext[k] = estimate
         c, tank = law.applied()
         if request is not None:
             self.c_request[k] = request

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..contracts import Status
 from .budget import summary_lines
+from .observed import summary_lines as observer_lines
 from .integrate import Stepping
 from .taskspace import coords, difference, forces, is_angular, velocities
 
@@ -51,7 +52,8 @@ class Samples:
     (task.nx,), tool position p (3,) and orientation R (3×3), commanded V0 (m,); the
     commands c (k,) the law applied (after the stateful step's filter and tank), those it
     was given where they vary over the run (``c_request``, else None) and the step's tank
-    T (J; NaN without one)."""
+    T (J; NaN without one); with a momentum observer, its estimates against the truth
+    (``observed``)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -68,6 +70,7 @@ class Samples:
     c: np.ndarray = None
     c_request: np.ndarray = None
     tank: np.ndarray = None
+    observed: object = None  # an :class:`~impgen.sim.observed.Observed`, or None
 
 
 @dataclass(frozen=True)
@@ -160,6 +163,8 @@ class Result:
                 f"{k} ({Status(k).name}): {v}" for k, v in sorted(bad.items()))))
         if s.limits is not None:
             lines.append(self._limits_line())
+        if self.arm.observed is not None:
+            lines += observer_lines(self.arm.observed, self.arm.t)
         if self.contact:
             c = self.contact
             lines.append(f"contact force along the wall normal: arm peak {c['peak']:.4g} N, "
@@ -244,7 +249,8 @@ def write_csv(result, path):
     ``c_request_<command>`` (requested, where the commands vary) and the budget's
     ``H``, ``T``, ``port``, ``motion``, ``excess`` (J, at the arm's measured state), the
     same of the target model, ``H_target`` to ``excess_target``, and ``hold``, the
-    hold's predicted share of the arm's excess."""
+    hold's predicted share of the arm's excess. A run of the step with a momentum observer
+    adds its estimates ``tau_ext_<joint>`` and ``f_ext_<f>`` (the truth is f_int)."""
     joints, task, arm = result.setup.joints, result.setup.task, result.arm
     names = coords(task)
     header = (["t"] + [f"q_{j}" for j in joints] + [f"qd_{j}" for j in joints]
@@ -253,6 +259,9 @@ def write_csv(result, path):
               + [f"x_target_{c}" for c in names] + [f"f_int_{c}" for c in forces(task)])
     target = result.target.x if result.target is not None else np.full_like(arm.x, np.nan)
     columns = [arm.t, arm.q, arm.qd, arm.tau, arm.x0, arm.v0, arm.x, target, arm.f_int]
+    if arm.observed is not None:
+        header += [f"tau_ext_{j}" for j in joints] + [f"f_ext_{c}" for c in forces(task)]
+        columns += [arm.observed.tau_ext, arm.observed.f_ext]
     if result.budget is not None:
         header += [f"c_{c}" for c in result.command_names]
         columns.append(arm.c)

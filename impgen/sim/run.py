@@ -15,6 +15,7 @@ from .parameters import impedance
 from .integrate import companion_rate, stepping
 from .budget import budget as energy_budget, hold_excess
 from .fast import Fast
+from .observed import observed
 from .plant import ImpgenPlant, Law, Recorder, run_continuous, run_sampled
 from .stepped import Requests, StepLaw, TargetStep
 from .result import Result, Samples, Setup, TargetSamples, deviation_of
@@ -305,8 +306,14 @@ def _result(spec, model, run, sc, st, rec, p, R, target, qs, control):
     x = np.array([task_x(task, p[k], R[k]) for k in range(rows)])
     x0 = np.array([sc.x0(t) for t in rec.t])
     v0 = np.array([sc.v0(t) for t in rec.t])
+    estimate = None
+    if rec.tau_ext is not None:
+        J = Fast(qs["J"])
+        Js = np.array([J(q)[0].reshape(model.m, model.n, order="F") for q in rec.q])
+        estimate = observed(spec.stages.observer, rec.t, Js, rec.tau_ext, rec.f_ext, rec.f)
     samples = Samples(rec.t, rec.q, rec.qd, rec.tau, rec.status, dict(rec.counts), rec.f, x,
-                      x0, p, R, v0, rec.c, rec.c_request if control[2] else None, rec.tank)
+                      x0, p, R, v0, rec.c, rec.c_request if control[2] else None, rec.tank,
+                      estimate)
     setup = Setup(model.name, run.law, sc.name, sc.description, run.plant, task,
                   float(run.rate), st, float(rec.t[-1]), sc.q_init,
                   tuple(b.name for b in model.bodies), axes(task),

@@ -68,7 +68,7 @@ class StepLaw:
         self.gains = {k: v for k, v in inputs.items() if k in ("M", "B", "K") and k in names}
         self.c = inputs.get("c") if "c" in names else None
         self.f_int = "f_int" in names  # not where a momentum observer feeds its estimate
-        self.stepper = None
+        self.stepper, self._estimate = None, None
 
     def start(self, q):
         self.stepper = self.controller.stepper(q, **self.gains)
@@ -77,14 +77,21 @@ class StepLaw:
                               f"{self.stepper.status} ({Status(self.stepper.status).name})")
 
     def __call__(self, q, qd, x0, v0, f, c=None):
-        """(tau, status) of one tick (an observer's tau_ext and f_ext are left out)."""
+        """(tau, status) of one tick; a momentum observer's tau_ext and f_ext are kept for
+        :meth:`estimate`."""
         args = dict(q=q, qd=qd, x0=x0, v0=v0, **self.gains)
         if self.f_int:
             args["f_int"] = f
         if self.c is not None:
             args["c"] = self.c if c is None else c
         out = self.stepper.step(self.dt, **args)
+        self._estimate = (out[1], out[2]) if len(out) == 4 else None
         return out[0], out[-1]
+
+    def estimate(self):
+        """(tau_ext (n,), f_ext (m,)) of the momentum observer at the last tick, or None
+        without one."""
+        return self._estimate
 
     def applied(self):
         fields = self.stepper.fields
