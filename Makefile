@@ -93,8 +93,9 @@ bench-tank: $(BIN)/.test
 
 # The bare-metal UR5 loop (examples/firmware/ur5_m4f.c: ur5_nonlinear's stateful step, a
 # command switched during the loop, the tank printed): 1 s at 1 kHz on an emulated
-# Cortex-M4F in single precision, against the same source on the host in double
-# (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
+# Cortex-M4F in single precision, against the same source on the host in double; then the
+# same loop on ur5_nonlinear with a momentum observer, the tool pushed, its f_ext printed
+# against the push (docs/firmware.md, "A bare-metal loop"). Builds into build/firmware/.
 firmware: $(BIN)/.test
 	$(BIN)/python examples/firmware/run.py
 

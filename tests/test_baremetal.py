@@ -119,3 +119,27 @@ def test_real_follows_the_header(tmp_path):
            "-Wfloat-conversion", "-fsyntax-only", f"-I{single}", str(run.SOURCE)]
     assert subprocess.run(cmd, capture_output=True).returncode == 0
     assert subprocess.run([*cmd, "-DLOOP_DOUBLE"], capture_output=True).returncode != 0
+
+
+def test_observer_build_estimates_the_push(tmp_path):
+    """The loop built against ur5_nonlinear with a momentum observer (run.observer_spec,
+    K_O = 50 /s, not fed): the push it applies from 0.65 s to 0.9 s is estimated as f_ext
+    within run.PUSH_BOUND (1 %) at its end on the core and on the host (measured 0.136 %
+    on both: the arm still moves under the push, so J'·F changes and the first-order
+    estimate lags it; the float build's rounding is far below), within 5e-4 N of zero
+    before it (measured 1.2e-4 on the core, 9.5e-5 on the host: the model is the plant),
+    decaying as exp(-K_O·t) after it; no fault, and the core's float estimates within
+    1e-3 N of the host's double ones."""
+    firmware, lib = run.build(tmp_path, observer=True)
+    emulator = Emulator(firmware)
+    core = run.on_core(emulator, TICKS)
+    host = run.on_host(lib, TICKS, run.lengths(emulator))
+    assert run.faults(core) == 0 and run.faults(host) == 0
+    F = np.array([10.0, -8.0, 12.0, 0.0, 0.0, 0.0])
+    for r in (core, host):
+        f, push, err, quiet, settled = run.observer_errors(r)
+        assert np.array_equal(push, F) and err <= run.PUSH_BOUND, (f, err)
+        assert quiet <= 5e-4, quiet
+        decay = np.exp(-0.1 * run.GAIN) * np.linalg.norm(F)
+        assert 0.5 * decay <= settled <= 1.5 * decay, (settled, decay)
+    assert np.max(np.abs(core.f_ext - host.f_ext)) <= 1e-3

@@ -9,6 +9,10 @@ instructions of each tick, then run() once (the same 1000 ticks from the firmwar
 loop) for the whole-run count; build the same source with -DLOOP_DOUBLE against the
 committed generated/ur5_nonlinear into a host shared library and run it through ctypes;
 compare the two end-point trajectories (loop_trace: the pose every 10 ticks) and tanks.
+
+Then the same for ur5_nonlinear with a momentum observer (``observer: {gain: 50.0}``, not
+fed: the loop has no force sensor), whose loop pushes the tool from 0.65 s to 0.9 s: the
+estimate f_ext against the push, on the core and on the host.
 """
 
 import ctypes
@@ -38,7 +42,14 @@ HOST_FLAGS = ("-Wdouble-promotion", "-Wfloat-conversion", "-fno-math-errno", "-D
 TRACE_EVERY = 10  # ticks between trace entries, as in ur5_m4f.c
 TRACE = ("loop_trace", "loop_x0", "loop_tank", "loop_k", "loop_law_status",
          "loop_plant_status")
-STATE_SIZE = 19  # ur5_nonlinear's UR5_NONLINEAR_STATE_SIZE (the manifest's state.size)
+OBSERVED = ("loop_f_ext", "loop_f_env")  # the observer build's arrays besides TRACE
+GAIN = 50.0  # 1/s, K_O of the observer build
+PUSH_FROM, PUSH_TO = 650, 900  # ticks of the push, as in ur5_m4f.c
+# f_ext against the push at its end (12.5/K_O after it began: the first-order lag is
+# exp(-12.5) = 4e-6 of it): the plant is the model (the generated forward dynamics), so
+# what is left is the float build's rounding (docs/precision.md: within 1e-5 of the
+# torques) and the discretization of the push's own edges; the issue's 1 % after 5/K_O.
+PUSH_BOUND = 0.01
 OK, TANK_LIMITED, RATE_LIMITED = 0, 9, 10  # the step's statuses that return the law's torque
 # Bound on the float trajectory's deviation from the double one, end-point position (m)
 # and orientation (rad). Measured: 2.9e-6 m and 1.9e-5 rad over the 1 s run, 1.1e-5 m and
@@ -72,35 +83,62 @@ class Run:
     instructions: np.ndarray = None
     stack: int = None
     law: object = None
+    f_ext: np.ndarray = None  # the observer build: f_ext and the push at the trace ticks
+    f_env: np.ndarray = None
 
 
-def build(out_dir):
-    """The single build, the M4F firmware and the host library, under ``out_dir``;
-    returns (Firmware, path of the host shared library)."""
+def observer_spec(out_dir):
+    """specs/ur5_nonlinear.yaml with ``observer: {gain: GAIN}`` in its stages (the URDF
+    path made absolute), written into ``out_dir``; its path."""
+    text = SPEC.read_text(encoding="utf-8").replace(
+        "\nurdf: urdf/", f"\nurdf: {(SPEC.parent / 'urdf').as_posix()}/")
+    path = Path(out_dir) / "observer" / f"{NAME}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text + f"  observer: {{gain: {GAIN}}}  # 1/s, not fed\n", encoding="utf-8")
+    return path
+
+
+def build(out_dir, observer=False):
+    """The single build, the M4F firmware and the host library, under ``out_dir`` (of
+    :func:`observer_spec` if ``observer``, with a double build of it beside); returns
+    (Firmware, path of the host shared library)."""
     out_dir = Path(out_dir)
-    single = out_dir / "ur5f"
-    compile_spec(SPEC, single, precision="single")
+    spec, double, tag = SPEC, DOUBLE, ""
+    if observer:
+        spec, tag = observer_spec(out_dir), "_obs"
+        double = out_dir / f"ur5{tag}"
+        compile_spec(spec, double)
+    single = out_dir / f"ur5f{tag}"
+    compile_spec(spec, single, precision="single")
     firmware = cross_compile([SOURCE, single / f"{NAME}.c"], "m4f", out_dir,
-                             include_dirs=[single], flags=CROSS_FLAGS, name="ur5_m4f")
-    lib = compile_program([SOURCE, DOUBLE / f"{NAME}.c"], out_dir / "libur5_loop.so",
-                          include_dirs=[DOUBLE], extra_flags=(*HOST_FLAGS, "-fPIC", "-shared"))
+                             include_dirs=[single], flags=CROSS_FLAGS, name=f"ur5_m4f{tag}")
+    lib = compile_program([SOURCE, double / f"{NAME}.c"], out_dir / f"libur5_loop{tag}.so",
+                          include_dirs=[double], extra_flags=(*HOST_FLAGS, "-fPIC", "-shared"))
     return firmware, lib
 
 
 def _cut(values, ticks):
     """The recorded part of ``values`` {name: flat array} after ``ticks`` ticks, as a Run."""
     entries = ticks // TRACE_EVERY + 1
+    wrench = {k: values[k].astype(np.float64).reshape(-1, 6)[:entries] if k in values
+              else None for k in OBSERVED}
     return Run(values["loop_trace"].astype(np.float64).reshape(-1, 7)[:entries],
                values["loop_x0"].astype(np.float64),
                values["loop_tank"].astype(np.float64)[:entries],
                values["loop_k"].astype(np.float64)[:entries], values["loop_law_status"][:ticks],
-               values["loop_plant_status"][:ticks])
+               values["loop_plant_status"][:ticks], f_ext=wrench["loop_f_ext"],
+               f_env=wrench["loop_f_env"])
+
+
+def names(emulator):
+    """The loop's arrays this firmware has: TRACE, and OBSERVED in the observer build."""
+    return TRACE + tuple(k for k in OBSERVED if k in emulator.data)
 
 
 def read_loop(emulator):
     """{name: flat array} of the loop's arrays in the emulated core's RAM."""
     return {name: emulator.read(name, np.int32 if "status" in name else np.float32)
-            for name in TRACE}
+            for name in names(emulator)}
 
 
 def on_core(emulator, ticks):
@@ -110,11 +148,12 @@ def on_core(emulator, ticks):
     if emulator.call("loop_init", result="int").value != 0:
         raise RuntimeError("loop_init: ur5_nonlinear_step_init or the endpoint failed")
     plant = emulator.read("loop_plant", np.float32)
-    state = emulator.read("loop_state", np.float32)[:STATE_SIZE].copy()
+    state = emulator.read("loop_state", np.float32).copy()
     zeros = np.zeros(6, np.float32)
+    outputs = [zeros.copy() for _ in range(3 if "loop_f_ext" in emulator.data else 1)]
     law = emulator.call(f"{NAME}_step", state, np.array([1e-3], np.float32), plant[:6],
                         plant[6:], emulator.read("loop_x0", np.float32), zeros, zeros,
-                        np.ones(1, np.float32), zeros.copy(), result="int", measure=True)
+                        np.ones(1, np.float32), *outputs, result="int", measure=True)
     calls = [emulator.call("tick", measure=True) for _ in range(ticks)]
     run = _cut(read_loop(emulator), ticks)
     run.instructions = np.array([c.instructions for c in calls])
@@ -125,7 +164,8 @@ def on_core(emulator, ticks):
 
 def on_host(lib_path, ticks, lengths):
     """loop_init, then ``ticks`` ticks of the double build on the host; a :class:`Run`.
-    ``lengths`` {name: elements} of the loop's arrays (the firmware's: the same source)."""
+    ``lengths`` {name: elements} of the loop's arrays (the firmware's: the same source, the
+    names it has)."""
     lib = ctypes.CDLL(str(lib_path))
     lib.loop_init.restype = ctypes.c_int
     lib.tick.restype = None
@@ -134,7 +174,7 @@ def on_host(lib_path, ticks, lengths):
     for _ in range(ticks):
         lib.tick()
     values = {}
-    for name in TRACE:
+    for name in lengths:
         ctype = ctypes.c_int if "status" in name else ctypes.c_double
         values[name] = np.ctypeslib.as_array((ctype * lengths[name]).in_dll(lib, name)).copy()
     return _cut(values, ticks)
@@ -142,7 +182,7 @@ def on_host(lib_path, ticks, lengths):
 
 def lengths(emulator):
     """{name: elements} of the loop's arrays in the firmware (4-byte floats and ints)."""
-    return {name: emulator.data[name][1] // 4 for name in TRACE}
+    return {name: emulator.data[name][1] // 4 for name in names(emulator)}
 
 
 def rotation_angle(a, b):
@@ -179,13 +219,43 @@ def _tank_lines(core, host):
             f"{TANK_BOUND:.0e})"]
 
 
-def main(out_dir=ROOT / "build" / "firmware", ticks=1000):
+def _vector(v):
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+
+
+def observer_errors(run):
+    """(f_ext at the push's end, the push there, |f_ext − F| / |F| there, the largest
+    |f_ext| before the push, the largest 0.1 s after it) of an observer build's run."""
+    end, before = PUSH_TO // TRACE_EVERY, PUSH_FROM // TRACE_EVERY
+    after = (PUSH_TO + 100) // TRACE_EVERY
+    F = run.f_env[end]
+    quiet = np.linalg.norm(run.f_ext, axis=1)
+    return (run.f_ext[end], F, np.linalg.norm(run.f_ext[end] - F) / np.linalg.norm(F),
+            quiet[:before + 1].max(), quiet[after:].max() if after < len(quiet) else np.nan)
+
+
+def _observer_lines(core, host):
+    f, F, err, quiet, settled = observer_errors(core)
+    fh, _, err_h, quiet_h, settled_h = observer_errors(host)
+    return [f"momentum observer (K_O {GAIN:g} /s, not fed: no force sensor): the plant's tool "
+            f"pushed with {_vector(F)} N, N*m from {PUSH_FROM / 1000:g} s to "
+            f"{PUSH_TO / 1000:g} s",
+            f"f_ext at {PUSH_TO / 1000:g} s: {_vector(f)} on the core ({100 * err:.3g} % of "
+            f"|F|), {_vector(fh)} on the host ({100 * err_h:.3g} %); bound "
+            f"{100 * PUSH_BOUND:g} %",
+            f"|f_ext| with no push: up to {quiet:.3g} before it (the arm moving, the "
+            f"stiffness switched) on the core, {quiet_h:.3g} on the host; from 0.1 s after "
+            f"it {settled:.3g} and {settled_h:.3g} (the first-order decay: "
+            f"exp(-{0.1 * GAIN:g})·|F| = {np.exp(-0.1 * GAIN) * np.linalg.norm(F):.3g})"]
+
+
+def run_loop(firmware, lib, ticks):
+    """Run ``firmware`` on the emulated core and ``lib`` on the host, print what they did;
+    True when every check passed."""
     t0 = time.perf_counter()
-    firmware, lib = build(out_dir)
     emulator = Emulator(firmware)
-    t1 = time.perf_counter()
     core = on_core(emulator, ticks)
-    t2 = time.perf_counter()
+    t1 = time.perf_counter()
     whole = emulator.call("run", result="int", measure=True)
     same = np.array_equal(_cut(read_loop(emulator), ticks).trace, core.trace)
     host = on_host(lib, ticks, lengths(emulator))
@@ -197,7 +267,7 @@ def main(out_dir=ROOT / "build" / "firmware", ticks=1000):
           f"libm calls: {sorted(firmware.libm) or 'none'}, "
           f"run-time helpers: {sorted(firmware.helpers) or 'none'}")
     print(f"{ticks} ticks at 1 kHz (simulated plant: RK4, 4 steps per tick), emulated in "
-          f"{t2 - t1:.1f} s (builds {t1 - t0:.1f} s)")
+          f"{t1 - t0:.1f} s")
     print(f"instructions per tick: median {np.median(n):,.0f}, max {n.max():,}, "
           f"stack {core.stack} B;"
           f" {NAME}_step alone {core.law.instructions:,} and {core.law.stack} B "
@@ -216,6 +286,19 @@ def main(out_dir=ROOT / "build" / "firmware", ticks=1000):
           and whole.value == 0 and dev_p.max() <= POSITION_BOUND
           and dev_r.max() <= ORIENTATION_BOUND
           and np.max(np.abs(core.tank - host.tank)) <= TANK_BOUND)
+    if core.f_ext is not None:
+        print("\n".join(_observer_lines(core, host)))
+        ok = ok and max(observer_errors(core)[2], observer_errors(host)[2]) <= PUSH_BOUND
+    return ok
+
+
+def main(out_dir=ROOT / "build" / "firmware", ticks=1000):
+    t0 = time.perf_counter()
+    builds = build(out_dir), build(out_dir, observer=True)
+    print(f"builds: {time.perf_counter() - t0:.1f} s")
+    ok = run_loop(*builds[0], ticks)
+    print(f"\nThe same loop on {NAME} with a momentum observer, and a push on the tool:")
+    ok = run_loop(*builds[1], ticks) and ok
     print("OK" if ok else "FAILED")
     return 0 if ok else 1
 

@@ -21,6 +21,12 @@
  * step's state) in loop_tank and loop_k; every tick's statuses in loop_law_status and
  * loop_plant_status.
  *
+ * Built against ur5_nonlinear with a momentum observer (stages.observer, as make firmware's
+ * second run compiles it: the header then defines UR5_NONLINEAR_STATE_OBSERVER_R), the loop
+ * also pushes the tool with F_PUSH from tick PUSH_FROM to PUSH_TO, a wrench the step does
+ * not sense (its f_int stays zero: no force sensor) and estimates as f_ext; loop_f_ext and
+ * loop_f_env record the estimate and the wrench the plant got at the trace ticks.
+ *
  * The same file builds for the host in double precision: with -DLOOP_DOUBLE, `real` is
  * double and the include path must name the double build of ur5_nonlinear.h
  * (generated/ur5_nonlinear); without it `real` is float and the include path names a
@@ -58,8 +64,16 @@ static const real Q_START[N] = {R(0.3), -R(1.3), R(1.6), -R(1.9), -R(1.5708), R(
 static const real OFFSET[3] = {R(0.03), -R(0.02), R(0.04)};
 static const real TURN[4] = {R(0.99875026039496624), R(0.0), R(0.0), R(0.049979169270678331)};
 static const real V0[N] = {R(0.0)};    /* desired end-point velocity: rest */
-static const real F_INT[N] = {R(0.0)}; /* no contact */
+static const real F_INT[N] = {R(0.0)}; /* no contact, no force sensor */
 static const real DT = R(1.0) / (real)RATE_HZ; /* s, the time since the last tick */
+
+#ifdef UR5_NONLINEAR_STATE_OBSERVER_R /* the build with the momentum observer */
+#define OBSERVER 1
+#define PUSH_FROM 650 /* ticks: the push from 0.65 s ... */
+#define PUSH_TO 900   /* ... to 0.9 s, 12.5 time constants of K_O = 50 /s */
+/* N (base frame), then N*m: a push on the tool point */
+static const real F_PUSH[N] = {R(10.0), -R(8.0), R(12.0), R(0.0), R(0.0), R(0.0)};
+#endif
 
 /* The example's state (the generated functions keep none). External, so that the
  * compiler keeps every store and the emulator or a debugger finds them by name. */
@@ -72,6 +86,11 @@ real loop_k[TRACE_LEN];             /* k_scale the step applied, at the same tic
 int loop_law_status[TICKS];         /* ur5_nonlinear_step's status, per tick */
 int loop_plant_status[TICKS];       /* the plant's first non-OK status in the tick, or OK */
 int loop_ticks;                     /* ticks done */
+#ifdef OBSERVER
+real loop_f_ext[TRACE_LEN][N];      /* the step's f_ext at the trace ticks */
+real loop_f_env[TRACE_LEN][N];      /* the wrench on the tool over the tick before them */
+#endif
+static const real *loop_env = F_INT; /* the wrench on the simulated tool this tick */
 
 int loop_init(void);
 void tick(void);
@@ -85,7 +104,7 @@ static void keep_first(int *status, int next) {
 static int plant_rate(const real *s, const real *tau, real *ds) {
   int i;
   for (i = 0; i < N; ++i) ds[i] = s[N + i];
-  return ur5_nonlinear_forward_dynamics(s, s + N, tau, F_INT, ds + N);
+  return ur5_nonlinear_forward_dynamics(s, s + N, tau, loop_env, ds + N);
 }
 
 /* one RK4 step of length H with tau held */
@@ -106,6 +125,13 @@ static int plant_step(real *s, const real *tau) {
 
 static int record(int entry) {
   real v[N];
+#ifdef OBSERVER
+  int i;
+  for (i = 0; i < N; ++i) {
+    loop_f_ext[entry][i] = loop_state[UR5_NONLINEAR_STATE_OBSERVER_F + i];
+    loop_f_env[entry][i] = loop_env[i];
+  }
+#endif
   loop_tank[entry] = loop_state[UR5_NONLINEAR_STATE_TANK_ENERGY];
   loop_k[entry] = loop_state[UR5_NONLINEAR_STATE_C];
   return ur5_nonlinear_endpoint(loop_plant, loop_plant + N, loop_trace[entry], v);
@@ -122,6 +148,7 @@ int loop_init(void) {
     loop_plant[N + i] = R(0.0);
   }
   loop_ticks = 0;
+  loop_env = F_INT;
   status = ur5_nonlinear_step_init(loop_plant, loop_state);
   keep_first(&status, record(0));
   p = loop_trace[0];
@@ -139,10 +166,19 @@ void tick(void) {
   real tau[N];
   real k_scale = (loop_ticks >= STIFF_FROM && loop_ticks < STIFF_TO) ? STIFF : R(1.0);
   int j, status = UR5_NONLINEAR_OK, k = loop_ticks;
+#ifdef OBSERVER
+  real tau_ext[N], f_ext[N]; /* the observer's estimates (also in the state) */
+#endif
   if (k == TICKS) return; /* the record is full: 1 s simulated */
   /* the controller: read the state, compute the torque (the step updates its state) */
+#ifdef OBSERVER
+  loop_law_status[k] = ur5_nonlinear_step(loop_state, &DT, loop_plant, loop_plant + N,
+                                          loop_x0, V0, F_INT, &k_scale, tau, tau_ext, f_ext);
+  loop_env = (k >= PUSH_FROM && k < PUSH_TO) ? F_PUSH : F_INT;
+#else
   loop_law_status[k] = ur5_nonlinear_step(loop_state, &DT, loop_plant, loop_plant + N,
                                           loop_x0, V0, F_INT, &k_scale, tau);
+#endif
   /* the simulated world: the torque acts for one period */
   for (j = 0; j < SUBSTEPS; ++j) keep_first(&status, plant_step(loop_plant, tau));
   loop_ticks = k + 1;
