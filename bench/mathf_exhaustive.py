@@ -1,7 +1,7 @@
 """``make mathf-exhaustive``: the error in ulp of the single-precision math functions
 (impgen/codegen/templates/mathf.c) over all 2^32 float inputs each (and a 65536 x 65536
 net of bit patterns, 2^32 pairs, for atan2) against the C library in double. Not part of
-``make test`` (about half an hour of CPU; tests/test_mathf.py runs a sweep of every
+``make test`` (about half an hour of CPU; tests/firmware/test_mathf.py runs a sweep of every
 4099th float). Prints a table and writes build/mathf/exhaustive.md."""
 
 import sys

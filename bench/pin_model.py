@@ -16,7 +16,7 @@ rebuilt model *is* the base frame; gravity is given in it):
 - joints off the chain (the Panda's fingers) are locked at their neutral value with
   ``pinocchio.buildReducedModel``; by default their links' inertias are zeroed first
   (``offchain_inertia="drop"``), because impgen leaves links below off-chain movable joints
-  out of its model (impgen/spec/urdf.py; tests/test_pinocchio.py does the same), so the peer
+  out of its model (impgen/spec/urdf.py; tests/arm/test_pinocchio.py does the same), so the peer
   computes the same tau as impgen. ``offchain_inertia="keep"`` lumps them into the chain
   instead, as ``buildReducedModel`` alone would;
 - each chain joint becomes ``addJoint(parent, JointModelRX()/.../RevoluteUnaligned(axis)/

@@ -291,7 +291,7 @@ COUNTED = {"bench": 12, "scaling": COUNTED_MAX}  # make bench counts to 12, make
 def form_counts(spec, md):
     """Instructions of the impedance law built with each of the redundant law's forms
     alone (factored CRBA, articulated-body recursion, null-space method), by the same
-    substitution of ``impgen.law.impedance.cheapest`` as tests/test_law.py."""
+    substitution of ``impgen.law.impedance.cheapest`` as tests/law/test_law.py."""
     pick, counts = law_mod.impedance.cheapest, {}
     try:
         for i, form in enumerate(FORMS):

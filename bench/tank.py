@@ -1,5 +1,5 @@
 """``make bench-tank``: the energy tank of the stateful step over 10^4 randomized switching
-runs (tests/test_step_tank.py runs 200 of them in ``make test``).
+runs (tests/law/test_step_tank.py runs 200 of them in ``make test``).
 
 planar2 with a command k scaling its spring (a potential affine in k, the tank's closed
 form, and one in k², its bisection), lightly damped, the target model integrated exactly

@@ -48,7 +48,7 @@
 #     axis, y3 = -z2) and izz as published. Since y3 is always perpendicular to z0, ixx3 and
 #     izz3 only enter the joint-1 diagonal inertia I(q)[0,0]; the change adds at most
 #     0.0075 kg·m² there (and the Coriolis terms derived from it), and leaves every other
-#     element of I(q), and gravity, as published (checked in tests/test_puma560_data.py).
+#     element of I(q), and gravity, as published (checked in tests/arm/test_puma560_data.py).
 #
 # FRICTION  None. mdl_puma560 gives viscous (B) and Coulomb (Tc) friction measured at the
 #   motor, not link-referred values; referring them to the link needs the gear ratios, which

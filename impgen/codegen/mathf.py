@@ -3,7 +3,7 @@ tan, atan, atan2, tanh, exp and log in float arithmetic only, so that it links w
 library on a single-precision FPU. Every constant below is a float32 value written as an
 exact hexadecimal literal; tests/support/mathf_fit.py re-derives all of them (minimax fits
 by the Remez exchange in mpmath, exact splits of pi/2, pi/4 and ln 2, the bits of 2/pi)
-and tests/test_mathf.py measures the errors that docs/precision.md states."""
+and tests/firmware/test_mathf.py measures the errors that docs/precision.md states."""
 
 import struct
 

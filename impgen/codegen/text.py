@@ -17,7 +17,7 @@ __all__ = ["template", "sections", "sincos_c", "SIN", "COS", "HALF_PI", "shape_t
 # (the first two with 33 significant bits, so k·P1 and k·P2 are exact for |k| < 2^20);
 # then the Taylor polynomials of sin r to r^17 and cos r to r^16, whose truncation is
 # below 1e-18 relative on |r| ≤ π/4, and the quadrant from k. Coefficients are the
-# doubles nearest (-1)^j/(2j+1)! and (-1)^j/(2j)!; tests/test_codegen.py re-derives all of
+# doubles nearest (-1)^j/(2j+1)! and (-1)^j/(2j)!; tests/codegen/test_codegen.py re-derives all of
 # them. Beyond |x| = 1e5 rad the C library is called. Inline, no table, no errno.
 SIN = ("-0.16666666666666666", "0.008333333333333333", "-0.0001984126984126984",
         "2.7557319223985893e-06", "-2.505210838544172e-08", "1.6059043836821613e-10",

@@ -156,7 +156,7 @@ def _mobility_basis(R):
     form, on the QR, by 1e-11). Jᵀ·W⁻¹·r equals Q₁·(Q₁ᵀ·Y·Q₁)⁻¹·R⁻ᵀ·r exactly, with
     κ(Q₁ᵀ·Y·Q₁) ≤ κ(I) and R⁻ᵀ·r a triangular solve: κ(J) enters once, as in the
     null-space form, and all three forms are within 2e-11 there
-    (tests/test_accuracy.py). It costs P, P·r and P·J or Pᵀ·λ: where a W form is the
+    (tests/law/test_accuracy.py). It costs P, P·r and P·J or Pᵀ·λ: where a W form is the
     cheapest, 0.3–2.1 % more instructions for the law on position chains and 1.1–6.6 %
     on pose chains of up to 24 joints (docs/benchmarks.md); always taking the null-space
     form instead would have cost up to 5.3× (24 joints).

@@ -1,4 +1,4 @@
-"""Pinocchio's side of the checks of tests/test_pinocchio.py and tests/test_lock.py: its
+"""Pinocchio's side of the checks of tests/arm/test_pinocchio.py and tests/spec/test_lock.py: its
 model of a spec's URDF chain (:class:`Pin`), the laws written out in numpy on its
 quantities (:func:`pin_law`), and the comparisons of an arm's quantities, laws and
 building blocks with it (:func:`check_quantities`, :func:`check_laws`,
@@ -18,7 +18,7 @@ from .arms import states
 from .cases import vec
 from .compiled import Arm
 
-RTOL = 1e-9  # tests/test_pinocchio.py says why
+RTOL = 1e-9  # tests/arm/test_pinocchio.py says why
 LWA = pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ERRORS = {}  # (arm, quantity) -> largest relative error seen
 

@@ -1,4 +1,4 @@
-"""Spec variants for the pump (tests/test_sim_pump.py, ``make bench-tank``): lightly damped
+"""Spec variants for the pump (tests/sim/test_sim_pump.py, ``make bench-tank``): lightly damped
 targets with a commanded stiffness and stages, with and without the energy tank.
 
 - ``planar2``: specs/planar2.yaml with a command k scaling its spring, P = k·200·|e|²

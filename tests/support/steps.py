@@ -100,7 +100,7 @@ class Stepped:
 
     def compiled_law(self):
         """A RefStep around the C's stateless impedance law (checked against the
-        reference by tests/test_law.py): the stages alone, fast."""
+        reference by tests/law/test_law.py): the stages alone, fast."""
         names = [a["name"] for a in self.ctl.impedance.inputs]
 
         def law(model, params, q, qd, x0, v0, f_int, c=None):

@@ -1,4 +1,4 @@
-"""The planar target of the energy-tank tests (tests/test_step_tank.py, which says what is
+"""The planar target of the energy-tank tests (tests/law/test_step_tank.py, which says what is
 held and why; ``make bench-tank`` runs more of the same): its spec variants, the inverse
 kinematics that places planar2 where the target is, the target's exact flow between
 ticks, and one randomized run through the C step."""
@@ -10,7 +10,7 @@ import numpy as np
 from .specs import variant
 from .steps import IMPEDANCE, stages_text
 
-EXCESS = 1e-9  # relative (tests/test_step_tank.py says why)
+EXCESS = 1e-9  # relative (tests/law/test_step_tank.py says why)
 TICKS = 100  # per run
 L1, L2, MASS, X0 = 0.5, 0.4, 1.5, np.array([0.55, 0.35])
 

@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- impgen's xacro test arm (tests/test_xacro.py): three revolute joints and a fixed
+<!-- impgen's xacro test arm (tests/spec/test_xacro.py): three revolute joints and a fixed
      flange, written across four files (this one and xarm_description/urdf/) to use
      $(arg ...), $(find ...), package://, includes, properties, math, macros with default
      and block parameters, and xacro:if. arm_flat.urdf is the same arm written out by

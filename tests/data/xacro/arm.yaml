@@ -1,4 +1,4 @@
-# The xacro test arm, expanded from arm.urdf.xacro (tests/test_xacro.py): the same arm as
+# The xacro test arm, expanded from arm.urdf.xacro (tests/spec/test_xacro.py): the same arm as
 # arm_flat.yaml.
 name: xarm
 urdf: arm.urdf.xacro

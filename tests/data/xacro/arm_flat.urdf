@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- arm.urdf.xacro written out by hand (tests/test_xacro.py), with payload 0.5 kg, no
+<!-- arm.urdf.xacro written out by hand (tests/spec/test_xacro.py), with payload 0.5 kg, no
      prefix and the flange: each number is the double that the xacro expression gives in
      Python (written as repr prints it), e.g. radians(150) = 2.6179938779914944 and
      0.4 * 3 / 4 = 0.30000000000000004. Cylinder inertias: ixx = iyy = m (3 r^2 + L^2) / 12,

@@ -1,4 +1,4 @@
-# The xacro test arm, read from arm_flat.urdf: the same arm as arm.yaml (tests/test_xacro.py).
+# The xacro test arm, read from arm_flat.urdf: the same arm as arm.yaml (tests/spec/test_xacro.py).
 name: xarm
 urdf: arm_flat.urdf
 base: base

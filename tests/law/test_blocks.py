@@ -3,7 +3,7 @@ jacobian_dot_qd; impgen/law/blocks.py), through impgen.load, against the numpy r
 (link-by-link inertia, Christoffel-symbol Coriolis torques, column-formula J and J̇·qd: other
 algorithms than the generated RNEA and CRBA) on the example YAML arms at random and
 near-singular states; their batch and NaN behaviour; and the spec key ``functions:``.
-Pinocchio checks them on the URDF arms in tests/test_pinocchio.py, tests/test_law.py on
+Pinocchio checks them on the URDF arms in tests/arm/test_pinocchio.py, tests/law/test_law.py on
 random arms.
 
 Tolerance: 1e-9 relative with the one-SI-unit floor of cases.py (different algorithms

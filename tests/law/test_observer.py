@@ -9,7 +9,7 @@ and the building block momentum_terms.
   reference's own p, Cᵀ·qd, S, V and an SVD least squares) inside refstep, over traces of
   good and bad inputs (tests/support/steps.py): tau, tau_ext, f_ext and every state field within
   RTOL, the same statuses, the state finite after every bad input. RTOL = 1e-12 relative
-  (floored at one SI unit) as tests/test_step.py: the update divides a difference of
+  (floored at one SI unit) as tests/law/test_step.py: the update divides a difference of
   momenta by dt (1e-3 s), which turns the rounding of p (1e-16 relative) into 1e-13 of r,
   and the filter does not accumulate it (a convex combination per tick).
 - Closed loop, the step on a plant (tests/support/observers.py; impgen's eq. 14, and MuJoCo with
@@ -202,7 +202,7 @@ def _send(ticks, tau):
 @pytest.mark.parametrize("ticks", [1000, pytest.param(10_000, marks=pytest.mark.campaign)])
 def test_trace_against_refobserver(stepped, ticks):
     """Planar2 with every stage and a per-joint gain; the law is the C's stateless
-    impedance (tests/test_law.py checks it against the reference), the observer
+    impedance (tests/law/test_law.py checks it against the reference), the observer
     refobserver's: p, Cᵀ·qd, S, V from the reference's algorithms (about 8 ms a tick in
     numpy: 10^4 ticks in the slow tier)."""
     arm = stepped["p2obs"]
@@ -470,7 +470,7 @@ def test_ur5_trace_against_refobserver(tmp_path):
 def test_ur5_observer_step_on_the_m4f(tmp_path):
     """The float step with the observer (UR5) on the emulated M4F: tau, tau_ext, f_ext,
     the status and the whole state equal the host float build's bit for bit on every tick
-    of a trace of good and bad inputs (why exactly: tests/test_embedded_budget.py); tau
+    of a trace of good and bad inputs (why exactly: tests/firmware/test_embedded_budget.py); tau
     within the single build's bound of the double build's, tau_ext within 1e-5 of the
     torques |tau|∞ + |tau_ext|∞ (docs/precision.md); the
     instructions per tick that ran the law within 10 % of the budget recorded in

@@ -80,7 +80,7 @@ def near_singular(md, rng, threshold):
 
 
 def forms(spec, md, monkeypatch):
-    """The impedance law built with each of its forms alone (as tests/test_law.py)."""
+    """The impedance law built with each of its forms alone (as tests/law/test_law.py)."""
     out = []
     for pick in range(len(FORMS)):
         monkeypatch.setattr(law_mod.impedance, "cheapest", lambda c, p=pick: c[p])

@@ -9,7 +9,7 @@ both. Tolerances:
   1e-9 of the excursion (same RK4 scheme, same held torque; measured ~1e-14).
 - closed loop, MuJoCo vs the target model at 1 kHz: the deviation is the hold delay's, so
   max_t ‖dev − predicted‖ <= 10% of max_t ‖predicted‖ per block (measured <= 1%), as in
-  tests/test_simulate.py.
+  tests/sim/test_simulate.py.
 """
 
 import dataclasses

@@ -1,6 +1,6 @@
 """Nonlinear impedance K[·], B[·] and the commands {c} (eqs. 9–11): the spec forms, the
 check-time checks, the generated C's inputs and statuses, and hostile expressions through
-the command line. The C against the independent reference is in tests/test_law.py (the
+the command line. The C against the independent reference is in tests/law/test_law.py (the
 example specs planar2_nonlinear and ur5_nonlinear) and tests/test_nonlinear_reference.py."""
 
 import re

@@ -7,14 +7,14 @@ Tolerances:
   (the same few operations in another order: rounding only);
 - continuous control (rate 0): eq. (15) cancels the arm's dynamics at every RK4 stage
   whatever F_K and F_B are, so arm and target differ by RK4 truncation in joint vs task
-  coordinates only, as for the linear specs (tests/test_simulate.py); measured 2e-11 on
+  coordinates only, as for the linear specs (tests/sim/test_simulate.py); measured 2e-11 on
   ur5_nonlinear and 1.5e-11 on planar2_nonlinear, asserted 1e-6;
 - 1 kHz: the deviation is the zero-order hold's half-period delay, which the prediction
   integrates through the target's error dynamics linearised along its trajectory
   (∂F_K/∂e, ∂F_B/∂de); asserted within 10 % of the prediction per block as for the linear
   specs (measured within 1 %);
 - MuJoCo against impgen's plant under the same law and commands: 1e-9 of the excursion,
-  as tests/test_mujoco.py (measured ~1e-14).
+  as tests/sim/test_mujoco.py (measured ~1e-14).
 """
 
 
@@ -116,7 +116,7 @@ def test_cli_command_errors(capsys):
 def test_closed_loop_follows_the_nonlinear_target(path, duration):
     """Continuous control: arm = target to RK4 accuracy; 1 kHz: the hold's deviation. The
     stateless law (ur5_nonlinear has stages, whose step simulate runs by default: its rate
-    limit is not the hold's deviation, tests/test_sim_pump.py runs it)."""
+    limit is not the hold's deviation, tests/sim/test_sim_pump.py runs it)."""
     r = simulate(path, scenario="step", rate=0.0, duration=duration,
                  commands={"k_scale": 2.0}, law="impedance")
     assert r.arm.status_counts.keys() == {0}

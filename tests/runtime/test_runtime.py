@@ -1,6 +1,6 @@
 """Run-time behaviour of the generated C through the ctypes runtime: shapes, statuses and
 the defined output that comes with each non-zero status (the safe hold, or zero where q or
-qd is not finite; tests/test_hold.py checks the hold on every status in full)."""
+qd is not finite; tests/law/test_hold.py checks the hold on every status in full)."""
 
 import shutil
 

@@ -1,6 +1,6 @@
 """The single-precision build cross-compiled for a Cortex-M4F and an M7 and run on the
 emulated core (impgen.firmware): every function against the host's double build of the
-same spec on random regular states, with the bound of tests/test_single.py, and the same
+same spec on random regular states, with the bound of tests/verify/test_single.py, and the same
 statuses. The float code links with no math library (cross_compile refuses one) and
 uses the FPU (no software floating-point helper).
 

@@ -6,7 +6,7 @@ Each status is provoked on each law of planar2, the UR5 and the Panda, compiled 
 M, B, K (so that BAD_IMPEDANCE and overflowing gains can be reached), and the torque is
 compared with S(q) − D·qd built outside impgen.law: S from impgen.verify.reference for planar2 and
 from Pinocchio's computeGeneralizedGravity for the URDF arms (loaded as in
-tests/test_pinocchio.py), D by the documented default rule on reference.mass_matrix.
+tests/arm/test_pinocchio.py), D by the documented default rule on reference.mass_matrix.
 Tolerance: cases.RTOL (1e-9 relative, floored at 1 N·m), the rounding of S and D·qd.
 Also: the run-time checks of M, B and K, the default hold damping, bad hold_damping specs.
 """

@@ -4,7 +4,7 @@ rigid-body library that reads the same URDF file itself.
 Pinocchio builds its model with ``buildModelFromUrdf``; joints off the base–tip chain (the
 Panda's fingers) are locked with ``buildReducedModel``, after zeroing their links'
 inertias, because impgen leaves links below off-chain movable joints out of the model
-(``impgen.spec.urdf``), unless the spec locks them (``lock:``, tests/test_lock.py); gravity is
+(``impgen.spec.urdf``), unless the spec locks them (``lock:``, tests/spec/test_lock.py); gravity is
 set to the spec's. At random states (fixed seed) and near
 singularities it compares: the tip frame's pose, its LOCAL_WORLD_ALIGNED Jacobian (against
 ``quantities(model)["J"]`` and ``reference.jacobian``), J̇·qd (Pinocchio's classical

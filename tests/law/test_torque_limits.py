@@ -6,7 +6,7 @@ their status (docs/conventions.md, "Status codes").
 Checked on planar2 and the UR5 with limits below the torques of some random states and
 above those of others: the C against impgen.verify.reference (which clips by its own rule) and
 against the CasADi law, statuses exactly, tau to cases.RTOL (1e-9 relative, floored at one
-N·m: the rounding of two different algorithms, as in tests/test_law.py); a clipped
+N·m: the rounding of two different algorithms, as in tests/law/test_law.py); a clipped
 component is exactly ±limit (the C writes the limit's literal). SATURATED is predicted
 from the reference's unclipped torque. Also: NaN inputs, an overflowing torque, the
 float build, ``effort`` read from the UR5's URDF (parsed here with xml.etree), the CLI,

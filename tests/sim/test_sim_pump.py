@@ -14,7 +14,7 @@
 - T within [min, max] on every tick of every run, the arm's and the target's.
 - Commands from a trajectory's columns: interpolated, range-checked at the file's line.
 
-tests/test_step_tank.py runs the randomized switching runs on the target model; `make
+tests/law/test_step_tank.py runs the randomized switching runs on the target model; `make
 bench-tank` their 10^4 and the closed-loop table of the measured excesses."""
 
 from functools import lru_cache

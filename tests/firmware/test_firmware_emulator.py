@@ -24,7 +24,7 @@ from impgen.firmware import CORES, Emulator, cross_compile, emulator  # noqa: E4
 from impgen.firmware.thumb import instruction_count, is_fpu, it_block  # noqa: E402
 from impgen.runtime.controller import Controller  # noqa: E402
 
-FIXTURES = ROOT / "tests" / "firmware"
+FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
 EXACT = ["-ffp-contract=off"]
 pytestmark = pytest.mark.zig  # the fixtures are cross-compiled (test_thumb_decoding is not)
 

@@ -8,7 +8,7 @@ import ast
 import functools
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "impgen"
+PACKAGE = Path(__file__).resolve().parents[2] / "impgen"
 
 
 @functools.cache  # read once per session: the tests below only read what it returns
@@ -179,3 +179,20 @@ def test_registry_lists_every_builder_once():
         assert entry.build is not None, entry
         assert entry.build.__module__.startswith("impgen.law."), entry
         assert entry.build.__name__ == entry.name, entry
+
+
+def test_tests_follow_the_stages():
+    """tests/ has one folder per stage folder of impgen/ that has tests (and project/, the
+    package as a whole: imports, README, wheel, examples), no test file at its top, and no
+    test file that imports another (shared helpers live in tests/support/)."""
+    tests = PACKAGE.parent / "tests"
+    stages = {p.name for p in PACKAGE.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert not list(tests.glob("test_*.py"))
+    folders = {p.parent.name for p in tests.rglob("test_*.py")}
+    assert folders <= stages | {"project"}, folders - stages
+    names = {p.stem for p in tests.rglob("test_*.py")}
+    for path in tests.rglob("test_*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                used = [a.name for a in node.names] + [getattr(node, "module", None) or ""]
+                assert not names & {u.split(".")[0] for u in used}, (path.name, used)

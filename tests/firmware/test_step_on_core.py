@@ -1,6 +1,6 @@
 """The single-precision stateful step on the emulated Cortex-M4F: over a trace of good and
 bad inputs (tests/support/steps.py), the core's tau, status and whole state equal the host float
-build's bit for bit on every tick (why exactly: tests/test_embedded_budget.py), and the
+build's bit for bit on every tick (why exactly: tests/firmware/test_embedded_budget.py), and the
 float build's tau is within the single build's bound of the double build's
 (docs/precision.md: |tau_f − tau_d|∞ ≤ 1e-4·(|tau_d|∞ + 1e-3), here on every tick) with the
 same status, both given the same float32 inputs. On ur5_nonlinear: its instructions per

@@ -8,12 +8,12 @@ stays finite.
 RTOL = 1e-12 relative (floored at one SI unit, as cases.close): the two sides compute the
 same stages on the same numbers in a different order (the C's straight-line code and LU
 solve against numpy), and the law's torque differs by the rounding of two algorithms
-(tests/test_law.py holds it to 1e-9; on these arms, away from singularities, it stays near
+(tests/law/test_law.py holds it to 1e-9; on these arms, away from singularities, it stays near
 1e-14). Nothing along a trace amplifies a difference: the filter contracts, the tank adds.
 
 The traces: the reference's impedance law on short traces of every variant (its dynamics
 are slow in numpy), and on 10^4 ticks of planar2 the C's stateless impedance law in its
-place (tests/test_law.py checks that law against the reference), so that the stages alone
+place (tests/law/test_law.py checks that law against the reference), so that the stages alone
 are compared over a long run.
 """
 

@@ -15,7 +15,7 @@ from impgen import law
 from impgen.arm import model
 from impgen.spec import read as spec
 
-SPEC = Path(__file__).resolve().parent.parent / "specs" / "puma560.yaml"
+SPEC = Path(__file__).resolve().parents[2] / "specs" / "puma560.yaml"
 
 # mdl_puma560 (RTB for MATLAB, params of 8/95): classic DH rows (a, alpha, d, theta offset).
 DH_TABLE = [

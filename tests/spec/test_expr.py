@@ -367,7 +367,7 @@ def test_the_documented_examples_parse():
 
     import yaml
 
-    text = (Path(__file__).resolve().parent.parent / "docs" / "expressions.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "expressions.md").read_text()
     blocks = re.findall(r"```yaml\n(.*?)```", text, re.S)
     found = 0
     for line in "\n".join(blocks).splitlines():

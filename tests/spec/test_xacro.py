@@ -25,7 +25,7 @@ from impgen.spec.urdf import load_chain
 from impgen.spec.xacroopts import package_folder
 from impgen.spec.xacrosrc import expand
 
-DATA = Path(__file__).resolve().parent / "data" / "xacro"
+DATA = Path(__file__).resolve().parents[1] / "data" / "xacro"
 XACRO = DATA / "arm.urdf.xacro"
 PACKAGE = DATA / "xarm_description"
 OPTIONS = ["--xacro-arg", "payload=0.5", "--package", f"xarm_description={PACKAGE}"]

@@ -92,7 +92,7 @@ def test_stiffness_static_equilibrium(arm):
 def test_mobility_and_forward_dynamics_in_c(arm):
     """The plant functions in C against the reference: W = J·I⁻¹·Jᵀ, 1/W_ii, eq. (14), X and
     V, and the building blocks I, C + V + S, S, J and G (prismatic joints and Coulomb
-    friction among the random arms; tests/test_blocks.py has the rest)."""
+    friction among the random arms; tests/law/test_blocks.py has the rest)."""
     md = arm.model
     rng = np.random.default_rng(14)
     for q, qd in states(rng, md.n, count=4):

@@ -26,7 +26,7 @@ SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 
 def _files(path):
     """The spec, manifest and header of the committed generated/ (which
-    tests/test_codegen.py::test_committed_generated_is_current proves current)."""
+    tests/codegen/test_codegen.py::test_committed_generated_is_current proves current)."""
     spec = spec_mod.load(path)
     folder = ROOT / "generated" / spec.name
     return (spec, json.loads((folder / f"{spec.name}.json").read_text(encoding="utf-8")),
@@ -161,7 +161,7 @@ def test_header_states_the_contract(path):
         block = next(b for b in blocks if b.startswith(fn["law"] + ":"))
         words = " ".join(line.lstrip(" *") for line in block.splitlines())
         assert f"Stack: at most {fn['work_bytes']} bytes" in words, fn["name"]
-        if "wraps" in fn:  # the stateful step: one state, no batch (tests/test_step.py)
+        if "wraps" in fn:  # the stateful step: one state, no batch (tests/law/test_step.py)
             continue
         batch = next(b for b in blocks if b.startswith(fn["law"] + "_batch:"))
         batch = " ".join(line.lstrip(" *") for line in batch.splitlines())
