@@ -225,7 +225,7 @@ def prepare_arm(arm, runtime, rng, with_adam):
     md = model_mod.build(spec)
     t0 = time.perf_counter()
     laws = law_mod.build_laws(spec, md)
-    files = codegen.render(spec, md, laws)
+    files = codegen.render(spec, md, laws, None)  # these variants have no stages
     gen_s = time.perf_counter() - t0
     folder = OUT / spec.name
     codegen.write(files, folder)
@@ -324,7 +324,7 @@ def scaling(rng, rounds, counted=COUNTED_MAX):
             spec = spec_mod.load(path)
             md = model_mod.build(spec)
             laws = law_mod.build_laws(spec, md)
-            files = codegen.render(spec, md, laws)
+            files = codegen.render(spec, md, laws, None)  # no stages
             gen_s = time.perf_counter() - t0
             fn = next(l for l in laws if l.name == law)
             row = {"task": task, "n": n, "law": law,

@@ -30,11 +30,12 @@ def check_model(spec, model):
     _check_forces(spec)
 
 
-def check_laws(spec, model, laws):
+def check_laws(spec, model, laws, step=None):
     """Refuse ``laws`` (:class:`~impgen.law.Law`) any of which returns NONFINITE_OUTPUT at
-    the nominal states. Raises SpecError."""
+    the nominal states, and a stateful ``step`` (:class:`~impgen.law.step.Step`, or None)
+    whose torque or next state would not be finite there. Raises SpecError."""
     with np.errstate(all="ignore"):
-        _check_nominal(spec, model, laws)
+        _check_nominal(spec, model, laws, step)
 
 
 def _check_inertia_regular(spec, model, samples=8):
@@ -96,13 +97,15 @@ def _nonfinite(spec, key, what, q, qd):
                      spec.file, spec.lines.get(key), key)
 
 
-def _check_nominal(spec, model, laws):
+def _check_nominal(spec, model, laws, stateful):
     """Refuse a spec any of whose generated functions would return NONFINITE_OUTPUT at the
     nominal states: the laws as generated (:meth:`impgen.law.Law.evaluate`, the same graph
     as the C) at q from :func:`sampling.nominal_q`, qd = 0 and 0.1, x0 = X(q) and X(q) + 0.01,
     v0 = 0 and 0.01, f_int = 0 and 1, tau = 0, a run-time M, B or K the identity and the
-    commands at their defaults.
-    A law's torque points at ``impedance``, a plant function's output at the arm."""
+    commands at their defaults; and the stateful step (:meth:`~impgen.law.step.Step.evaluate`)
+    one tick from :func:`_initial_state` with the same inputs as requests.
+    A law's torque points at ``impedance``, a plant function's output at the arm, the
+    step's at ``stages``."""
     n, m = model.n, model.m
     eye = np.eye(m).ravel()
     tool_x = _tool_x(model)
@@ -129,6 +132,39 @@ def _check_nominal(spec, model, laws):
                     raise _nonfinite(spec, "impedance", f"law {law.name!r}", q, qd)
                 if not finite:
                     raise _nonfinite(spec, _arm_key(spec), f"{spec.name}_{law.name}", q, qd)
+            if stateful is not None:
+                _check_step(spec, model, stateful, values, q, qd)
+
+
+def _initial_state(spec, model, step):
+    """The state step_init leaves, as far as the arithmetic goes: ready 1, the commands at
+    their defaults, a run-time M, B, K the identity, the tank at ``initial``, the rest 0
+    (the last torque, which only the rate limit reads after the arithmetic, included)."""
+    state = np.zeros(step.size)
+    eye = np.eye(model.m).ravel()
+    start = {"ready": [1.0], "c": [c.default for c in spec.commands], "M": eye, "B": eye,
+             "K": eye}
+    if spec.stages.energy_tank is not None:
+        start["tank_energy"] = [spec.stages.energy_tank.initial]
+    for f in step.fields:
+        if f.name in start:
+            state[f.offset:f.offset + f.size] = start[f.name]
+    return state
+
+
+def _check_step(spec, model, step, values, q, qd):
+    """One tick of ``step`` (dt = max_dt, else 1 ms) from :func:`_initial_state` at the
+    nominal ``values``: its torque and next state finite, the state it starts from valid."""
+    dt = spec.stages.max_dt or 1e-3
+    try:
+        tau, _, ok, nxt = step.evaluate(_initial_state(spec, model, step), dt, **values)
+        finite = np.all(np.isfinite(tau)) and np.all(np.isfinite(nxt))
+    except np.linalg.LinAlgError:
+        finite, ok = False, True
+    if not ok:
+        raise RuntimeError(f"{spec.name}_step finds step_init's state invalid")
+    if not finite:
+        raise _nonfinite(spec, "stages", f"{spec.name}_step", q, qd)
 
 
 def _tool_x(model):

@@ -9,6 +9,7 @@ from . import checks, codegen, paths, progress
 from .arm import model as arm_model
 from .contracts import Precision
 from .law import build_laws
+from .law.step import build_step
 from .spec import Spec, load
 
 __all__ = ["read", "checked_model", "validate", "check", "compile_spec", "default_out_dir"]
@@ -35,14 +36,16 @@ def checked_model(source):
 
 
 def validate(source, precision=None):
-    """(spec, model, laws) of ``source`` (a Spec or a path), every check passed;
+    """(spec, model, laws, step) of ``source`` (a Spec or a path), every check passed:
+    the laws and, with ``stages``, the stateful step around the impedance law (else None);
     ``precision`` replaces the spec's. Raises SpecError."""
     with progress.phase("read the spec, build the model"):
         spec, model = checked_model(read(source, precision))
     laws = build_laws(spec, model)
+    step = build_step(spec, model, laws)
     with progress.phase("check the nominal states"):
-        checks.check_laws(spec, model, laws)
-    return spec, model, laws
+        checks.check_laws(spec, model, laws, step)
+    return spec, model, laws, step
 
 
 def check(source):
@@ -74,8 +77,9 @@ def compile_spec(source, out_dir=None, precision=None):
             model = arm_model.build(spec)
             checks.check_model(spec, model)
         laws = build_laws(spec, model)
+        step = build_step(spec, model, laws)
         with progress.phase("check the nominal states"):
-            checks.check_laws(spec, model, laws)
+            checks.check_laws(spec, model, laws, step)
         with progress.phase("generate the C"):
-            files = codegen.render(spec, model, laws)
+            files = codegen.render(spec, model, laws, step)
         return codegen.write(files, out_dir)

@@ -14,7 +14,6 @@ step's C and its account in the header and the manifest.
 import json
 from pathlib import Path
 
-from ..law.step import build_step
 from ..paths import replace_files
 from .cmake import cmake
 from .cpp import cpp_header
@@ -26,10 +25,10 @@ from .source import source
 __all__ = ["render", "write", "c_function_body"]
 
 
-def render(spec, model, laws):
-    """All generated files of a spec as {file name: text}; with ``stages``, the stateful
-    step around its impedance law too (:func:`impgen.law.step.build_step`)."""
-    step = build_step(spec, model, laws)
+def render(spec, model, laws, step):
+    """All generated files of a spec as {file name: text}: its ``laws`` and, with
+    ``stages``, the stateful ``step`` around its impedance law
+    (:func:`impgen.law.step.build_step`; None without)."""
     c_text, works = source(spec, model, laws, step)
     abi = manifest(spec, model, laws, works, step)
     return {

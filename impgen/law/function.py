@@ -48,6 +48,19 @@ class Kernel:
     INPUTS = ("lu_x", "lu_regular")  # the Function's extra inputs and outputs, by name
     OUTPUTS = ("lu_J", "lu_b")
 
+    def call(self, function, args):
+        """The outputs of ``function`` (a Function with this kernel's extra inputs last and
+        its extra outputs named lu_J, lu_b) at ``args``, the solve done by numpy as the C
+        does it: a first call for J and b, then x (0 where J is not regular), then the
+        second call."""
+        at = function.name_out().index("lu_J")
+        first = function(*args, np.zeros(self.n), 0.0)
+        J = np.array(first[at], dtype=float).reshape(self.n, self.n)
+        b = np.array(first[at + 1], dtype=float).ravel()
+        regular = hadamard_ratio(J) >= self.threshold
+        x = np.linalg.solve(J, b) if regular else np.zeros(self.n)
+        return function(*args, x, float(regular))
+
     @property
     def work(self):
         """Doubles of stack the kernel adds to its law: the arrays lu_J, lu_b, lu_x and
@@ -114,18 +127,11 @@ class Law:
         without the C's finiteness checks."""
         args = [np.ravel(np.asarray(values[a.name], dtype=float)) for a in self.inputs]
         n_out = len(self.outputs)
-        lu_at = n_out + 1  # index of lu_J
         if self.kernel is None:
             out = self.function(*args)
             out = out if isinstance(out, tuple) else (out,)
         else:
-            n = self.kernel.n
-            first = self.function(*args, np.zeros(n), 0.0)
-            J = np.array(first[lu_at], dtype=float).reshape(n, n)
-            b = np.array(first[lu_at + 1], dtype=float).ravel()
-            regular = hadamard_ratio(J) >= self.kernel.threshold
-            x = np.linalg.solve(J, b) if regular else np.zeros(n)
-            out = self.function(*args, x, float(regular))
+            out = self.kernel.call(self.function, args)
         outs = [np.array(o, dtype=float).ravel() for o in out[:n_out]]
         status = int(np.array(out[n_out], dtype=float).ravel()[0])
         if self.hold is not None and Status(status).holds:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import casadi as cs
+import numpy as np
 
 from .. import exact
 from ..arm.kinematics import Arm
@@ -69,6 +70,19 @@ class Step:
 
     def field(self, name):
         return next(f for f in self.fields if f.name == name)
+
+    def evaluate(self, state, dt, **values):
+        """(tau, status, ok, next state) of the ``core`` at ``state`` (size,) and ``dt``
+        (s), the law's inputs and the requested parameters in ``values`` (by name), the
+        kernel's solve by numpy: the arithmetic of ``<name>_step`` before the C's input
+        checks, choice of torque and rate limit (impgen.checks evaluates it at the nominal
+        states; the numeric reference is impgen.verify.refstep)."""
+        given = dict(values, state=state, dt=dt)
+        names = [k for k in self.core.name_in() if k not in Kernel.INPUTS]
+        args = [np.ravel(np.asarray(given[k], dtype=float)) for k in names]
+        out = self.kernel.call(self.core, args) if self.kernel else self.core(*args)
+        tau, status, ok, nxt = (np.array(o, dtype=float).ravel() for o in out[:4])
+        return tau, int(status[0]), bool(ok[0]), nxt
 
     def has(self, name):
         return any(f.name == name for f in self.fields)

@@ -10,8 +10,8 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from impgen import codegen, law
-from impgen.arm import model
+from impgen.pipeline import validate
+from impgen import codegen
 from impgen.spec import read as spec_mod
 from impgen.codegen import text as ctext
 from impgen.runtime.compiler import CFLAGS
@@ -23,9 +23,8 @@ SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 
 
 def _render(path):
-    spec = spec_mod.load(path)
-    md = model.build(spec)
-    return codegen.render(spec, md, law.build_laws(spec, md))
+    """The files impgen compile writes for ``path``, as {name: text}."""
+    return codegen.render(*validate(path))
 
 
 @pytest.mark.parametrize("path", tiered(SPECS))

@@ -6,8 +6,8 @@ import re
 
 import pytest
 
-from impgen import codegen, law
-from impgen.arm import model
+from impgen.pipeline import validate
+from impgen import codegen
 from impgen.codegen import provenance
 from impgen.spec import read as spec_mod
 
@@ -98,9 +98,8 @@ def _check(spec, text):
 
 
 def _render(path):
-    spec = spec_mod.load(path)
-    md = model.build(spec)
-    return spec, codegen.render(spec, md, law.build_laws(spec, md))[f"{spec.name}.c"]
+    spec, md, laws, step = validate(path)
+    return spec, codegen.render(spec, md, laws, step)[f"{spec.name}.c"]
 
 
 @pytest.mark.parametrize("path", tiered(SPECS))

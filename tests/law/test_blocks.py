@@ -131,9 +131,9 @@ def test_functions_selects_what_is_generated(tmp_path):
     path = variant(tmp_path, "planar2", "sel",
                    [("gravity_compensation: true", "gravity_compensation: false")],
                    append="functions: [gravity, bias]\n")
-    spec, model, laws = validate(path)
+    spec, model, laws, step = validate(path)
     assert spec.functions == ("bias", "gravity")  # registry order
-    files = codegen.render(spec, model, laws)
+    files = codegen.render(spec, model, laws, step)
     manifest = json.loads(files["sel.json"])
     assert [f["law"] for f in manifest["functions"]] == list(spec.laws) + ["bias", "gravity"]
     header = files["sel.h"]
@@ -158,8 +158,8 @@ def test_functions_empty_generates_the_laws_alone(tmp_path, capsys):
     path = variant(tmp_path, "planar2", "bare", append="functions: []\n")
     assert main(["check", str(path)]) == 0  # the nominal check needs no endpoint
     assert capsys.readouterr().out.rstrip().endswith("; other functions none")
-    spec, model, laws = validate(path)
+    spec, model, laws, step = validate(path)
     assert spec.functions == () and [law.name for law in laws] == list(spec.laws)
-    header = codegen.render(spec, model, laws)["bare.h"]
+    header = codegen.render(spec, model, laws, step)["bare.h"]
     assert "The other functions" not in header and "bare_endpoint(" not in header
     assert spec_mod.load(ROOT / "specs" / "planar2.yaml").functions == OTHERS

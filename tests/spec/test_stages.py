@@ -122,6 +122,42 @@ def test_check_says_what_the_step_has(tmp_path, capsys):
     assert "stateful" not in capsys.readouterr().out
 
 
+def test_check_builds_and_evaluates_the_step(tmp_path, capsys, monkeypatch):
+    """impgen check builds the step and runs one tick of its arithmetic from step_init's
+    state at the nominal states (impgen.checks): the tick agrees with the C's first step
+    from step_init (its status and torque), and a step whose arithmetic gives a NaN
+    is refused at the stages line, as a law's is at its key."""
+    from impgen import checks, pipeline
+    from impgen.law.step import Step
+    from impgen.runtime.controller import load
+
+    path = tmp_path / "arm.yaml"
+    path.write_text(GOOD)
+    spec, model, laws, step = pipeline.validate(path)
+    assert step is not None and step.field("tank_energy").size == 1
+    q = [0.3, 1.2]
+    values = {"q": q, "qd": [0.1, -0.2], "x0": [0.5, -0.3], "v0": [0.0, 0.0],
+              "f_int": [1.0, 0.5], "c": []}
+    state = checks._initial_state(spec, model, step)
+    tau, status, ok, nxt = step.evaluate(state, 1e-3, **values)
+    assert ok and status in (0, 9) and nxt[step.field("ready").offset] == 1.0
+    stepper = load(path, tmp_path / "gen").stepper(q)
+    # the last torque at the tick's, so that the C's rate limit (after the arithmetic) lets
+    # the same torque through
+    stepper.state[step.field("tau").offset:][:2] = tau
+    want_tau, want_status = stepper.step(1e-3, **{k: v for k, v in values.items() if k != "c"})
+    assert want_status == status
+    assert max(abs(a - b) for a, b in zip(tau, want_tau)) <= 1e-12 * max(1.0, max(abs(tau)))
+
+    def poisoned(self, state, dt, **values):
+        return float("nan") * state[:2], 0, True, state
+
+    monkeypatch.setattr(Step, "evaluate", poisoned)
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"arm.yaml:{_line_of(GOOD, 'stages:')}:" in err and "planar2_step would be NaN" in err
+
+
 def test_cli_one_line_error(tmp_path, capsys):
     path = tmp_path / "arm.yaml"
     path.write_text(PLANAR2 + "stages:\n  max_dt: 0\n")

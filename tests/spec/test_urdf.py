@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impgen import SpecError, codegen, law
-from impgen.arm import model as model_mod
+from impgen.pipeline import validate
+from impgen import SpecError, codegen
 from impgen.spec import read as spec_mod
 from impgen.__main__ import main
 from impgen.spec.sources import resolve
@@ -333,9 +333,8 @@ def test_shipped_urdf_is_the_package_file(name):
 
 
 def _render(path):
-    spec = spec_mod.load(path)
-    md = model_mod.build(spec)
-    return md, codegen.render(spec, md, law.build_laws(spec, md))
+    spec, md, laws, step = validate(path)
+    return md, codegen.render(spec, md, laws, step)
 
 
 def _strip_provenance(text):

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import yaml
 
-from impgen import SpecError, codegen, law
+from impgen.pipeline import validate
+from impgen import SpecError, codegen
 from impgen.__main__ import main
-from impgen.arm import model as model_mod
 from impgen.errors import SpecWarning
 from impgen.spec import read as spec_mod
 from impgen.spec.sources import resolve
@@ -39,9 +39,8 @@ def _line(path, marker):
 
 @functools.lru_cache(maxsize=None)  # tests/data/xacro is never written to: render its specs once
 def _render(path):
-    spec = spec_mod.load(path)
-    md = model_mod.build(spec)
-    return spec, md, codegen.render(spec, md, law.build_laws(spec, md))
+    spec, md, laws, step = validate(path)
+    return spec, md, codegen.render(spec, md, laws, step)
 
 
 def _without_provenance(text):
