@@ -878,7 +878,7 @@ int ur5_nonlinear_stiffness(const double *q, const double *x0, const double *c, 
     i1 = (i0!=0);
     i2 = (i1!=0?i0:0);
     i1 = (i1==0);
-    w4 = 0.1;  /* commands.k_scale.min */
+    w4 = 0.1;  /* commands.k_scale.min = stages.energy_tank.min (J) */
     i3 = (w4<=w30);
     i4 = (w30<=w1);
     i3 = (i3!=0&&i4!=0);
@@ -1992,7 +1992,7 @@ int ur5_nonlinear_stiffness_damping(const double *q, const double *qd, const dou
     i1 = (i0!=0);
     i2 = (i1!=0?i0:0);
     i1 = (i1==0);
-    w4 = 0.1;  /* commands.k_scale.min */
+    w4 = 0.1;  /* commands.k_scale.min = stages.energy_tank.min (J) */
     i3 = (w4<=w30);
     i4 = (w30<=w1);
     i3 = (i3!=0&&i4!=0);
@@ -3331,7 +3331,7 @@ int ur5_nonlinear_impedance(const double *q, const double *qd, const double *x0,
     i1 = (i0!=0);
     i0 = (i1!=0?i0:0);
     i1 = (i1==0);
-    w3 = 0.1;  /* commands.k_scale.min */
+    w3 = 0.1;  /* commands.k_scale.min = stages.energy_tank.min (J) */
     i2 = (w3<=w66);
     i3 = (w66<=w1);
     i2 = (i2!=0&&i3!=0);
@@ -8045,7 +8045,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w3 = w0*w2;
     w4 = qd[1];
     w5 = w3*w4;
-    w6 = 0.13585;
+    w6 = 0.13585;  /* joints[1].origin.xyz[1], m */
     w7 = w6*w2;
     w7 = w2*w7;
     w8 = q[2];
@@ -8062,11 +8062,11 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w15 = w13*w14;
     w10 = w10+w15;
     w15 = w4+w14;
-    w16 = 0.425;
+    w16 = 0.425;  /* joints[2].origin.xyz[2], m */
     w17 = w16*w5;
     w17 = w7+w17;
     w18 = w16*w4;
-    w19 = (-0.1197);
+    w19 = (-0.1197);  /* joints[2].origin.xyz[1], m */
     w20 = w19*w3;
     w18 = w18+w20;
     w20 = w3*w18;
@@ -8309,13 +8309,13 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w71 = 200.0;
     w72 = x0[0];
     w73 = w16*w1;
-    w74 = 0.39225;
+    w74 = 0.39225;  /* joints[3].origin.xyz[2], m */
     w52 = w74*w52;
     w52 = w73+w52;
-    w77 = 0.09465;
+    w77 = 0.09465;  /* joints[5].origin.xyz[2], m */
     w79 = w77*w48;
     w79 = w52-w79;
-    w82 = 0.0823;
+    w82 = 0.0823;  /* tool.xyz[1], m */
     w84 = w82*w49;
     w84 = w79-w84;
     w85 = w45*w84;
@@ -8337,7 +8337,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w71 = w89+w71;
     w89 = 2000.0;
     w93 = x0[2];
-    w94 = 0.089159;
+    w94 = 0.089159;  /* joints[0].origin.xyz[2], m */
     w95 = w77*w50;
     w96 = w16*w0;
     w46 = w74*w46;
@@ -8368,7 +8368,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w64 = w71+w64;
     w71 = state[7];
     w78 = dt[0];
-    w98 = 0.05;
+    w98 = 0.05;  /* stages.command_filter, s */
     w98 = w78/w98;
     w98 = -w98;
     w98 = exp(w98);
@@ -8377,7 +8377,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w100 = w99-w71;
     w98 = w98*w100;
     w98 = w71+w98;
-    w100 = 0.1;
+    w100 = 0.1;  /* commands.k_scale.min = stages.energy_tank.min (J) */
     w98 = fmax(w98,w100);
     w101 = 2.0;
     w98 = fmin(w98,w101);
@@ -8392,7 +8392,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w109 = state[16];
     w109 = w109*w78;
     w108 = w108-w109;
-    w109 = 80.0;
+    w109 = 80.0;  /* impedance.B[0][0] = impedance.B[1][1] = impedance.B[2][2], N*s/m */
     w110 = w109*w108;
     w108 = w108*w110;
     w110 = state[14];
@@ -8415,7 +8415,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w78 = fmax(w68,w78);
     w78 = (w107!=0.?w78:0.);
     w108 = w105+w78;
-    w110 = 5.0;
+    w110 = 5.0;  /* impedance.M[0][0] = impedance.M[1][1] = impedance.M[2][2] and 1 more, kg, J */
     w108 = fmin(w108,w110);
     w111 = w108-w103;
     w112 = fmin(w108,w100);
@@ -8561,7 +8561,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w109 = w109+w120;
     w42 = w109*w42;
     w42 = w93-w42;
-    w93 = 0.093;
+    w93 = 0.093;  /* joints[4].origin.xyz[1], m */
     w120 = w93*w26;
     w126 = w28*w120;
     w127 = w19*w12;
@@ -8923,13 +8923,13 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w51 = w87-w51;
     w23 = w23+w51;
     w51 = w121+w23;
-    w55 = 1.219;
+    w55 = 1.219;  /* joints[3].link.mass = joints[4].link.mass, kg */
     w54 = w74*w54;
     w54 = w86-w54;
     w67 = w29*w54;
     w44 = w6*w44;
     w69 = w0*w44;
-    w75 = 9.81;
+    w75 = 9.81;  /* -gravity[2], m/s^2 */
     w81 = w75*w1;
     w69 = w69-w81;
     w81 = w16*w141;
@@ -8958,7 +8958,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w67 = w67-w87;
     w87 = w131+w67;
     w87 = w55*w87;
-    w96 = 0.1879;
+    w96 = 0.1879;  /* joints[5].link.mass, kg */
     w114 = w30*w143;
     w115 = w29*w139;
     w114 = w114-w115;
@@ -9088,7 +9088,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w28 = w8*w24;
     w28 = w37+w28;
     w5 = w5+w28;
-    w28 = 2.275;
+    w28 = 2.275;  /* joints[2].link.mass, kg */
     w18 = w18+w46;
     w18 = w28*w18;
     w37 = w73*w25;
@@ -9150,7 +9150,7 @@ int ur5_nonlinear_step(double *state, const double *dt, const double *q, const d
     w9 = w0*w9;
     w5 = w5+w9;
     w5 = w27-w5;
-    w9 = 8.393;
+    w9 = 8.393;  /* joints[1].link.mass, kg */
     w12 = w9*w44;
     w15 = w49*w11;
     w17 = w11*w15;

@@ -34,10 +34,11 @@ import numpy as np
 from .. import progress
 from ..arm import model as model_mod
 from ..law import build_laws
+from ..law.step import build_step
 from ..spec.description import DH, Nonlinear
 from .emit import instructions
 
-__all__ = ["shifted", "notes", "Notes"]
+__all__ = ["shifted", "notes", "Notes", "StepNotes"]
 
 MAX_NAMES = 3  # entries a comment lists (the rest are counted)
 
@@ -121,7 +122,8 @@ def _entries(spec, move):
     """``spec`` with each named number v replaced by ``move(name, unit, v)``: gravity, joint
     origins (xyz) and DH lengths, link masses and centres of mass, friction, the tool
     offset, the compiled-in impedance and posture gains, q_rest, singular_threshold, the
-    command bounds and hold_damping; the numbers the functions read. Names are the spec's
+    command bounds, hold_damping and the stateful step's (:func:`_stages`); the numbers the
+    functions read. Names are the spec's
     keys (docs/spec.md)."""
     m = _Move(move)
     changes = dict(
@@ -138,7 +140,27 @@ def _entries(spec, move):
         changes["hold_damping"] = tuple(move(f"hold_damping[{i}]", j.type.units[4], v)
                                         for i, (j, v) in enumerate(zip(spec.joints,
                                                                        spec.hold_damping)))
+    if spec.stages is not None:
+        changes["stages"] = _stages(move, spec.stages)
     return dataclasses.replace(spec, **changes)
+
+
+def _stages(move, st):
+    """The numbers of the stateful step's core: the tank's bounds, the command filter's
+    time constant and the observer's gains (the tank's initial value, the rate limits and
+    max_dt are written where the C reads them, from templates/)."""
+    out = {}
+    if st.energy_tank is not None:
+        out["energy_tank"] = dataclasses.replace(
+            st.energy_tank, **{k: move(f"stages.energy_tank.{yaml}", "J",
+                                       getattr(st.energy_tank, k))
+                               for k, yaml in (("low", "min"), ("high", "max"))})
+    if st.command_filter is not None:
+        out["command_filter"] = move("stages.command_filter", "s", st.command_filter)
+    if st.observer is not None:
+        out["observer"] = dataclasses.replace(st.observer, gain=tuple(
+            move(f"stages.observer.gain[{i}]", "1/s", g) for i, g in enumerate(st.observer.gain)))
+    return dataclasses.replace(st, **out)
 
 
 # CasADi writes c·x as x + x for c = 2 and as -x for c = -1: where a value that the spec
@@ -241,8 +263,16 @@ class Notes(NamedTuple):
     threshold: str  # of the kernel's threshold, or None
 
 
-def notes(spec, laws):
-    """{law name: :class:`Notes`}: the constants of ``laws`` that are numbers of ``spec``."""
+class StepNotes(NamedTuple):
+    """Comments of the stateful step's constants (:func:`notes`)."""
+
+    core: dict  # {instruction index of step.core: text}
+    init_check: dict  # {instruction index of step.init_check: text}
+
+
+def notes(spec, laws, step=None):
+    """({law name: :class:`Notes`}, :class:`StepNotes` or None): the constants of ``laws``
+    and of ``step`` (:class:`impgen.law.step.Step` or None) that are numbers of ``spec``."""
     named = {}
 
     def move(name, unit, v):
@@ -253,9 +283,11 @@ def notes(spec, laws):
 
     with progress.phase("trace the constants to the spec"):
         shadow = _entries(spec, move)
+        shadow_model = model_mod.build(shadow)
         frames = {law.name: law.frame for law in laws}
-        twins = {law.name: law
-                 for law in build_laws(shadow, model_mod.build(shadow), frames)}
+        shadow_laws = build_laws(shadow, shadow_model, frames)
+        twin_step = build_step(shadow, shadow_model, shadow_laws) if step is not None else None
+    twins = {law.name: law for law in shadow_laws}
     out = {}
     for law in laws:
         twin = twins.get(law.name)
@@ -263,4 +295,9 @@ def notes(spec, laws):
                 if law.hold_function is not None else {})
         out[law.name] = Notes(_function_notes(law.function, twin and twin.function, named),
                               hold, *_kernel_notes(law.kernel, twin and twin.kernel, named))
-    return out
+    if step is None:
+        return out, None
+    return out, StepNotes(
+        _function_notes(step.core, twin_step.core, named),
+        _function_notes(step.init_check, twin_step.init_check, named)
+        if step.init_check is not None else {})

@@ -83,7 +83,7 @@ def source(spec, model, laws, step=None):
             else [])
     if spec.torque_limits is not None:
         hold += ["", *_saturate(P, spec.torque_limits, real)]
-    notes = provenance.notes(spec, laws)
+    notes, step_notes = provenance.notes(spec, laws, step)
     # the kernels and the functions; the helpers before them are what they call
     code, works = _kernels(P, laws, notes, real), {}
     for law in laws:
@@ -119,7 +119,7 @@ def source(spec, model, laws, step=None):
                 *(_law_returns(P, law) if law.hold else _plain_returns(P, law)),
                 "}", *_batch_body(P, law, real), *_packed_body(P, law, real)]
     if step is not None:
-        lines, step_works = step_c(spec, step)
+        lines, step_works = step_c(spec, step, step_notes)
         code += lines
         works.update(step_works)
     text = "\n".join(code)

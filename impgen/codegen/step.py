@@ -39,9 +39,10 @@ def _hold_work(spec, law):
     return work + law.outputs[0].size
 
 
-def step_c(spec, step):
+def step_c(spec, step, notes=None):
     """(lines of the rate limit, step_init and step; {"step_init": work, "step": work},
-    numbers of stack as the laws count theirs)."""
+    numbers of stack as the laws count theirs). ``notes``: the comments of the core's and
+    the init check's constants (:class:`impgen.codegen.provenance.StepNotes`) or None."""
     P, real = spec.name, REAL[spec.precision]
     n, law = step.tau.size, step.law
     hold = _hold_work(spec, law) + (n + 3 if law.torque_limits is not None else 0)
@@ -52,15 +53,16 @@ def step_c(spec, step):
                                 RATES=", ".join(real.literal(v) for v in rate),
                                 OK=status_macro(P, Status.OK),
                                 RATE_LIMITED=status_macro(P, Status.RATE_LIMITED))]
-    init, init_work = _init(spec, step, real)
-    body, work = _step(spec, step, real)
+    init, init_work = _init(spec, step, real, notes.init_check if notes else {})
+    body, work = _step(spec, step, real, notes.core if notes else {})
     works = {"step_init": init_work + hold,
              "step": work + hold + (n + 4 if rate is not None else 0)}
     return lines + ["", *init, "", *body], works
 
 
-def _init(spec, step, real):
-    """``<P>_step_init``: the state from q (and the run-time M, B, K)."""
+def _init(spec, step, real, notes):
+    """``<P>_step_init``: the state from q (and the run-time M, B, K); ``notes`` the
+    comments of the init check's constants."""
     P, T, zero = spec.name, real.type, real.zero
     n, S = step.tau.size, step.size
     gains = step.init_inputs[1:]
@@ -69,7 +71,7 @@ def _init(spec, step, real):
     work = n
     if step.init_check is not None:
         body, w = c_function_body(step.init_check, [a.name for a in gains], ["ok"],
-                                  prefix=P, precision=spec.precision)
+                                  prefix=P, precision=spec.precision, notes=notes)
         lines += [f"  {T} ok[1];", "  {", *["  " + line for line in body], "  }"]
         work += w + 1
     ok, nonfinite = status_macro(P, Status.OK), status_macro(P, Status.NONFINITE_INPUT)
@@ -121,8 +123,9 @@ def _region(step, first, last):
     return (start, end - start) if end > start else None
 
 
-def _step(spec, step, real):
-    """``<P>_step``: the core's body, then the checks and the choice of torque."""
+def _step(spec, step, real, notes):
+    """``<P>_step``: the core's body (``notes`` the comments of its constants), then the
+    checks and the choice of torque."""
     P, T = spec.name, real.type
     S = step.size
     core = step.core
@@ -138,7 +141,8 @@ def _step(spec, step, real):
                   [f"lu_regular[0] = ({T}){P}_lu_solve{k}(lu_J, lu_b, lu_x);"])
         extra = step.kernel.work
     body, work = c_function_body(core, in_names, out_names, kernel=kernel, prefix=P,
-                                 precision=spec.precision, status=out_names.index("st"))
+                                 precision=spec.precision, status=out_names.index("st"),
+                                 notes=notes)
     lines = [step_prototype(P, step, T) + " {", *locals_, "  int status, held = 1, i;", "  {",
              *["  " + line for line in body], "  }", *_choice(spec, step, real),
              *_written(spec, step, real), "  return status;", "}"]

@@ -12,6 +12,7 @@ from impgen.codegen import provenance
 from impgen.spec import read as spec_mod
 
 from support.cases import ROOT, tiered
+from support.steps import PLANAR2, stages_text
 
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 
@@ -42,7 +43,8 @@ CELL = re.compile(r"\b(a\d+_\d+) = \(?(-?[0-9.e+-]+)\)?[,;]")
 NAME = re.compile(r"(-?)(joints\[\d+\]\.[a-z_]+\.[a-z_]+(?:\[\d+\])?|gravity\[\d\]|"
                   r"tool\.xyz\[\d\]|impedance\.[MBK]\[\d+\]\[\d+\]|null_space\.[KB]\[\d+\]"
                   r"\[\d+\]|null_space\.q_rest\[\d+\]|hold_damping\[\d+\]|singular_threshold|"
-                  r"commands\.\w+\.(?:min|max))")
+                  r"commands\.\w+\.(?:min|max)|stages\.energy_tank\.(?:min|max)|"
+                  r"stages\.command_filter|stages\.observer\.gain\[\d+\])")
 
 
 def _lookup(spec, name):
@@ -59,6 +61,12 @@ def _lookup(spec, name):
         _, command, field = plain.split(".")
         command = next(c for c in spec.commands if c.name == command)
         value = getattr(command, {"min": "low", "max": "high"}.get(field, field))
+    elif plain.startswith("stages."):
+        st = spec.stages
+        value = {"stages.energy_tank.min": lambda: st.energy_tank.low,
+                 "stages.energy_tank.max": lambda: st.energy_tank.high,
+                 "stages.command_filter": lambda: st.command_filter,
+                 "stages.observer.gain": lambda: st.observer.gain}[plain]()
     elif plain.startswith(("impedance.", "null_space.")):
         section, key = plain.split(".")
         value = getattr(getattr(spec, section), key)
@@ -152,14 +160,32 @@ def test_coincidences_are_not_named(tmp_path):
     assert any(said and "tool.xyz[0]" in said for said in named), named
 
 
-def test_comments_are_only_comments(monkeypatch):
-    """Without its comments the C is what it is with no provenance at all."""
+@pytest.mark.parametrize("stages", [False, True], ids=["planar2", "planar2_stages"])
+def test_comments_are_only_comments(monkeypatch, tmp_path, stages):
+    """Without its comments the C is what it is with no provenance at all; with every
+    stage (tank, filter, rate limit, observer), the step's comments name the stages'
+    entries and are only comments too."""
     path = ROOT / "specs" / "planar2.yaml"
-    _, text = _render(path)
-    monkeypatch.setattr(provenance, "notes", lambda spec, laws: {
-        law.name: provenance.Notes({}, {}, {}, None) for law in laws})
+    if stages:
+        path = tmp_path / "planar2.yaml"
+        path.write_text(PLANAR2 + stages_text(tank=(0.5, 0.07, 1.0), tau=0.03)
+                        + "  observer: {gain: [40.0, 55.0]}\n")
+    spec, text = _render(path)
+    if stages:
+        said = " ".join(c for _, c in _check(spec, text))
+        # (the filter's time constant enters as dt/tau, which CasADi may fold into a
+        # product with 1/tau: an inverse, which is not labelled)
+        for name in ("stages.energy_tank.min", "stages.observer.gain[0]",
+                     "stages.observer.gain[1]"):
+            assert name in said, name
+    monkeypatch.setattr(provenance, "notes", lambda spec, laws, step: (
+        {law.name: provenance.Notes({}, {}, {}, None) for law in laws},
+        None if step is None else provenance.StepNotes({}, {})))
     _, bare = _render(path)
-    assert re.sub(r"(?<=[;{])  /\* [^\n]*? \*/$", "", text, flags=re.M) == bare
+    def strip(c):  # trailing comments (the step's template has its own, in both)
+        return re.sub(r"(?<=[;{])  /\* [^\n]*? \*/$", "", c, flags=re.M)
+
+    assert strip(text) == strip(bare)
     assert text != bare
 
 
