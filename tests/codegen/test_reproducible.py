@@ -57,14 +57,15 @@ def _regenerate(core, threads, out):
 @pytest.mark.parametrize("every", [False, pytest.param(True, marks=pytest.mark.campaign)],
                          ids=["two", "every"])
 def test_same_bytes_under_every_blas_kernel(tmp_path, every):
-    """make test: the baseline kernel on one thread and the last other kernel of CORES this
-    CPU runs, on two; the campaign: every kernel on one and on two threads."""
+    """make test: the last kernel of CORES this CPU runs other than the baseline, on two
+    threads (the baseline's bytes: test_committed_generated_is_current, in-process); the
+    campaign: every kernel on one and on two threads."""
     committed = {f"{s.stem}/{p.name}": p.read_bytes() for s in SPECS
                  for p in sorted((ROOT / "generated" / s.stem).iterdir()) if p.is_file()}
     cores = [c for c in CORES if _runnable(c)]
     assert "Prescott" in cores  # the baseline kernel runs on every x86-64 processor
     runs = ([(c, t) for c in cores for t in THREADS] if every
-            else [("Prescott", "1")] + [(c, "2") for c in cores[-1:] if c != "Prescott"])
+            else [(cores[-1], "2")])
     with ThreadPoolExecutor(max_workers=2) as pool:
         outs = list(pool.map(lambda ct: _regenerate(*ct, tmp_path / "-".join(ct)), runs))
     for (core, threads), files in zip(runs, outs):

@@ -92,8 +92,8 @@ def forms(spec, md, monkeypatch):
 
 @pytest.mark.slow
 @pytest.mark.cc
-@pytest.mark.parametrize("index", [  # 7 joints and more: the campaign
-    pytest.param(i, marks=pytest.mark.campaign if n >= 7 else ()) for i, (n, _, _) in enumerate(ARMS)],
+@pytest.mark.parametrize("index", [  # 6 joints and more: the campaign
+    pytest.param(i, marks=pytest.mark.campaign if n >= 6 else ()) for i, (n, _, _) in enumerate(ARMS)],
                          ids=[f"{n}{task}{'_ns' if ns else ''}" for n, task, ns in ARMS])
 def test_redundant_law_near_singular(index, tmp_path, monkeypatch):
     n, task, posture = ARMS[index]

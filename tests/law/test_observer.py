@@ -450,6 +450,7 @@ def test_mujoco_unmodelled_friction(planar):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 def test_ur5_trace_against_refobserver(tmp_path):
     """A pose arm whose law solves J by the LU kernel in a link frame: 200 ticks (the
     reference's observer takes about 0.1 s a tick on the UR5)."""

@@ -148,7 +148,8 @@ def test_ten_thousand_ticks(arms):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["p2q", "a3rt", "a3d", "u5b"])
+@pytest.mark.parametrize("name", ["p2q", "a3rt", "a3d",
+                                  pytest.param("u5b", marks=pytest.mark.campaign)])
 def test_long_trace_stages(arms, name):
     """1000 ticks (u5b 300) of the other variants with the C's stateless law in the reference's
     place (p2q: the bisection; a3rt: run-time gains, torque limits; a3d: no refill; u5b: a

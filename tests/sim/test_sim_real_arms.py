@@ -67,6 +67,7 @@ def test_real_arm_finishes(specs, name, scenario, tmp_path):
     assert "max |dev|" in r.summary()
 
 
+@pytest.mark.campaign
 def test_real_arm_step_converged(specs, tmp_path):
     """Halving ros2's step changes the end-point by far less than the deviation."""
     coarse = simulate(specs["talos_arm"], duration=1.0, out_dir=tmp_path / "gen")

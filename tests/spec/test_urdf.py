@@ -344,7 +344,8 @@ def _strip_provenance(text):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ARMS)
+@pytest.mark.parametrize("name", [pytest.param(a, marks=pytest.mark.campaign) if a == "ur5"
+                                  else a for a in ARMS])
 def test_import_round_trip(name, tmp_path, capsys):
     """``impgen import`` writes a spec that compiles to the same model and C as ``urdf:``."""
     rel, base, tip, n = ARMS[name]

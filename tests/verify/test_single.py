@@ -78,6 +78,7 @@ def test_error_against_double(builds):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.cc
 def test_error_with_runtime_gains(tmp_path):
     """UR5 with M, B and K at run time: random SPD gains, the same bound."""
