@@ -34,7 +34,7 @@ FORMS = ("crba", "aba", "null_space")  # the order of impgen.law.impedance's can
 
 
 def measure(md, q):
-    return ref._singularity_measure(ref.jacobian(md, q))
+    return ref.singularity_measure(ref.jacobian(md, q))
 
 
 def singular(md, q, iters=30):

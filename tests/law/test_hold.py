@@ -58,7 +58,7 @@ class HoldArm(Arm):
         n, m = self.model.n, self.model.m
         while True:
             q, qd = rng.uniform(-1.5, 1.5, n), rng.uniform(-1, 1, n)
-            if ref._singularity_measure(ref.jacobian(self.model, q)) > 1e-2:
+            if ref.singularity_measure(ref.jacobian(self.model, q)) > 1e-2:
                 break
         x0 = ref.task_x(self.model, q)
         lin = 3 if self.model.task == "pose" else m  # position part of x0

@@ -1,5 +1,6 @@
 """The package's import graph: no cycles, no private name imported across modules, small
-subpackage modules, and reference.py imports nothing of impgen (but its own refexpr.py).
+subpackage modules, and the reference (impgen/verify/reference/) imports nothing of impgen
+but its own modules and refexpr.py.
 
 Every ``import`` and ``from ... import`` in impgen's modules counts, those inside functions
 too (a deferred import still ties the two modules together)."""
@@ -127,9 +128,13 @@ def test_the_cycle_finder_finds_cycles():
 
 
 def test_reference_imports_nothing_of_impgen():
-    """Only its own expression interpreter, which imports nothing of impgen either."""
+    """Only its own modules and its own expression interpreter, which imports nothing of
+    impgen either."""
     graph = _graph()
-    assert graph["impgen.verify.reference"] == {"impgen.verify.refexpr"}
+    own = {n for n in graph if n.startswith("impgen.verify.reference")}
+    assert own >= {"impgen.verify.reference", "impgen.verify.reference.laws"}
+    for name in own:
+        assert graph[name] <= own | {"impgen.verify.refexpr"}, (name, graph[name])
     assert graph["impgen.verify.refexpr"] == set()
 
 
@@ -158,15 +163,9 @@ def test_no_private_name_is_imported_across_modules():
                 assert not private, (name, private)
 
 
-# The one module allowed more: the independent reference is one implementation of every
-# quantity it checks, kept together so that nothing in it is shared with what it checks.
-LONG = {"impgen.verify.reference"}
-
-
 def test_modules_fit_a_screenful_of_responsibilities():
-    for name, path in _modules().items():
-        if name not in LONG:
-            assert path.read_text(encoding="utf-8").count("\n") <= 400, path
+    for path in _modules().values():
+        assert path.read_text(encoding="utf-8").count("\n") <= 400, path
 
 
 def test_registry_lists_every_builder_once():

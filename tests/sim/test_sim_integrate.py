@@ -23,7 +23,7 @@ def rotations(count=20, seed=0):
 
 def test_quaternion_and_rotvec_match_reference():
     for r in rotations():
-        assert np.allclose(geometry.quaternion(r), reference._quat_from_rot(r), atol=1e-12)
+        assert np.allclose(geometry.quaternion(r), reference.quat_from_rot(r), atol=1e-12)
         assert np.allclose(geometry.expm(geometry.rotvec(r)), r, atol=1e-12)
 
 

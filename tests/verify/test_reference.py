@@ -306,11 +306,11 @@ def test_pose_error_is_rotation_vector_of_R0_Rt():
         tool = ref.tool_frame(model, q)
         assert close(e[:3], x0[:3] - tool[:3, 3], EXACT)
         assert np.linalg.norm(e[3:]) <= np.pi
-        r0 = ref._rot_from_quat(x0[3:])
+        r0 = ref.rot_from_quat(x0[3:])
         assert close(_rodrigues(e[3:]) @ tool[:3, :3], r0, 1e-9)
     x = ref.task_x(model, q)
     assert x[3] >= 0 and abs(np.linalg.norm(x[3:]) - 1) < 1e-14
-    assert close(ref._rot_from_quat(x[3:]), ref.tool_frame(model, q)[:3, :3], EXACT)
+    assert close(ref.rot_from_quat(x[3:]), ref.tool_frame(model, q)[:3, :3], EXACT)
 
 
 def test_planar_pose_angle_error_is_wrapped():
@@ -377,8 +377,8 @@ def test_pose_quaternion_and_flip_statuses():
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     half = (np.pi - 1e-4) / 2
-    rot = ref._rot_from_quat(np.concatenate([[np.cos(half)], np.sin(half) * axis]))
-    quat = ref._quat_from_rot(rot @ ref.tool_frame(model, q)[:3, :3])
+    rot = ref.rot_from_quat(np.concatenate([[np.cos(half)], np.sin(half) * axis]))
+    quat = ref.quat_from_rot(rot @ ref.tool_frame(model, q)[:3, :3])
     flipped = np.concatenate([x0[:3], quat])
     for law in (ref.stiffness, ref.stiffness_damping, ref.impedance):
         tau, status = law(model, params, q, qd, flipped, args[3], args[4])

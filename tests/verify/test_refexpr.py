@@ -362,8 +362,8 @@ def _flipped(md, q, x0):
     """x0 with its orientation 180° − 1e-4 rad from the tool's (ORIENTATION_FLIP)."""
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     half = (np.pi - 1e-4) / 2
-    rot = ref._rot_from_quat(np.concatenate([[np.cos(half)], np.sin(half) * axis]))
-    return np.concatenate([x0[:3], ref._quat_from_rot(rot @ ref.tool_frame(md, q)[:3, :3])])
+    rot = ref.rot_from_quat(np.concatenate([[np.cos(half)], np.sin(half) * axis]))
+    return np.concatenate([x0[:3], ref.quat_from_rot(rot @ ref.tool_frame(md, q)[:3, :3])])
 
 
 def _status_params(arm, rng):
