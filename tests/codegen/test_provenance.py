@@ -160,7 +160,8 @@ def test_coincidences_are_not_named(tmp_path):
     assert any(said and "tool.xyz[0]" in said for said in named), named
 
 
-@pytest.mark.parametrize("stages", [False, True], ids=["planar2", "planar2_stages"])
+@pytest.mark.parametrize("stages", [False, pytest.param(True, marks=pytest.mark.slow)],
+                         ids=["planar2", "planar2_stages"])
 def test_comments_are_only_comments(monkeypatch, tmp_path, stages):
     """Without its comments the C is what it is with no provenance at all; with every
     stage (tank, filter, rate limit, observer), the step's comments name the stages'

@@ -197,6 +197,7 @@ def dissipated_power(de):
     return 20 * de[..., 0] ** 2 + 20 * de[..., 1] ** 2 + 800 * de[..., 0] ** 4
 
 
+@pytest.mark.slow  # closed loops of the target model
 def test_target_energy_never_increases(tmp_path):
     """With F_K = ∂P/∂e, F_B = ∂D/∂de, X0 fixed and no F_int, dE/dt = −de·∂D/∂de ≤ 0 for
     E = P(e) + ½VᵀMV (de = −V). The target's E never rises by more than RK4's error per

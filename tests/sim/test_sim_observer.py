@@ -14,6 +14,8 @@ from impgen.sim.run import simulate
 
 from support.observers import GAIN, variant_text
 
+pytestmark = pytest.mark.slow  # closed loops (about 10 s together)
+
 WIDTH = 6.0 / GAIN  # s: the push lasts 6/K_O, so its end is 1/K_O past the 1 % point
 
 

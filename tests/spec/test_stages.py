@@ -122,6 +122,7 @@ def test_check_says_what_the_step_has(tmp_path, capsys):
     assert "stateful" not in capsys.readouterr().out
 
 
+@pytest.mark.slow  # compiles the step
 def test_check_builds_and_evaluates_the_step(tmp_path, capsys, monkeypatch):
     """impgen check builds the step and runs one tick of its arithmetic from step_init's
     state at the nominal states (impgen.checks): the tick agrees with the C's first step
