@@ -118,7 +118,7 @@ def test_mobility_and_forward_dynamics_in_c(arm):
 @pytest.mark.slow
 @pytest.mark.parametrize("n, task, posture, cheapest",
                          [pytest.param(12, "position", True, 1, marks=pytest.mark.campaign),
-                          (7, "pose", True, 2),
+                          pytest.param(7, "pose", True, 2, marks=pytest.mark.campaign),
                           pytest.param(8, "pose", False, None, marks=pytest.mark.campaign)])
 def test_redundant_law_every_form(tmp_path, monkeypatch, n, task, posture, cheapest):
     """The redundant impedance law three ways: J·Λ with W = J·Y·Jᵀ from the factored CRBA

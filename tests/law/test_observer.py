@@ -104,8 +104,9 @@ def test_momentum_passes_match_the_reference(n, task):
         assert close(ct, reference.coriolis_matrix(md, qn, qdn).T @ qdn)
 
 
-@pytest.mark.parametrize("name", ["planar2", "arm3_planar", pytest.param(
-    "puma560", marks=pytest.mark.slow), pytest.param("panda", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("name", ["planar2", pytest.param("arm3_planar", marks=pytest.mark.slow),
+                                  pytest.param("puma560", marks=pytest.mark.slow),
+                                  pytest.param("panda", marks=pytest.mark.slow)])
 def test_momentum_terms_in_c(name):
     """The committed C's momentum_terms: p and Cᵀ·qd − S − V (friction and gravity
     whatever gravity_compensation says) against the reference."""
@@ -423,6 +424,7 @@ def test_no_push_ur5_panda(big, arm, plant):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign  # planar2's wall pairs stay in make test
 def test_ur5_wall_fed_estimate_as_sensed(big):
     runs = []
     for arm in (big["ur5"], big["ur5_feed"]):

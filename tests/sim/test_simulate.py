@@ -95,6 +95,7 @@ def test_continuous_scenarios(runs, name, scenario):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 def test_rk4_step_converged(runs):
     """Halving the RK4 step moves the end-point by ~1e-9 of the excursion (the coarse run's
     own truncation error, by Richardson: 16/15 of the change), 100x under the 1e-6
