@@ -59,9 +59,9 @@ test-campaign: $(BIN)/.test
 	$(BIN)/python -m pytest -n auto -m campaign
 
 # The quick tier: every stage on the two smallest example arms and one small random arm,
-# without the slow tests and the Pinocchio and MuJoCo comparisons (about 90 s of CPU: under
-# a minute on two cores). One test file per worker, so that a file's compiled arms are
-# built once.
+# without the slow tests and the Pinocchio and MuJoCo comparisons (110-130 s of CPU: about a
+# minute on two cores). One test file per worker, so that a file's compiled arms are built
+# once.
 test-quick: $(BIN)/.test
 	$(BIN)/python -m pytest -n auto --dist loadfile -m "not slow and not pinocchio and not mujoco"
 
