@@ -71,15 +71,9 @@ def compile_spec(source, out_dir=None, precision=None):
     """
     shown = source.file if isinstance(source, Spec) else source
     with progress.phase(f"compile {shown}" + (f" ({precision})" if precision else "")):
-        with progress.phase("read the spec, build the model"):
-            spec = read(source, precision)
-            out_dir = paths.check_output_dir(out_dir or default_out_dir(spec))
-            model = arm_model.build(spec)
-            checks.check_model(spec, model)
-        laws = build_laws(spec, model)
-        step = build_step(spec, model, laws)
-        with progress.phase("check the nominal states"):
-            checks.check_laws(spec, model, laws, step)
+        spec = read(source, precision)
+        out_dir = paths.check_output_dir(out_dir or default_out_dir(spec))
+        spec, model, laws, step = validate(spec)
         with progress.phase("generate the C"):
             files = codegen.render(spec, model, laws, step)
         return codegen.write(files, out_dir)
