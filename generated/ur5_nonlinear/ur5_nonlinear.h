@@ -418,8 +418,8 @@ int ur5_nonlinear_step_init(const double *q, double *state);
  * K) toward the requested ones by the factor 1 - exp(-dt/tau), a convex combination; the energy
  * tank pays for the energy H = 1/2 v~'.M.v~ + P(e; c) that the change adds at the measured state
  * and scales the change back where it cannot (TANK_LIMITED); the damper refills it by a lower
- * bound of what it dissipated; then the law, the torque limits, and the torque-rate limit |tau -
- * state tau| <= rate.dt, holds included.
+ * bound of what it dissipated, at most what H lost over the tick; then the law, the torque limits,
+ * and the torque-rate limit |tau - state tau| <= rate.dt, holds included.
  * On a status that returns the hold (every status but OK, SINGULAR, SATURATED, TANK_LIMITED,
  * RATE_LIMITED) the step keeps its state (the applied parameters, the tank) but for tau, and
  * returns the safe hold moved from the last torque at the torque rate: the torque ramps to the
@@ -444,7 +444,7 @@ int ur5_nonlinear_step_init(const double *q, double *state);
  *   UR5_NONLINEAR_ORIENTATION_FLIP, UR5_NONLINEAR_SINGULAR, UR5_NONLINEAR_NONFINITE_OUTPUT,
  *   UR5_NONLINEAR_BAD_COMMAND, UR5_NONLINEAR_TANK_LIMITED, UR5_NONLINEAR_RATE_LIMITED,
  *   UR5_NONLINEAR_BAD_DT, UR5_NONLINEAR_BAD_STATE.
- * Stack: at most 2200 bytes of intermediates (work_bytes).
+ * Stack: at most 2136 bytes of intermediates (work_bytes).
  */
 int ur5_nonlinear_step(double *state, const double *dt, const double *q, const double *qd, const double *x0, const double *v0, const double *f_int, const double *c, double *tau);
 

@@ -59,7 +59,8 @@ _NOTES = (
     "the requested ones by the factor 1 - exp(-dt/tau), a convex combination; the energy "
     "tank pays for the energy H = 1/2 v~'.M.v~ + P(e; c) that the change adds at the "
     "measured state and scales the change back where it cannot (TANK_LIMITED); the damper "
-    "refills it by a lower bound of what it dissipated; then the law, the torque limits, "
+    "refills it by a lower bound of what it dissipated, at most what H lost over the tick; "
+    "then the law, the torque limits, "
     "and the torque-rate limit |tau - state tau| <= rate.dt, holds included.",
     "On a status that returns the hold (every status but OK, SINGULAR, SATURATED, "
     "TANK_LIMITED, RATE_LIMITED) the step keeps its state (the applied parameters, the "

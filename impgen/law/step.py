@@ -15,8 +15,9 @@ difference (½·ṽᵀ·(M − M_old)·ṽ, ...), so that it is exactly 0 when n
 it; where T − ΔH would fall below ``min`` the change is scaled back to the fraction the tank
 pays for: in closed form where P is affine in the commands, else by a bisection of
 :data:`BISECTIONS` steps. The damper refills T by R = ΔᵀSΔ/dt, a lower bound of what it
-dissipated over the last tick (Δ = ∫ṽ dt over that tick; docs/conventions.md gives the
-argument), up to ``max``.
+dissipated over the last tick (Δ = ∫ṽ dt over that tick), capped at what H lost over it
+(the state's ``energy`` less H now at the old parameters: the zero-order hold's energy is
+not banked), up to ``max``; docs/conventions.md gives the argument.
 """
 
 from dataclasses import dataclass
@@ -213,10 +214,11 @@ def _schur(spec, B):
     return cs.if_else(coupled, cs.if_else(definite, S, cs.SX.zeros(3, 3)), B[:3, :3])
 
 
-def _refill(spec, s, forces, old, read, dt):
-    """(R, the measured rows of X): the damper's lower bound ΔᵀSΔ/dt over the last tick
-    (0 where the state has no last measurement), J; Δ = X − x_last − v0_last·dt in the
-    rows the refill measures."""
+def _refill(spec, s, forces, old, read, dt, energy):
+    """(R, the measured rows of X): the damper's lower bound ΔᵀSΔ/dt over the last tick,
+    capped at what the storage lost over it, the state's ``energy`` less H at this tick's
+    measurement with the state's parameters (0 where the state has no last measurement),
+    J; Δ = X − x_last − v0_last·dt in the rows the refill measures."""
     rows = refill_rows(spec)
     if rows is None:
         return cs.SX(0), None
@@ -233,6 +235,7 @@ def _refill(spec, s, forces, old, read, dt):
     else:
         B = forces.matrix("B", old.get("c", cs.DM([c.default for c in spec.commands])))
     bound = cs.fmax(0, _quad(delta, _schur(spec, B)) / dt)
+    bound = cs.fmin(bound, cs.fmax(0, read("energy")[0] - energy.stored(old)))
     return cs.if_else(read("x_valid") == 1, bound, 0), x
 
 
@@ -307,7 +310,7 @@ def build_step(spec, model, laws):
     filt = (_between(spec, old, req, 1 - cs.exp(-dt / stages.command_filter))
             if stages.command_filter is not None else dict(req))
     energy = _Energy(spec, s.forces, params, s.e, s.V - sym["v0"], old)
-    refill, x = _refill(spec, s, s.forces, old, read, dt)
+    refill, x = _refill(spec, s, s.forces, old, read, dt, energy)
     need, applied = cs.SX(0), filt
     if stages.energy_tank is not None:
         applied, need, T_new, dHa = _tank(spec, energy, filt, old, read("tank_energy"), refill)
