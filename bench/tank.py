@@ -10,9 +10,11 @@ ticks the tank limited; and the same pump without a tank.
 
 Then the closed loop (``impgen simulate``'s pump scenarios, tests/support/pumps.py's lightly damped
 planar2 and ur5_nonlinear): per spec, scenario (free, against the wall), plant (impgen's,
-MuJoCo's where installed) and commands (pumped, or held at the pump's high value), with and
-without the tank: the largest excess of the arm's budget and the zero-order hold's
-predicted share of it, the target model's, the tank's range. Writes
+MuJoCo's where installed) and commands (pumped, or constant from the start: at the pump's
+high value, and at the default), with and without the tank: the largest excess of the
+arm's budget and the zero-order hold's predicted share (an upper bound of it), the target
+model's, the tank's range; with the tank, the pump's largest excess must stay within the
+constant run's at the high value. Writes
 build/bench/tank/tank.md and prints it (about ten minutes on an idle core, then a few
 minutes more for the closed loop).
 """
@@ -36,31 +38,36 @@ from support.steps import Stepped  # noqa: E402
 OUT = ROOT / "build" / "bench" / "tank"
 
 
-# The closed-loop runs: (spec, scenario, tank, pump (low, high), "held": the pumped
-# command held at its max, or None: its range, options); the UR5's from a smaller step
-# (its torque-rate limit follows), the gentle pumps from smaller ones (a full one diverges)
+# The closed-loop runs: (spec, scenario, tank, pump (low, high), ("held", value): the
+# command constant at value from the start (its default), or None: its range, options);
+# the UR5's from a smaller step (its torque-rate limit follows), the gentle pumps from
+# smaller ones (a full one diverges)
 P2, U5 = dict(duration=1.0), dict(duration=1.0, offset=(0.01, -0.01, 0.01), angle=0.05)
-CLOSED = [("planar2", "pump", True, None, P2), ("planar2", "pump", True, "held", P2),
-          ("planar2", "pump_wall", True, None, P2), ("planar2", "pump_wall", True, "held", P2),
+CLOSED = [("planar2", "pump", True, None, P2), ("planar2", "pump", True, ("held", 4.0), P2),
+          ("planar2", "pump", True, ("held", 1.0), P2),
+          ("planar2", "pump_wall", True, None, P2),
+          ("planar2", "pump_wall", True, ("held", 4.0), P2),
+          ("planar2", "pump_wall", True, ("held", 1.0), P2),
           ("planar2", "pump", False, None, P2),
           ("planar2", "pump", False, (0.8, 1.25), dict(P2, offset=(0.01, -0.008))),
-          ("ur5", "pump", True, None, U5), ("ur5", "pump", True, "held", U5),
-          ("ur5", "pump", False, None, U5)]
+          ("ur5", "pump", True, None, U5), ("ur5", "pump", True, ("held", 2.0), U5),
+          ("ur5", "pump", True, ("held", 1.0), U5), ("ur5", "pump", False, None, U5)]
+HIGH = {"planar2": 4.0, "ur5": 2.0}  # the pumped command's max
 
 
 def _row(name, scenario, plant, tank_on, pump, options):
-    """One row of the closed-loop table, and the target's relative excess (None if the run
-    diverged)."""
+    """One row of the closed-loop table, the target's relative excess (None if the run
+    diverged) and the arm's budget (None likewise)."""
     from impgen.errors import ImpgenError
     from impgen.sim import simulate
-    from impgen.spec import read as spec_mod
 
-    path = pumps.write(OUT, name, tank_on)
-    if pump == "held":
-        high = spec_mod.load(path).commands[0].high
-        pump = (high, high)
+    default = None
+    if pump is not None and pump[0] == "held":
+        default = pump[1]
+        pump = (default, default)
+    path = pumps.write(OUT, name, tank_on, default)
     low, high = pump or (None, None)
-    what = "pumped" if pump is None else (f"held at {low:g}" if low == high
+    what = "pumped" if pump is None else (f"constant at {low:g}" if low == high
                                           else f"pumped {low:g} to {high:g}")
     head = f"| {name} | {scenario} | {plant} | {'yes' if tank_on else 'no'} | {what} | "
     begin = time.time()
@@ -68,33 +75,42 @@ def _row(name, scenario, plant, tank_on, pump, options):
         r = simulate(path, scenario=scenario, plant=plant, pump_low=low, pump_high=high,
                      out_dir=OUT / path.stem, **options)
     except ImpgenError as exc:
-        return head + f"{str(exc).split(' (')[0]} | | | | {time.time() - begin:.0f} |", None
+        return (head + f"{str(exc).split(' (')[0]} | | | | {time.time() - begin:.0f} |",
+                None, None)
     b, tb = r.budget, r.target_budget
     T = (f"{np.nanmin(r.arm.tank):.3g} to {np.nanmax(r.arm.tank):.3g}" if tank_on
          else "no tank")
     return (head + f"{b.excess.max():.2e}, {b.relative:.2e} | {b.hold.max():.2e} | "
-            f"{tb.relative:.2e} | {T} | {time.time() - begin:.0f} |"), tb.relative
+            f"{tb.relative:.2e} | {T} | {time.time() - begin:.0f} |"), tb.relative, b
 
 
 def closed_loop():
-    """The closed-loop table's rows (markdown) and the worst relative excess of a target
-    model with its tank."""
+    """The closed-loop table's rows (markdown), the worst relative excess of a target
+    model with its tank, and the pumped runs (with the tank) whose largest excess is above
+    that of the same run constant at the high value (a list of text)."""
     try:
         import mujoco  # noqa: F401
         plants = ("impgen", "mujoco")
     except ImportError:
         plants = ("impgen",)
     rows = ["| spec | scenario | plant | tank | commands | arm: largest excess (J, relative) | "
-            "the hold's share (J) | target model: largest excess (relative) | T seen (J) | "
+            "the hold's injection (J) | target model: largest excess (relative) | T seen (J) | "
             "time (s) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    worst = -np.inf
+    worst, budgets = -np.inf, {}
     for name, scenario, tank_on, pump, options in CLOSED:
         for plant in plants if tank_on else plants[:1]:
-            row, target = _row(name, scenario, plant, tank_on, pump, options)
+            row, target, b = _row(name, scenario, plant, tank_on, pump, options)
             rows.append(row)
             if tank_on:
                 worst = max(worst, np.inf if target is None else target)
-    return rows, worst
+                budgets[name, scenario, plant, pump] = b
+    above = []
+    for (name, scenario, plant, pump), b in budgets.items():
+        held = budgets.get((name, scenario, plant, ("held", HIGH[name])))
+        if pump is None and (b is None or held is None or np.max(b.excess) > np.max(
+                held.excess) + tanks.EXCESS * b.start):
+            above.append(f"{name} {scenario} {plant}")
+    return rows, worst, above
 
 
 def main(argv=None):
@@ -127,13 +143,16 @@ def main(argv=None):
              f"Without the tank, the same pump from |e| <= 1 mm: H grew to "
              f"{grown + 1:.3g} times its start.", ""]
     if not args.no_closed_loop:
-        closed, target_worst = closed_loop()
+        closed, target_worst, above = closed_loop()
         overall = max(overall, target_worst)
-        lines += ["## The closed loop: the pump scenarios of impgen simulate", "", *closed, ""]
+        lines += ["## The closed loop: the pump scenarios of impgen simulate", "", *closed, "",
+                  "The pump's largest excess against the same run constant at the high value: "
+                  + (f"above it in {', '.join(above)}" if above else "within it in every run"),
+                  ""]
     text = "\n".join(lines)
     (OUT / "tank.md").write_text(text)
     print(text)
-    return 0 if overall <= tanks.EXCESS else 1
+    return 0 if overall <= tanks.EXCESS and not above else 1
 
 
 if __name__ == "__main__":

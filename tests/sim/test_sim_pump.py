@@ -6,11 +6,13 @@
   the port's energy with it): with the tank, H + T never exceeds H(0) + T(0) + port by more
   than EXCESS = 1e-9 of the energies (measured: at most 0, the refill's Jensen gap being
   negative), free and against a wall; without it the same pump grows H severalfold.
-- The closed loop (impgen's plant and MuJoCo): the arm's budget, at its measured state, has
-  the excess the zero-order hold predicts (budget.hold_excess, first order in 1/rate) and
-  no more: within HOLD = 10 % of the hold's largest (measured on planar2 within 0.5 %, the
-  pump and constant commands alike); the UR5's is lower than the hold's (its rotational
-  damping is not refilled: docs/conventions.md), never higher.
+- The closed loop (impgen's plant and MuJoCo): the pump's relative excess is within that of
+  the same run with constant commands (the discretization's own; measured: planar2 free
+  −2e-16 against 4.5e-5, against the wall 6.519e-3 against 6.519e-3, the UR5 0 against
+  0), and a free pump's excess is at most EXCESS of its start: the refill, capped at what
+  H lost over the tick, never banks the energy the zero-order hold injects
+  (docs/conventions.md). The hold's predicted share (budget.hold_excess) bounds every
+  run's excess, within HOLD = 10 % of its largest.
 - T within [min, max] on every tick of every run, the arm's and the target's.
 - Commands from a trajectory's columns: interpolated, range-checked at the file's line.
 
@@ -43,15 +45,21 @@ def folder(tmp_path_factory):
     _run.cache_clear()
 
 
-def run(name, tank=True, scenario="pump", plant="impgen", pump=None, **options):
-    """simulate() of variant ``name`` of tests/support/pumps.py (``pump``: (low, high) or None),
-    cached per module."""
-    return _run(name, tank, scenario, plant, pump, tuple(sorted(options.items())))
+def run(name, tank=True, scenario="pump", plant="impgen", pump=None, default=None, **options):
+    """simulate() of variant ``name`` of tests/support/pumps.py (``pump``: (low, high) or None;
+    ``default``: the command's default, None: 1), cached per module."""
+    return _run(name, tank, scenario, plant, pump, default, tuple(sorted(options.items())))
+
+
+def constant(name, high, **options):
+    """The run with the command constant at ``high`` from the start (its default: no change
+    for the tank to pay or limit)."""
+    return run(name, pump=(high, high), default=high, **options)
 
 
 @lru_cache(maxsize=None)
-def _run(name, tank, scenario, plant, pump, options):
-    path = pumps.write(FOLDER, name, tank)
+def _run(name, tank, scenario, plant, pump, default, options):
+    path = pumps.write(FOLDER, name, tank, default)
     low, high = pump or (None, None)
     return simulate(path, scenario=scenario, plant=plant, pump_low=low, pump_high=high,
                     out_dir=FOLDER / f"{path.stem}_out", **dict(options))
@@ -82,29 +90,40 @@ def test_the_tank_keeps_the_target_passive(scenario):
         assert r.contact["peak"] > 10.0  # it did hit the wall
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("scenario,plant,pump", [
-    ("pump", "impgen", None), ("pump", "impgen", (4.0, 4.0)), ("pump_wall", "impgen", None),
-    pytest.param("pump", "mujoco", None, marks=pytest.mark.mujoco)])
-def test_the_closed_loop_excess_is_the_holds(scenario, plant, pump):
-    """The arm's excess is the zero-order hold's, as predicted, with the pump and with
-    constant commands (pump 4, 4: k held at its high value after the first, tank-limited
-    ticks); and the pump's is below that constant run's. Against the wall the hold's
-    prediction is an upper bound (the wall's damper force jumps at contact, which the
-    first-order prediction does not follow: measured excess 1.1e-2 J, predicted 2.1e-2)."""
-    r = run("planar2", scenario=scenario, plant=plant, pump=pump, **P2)
+def check_arm(r, held, free):
+    """The arm's budget: each run's excess within the hold's predicted share, the pump's
+    largest excess within that of ``held`` (constant commands; EXCESS·start of slack for
+    rounding), a free pump's at most EXCESS·start."""
     b = r.budget
-    scale = np.max(np.abs(b.hold))
-    assert scale > 1e-3 * b.start  # the hold's share is there to be seen
-    assert np.all(b.excess <= b.hold + HOLD * scale), np.max(b.excess - b.hold)
-    if scenario == "pump":
-        assert np.max(np.abs(b.excess - b.hold)) <= HOLD * scale, (
-            np.max(np.abs(b.excess - b.hold)), scale)
+    for x in (b, held.budget):
+        scale = np.max(np.abs(x.hold))
+        assert scale > 1e-3 * x.start  # the hold's share is there to be seen
+        assert np.all(x.excess <= x.hold + HOLD * scale), np.max(x.excess - x.hold)
+    assert np.all(held.arm.c == held.arm.c[0])  # constant: nothing for the tank to meter
+    assert np.max(b.excess) <= np.max(held.budget.excess) + EXCESS * b.start, (
+        np.max(b.excess), np.max(held.budget.excess))
+    if free:
+        assert np.max(b.excess) <= EXCESS * b.start, np.max(b.excess)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario,plant", [
+    ("pump", "impgen"), ("pump_wall", "impgen"),
+    pytest.param("pump", "mujoco", marks=pytest.mark.mujoco)])
+def test_the_closed_loop_excess_is_within_the_constant_commands(scenario, plant):
+    """planar2: the pump against the same run with k constant at its high value, 4 (its
+    default: step_init applies it). Measured: free, at most −2e-16 J against 2.1e-4 J;
+    against the wall 7.95e-3 J, set at the first contact (t = 0.08 s, the wall's damper
+    force jumping within a tick) and not grown by the pump after it, against 1.45e-2 J."""
+    r = run("planar2", scenario=scenario, plant=plant, **P2)
+    check_arm(r, constant("planar2", 4.0, scenario=scenario, plant=plant, **P2),
+              free=scenario == "pump")
     check_tank(r, "planar2")
-    if pump is None:
-        constant = run("planar2", scenario=scenario, plant=plant, pump=(4.0, 4.0), **P2)
-        assert b.relative <= constant.budget.relative, (b.relative,
-                                                         constant.budget.relative)
+    assert np.ptp(r.arm.c[:, 0]) > 1.0
+    if scenario == "pump_wall":
+        b, t = r.budget, r.arm.t
+        contact = np.max(b.excess[t <= 0.2])
+        assert np.max(b.excess[t > 0.2]) <= contact, (np.max(b.excess[t > 0.2]), contact)
 
 
 @pytest.mark.slow
@@ -130,13 +149,14 @@ def test_without_the_tank_the_pump_grows_the_energy():
 
 @pytest.mark.slow
 def test_ur5_the_tank_keeps_the_target_passive():
-    """ur5_nonlinear, lightly damped, its stages; measured: target excess 0, the arm's
-    below the hold's share (some ticks RATE_LIMITED: a torque step the rate limit cuts)."""
+    """ur5_nonlinear, lightly damped, its stages; measured: target excess 0, the arm's 0,
+    as with k_scale held at 2 (20 ticks RATE_LIMITED: a torque step the rate limit cuts).
+    Before the refill was capped at H's loss, the arm's was 1.54e-2 J (7.1e-3 relative)
+    against 1.59e-3 J held: the tank banked the hold's energy and paid it to the pump."""
     r = run("ur5", scenario="pump", **U5)
     assert r.target_budget.relative <= EXCESS, r.target_budget.relative
     check_tank(r, "ur5")
-    b = r.budget
-    assert np.all(b.excess <= b.hold + HOLD * np.max(np.abs(b.hold))), np.max(b.excess - b.hold)
+    check_arm(r, constant("ur5", 2.0, **U5), free=True)
     assert np.ptp(r.arm.c[:, 0]) > 1.0
 
 
@@ -145,8 +165,7 @@ def test_ur5_the_tank_keeps_the_target_passive():
 @pytest.mark.mujoco
 def test_ur5_mujoco_and_without_the_tank():
     mj = run("ur5", scenario="pump", plant="mujoco", **U5)
-    b = mj.budget
-    assert np.all(b.excess <= b.hold + HOLD * np.max(np.abs(b.hold)))
+    check_arm(mj, constant("ur5", 2.0, plant="mujoco", **U5), free=True)
     check_tank(mj, "ur5")
     # without the tank: H grows by 0.89 of H(0) in 1 s (the 50 ms filter lags the switching
     # of the z swing, 0.11 s per half period), against a target excess of 0 with it
