@@ -23,8 +23,9 @@ class Budget:
     energy that entered through the port; ∫F_int·V dt where V0 = 0) and ``motion`` the
     energy the commanded X0 and V0 put in by moving; ``start`` = H(0) + T(0) before the first
     tick (with the step_init's commands and tank; without stages, the first tick's). For
-    the arm, ``hold`` (rows,) is the excess the zero-order hold predicts
-    (:func:`hold_excess`); None for the target model."""
+    the arm, ``hold`` (rows,) is the energy the zero-order hold injects, predicted
+    (:func:`hold_excess`), an upper bound of the excess where the step's refill, capped at
+    what H lost, does not bank it; None for the target model."""
 
     H: np.ndarray
     T: np.ndarray
@@ -88,7 +89,7 @@ def budget(target, task, scenario, t, p, R, V, c, T, c_start, T_start, port=None
 
 
 def hold_excess(law, quantities, arm, M, rate):
-    """The excess the zero-order hold adds to the arm's budget, predicted (rows,), J.
+    """The energy the zero-order hold adds to the arm's H, predicted (rows,), J.
 
     Between ticks the arm gets the torque τ_k of its tick where the law, at the tick's
     commands, would give τ_k + (t − t_k)·τ̇: the end-point acceleration is off by
@@ -135,6 +136,6 @@ def summary_lines(arm, target, t, count=6):
         lines.append(f"largest excess, {name}: {np.max(b.excess):.3e} J, {b.relative:.3e} of "
                      f"the largest energy allowed (H(0) + T(0) = {b.start:.4g} J)")
     if arm.hold is not None:
-        lines.append(f"the zero-order hold's share of the arm's (predicted, docs/simulate.md): "
-                     f"{np.max(arm.hold):.3e} J")
+        lines.append(f"the zero-order hold's injection, predicted (an upper bound of the arm's "
+                     f"excess, docs/simulate.md): {np.max(arm.hold):.3e} J")
     return lines

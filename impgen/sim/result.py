@@ -271,7 +271,7 @@ def write_csv(result, path):
         for suffix, b in (("", result.budget), ("_target", result.target_budget)):
             header += [name + suffix for name in ("H", "T", "port", "motion", "excess")]
             columns += [b.H, b.T, b.port, b.motion, b.excess]
-        header.append("hold")  # the arm's: the zero-order hold's share of its excess
+        header.append("hold")  # the arm's: the zero-order hold's predicted injection
         columns.append(result.budget.hold)
     data = np.column_stack(columns)
     with open(path, "w", newline="") as fh:

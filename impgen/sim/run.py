@@ -366,7 +366,7 @@ def _budgets(spec, model, qs, sc, target, arm, tgt, port, stepped, law, rate):
     applied; the arm's port energy by the trapezoid rule, the target's integrated. They
     start from the step_init's commands (the defaults) and tank where the step ran, else
     from the first tick's commands. ``law``: the stateless law (the step's impedance) for
-    the hold's share of the arm's excess at ``rate`` Hz."""
+    the hold's predicted injection at ``rate`` Hz."""
     J = Fast(qs["J"])
     m, n = model.m, model.n
     V = np.array([J(q)[0].reshape(m, n, order="F") @ qd for q, qd in zip(arm.q, arm.qd)])
