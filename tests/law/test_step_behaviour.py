@@ -78,6 +78,35 @@ def test_nothing_changes_nothing_is_paid(p2c):
     assert math.isclose(f["energy"][0], 200.0 * e @ e, rel_tol=1e-12)  # H = P at rest
 
 
+def test_refill_is_capped_at_what_h_lost(p2c):
+    """Two ticks at rest, the second with the tool moved by δ (B = 20 N·s/m, so the damper's
+    bound is R1 = 20·|δ|²/dt) and the command held: moved away from X0, H grew, and the
+    refill is exactly 0 although R1 > 0; moved halfway to X0, R1 is above what H lost and
+    the refill is that loss, the state's energy before less after; moved by 1e-3 of the
+    error, R1 is below the loss and the refill is R1 (docs/conventions.md, the cap)."""
+    x = p2c.ctl.endpoint(Q, np.zeros(2))[0]
+    e = np.array([0.01, -0.02])
+    for move, expected in ((-0.5, "zero"), (0.5, "loss"), (1e-3, "bound")):
+        state, values = _at_rest(p2c, e=tuple(e))
+        f = p2c.fields(state)
+        p2c.ctl.step.call(state, DT, c=[1.0], **values)
+        before = f["energy"][0]
+        q = Q + np.linalg.solve(p2c.ctl.jacobian(Q), move * e)
+        delta = p2c.ctl.endpoint(q, np.zeros(2))[0] - x
+        _, status = p2c.ctl.step.call(state, DT, c=[1.0], **dict(values, q=q))
+        assert status in (OK, RATE_LIMITED) and f["energy_change"][0] == 0.0
+        bound, loss = 20.0 * (delta @ delta) / DT, before - f["energy"][0]
+        assert bound > 0.0, move
+        if expected == "zero":
+            assert loss < 0.0 and f["refill"][0] == 0.0, (loss, f["refill"][0])
+        elif expected == "loss":
+            assert bound > loss > 0.0
+            assert math.isclose(f["refill"][0], loss, rel_tol=1e-12), (f["refill"][0], loss)
+        else:
+            assert 0.0 < bound < loss
+            assert math.isclose(f["refill"][0], bound, rel_tol=1e-9), (f["refill"][0], bound)
+
+
 @pytest.mark.slow
 def test_tank_pays_what_it_can(nofilter):
     """k: 1 → 4 at the measured e costs ΔH = 3·200·|e|², more than T − min: the change is
