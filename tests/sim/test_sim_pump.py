@@ -6,13 +6,14 @@
   the port's energy with it): with the tank, H + T never exceeds H(0) + T(0) + port by more
   than EXCESS = 1e-9 of the energies (measured: at most 0, the refill's Jensen gap being
   negative), free and against a wall; without it the same pump grows H severalfold.
-- The closed loop (impgen's plant and MuJoCo): the pump's relative excess is within that of
-  the same run with constant commands (the discretization's own; measured: planar2 free
-  −2e-16 against 4.5e-5, against the wall 6.519e-3 against 6.519e-3, the UR5 0 against
-  0), and a free pump's excess is at most EXCESS of its start: the refill, capped at what
-  H lost over the tick, never banks the energy the zero-order hold injects
-  (docs/conventions.md). The hold's predicted share (budget.hold_excess) bounds every
-  run's excess, within HOLD = 10 % of its largest.
+- The closed loop (impgen's plant and MuJoCo): the pump's largest excess is within that
+  of the same run with the command constant at its high value from the start (the
+  discretization's own; measured: planar2 free −2e-16 J against 2.1e-4 J, against the
+  wall 7.95e-3 J against 1.45e-2 J, the UR5 0 against 0), and a free pump's is at most
+  EXCESS of its start: the refill, capped at what H lost over the tick, never banks the
+  energy the zero-order hold injects (docs/conventions.md). The hold's predicted
+  injection (budget.hold_excess) bounds every run's excess, within HOLD = 10 % of its
+  largest.
 - T within [min, max] on every tick of every run, the arm's and the target's.
 - Commands from a trajectory's columns: interpolated, range-checked at the file's line.
 
@@ -91,13 +92,13 @@ def test_the_tank_keeps_the_target_passive(scenario):
 
 
 def check_arm(r, held, free):
-    """The arm's budget: each run's excess within the hold's predicted share, the pump's
+    """The arm's budget: each run's excess within the hold's predicted injection, the pump's
     largest excess within that of ``held`` (constant commands; EXCESS·start of slack for
     rounding), a free pump's at most EXCESS·start."""
     b = r.budget
     for x in (b, held.budget):
         scale = np.max(np.abs(x.hold))
-        assert scale > 1e-3 * x.start  # the hold's share is there to be seen
+        assert scale > 1e-3 * x.start  # the hold's injection is there to be seen
         assert np.all(x.excess <= x.hold + HOLD * scale), np.max(x.excess - x.hold)
     assert np.all(held.arm.c == held.arm.c[0])  # constant: nothing for the tank to meter
     assert np.max(b.excess) <= np.max(held.budget.excess) + EXCESS * b.start, (
