@@ -115,10 +115,15 @@ def test_the_closed_loop_excess_is_within_the_constant_commands(scenario, plant)
     """planar2: the pump against the same run with k constant at its high value, 4 (its
     default: step_init applies it). Measured: free, at most −2e-16 J against 2.1e-4 J;
     against the wall 7.95e-3 J, set at the first contact (t = 0.08 s, the wall's damper
-    force jumping within a tick) and not grown by the pump after it, against 1.45e-2 J."""
+    force jumping within a tick) and not grown by the pump after it, against 1.45e-2 J.
+    Also within the run that requests 4 from the default 1 throughout (the tank ramping k
+    up as it can; the same start): 7.953e-3 J against 7.954e-3 J against the wall."""
     r = run("planar2", scenario=scenario, plant=plant, **P2)
     check_arm(r, constant("planar2", 4.0, scenario=scenario, plant=plant, **P2),
               free=scenario == "pump")
+    requested = run("planar2", scenario=scenario, plant=plant, pump=(4.0, 4.0), **P2).budget
+    assert requested.start == r.budget.start
+    assert np.max(r.budget.excess) <= np.max(requested.excess) + EXCESS * r.budget.start
     check_tank(r, "planar2")
     assert np.ptp(r.arm.c[:, 0]) > 1.0
     if scenario == "pump_wall":
