@@ -85,9 +85,9 @@ bench-embedded: $(BIN)/.test
 	$(BIN)/python bench/embedded.py
 
 # The energy tank of the stateful step over 10^4 randomized switching runs of planar2's
-# target model (make test runs 200; about ten minutes on an idle core), then the closed
-# loop's pump scenarios (impgen's plant and MuJoCo, with and without the tank, a few
-# minutes more): build/bench/tank/tank.md.
+# target model (make test runs 200; 2 to 10 minutes on an idle core, 126 s on the last
+# machine measured), then the closed loop's pump scenarios (impgen's plant and MuJoCo, with
+# and without the tank, about a minute more): build/bench/tank/tank.md.
 bench-tank: $(BIN)/.test
 	$(BIN)/python bench/tank.py
 

@@ -12,11 +12,12 @@ Then the closed loop (``impgen simulate``'s pump scenarios, tests/support/pumps.
 planar2 and ur5_nonlinear): per spec, scenario (free, against the wall), plant (impgen's,
 MuJoCo's where installed) and commands (pumped, or constant from the start: at the pump's
 high value, and at the default), with and without the tank: the largest excess of the
-arm's budget and the zero-order hold's predicted share (an upper bound of it), the target
+arm's budget and the zero-order hold's predicted injection (an upper bound of it), the target
 model's, the tank's range; with the tank, the pump's largest excess must stay within the
 constant run's at the high value. Writes
-build/bench/tank/tank.md and prints it (about ten minutes on an idle core, then a few
-minutes more for the closed loop).
+build/bench/tank/tank.md and prints it (2 to 10 minutes on an idle core for the runs,
+126 s on the last machine measured, then about a minute for the closed loop); exits 1 if
+a target model's excess is above 1e-9 or a pump's above its constant run's.
 """
 
 import argparse
