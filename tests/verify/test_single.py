@@ -186,6 +186,40 @@ def test_precision_command(capsys):
     assert exc.value.code == 2
 
 
+@pytest.mark.slow  # compiles two variants in both precisions
+@pytest.mark.cc
+@pytest.mark.parametrize("name", ["p2c", "a3rt", "p2o"])
+def test_precision_command_measures_the_step(name, tmp_path, capsys):
+    """A spec with stages: ``impgen precision`` runs both builds' steps, each with its own
+    state, and reports tau within MAX (planar2's: its impedance's measured miss, MISSED),
+    tau_ext with the observer (p2o: p2c with observer gain 50) within 1e-5 of the torques
+    (docs/precision.md), the tank's float drift in J and no status differing. Measured
+    (1000 states): tau 7.7e-5 (p2c), 4.2e-6 (a3rt: run-time gains, planar_pose); tau_ext
+    6.0e-7; tank 1.5e-6 J (p2c), 1.2e-4 J (a3rt, where H reaches 112 J: the refill's cap is
+    a difference of two H, an ulp of H per tick)."""
+    from impgen.__main__ import main
+    from support.steps import variant_path
+
+    path = variant_path(tmp_path, "p2c" if name == "p2o" else name)
+    if name == "p2o":
+        text = path.read_text().replace("name: p2c", "name: p2o")
+        path = tmp_path / "p2o.yaml"
+        path.write_text(text + "  observer: {gain: 50.0}\n")
+    assert main(["--quiet", "precision", str(path), "--states", "300"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = {(r[0], r[1]): r for r in (line.split() for line in lines[2:])
+            if r and r[0] == "step"}
+    assert ("step", "tau") in rows and ("step", "tank_energy") in rows, rows
+    assert ("step", "tau_ext") in rows if name == "p2o" else ("step", "tau_ext") not in rows
+    bound = {"a3rt": MAX}.get(name, MISSED[("planar2", "impedance")])
+    assert 0 < float(rows["step", "tau"][3]) <= bound, rows["step", "tau"]
+    if name == "p2o":
+        assert float(rows["step", "tau_ext"][3]) <= 1e-5, rows["step", "tau_ext"]
+    assert float(rows["step", "tank_energy"][4]) <= 1e-3, rows["step", "tank_energy"]
+    assert all(r[-1] == "0" for r in rows.values()), rows
+    assert lines[-1].startswith("step: per tick, 3 runs of 100 ticks from step_init")
+
+
 @pytest.mark.cc
 @pytest.mark.slow  # compiles planar2 in both precisions
 def test_runtime_loads_a_spec_in_either_precision():
