@@ -44,16 +44,16 @@ OUT = ROOT / "build" / "bench" / "tank"
 # the UR5's from a smaller step (its torque-rate limit follows), the gentle pumps from
 # smaller ones (a full one diverges)
 P2, U5 = dict(duration=1.0), dict(duration=1.0, offset=(0.01, -0.01, 0.01), angle=0.05)
-CLOSED = [("planar2", "pump", True, None, P2), ("planar2", "pump", True, ("held", 4.0), P2),
+P2_HIGH, U5_HIGH = pumps.RANGES["planar2"][1], pumps.RANGES["ur5"][1]
+CLOSED = [("planar2", "pump", True, None, P2), ("planar2", "pump", True, ("held", P2_HIGH), P2),
           ("planar2", "pump", True, ("held", 1.0), P2),
           ("planar2", "pump_wall", True, None, P2),
-          ("planar2", "pump_wall", True, ("held", 4.0), P2),
+          ("planar2", "pump_wall", True, ("held", P2_HIGH), P2),
           ("planar2", "pump_wall", True, ("held", 1.0), P2),
           ("planar2", "pump", False, None, P2),
           ("planar2", "pump", False, (0.8, 1.25), dict(P2, offset=(0.01, -0.008))),
-          ("ur5", "pump", True, None, U5), ("ur5", "pump", True, ("held", 2.0), U5),
+          ("ur5", "pump", True, None, U5), ("ur5", "pump", True, ("held", U5_HIGH), U5),
           ("ur5", "pump", True, ("held", 1.0), U5), ("ur5", "pump", False, None, U5)]
-HIGH = {"planar2": 4.0, "ur5": 2.0}  # the pumped command's max
 
 
 def _row(name, scenario, plant, tank_on, pump, options):
@@ -107,7 +107,7 @@ def closed_loop():
                 budgets[name, scenario, plant, pump] = b
     above = []
     for (name, scenario, plant, pump), b in budgets.items():
-        held = budgets.get((name, scenario, plant, ("held", HIGH[name])))
+        held = budgets.get((name, scenario, plant, ("held", pumps.RANGES[name][1])))
         if pump is None and (b is None or held is None or np.max(b.excess) > np.max(
                 held.excess) + tanks.EXCESS * b.start):
             above.append(f"{name} {scenario} {plant}")

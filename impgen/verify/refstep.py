@@ -186,7 +186,8 @@ class RefStep:
             return np.zeros((3, 3))
         return B[:3, :3] - B[:3, 3:] @ np.linalg.solve(angular, B[3:, :3])
 
-    def _refill(self, state, x, dt, stored):
+    def _refill(self, state, x, dt, old, e, vt):
+        """min(ΔᵀSΔ/dt, what H lost since the last step at the ``old`` parameters), J."""
         if not self.refills or state["x_valid"][0] != 1:
             return 0.0
         last, v0 = state["x_last"], state["v0_last"]
@@ -199,6 +200,7 @@ class RefStep:
             dict(B=_get(self.params, "B"), commands=self.commands),
             np.zeros(self.model.m), state["c"] if self.reads_c else None)
         bound = max(0.0, delta @ self._schur(np.asarray(B)) @ delta / dt)
+        stored = reference.target_energy(self._params(old), e, vt, old["c"])
         return min(bound, max(0.0, state["energy"][0] - stored))
 
     # ------------------------------------------------------------ the functions
@@ -300,10 +302,7 @@ class RefStep:
         e = reference.task_error(self.model, x0, q)
         vt = reference.jacobian(self.model, q) @ qd - v0
         x = self._x(q)
-        refill = 0.0
-        if self.refills and state["x_valid"][0] == 1:  # H at this measurement, old parameters
-            refill = self._refill(state, x, dt, reference.target_energy(
-                self._params(old), e, vt, old["c"]))
+        refill = self._refill(state, x, dt, old, e, vt)
         slopes = None
         if self.k_commands:
             slopes = self._slopes(e) if self.affine else self._potential(e, old["c"])

@@ -21,6 +21,7 @@ _UR5_K = "  k_scale: {default: 1.0, min: 0.1, max: 2.0}  # stiffness scale, 1\n"
 _UR5_TANK = "  energy_tank: {initial: 2.0, min: 0.1, max: 5.0}  # J\n"
 
 TANKS = {"planar2": (0.5, 0.05, 1.0), "ur5": (2.0, 0.1, 5.0)}  # initial, min, max (J)
+RANGES = {"planar2": (0.25, 4.0), "ur5": (0.1, 2.0)}  # the pumped command's min, max
 
 
 def write(folder, name, tank=True, default=None):
@@ -28,17 +29,17 @@ def write(folder, name, tank=True, default=None):
     its command's default ``default`` (None: kept, 1); returns its path."""
     spec = f"pump_{name}" + ("" if tank else "_no_tank") + (
         "" if default is None else f"_default_{default:g}".replace(".", "_"))
-    k = f"{{default: {1.0 if default is None else float(default)!r}, "
+    low, high = RANGES[name]
+    k = f"{{default: {1.0 if default is None else float(default)!r}, min: {low!r}, max: {high!r}}}"
     if name == "planar2":
         lines = ["stages:"]
         if tank:
             lines.append("  energy_tank: {initial: %r, min: %r, max: %r}" % TANKS["planar2"])
         return variant(folder, "planar2", spec, [(_P2_IMPEDANCE, (
-            f"commands:\n  k: {k}min: 0.25, max: 4.0}}\n"
+            f"commands:\n  k: {k}\n"
             "impedance:\n  M: 1.5\n  B: 1.0\n  K: {potential: \"k*200*(e[0]**2 + e[1]**2)\"}\n"))],
             append="\n".join(lines + ["  command_filter: 0.005", "  max_dt: 0.01", ""]))
-    assert name == "ur5", name
     return variant(folder, "ur5_nonlinear", spec,
                    [(_UR5_B, "  B: [8.0, 8.0, 8.0, 0.4, 0.4, 0.4]\n"),
-                    (_UR5_K, f"  k_scale: {k}min: 0.1, max: 2.0}}  # stiffness scale, 1\n")]
+                    (_UR5_K, f"  k_scale: {k}  # stiffness scale, 1\n")]
                    + ([] if tank else [(_UR5_TANK, "")]))
